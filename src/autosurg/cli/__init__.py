@@ -1,0 +1,32 @@
+"""The ``autosurg`` command line.
+
+One thin module per subcommand; each exposes ``register(app)``. Exit codes: 0 success,
+1 the job ran but did not succeed, 2 bad input (one sentence on stderr, no traceback).
+"""
+
+from __future__ import annotations
+
+import importlib
+
+import typer
+
+app = typer.Typer(
+    name="autosurg",
+    help="Autonomous peg-and-ring on a simulated dVRK: ASP planning, DMP motion, situation awareness.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+# Subcommand modules, registered in this order (their help lists them so).
+_COMMAND_MODULES = [
+    "autosurg.cli.bench",
+]
+
+for _name in _COMMAND_MODULES:
+    importlib.import_module(_name).register(app)
+
+
+def main() -> None:
+    """Console-script entry point."""
+    app()

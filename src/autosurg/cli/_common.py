@@ -1,0 +1,34 @@
+"""Helpers shared by the subcommands: error reporting and exit codes."""
+
+from __future__ import annotations
+
+import functools
+import sys
+from typing import Any, Callable, TypeVar
+
+import typer
+
+from autosurg.world import InputError
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def fail(message: str, code: int = EXIT_BAD_INPUT) -> typer.Exit:
+    """Print ``message`` as one line on stderr and return the Exit to raise."""
+    print(f"autosurg: {message}", file=sys.stderr)
+    return typer.Exit(code)
+
+
+def user_errors(fn: F) -> F:
+    """Turn :class:`InputError` raised by a command into one sentence and exit code 2."""
+
+    @functools.wraps(fn)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return fn(*args, **kwargs)
+        except InputError as exc:
+            raise fail(str(exc)) from None
+
+    return wrapper  # type: ignore[return-value]
