@@ -1,0 +1,160 @@
+"""The static scene, estimated once: the base plane (RANSAC) and the pegs on it.
+
+Pegs stand orthogonal to the base. A peg is found as a cluster of points between
+``min_height`` and the peg height above the plane that is narrow in the plane and tall;
+its axis is the centre of a known-radius circle fitted to its points projected on the plane
+(side points on the circle, cap points inside it), which corrects the bias of the visible
+half-cylinder's centroid towards the camera. Its colour is the majority colour class.
+
+Grey pegs are told apart by an index (``grey1`` .. ``grey4``, the vocabulary's form): given
+an expected layout, each grey peg takes the name of the nearest expected grey peg
+(optimal assignment); without one they are numbered in order of increasing x, then
+decreasing y, which reproduces the default layout's names.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import open3d as o3d
+from scipy.optimize import least_squares, linear_sum_assignment
+
+from autosurg.world import GREY_PEGS, RING_COLOURS
+from autosurg.world.scenario import PEG_HEIGHT, PEG_RADIUS
+
+from .cloud import euclidean_clusters
+from .colour import ColourThresholds, class_name, classify_colours
+from .observations import BasePlane, PegObservation
+
+
+def fit_base_plane(points: np.ndarray, *, seed: int, threshold: float = 0.001, iterations: int = 300,
+                   up: np.ndarray | None = None, max_tilt_deg: float = 35.0, min_support: float = 0.25) -> BasePlane | None:
+    """RANSAC plane (Open3D ``segment_plane``) refined by SVD on its inliers.
+
+    Parameters
+    ----------
+    points : (N, 3) subsampled cloud, world frame
+    threshold : inlier distance, metres
+    up : (3,) expected board normal (default world +z); planes tilted more than
+        ``max_tilt_deg`` from it, or supported by fewer than ``min_support`` of the points,
+        are not the board.
+
+    Returns
+    -------
+    BasePlane with the normal pointing along ``up``, or None when no board is found.
+    """
+    if len(points) < 50:
+        return None
+    up = np.array([0.0, 0.0, 1.0]) if up is None else np.asarray(up, dtype=float)
+    o3d.utility.random.seed(int(seed))
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, dtype=np.float64)))
+    _, idx = pc.segment_plane(distance_threshold=threshold, ransac_n=3, num_iterations=iterations)
+    idx = np.asarray(idx)
+    if len(idx) < min_support * len(points):
+        return None
+    inl = np.asarray(points, dtype=float)[idx]
+    centroid = inl.mean(axis=0)
+    _, _, vt = np.linalg.svd(inl - centroid, full_matrices=False)
+    normal = vt[2] / np.linalg.norm(vt[2])
+    if normal @ up < 0:
+        normal = -normal
+    if np.degrees(np.arccos(np.clip(normal @ up, -1.0, 1.0))) > max_tilt_deg:
+        return None
+    offset = -float(normal @ centroid)
+    rms = float(np.sqrt(np.mean((inl @ normal + offset) ** 2)))
+    return BasePlane(normal, offset, len(idx), rms)
+
+
+def board_visible(points: np.ndarray, plane: BasePlane, rng: np.random.Generator, *, band: float = 0.0015,
+                  min_support: float = 0.15, samples: int = 2000) -> bool:
+    """Cheap per-frame check that the known base plane is still what the camera sees."""
+    if len(points) == 0:
+        return False
+    sub = points[rng.integers(0, len(points), size=min(samples, len(points)))]
+    return bool(np.mean(np.abs(plane.height(sub)) < band) >= min_support)
+
+
+def plane_basis(plane: BasePlane) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Origin (3,) (foot of the world origin on the plane) and in-plane unit axes (3,), (3,).
+
+    The first axis is world x projected on the plane, so plane coordinates match world
+    (x, y) for a level board.
+    """
+    n = plane.normal
+    origin = -plane.offset * n
+    ex = np.array([1.0, 0.0, 0.0]) - n[0] * n
+    if np.linalg.norm(ex) < 1e-6:
+        ex = np.array([0.0, 1.0, 0.0]) - n[1] * n
+    ex /= np.linalg.norm(ex)
+    return origin, ex, np.cross(n, ex)
+
+
+def detect_pegs(points: np.ndarray, colours: np.ndarray, plane: BasePlane, thresholds: ColourThresholds, *,
+                peg_radius: float = PEG_RADIUS, peg_height: float = PEG_HEIGHT, min_height: float = 0.006,
+                cluster_tolerance: float = 0.002, min_points: int = 15,
+                expected: dict[str, tuple[float, float]] | None = None) -> dict[str, PegObservation]:
+    """Pegs in a subsampled cloud (N, 3) with colours (N, 3), world frame.
+
+    Points between ``min_height`` (above any ring lying on the base) and ``peg_height`` + 3 mm
+    are clustered in 3-D; a cluster is a peg when it fits in a disc of about the peg's
+    radius and spans at least a third of the peg height. ``expected`` (peg name -> (x, y))
+    only names the grey pegs.
+
+    Returns
+    -------
+    dict peg name -> PegObservation, coloured pegs first, then grey1.. in order.
+    """
+    h = plane.height(points)
+    band = (h > min_height) & (h < peg_height + 0.003)
+    pts, cols, hb = points[band], colours[band], h[band]
+    origin, ex, ey = plane_basis(plane)
+    found: list[tuple[str, np.ndarray, float, int, float]] = []
+    for idx in euclidean_clusters(pts, cluster_tolerance, min_points):
+        p = pts[idx]
+        uv = np.stack([(p - origin) @ ex, (p - origin) @ ey], axis=1)
+        span = hb[idx].max() - hb[idx].min()
+        if span < peg_height / 3 or np.ptp(uv, axis=0).max() > 4 * peg_radius:
+            continue
+        top = hb[idx] > hb[idx].max() - 0.001
+
+        def residual(c: np.ndarray) -> np.ndarray:
+            rho = np.linalg.norm(uv - c, axis=1)
+            # side points lie on the circle; cap points anywhere inside it
+            return np.where(top, np.maximum(rho - peg_radius, 0.0), rho - peg_radius)
+
+        sol = least_squares(residual, uv.mean(axis=0), method="lm", max_nfev=200)
+        labels = classify_colours(cols[idx], thresholds)
+        labels = labels[labels >= 0]
+        if len(labels) < 0.3 * len(idx):
+            continue
+        colour = class_name(int(np.bincount(labels).argmax()))
+        foot = origin + sol.x[0] * ex + sol.x[1] * ey
+        found.append((colour, foot, float(hb[idx].max()), len(idx), float(np.sqrt(np.mean(sol.fun ** 2)))))
+    pegs: dict[str, PegObservation] = {}
+    for colour in RING_COLOURS:
+        mine = sorted((f for f in found if f[0] == colour), key=lambda f: -f[3])
+        if mine:  # two pegs of one colour cannot both be the colour's peg: keep the better supported
+            c, foot, height, n, rms = mine[0]
+            pegs[colour] = PegObservation(colour, colour, foot, plane.normal.copy(), height, n, rms)
+    greys = [f for f in found if f[0] == "grey"][: len(GREY_PEGS)]
+    for name, (c, foot, height, n, rms) in zip(_grey_names(greys, expected), greys):
+        pegs[name] = PegObservation(name, "grey", foot, plane.normal.copy(), height, n, rms)
+    return dict(sorted(pegs.items(), key=lambda kv: (kv[0].startswith("grey"), kv[0])))
+
+
+def _grey_names(greys: list, expected: dict[str, tuple[float, float]] | None) -> list[str]:
+    xy = np.array([f[1][:2] for f in greys]).reshape(-1, 2)
+    exp = {k: v for k, v in (expected or {}).items() if k in GREY_PEGS}
+    if exp and len(greys):
+        names = list(exp)
+        cost = np.linalg.norm(xy[:, None, :] - np.array([exp[k] for k in names])[None, :, :], axis=2)
+        rows, cols = linear_sum_assignment(cost)
+        out = [""] * len(greys)
+        for r, c in zip(rows, cols):
+            out[r] = names[c]
+        spare = iter(n for n in GREY_PEGS if n not in set(out))
+        return [o or next(spare) for o in out]
+    order = sorted(range(len(greys)), key=lambda i: (round(xy[i, 0], 3), -xy[i, 1]))
+    out = [""] * len(greys)
+    for rank, i in enumerate(order):
+        out[i] = GREY_PEGS[rank]
+    return out

@@ -1,0 +1,217 @@
+"""The paper's Vision Algorithm (Ginesi et al. 2020, Alg. 1) on world-frame RGB point clouds.
+
+First usable frame: subsample, estimate the base plane (RANSAC) and the static pegs
+(position, colour, grey ones included). Every frame: check the cloud, check the board is
+still in view, then per ring colour: colour segmentation (HSV, :mod:`.colour`), Euclidean
+clustering, a known-radii RANSAC torus fit per cluster with least-squares refinement
+(:mod:`.torus`); the best-fitting cluster is the ring. Points of known pegs are removed
+before clustering, so a ring touching the peg of its colour is not merged with it and the
+peg is never taken for the ring.
+
+Order of operations, chosen for speed (30 Hz on two cores): the cheap saturation mask runs
+on the full cloud first and the voxel grid subsamples only the candidate points; for those
+points this is the same as subsampling first, since the voxel grid acts per point.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from autosurg.world import RING_COLOURS
+from autosurg.world.scenario import PEG_HEIGHT, PEG_RADIUS, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
+
+from .cloud import check_cloud, euclidean_clusters, voxel_subsample
+from .colour import ColourThresholds, classify_colours, saturated_mask
+from .observations import STATUS_NO_BOARD, STATUS_OK, BasePlane, PegObservation, RingObservation, VisionResult
+from .scene import board_visible, detect_pegs, fit_base_plane
+from .torus import TorusFit, ransac_torus, refine_torus, torus_distance, angular_coverage
+
+
+@dataclass(frozen=True)
+class VisionConfig:
+    """Tunable parameters of the pipeline (metres unless stated).
+
+    Attributes
+    ----------
+    scene_voxel : voxel size for the first-frame plane and peg estimation
+    ring_voxel : voxel size for the per-frame ring candidates
+    plane_threshold : RANSAC inlier distance of the base plane
+    min_ring_height : candidate points closer than this to the base plane are board, not ring
+    peg_margin : points within peg radius + this of a known peg axis belong to the peg
+    cluster_tolerance : Euclidean clustering distance
+    min_ring_points : smallest cluster (and inlier set) worth a torus fit
+    torus_threshold : torus-distance inlier threshold tau (about 3x the depth noise)
+    hypotheses : RANSAC 3-point samples per cluster
+    max_rms : a torus fit with a larger inlier RMS is not a ring
+    min_inlier_fraction : a cluster with fewer torus inliers than this fraction is not a ring
+    min_coverage : fraction of angular sectors the inliers must cover
+    """
+
+    scene_voxel: float = 0.001
+    ring_voxel: float = 0.001
+    plane_threshold: float = 0.001
+    min_ring_height: float = 0.0004
+    peg_margin: float = 0.0006
+    cluster_tolerance: float = 0.0016
+    min_ring_points: int = 25
+    torus_threshold: float = 0.0005
+    hypotheses: int = 128
+    max_rms: float = 0.0004
+    min_inlier_fraction: float = 0.5
+    min_coverage: float = 0.4
+    major_radius: float = RING_MAJOR_RADIUS
+    tube_radius: float = RING_TUBE_RADIUS
+    peg_radius: float = PEG_RADIUS
+    peg_height: float = PEG_HEIGHT
+    colours: ColourThresholds = field(default_factory=ColourThresholds)
+
+
+class Vision:
+    """Stateful pipeline: holds the static scene (plane, pegs) found on the first usable frame.
+
+    Parameters
+    ----------
+    config : VisionConfig
+    seed : seeds every random choice (RANSAC samples, subsets); recorded in ``self.seed``
+    viewpoint : array, shape (3,), camera position in the world frame (optional). Ring
+        normals are returned on the base plane's upper side; the viewpoint only orients
+        the hypotheses towards the visible half of the tube (default: along the plane normal).
+    expected_pegs : peg name -> (x, y), used only to name the grey pegs
+    """
+
+    def __init__(self, config: VisionConfig | None = None, *, seed: int = 0, viewpoint: np.ndarray | None = None,
+                 expected_pegs: dict[str, tuple[float, float]] | None = None) -> None:
+        self.config = config or VisionConfig()
+        self.seed = int(seed)
+        self.viewpoint = None if viewpoint is None else np.asarray(viewpoint, dtype=float).reshape(3)
+        self.expected_pegs = expected_pegs
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the static scene (the next usable frame estimates it again)."""
+        self.rng = np.random.default_rng(self.seed)
+        self.plane: BasePlane | None = None
+        self.pegs: dict[str, PegObservation] = {}
+
+    # ------------------------------------------------------------------ per frame
+    def process(self, points: np.ndarray, colours: np.ndarray, timestamp: float = float("nan")) -> VisionResult:
+        """Run the pipeline on one cloud.
+
+        Parameters
+        ----------
+        points : (N, 3) world frame, metres; colours : (N, 3) RGB in [0, 1]
+        timestamp : time of the frame, copied into every observation
+
+        Returns
+        -------
+        VisionResult; its status says why a frame was refused (then no ring is retrieved).
+        """
+        cfg = self.config
+        n_in = int(np.shape(points)[0]) if np.ndim(points) >= 1 else 0
+        check = check_cloud(points, colours)
+        if check.status != STATUS_OK:
+            return self._refused(check.status, check.message, timestamp, n_in, check.dropped_non_finite)
+        pts, cols = check.points, check.colours
+        if self.plane is None:
+            sub_p, sub_c = voxel_subsample(pts, cols, cfg.scene_voxel)
+            plane = fit_base_plane(sub_p, seed=self.seed, threshold=cfg.plane_threshold)
+            if plane is None:
+                return self._refused(STATUS_NO_BOARD, "No board plane was found in the frame.", timestamp, n_in, check.dropped_non_finite)
+            self.plane = plane
+            self.pegs = detect_pegs(sub_p, sub_c, plane, cfg.colours, peg_radius=cfg.peg_radius,
+                                    peg_height=cfg.peg_height, expected=self.expected_pegs)
+        elif not board_visible(pts, self.plane, self.rng):
+            return self._refused(STATUS_NO_BOARD, "The board is no longer in view (too few points on the base plane).",
+                                 timestamp, n_in, check.dropped_non_finite)
+
+        mask = saturated_mask(cols, cfg.colours)
+        cand_p, cand_c = pts[mask], cols[mask]
+        cand_p, cand_c = voxel_subsample(cand_p, cand_c, cfg.ring_voxel)
+        keep = self.plane.height(cand_p) > cfg.min_ring_height
+        keep &= ~self._in_pegs(cand_p)
+        cand_p, cand_c = cand_p[keep], cand_c[keep]
+        labels = classify_colours(cand_c, cfg.colours)
+        rings = {c: self._ring(c, cand_p[labels == i], timestamp) for i, c in enumerate(RING_COLOURS)}
+        return VisionResult(STATUS_OK, "", rings, dict(self.pegs), self.plane, timestamp, n_in, len(cand_p),
+                            check.dropped_non_finite)
+
+    # ------------------------------------------------------------------ helpers
+    def _refused(self, status: str, message: str, timestamp: float, n_in: int, dropped: int) -> VisionResult:
+        rings = {c: RingObservation(c, False, reason=f"frame refused ({status})", timestamp=timestamp) for c in RING_COLOURS}
+        return VisionResult(status, message, rings, dict(self.pegs), self.plane, timestamp, n_in, 0, dropped)
+
+    def _in_pegs(self, points: np.ndarray) -> np.ndarray:
+        inside = np.zeros(len(points), dtype=bool)
+        if not self.pegs or len(points) == 0:
+            return inside
+        cfg = self.config
+        h = self.plane.height(points)
+        for peg in self.pegs.values():
+            q = points - peg.position
+            radial = q - np.outer(q @ peg.axis, peg.axis)
+            inside |= (np.einsum("ij,ij->i", radial, radial) < (cfg.peg_radius + cfg.peg_margin) ** 2) & (h < peg.height + cfg.peg_margin)
+        return inside
+
+    def _ring(self, colour: str, points: np.ndarray, timestamp: float) -> RingObservation:
+        cfg = self.config
+        if len(points) < cfg.min_ring_points:
+            return RingObservation(colour, False, reason=f"only {len(points)} {colour} points in view", timestamp=timestamp)
+        clusters = euclidean_clusters(points, cfg.cluster_tolerance, cfg.min_ring_points)
+        if not clusters:
+            return RingObservation(colour, False, reason=f"no {colour} cluster of {cfg.min_ring_points} points or more", timestamp=timestamp)
+        best: tuple[TorusFit, np.ndarray] | None = None
+        reasons = []
+        for idx in clusters:
+            cp = points[idx]
+            up = self._up(cp)
+            fit = ransac_torus(cp, cfg.major_radius, cfg.tube_radius, rng=self.rng, threshold=cfg.torus_threshold,
+                               hypotheses=cfg.hypotheses, up=up)
+            why = self._reject(fit)
+            if why:
+                reasons.append(why)
+                continue
+            if best is None or fit.n_inliers > best[0].n_inliers or (fit.n_inliers == best[0].n_inliers and fit.rms < best[0].rms):
+                best = (fit, cp)
+        if best is None:
+            return RingObservation(colour, False, reason=f"no {colour} cluster fits a ring ({'; '.join(reasons[:3])})", timestamp=timestamp)
+        fit, _ = best
+        # A ring split into arcs (occluded by a jaw or a peg) gives several clusters: gather the
+        # inliers of the best torus among all points of the colour and refine once more.
+        dist = torus_distance(points, fit.centre, fit.normal, cfg.major_radius, cfg.tube_radius)
+        inl = np.abs(dist) < cfg.torus_threshold
+        if inl.sum() > fit.n_inliers:
+            c, n, _, _ = refine_torus(points[inl], fit.centre, fit.normal, cfg.major_radius, cfg.tube_radius)
+            dist = torus_distance(points, c, n, cfg.major_radius, cfg.tube_radius)
+            inl = np.abs(dist) < cfg.torus_threshold
+        else:
+            c, n = fit.centre, fit.normal
+        up = self.plane.normal if self.plane is not None else np.array([0.0, 0.0, 1.0])
+        if n @ up < 0:
+            n = -n
+        return RingObservation(
+            colour, True, centre=c, normal=n, rms=float(np.sqrt(np.mean(dist[inl] ** 2))),
+            inlier_fraction=fit.inlier_fraction, coverage=angular_coverage(points[inl], c, n),
+            n_points=int(inl.sum()), points=points[inl], timestamp=timestamp,
+        )
+
+    def _up(self, cluster: np.ndarray) -> np.ndarray:
+        if self.viewpoint is not None:
+            v = self.viewpoint - cluster.mean(axis=0)
+            return v / np.linalg.norm(v)
+        return self.plane.normal if self.plane is not None else np.array([0.0, 0.0, 1.0])
+
+    def _reject(self, fit: TorusFit | None) -> str:
+        cfg = self.config
+        if fit is None:
+            return "no ring-sized circle among the samples"
+        if fit.n_inliers < cfg.min_ring_points:
+            return f"{fit.n_inliers} torus inliers"
+        if fit.rms > cfg.max_rms:
+            return f"torus RMS {fit.rms * 1e3:.2f} mm"
+        if fit.inlier_fraction < cfg.min_inlier_fraction:
+            return f"inlier fraction {fit.inlier_fraction:.2f}"
+        if fit.coverage < cfg.min_coverage:
+            return f"arc coverage {fit.coverage:.2f}"
+        return ""
