@@ -205,3 +205,65 @@ def _meshes(scene: SyntheticScene):
         sph = o3d.geometry.TriangleMesh.create_sphere(s.radius, resolution=40)
         sph.translate(s.centre)
         yield sph, s.rgb
+
+
+# ---------------------------------------------------------------------------- hand-eye in simulation
+def random_tool_poses(rng: np.random.Generator, count: int, *, centre=(0.0, 0.0, 0.05), extent=(0.05, 0.04, 0.02),
+                      max_tilt_deg: float = 30.0) -> list[np.ndarray]:
+    """``count`` tool poses ``T_world_tool`` (4, 4) above the board: tool z pointing down,
+    tilted up to ``max_tilt_deg`` and rolled freely (rotations about varied axes, as the
+    hand-eye problem needs)."""
+    from scipy.spatial.transform import Rotation
+
+    poses = []
+    down = Rotation.from_euler("x", 180.0, degrees=True)
+    for _ in range(count):
+        axis = rng.normal(size=3)
+        axis[2] = 0.0
+        axis /= np.linalg.norm(axis)
+        tilt = Rotation.from_rotvec(axis * np.radians(rng.uniform(5.0, max_tilt_deg)))
+        roll = Rotation.from_euler("z", rng.uniform(-np.pi, np.pi))
+        T = np.eye(4)
+        T[:3, :3] = (tilt * down * roll).as_matrix()
+        T[:3, 3] = np.asarray(centre) + rng.uniform(-1.0, 1.0, 3) * np.asarray(extent)
+        poses.append(T)
+    return poses
+
+
+def simulate_hand_eye(T_world_camera: np.ndarray, intrinsics: CameraIntrinsics, T_tool_target: np.ndarray,
+                      T_world_tool: list[np.ndarray], *, seed: int, depth_noise: float = 0.0002,
+                      kinematic_noise: float = 0.0) -> tuple[list[np.ndarray], list[np.ndarray], list[dict[str, np.ndarray]]]:
+    """Render the sphere target at each tool pose and measure it, as a calibration run would.
+
+    Parameters
+    ----------
+    T_world_camera : (4, 4) the true camera pose (ground truth; never given to the solver)
+    T_tool_target : (4, 4) the true target mounting on the tool
+    T_world_tool : tool poses (4, 4) the arm is commanded to
+    kinematic_noise : metres, Gaussian error added to the tool positions the arm reports
+
+    Returns
+    -------
+    reported tool poses, measured ``T_camera_target`` and sphere centres (camera frame) of
+    the poses where the target was seen (at least three spheres).
+    """
+    from .handeye import TARGET_SPHERE_RADIUS, TARGET_SPHERES, target_centres, target_pose
+
+    rng = np.random.default_rng(seed)
+    cam = SyntheticCamera(SyntheticScene(board=False), intrinsics, T_world_camera, depth_noise=depth_noise, seed=seed)
+    tools, targets, centres = [], [], []
+    for T in T_world_tool:
+        Tt = T @ T_tool_target
+        spheres = [Sphere(Tt[:3, :3] @ np.array(p) + Tt[:3, 3], TARGET_SPHERE_RADIUS, COLOUR_RGB[c]) for c, p in TARGET_SPHERES.items()]
+        cam.set_scene(SyntheticScene(spheres=spheres, board=True))
+        pts, cols = cam.camera_points(cam.capture())
+        seen = target_centres(pts, cols)
+        pose = target_pose(seen)
+        if pose is None:
+            continue
+        reported = T.copy()
+        reported[:3, 3] += rng.normal(0.0, kinematic_noise, 3)
+        tools.append(reported)
+        targets.append(pose)
+        centres.append(seen)
+    return tools, targets, centres
