@@ -1,0 +1,36 @@
+"""Simulated dVRK peg-and-ring world (MuJoCo) behind :mod:`autosurg.interfaces`.
+
+Notation: world frame (board centre, z up, board top at z = 0), SI units, quaternions
+(w, x, y, z). PSM joints ``q`` (6,) follow the modified-DH table of DESIGN.md
+(:mod:`.kinematics`, usable without MuJoCo). Tool-tip frame: z = approach, x = jaw hinge.
+``T_world_camera`` uses the OpenCV optical frame (x right, y down, z forward).
+
+* :mod:`.kinematics` — FK, Jacobian, IK within joint limits, :class:`IKError`;
+* :mod:`.layout` — RCM and camera placement, task poses, scenario realisability;
+* :mod:`.model` — the MJCF built from a scenario, physical parameters;
+* :mod:`.world` — :class:`SimWorld`: stepping, grasp welds, ground-truth queries;
+* :mod:`.arm`, :mod:`.camera` — :class:`SimArm` (``Arm``), :class:`SimCamera` (``DepthCamera``);
+* :mod:`.faults` — seeded, scheduled fault injection.
+"""
+
+from .kinematics import IKError, PSMKinematics, forward_kinematics, inverse_kinematics, jacobian
+from .layout import SceneLayout, realisability_problems, ring_grasp_pose, tool_down_pose
+from .faults import Fault, FaultInjector
+from .model import PhysicsParams, build_mjcf
+from .world import SimWorld
+from .arm import SimArm
+
+__all__ = [
+    "Fault", "FaultInjector", "IKError", "PSMKinematics", "PhysicsParams", "SceneLayout", "SimArm", "SimWorld",
+    "build_mjcf", "forward_kinematics", "inverse_kinematics", "jacobian", "realisability_problems",
+    "ring_grasp_pose", "tool_down_pose",
+]
+
+
+def __getattr__(name: str):
+    # the camera pulls in the renderer: import it only when asked for
+    if name in ("SimCamera", "DepthNoise"):
+        from . import camera
+
+        return getattr(camera, name)
+    raise AttributeError(name)

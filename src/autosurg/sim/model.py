@@ -1,0 +1,239 @@
+"""The MuJoCo model of the peg-and-ring scene, built in code from a :class:`Scenario`.
+
+Physical parameters (documented in README "Simulator"; our choice unless stated):
+
+* integration: timestep 1 ms, implicit-fast integrator, elliptic friction cones,
+  impratio 10, contacts condim 4 (sliding + torsional friction), solref (0.002, 1) — the
+  settings DESIGN.md measured for a ring sliding down a 2 mm peg;
+* board: 0.20 x 0.14 x 0.01 m box, top at z = 0, on a table plane at z = -0.01 m;
+* pegs: cylinders, radius 2 mm, height 25 mm, static;
+* rings: tori of major radius 7 mm and tube radius 1.5 mm as 16 capsules (chords of the
+  core circle) on one free body, silicone density 1100 kg/m^3 (about 0.34 g), friction 0.6;
+  ring-peg contacts use condim 4 (the pegs' value: a contact takes the larger condim),
+  ring-board and ring-ring contacts condim 3, and only every other capsule touches the
+  board (half the contacts at the same support) — both for speed;
+* PSMs: a chain of bodies whose frames are the modified-DH frames of
+  :mod:`autosurg.sim.kinematics` (so MuJoCo joint positions are the DH joint values),
+  position-servoed joints (stiff PD with a large rotor inertia, so a ring's weight does not
+  move them), jaws as two hinges about the wrist-yaw axis. The instrument does not collide:
+  it acts on rings only through grasp welds (and injected faults);
+* grasping: one weld equality per (arm, ring), inactive until a grasp, relative pose taken
+  at the moment of the grasp;
+* camera: the endoscope's camera, MuJoCo convention (looks along -z, y up) derived from the
+  OpenCV ``T_world_camera`` of the layout.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from autosurg.world import ARMS, COLOUR_RGB, RING_COLOURS, Scenario, matrix_to_quaternion
+from autosurg.world.scenario import BOARD_SIZE, PEG_HEIGHT, PEG_RADIUS, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
+
+from .kinematics import JAW_LENGTH, JAW_LIMITS, JOINT_LIMITS, PSM_DH, TOOL_ROTATION
+from .layout import SceneLayout
+
+#: Capsules per ring.
+RING_SEGMENTS = 16
+#: Where hidden rings wait, off the board and out of the camera's view (world frame, m).
+PARKING_Y = 0.35
+#: Geom group the camera does not render (occluded rings are moved there).
+HIDDEN_GROUP = 5
+#: Table top height (m).
+TABLE_Z = -0.01
+
+
+@dataclass(frozen=True)
+class PhysicsParams:
+    """Tunable physical parameters (defaults as in the module docstring)."""
+
+    timestep: float = 0.001
+    impratio: float = 10.0
+    solref: tuple[float, float] = (0.002, 1.0)
+    ring_density: float = 1100.0
+    ring_friction: float = 0.6
+    #: PD natural frequency of the joint servos (Hz) and rotor inertia (kg m^2, or kg).
+    servo_hz: float = 20.0
+    armature: float = 0.05
+    weld_solref: tuple[float, float] = (0.004, 1.0)
+
+
+def _f(v) -> str:
+    return " ".join(f"{float(x):.9g}" for x in np.ravel(v))
+
+
+def _mdh_fixed(alpha: float, a: float, theta: float, d: float) -> tuple[np.ndarray, np.ndarray]:
+    """pos, quat (w,x,y,z) of RotX(alpha) TransX(a) RotZ(theta) TransZ(d)."""
+    ca, sa, ct, st = np.cos(alpha), np.sin(alpha), np.cos(theta), np.sin(theta)
+    T = np.array([[ct, -st, 0, a], [st * ca, ct * ca, -sa, -sa * d], [st * sa, ct * sa, ca, ca * d], [0, 0, 0, 1.0]])
+    return T[:3, 3], matrix_to_quaternion(T[:3, :3])
+
+
+def ring_capsules() -> list[tuple[np.ndarray, np.ndarray]]:
+    """End points of the ring's capsules in the ring frame (ring plane z = 0), metres."""
+    ang = 2 * np.pi * np.arange(RING_SEGMENTS + 1) / RING_SEGMENTS
+    pts = np.column_stack([RING_MAJOR_RADIUS * np.cos(ang), RING_MAJOR_RADIUS * np.sin(ang), np.zeros_like(ang)])
+    return [(pts[i], pts[i + 1]) for i in range(RING_SEGMENTS)]
+
+
+def _ring_body(colour: str, pos: np.ndarray, quat: np.ndarray, p: PhysicsParams) -> str:
+    rgba = _f([*COLOUR_RGB[colour], 1.0])
+    # every other capsule touches the board (contype bit 2): half the ring-board contacts,
+    # the same support (the vertex spheres are shared), about twice the speed
+    geoms = "\n".join(
+        f'      <geom name="ring_{colour}_{i}" class="ring" fromto="{_f(a)} {_f(b)}" rgba="{rgba}"'
+        f' contype="{3 if i % 2 == 0 else 1}" conaffinity="1"/>'
+        for i, (a, b) in enumerate(ring_capsules())
+    )
+    return (
+        f'    <body name="ring_{colour}" pos="{_f(pos)}" quat="{_f(quat)}">\n'
+        f'      <freejoint name="ring_{colour}"/>\n{geoms}\n    </body>'
+    )
+
+
+def _psm_chain(arm: str, T_world_rcm: np.ndarray, p: PhysicsParams) -> str:
+    """Nested bodies psm?_link1..6 on DH frames, with a tool-tip site and two jaws."""
+    pos, quat = T_world_rcm[:3, 3], matrix_to_quaternion(T_world_rcm[:3, :3])
+    out = [f'    <body name="{arm}_rcm" pos="{_f(pos)}" quat="{_f(quat)}">']
+    # cannula and instrument body behind the RCM (visual only)
+    out.append(f'      <geom class="arm" type="cylinder" size="0.004 0.03" pos="0 0 0.03" rgba="0.3 0.3 0.32 1"/>')
+    depth = 3
+    for i, (kind, alpha, a, const, offset) in enumerate(PSM_DH):
+        if kind == "R":
+            bpos, bquat = _mdh_fixed(alpha, a, offset, const)
+            joint = f'<joint name="{arm}_j{i + 1}" type="hinge" axis="0 0 1" range="{_f(JOINT_LIMITS[i])}" class="servo"/>'
+        else:
+            bpos, bquat = _mdh_fixed(alpha, a, const, offset)
+            joint = f'<joint name="{arm}_j{i + 1}" type="slide" axis="0 0 1" range="{_f(JOINT_LIMITS[i])}" class="servo"/>'
+        ind = " " * (2 * depth)
+        out.append(f'{ind}<body name="{arm}_link{i + 1}" pos="{_f(bpos)}" quat="{_f(bquat)}" gravcomp="1">')
+        out.append(f'{ind}  <inertial pos="0 0 0" mass="0.01" diaginertia="1e-6 1e-6 1e-6"/>')
+        out.append(f"{ind}  {joint}")
+        if i == 2:
+            # shaft: from 0.45 m behind the wrist up to it, along link3's z (the insertion axis)
+            out.append(
+                f'{ind}  <geom class="arm" type="capsule" fromto="0 0 -0.45 0 0 {PSM_DH[3][3] - 0.002}" size="0.0042" rgba="0.75 0.75 0.78 1"/>'
+            )
+        if i == 4:
+            out.append(f'{ind}  <geom class="arm" type="sphere" size="0.0035" rgba="0.35 0.35 0.38 1"/>')
+        depth += 1
+    ind = " " * (2 * depth)
+    tip = TOOL_ROTATION[:, 2] * JAW_LENGTH
+    out.append(f'{ind}<site name="{arm}_tip" pos="{_f(tip)}" quat="{_f(matrix_to_quaternion(TOOL_ROTATION))}" size="0.001"/>')
+    # jaws: hinge about z6 (the wrist-yaw axis); each opens by half the jaw angle
+    for side, sign in (("a", 1.0), ("b", -1.0)):
+        out.append(f'{ind}<body name="{arm}_jaw_{side}" gravcomp="1">')
+        out.append(f'{ind}  <inertial pos="0 0 0" mass="0.002" diaginertia="1e-7 1e-7 1e-7"/>')
+        lo, hi = (JAW_LIMITS[0] / 2, JAW_LIMITS[1] / 2) if sign > 0 else (-JAW_LIMITS[1] / 2, -JAW_LIMITS[0] / 2)
+        out.append(f'{ind}  <joint name="{arm}_jaw_{side}" type="hinge" axis="0 0 1" range="{lo:.6f} {hi:.6f}" class="jaw"/>')
+        end = TOOL_ROTATION[:, 2] * JAW_LENGTH + np.array([sign * 0.0006, 0, 0])
+        out.append(f'{ind}  <geom class="arm" type="capsule" fromto="0 0 0 {_f(end)}" size="0.0007" rgba="0.55 0.55 0.6 1"/>')
+        out.append(f"{ind}</body>")
+    for d in range(depth - 1, 2, -1):
+        out.append(" " * (2 * d) + "</body>")
+    out.append("    </body>")
+    return "\n".join(out)
+
+
+def initial_ring_poses(scenario: Scenario, layout: SceneLayout) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Start pose (position, quaternion w,x,y,z) of every ring body, world frame.
+
+    On the base or on a peg: lying flat, centre at tube-radius height (a ring on a peg sits
+    around it on the board). In a hand: held at the arm's home, the tool tip on the core
+    circle on the side towards the board centre. Hidden: parked off the board, out of view.
+    """
+    from .layout import ring_grasp_pose  # local: layout -> model stays one-way
+
+    poses = {}
+    flat = np.array([1.0, 0.0, 0.0, 0.0])
+    for k, colour in enumerate(RING_COLOURS):
+        ring = scenario.rings.get(colour)
+        if ring is None or ring.hidden:
+            poses[colour] = (np.array([-0.09 + 0.06 * k, PARKING_Y, TABLE_Z + RING_TUBE_RADIUS]), flat)
+        elif ring.hand is not None:
+            home = np.asarray(scenario.homes[ring.hand], float)
+            # ring centre beyond the tip, away from the arm's RCM in x, so the grasp angle is
+            # pi (psm1 side) or 0: tip = centre + R (cos a, sin a, 0)
+            a = np.pi if layout.T_world_rcm[ring.hand][0, 3] < 0 else 0.0
+            centre = home - RING_MAJOR_RADIUS * np.array([np.cos(a), np.sin(a), 0.0])
+            assert np.allclose(ring_grasp_pose(centre, a)[:3, 3], home)
+            poses[colour] = (centre, flat)
+        else:
+            xy = scenario.ring_position(colour)
+            poses[colour] = (np.array([xy[0], xy[1], RING_TUBE_RADIUS + 1e-5]), flat)
+    return poses
+
+
+def build_mjcf(scenario: Scenario, layout: SceneLayout | None = None, params: PhysicsParams | None = None) -> str:
+    """MJCF text of the scene of ``scenario`` (all four rings always exist; rings the
+    scenario does not place are parked out of view)."""
+    layout = layout or SceneLayout()
+    p = params or PhysicsParams()
+    bx, by = BOARD_SIZE[0] / 2, BOARD_SIZE[1] / 2
+    omega = 2 * np.pi * p.servo_hz
+    kp, kv = p.armature * omega**2, 2 * p.armature * omega
+    pegs = "\n".join(
+        f'    <geom name="peg_{name}" type="cylinder" size="{PEG_RADIUS} {PEG_HEIGHT / 2}" '
+        f'pos="{xy[0]:.6f} {xy[1]:.6f} {PEG_HEIGHT / 2}" rgba="{_f([*COLOUR_RGB["grey" if name.startswith("grey") else name], 1])}"/>'
+        for name, xy in scenario.pegs.items()
+    )
+    ring_poses = initial_ring_poses(scenario, layout)
+    rings = "\n".join(_ring_body(c, *ring_poses[c], p) for c in RING_COLOURS)
+    arms = "\n".join(_psm_chain(a, layout.T_world_rcm[a], p) for a in ARMS)
+    Tc = layout.T_world_camera.copy()
+    Tc[:3, 1:3] *= -1.0  # OpenCV (y down, z forward) -> MuJoCo camera (y up, looks along -z)
+    fovy = np.degrees(2 * np.arctan(layout.intrinsics.height / 2 / layout.intrinsics.fy))
+    cam_q = matrix_to_quaternion(Tc[:3, :3])
+    welds = "\n".join(
+        f'    <weld name="grasp_{a}_{c}" body1="{a}_link6" body2="ring_{c}" active="false" solref="{_f(p.weld_solref)}"/>'
+        for a in ARMS
+        for c in RING_COLOURS
+    )
+    actuators = []
+    for a in ARMS:
+        for i in range(6):
+            actuators.append(f'    <position name="{a}_j{i + 1}" joint="{a}_j{i + 1}" kp="{kp:.6g}" ctrlrange="{_f(JOINT_LIMITS[i])}"/>')
+        for side in ("a", "b"):
+            actuators.append(f'    <position name="{a}_jaw_{side}" joint="{a}_jaw_{side}" kp="0.5" ctrlrange="-1 1"/>')
+    return f"""<mujoco model="autosurg_peg_ring_{scenario.name}">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="{p.timestep}" integrator="implicitfast" cone="elliptic" impratio="{p.impratio}" gravity="0 0 -9.81"/>
+  <statistic extent="1" center="0 0 0"/>
+  <visual>
+    <global offwidth="{layout.intrinsics.width}" offheight="{layout.intrinsics.height}"/>
+    <map znear="0.02" zfar="3"/>
+    <quality shadowsize="0" offsamples="0"/>
+    <headlight ambient="0.45 0.45 0.45" diffuse="0.5 0.5 0.5" specular="0.05 0.05 0.05"/>
+  </visual>
+  <default>
+    <geom condim="4" solref="{_f(p.solref)}" friction="0.6 0.005 0.0001"/>
+    <default class="ring"><geom type="capsule" condim="3" size="{RING_TUBE_RADIUS}" density="{p.ring_density}" friction="{p.ring_friction} 0.005 0.0001"/></default>
+    <default class="arm"><geom contype="0" conaffinity="0" group="1" density="0"/></default>
+    <default class="servo"><joint armature="{p.armature}" damping="{kv:.6g}"/></default>
+    <default class="jaw"><joint armature="0.0001" damping="0.014"/></default>
+  </default>
+  <worldbody>
+    <light name="top" pos="0 0 0.6" dir="0 0 -1" diffuse="0.4 0.4 0.4" specular="0 0 0"/>
+    <geom name="table" type="plane" contype="2" conaffinity="2" condim="3" pos="0 0 {TABLE_Z}" size="0.6 0.6 0.01" rgba="0.25 0.22 0.2 1"/>
+    <geom name="board" type="box" contype="2" conaffinity="2" condim="3" size="{bx} {by} 0.005" pos="0 0 -0.005" rgba="0.93 0.9 0.84 1"/>
+{pegs}
+{rings}
+{arms}
+    <body name="ecm" pos="{_f(Tc[:3, 3])}" quat="{_f(cam_q)}">
+      <geom class="arm" type="cylinder" size="0.005 0.05" pos="0 0 0.052" rgba="0.2 0.2 0.22 1"/>
+      <camera name="endoscope" pos="0 0 0" fovy="{fovy:.6f}"/>
+    </body>
+  </worldbody>
+  <equality>
+{welds}
+  </equality>
+  <actuator>
+{chr(10).join(actuators)}
+  </actuator>
+</mujoco>
+"""
+
+
+__all__ = ["HIDDEN_GROUP", "PARKING_Y", "PhysicsParams", "RING_SEGMENTS", "TABLE_Z", "build_mjcf", "initial_ring_poses", "ring_capsules"]
