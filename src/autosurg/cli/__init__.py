@@ -20,7 +20,9 @@ app = typer.Typer(
 
 # Subcommand modules, registered in this order (their help lists them so).
 _COMMAND_MODULES = [
+    "autosurg.cli.plan",
     "autosurg.cli.bench",
+    "autosurg.cli.perceive",
 ]
 
 for _name in _COMMAND_MODULES:

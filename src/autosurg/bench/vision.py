@@ -1,0 +1,227 @@
+"""``autosurg bench vision``: per-frame time and accuracy of the vision pipeline, hand-eye error.
+
+Row ``frame_640x480``: median wall time of :meth:`Vision.process` on a 640x480 frame once the
+static scene is known (the paper estimates plane and pegs on the first frame only; that
+first-frame time is reported as ``first_frame_median_s``), and accuracy over ``scenes``
+random scenes against the renderer's ground truth: median and 95th-percentile ring-centre
+error (mm), median normal error (deg), detection rate of the rings in view, false
+detections of rings not in view.
+
+Row ``hand_eye``: a sphere target on the tool seen at 12 tool poses, calibrated with
+:func:`autosurg.perception.handeye.calibrate_hand_eye`; ``calibration_error_mm`` is the mean
+displacement of board points mapped through the estimated instead of the true
+``T_world_camera`` (median over the runs).
+
+Frames come from the MuJoCo simulator's camera (``autosurg.sim``) when it is installed, else
+from the analytic ray-cast renderer :mod:`autosurg.perception.synthetic`; the ``renderer``
+column says which.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import yaml
+
+from autosurg.perception import Vision
+from autosurg.perception.handeye import calibrate_hand_eye, pose_error
+from autosurg.perception.synthetic import (
+    D435_640x480, DEFAULT_T_WORLD_CAMERA, SyntheticCamera, SyntheticScene, random_tool_poses, simulate_hand_eye,
+)
+from autosurg.world import RING_COLOURS, Scenario, parse_scenario
+from autosurg.world.scenario import BOARD_SIZE, DEFAULT_PEGS, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
+
+SCENES = 50
+SEED = 2020
+
+
+@dataclass
+class Shot:
+    """One rendered scene: frames as clouds, the camera, and ground truth (world frame)."""
+
+    renderer: str
+    clouds: list[tuple[np.ndarray, np.ndarray]]
+    T_world_camera: np.ndarray
+    truth: dict[str, tuple[np.ndarray, np.ndarray]]  # ring colour in view -> (centre, normal)
+    pegs: dict[str, tuple[float, float]]
+    not_in_view: list[str] = field(default_factory=list)
+
+
+def sim_available() -> bool:
+    """True when the MuJoCo simulator's camera can be imported."""
+    try:
+        import autosurg.sim.camera  # noqa: F401
+        from autosurg.sim.world import SimWorld  # noqa: F401
+    except Exception:  # noqa: BLE001 - any import failure means: not available
+        return False
+    return True
+
+
+def render(scenario: Scenario, seed: int, renderer: str = "auto", frames: int = 2, tilt_fraction: float = 0.25) -> Shot:
+    """Render ``frames`` frames of ``scenario`` with the simulator (``sim``) or the analytic
+    renderer (``analytic``); ``auto`` takes the simulator when available. The analytic
+    renderer tilts ``tilt_fraction`` of the rings lying on the base."""
+    if renderer == "auto":
+        renderer = "sim" if sim_available() else "analytic"
+    if renderer == "sim":
+        return _render_sim(scenario, seed, frames)
+    return _render_analytic(scenario, seed, frames, tilt_fraction)
+
+
+def _render_sim(scenario: Scenario, seed: int, frames: int) -> Shot:
+    from autosurg.sim.world import SimWorld
+
+    world = SimWorld(scenario, seed=seed)
+    world.settle()
+    cam = world.camera(seed=seed)
+    clouds = []
+    for _ in range(50 * frames):  # a dropped frame is retried; budget of 50 tries per frame
+        frame = cam.capture()
+        if frame is not None:
+            clouds.append(cam.point_cloud(frame))
+        if len(clouds) == frames:
+            break
+    truth, missing = {}, []
+    for c in RING_COLOURS:
+        if world.ring_in_view(c):
+            T = world.ring_transform(c)
+            truth[c] = (T[:3, 3].copy(), T[:3, 2].copy())
+        else:
+            missing.append(c)
+    return Shot("sim", clouds, np.array(cam.T_world_camera), truth, dict(scenario.pegs), missing)
+
+
+def _render_analytic(scenario: Scenario, seed: int, frames: int, tilt_fraction: float = 0.25) -> Shot:
+    rng = np.random.default_rng(seed)
+    scene = SyntheticScene.from_scenario(scenario, rng)
+    for ring in scene.rings:  # a quarter of the rings on the base lean (10-30 deg), as against a peg or another ring
+        on_base = scenario.rings[ring.colour].base is not None
+        if on_base and tilt_fraction > 0 and rng.uniform() < tilt_fraction:
+            tilt, az = np.radians(rng.uniform(10.0, 30.0)), rng.uniform(0, 2 * np.pi)
+            ring.normal = np.array([np.sin(tilt) * np.cos(az), np.sin(tilt) * np.sin(az), np.cos(tilt)])
+            ring.centre = np.array([ring.centre[0], ring.centre[1], RING_MAJOR_RADIUS * np.sin(tilt) + RING_TUBE_RADIUS])
+    cam = SyntheticCamera(scene, seed=seed)
+    clouds = [cam.point_cloud(cam.capture()) for _ in range(frames)]
+    truth = {ring.colour: (np.array(ring.centre), np.array(ring.normal) / np.linalg.norm(ring.normal)) for ring in scene.rings}
+    return Shot("analytic", clouds, cam.T_world_camera, truth, dict(scenario.pegs), [c for c in RING_COLOURS if c not in truth])
+
+
+def random_scenario(rng: np.random.Generator, index: int) -> Scenario:
+    """A random valid scenario: each ring on the base (55 %), on a free peg (30 %) or hidden
+    (15 %); positions drawn until the scenario validates (budget 200 draws)."""
+    half = np.array(BOARD_SIZE) / 2 - (RING_MAJOR_RADIUS + RING_TUBE_RADIUS + 0.004)
+    for _ in range(200):
+        free = list(DEFAULT_PEGS)
+        rings: dict[str, Any] = {}
+        for colour in RING_COLOURS:
+            u = rng.uniform()
+            if u < 0.55:
+                x, y = rng.uniform(-half, half)
+                rings[colour] = {"base": [float(round(x, 4)), float(round(y, 4))]}
+            elif u < 0.85:
+                rings[colour] = {"peg": free.pop(int(rng.integers(len(free))))}
+            else:
+                rings[colour] = "hidden"
+        try:
+            return parse_scenario(yaml.safe_dump({"name": f"random{index}", "rings": rings}), source=f"random scene {index}")
+        except Exception:  # noqa: BLE001 - an invalid draw is simply drawn again
+            continue
+    raise RuntimeError("no valid random scenario in 200 draws")
+
+
+def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.degrees(np.arccos(np.clip(abs(float(a @ b)), 0.0, 1.0))))
+
+
+def frame_row(scenes: int, renderer: str, console: Any = None) -> dict[str, Any]:
+    """Accuracy and timing over ``scenes`` random scenes (see the module docstring)."""
+    rng = np.random.default_rng(SEED)
+    first, per_frame, centre_err, normal_err = [], [], [], []
+    in_view = found = false_pos = not_in_view = 0
+    used = ""
+    for i in range(scenes):
+        shot = render(random_scenario(rng, i), seed=SEED + i, renderer=renderer, frames=2)
+        used = shot.renderer
+        vision = Vision(seed=SEED + i, viewpoint=shot.T_world_camera[:3, 3], expected_pegs=shot.pegs)
+        t0 = time.perf_counter()
+        vision.process(*shot.clouds[0])
+        first.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        res = vision.process(*shot.clouds[-1])
+        per_frame.append(time.perf_counter() - t0)
+        for colour, (centre, normal) in shot.truth.items():
+            in_view += 1
+            obs = res.rings[colour]
+            if obs.retrieved:
+                found += 1
+                centre_err.append(float(np.linalg.norm(obs.centre - centre)) * 1e3)
+                normal_err.append(_angle_deg(obs.normal, normal))
+        for colour in shot.not_in_view:
+            not_in_view += 1
+            false_pos += int(res.rings[colour].retrieved)
+        if console is not None and (i + 1) % 10 == 0:
+            console.print(f"  vision: {i + 1}/{scenes} scenes ({used})")
+    return {
+        "name": "frame_640x480",
+        "median_s": statistics.median(per_frame),
+        "runs": len(per_frame),
+        "first_frame_median_s": statistics.median(first),
+        "centre_error_mm": statistics.median(centre_err) if centre_err else float("nan"),
+        "centre_error_p95_mm": float(np.percentile(centre_err, 95)) if centre_err else float("nan"),
+        "normal_error_deg": statistics.median(normal_err) if normal_err else float("nan"),
+        "detection_rate": found / in_view if in_view else float("nan"),
+        "false_detection_rate": false_pos / not_in_view if not_in_view else 0.0,
+        "rings_in_view": in_view,
+        "scenes": scenes,
+        "renderer": used,
+    }
+
+
+def hand_eye_row(runs: int, renderer: str) -> dict[str, Any]:
+    """Hand-eye calibration error over ``runs`` calibrations of 12 poses each."""
+    from scipy.spatial.transform import Rotation
+
+    if renderer == "auto":
+        renderer = "sim" if sim_available() else "analytic"
+    T_true, intr = DEFAULT_T_WORLD_CAMERA, D435_640x480
+    if renderer == "sim":
+        from autosurg.sim.world import SimWorld
+        from autosurg.world import load_scenario
+
+        cam = SimWorld(load_scenario("a")).camera()
+        T_true, intr = np.array(cam.T_world_camera), cam.intrinsics
+    board = np.stack(np.meshgrid(np.linspace(-0.1, 0.1, 11), np.linspace(-0.07, 0.07, 8), [0.0]), -1).reshape(-1, 3)
+    errs, trans, rots, times = [], [], [], []
+    for k in range(runs):
+        rng = np.random.default_rng(SEED + 1000 + k)
+        Y = np.eye(4)
+        Y[:3, :3] = Rotation.from_rotvec(rng.normal(size=3) * 0.2).as_matrix()
+        Y[:3, 3] = [0.0, 0.0, -0.012] + rng.normal(0, 0.002, 3)
+        A, B, C = simulate_hand_eye(T_true, intr, Y, random_tool_poses(rng, 12), seed=SEED + k)
+        t0 = time.perf_counter()
+        res = calibrate_hand_eye(A, B, C)
+        times.append(time.perf_counter() - t0)
+        e, t, r = pose_error(res.T_world_camera, T_true, board)
+        errs.append(e)
+        trans.append(t)
+        rots.append(r)
+    return {
+        "name": "hand_eye",
+        "median_s": statistics.median(times),
+        "runs": runs,
+        "calibration_error_mm": statistics.median(errs),
+        "camera_position_error_mm": statistics.median(trans),
+        "rotation_error_deg": statistics.median(rots),
+        "poses": 12,
+        "renderer": "analytic target at the " + ("simulator's camera pose" if renderer == "sim" else "analytic camera pose"),
+    }
+
+
+def run(repeat: int | None, console: Any) -> list[dict[str, Any]]:
+    """Rows ``frame_640x480`` and ``hand_eye``; ``repeat`` sets the number of scenes (>= 50 by default)."""
+    scenes = max(repeat or SCENES, 1)
+    return [frame_row(scenes, "auto", console), hand_eye_row(5, "auto")]
