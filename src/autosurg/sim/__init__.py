@@ -13,6 +13,11 @@ Notation: world frame (board centre, z up, board top at z = 0), SI units, quater
 * :mod:`.faults` — seeded, scheduled fault injection.
 """
 
+import os
+
+# offscreen rendering needs EGL here (osmesa and glfw do not work): MuJoCo reads this at import
+os.environ.setdefault("MUJOCO_GL", "egl")
+
 from .kinematics import IKError, PSMKinematics, forward_kinematics, inverse_kinematics, jacobian
 from .layout import SceneLayout, realisability_problems, ring_grasp_pose, tool_down_pose
 from .faults import Fault, FaultInjector
