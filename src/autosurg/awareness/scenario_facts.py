@@ -1,0 +1,53 @@
+"""Sensed facts from a scenario's geometry.
+
+Reachability follows the paper (Fig. 1): the line x = 0 through the board centre splits the
+board between the arms, each arm reaching what lies on the half it serves; objects within
+``CENTRE_LINE_MARGIN`` of the line are reachable by both. A ring sitting on a peg is where
+the peg is. Distances are from each arm's tool-tip start (``Scenario.homes``) to the ring's
+centre on the board, rounded to integer millimetres, for the rings that arm reaches.
+"""
+
+from __future__ import annotations
+
+import math
+
+from autosurg.world import ARMS, Scenario, SensedFacts
+from autosurg.world.scenario import CENTRE_LINE_MARGIN
+
+
+def arms_reaching(scenario: Scenario, xy: tuple[float, float]) -> list[str]:
+    """Arms that reach the board point ``xy`` (world frame, metres)."""
+    x = xy[0]
+    reach = []
+    for arm in ARMS:
+        side = scenario.arm_sides[arm]
+        if abs(x) <= CENTRE_LINE_MARGIN or (side == "left" and x < 0) or (side == "right" and x > 0):
+            reach.append(arm)
+    return reach
+
+
+def facts_from_scenario(scenario: Scenario) -> SensedFacts:
+    """The facts a perfect sensor would report for the scenario's initial state."""
+    reachable_rings, reachable_pegs, on, in_hand, closed, distances = set(), set(), [], [], set(), []
+    for peg, xy in scenario.pegs.items():
+        reachable_pegs.update((arm, peg) for arm in arms_reaching(scenario, xy))
+    for colour, ring in scenario.rings.items():
+        if ring.hand is not None:
+            in_hand.append((ring.hand, colour))
+            closed.add(ring.hand)
+            continue
+        xy = scenario.ring_position(colour)
+        if xy is None:  # hidden: not part of the task until seen
+            continue
+        if ring.peg is not None:
+            on.append((colour, ring.peg))
+        for arm in arms_reaching(scenario, xy):
+            reachable_rings.add((arm, colour))
+            hx, hy, hz = scenario.homes[arm]
+            mm = round(1000.0 * math.sqrt((xy[0] - hx) ** 2 + (xy[1] - hy) ** 2 + hz**2))
+            distances.append((arm, colour, mm))
+    facts = SensedFacts(
+        frozenset(reachable_rings), frozenset(reachable_pegs), tuple(on), tuple(in_hand),
+        frozenset(closed), tuple(sorted(distances)),
+    )
+    return facts.validate()

@@ -1,0 +1,65 @@
+% autosurg: redundant rules that keep only plans in a canonical form.
+%
+% They remove actions that cannot shorten any plan, so the shortest horizon is unchanged
+% (tests compare it with a breadth-first search over the domain without these rules), and
+% they cut the search space the solver must refute when it proves a horizon too short.
+% In parallel mode they also stop an idle arm from adding useless actions to a plan.
+
+#program base.
+% Approach a ring only with an open gripper, not a ring another arm holds, not where it is.
+pren(move(A,ring,C), closed(A)) :- arm(A), ring(C).
+pren(move(A,ring,C), held(C)) :- arm(A), ring(C).
+pren(move(A,ring,C), at(A,ring(C))) :- arm(A), ring(C).
+% Go to a peg only to carry a ring there.
+pre(move(A,peg,P), holding(A)) :- arm(A), peg(P).
+pren(move(A,peg,P), at(A,peg(P))) :- arm(A), peg(P).
+pren(move(A,center), at(A,center)) :- arm(A).
+% A ring already on its own peg is never touched.
+pren(grasp(A,ring,C), on(C,C)) :- arm(A), ring(C).
+carry(extract(A,ring,C)) :- arm(A), ring(C).
+carry(move(A,peg,P)) :- arm(A), peg(P).
+carry(move(A,center)) :- arm(A).
+
+#program step(t).
+% Each move is followed, as the arm's next action, by the action it prepares:
+% a grasp after reaching a ring, a release after reaching a peg or the centre, and the
+% receiving arm's grasp after a hand-over approach.
+holds(expect(A,grasp(A,ring,C)),t) :- occurs(move(A,ring,C),t).
+holds(expect(A,release(A)),t) :- occurs(move(A,peg,P),t).
+holds(expect(A,release(A)),t) :- occurs(move(A,center),t).
+holds(expect(B,grasp(B,ring,C)),t) :- occurs(move(A,center),t), other(A,B), holds(in_hand(A,C),t-1).
+holds(expect(A,X),t) :- holds(expect(A,X),t-1), not acted(A,t).
+:- holds(expect(A,Y),t-1), acted(A,t), not occurs(Y,t).
+% After a grasp or an extraction the arm's next action carries the ring away.
+holds(carrying(A),t) :- occurs(grasp(A,ring,C),t).
+holds(carrying(A),t) :- occurs(extract(A,ring,C),t).
+holds(carrying(A),t) :- holds(carrying(A),t-1), not acted(A,t).
+:- occurs(X,t), actor(X,A), holds(carrying(A),t-1), not carry(X).
+
+#program check(t).
+:- query(t), holds(expect(A,X),t).
+
+#program base.
+% Actions that name the ring they concern.
+about(move(A,ring,C),C) :- arm(A), ring(C).
+about(grasp(A,ring,C),C) :- arm(A), ring(C).
+about(extract(A,ring,C),C) :- arm(A), ring(C).
+% Actions that concern the ring their arm holds.
+with_held(move(A,peg,P)) :- arm(A), peg(P).
+with_held(move(A,center)) :- arm(A).
+with_held(release(A)) :- arm(A).
+
+#program step(t).
+% No empty step before an action: a plan with one could be one step shorter, and every
+% shorter horizon has been refuted (or is below the admissible lower bound) when t is tried.
+busy_step(t) :- occurs(X,t).
+:- busy_step(t), not busy_step(t-1), t > 1.
+
+% Sequential mode: a ring, once approached, is dealt with until it is released onto a peg
+% (its "episode"); interleaving episodes never shortens a one-action-per-step plan.
+engaged(C,t-1) :- holds(held(C),t-1).
+engaged(C,t-1) :- holds(expect(A,grasp(A,ring,C)),t-1).
+engaged_any(t-1) :- engaged(C,t-1).
+on_engaged(t) :- occurs(X,t), about(X,C), engaged(C,t-1).
+on_engaged(t) :- occurs(X,t), with_held(X), actor(X,A), holds(in_hand(A,C),t-1), engaged(C,t-1).
+:- not parallel, busy_step(t), engaged_any(t-1), not on_engaged(t).

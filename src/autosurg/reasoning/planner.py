@@ -1,0 +1,285 @@
+"""The multi-shot ASP task planner.
+
+One clingo ``Control`` lives as long as the planner. Sensed facts are externals, so a
+re-plan assigns externals and solves again; time steps already grounded are reused and
+only new steps are grounded. Each call searches horizons upward from an admissible lower
+bound (:mod:`autosurg.reasoning.bounds`): horizons below the bound are infeasible by
+argument, every horizon from the bound to the returned one minus one is refuted by the
+solver, so the plan returned is proven shortest. Every solve has a time budget.
+"""
+
+from __future__ import annotations
+
+import time
+from importlib import resources
+
+import clingo
+
+from autosurg.world import ARMS, PEG_NAMES, RING_COLOURS, InputError, SensedFacts
+from autosurg.world.scenario import MODES
+
+from . import bounds
+from .explain import CONSTRAINTS, build_actions, describe_action
+from .plan import PlanResult
+
+ENCODING = ("domain.lp", "pruning.lp", "optimize.lp")
+
+
+def encoding_text(names: tuple[str, ...] = ENCODING) -> str:
+    """The concatenated text of encoding files shipped in ``autosurg.reasoning.encoding``."""
+    folder = resources.files("autosurg.reasoning") / "encoding"
+    return "\n".join((folder / name).read_text() for name in names)
+
+
+def sensed_externals(facts: SensedFacts, parallel: bool) -> set[clingo.Symbol]:
+    """The externals that are true for ``facts`` (all others are false)."""
+    F, S = clingo.Function, clingo.Function
+    ring, peg = F("ring"), F("peg")
+    true = {F("reachable", [F(a), ring, F(c)]) for a, c in facts.reachable_rings}
+    true |= {F("reachable", [F(a), peg, F(p)]) for a, p in facts.reachable_pegs}
+    true |= {F("on", [ring, F(c), peg, F(p)]) for c, p in facts.on}
+    true |= {F("in_hand", [F(a), ring, F(c)]) for a, c in facts.in_hand}
+    true |= {F("closed_gripper", [F(a)]) for a in facts.closed_grippers}
+    for a1, c1, d1 in facts.distances:
+        for a2, c2, d2 in facts.distances:
+            if d1 > d2:
+                true.add(F("farther", [F(a1), F(c1), F(a2), F(c2)]))
+    if parallel:
+        true.add(S("parallel"))
+    return true
+
+
+def all_sensed_externals() -> list[clingo.Symbol]:
+    """Every sensed external the encoding declares (the domain of :func:`sensed_externals`)."""
+    F = clingo.Function
+    ring, peg = F("ring"), F("peg")
+    syms = [F("parallel")]
+    for a in ARMS:
+        syms.append(F("closed_gripper", [F(a)]))
+        syms += [F("reachable", [F(a), ring, F(c)]) for c in RING_COLOURS]
+        syms += [F("reachable", [F(a), peg, F(p)]) for p in PEG_NAMES]
+        syms += [F("in_hand", [F(a), ring, F(c)]) for c in RING_COLOURS]
+        for c in RING_COLOURS:
+            syms += [F("farther", [F(a), F(c), F(a2), F(c2)]) for a2 in ARMS for c2 in RING_COLOURS]
+    syms += [F("on", [ring, F(c), peg, F(p)]) for c in RING_COLOURS for p in PEG_NAMES]
+    return syms
+
+
+class TaskPlanner:
+    """Shortest, explained plans for the peg-and-ring task from sensed facts.
+
+    Parameters
+    ----------
+    timeout : default time budget per :meth:`plan` call, seconds
+    """
+
+    def __init__(self, timeout: float = 10.0) -> None:
+        if not timeout > 0:
+            raise InputError(f"Expected a positive planning timeout in seconds, got {timeout!r}.")
+        self.timeout = float(timeout)
+        self._ctl = clingo.Control(["--warn=none"])
+        self._ctl.add("base", [], encoding_text())
+        t0 = time.perf_counter()
+        self._ctl.ground([("base", []), ("state", [clingo.Number(0)]), ("check", [clingo.Number(0)])])
+        self._initial_ground_s = time.perf_counter() - t0
+        self._grounded = 0
+        self._values: dict[clingo.Symbol, bool] = {}
+        self._query: int | None = None
+        for ring in RING_COLOURS:
+            self._set(clingo.Function("goal", [clingo.Function(ring)]), True)
+        for name in CONSTRAINTS:
+            self._set(clingo.Function("enforce", [clingo.Function(name)]), True)
+        self._sensed = all_sensed_externals()
+        for sym in self._sensed:
+            self._set(sym, False)
+        self._pre = self._preconditions("pre")
+        self._pren = self._preconditions("pren")
+
+    # ------------------------------------------------------------------ public
+    def plan(
+        self,
+        facts: SensedFacts,
+        mode: str = "sequential",
+        optimize: bool = False,
+        timeout: float | None = None,
+    ) -> PlanResult:
+        """A shortest plan for ``facts``, or why there is none.
+
+        Parameters
+        ----------
+        facts : sensed facts (validated here; inconsistent facts raise before solving)
+        mode : "sequential" (one action per step) or "parallel" (one per arm per step)
+        optimize : among shortest plans, approach the closest ring first (see optimize.lp)
+        timeout : time budget in seconds for this call (default: the planner's)
+
+        Raises
+        ------
+        InputError
+            for a bad mode or timeout; InconsistentFactsError for contradictory facts.
+        """
+        start = time.perf_counter()
+        if mode not in MODES:
+            raise InputError(f"Expected a planning mode in {MODES}, got {mode!r}.")
+        budget = self.timeout if timeout is None else timeout
+        if not budget > 0:
+            raise InputError(f"Expected a positive planning timeout in seconds, got {timeout!r}.")
+        facts.validate()
+        times = {"ground_s": 0.0, "solve_s": 0.0}
+        parallel = mode == "parallel"
+        lb = bounds.lower_bound(facts, parallel)
+        goal_rings = [r for r in facts.present_rings()]
+        header = [f"Goal: {', '.join(f'on(ring,{r},peg,{r})' for r in goal_rings) or 'nothing to do'}."]
+
+        blocked = bounds.unplaceable_rings(facts)
+        if blocked:
+            explanation = header + [bounds.explain_unplaceable(facts, r) for r in blocked]
+            return self._finish(PlanResult("unsatisfiable", 0, False, explanation=explanation, lower_bound=lb), times, start)
+
+        for sym in self._sensed:
+            self._set(sym, False)
+        for sym in sensed_externals(facts, parallel):
+            self._set(sym, True)
+        self._ctl.configuration.solve.opt_mode = "opt" if optimize else "ignore"
+        self._ctl.configuration.solve.models = 0 if optimize else 1
+
+        ub = max(bounds.upper_bound(facts), lb)
+        for horizon in range(lb, ub + 1):
+            self._ground_to(horizon, times)
+            self._set_query(horizon)
+            remaining = budget - (time.perf_counter() - start)
+            outcome, model = self._solve(remaining, times)
+            if outcome == "timeout" and model is None:
+                explanation = header + [
+                    f"timeout: no plan found within {budget:g} s; horizons {lb}..{horizon - 1} were refuted, "
+                    f"horizon {horizon} was still being searched."
+                ]
+                return self._finish(PlanResult("timeout", horizon, False, explanation=explanation, lower_bound=lb), times, start)
+            if model is not None:
+                symbols, cost, proven = model
+                actions = build_actions(symbols, horizon, self._pre, self._pren)
+                explanation = header + [self._horizon_sentence(lb, horizon, mode)]
+                if optimize:
+                    explanation.append(self._preference_sentence(actions, facts, cost, proven and outcome != "timeout"))
+                explanation += [describe_action(a) for a in actions]
+                result = PlanResult(
+                    "plan", horizon, True, actions, explanation, lower_bound=lb,
+                    cost=(cost[0] if cost else 0) if optimize else None,
+                )
+                return self._finish(result, times, start)
+        core = self._explain_unsat(facts, ub, budget - (time.perf_counter() - start), times)
+        explanation = header + [f"No plan of at most {ub} steps exists (search bound; horizons {lb}..{ub} refuted)."]
+        explanation += core
+        return self._finish(PlanResult("unsatisfiable", ub, False, explanation=explanation, lower_bound=lb, core=core), times, start)
+
+    # ------------------------------------------------------------------ internals
+    def _set(self, sym: clingo.Symbol, value: bool | None) -> None:
+        if self._values.get(sym, "unset") != value:
+            self._ctl.assign_external(sym, value)
+            self._values[sym] = value
+
+    def _ground_to(self, horizon: int, times: dict[str, float]) -> None:
+        if horizon <= self._grounded:
+            return
+        t0 = time.perf_counter()
+        parts = []
+        for t in range(self._grounded + 1, horizon + 1):
+            n = clingo.Number(t)
+            parts += [("step", [n]), ("state", [n]), ("check", [n])]
+        self._ctl.ground(parts)
+        for t in range(self._grounded + 1, horizon + 1):
+            self._set(clingo.Function("query", [clingo.Number(t)]), False)
+        self._grounded = horizon
+        times["ground_s"] += time.perf_counter() - t0
+
+    def _set_query(self, horizon: int) -> None:
+        if self._query is not None and self._query != horizon:
+            self._set(clingo.Function("query", [clingo.Number(self._query)]), False)
+        self._set(clingo.Function("query", [clingo.Number(horizon)]), True)
+        self._query = horizon
+
+    def _solve(self, remaining: float, times: dict[str, float], assumptions=(), on_core=None):
+        """Solve within ``remaining`` seconds: ("sat"|"unsat"|"timeout", last model or None)."""
+        best: list = [None]
+
+        def on_model(m: clingo.Model) -> None:
+            best[0] = (m.symbols(shown=True), list(m.cost), m.optimality_proven)
+
+        t0 = time.perf_counter()
+        try:
+            if remaining <= 0:
+                return "timeout", None
+            with self._ctl.solve(on_model=on_model, on_core=on_core, assumptions=list(assumptions), async_=True) as handle:
+                if not handle.wait(remaining):
+                    handle.cancel()
+                    return "timeout", best[0]
+                res = handle.get()
+            if res.satisfiable:
+                return "sat", best[0]
+            return "unsat", None
+        finally:
+            times["solve_s"] += time.perf_counter() - t0
+
+    def _preconditions(self, name: str) -> dict[clingo.Symbol, list[clingo.Symbol]]:
+        table: dict[clingo.Symbol, list[clingo.Symbol]] = {}
+        for atom in self._ctl.symbolic_atoms.by_signature(name, 2):
+            action, fluent = atom.symbol.arguments
+            table.setdefault(action, []).append(fluent)
+        return table
+
+    def _explain_unsat(self, facts: SensedFacts, horizon: int, remaining: float, times: dict[str, float]) -> list[str]:
+        """Which goals and constraints conflict: a minimal unsatisfiable core under assumptions."""
+        F = clingo.Function
+        candidates = [F("goal", [F(r)]) for r in facts.present_rings()] + [F("enforce", [F(k)]) for k in CONSTRAINTS]
+        for sym in candidates:
+            self._set(sym, None)  # free, decided by the assumptions below
+        literal_of = {self._ctl.symbolic_atoms[s].literal: s for s in candidates}
+        deadline = time.perf_counter() + max(remaining, 0.0)
+        try:
+            core = list(candidates)
+            found: list[list[clingo.Symbol]] = []
+            outcome, _ = self._solve(deadline - time.perf_counter(), times, [(s, True) for s in core],
+                                     on_core=lambda lits: found.append([literal_of[l] for l in lits if l in literal_of]))
+            if outcome != "unsat":
+                return ["The conflict could not be narrowed down within the time budget."]
+            core = found[-1] if found and found[-1] else core
+            for sym in list(core):  # deletion-based minimisation of the core
+                trial = [s for s in core if s != sym]
+                outcome, _ = self._solve(deadline - time.perf_counter(), times, [(s, True) for s in trial])
+                if outcome == "unsat":
+                    core = trial
+                elif outcome == "timeout":
+                    break
+        finally:
+            for sym in candidates:
+                self._set(sym, True)
+        rings = [str(s.arguments[0]) for s in core if s.name == "goal"]
+        rules = [CONSTRAINTS[str(s.arguments[0])] for s in core if s.name == "enforce"]
+        sentence = f"Placing ring{'s' if len(rings) != 1 else ''} {', '.join(rings) or '(none)'} on {'their pegs' if len(rings) != 1 else 'its peg'} is impossible"
+        sentence += f" because {' and '.join(rules)}." if rules else " whatever the constraints."
+        detail = []
+        if "occupied_peg" in {str(s.arguments[0]) for s in core if s.name == "enforce"}:
+            occupied = ", ".join(f"peg {p} holds ring {r}" for r, p in sorted(facts.on))
+            free = [p for p in PEG_NAMES if p not in {p for _, p in facts.on} and any(q == p for _, q in facts.reachable_pegs)]
+            detail.append(f"Occupied pegs: {occupied or 'none'}; free reachable pegs: {', '.join(free) or 'none'}.")
+        return [sentence, *detail]
+
+    def _horizon_sentence(self, lb: int, horizon: int, mode: str) -> str:
+        per = "one action per step" if mode == "sequential" else "one action per arm per step"
+        if horizon == lb:
+            return f"Horizon {horizon} ({per}) is the shortest: it equals the admissible lower bound from per-ring action counts."
+        return (f"Horizon {horizon} ({per}) is the shortest: the lower bound is {lb} and the solver refuted "
+                f"horizon{'s' if horizon - lb > 1 else ''} {lb}{'..' + str(horizon - 1) if horizon - lb > 1 else ''}.")
+
+    def _preference_sentence(self, actions, facts: SensedFacts, cost: list[int], proven: bool) -> str:
+        order = []
+        for a in actions:
+            if a.kind == "move_ring" and a.args[2] not in [o[0] for o in order]:
+                order.append((a.args[2], facts.distance(a.arm, a.args[2])))
+        listed = ", then ".join(f"{c} ({d} mm)" if d is not None else c for c, d in order)
+        inversions = cost[0] if cost else 0
+        status = "optimal" if proven else "best found before the time budget ran out"
+        return f"Optimisation (closest ring first): rings approached {listed or 'none'}; {inversions} inversion(s) of the closest-first order ({status})."
+
+    def _finish(self, result: PlanResult, times: dict[str, float], start: float) -> PlanResult:
+        result.times = {"ground_s": times["ground_s"], "solve_s": times["solve_s"], "total_s": time.perf_counter() - start}
+        return result
