@@ -22,7 +22,9 @@ app = typer.Typer(
 _COMMAND_MODULES = [
     "autosurg.cli.plan",
     "autosurg.cli.bench",
+    "autosurg.cli.sim",
     "autosurg.cli.perceive",
+    "autosurg.cli.motion",
 ]
 
 for _name in _COMMAND_MODULES:

@@ -57,6 +57,8 @@ JAW_LENGTH = 0.0102
 #: Distance from the RCM to the wrist (frame 4/5 origin) is ``q3 - SHAFT_OFFSET``.
 SHAFT_OFFSET = 0.4318 - 0.4162
 
+_REVOLUTE = np.array([kind == "R" for kind, *_ in PSM_DH])
+
 # IK weights and budgets: an orientation error of 1 rad counts like 50 mm of position error.
 _ROT_WEIGHT = 0.05
 _IK_MAX_ITER = 60
@@ -76,6 +78,19 @@ def _mdh(alpha: float, a: float, theta: float, d: float) -> np.ndarray:
     )
 
 
+def _fixed_parts() -> tuple[np.ndarray, np.ndarray]:
+    A = np.stack([_mdh(alpha, a, 0.0, 0.0) for _, alpha, a, _c, _o in PSM_DH])
+    tip = np.eye(4)
+    tip[:3, :3] = TOOL_ROTATION
+    tip[:3, 3] = TOOL_ROTATION[:, 2] * JAW_LENGTH
+    return A, tip
+
+
+_A_FIXED, _T_TIP = _fixed_parts()
+_THETA_OFF = np.array([o if k == "R" else c for k, _a, _b, c, o in PSM_DH])
+_D_OFF = np.array([c if k == "R" else o for k, _a, _b, c, o in PSM_DH])
+
+
 def fk_frames(q: np.ndarray) -> np.ndarray:
     """Frames 1..6 and the tool tip in the RCM frame.
 
@@ -88,18 +103,22 @@ def fk_frames(q: np.ndarray) -> np.ndarray:
     T : array, shape (7, 4, 4); ``T[i]`` for i < 6 is frame i+1 (its z axis is joint i+1's
         axis), ``T[6]`` is the tool tip.
     """
+    q = np.asarray(q, dtype=float)
+    theta = _THETA_OFF + np.where(_REVOLUTE, q, 0.0)
+    d = _D_OFF + np.where(_REVOLUTE, 0.0, q)
+    c, s = np.cos(theta), np.sin(theta)
+    # link transforms A_i RotZ(theta_i) TransZ(d_i), all six at once
+    L = _A_FIXED.copy()
+    L[:, :, 0] = _A_FIXED[:, :, 0] * c[:, None] + _A_FIXED[:, :, 1] * s[:, None]
+    L[:, :, 1] = -_A_FIXED[:, :, 0] * s[:, None] + _A_FIXED[:, :, 1] * c[:, None]
+    L[:, :, 3] = _A_FIXED[:, :, 2] * d[:, None] + _A_FIXED[:, :, 3]
     out = np.empty((7, 4, 4))
-    T = np.eye(4)
-    for i, (kind, alpha, a, const, offset) in enumerate(PSM_DH):
-        if kind == "R":
-            T = T @ _mdh(alpha, a, q[i] + offset, const)
-        else:
-            T = T @ _mdh(alpha, a, const, q[i] + offset)
+    T = L[0]
+    out[0] = T
+    for i in range(1, 6):
+        T = T @ L[i]
         out[i] = T
-    tip = np.eye(4)
-    tip[:3, :3] = TOOL_ROTATION
-    tip[:3, 3] = TOOL_ROTATION[:, 2] * JAW_LENGTH
-    out[6] = T @ tip
+    out[6] = T @ _T_TIP
     return out
 
 
@@ -115,14 +134,15 @@ def jacobian(q: np.ndarray) -> np.ndarray:
 
 def _jacobian_from_frames(F: np.ndarray) -> np.ndarray:
     p = F[6, :3, 3]
+    z = F[:6, :3, 2]
+    r = p - F[:6, :3, 3]
+    # z x r, written out (np.cross costs more than the rest of an IK iteration)
+    zxr = np.stack(
+        [z[:, 1] * r[:, 2] - z[:, 2] * r[:, 1], z[:, 2] * r[:, 0] - z[:, 0] * r[:, 2], z[:, 0] * r[:, 1] - z[:, 1] * r[:, 0]]
+    )
     J = np.zeros((6, 6))
-    for i, (kind, *_rest) in enumerate(PSM_DH):
-        z, o = F[i, :3, 2], F[i, :3, 3]
-        if kind == "R":
-            J[:3, i] = np.cross(z, p - o)
-            J[3:, i] = z
-        else:
-            J[:3, i] = z
+    J[:3] = np.where(_REVOLUTE, zxr, z.T)
+    J[3:] = np.where(_REVOLUTE, z.T, 0.0)
     return J
 
 

@@ -46,7 +46,7 @@ def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray = np.array([0.0,
     eye, target = np.asarray(eye, float), np.asarray(target, float)
     z = target - eye
     z /= np.linalg.norm(z)
-    x = np.cross(z, -np.asarray(up, float))
+    x = np.cross(-np.asarray(up, float), z)
     if np.linalg.norm(x) < 1e-9:
         raise ValueError("Expected an up direction not parallel to the viewing direction.")
     x /= np.linalg.norm(x)

@@ -205,7 +205,7 @@ def build_mjcf(scenario: Scenario, layout: SceneLayout | None = None, params: Ph
     <global offwidth="{layout.intrinsics.width}" offheight="{layout.intrinsics.height}"/>
     <map znear="0.02" zfar="3"/>
     <quality shadowsize="0" offsamples="0"/>
-    <headlight ambient="0.45 0.45 0.45" diffuse="0.5 0.5 0.5" specular="0.05 0.05 0.05"/>
+    <headlight ambient="0.35 0.35 0.35" diffuse="0.45 0.45 0.45" specular="0.05 0.05 0.05"/>
   </visual>
   <default>
     <geom condim="4" solref="{_f(p.solref)}" friction="0.6 0.005 0.0001"/>
@@ -217,7 +217,7 @@ def build_mjcf(scenario: Scenario, layout: SceneLayout | None = None, params: Ph
   <worldbody>
     <light name="top" pos="0 0 0.6" dir="0 0 -1" diffuse="0.4 0.4 0.4" specular="0 0 0"/>
     <geom name="table" type="plane" contype="2" conaffinity="2" condim="3" pos="0 0 {TABLE_Z}" size="0.6 0.6 0.01" rgba="0.25 0.22 0.2 1"/>
-    <geom name="board" type="box" contype="2" conaffinity="2" condim="3" size="{bx} {by} 0.005" pos="0 0 -0.005" rgba="0.93 0.9 0.84 1"/>
+    <geom name="board" type="box" contype="2" conaffinity="2" condim="3" size="{bx} {by} 0.005" pos="0 0 -0.005" rgba="0.78 0.76 0.72 1"/>
 {pegs}
 {rings}
 {arms}

@@ -1,0 +1,100 @@
+"""``autosurg sim SCENARIO [--snapshot OUT.png] [--steps N] [--json]``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+import typer
+
+from autosurg.world import load_scenario
+
+from ._common import EXIT_FAILED, fail, user_errors
+
+
+def snapshot_image(rgb: np.ndarray, depth: np.ndarray) -> np.ndarray:
+    """RGB and depth side by side, shape (H, 2W, 3) uint8 RGB; depth in a colour map over
+    its valid range (black where there is no return)."""
+    import matplotlib
+
+    valid = depth > 0
+    lo, hi = (float(depth[valid].min()), float(depth[valid].max())) if valid.any() else (0.0, 1.0)
+    norm = np.clip((depth - lo) / max(hi - lo, 1e-6), 0, 1)
+    cmap = matplotlib.colormaps["viridis"](norm)[..., :3]
+    dimg = np.where(valid[..., None], cmap * 255, 0).astype(np.uint8)
+    return np.concatenate([rgb, dimg], axis=1)
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("sim")
+    @user_errors
+    def sim(
+        scenario: str = typer.Argument(..., help="Built-in scenario name (a, b, c, complete, ...) or a YAML file."),
+        snapshot: Optional[Path] = typer.Option(None, "--snapshot", help="Write the camera view (RGB | depth) to this PNG."),
+        steps: Optional[int] = typer.Option(None, "--steps", min=0, help="Run this many 1 ms physics steps and report whether everything stays at rest."),
+        seed: int = typer.Option(0, "--seed", help="Seed of the camera noise."),
+        as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout and nothing else."),
+    ) -> None:
+        """Build the MuJoCo scene of a scenario: render the camera view and/or run physics."""
+        if snapshot is None and steps is None:
+            raise fail("give --snapshot OUT.png and/or --steps N.")
+        if snapshot is not None and snapshot.suffix.lower() != ".png":
+            raise fail(f"--snapshot {snapshot}: expected a .png file name.")
+        if snapshot is not None and snapshot.exists() and snapshot.is_dir():
+            raise fail(f"--snapshot {snapshot}: is a directory, expected a file path.")
+        scen = load_scenario(scenario)
+        from autosurg.sim import SimWorld
+
+        world = SimWorld(scen, seed=seed)
+        out: dict = {"scenario": scen.name, "seed": seed}
+        ok = True
+        if steps is not None:
+            start = {c: world.ring_transform(c)[:3, 3].copy() for c in scen.rings if world.ring_in_play(c)}
+            pegs0 = {c: world.ring_peg(c) for c in start}
+            n_ctrl = int(np.ceil(steps / world.substeps))
+            max_speed = {c: 0.0 for c in start}
+            for _ in range(n_ctrl):
+                world.step(control_steps=1)
+                for c in start:
+                    max_speed[c] = max(max_speed[c], world.ring_velocity(c)[0])
+            rings = {}
+            for c, p0 in start.items():
+                moved = float(np.linalg.norm(world.ring_transform(c)[:3, 3] - p0))
+                still = moved < 0.001 and world.ring_peg(c) == pegs0[c] and (world.ring_holders(c) or world.ring_at_rest(c))
+                ok &= bool(still)
+                rings[c] = {
+                    "moved_mm": round(moved * 1000, 3),
+                    "max_speed_mm_s": round(max_speed[c] * 1000, 3),
+                    "peg": world.ring_peg(c),
+                    "held_by": list(world.ring_holders(c)),
+                    "at_rest": bool(still),
+                }
+            out.update({"simulated_s": round(world.time, 6), "at_rest": bool(ok), "rings": rings})
+        if snapshot is not None:
+            import cv2
+
+            cam = world.camera()
+            rgb, depth = cam.render()
+            frame = cam.capture()
+            if frame is not None:
+                rgb, depth = frame.rgb, frame.depth
+            snapshot.parent.mkdir(parents=True, exist_ok=True)
+            if not cv2.imwrite(str(snapshot), cv2.cvtColor(snapshot_image(rgb, depth), cv2.COLOR_RGB2BGR)):
+                raise fail(f"--snapshot {snapshot}: could not be written.")
+            out.update({"snapshot": str(snapshot), "camera_backend": cam.backend})
+            cam.close()
+        if as_json:
+            print(json.dumps(out))
+        else:
+            if "snapshot" in out:
+                print(f"wrote {out['snapshot']} (RGB | depth, {out['camera_backend']} renderer)")
+            if "rings" in out:
+                print(f"scenario {scen.name}: {out['simulated_s']:.3f} s simulated")
+                for c, r in out["rings"].items():
+                    where = f"on peg {r['peg']}" if r["peg"] else ("held by " + ", ".join(r["held_by"]) if r["held_by"] else "on the board")
+                    print(f"  ring {c:<6} {where:<18} moved {r['moved_mm']:.3f} mm, max speed {r['max_speed_mm_s']:.2f} mm/s, {'at rest' if r['at_rest'] else 'NOT at rest'}")
+                print("everything stays at rest" if ok else "something moved")
+        if not ok:
+            raise typer.Exit(EXIT_FAILED)
