@@ -24,6 +24,7 @@ _COMMAND_MODULES = [
     "autosurg.cli.bench",
     "autosurg.cli.sim",
     "autosurg.cli.perceive",
+    "autosurg.cli.motion",
 ]
 
 for _name in _COMMAND_MODULES:

@@ -48,6 +48,7 @@ class DMPConfig:
     rotation : "minimal" (the paper's) or "upright" (keeps world z up; 3-D only)
     K_o : orientation stiffness, defaults to K
     n_samples : points of the normalised learning grid (dt = 1/(n_samples − 1) at τ = 1)
+    lowpass_hz : cut-off of the zero-phase low-pass applied to demonstrations (None: off)
     """
 
     n_bases: int = 51
@@ -57,6 +58,7 @@ class DMPConfig:
     rotation: str = "minimal"
     K_o: float | None = None
     n_samples: int = 201
+    lowpass_hz: float | None = 6.0
 
     def __post_init__(self) -> None:
         if self.basis not in BASIS_CODES:
@@ -71,6 +73,8 @@ class DMPConfig:
             raise InputError(f"K_o: expected a positive number, got {self.K_o!r}.")
         if not (isinstance(self.n_samples, int) and self.n_samples >= 10):
             raise InputError(f"n_samples: expected an integer >= 10, got {self.n_samples!r}.")
+        if self.lowpass_hz is not None and not (math.isfinite(self.lowpass_hz) and self.lowpass_hz > 0):
+            raise InputError(f"lowpass_hz: expected a positive cut-off in Hz or None, got {self.lowpass_hz!r}.")
         basis_parameters(self.n_bases, self.alpha, self.basis)
 
     @property
@@ -147,7 +151,7 @@ def _vector(value: np.ndarray, d: int, what: str) -> np.ndarray:
         raise InputError(f"{what}: expected shape ({d},), got {np.shape(value)}.")
     if not np.all(np.isfinite(v)):
         raise InputError(f"{what}: contains NaN or infinite values.")
-    return np.ascontiguousarray(v)
+    return np.array(v, dtype=float)  # own, writeable copy (Pose arrays are read-only)
 
 
 class _Primitive:
@@ -191,7 +195,7 @@ class _Primitive:
             t, y, q = clean_samples(t, y, name, q)
             if y.shape[1] != self.d:
                 raise InputError(f"{name}: expected {self.d}-dimensional positions, got {y.shape[1]}.")
-            r = resample(t, y, q, c.n_samples)
+            r = resample(t, y, q, c.n_samples, c.lowpass_hz)
             durations.append(r.duration)
             if self.d:
                 pos_sum += position_targets(r, c.K, self.D, c.alpha, c.rotation, name)
@@ -241,6 +245,8 @@ class _Primitive:
         self.tol_speed = 5e-3
         if self.d:
             _kernels.ROTODIL_FUNCTIONS[self.backend](self._ones, self.g - self.x0, self._rotmode, self.M)
+        self._step_fn = _kernels.STEP_FUNCTIONS[self.backend]
+        self._args = self._kernel_args()  # arrays are updated in place, so the tuple stays valid
         self._started = True
 
     def _kernel_args(self) -> tuple:
@@ -250,10 +256,15 @@ class _Primitive:
                 self.centres, self.widths, self.kind, self.config.alpha, self.tau,
                 ob.centres, ob.axes, ob.exponents, ob.params)
 
+    def _use_obstacles(self, obstacles) -> None:
+        if obstacles is not self.obstacles:
+            self.obstacles = _as_obstacle_set(obstacles, self.d)
+            self._args = self._kernel_args()
+
     def _set_goal(self, g: np.ndarray | None, gq: np.ndarray | None) -> None:
         if g is not None:
             g = np.asarray(g, dtype=float)
-            if g.shape != (self.d,) or not np.all(np.isfinite(g)):
+            if g.shape != (self.d,) or not math.isfinite(float(g.sum())):
                 raise InputError(f"goal position: expected a finite array of shape ({self.d},), got {g!r}.")
             self.g[:] = g
             _kernels.ROTODIL_FUNCTIONS[self.backend](self._ones, self.g - self.x0, self._rotmode, self.M)
@@ -267,7 +278,7 @@ class _Primitive:
     def _measure(self, x: np.ndarray | None, q: np.ndarray | None) -> None:
         if x is not None:
             x = np.asarray(x, dtype=float)
-            if x.shape != (self.d,) or not np.all(np.isfinite(x)):
+            if x.shape != (self.d,) or not math.isfinite(float(x.sum())):
                 raise InputError(f"measured position: expected a finite array of shape ({self.d},), got {x!r}.")
             self.x[:] = x
         if q is not None and self.with_rot:
@@ -283,14 +294,14 @@ class _Primitive:
         if not (dt > 0 and math.isfinite(dt)):
             raise InputError(f"dt: expected a positive step in seconds, got {dt!r}.")
         if self.status == "running":
-            _kernels.STEP_FUNCTIONS[self.backend](*self._kernel_args(), dt / n_substeps, n_substeps)
+            self._step_fn(*self._args, dt / n_substeps, n_substeps)
             self.t += dt
             self.status = self._check_status()
         return StepResult(self.x.copy(), self.q.copy() if self.with_rot else None, self.v / self.tau,
                           float(self.s[0]), self.t, self.status)
 
     def _check_status(self) -> str:
-        if not (np.all(np.isfinite(self.x)) and np.all(np.isfinite(self.q))):
+        if not math.isfinite(float(self.x.sum()) + float(self.q.sum())):
             # cannot happen with finite inputs (clamped potentials); never hand NaN onwards
             raise InputError("step: the integration diverged; reduce dt or the obstacle strength.")
         if self.t >= self.tau - 1e-12:
@@ -390,7 +401,7 @@ class PositionDMP(_Primitive):
         """Advance by ``dt`` s, with an optional new goal (d,), obstacles and measured position (d,)."""
         self._set_goal(goal, None)
         if obstacles is not None:
-            self.obstacles = _as_obstacle_set(obstacles, self.d)
+            self._use_obstacles(obstacles)
         self._measure(measured, None)
         return self._advance(dt, substeps)
 
@@ -476,7 +487,7 @@ class CartesianDMP(_Primitive):
         if goal is not None:
             self._set_goal(goal.position, goal.quaternion)
         if obstacles is not None:
-            self.obstacles = _as_obstacle_set(obstacles, 3)
+            self._use_obstacles(obstacles)
         if measured is not None:
             self._measure(measured.position, measured.quaternion)
         return self._advance(dt, substeps)

@@ -2,9 +2,9 @@
 
 Batch learning (Ginesi, Sansonetto, Fiorini 2019): every demonstration is
 
-1. time-normalised to [0, 1] (τ = 1) and resampled on one uniform grid of ``n_samples``
-   points by a cubic spline (dVRK logs are jittered; velocities and accelerations are the
-   spline's derivatives);
+1. low-pass filtered (zero phase, default 6 Hz: below physiological tremor), time-normalised
+   to [0, 1] (τ = 1) and resampled on one uniform grid of ``n_samples`` points by a cubic
+   spline (dVRK logs are jittered; velocities and accelerations are the spline's derivatives);
 2. translated to start at 0 and roto-dilated to end at the vector of ones:
    ``x̂(t) = S⁻¹ (x(t) − x0)`` with ``S = (|g − x0| / √d) R``, R the chosen rotation taking
    ``1/√d`` onto the direction of ``g − x0``;
@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.interpolate import CubicSpline
+from scipy.signal import butter, filtfilt
 
 from autosurg.world import InputError
 
@@ -98,8 +99,36 @@ def clean_samples(t: np.ndarray, y: np.ndarray, what: str, q: np.ndarray | None 
     return (t, y, q) if q is not None else (t, y, None)
 
 
-def resample(t: np.ndarray, y: np.ndarray, q: np.ndarray | None, n_samples: int) -> Resampled:
-    """Spline a cleaned trajectory onto the normalised grid (see the module docstring)."""
+def lowpass(t: np.ndarray, y: np.ndarray, cutoff_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    """Zero-phase 4th-order Butterworth low-pass of a (jittered) log, returned on a uniform grid.
+
+    The log is first interpolated linearly onto a uniform grid at its mean rate; the filter
+    pads by point reflection, which keeps the first and last samples (start and goal).
+    """
+    n = t.shape[0]
+    rate = (n - 1) / (t[-1] - t[0])
+    if cutoff_hz >= 0.45 * rate or n < 16:
+        return t, y
+    tu = np.linspace(t[0], t[-1], n)
+    yu = np.stack([np.interp(tu, t, y[:, k]) for k in range(y.shape[1])], axis=1)
+    b, a = butter(4, cutoff_hz / (0.5 * rate))
+    return tu, filtfilt(b, a, yu, axis=0, padtype="odd", padlen=min(n - 1, 3 * max(len(a), len(b)) * 4))
+
+
+def resample(t: np.ndarray, y: np.ndarray, q: np.ndarray | None, n_samples: int,
+             lowpass_hz: float | None = None) -> Resampled:
+    """Spline a cleaned trajectory onto the normalised grid (see the module docstring).
+
+    With ``lowpass_hz``, positions and quaternions are low-pass filtered first (physiological
+    tremor at 8-12 Hz is noise to the primitive, and differentiating it twice would dominate
+    the forcing term of slow demonstrations).
+    """
+    if lowpass_hz is not None:
+        t_f, y = lowpass(t, y, lowpass_hz)
+        if q is not None:
+            _, q = lowpass(t, q, lowpass_hz)
+            q = q / np.linalg.norm(q, axis=1, keepdims=True)
+        t = t_f
     duration = float(t[-1] - t[0])
     u = (t - t[0]) / duration
     grid = np.linspace(0.0, 1.0, n_samples)
