@@ -99,17 +99,22 @@ def _print(doc: dict[str, Any]) -> None:
     console.print(f"scenario {doc['scenario']}, seed {doc['seed']}, frame from the {label}: status {doc['status']}"
                   + (f" ({doc['message']})" if doc["message"] else ""))
     console.print(f"{doc['n_points']} points; first frame {doc['first_frame_s'] * 1e3:.1f} ms, per frame {doc['frame_s'] * 1e3:.1f} ms")
-    t = Table(title="rings")
-    for col in ("ring", "status", "centre (mm)", "normal", "error (mm)", "error (deg)", "rms (mm)", "points", "ground truth"):
-        t.add_column(col)
+    t = Table(title="rings (centre error against ground truth)")
+    for col in ("ring", "status", "centre (mm)", "err mm", "err deg", "rms mm", "pts"):
+        t.add_column(col, no_wrap=True)
+    notes = []
     for colour, r in doc["rings"].items():
         if r["status"] == "retrieved":
-            t.add_row(colour, r["status"], _vec(r["centre"], 1e3), _vec(r["normal"], 1, 3),
-                      f"{r.get('centre_error_mm', float('nan')):.3f}", f"{r.get('normal_error_deg', float('nan')):.2f}",
-                      f"{r['rms_mm']:.3f}", str(r["n_points"]), "in view" if r["in_view"] else "NOT in view")
+            t.add_row(colour, "found", _vec(r["centre"], 1e3, 1), f"{r.get('centre_error_mm', float('nan')):.3f}",
+                      f"{r.get('normal_error_deg', float('nan')):.2f}", f"{r['rms_mm']:.3f}", str(r["n_points"]))
+            if not r["in_view"]:
+                notes.append(f"{colour}: found although the ground truth has it out of view")
         else:
-            t.add_row(colour, r["status"], "", "", "", "", "", "", ("in view" if r["in_view"] else "not in view") + f" ({r['reason']})")
+            t.add_row(colour, "not found", "", "", "", "", "")
+            notes.append(f"{colour}: not retrieved ({r['reason']}); ground truth: {'in view' if r['in_view'] else 'not in view'}")
     console.print(t)
+    for note in notes:
+        console.print(note)
     t = Table(title="pegs")
     for col in ("peg", "colour", "position (mm)", "height (mm)", "error (mm)", "points"):
         t.add_column(col)

@@ -45,7 +45,7 @@ def check_cloud(points: object, colours: object) -> CloudCheck:
 
     Returns
     -------
-    CloudCheck with status ``ok`` and float32 ``points`` (N, 3), ``colours`` (N, 3), or a
+    CloudCheck with status ``ok`` and float ``points`` (N, 3), ``colours`` (N, 3), or a
     refusal status (``empty``, ``bad_shape``, ``too_large``, ``non_finite``, ``out_of_range``).
     """
     try:
@@ -64,8 +64,9 @@ def check_cloud(points: object, colours: object) -> CloudCheck:
         return CloudCheck(STATUS_EMPTY, "The point cloud is empty.")
     if n > MAX_POINTS:
         return CloudCheck(STATUS_TOO_LARGE, f"The point cloud has {n} points, more than the {MAX_POINTS} any supported camera delivers.")
-    p = p.astype(np.float32, copy=False)
-    c = c.astype(np.float32, copy=False)
+    # floats are used as given (a float64 -> float32 copy of a full frame costs ~1 ms)
+    p = p if p.dtype.kind == "f" else p.astype(np.float64)
+    c = c if c.dtype.kind == "f" else c.astype(np.float64)
     # a row sum is finite exactly when every entry is (NaN and inf propagate); faster than all(axis=1)
     finite = np.isfinite(p[:, 0] + p[:, 1] + p[:, 2]) & np.isfinite(c[:, 0] + c[:, 1] + c[:, 2])
     dropped = int(n - finite.sum())

@@ -139,7 +139,7 @@ def ransac_torus(
     threshold: float = 0.0005,
     hypotheses: int = 160,
     up: np.ndarray | None = None,
-    max_score_points: int = 400,
+    max_score_points: int = 250,
     refine_rounds: int = 2,
     refine_radii: bool = False,
 ) -> TorusFit | None:
@@ -174,6 +174,12 @@ def ransac_torus(
     centres, normals = centres[ok], normals[ok]
     normals *= np.where(normals @ up < 0.0, -1.0, 1.0)[:, None]
     centres = centres - 0.5 * tube_radius * normals
+    # two-stage scoring (preemptive RANSAC, Nister 2003): every hypothesis on a small subset,
+    # the best eighth on the full scoring set
+    pre = score_pts[rng.choice(len(score_pts), min(len(score_pts), max(40, len(score_pts) // 5)), replace=False)]
+    d = torus_distance_many(pre, centres, normals, major_radius, tube_radius)
+    keep = np.argsort(np.minimum(d * d, threshold * threshold).sum(axis=1))[: max(4, len(centres) // 8)]
+    centres, normals = centres[keep], normals[keep]
     d = torus_distance_many(score_pts, centres, normals, major_radius, tube_radius)
     cost = np.minimum(d * d, threshold * threshold).sum(axis=1)
     best = int(np.argmin(cost))
@@ -184,7 +190,7 @@ def ransac_torus(
         inl = np.abs(torus_distance(points, centre, normal, R, r)) < threshold
         if inl.sum() < 6:
             return None
-        centre, normal, R, r = refine_torus(points[inl], centre, normal, R, r, refine_radii=refine_radii)
+        centre, normal, R, r = refine_torus(points[inl], centre, normal, R, r, refine_radii=refine_radii, iterations=8)
 
     if normal @ up < 0.0:
         normal = -normal

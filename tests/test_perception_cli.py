@@ -1,0 +1,35 @@
+"""``autosurg perceive`` invoked as a command."""
+
+from __future__ import annotations
+
+import json
+
+from typer.testing import CliRunner
+
+from autosurg.cli import app
+
+runner = CliRunner()
+
+
+def test_perceive_json_reports_rings_and_pegs_with_errors():
+    result = runner.invoke(app, ["perceive", "a", "--json", "--seed", "4"])
+    assert result.exit_code == 0, result.output
+    doc = json.loads(result.stdout)
+    assert doc["status"] == "ok" and doc["seed"] == 4 and doc["scenario"] == "a"
+    assert doc["rings"]["red"]["status"] == "retrieved" and doc["rings"]["red"]["centre_error_mm"] < 1.0
+    assert doc["rings"]["yellow"]["normal_error_deg"] < 3.0
+    assert doc["rings"]["blue"]["status"] == "not retrieved" and doc["rings"]["blue"]["correct"]
+    assert len(doc["pegs"]) == 8 and all(p["position_error_mm"] < 1.0 for p in doc["pegs"].values())
+
+
+def test_perceive_analytic_renderer_table():
+    result = runner.invoke(app, ["perceive", "complete", "--renderer", "analytic"])
+    assert result.exit_code == 0, result.output
+    assert "analytic ray-cast" in result.stdout and result.stdout.count("found") >= 4
+
+
+def test_perceive_bad_input_is_one_sentence_and_exit_2():
+    result = runner.invoke(app, ["perceive", "no-such-scenario"])
+    assert result.exit_code == 2 and "Traceback" not in result.output
+    result = runner.invoke(app, ["perceive", "a", "--renderer", "magic"])
+    assert result.exit_code == 2 and "--renderer" in result.output
