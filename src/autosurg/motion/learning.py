@@ -110,6 +110,8 @@ def lowpass(t: np.ndarray, y: np.ndarray, cutoff_hz: float) -> tuple[np.ndarray,
     if cutoff_hz >= 0.45 * rate or n < 16:
         return t, y
     tu = np.linspace(t[0], t[-1], n)
+    if y.shape[1] == 0:
+        return tu, np.zeros((n, 0))
     yu = np.stack([np.interp(tu, t, y[:, k]) for k in range(y.shape[1])], axis=1)
     b, a = butter(4, cutoff_hz / (0.5 * rate))
     return tu, filtfilt(b, a, yu, axis=0, padtype="odd", padlen=min(n - 1, 3 * max(len(a), len(b)) * 4))
@@ -132,8 +134,11 @@ def resample(t: np.ndarray, y: np.ndarray, q: np.ndarray | None, n_samples: int,
     duration = float(t[-1] - t[0])
     u = (t - t[0]) / duration
     grid = np.linspace(0.0, 1.0, n_samples)
-    sp = CubicSpline(u, y, axis=0, bc_type="natural")
-    x, xd, xdd = sp(grid), sp(grid, 1), sp(grid, 2)
+    if y.shape[1]:
+        sp = CubicSpline(u, y, axis=0, bc_type="natural")
+        x, xd, xdd = sp(grid), sp(grid, 1), sp(grid, 2)
+    else:  # orientation-only primitive
+        x = xd = xdd = np.zeros((n_samples, 0))
     if q is None:
         return Resampled(duration, x, xd, xdd, None, None, None)
     sq = CubicSpline(u, q, axis=0, bc_type="natural")
