@@ -10,7 +10,9 @@ detections of rings not in view.
 Row ``hand_eye``: a sphere target on the tool seen at 12 tool poses, calibrated with
 :func:`autosurg.perception.handeye.calibrate_hand_eye`; ``calibration_error_mm`` is the mean
 displacement of board points mapped through the estimated instead of the true
-``T_world_camera`` (median over the runs).
+``T_world_camera`` (median over the runs), with the tool poses exact as the simulator
+reports them; ``calibration_error_kinematic_noise_mm`` repeats it with 0.5 mm of Gaussian
+error on the reported tool positions (a real arm's kinematics are not exact).
 
 Frames come from the MuJoCo simulator's camera (``autosurg.sim``) when it is installed, else
 from the analytic ray-cast renderer :mod:`autosurg.perception.synthetic`; the ``renderer``
@@ -37,6 +39,8 @@ from autosurg.world.scenario import BOARD_SIZE, DEFAULT_PEGS, RING_MAJOR_RADIUS,
 
 SCENES = 50
 SEED = 2020
+#: Tool-position error (m, 1 sigma per axis) of the second hand-eye figure.
+KINEMATIC_NOISE = 0.0005
 
 
 @dataclass
@@ -195,7 +199,7 @@ def hand_eye_row(runs: int, renderer: str) -> dict[str, Any]:
         cam = SimWorld(load_scenario("a")).camera()
         T_true, intr = np.array(cam.T_world_camera), cam.intrinsics
     board = np.stack(np.meshgrid(np.linspace(-0.1, 0.1, 11), np.linspace(-0.07, 0.07, 8), [0.0]), -1).reshape(-1, 3)
-    errs, trans, rots, times = [], [], [], []
+    errs, trans, rots, times, noisy = [], [], [], [], []
     for k in range(runs):
         rng = np.random.default_rng(SEED + 1000 + k)
         Y = np.eye(4)
@@ -209,6 +213,10 @@ def hand_eye_row(runs: int, renderer: str) -> dict[str, Any]:
         errs.append(e)
         trans.append(t)
         rots.append(r)
+        # the same run with the arm reporting its tool position with 0.5 mm (1 sigma) error per axis
+        A, B, C = simulate_hand_eye(T_true, intr, Y, random_tool_poses(np.random.default_rng(SEED + 1000 + k), 12),
+                                    seed=SEED + k, kinematic_noise=KINEMATIC_NOISE)
+        noisy.append(pose_error(calibrate_hand_eye(A, B, C).T_world_camera, T_true, board)[0])
     return {
         "name": "hand_eye",
         "median_s": statistics.median(times),
@@ -216,6 +224,8 @@ def hand_eye_row(runs: int, renderer: str) -> dict[str, Any]:
         "calibration_error_mm": statistics.median(errs),
         "camera_position_error_mm": statistics.median(trans),
         "rotation_error_deg": statistics.median(rots),
+        "calibration_error_kinematic_noise_mm": statistics.median(noisy),
+        "kinematic_noise_mm": KINEMATIC_NOISE * 1e3,
         "poses": 12,
         "renderer": "analytic target at the " + ("simulator's camera pose" if renderer == "sim" else "analytic camera pose"),
     }
