@@ -1,0 +1,198 @@
+"""The task planner against an independent plan checker and breadth-first search."""
+
+from __future__ import annotations
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from autosurg.awareness import facts_from_scenario
+from autosurg.reasoning import TaskPlanner
+from autosurg.world import ARMS, GREY_PEGS, InconsistentFactsError, RING_COLOURS, SensedFacts, load_scenario, parse_scenario
+
+from plan_model import bfs_horizon, check_plan
+
+# Horizons worked out by hand from the paper's domain (DESIGN.md): a hand-over costs 7
+# actions, a direct placement 4, an extraction 1 more.
+EXPECTED = {
+    ("a", "sequential"): 12,  # red: 4 + extract; yellow: hand-over 7
+    ("a-transfer", "sequential"): 11,  # red: hand-over 7; blue: 4
+    ("b", "sequential"): 15,  # red to a grey peg (5), blue home (5), red home (5)
+    ("c", "sequential"): 16,
+    ("c", "parallel"): 8,
+    ("complete", "sequential"): 28,
+}
+
+
+@pytest.fixture(scope="module")
+def planner() -> TaskPlanner:
+    return TaskPlanner(timeout=30)
+
+
+def _json_actions(result) -> list[dict]:
+    return [a.to_json() for a in result.actions]
+
+
+@pytest.mark.parametrize("name,mode", sorted(EXPECTED))
+def test_builtin_scenarios_plan_to_the_expected_horizon(planner, name, mode):
+    facts = facts_from_scenario(load_scenario(name))
+    result = planner.plan(facts, mode)
+    assert result.status == "plan" and result.optimal
+    assert result.horizon == EXPECTED[(name, mode)]
+    assert check_plan(facts, _json_actions(result), result.horizon, mode == "parallel") == []
+    assert len(result.explanation) == len(result.actions) + 2
+
+
+def test_parallel_finishes_sooner_than_sequential_in_c(planner):
+    facts = facts_from_scenario(load_scenario("c"))
+    seq, par = planner.plan(facts, "sequential"), planner.plan(facts, "parallel")
+    assert par.horizon < seq.horizon
+    steps_with_two = {a.step for a in par.actions if sum(b.step == a.step for b in par.actions) == 2}
+    assert steps_with_two, "both arms should act in the same step"
+
+
+def test_scenario_b_uses_a_grey_peg_and_leaves_green_alone(planner):
+    facts = facts_from_scenario(load_scenario("b"))
+    result = planner.plan(facts)
+    assert not any("green" in a.atom for a in result.actions)
+    assert any(a.atom.startswith("move(") and ",peg,grey" in a.atom for a in result.actions)
+
+
+def test_optimisation_takes_the_closest_ring_first(planner):
+    facts = facts_from_scenario(load_scenario("a"))
+    assert facts.distance("psm1", "red") < facts.distance("psm1", "yellow")
+    result = planner.plan(facts, optimize=True)
+    first = next(a for a in result.actions if a.kind == "move_ring")
+    assert first.atom == "move(psm1,ring,red)" and result.cost == 0
+    # Swap the distances: now yellow must come first, with the same horizon.
+    swapped = SensedFacts(facts.reachable_rings, facts.reachable_pegs, facts.on, facts.in_hand,
+                          facts.closed_grippers, (("psm1", "red", 90), ("psm1", "yellow", 40)))
+    result = planner.plan(swapped, optimize=True)
+    assert next(a for a in result.actions if a.kind == "move_ring").atom == "move(psm1,ring,yellow)"
+    assert result.horizon == 12
+
+
+def test_paper_figure_5_sequence_after_the_yellow_ring_fell(planner):
+    # Re-plan of the paper's Fig. 5e: red is home, the yellow ring fell back on PSM1's side.
+    facts = facts_from_scenario(load_scenario("a"))
+    fallen = SensedFacts(facts.reachable_rings | {("psm1", "red")}, facts.reachable_pegs, (("red", "red"),), (), frozenset(), ())
+    result = planner.plan(fallen)
+    assert [a.atom for a in result.actions] == [
+        "move(psm1,ring,yellow)", "grasp(psm1,ring,yellow)", "move(psm1,center)", "grasp(psm2,ring,yellow)",
+        "release(psm1)", "move(psm2,peg,yellow)", "release(psm2)",
+    ]
+
+
+def test_replan_reuses_the_grounded_steps(planner):
+    facts = facts_from_scenario(load_scenario("complete"))
+    planner.plan(facts)
+    grounded = planner._grounded
+    moved = SensedFacts.from_atoms([a for a in facts.to_atoms() if "ring,red" not in a] + ["reachable(psm1,ring,red)"])
+    result = planner.plan(moved)
+    assert planner._grounded == grounded and result.times["ground_s"] == 0.0
+    assert result.horizon == 25  # red no longer needs a hand-over: 28 - 7 + 4
+    assert check_plan(moved, _json_actions(result), result.horizon, False) == []
+
+
+def test_a_hidden_ring_is_not_part_of_the_goal(planner):
+    scenario = parse_scenario("rings:\n  red: {base: [-0.05, 0.0]}\n  blue: hidden\n")
+    result = planner.plan(facts_from_scenario(scenario))
+    assert result.horizon == 4 and all("blue" not in a.atom for a in result.actions)
+
+
+def test_nothing_to_do_is_an_empty_plan(planner):
+    scenario = parse_scenario("rings:\n  red: {peg: red}\n")
+    result = planner.plan(facts_from_scenario(scenario))
+    assert result.status == "plan" and result.horizon == 0 and result.actions == []
+
+
+def test_unreachable_peg_is_explained(planner):
+    scenario = parse_scenario("pegs: {red: [-0.06, 0.03], blue: [-0.06, -0.03]}\nrings:\n  green: {base: [-0.04, 0.0]}\n")
+    result = planner.plan(facts_from_scenario(scenario))
+    assert result.status == "unsatisfiable"
+    assert any("no arm reaches peg green" in line for line in result.explanation)
+
+
+def test_deadlock_of_occupied_pegs_is_explained_by_the_core(planner):
+    # Two rings on each other's pegs and no free peg: the occupied-peg constraint blocks both.
+    scenario = parse_scenario("pegs: {red: [-0.06, 0.03], blue: [-0.06, -0.03]}\nrings:\n  red: {peg: blue}\n  blue: {peg: red}\n")
+    result = planner.plan(facts_from_scenario(scenario))
+    assert result.status == "unsatisfiable" and not result.optimal
+    assert any("a ring cannot be placed on an occupied peg" in line for line in result.core)
+    assert any("free reachable pegs: none" in line for line in result.explanation)
+
+
+def test_timeout_is_reported_not_hung():
+    facts = facts_from_scenario(load_scenario("complete"))
+    result = TaskPlanner().plan(facts, "parallel", timeout=0.02)
+    assert result.status == "timeout" and not result.optimal
+    assert any(line.startswith("timeout") for line in result.explanation)
+
+
+@pytest.mark.parametrize("atoms,needle", [
+    (["in_hand(psm1,ring,red)", "in_hand(psm2,ring,red)", "closed_gripper(psm1)", "closed_gripper(psm2)"], "two hands"),
+    (["on(ring,red,peg,grey1)", "on(ring,red,peg,blue)"], "two pegs"),
+    (["on(ring,red,peg,grey1)", "on(ring,blue,peg,grey1)"], "holds two rings"),
+    (["reachable(psm1,ring,purple)"], "unknown ring colour"),
+    (["reachable(psm3,peg,red)"], "unknown arm"),
+    (["in_hand(psm1,ring,red)"], r"needs closed_gripper\(psm1\)"),
+    (["distance(psm1,ring,red,3)", "distance(psm1,ring,red,4)"], "twice"),
+])
+def test_inconsistent_facts_are_refused_before_solving(planner, atoms, needle):
+    with pytest.raises(InconsistentFactsError, match=needle):
+        planner.plan(SensedFacts.from_atoms(atoms))
+
+
+# ---------------------------------------------------------------- random scenarios
+LEFT_PEGS = ["red", "blue", "grey1", "grey2"]
+
+
+@st.composite
+def random_facts(draw, max_rings: int = 2):
+    """Valid sensed facts: default peg sides, rings on the base, on a peg or in a hand."""
+    rings = draw(st.lists(st.sampled_from(RING_COLOURS), min_size=1, max_size=max_rings, unique=True))
+    free_pegs = list(RING_COLOURS) + list(GREY_PEGS)
+    free_arms = list(ARMS)
+    rr, on, hand, dist = set(), [], [], []
+    for ring in rings:
+        where = draw(st.sampled_from(["base", "peg", "hand"] if free_arms else ["base", "peg"]))
+        if where == "hand":
+            arm = draw(st.sampled_from(free_arms))
+            free_arms.remove(arm)
+            hand.append((arm, ring))
+            continue
+        if where == "peg":
+            peg = draw(st.sampled_from(free_pegs))
+            free_pegs.remove(peg)
+            on.append((ring, peg))
+            side = "psm1" if peg in LEFT_PEGS else "psm2"
+        else:
+            side = draw(st.sampled_from(ARMS))
+        rr.add((side, ring))
+        dist.append((side, ring, draw(st.integers(20, 120))))
+    pegs = {("psm1" if p in LEFT_PEGS else "psm2", p) for p in list(RING_COLOURS) + list(GREY_PEGS)}
+    return SensedFacts(frozenset(rr), frozenset(pegs), tuple(on), tuple(hand), frozenset(a for a, _ in hand), tuple(dist))
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(facts=random_facts(max_rings=3), optimize=st.booleans())
+def test_random_sequential_plans_pass_the_checker(planner, facts, optimize):
+    result = planner.plan(facts, "sequential", optimize)
+    assert result.status == "plan"
+    assert check_plan(facts, _json_actions(result), result.horizon, False) == []
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(facts=random_facts(max_rings=2))
+def test_random_sequential_horizon_equals_breadth_first_search(planner, facts):
+    result = planner.plan(facts, "sequential")
+    assert result.horizon == bfs_horizon(facts, parallel=False)
+
+
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(facts=random_facts(max_rings=2))
+def test_random_parallel_plans_pass_the_checker_and_match_search(planner, facts):
+    result = planner.plan(facts, "parallel")
+    assert result.status == "plan"
+    assert check_plan(facts, _json_actions(result), result.horizon, True) == []
+    assert result.horizon == bfs_horizon(facts, parallel=True)
