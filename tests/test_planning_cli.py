@@ -1,0 +1,73 @@
+"""``autosurg plan`` and ``autosurg bench`` invoked as a user would."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+from typer.testing import CliRunner
+
+from autosurg.cli import app
+from autosurg.world import SensedFacts
+
+from plan_model import check_plan
+
+runner = CliRunner()
+
+
+def test_plan_json_contract():
+    res = runner.invoke(app, ["plan", "a", "--json"])
+    assert res.exit_code == 0
+    doc = json.loads(res.stdout)
+    assert set(doc) == {"status", "horizon", "optimal", "actions", "explanation", "times"}
+    assert doc["status"] == "plan" and doc["horizon"] == 12 and doc["optimal"] is True
+    assert set(doc["times"]) == {"ground_s", "solve_s", "total_s"}
+    assert all(set(a) == {"step", "arm", "atom"} for a in doc["actions"])
+    assert {"move(psm1,center)", "release(psm2)", "extract(psm1,ring,red)"} <= {a["atom"] for a in doc["actions"]}
+
+
+def test_plan_json_actions_replay(tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text("rings:\n  green: {base: [-0.04, 0.0]}\n  blue: {base: [0.04, 0.0]}\nplanning: {mode: parallel}\n")
+    res = runner.invoke(app, ["plan", str(path), "--json"])
+    doc = json.loads(res.stdout)
+    facts = SensedFacts.from_atoms([
+        "reachable(psm1,ring,green)", "reachable(psm2,ring,blue)",
+        *[f"reachable(psm1,peg,{p})" for p in ("red", "blue", "grey1", "grey2")],
+        *[f"reachable(psm2,peg,{p})" for p in ("green", "yellow", "grey3", "grey4")],
+    ])
+    assert check_plan(facts, doc["actions"], doc["horizon"], parallel=True) == []
+
+
+def test_plan_human_output_explains():
+    res = runner.invoke(app, ["plan", "b", "--optimize"])
+    assert res.exit_code == 0
+    assert "Explanation" in res.stdout and "grey" in res.stdout and "Optimisation" in res.stdout
+
+
+def test_unsatisfiable_exits_1(tmp_path):
+    path = tmp_path / "stuck.yaml"
+    path.write_text("pegs: {red: [-0.06, 0.03], blue: [-0.06, -0.03]}\nrings:\n  red: {peg: blue}\n  blue: {peg: red}\n")
+    res = runner.invoke(app, ["plan", str(path), "--json"])
+    assert res.exit_code == 1 and json.loads(res.stdout)["status"] == "unsatisfiable"
+
+
+def test_timeout_exits_1():
+    res = runner.invoke(app, ["plan", "complete", "--mode", "parallel", "--timeout", "0.01", "--json"])
+    assert res.exit_code == 1 and json.loads(res.stdout)["status"] == "timeout"
+
+
+def _run(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "autosurg.cli", *args], capture_output=True, text=True, timeout=120)
+
+
+def test_bad_input_exits_2_with_one_sentence(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("rings:\n  red: {peg: nowhere}\n")
+    for args in (["plan", str(bad)], ["plan", "no-such-scenario"], ["plan", "a", "--mode", "both"],
+                 ["plan", "a", "--timeout", "-1"], ["bench", "nope"]):
+        res = _run(*args)
+        assert res.returncode == 2, args
+        assert "Traceback" not in res.stderr and res.stderr.strip().count("\n") == 0, res.stderr
+    assert "rings.red.peg" in _run("plan", str(bad)).stderr
