@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from autosurg.bench.common import time_calls
-from autosurg.motion import CartesianDMP, DMPConfig, ObstacleSet, generate_demonstrations, pegs_as_obstacles
+from autosurg.motion import CartesianDMP, ObstacleSet, generate_demonstrations, pegs_as_obstacles
 from autosurg.motion.evaluation import reproduction_errors
 from autosurg.world import Pose
 from autosurg.world.scenario import DEFAULT_PEGS
@@ -39,7 +39,7 @@ def run(repeat: int | None, console: Any) -> list[dict[str, Any]]:
     repeat = repeat or 10
     demos = [d for d in generate_demonstrations(seed=SEED) if d.gesture == "move_ring"]
     rows = [_learn_row(demos, repeat, console)]
-    dmp = CartesianDMP(DMPConfig()).learn(demos)
+    dmp = CartesianDMP().learn(demos)
     rows.append(_rollout_row(dmp, repeat, console))
     rows.append(_step_row(dmp, repeat))
     for row in rows:

@@ -43,7 +43,7 @@ def register(app: typer.Typer) -> None:
         out: Path = typer.Option(..., "--out", help="Gesture library file to write (.npz)."),
         plot: Optional[Path] = typer.Option(None, "--plot", help="Also draw raw, roto-dilated and learned trajectories (PNG)."),
         basis: str = typer.Option("mollifier", "--basis", help="mollifier or gaussian."),
-        rotation: str = typer.Option("minimal", "--rotation", help="minimal or upright."),
+        rotation: str = typer.Option("upright", "--rotation", help="upright (keeps world z up) or minimal (the paper's)."),
     ) -> None:
         """Learn one Cartesian DMP per gesture and save the library; print reproduction errors."""
         from autosurg.motion import DMPConfig, GestureLibrary, load_demonstrations

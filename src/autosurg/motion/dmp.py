@@ -444,13 +444,15 @@ class CartesianDMP(_Primitive):
 
     ``learn`` takes :class:`~autosurg.motion.demonstrations.Demonstration` objects or
     ``(t (n,), position (n, 3), quaternion (n, 4))`` tuples; poses are :class:`~autosurg.world.Pose`
-    in the world frame. Default rotation for the roto-dilatation: the paper's ``"minimal"``
-    (on our demonstrations it spreads the batch less than ``"upright"``, which keeps world z
-    up for every goal; choose it with ``DMPConfig(rotation="upright")``).
+    in the world frame. Default rotation for the roto-dilatation: ``"upright"``, which keeps
+    world z up for every goal, so lifts over pegs stay lifts and the two arms' mirrored
+    demonstrations agree after normalisation (on the synthetic set it halves to thirds the
+    spread of the demonstrations about the primitive compared with the paper's ``"minimal"``,
+    which ``DMPConfig(rotation="minimal")`` selects).
     """
 
     def __init__(self, config: DMPConfig | None = None, backend: str | None = None) -> None:
-        super().__init__(3, True, config, backend)
+        super().__init__(3, True, config or DMPConfig(rotation="upright"), backend)
 
     def learn(self, demos) -> "CartesianDMP":
         items = _pairs(demos, 3)

@@ -179,6 +179,8 @@ class DemoGenerator:
                 out.append(demo)
                 clock = float(demo.timestamps[-1]) + rng.uniform(0.3, 1.2)  # grasp / release between gestures
                 pose[arm] = (goal_p, gq)
+            # after the hand-over the releasing arm withdraws towards its home (not a recorded gesture)
+            pose[main] = (np.array(DEFAULT_HOMES[main]) + rng.normal(0, 0.004, 3), tool_down(rng.normal(0, 0.2)))
         return out
 
     # ------------------------------------------------------------------ one reach
