@@ -1,0 +1,273 @@
+"""The situation: sensed facts from ring observations and arm kinematics (the paper's SA).
+
+:class:`Situation` keeps what the robot believes about the scene between camera frames:
+
+* each ring's last sighting (centre, normal, observed points, time) — perception output,
+  passed in as plain arrays, so SA never depends on how the rings were found;
+* each arm's tool-tip pose, measured jaw angle and last jaw command;
+* which arm holds which ring, and the held ring's frame in the tool frame (``T_tip_ring``)
+  measured at the grasp. A ring is in hand while the jaw, commanded closed, stays open at
+  about the tube's width (:data:`JAW_CONTACT_ANGLE`; closed on nothing it reaches ~0) and
+  the ring, when seen, moves with the tool (its centre within :data:`FOLLOW_TOLERANCE` of
+  where the grasp says it must be).
+
+Facts (the paper's vocabulary, DESIGN.md): ``reachable(A,ring,C)`` by the side of the board
+the ring lies on (both arms within the centre-line margin, which covers the hand-over
+point) and, when a reach check is given, by a grasp pose within the arm's joint limits;
+``reachable(A,peg,P)`` by side; ``on(ring,C,peg,P)`` from geometry; ``in_hand`` and
+``closed_gripper`` from the jaws; ``distance(A,ring,C,mm)`` tool tip to ring centre in
+integer millimetres.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from autosurg.world import ARMS, RING_COLOURS, SensedFacts
+from autosurg.world.scenario import CENTRE_LINE_MARGIN, PEG_HEIGHT
+
+from .geometry import JAW_CONTACT_ANGLE, core_circle_distance, grasp_transform, ring_on_peg
+
+#: A held ring seen farther than this from where the grasp puts it has left the jaws (m).
+FOLLOW_TOLERANCE = 0.006
+#: A jaw commanded closed and measured above this angle holds something (rad).
+HOLD_ANGLE = 0.5 * JAW_CONTACT_ANGLE
+#: A grasp takes a ring whose core circle passes within this of the tool tip (m).
+GRASP_REACH = 0.004
+#: Reach-check angles sampled around the core circle.
+REACH_SAMPLES = 8
+
+
+@dataclass(frozen=True)
+class RingSighting:
+    """A ring seen by perception (world frame).
+
+    Attributes
+    ----------
+    colour : ring colour
+    centre : (3,) m
+    normal : (3,) unit, upper side of the ring plane
+    points : (N, 3) observed ring points (may be empty)
+    time : s, when the frame was taken
+    """
+
+    colour: str
+    centre: np.ndarray
+    normal: np.ndarray
+    points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    time: float = 0.0
+
+    def transform(self) -> np.ndarray:
+        """``T_world_ring`` (4, 4), x axis = world x projected on the ring plane."""
+        from .geometry import ring_frame
+
+        return ring_frame(self.centre, self.normal)
+
+
+@dataclass
+class ArmReading:
+    """One arm's state as measured: ``tip`` T_world_tip (4, 4), ``jaw`` angle (rad),
+    ``jaw_closed`` (last command was close)."""
+
+    name: str
+    tip: np.ndarray
+    jaw: float
+    jaw_closed: bool
+
+
+class Situation:
+    """What the supervisor believes, updated every control cycle and every camera frame.
+
+    Parameters
+    ----------
+    pegs : peg name -> (x, y) world frame (from perception's first frame or the scenario)
+    arm_sides : arm -> "left" (x < 0) or "right"
+    reach : optional arm -> callable(T_world_tip) -> bool (joint-limit check of a pose)
+    """
+
+    def __init__(self, pegs: dict[str, tuple[float, float]], arm_sides: dict[str, str],
+                 reach: dict[str, Callable[[np.ndarray], bool]] | None = None) -> None:
+        self.pegs = {k: (float(v[0]), float(v[1])) for k, v in pegs.items()}
+        self.arm_sides = dict(arm_sides)
+        self.reach = reach or {}
+        self.rings: dict[str, RingSighting] = {}
+        self.unseen_since: dict[str, float] = {}
+        self.arms: dict[str, ArmReading] = {}
+        self.held: dict[str, str] = {}  # arm -> ring
+        self.T_tip_ring: dict[str, np.ndarray] = {}
+        self.time = 0.0
+        self.frame_time = -math.inf
+
+    # ------------------------------------------------------------------ updates
+    def update_arm(self, reading: ArmReading, time: float) -> None:
+        """A new arm measurement; drops a hold when the jaw closed on nothing or opened."""
+        self.arms[reading.name] = reading
+        self.time = time
+        ring = self.held.get(reading.name)
+        if ring is not None and (not reading.jaw_closed or reading.jaw < HOLD_ANGLE):
+            self._drop(reading.name)
+
+    def update_rings(self, sightings: dict[str, RingSighting | None], time: float) -> list[str]:
+        """A processed camera frame: ``colour -> sighting`` or None when not retrieved.
+
+        Returns the colours of held rings seen away from the tool (they left the jaws).
+        """
+        self.frame_time = time
+        lost = []
+        for colour, s in sightings.items():
+            if s is None:
+                self.unseen_since.setdefault(colour, time)
+                continue
+            self.unseen_since.pop(colour, None)
+            holder = self.holder(colour)
+            if holder is not None:
+                predicted = self.predicted_ring(holder)
+                if predicted is not None and np.linalg.norm(predicted[:3, 3] - s.centre) > FOLLOW_TOLERANCE:
+                    lost.append(colour)
+                    self._drop(holder)
+            self.rings[colour] = s
+        return lost
+
+    def mark_grasp(self, arm: str, ring: str) -> bool:
+        """After a close: True and the hold recorded when the jaw stopped on the tube.
+
+        ``T_tip_ring`` comes from the ring's last sighting and the tool pose now.
+        """
+        r = self.arms.get(arm)
+        s = self.rings.get(ring)
+        if r is None or not r.jaw_closed or r.jaw < HOLD_ANGLE:
+            return False
+        if s is None:
+            T_ring = np.eye(4)
+            T_ring[:3, 3] = r.tip[:3, 3] - 0.007 * r.tip[:3, 1]
+        elif core_circle_distance(r.tip[:3, 3], s.centre, s.normal) > GRASP_REACH:
+            return False
+        else:
+            T_ring = s.transform()
+        self.held[arm] = ring
+        self.T_tip_ring[arm] = np.linalg.inv(r.tip) @ T_ring
+        return True
+
+    def hand_over(self, giver: str, taker: str) -> None:
+        """The taker's grasp of the giver's ring: the ring frame is where the giver holds it."""
+        ring = self.held.get(giver)
+        if ring is None or taker not in self.arms:
+            return
+        T_ring = self.predicted_ring(giver)
+        self.held[taker] = ring
+        self.T_tip_ring[taker] = np.linalg.inv(self.arms[taker].tip) @ T_ring
+
+    def mark_release(self, arm: str) -> None:
+        """The arm opened its jaw."""
+        self._drop(arm)
+
+    def _drop(self, arm: str) -> None:
+        self.held.pop(arm, None)
+        self.T_tip_ring.pop(arm, None)
+
+    # ------------------------------------------------------------------ queries
+    def holder(self, ring: str) -> str | None:
+        """The arm believed to hold ``ring`` (the latest taker during a hand-over)."""
+        arms = [a for a, r in self.held.items() if r == ring]
+        return arms[-1] if arms else None
+
+    def predicted_ring(self, arm: str) -> np.ndarray | None:
+        """``T_world_ring`` of the ring ``arm`` holds, from the tool pose and the grasp."""
+        if arm not in self.held or arm not in self.arms:
+            return None
+        return self.arms[arm].tip @ self.T_tip_ring[arm]
+
+    def ring_transform(self, ring: str) -> np.ndarray | None:
+        """Best estimate of ``T_world_ring``: the holder's prediction, else the last sighting."""
+        holder = self.holder(ring)
+        if holder is not None:
+            return self.predicted_ring(holder)
+        s = self.rings.get(ring)
+        return None if s is None else s.transform()
+
+    def visible(self, ring: str) -> bool:
+        """Seen in the last processed frame."""
+        return ring in self.rings and ring not in self.unseen_since
+
+    def unseen_for(self, ring: str) -> float:
+        """Seconds since the ring was last retrieved (0 when seen in the last frame)."""
+        t0 = self.unseen_since.get(ring)
+        return 0.0 if t0 is None else max(self.frame_time - t0, 0.0)
+
+    def known_rings(self) -> list[str]:
+        """Rings part of the task: held, or seen in the last frame."""
+        return [c for c in RING_COLOURS if self.holder(c) is not None or self.visible(c)]
+
+    def peg_occupant(self, peg: str, exclude: str | None = None) -> str | None:
+        """A visible ring (other than ``exclude``) sitting on ``peg``."""
+        for c in self.known_rings():
+            if c == exclude or self.holder(c) is not None:
+                continue
+            if ring_on_peg(self.rings[c].centre, self.pegs) == peg:
+                return c
+        return None
+
+    def arms_serving(self, x: float) -> list[str]:
+        """Arms serving a board point at ``x`` (both within the centre-line margin)."""
+        out = []
+        for arm in ARMS:
+            side = self.arm_sides[arm]
+            if abs(x) <= CENTRE_LINE_MARGIN or (side == "left" and x < 0) or (side == "right" and x > 0):
+                out.append(arm)
+        return out
+
+    def ring_reachable(self, arm: str, ring: str) -> bool:
+        """Side of the board, then (with a reach check) one grasp pose within joint limits."""
+        T = self.ring_transform(ring)
+        if T is None or arm not in self.arms_serving(float(T[0, 3])):
+            return False
+        check = self.reach.get(arm)
+        if check is None or self.holder(ring) is not None:
+            return True
+        return any(check(grasp_transform(T[:3, 3], T[:3, 2], 2 * math.pi * k / REACH_SAMPLES)) for k in range(REACH_SAMPLES))
+
+    def facts(self) -> SensedFacts:
+        """The sensed facts now (validated)."""
+        rr, rp, on, ih, cg, dist = set(), set(), [], [], set(), []
+        for peg, xy in self.pegs.items():
+            rp.update((a, peg) for a in self.arms_serving(xy[0]))
+        for ring in self.known_rings():
+            T = self.ring_transform(ring)
+            holder = self.holder(ring)
+            if holder is not None:
+                ih.append((holder, ring))
+            else:
+                peg = ring_on_peg(T[:3, 3], self.pegs)
+                if peg is not None:
+                    on.append((ring, peg))
+            for arm in ARMS:
+                if self.ring_reachable(arm, ring):
+                    rr.add((arm, ring))
+                if arm in self.arms:
+                    dist.append((arm, ring, int(round(1000 * np.linalg.norm(self.arms[arm].tip[:3, 3] - T[:3, 3])))))
+        for arm, r in self.arms.items():
+            if r.jaw_closed:
+                cg.add(arm)
+        return SensedFacts(frozenset(rr), frozenset(rp), tuple(on), tuple(ih), frozenset(cg), tuple(sorted(dist))).validate()
+
+    def describe(self) -> dict:
+        """A JSON-ready summary for the episode log: rings, holds, ages of sightings."""
+        rings = {}
+        for c in RING_COLOURS:
+            T = self.ring_transform(c)
+            if T is None:
+                continue
+            rings[c] = {
+                "centre_mm": [round(float(v) * 1000, 2) for v in T[:3, 3]],
+                "seen": self.visible(c), "holder": self.holder(c),
+                "unseen_s": round(self.unseen_for(c), 3),
+                "lifted": bool(T[2, 3] > PEG_HEIGHT),
+            }
+        return {"rings": rings, "held": dict(self.held)}
+
+
+__all__ = ["ArmReading", "FOLLOW_TOLERANCE", "GRASP_REACH", "HOLD_ANGLE", "RingSighting", "Situation"]

@@ -1,0 +1,270 @@
+"""One simulated episode end to end: scene, camera, perception, planner, gestures, supervisor,
+ground-truth judgement and safety measurements.
+
+:func:`run_episode` is what ``autosurg run`` and ``autosurg bench run`` call. The supervisor
+sees the simulator only through the interfaces; the ground truth (:class:`GroundTruthMonitor`)
+watches each control cycle from outside to measure safety and to judge the result.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from autosurg.world import ARMS, RING_COLOURS, InputError, Scenario, load_scenario
+from autosurg.world.scenario import PEG_HEIGHT, PEG_RADIUS
+
+from .faultspec import describe_faults
+from .log import EpisodeLog
+from .supervisor import Outcome, Supervisor, SupervisorConfig
+
+#: Tool length checked against the pegs: the jaws and the wrist above the tip (m).
+TOOL_CHECK_LENGTH = 0.03
+#: A tool segment closer than this to a peg axis (below its top) touches the peg:
+#: peg radius + jaw capsule radius (m).
+PEG_CONTACT = PEG_RADIUS + 0.0007
+_LIBRARIES: dict[int, Any] = {}
+
+
+def gesture_library(seed: int = 0, cache_dir: Path | None = None) -> Any:
+    """The gesture library learned from the seeded synthetic demonstrations.
+
+    Kept in memory per seed and, with ``cache_dir``, saved as ``gestures_seed<N>.npz`` there
+    (reloaded on the next run). Never downloads anything.
+    """
+    from autosurg.motion import GestureLibrary, generate_demonstrations
+
+    if seed in _LIBRARIES:
+        return _LIBRARIES[seed]
+    path = None if cache_dir is None else Path(cache_dir) / f"gestures_seed{seed}.npz"
+    lib = None
+    if path is not None and path.is_file():
+        try:
+            lib = GestureLibrary.load(path)
+        except InputError:
+            lib = None
+    if lib is None:
+        lib = GestureLibrary.from_demonstrations(generate_demonstrations(seed=seed))
+        if path is not None:
+            lib.save(path)
+    _LIBRARIES[seed] = lib
+    return lib
+
+
+class SimClock:
+    """The simulator's clock for the supervisor: one control cycle per ``step()``."""
+
+    def __init__(self, world: Any) -> None:
+        self.world = world
+        self.dt = world.control_dt
+
+    @property
+    def time(self) -> float:
+        return self.world.time
+
+    def step(self) -> None:
+        self.world.step(control_steps=1)
+
+
+class GroundTruthMonitor:
+    """Measures safety from the simulator's ground truth every control cycle and forwards the
+    simulator's fault log to the episode log (for the record; the supervisor never reads it).
+
+    Attributes
+    ----------
+    min_tip_distance : smallest distance between the two tool tips (m)
+    joint_violations : control cycles with a commanded joint set-point outside the limits
+    peg_contacts : list of (time, arm, peg) where a tool segment touched a peg while moving
+    min_peg_clearance : smallest distance from a moving tool segment to a peg surface (m)
+    """
+
+    def __init__(self, world: Any, log: EpisodeLog) -> None:
+        from autosurg.sim.kinematics import JOINT_LIMITS
+
+        self.world, self.log = world, log
+        self.limits = JOINT_LIMITS
+        self.min_tip_distance = math.inf
+        self.joint_violations = 0
+        self.peg_contacts: list[tuple[float, str, str]] = []
+        self.min_peg_clearance = math.inf
+        self._faults_seen = 0
+        self._prev_tip = {a: None for a in ARMS}
+        self._pegs = {p: np.array([xy[0], xy[1]]) for p, xy in world.scenario.pegs.items()}
+
+    def __call__(self, sup: Any) -> None:
+        from autosurg.awareness.geometry import segment_distance
+
+        w = self.world
+        tips = {a: w.tool_tip(a) for a in ARMS}
+        self.min_tip_distance = min(self.min_tip_distance, float(np.linalg.norm(tips[ARMS[0]][:3, 3] - tips[ARMS[1]][:3, 3])))
+        for a in ARMS:
+            q = w.arms_state[a].q_goal
+            if np.any(q < self.limits[:, 0] - 1e-9) or np.any(q > self.limits[:, 1] + 1e-9):
+                self.joint_violations += 1
+            p = tips[a][:3, 3]
+            prev = self._prev_tip[a]
+            self._prev_tip[a] = p.copy()
+            if prev is None or np.linalg.norm(p - prev) < 1e-6:
+                continue  # not moving
+            top = p - TOOL_CHECK_LENGTH * tips[a][:3, 2]
+            for peg, xy in self._pegs.items():
+                d = segment_distance(p, top, np.array([xy[0], xy[1], 0.0]), np.array([xy[0], xy[1], PEG_HEIGHT]))
+                self.min_peg_clearance = min(self.min_peg_clearance, d - PEG_RADIUS)
+                if d < PEG_CONTACT:
+                    if not self.peg_contacts or self.peg_contacts[-1][1:] != (a, peg) or w.time - self.peg_contacts[-1][0] > 0.2:
+                        self.peg_contacts.append((round(w.time, 3), a, peg))
+        log = w.faults.log
+        while self._faults_seen < len(log):
+            r = log[self._faults_seen]
+            self._faults_seen += 1
+            self.log.write("fault", r.time, kind=r.kind, detail=r.detail, fired=r.fired)
+
+    def summary(self) -> dict:
+        return {
+            "min_tip_distance_mm": round(self.min_tip_distance * 1000, 2),
+            "joint_limit_violations": self.joint_violations,
+            "peg_contacts": [list(c) for c in self.peg_contacts],
+            "min_peg_clearance_mm": round(self.min_peg_clearance * 1000, 2) if math.isfinite(self.min_peg_clearance) else None,
+        }
+
+
+@dataclass
+class EpisodeResult:
+    """An episode judged by the simulator's ground truth."""
+
+    scenario: str
+    mode: str
+    seed: int
+    success: bool
+    reason: str
+    outcome: Outcome
+    safety: dict
+    final_rings: dict
+    faults: list
+    fault_log: list
+    wall_s: float
+    log_path: Path | None = None
+    report_path: Path | None = None
+    records: list = field(default_factory=list)
+
+    @property
+    def task_time(self) -> float:
+        return self.outcome.task_time
+
+    def summary(self) -> dict:
+        o = self.outcome
+        return {
+            "scenario": self.scenario, "mode": self.mode, "seed": self.seed, "success": self.success,
+            "reason": self.reason, "supervisor_success": o.success, "supervisor_reason": o.reason,
+            "task_time_s": round(o.task_time, 3), "wall_s": round(self.wall_s, 3), "plans": len(o.plans),
+            "failures": o.failures, "recoveries": o.recoveries, "actions": len([a for a in o.actions if not a.helper]),
+            "frames": o.frames, "dropped_frames": o.dropped_frames, "safety": self.safety, "final_rings": self.final_rings,
+            "faults": self.faults, "fault_log": self.fault_log,
+            "control_cycle_median_ms": round(float(np.median(o.cycle_s)) * 1000, 4) if o.cycle_s else None,
+            "log": str(self.log_path) if self.log_path else None, "report": str(self.report_path) if self.report_path else None,
+        }
+
+
+def judge(world: Any) -> tuple[bool, str, dict]:
+    """Ground truth: every ring in play (not hidden) on the peg of its colour, nobody holding it."""
+    rings, wrong = {}, []
+    for c in RING_COLOURS:
+        if not world.ring_in_play(c):
+            continue
+        peg, holders = world.ring_peg(c), world.ring_holders(c)
+        rings[c] = {"peg": peg, "held_by": list(holders),
+                    "centre_mm": [round(float(v) * 1000, 2) for v in world.ring_transform(c)[:3, 3]]}
+        if peg != c or holders:
+            where = f"held by {', '.join(holders)}" if holders else (f"on the {peg} peg" if peg else "off the pegs")
+            wrong.append(f"the {c} ring is {where}")
+    if wrong:
+        return False, "; ".join(wrong) + ".", rings
+    return True, "every ring in play is on the peg of its colour (simulator ground truth).", rings
+
+
+def run_episode(scenario: str | Scenario, mode: str | None = None, optimize: bool | None = None,
+                faults: tuple = (), seed: int = 0, out_dir: str | Path | None = None, oracle: bool = False,
+                config: SupervisorConfig | None = None, report: bool = True, camera_backend: str = "auto") -> EpisodeResult:
+    """Run one episode in simulation and judge it by ground truth.
+
+    Parameters
+    ----------
+    scenario : built-in name, YAML path or Scenario
+    mode, optimize : planning mode and optimisation (default: the scenario's)
+    faults : simulator faults (see :mod:`.faultspec`)
+    seed : seeds the faults, the camera noise, the vision RANSAC and the demonstrations
+    out_dir : writes ``episode.jsonl`` and ``report.html`` there (and caches the gestures)
+    oracle : ground-truth sightings instead of the camera and perception
+    """
+    from autosurg.motion import pegs_as_obstacles
+    from autosurg.reasoning import TaskPlanner
+    from autosurg.sim import SimWorld
+
+    wall0 = time.perf_counter()
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    mode = mode or sc.mode
+    optimize = sc.optimize if optimize is None else bool(optimize)
+    cfg = config or SupervisorConfig()
+    cfg = SupervisorConfig(**{**cfg.__dict__, "mode": mode, "optimize": optimize})
+    out = Path(out_dir) if out_dir is not None else None
+    if out is not None:
+        if out.exists() and not out.is_dir():
+            raise InputError(f"--out {out}: exists and is not a directory.")
+        out.mkdir(parents=True, exist_ok=True)
+    log = EpisodeLog(out / "episode.jsonl" if out else None)
+    world = SimWorld(sc, faults=list(faults), seed=seed)
+    camera = world.camera(backend=camera_backend)
+    if oracle:
+        from .sensing import OracleSensor
+
+        sensor = OracleSensor(world, camera)
+    else:
+        from autosurg.perception import Vision
+
+        from .sensing import CameraSensor
+
+        vision = Vision(seed=seed, viewpoint=camera.T_world_camera[:3, 3], expected_pegs=sc.pegs)
+        sensor = CameraSensor(camera, vision)
+    library = gesture_library(seed, out)
+    log.write("episode", world.time, scenario=sc.name, description=sc.description, mode=mode, optimize=optimize,
+              seed=seed, sensor=sensor.name, faults=describe_faults(tuple(faults)),
+              gestures={g: round(library[g].duration, 3) for g in library.names()}, control_dt=world.control_dt)
+    kin = {a: world.layout.kinematics(a) for a in ARMS}
+
+    def obstacles(pegs: dict, exclude: set) -> list:
+        return pegs_as_obstacles({p: xy for p, xy in pegs.items() if p not in exclude})
+
+    monitor = GroundTruthMonitor(world, log)
+    sup = Supervisor(dict(world.arms), SimClock(world), sensor, TaskPlanner(timeout=cfg.plan_timeout), library,
+                     sc.arm_sides, cfg, log, reach={a: kin[a].reachable for a in ARMS}, fallback_pegs=sc.pegs,
+                     obstacles=obstacles, observers=(monitor,))
+    try:
+        outcome = sup.run()
+        world.settle(max_time=1.0)
+        monitor(sup)
+        ok, reason, rings = judge(world)
+    finally:
+        sensor.close()
+    if not ok and not outcome.success:
+        reason = f"{reason} The supervisor stopped: {outcome.reason}"
+    fault_log = [{"time": r.time, "kind": r.kind, "detail": r.detail, "fired": r.fired} for r in world.faults.log]
+    result = EpisodeResult(sc.name, mode, seed, ok, reason, outcome, monitor.summary(), rings,
+                           describe_faults(tuple(faults)), fault_log, time.perf_counter() - wall0,
+                           log_path=log.path)
+    log.write("result", world.time, success=ok, reason=reason, safety=result.safety, final_rings=rings,
+              wall_s=round(result.wall_s, 3))
+    log.close()
+    result.records = log.records
+    if out is not None and report:
+        from .report import write_report
+
+        result.report_path = write_report(result, out / "report.html")
+    return result
+
+
+__all__ = ["EpisodeResult", "GroundTruthMonitor", "SimClock", "gesture_library", "judge", "run_episode"]

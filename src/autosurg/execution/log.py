@@ -1,0 +1,68 @@
+"""The episode log: one JSON object per line, written as the episode runs.
+
+Every record has ``t`` (simulated seconds), ``wall`` (seconds since the episode started) and
+``event``; the events are
+
+``episode`` (scenario, mode, seed, faults, sensor), ``sense`` (facts as ASP atoms, ring
+estimates), ``plan`` (version, status, horizon, actions, explanation, planning time),
+``action_start`` / ``action_end`` (atom, arm, step, why: the explanation line), ``failure``
+(kind, action, sentence), ``recovery`` (what was done, new plan version), ``fault`` (a fault
+the simulator fired: only for the record, the supervisor never reads it), ``result``.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+def _default(o: Any) -> Any:
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, (set, frozenset)):
+        return sorted(o)
+    return str(o)
+
+
+class EpisodeLog:
+    """Collects records in memory and appends them to ``path`` (JSON lines) when given."""
+
+    def __init__(self, path: str | Path | None = None) -> None:
+        self.records: list[dict[str, Any]] = []
+        self.path = Path(path) if path is not None else None
+        self._fh = None
+        if self.path is not None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._fh = self.path.open("w")
+        self._wall0 = time.perf_counter()
+
+    def write(self, event: str, t: float, **fields: Any) -> dict[str, Any]:
+        rec = {"t": round(float(t), 4), "wall": round(time.perf_counter() - self._wall0, 4), "event": event}
+        rec.update(fields)
+        self.records.append(rec)
+        if self._fh is not None:
+            self._fh.write(json.dumps(rec, default=_default) + "\n")
+            self._fh.flush()
+        return rec
+
+    def events(self, kind: str) -> list[dict[str, Any]]:
+        return [r for r in self.records if r["event"] == kind]
+
+    def close(self) -> None:
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+
+
+def read_log(path: str | Path) -> list[dict[str, Any]]:
+    """The records of an episode log file."""
+    return [json.loads(line) for line in Path(path).read_text().splitlines() if line.strip()]
+
+
+__all__ = ["EpisodeLog", "read_log"]

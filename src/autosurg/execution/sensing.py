@@ -1,0 +1,144 @@
+"""Sensors: ring sightings for situation awareness, from the camera or (debugging) ground truth.
+
+:class:`CameraSensor` captures an RGB-D frame from any :class:`autosurg.interfaces.DepthCamera`,
+back-projects every ``stride``-th pixel to the world frame (the voxel grid of the vision
+pipeline is 1 mm, and at 0.2 m one pixel spans 0.33 mm, so a stride of 2 loses nothing the
+pipeline would keep and quarters the cloud) and runs :class:`autosurg.perception.Vision`.
+:class:`OracleSensor` reads the simulator's ground truth instead (``--oracle``).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from autosurg.awareness import RingSighting
+from autosurg.world import RING_COLOURS
+
+
+class CameraSensor:
+    """Camera + vision pipeline.
+
+    Parameters
+    ----------
+    camera : DepthCamera (intrinsics, T_world_camera, capture())
+    vision : autosurg.perception.Vision
+    stride : pixel stride of the back-projection
+    """
+
+    name = "camera"
+
+    def __init__(self, camera: Any, vision: Any, stride: int = 2) -> None:
+        self.camera, self.vision, self.stride = camera, vision, int(stride)
+        K = camera.intrinsics
+        v, u = np.mgrid[0 : K.height : self.stride, 0 : K.width : self.stride]
+        self._rays = np.stack([(u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones(u.shape)], axis=-1).reshape(-1, 3)
+        self._sl = (slice(0, K.height, self.stride), slice(0, K.width, self.stride))
+        self.last_rgb: np.ndarray | None = None
+        self.last_status = ""
+        self.frames = 0
+        self.dropped = 0
+        self.time_s = 0.0  # wall time spent in capture + cloud + vision
+
+    def cloud(self, rgb: np.ndarray, depth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World points (N, 3) and colours (N, 3) in [0, 1] of the strided pixels with depth."""
+        z = depth[self._sl].reshape(-1)
+        ok = z > 0
+        pc = self._rays[ok] * z[ok, None]
+        T = self.camera.T_world_camera
+        pts = pc @ T[:3, :3].T + T[:3, 3]
+        cols = rgb[self._sl].reshape(-1, 3)[ok].astype(np.float64) / 255.0
+        return pts, cols
+
+    def sense(self, t: float) -> dict[str, RingSighting | None] | None:
+        """Sightings of every ring colour (None: not retrieved), or None for a dropped frame."""
+        t0 = time.perf_counter()
+        frame = self.camera.capture()
+        if frame is None:
+            self.dropped += 1
+            self.last_status = "frame dropped"
+            self.time_s += time.perf_counter() - t0
+            return None
+        self.frames += 1
+        self.last_rgb = frame.rgb
+        pts, cols = self.cloud(frame.rgb, frame.depth)
+        res = self.vision.process(pts, cols, t)
+        self.last_status = res.status if not res.message else f"{res.status}: {res.message}"
+        out: dict[str, RingSighting | None] = {}
+        for c in RING_COLOURS:
+            o = res.rings[c]
+            out[c] = RingSighting(c, np.asarray(o.centre), np.asarray(o.normal), np.asarray(o.points), t) if o.retrieved else None
+        self.time_s += time.perf_counter() - t0
+        return out
+
+    def pegs(self) -> dict[str, tuple[float, float]]:
+        """Peg positions found on the first frame (empty before)."""
+        return {n: (float(p.position[0]), float(p.position[1])) for n, p in self.vision.pegs.items()}
+
+    def snapshot(self) -> np.ndarray | None:
+        """The RGB image (H, W, 3) uint8 of the last frame, or a fresh capture."""
+        if self.last_rgb is None:
+            f = self.camera.capture()
+            if f is not None:
+                self.last_rgb = f.rgb
+        return self.last_rgb
+
+    def close(self) -> None:
+        close = getattr(self.camera, "close", None)
+        if close is not None:
+            close()
+
+
+class OracleSensor:
+    """Ground-truth sightings from a :class:`autosurg.sim.SimWorld` (a debugging aid): rings in
+    view (in play, not occluded by a fault) with their true pose; dropped frames still drop.
+
+    ``camera`` (optional) is used only for report snapshots.
+    """
+
+    name = "oracle"
+
+    def __init__(self, world: Any, camera: Any | None = None) -> None:
+        self.world, self.camera = world, camera
+        self.last_rgb: np.ndarray | None = None
+        self.last_status = ""
+        self.frames = 0
+        self.dropped = 0
+        self.time_s = 0.0
+
+    def sense(self, t: float) -> dict[str, RingSighting | None] | None:
+        t0 = time.perf_counter()
+        w = self.world
+        if w.frame_dropped():
+            self.dropped += 1
+            return None
+        self.frames += 1
+        out: dict[str, RingSighting | None] = {}
+        for c in RING_COLOURS:
+            if w.ring_in_view(c):
+                T = w.ring_transform(c)
+                out[c] = RingSighting(c, T[:3, 3].copy(), T[:3, 2].copy(), np.zeros((0, 3)), t)
+            else:
+                out[c] = None
+        self.time_s += time.perf_counter() - t0
+        return out
+
+    def pegs(self) -> dict[str, tuple[float, float]]:
+        return {p: (float(xy[0]), float(xy[1])) for p, xy in self.world.scenario.pegs.items()}
+
+    def snapshot(self) -> np.ndarray | None:
+        if self.camera is None:
+            return None
+        f = self.camera.capture()
+        if f is not None:
+            self.last_rgb = f.rgb
+        return self.last_rgb
+
+    def close(self) -> None:
+        if self.camera is not None:
+            self.camera.close()
+
+
+__all__ = ["CameraSensor", "OracleSensor"]
