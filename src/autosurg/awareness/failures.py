@@ -40,14 +40,22 @@ class Failure:
         return {"kind": self.kind, "action": self.action, "message": self.message, "time": round(self.time, 4)}
 
 
-def check_move_ring(sa: Situation, atom: str, arm: str, ring: str, lost_after: float = LOST_AFTER) -> Failure | None:
-    """``move(arm,ring,C)``: ring not retrieved, or (after it moved) no longer reachable."""
+def check_move_ring(sa: Situation, atom: str, arm: str, ring: str, lost_after: float = LOST_AFTER,
+                    planned_peg: str | None = None) -> Failure | None:
+    """``move(arm,ring,C)``: ring not retrieved, or (after it moved) no longer reachable, or
+    it moved on or off a peg (``planned_peg``: where the plan had it), which changes the
+    actions it needs (an extraction)."""
     if sa.holder(ring) is not None and sa.holder(ring) != arm:
         return None  # the free arm of a hand-over approaches a held ring
     if sa.unseen_for(ring) > lost_after:
         return Failure("ring_not_retrieved", atom, f"the {ring} ring has not been retrieved for {sa.unseen_for(ring):.1f} s.", sa.time)
     if ring in sa.rings and not sa.ring_reachable(arm, ring):
         return Failure("ring_unreachable", atom, f"the {ring} ring moved out of {arm}'s reach.", sa.time)
+    if ring in sa.rings and sa.visible(ring):
+        now = ring_on_peg(sa.rings[ring].centre, sa.pegs)
+        if now != planned_peg:
+            where = f"onto the {now} peg" if now else f"off the {planned_peg} peg"
+            return Failure("ring_moved", atom, f"the {ring} ring was moved {where} while {arm} approached it.", sa.time)
     return None
 
 

@@ -28,7 +28,7 @@ from typing import Callable
 import numpy as np
 
 from autosurg.world import ARMS, RING_COLOURS, SensedFacts
-from autosurg.world.scenario import CENTRE_LINE_MARGIN, PEG_HEIGHT
+from autosurg.world.scenario import CENTRE_LINE_MARGIN, HANDOVER_POINT, PEG_HEIGHT
 
 from .geometry import JAW_CONTACT_ANGLE, core_circle_distance, grasp_transform, ring_on_peg
 
@@ -38,6 +38,8 @@ FOLLOW_TOLERANCE = 0.006
 HOLD_ANGLE = 0.5 * JAW_CONTACT_ANGLE
 #: A grasp takes a ring whose core circle passes within this of the tool tip (m).
 GRASP_REACH = 0.004
+#: A ring whose centre is this close to the hand-over point is reachable by both arms (m).
+HANDOVER_RADIUS = 0.012
 #: Reach-check angles sampled around the core circle.
 REACH_SAMPLES = 8
 
@@ -223,7 +225,10 @@ class Situation:
     def ring_reachable(self, arm: str, ring: str) -> bool:
         """Side of the board, then (with a reach check) one grasp pose within joint limits."""
         T = self.ring_transform(ring)
-        if T is None or arm not in self.arms_serving(float(T[0, 3])):
+        if T is None:
+            return False
+        at_handover = float(np.linalg.norm(T[:3, 3] - np.asarray(HANDOVER_POINT))) < HANDOVER_RADIUS
+        if not at_handover and arm not in self.arms_serving(float(T[0, 3])):
             return False
         check = self.reach.get(arm)
         if check is None or self.holder(ring) is not None:

@@ -25,6 +25,7 @@ _COMMAND_MODULES = [
     "autosurg.cli.sim",
     "autosurg.cli.perceive",
     "autosurg.cli.motion",
+    "autosurg.cli.run",
 ]
 
 for _name in _COMMAND_MODULES:

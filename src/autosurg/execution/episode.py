@@ -151,6 +151,7 @@ class EpisodeResult:
     log_path: Path | None = None
     report_path: Path | None = None
     records: list = field(default_factory=list)
+    pegs: dict = field(default_factory=dict)
 
     @property
     def task_time(self) -> float:
@@ -260,6 +261,7 @@ def run_episode(scenario: str | Scenario, mode: str | None = None, optimize: boo
               wall_s=round(result.wall_s, 3))
     log.close()
     result.records = log.records
+    result.pegs = dict(sup.sa.pegs) if sup.sa is not None else dict(sc.pegs)
     if out is not None and report:
         from .report import write_report
 

@@ -248,10 +248,11 @@ class Supervisor:
                 return self._finish(False, failure.message, t_start)
             if replans > cfg.max_replans:
                 return self._finish(False, f"stopped after {cfg.max_replans} re-plans; last failure: {failure.message}", t_start)
+            opened = self._open_empty_jaws()
             self._sense_until_settled()
+            did = "stopped the motion, " + (f"opened the empty jaw of {', '.join(opened)}, " if opened else "")
             rec = {"t": round(self.clock.time, 4), "after": failure.kind, "action": failure.action,
-                   "did": "stopped the motion, re-sensed until the scene was at rest, re-planned",
-                   "new_plan": self.plan_version + 1}
+                   "did": did + "re-sensed until the scene was at rest, re-planned", "new_plan": self.plan_version + 1}
             self.out.recoveries.append(rec)
             self.log.write("recovery", self.clock.time, **{k: v for k, v in rec.items() if k != "t"})
 
@@ -353,6 +354,19 @@ class Supervisor:
             self._traj[f"{a}_measured"].append(self.sa.arms[a].tip[:3, 3].copy() if self.sa else np.full(3, np.nan))
             cmd = arm.last_command
             self._traj[f"{a}_commanded"].append(cmd[:3, 3].copy() if cmd is not None else np.full(3, np.nan))
+
+    def _open_empty_jaws(self) -> list[str]:
+        """Open every jaw commanded closed that holds nothing (closed on air after a missed
+        grasp or a slip): harmless, and it spares the plan a release."""
+        opened = []
+        for a, arm in self.arms.items():
+            if arm.jaw_closed and a not in self.sa.held:
+                ex = JawExecutor(arm, False, f"open {a}")
+                while ex.tick(self.clock.time, self.clock.dt) == "running":
+                    self._cycle_idle(1)
+                opened.append(a)
+        self._measure()
+        return opened
 
     def _stop_motion(self) -> None:
         for a, arm in self.arms.items():
@@ -528,7 +542,7 @@ class Supervisor:
                             self._obstacles({on} if on else set()), act.atom)
         self.log.write("target", self.clock.time, atom=act.atom, grasp_angle_deg=round(math.degrees(chosen[1]), 1),
                        grasp_point_mm=[round(float(v) * 1000, 2) for v in chosen[0][:3, 3]])
-        return _Run(act, [ex], check=lambda: check_move_ring(sa, act.atom, arm_name, ring))
+        return _Run(act, [ex], check=lambda: check_move_ring(sa, act.atom, arm_name, ring, planned_peg=on))
 
     def _move_center(self, act: Any, main: str) -> _Run | Failure:
         sa = self.sa

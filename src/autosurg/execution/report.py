@@ -1,0 +1,209 @@
+"""The self-contained ``report.html`` of an episode, for a human supervisor.
+
+One HTML file, no external resources (images are PNG embedded as base64, the timeline is
+inline SVG): the result by ground truth and the supervisor's own verdict, safety figures, a
+timeline of each arm's actions (failures marked), every plan version with the facts it was
+made from and its explanation, failures and recoveries, camera frames at key moments, and
+plots of the executed tool-tip trajectories (commanded and measured).
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from autosurg.world import ARMS
+
+KIND_COLOURS = {
+    "move_ring": "#4e79a7", "move_peg": "#59a14f", "move_center": "#b07aa1", "grasp": "#f28e2b",
+    "release": "#edc948", "extract": "#76b7b2", "helper": "#bab0ac",
+}
+
+
+def _png(fig_or_rgb: Any, scale: float = 1.0) -> str:
+    import cv2
+
+    if isinstance(fig_or_rgb, np.ndarray):
+        img = fig_or_rgb
+        if scale != 1.0:
+            img = cv2.resize(img, (int(img.shape[1] * scale), int(img.shape[0] * scale)), interpolation=cv2.INTER_AREA)
+        ok, buf = cv2.imencode(".png", cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+        data = buf.tobytes()
+    else:
+        bio = io.BytesIO()
+        fig_or_rgb.savefig(bio, format="png", dpi=90, bbox_inches="tight")
+        data = bio.getvalue()
+    return "data:image/png;base64," + base64.b64encode(data).decode("ascii")
+
+
+def _kind(atom: str) -> str:
+    if atom.startswith("approach"):
+        return "helper"
+    name = atom.split("(", 1)[0]
+    if name == "move":
+        return "move_" + atom[:-1].split(",")[1]
+    return name
+
+
+def timeline_svg(actions: list, failures: list, t_end: float, width: int = 1000) -> str:
+    """Inline SVG: one lane per arm, a bar per action (colour by kind, red outline when it
+    failed, hatched when stopped), red markers at failures, a time axis in seconds."""
+    lane_h, left, top = 34, 60, 10
+    t_end = max(t_end, 1e-3)
+    sx = (width - left - 10) / t_end
+    h = top + lane_h * len(ARMS) + 30
+    out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{h}" font-family="sans-serif" font-size="11">']
+    for i, arm in enumerate(ARMS):
+        y = top + i * lane_h
+        out.append(f'<text x="4" y="{y + 20}">{arm}</text><line x1="{left}" y1="{y + lane_h - 2}" x2="{width - 10}" y2="{y + lane_h - 2}" stroke="#ddd"/>')
+    for a in actions:
+        i = ARMS.index(a.arm)
+        y = top + i * lane_h + 4
+        t1 = a.t1 if math.isfinite(a.t1) else t_end
+        x, w = left + a.t0 * sx, max((t1 - a.t0) * sx, 1.5)
+        colour = KIND_COLOURS.get(_kind(a.atom), "#999")
+        stroke = ' stroke="#d62728" stroke-width="2"' if a.status == "failed" else (' stroke="#555" stroke-dasharray="3,2"' if a.status == "stopped" else "")
+        tip = html.escape(f"{a.atom} [plan {a.plan}, step {a.step}] {a.t0:.2f}-{t1:.2f} s, {a.status}" + (f" — {a.why}" if a.why else ""))
+        out.append(f'<rect x="{x:.1f}" y="{y}" width="{w:.1f}" height="{lane_h - 10}" fill="{colour}"{stroke}><title>{tip}</title></rect>')
+        if w > 40:
+            label = html.escape(a.atom.split("(")[0] + ("" if a.helper else "(" + a.atom.split("(", 1)[1].split(",", 1)[-1]))
+            out.append(f'<text x="{x + 2:.1f}" y="{y + 15}" font-size="9" fill="#fff">{label[:int(w / 5)]}</text>')
+    for f in failures:
+        x = left + f["time"] * sx
+        out.append(f'<line x1="{x:.1f}" y1="{top}" x2="{x:.1f}" y2="{top + lane_h * len(ARMS)}" stroke="#d62728" stroke-width="2"><title>{html.escape(f["message"])}</title></line>')
+    y_axis = top + lane_h * len(ARMS) + 12
+    step = max(1, int(round(t_end / 10)))
+    for k in range(0, int(t_end) + 1, step):
+        x = left + k * sx
+        out.append(f'<line x1="{x:.1f}" y1="{y_axis - 8}" x2="{x:.1f}" y2="{y_axis - 4}" stroke="#333"/><text x="{x - 4:.1f}" y="{y_axis + 6}">{k}</text>')
+    out.append(f'<text x="{width - 60}" y="{y_axis + 6}">time (s)</text></svg>')
+    return "".join(out)
+
+
+def trajectory_figure(traj: dict, pegs: dict, failures: list) -> Any:
+    """Matplotlib figure: top view of both tool tips over the board with the pegs, and
+    x, y, z of each tip against time (commanded dashed, measured solid)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig = plt.figure(figsize=(12, 6.5))
+    ax = fig.add_subplot(1, 2, 1)
+    ax.add_patch(plt.Rectangle((-0.1, -0.07), 0.2, 0.14, fill=False, ec="#888"))
+    for p, (x, y) in pegs.items():
+        ax.add_patch(plt.Circle((x, y), 0.002, color="grey" if p.startswith("grey") else p))
+        ax.annotate(p, (x, y), fontsize=7, xytext=(3, 3), textcoords="offset points")
+    t = traj.get("t", np.zeros(0))
+    styles = {ARMS[0]: "tab:blue", ARMS[1]: "tab:orange"}
+    for a in ARMS:
+        m = traj.get(f"{a}_measured")
+        if m is not None and len(m):
+            ax.plot(m[:, 0], m[:, 1], color=styles[a], lw=1, label=f"{a} measured")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title("tool tips, top view (world frame)")
+    ax.legend(fontsize=7, loc="lower right")
+    for k, name in enumerate("xyz"):
+        axk = fig.add_subplot(3, 2, 2 * (k + 1))
+        for a in ARMS:
+            m, c = traj.get(f"{a}_measured"), traj.get(f"{a}_commanded")
+            if m is not None and len(m):
+                axk.plot(t, m[:, k], color=styles[a], lw=1)
+            if c is not None and len(c):
+                axk.plot(t, c[:, k], color=styles[a], lw=0.8, ls="--")
+        for f in failures:
+            axk.axvline(f["time"], color="#d62728", lw=1)
+        axk.set_ylabel(f"{name} (m)")
+        if k == 2:
+            axk.set_xlabel("time (s); dashed: commanded, solid: measured, red: failures")
+    fig.tight_layout()
+    return fig
+
+
+def _table(rows: list[list[str]], head: list[str]) -> str:
+    h = "".join(f"<th>{html.escape(c)}</th>" for c in head)
+    body = "".join("<tr>" + "".join(f"<td>{c}</td>" for c in r) + "</tr>" for r in rows)
+    return f"<table><tr>{h}</tr>{body}</table>"
+
+
+def render_report(result: Any) -> str:
+    """The report's HTML text for an :class:`autosurg.execution.episode.EpisodeResult`."""
+    o = result.outcome
+    esc = html.escape
+    verdict = "SUCCESS" if result.success else "FAILED"
+    parts = [
+        "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
+        f"<title>autosurg run {esc(result.scenario)} ({esc(result.mode)})</title>",
+        "<style>body{font-family:sans-serif;margin:20px;max-width:1100px}table{border-collapse:collapse;margin:6px 0}"
+        "td,th{border:1px solid #ccc;padding:3px 6px;font-size:12px;vertical-align:top}th{background:#f3f3f3}"
+        ".ok{color:#2a7d2a}.bad{color:#c62828}code{font-size:11px}img{max-width:100%}"
+        ".frames{display:flex;flex-wrap:wrap;gap:8px}.frames figure{margin:0;width:330px}figcaption{font-size:11px}</style>",
+        "</head><body>",
+        f"<h1>Episode: scenario {esc(result.scenario)}, {esc(result.mode)} mode</h1>",
+        f"<p id='verdict' class='{'ok' if result.success else 'bad'}'><b>{verdict}</b> by the simulator's ground truth: {esc(result.reason)}</p>",
+        f"<p>Supervisor: {esc(o.reason)}. Simulated task time {o.task_time:.2f} s, wall time {result.wall_s:.1f} s, "
+        f"{len(o.plans)} plan version(s), {len(o.failures)} failure(s), seed {result.seed}, "
+        f"{o.frames} camera frames ({o.dropped_frames} dropped).</p>",
+    ]
+    s = result.safety
+    parts.append("<h2>Safety (measured over the run)</h2>" + _table([[
+        f"{s['min_tip_distance_mm']:.1f} mm", str(s["joint_limit_violations"]), str(len(s["peg_contacts"])),
+        f"{s['min_peg_clearance_mm']} mm"]], ["closest tool tips", "commands outside joint limits", "tool-peg contacts while moving", "closest tool-peg clearance"]))
+    if result.faults:
+        parts.append("<h2>Injected faults</h2>" + _table([[esc(str(f))] for f in result.faults], ["fault (schedule)"])
+                     + _table([[f"{r['time']:.2f}", esc(r["kind"]), esc(r["detail"]), "yes" if r["fired"] else "no"] for r in result.fault_log],
+                              ["t (s)", "kind", "what the simulator did", "fired"]))
+    t_end = max([o.task_time] + [a.t1 for a in o.actions if math.isfinite(a.t1)])
+    parts.append("<h2>Timeline</h2>" + timeline_svg(o.actions, o.failures, t_end))
+    legend = " ".join(f"<span style='background:{c};color:#fff;padding:1px 4px'>{k}</span>" for k, c in KIND_COLOURS.items())
+    parts.append(f"<p style='font-size:11px'>{legend} — hover a bar for the action and why it was chosen.</p>")
+    parts.append("<h2>Failures and recoveries</h2>")
+    if o.failures:
+        rows = [[f"{f['time']:.2f}", str(f["plan"]), esc(f["kind"]), f"<code>{esc(f['action'])}</code>", esc(f["message"])] for f in o.failures]
+        parts.append(_table(rows, ["t (s)", "plan", "kind", "action", "what SA noticed"]))
+        parts.append(_table([[f"{r['t']:.2f}", esc(r["after"]), esc(r["did"]), str(r["new_plan"])] for r in o.recoveries],
+                            ["t (s)", "after", "recovery", "new plan version"]))
+    else:
+        parts.append("<p>No failure.</p>")
+    parts.append("<h2>Plan versions</h2>")
+    for p in o.plans:
+        acts = "<br>".join(f"{a['step']}: <code>{esc(a['atom'])}</code>" for a in p["actions"]) or "(empty: the goal holds)"
+        expl = "<br>".join(esc(x) for x in p["explanation"])
+        facts = " ".join(f"<code>{esc(x)}</code>" for x in p["facts"])
+        parts.append(f"<h3>Plan {p['version']} at t = {p['t']:.2f} s: {esc(p['status'])}, horizon {p['horizon']}, "
+                     f"planned in {p['planning_s']} s</h3>"
+                     + _table([[facts, acts, expl]], ["sensed facts", "actions", "explanation"]))
+    if o.snapshots:
+        figs = "".join(f"<figure><img alt='camera frame at {t:.2f} s' src='{_png(rgb, 0.5)}'><figcaption>t = {t:.2f} s: {esc(label)}</figcaption></figure>"
+                       for t, label, rgb in o.snapshots[:12])
+        parts.append(f"<h2>Camera frames at key moments</h2><div class='frames'>{figs}</div>")
+    if len(o.trajectory.get("t", [])):
+        import matplotlib.pyplot as plt
+
+        pegs = getattr(result, "pegs", None) or {}
+        fig = trajectory_figure(o.trajectory, pegs, o.failures)
+        parts.append(f"<h2>Executed trajectories</h2><img alt='trajectories' src='{_png(fig)}'>")
+        plt.close(fig)
+    rows = [[f"{a.t0:.2f}", f"{a.t1:.2f}", a.arm, f"<code>{esc(a.atom)}</code>", esc(a.status), esc(a.why)] for a in o.actions]
+    parts.append("<h2>Actions, with the reason each was chosen</h2>" + _table(rows, ["start (s)", "end (s)", "arm", "action", "status", "why (planner)"]))
+    parts.append("</body></html>")
+    return "\n".join(parts)
+
+
+def write_report(result: Any, path: str | Path) -> Path:
+    """Write :func:`render_report` to ``path``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(render_report(result), encoding="utf-8")
+    return path
+
+
+__all__ = ["render_report", "timeline_svg", "trajectory_figure", "write_report"]
