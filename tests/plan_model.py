@@ -71,6 +71,8 @@ def violations(facts: SensedFacts, s: State, step: list[str], parallel: bool) ->
                 errs.append(f"{step}: {arm} moves a ring still on a peg (extract first)")
             if held is not None and (other_arm(arm), held) in s.hand:
                 errs.append(f"{step}: {arm} moves a ring both arms hold")
+            if held is not None and f"grasp({other_arm(arm)},ring,{held})" in step:
+                errs.append(f"{step}: {arm} moves a ring the other arm is grasping")
             if act[2] == "ring" and not _reaches_ring(facts, s, arm, act[3]):
                 errs.append(f"{step}: {arm} does not reach ring {act[3]}")
             if act[2] == "peg" and (arm, act[3]) not in facts.reachable_pegs:

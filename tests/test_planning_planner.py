@@ -86,10 +86,11 @@ def test_paper_figure_5_sequence_after_the_yellow_ring_fell(planner):
 def test_replan_reuses_the_grounded_steps(planner):
     facts = facts_from_scenario(load_scenario("complete"))
     planner.plan(facts)
-    grounded = planner._grounded
+    grounded, checks = planner._grounded, set(planner._checks)
     moved = SensedFacts.from_atoms([a for a in facts.to_atoms() if "ring,red" not in a] + ["reachable(psm1,ring,red)"])
     result = planner.plan(moved)
-    assert planner._grounded == grounded and result.times["ground_s"] == 0.0
+    # no time step grounded again: only the goal check of the new horizon is added
+    assert planner._grounded == grounded and planner._checks - checks <= {25}
     assert result.horizon == 25  # red no longer needs a hand-over: 28 - 7 + 4
     assert check_plan(moved, _json_actions(result), result.horizon, False) == []
 

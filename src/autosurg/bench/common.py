@@ -48,12 +48,18 @@ def machine() -> dict[str, Any]:
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version()}
 
 
-def report(name: str, rows: list[dict[str, Any]], console: Console, json_file: Path | None) -> dict[str, Any]:
-    """Print ``rows`` as a table and, with ``json_file``, write the DESIGN.md JSON document."""
+def report(
+    name: str, rows: list[dict[str, Any]], console: Console, json_file: Path | None, columns: list[str] | None = None
+) -> dict[str, Any]:
+    """Print ``rows`` as a table and, with ``json_file``, write the DESIGN.md JSON document.
+
+    ``columns`` picks the keys shown in the table (all keys by default); the JSON has them all.
+    """
     doc = {"benchmark": name, "machine": machine(), "rows": rows}
-    columns: list[str] = []
-    for row in rows:
-        columns += [k for k in row if k not in columns]
+    if columns is None:
+        columns = []
+        for row in rows:
+            columns += [k for k in row if k not in columns]
     table = Table(title=f"autosurg bench {name}")
     for col in columns:
         table.add_column(col, justify="left" if col == "name" else "right")

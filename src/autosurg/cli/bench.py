@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import sys
 from pathlib import Path
 from typing import Optional
 
@@ -34,6 +35,7 @@ def register(app: typer.Typer) -> None:
             if exc.name and exc.name.startswith("autosurg.bench"):
                 raise fail(f"benchmark {name!r} is not implemented yet.", 1) from None
             raise fail(f"benchmark {name!r} needs the optional package {exc.name!r}: pip install 'autosurg[bench]'.", 1) from None
-        console = Console()
+        # a wide table even when piped to a file (rich assumes 80 columns then)
+        console = Console(width=None if sys.stdout.isatty() else 200)
         rows = module.run(repeat=repeat, console=console)
-        report(name, rows, console, json_file)
+        report(name, rows, console, json_file, getattr(module, "TABLE_COLUMNS", None))

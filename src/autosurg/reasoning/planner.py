@@ -22,7 +22,7 @@ from . import bounds
 from .explain import CONSTRAINTS, build_actions, describe_action
 from .plan import PlanResult
 
-ENCODING = ("domain.lp", "pruning.lp", "optimize.lp")
+ENCODING = ("domain.lp", "pruning.lp", "bound.lp", "optimize.lp")
 
 
 def encoding_text(names: tuple[str, ...] = ENCODING) -> str:
@@ -71,18 +71,22 @@ class TaskPlanner:
     Parameters
     ----------
     timeout : default time budget per :meth:`plan` call, seconds
+    ground_steps : time steps to ground at construction, so that the first :meth:`plan`
+        call costs no more than a re-plan (28 covers the paper's worst case in sequential
+        mode); more steps are grounded on demand
     """
 
-    def __init__(self, timeout: float = 10.0) -> None:
+    def __init__(self, timeout: float = 10.0, ground_steps: int = 0) -> None:
         if not timeout > 0:
             raise InputError(f"Expected a positive planning timeout in seconds, got {timeout!r}.")
         self.timeout = float(timeout)
         self._ctl = clingo.Control(["--warn=none"])
         self._ctl.add("base", [], encoding_text())
         t0 = time.perf_counter()
-        self._ctl.ground([("base", []), ("state", [clingo.Number(0)]), ("check", [clingo.Number(0)])])
+        self._ctl.ground([("base", []), ("state", [clingo.Number(0)])])
         self._initial_ground_s = time.perf_counter() - t0
         self._grounded = 0
+        self._checks: set[int] = set()
         self._values: dict[clingo.Symbol, bool] = {}
         self._query: int | None = None
         for ring in RING_COLOURS:
@@ -92,6 +96,9 @@ class TaskPlanner:
         self._sensed = all_sensed_externals()
         for sym in self._sensed:
             self._set(sym, False)
+        self._set(clingo.Function("query", [clingo.Number(0)]), False)
+        if ground_steps > 0:
+            self._ground_to(int(ground_steps), {"ground_s": 0.0})
         self._pre = self._preconditions("pre")
         self._pren = self._preconditions("pren")
 
@@ -178,17 +185,20 @@ class TaskPlanner:
             self._values[sym] = value
 
     def _ground_to(self, horizon: int, times: dict[str, float]) -> None:
-        if horizon <= self._grounded:
+        """Ground the time steps up to ``horizon`` and the goal check of ``horizon`` itself."""
+        if horizon <= self._grounded and horizon in self._checks:
             return
         t0 = time.perf_counter()
         parts = []
         for t in range(self._grounded + 1, horizon + 1):
-            n = clingo.Number(t)
-            parts += [("step", [n]), ("state", [n]), ("check", [n])]
+            parts += [("step", [clingo.Number(t)]), ("state", [clingo.Number(t)])]
+        if horizon not in self._checks:
+            parts.append(("check", [clingo.Number(horizon)]))
         self._ctl.ground(parts)
         for t in range(self._grounded + 1, horizon + 1):
             self._set(clingo.Function("query", [clingo.Number(t)]), False)
-        self._grounded = horizon
+        self._grounded = max(self._grounded, horizon)
+        self._checks.add(horizon)
         times["ground_s"] += time.perf_counter() - t0
 
     def _set_query(self, horizon: int) -> None:

@@ -3,7 +3,8 @@
 %   #program base.      domains, sensed externals, action schemas and preconditions
 %   #program state(t).  derived fluents at time t (grounded for t = 0, 1, ...)
 %   #program step(t).   actions at step t, their effects at t, constraints
-%   #program check(t).  the goal at horizon t, switched on by the external query(t)
+%   #program check(t).  the goal at horizon t, switched on by the external query(t);
+%                       grounded only for the horizons actually solved
 %
 % Fluents are holds(F,T). Fluent terms print as the paper's atoms once spelled out:
 %   at(A,ring(C)) = at(A,ring,C)   at(A,peg(P)) = at(A,peg,P)   at(A,center)
@@ -70,6 +71,11 @@ pre(release(A), closed(A)) :- arm(A).
 #defined pren/2.
 
 #program state(t).
+% The horizon: query(t) is true for the one horizon being solved; check(t) holds its goal.
+#external query(t).
+done(t) :- query(t).
+done(t) :- done(t-1).
+
 % A ring not yet moved is where it was sensed; a moved ring is on a peg or in a hand.
 holds(reach(A,ring(C)),t) :- reachable(A,ring,C), not holds(moved(C),t).
 holds(reach(A,ring(C)),t) :- holds(moved(C),t), holds(on(C,P),t), reachable(A,peg,P).
@@ -130,8 +136,9 @@ holds(on(C,P),t) :- holds(on(C,P),t-1), not extracted(C,t).
 % Physical rules of the two-arm scene.
 % A released ring lands on a peg or stays in the other arm's hand: it is never dropped.
 :- occurs(release(A),t), holds(in_hand(A,C),t-1), not at_peg(A,t-1), not held_by_other(A,C,t-1).
-% A ring held by both arms cannot be carried.
+% A ring held by both arms cannot be carried, nor while the other arm is grasping it.
 :- occurs(X,t), moves(X,A), shares_ring(A,t-1).
+:- occurs(X,t), moves(X,A), holds(in_hand(A,C),t-1), other(A,B), occurs(grasp(B,ring,C),t).
 % The receiving arm of a hand-over has an open gripper and does nothing else meanwhile.
 :- occurs(move(A,center),t), other(A,B), holds(closed(B),t-1).
 :- occurs(move(A,center),t), other(A,B), acted(B,t).
@@ -139,9 +146,6 @@ holds(on(C,P),t) :- holds(on(C,P),t-1), not extracted(C,t).
 :- holds(at(psm1,L),t), holds(at(psm2,L),t), L != center.
 
 #program check(t).
-#external query(t).
-done(t) :- query(t).
-done(t) :- done(t-1).
 :- query(t), relevant(C), goal(C), not holds(on(C,C),t).
 
 #program base.

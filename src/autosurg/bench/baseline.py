@@ -1,0 +1,51 @@
+"""Reference: a paper-faithful planner (the paper's Algorithm 3, as clingo's incremental mode runs it).
+
+A fresh ``clingo.Control`` per call; the paper's domain (``domain.lp``: actions,
+preconditions, effects, the three executability constraints and the goal) without our
+pruning rules, remaining-action bound or lower bound; horizons tried from 1 upward, one
+time step grounded and solved at a time. With ``optimize`` the same preference
+(``optimize.lp``) is added. Its shortest horizons must equal ours.
+"""
+
+from __future__ import annotations
+
+import time
+
+import clingo
+
+from autosurg.reasoning.planner import encoding_text, sensed_externals
+from autosurg.world import RING_COLOURS, SensedFacts
+
+BASELINE_ENCODING = ("domain.lp",)
+BASELINE_OPTIMIZE_ENCODING = ("domain.lp", "optimize.lp")
+
+
+def baseline_plan(facts: SensedFacts, mode: str, optimize: bool, timeout: float, max_horizon: int = 80) -> tuple[int | None, float]:
+    """Shortest horizon (None on timeout or beyond ``max_horizon``) and wall time of the call."""
+    start = time.perf_counter()
+    ctl = clingo.Control(["--warn=none", "--opt-mode=opt" if optimize else "--opt-mode=ignore", "0" if optimize else "1"])
+    ctl.add("base", [], encoding_text(BASELINE_OPTIMIZE_ENCODING if optimize else BASELINE_ENCODING))
+    ctl.ground([("base", []), ("state", [clingo.Number(0)])])
+    F = clingo.Function
+    for ring in RING_COLOURS:
+        ctl.assign_external(F("goal", [F(ring)]), True)
+    for name in ("grasp_closed", "move_on_peg", "occupied_peg"):
+        ctl.assign_external(F("enforce", [F(name)]), True)
+    for sym in sensed_externals(facts, mode == "parallel"):
+        ctl.assign_external(sym, True)
+    for t in range(1, max_horizon + 1):
+        n = clingo.Number(t)
+        ctl.ground([("step", [n]), ("state", [n]), ("check", [n])])
+        if t > 1:
+            ctl.assign_external(F("query", [clingo.Number(t - 1)]), False)
+        ctl.assign_external(F("query", [n]), True)
+        remaining = timeout - (time.perf_counter() - start)
+        if remaining <= 0:
+            return None, time.perf_counter() - start
+        with ctl.solve(async_=True) as handle:
+            if not handle.wait(remaining):
+                handle.cancel()
+                return None, time.perf_counter() - start
+            if handle.get().satisfiable:
+                return t, time.perf_counter() - start
+    return None, time.perf_counter() - start

@@ -1,0 +1,51 @@
+% autosurg: an admissible bound on the remaining actions, checked at every time step.
+%
+% cost(C,T,K,W): part K of the fewest actions ring C still needs at time T, whatever the
+% other rings do (the per-ring counts of reasoning/bounds.py, extended to states part-way
+% through a ring's handling). Every action advances at most one ring by at most one unit,
+% so with H the horizon queried:
+%   sequential:  T + sum_C h(C,T) <= H;
+%   parallel:    T + h(C,T) <= H for each ring (its actions are serial), and
+%                2 (H - T) >= sum_C h(C,T) (two arms).
+% A step that wastes an action violates the bound at once, instead of deep in the search.
+
+#program base.
+goal_ring(C) :- relevant(C), goal(C).
+% placing a held ring: 2 (move to peg, release) when its holder reaches the ring's peg,
+% else the 5 actions of a hand-over, else impossible (99).
+place(A,C,2) :- arm(A), ring(C), reachable(A,peg,C).
+place(A,C,5) :- arm(A), ring(C), not reachable(A,peg,C), other(A,B), reachable(B,peg,C).
+place(A,C,99) :- arm(A), ring(C), not reachable(A,peg,C), other(A,B), not reachable(B,peg,C).
+
+#program state(t).
+home(C,t) :- holds(on(C,C),t), not holds(held(C),t).
+shared(C,t) :- holds(in_hand(psm1,C),t), holds(in_hand(psm2,C),t).
+sole_holder(A,C,t) :- holds(in_hand(A,C),t), not shared(C,t).
+someone_at(C,t) :- holds(at(A,ring(C)),t).
+picker(A,C,t) :- holds(reach(A,ring(C)),t).
+picker(A,C,t) :- holds(at(A,ring(C)),t).
+has_picker(C,t) :- picker(A,C,t).
+handover_started(A,C,t) :- holds(at(A,center),t), other(A,B), holds(at(B,ring(C)),t).
+
+% a ring still on a peg other than its own, or held while on a peg, needs an extraction
+cost(C,t,extract,1) :- goal_ring(C), holds(on(C,P),t), P != C.
+cost(C,t,extract,1) :- goal_ring(C), holds(on(C,C),t), holds(held(C),t).
+% a free ring away from home: a grasp, a move unless an arm is already at it, and placing
+% by the best arm that can pick it
+cost(C,t,grasp,1) :- goal_ring(C), not holds(held(C),t), not home(C,t).
+cost(C,t,approach,1) :- goal_ring(C), not holds(held(C),t), not home(C,t), not someone_at(C,t).
+cost(C,t,place,W) :- goal_ring(C), not holds(held(C),t), not home(C,t), has_picker(C,t),
+                     W = #min { V,A : picker(A,C,t), place(A,C,V) }.
+cost(C,t,place,99) :- goal_ring(C), not holds(held(C),t), not home(C,t), not has_picker(C,t).
+% a ring in one hand
+cost(C,t,place,1) :- goal_ring(C), sole_holder(A,C,t), holds(at(A,peg(C)),t).
+cost(C,t,place,W) :- goal_ring(C), sole_holder(A,C,t), not holds(at(A,peg(C)),t), place(A,C,W), W != 5.
+cost(C,t,place,4) :- goal_ring(C), sole_holder(A,C,t), place(A,C,5), handover_started(A,C,t).
+cost(C,t,place,5) :- goal_ring(C), sole_holder(A,C,t), place(A,C,5), not handover_started(A,C,t).
+% a ring in both hands (mid hand-over): a release, a move to the peg, a release
+cost(C,t,place,3) :- goal_ring(C), shared(C,t).
+
+#program check(t).
+:- query(t), not parallel, T = 0..t, #sum { W,C,K : cost(C,T,K,W) } > t - T.
+:- query(t), parallel, T = 0..t, #sum { W,C,K : cost(C,T,K,W) } > 2 * (t - T).
+:- query(t), parallel, T = 0..t, ring(C), #sum { W,K : cost(C,T,K,W) } > t - T.
