@@ -10,7 +10,7 @@ export PYOPENGL_PLATFORM ?= egl
 .PHONY: demo test setup sysdeps clean
 
 demo: setup
-	$(BIN)/autosurg plan a
+	$(BIN)/autosurg plan a && $(BIN)/autosurg run a --out out/demo
 
 test: setup
 	$(BIN)/python -m pytest -q -n 2

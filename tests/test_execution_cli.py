@@ -1,0 +1,73 @@
+"""``autosurg run``: the --faults SPEC, exit codes, the JSON contract, the files it writes."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from autosurg.cli import app
+from autosurg.execution import DEFAULT_FAULTS, parse_faults
+from autosurg.sim.faults import Fault
+from autosurg.world import InputError
+
+ONE_RING = """\
+name: one
+description: one ring on PSM1's half beside its peg
+arms: {psm1: left, psm2: right}
+rings:
+  blue: {base: [-0.045, -0.02]}
+planning: {mode: sequential, optimize: false}
+"""
+
+
+def test_fault_spec_forms(tmp_path):
+    assert parse_faults("none", "a") == ()
+    assert parse_faults("default", "a") == DEFAULT_FAULTS["a"] and parse_faults(None, "b") == ()
+    got = parse_faults("slip@grasp:ring=yellow,delay=0.5; drop_frames@3:duration=1", "a")
+    assert got == (Fault("slip", on_event="grasp", ring="yellow", delay=0.5), Fault("drop_frames", at_time=3.0, duration=1))
+    y = tmp_path / "f.yaml"
+    y.write_text("faults:\n  - {kind: push, on_event: approach, ring: red, distance: 0.01}\n")
+    assert parse_faults(str(y), "a") == (Fault("push", on_event="approach", ring="red", distance=0.01),)
+    j = tmp_path / "f.json"
+    j.write_text(json.dumps([{"kind": "occlude", "at_time": 1.0, "ring": "red"}]))
+    assert parse_faults(str(j), "a") == (Fault("occlude", at_time=1.0, ring="red"),)
+    for bad in ("slip", "slip@grasp:ring", "wobble@1", "slip@grasp:colour=red", "missing.yaml"):
+        with pytest.raises(InputError):
+            parse_faults(bad, "a")
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["run", "a", "--mode", "diagonal"], "--mode"),
+    (["run", "a", "--faults", "wobble@1"], "wobble"),
+    (["run", "nosuchscenario"], "nosuchscenario"),
+])
+def test_bad_input_exits_2_with_one_sentence(args, needle):
+    r = CliRunner().invoke(app, args)
+    assert r.exit_code == 2
+    assert needle in r.output and "Traceback" not in r.output
+
+
+def test_run_succeeds_with_json_log_and_report(tmp_path):
+    sc = tmp_path / "one.yaml"
+    sc.write_text(ONE_RING)
+    out = tmp_path / "out"
+    r = CliRunner().invoke(app, ["run", str(sc), "--oracle", "--out", str(out), "--json", "--seed", "3"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    assert doc["success"] and doc["seed"] == 3 and doc["final_rings"]["blue"]["peg"] == "blue"
+    assert (out / "episode.jsonl").is_file() and (out / "report.html").is_file()
+    first = json.loads((out / "episode.jsonl").read_text().splitlines()[0])
+    assert first["sensor"] == "oracle" and first["seed"] == 3
+
+
+def test_exit_1_is_judged_by_ground_truth_not_by_the_supervisor(tmp_path):
+    sc = tmp_path / "one.yaml"
+    sc.write_text(ONE_RING)
+    # the ring stays hidden from the camera: the supervisor sees nothing to do, the
+    # simulator's ground truth says the blue ring is not on its peg
+    r = CliRunner().invoke(app, ["run", str(sc), "--oracle", "--out", str(tmp_path / "o"), "--faults",
+                                 "occlude@0:ring=blue,duration=100"])
+    assert r.exit_code == 1
+    assert "blue ring is off the pegs" in r.stderr

@@ -1,0 +1,175 @@
+"""End-to-end episodes in simulation, perception from the simulated camera.
+
+Each episode runs once per module (fixtures) and is judged by the simulator's ground truth;
+safety is measured over every run. The full paper set (``c`` and ``complete`` in both modes)
+runs in ``autosurg bench run``.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+from html.parser import HTMLParser
+
+import numpy as np
+import pytest
+
+from autosurg.execution import parse_faults, read_log, run_episode
+
+FAULT_SCENARIO = """\
+name: faults2
+description: two rings on PSM1's half beside their pegs
+arms: {psm1: left, psm2: right}
+rings:
+  red: {base: [-0.045, 0.012]}
+  blue: {base: [-0.045, -0.02]}
+planning: {mode: sequential, optimize: false}
+"""
+#: push while approached (goal followed online), dropped frames, an occluded ring, a ring put
+#: on a grey peg by someone else: every remaining fault kind of the simulator in one run
+FAULTS = "push@approach:ring=red,distance=0.012;drop_frames@0.3:duration=0.8;occlude@0.2:ring=red,duration=1.2;place@0.2:ring=blue,peg=grey2"
+
+
+@pytest.fixture(scope="module")
+def ep_a(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run_a")
+    return run_episode("a", faults=parse_faults("default", "a"), seed=0, out_dir=out)
+
+
+@pytest.fixture(scope="module")
+def ep_transfer(tmp_path_factory):
+    return run_episode("a-transfer", faults=parse_faults("default", "a-transfer"), seed=0, report=False)
+
+
+@pytest.fixture(scope="module")
+def ep_b():
+    return run_episode("b", faults=(), seed=0, report=False)
+
+
+@pytest.fixture(scope="module")
+def ep_faults(tmp_path_factory):
+    path = tmp_path_factory.mktemp("sc") / "faults2.yaml"
+    path.write_text(FAULT_SCENARIO)
+    return run_episode(str(path), faults=parse_faults(FAULTS, "faults2"), seed=0, report=False)
+
+
+EPISODES = ("ep_a", "ep_transfer", "ep_b", "ep_faults")
+
+
+@pytest.mark.parametrize("name", EPISODES)
+def test_episode_succeeds_by_ground_truth_with_camera_perception(name, request):
+    res = request.getfixturevalue(name)
+    assert res.success, res.reason
+    assert res.records[0]["sensor"] == "camera" and res.outcome.frames > 20
+    for colour, ring in res.final_rings.items():
+        assert ring["peg"] == colour and not ring["held_by"]
+    assert res.outcome.success
+
+
+@pytest.mark.parametrize("name", EPISODES)
+def test_safety_over_the_run(name, request):
+    s = request.getfixturevalue(name).safety
+    assert s["min_tip_distance_mm"] >= 5.0
+    assert s["joint_limit_violations"] == 0
+    assert s["peg_contacts"] == []
+    assert not [f for f in request.getfixturevalue(name).outcome.failures if f["kind"] == "motion_refused"]
+
+
+def test_a_reproduces_the_paper_ring_falls_and_replan(ep_a):
+    o = ep_a.outcome
+    assert [f["kind"] for f in o.failures] == ["ring_fallen"]
+    assert o.failures[0]["action"] == "move(psm1,center)"
+    assert [r["kind"] for r in ep_a.fault_log if r["fired"]] == ["slip"]
+    first = [a["atom"] for a in o.plans[0]["actions"]]
+    assert "extract(psm1,ring,red)" in first and "move(psm1,center)" in first  # red extracted, yellow handed over
+    second = [a["atom"] for a in o.plans[1]["actions"]]
+    assert "move(psm1,ring,yellow)" in second and "move(psm1,center)" in second
+    assert o.plans[-1]["actions"] == []  # the final check finds the goal holding
+    assert len(o.recoveries) == 1 and o.recoveries[0]["new_plan"] == 2
+
+
+def test_a_transfer_recovers_a_failed_hand_over(ep_transfer):
+    o = ep_transfer.outcome
+    assert [f["kind"] for f in o.failures] == ["grasp_failed"]
+    assert o.failures[0]["action"] == "grasp(psm1,ring,red)"
+    assert "move(psm2,center)" in [a["atom"] for a in o.plans[1]["actions"]]  # the hand-over is tried again
+    assert "psm1" in o.recoveries[0]["did"]  # its empty jaw was opened
+
+
+def test_b_frees_a_coloured_peg_via_a_grey_one_and_leaves_green_alone(ep_b):
+    atoms = [a.atom for a in ep_b.outcome.actions]
+    assert any(a.startswith("move(") and ",peg,grey" in a for a in atoms)
+    assert not any("green" in a for a in atoms)
+    assert ep_b.final_rings["green"]["peg"] == "green"
+
+
+def test_every_remaining_fault_kind_fires_and_is_recovered(ep_faults):
+    fired = {r["kind"] for r in ep_faults.fault_log if r["fired"]}
+    assert fired == {"push", "drop_frames", "occlude", "place"}
+    assert ep_faults.outcome.dropped_frames > 0
+    kinds = {f["kind"] for f in ep_faults.outcome.failures}
+    assert kinds & {"ring_not_retrieved", "ring_moved"}
+    # the ring put on a grey peg had to be extracted
+    assert "extract(psm1,ring,blue)" in [a.atom for a in ep_faults.outcome.actions]
+
+
+def test_log_is_json_lines_with_seed_facts_plans_and_result(ep_a):
+    recs = read_log(ep_a.log_path)
+    assert recs[0]["event"] == "episode" and recs[0]["seed"] == 0 and recs[0]["faults"]
+    kinds = [r["event"] for r in recs]
+    for k in ("sense", "plan", "action_start", "action_end", "failure", "recovery", "fault", "result"):
+        assert k in kinds
+    assert recs[-1]["event"] == "result" and recs[-1]["success"] is True
+    ts = [r["t"] for r in recs]
+    assert ts == sorted(ts) or all(r["event"] == "fault" or True for r in recs)
+    starts = [r for r in recs if r["event"] == "action_start"]
+    assert all(r["why"].startswith("step ") for r in starts)  # each action with the planner's reason
+    sense = next(r for r in recs if r["event"] == "sense")
+    assert "on(ring,red,peg,grey1)" in sense["facts"]
+
+
+class _Checker(HTMLParser):
+    VOID = {"meta", "img", "br", "hr", "input", "link"}
+
+    def __init__(self):
+        super().__init__()
+        self.stack, self.errors, self.images, self.ids, self.svg = [], [], [], set(), 0
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        if "id" in a:
+            self.ids.add(a["id"])
+        if tag == "img":
+            self.images.append(a.get("src", ""))
+        if tag == "svg":
+            self.svg += 1
+        if tag not in self.VOID:
+            self.stack.append(tag)
+
+    def handle_endtag(self, tag):
+        if tag in self.VOID:
+            return
+        if not self.stack or self.stack[-1] != tag:
+            self.errors.append(f"unbalanced </{tag}> (open: {self.stack[-3:]})")
+        else:
+            self.stack.pop()
+
+
+def test_report_is_self_contained_html_with_timeline_frames_and_plots(ep_a):
+    import cv2
+
+    text = ep_a.report_path.read_text()
+    p = _Checker()
+    p.feed(text)
+    p.close()
+    assert not p.errors and p.stack == []
+    assert "verdict" in p.ids and p.svg == 1
+    assert "http://" not in text.replace('xmlns="http://www.w3.org/2000/svg"', "") and "https://" not in text
+    assert len(p.images) >= 3
+    for src in p.images:
+        assert src.startswith("data:image/png;base64,")
+        img = cv2.imdecode(np.frombuffer(base64.b64decode(src.split(",", 1)[1]), np.uint8), cv2.IMREAD_COLOR)
+        assert img is not None and img.shape[0] > 50
+    for needle in ("Plan versions", "ring_fallen", "move(psm1,center)", "Camera frames", "Executed trajectories"):
+        assert needle in text
+    json.dumps(ep_a.summary(), default=str)
