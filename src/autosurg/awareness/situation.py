@@ -40,6 +40,8 @@ HOLD_ANGLE = 0.5 * JAW_CONTACT_ANGLE
 GRASP_REACH = 0.004
 #: A ring whose centre is this close to the hand-over point is reachable by both arms (m).
 HANDOVER_RADIUS = 0.012
+#: A ring's reachability is checked again when it moved this much (m).
+REACH_RECHECK = 0.001
 #: Reach-check angles sampled around the core circle.
 REACH_SAMPLES = 8
 
@@ -103,6 +105,7 @@ class Situation:
         self.T_tip_ring: dict[str, np.ndarray] = {}
         self.time = 0.0
         self.frame_time = -math.inf
+        self._reach_cache: dict[tuple[str, str], tuple[np.ndarray, np.ndarray, bool]] = {}
 
     # ------------------------------------------------------------------ updates
     def update_arm(self, reading: ArmReading, time: float) -> None:
@@ -233,7 +236,13 @@ class Situation:
         check = self.reach.get(arm)
         if check is None or self.holder(ring) is not None:
             return True
-        return any(check(grasp_transform(T[:3, 3], T[:3, 2], 2 * math.pi * k / REACH_SAMPLES)) for k in range(REACH_SAMPLES))
+        # inverse kinematics is costly: check again only when the ring moved or turned
+        cached = self._reach_cache.get((arm, ring))
+        if cached is not None and np.linalg.norm(cached[0] - T[:3, 3]) < REACH_RECHECK and float(cached[1] @ T[:3, 2]) > 0.999:
+            return cached[2]
+        ok = any(check(grasp_transform(T[:3, 3], T[:3, 2], 2 * math.pi * k / REACH_SAMPLES)) for k in range(REACH_SAMPLES))
+        self._reach_cache[(arm, ring)] = (T[:3, 3].copy(), T[:3, 2].copy(), ok)
+        return ok
 
     def facts(self) -> SensedFacts:
         """The sensed facts now (validated)."""
