@@ -53,29 +53,26 @@ def ep_faults(tmp_path_factory):
     return run_episode(str(path), faults=parse_faults(FAULTS, "faults2"), seed=0, report=False)
 
 
-EPISODES = ("ep_a", "ep_transfer", "ep_b", "ep_faults")
-
-
-@pytest.mark.parametrize("name", EPISODES)
-def test_episode_succeeds_by_ground_truth_with_camera_perception(name, request):
-    res = request.getfixturevalue(name)
+def check_success_and_safety(res) -> None:
+    """Ground truth with camera perception, and safety measured over the run."""
     assert res.success, res.reason
     assert res.records[0]["sensor"] == "camera" and res.outcome.frames > 20
     for colour, ring in res.final_rings.items():
         assert ring["peg"] == colour and not ring["held_by"]
     assert res.outcome.success
-
-
-@pytest.mark.parametrize("name", EPISODES)
-def test_safety_over_the_run(name, request):
-    s = request.getfixturevalue(name).safety
+    s = res.safety
     assert s["min_tip_distance_mm"] >= 5.0
     assert s["joint_limit_violations"] == 0
     assert s["peg_contacts"] == []
-    assert not [f for f in request.getfixturevalue(name).outcome.failures if f["kind"] == "motion_refused"]
+    assert not [f for f in res.outcome.failures if f["kind"] == "motion_refused"]
 
 
+# One test function per episode: with pytest-xdist each worker builds its own module
+# fixtures, so an episode shared by several tests would run once per worker.
 def test_a_reproduces_the_paper_ring_falls_and_replan(ep_a):
+    check_success_and_safety(ep_a)
+    check_log(ep_a)
+    check_report(ep_a)
     o = ep_a.outcome
     assert [f["kind"] for f in o.failures] == ["ring_fallen"]
     assert o.failures[0]["action"] == "move(psm1,center)"
@@ -89,6 +86,7 @@ def test_a_reproduces_the_paper_ring_falls_and_replan(ep_a):
 
 
 def test_a_transfer_recovers_a_failed_hand_over(ep_transfer):
+    check_success_and_safety(ep_transfer)
     o = ep_transfer.outcome
     assert [f["kind"] for f in o.failures] == ["grasp_failed"]
     assert o.failures[0]["action"] == "grasp(psm1,ring,red)"
@@ -97,6 +95,7 @@ def test_a_transfer_recovers_a_failed_hand_over(ep_transfer):
 
 
 def test_b_frees_a_coloured_peg_via_a_grey_one_and_leaves_green_alone(ep_b):
+    check_success_and_safety(ep_b)
     atoms = [a.atom for a in ep_b.outcome.actions]
     assert any(a.startswith("move(") and ",peg,grey" in a for a in atoms)
     assert not any("green" in a for a in atoms)
@@ -104,6 +103,7 @@ def test_b_frees_a_coloured_peg_via_a_grey_one_and_leaves_green_alone(ep_b):
 
 
 def test_every_remaining_fault_kind_fires_and_is_recovered(ep_faults):
+    check_success_and_safety(ep_faults)
     fired = {r["kind"] for r in ep_faults.fault_log if r["fired"]}
     assert fired == {"push", "drop_frames", "occlude", "place"}
     assert ep_faults.outcome.dropped_frames > 0
@@ -113,15 +113,17 @@ def test_every_remaining_fault_kind_fires_and_is_recovered(ep_faults):
     assert "extract(psm1,ring,blue)" in [a.atom for a in ep_faults.outcome.actions]
 
 
-def test_log_is_json_lines_with_seed_facts_plans_and_result(ep_a):
+def check_log(ep_a) -> None:
     recs = read_log(ep_a.log_path)
     assert recs[0]["event"] == "episode" and recs[0]["seed"] == 0 and recs[0]["faults"]
     kinds = [r["event"] for r in recs]
     for k in ("sense", "plan", "action_start", "action_end", "failure", "recovery", "fault", "result"):
         assert k in kinds
     assert recs[-1]["event"] == "result" and recs[-1]["success"] is True
-    ts = [r["t"] for r in recs]
-    assert ts == sorted(ts) or all(r["event"] == "fault" or True for r in recs)
+    ts = [r["t"] for r in recs if r["event"] != "fault"]  # faults carry the time they fired
+    assert ts == sorted(ts)
+    walls = [r["wall"] for r in recs]
+    assert walls == sorted(walls)
     starts = [r for r in recs if r["event"] == "action_start"]
     assert all(r["why"].startswith("step ") for r in starts)  # each action with the planner's reason
     sense = next(r for r in recs if r["event"] == "sense")
@@ -155,7 +157,7 @@ class _Checker(HTMLParser):
             self.stack.pop()
 
 
-def test_report_is_self_contained_html_with_timeline_frames_and_plots(ep_a):
+def check_report(ep_a) -> None:
     import cv2
 
     text = ep_a.report_path.read_text()

@@ -421,13 +421,11 @@ class Supervisor:
             self.clock.step()
             c0 = time.perf_counter()
             servo0 = sum(a.servo_time for a in self.arms.values())
-            sense_s = 0.0
+            sensor0 = self.sensor.time_s  # capture + perception, excluded from the cycle cost
             self._measure()
             t = self.clock.time
             if t >= self._next_sense:
-                s0 = time.perf_counter()
                 self._sense()
-                sense_s = time.perf_counter() - s0
             failure = None
             for i, run in enumerate(runs):
                 if i in finished:
@@ -444,6 +442,7 @@ class Supervisor:
                         failure = run.finish()
                 if failure is not None:
                     break
+            sense_s = self.sensor.time_s - sensor0
             self.out.cycle_s.append(time.perf_counter() - c0 - sense_s - (sum(a.servo_time for a in self.arms.values()) - servo0))
             self.out.servo_s.append(sum(a.servo_time for a in self.arms.values()) - servo0)
             self._record()
