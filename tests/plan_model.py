@@ -140,7 +140,8 @@ def state_errors(s: State) -> list[str]:
 
 
 def goal_reached(facts: SensedFacts, s: State) -> bool:
-    return all((r, r) in s.on for r in facts.present_rings())
+    goal = {r for _, r in facts.reachable_rings} | {r for _, r in facts.in_hand}  # the paper: all reachable rings
+    return all((r, r) in s.on for r in goal)
 
 
 def check_plan(facts: SensedFacts, actions: list[dict], horizon: int, parallel: bool) -> list[str]:

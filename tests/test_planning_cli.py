@@ -48,9 +48,11 @@ def test_plan_human_output_explains():
 
 def test_unsatisfiable_exits_1(tmp_path):
     path = tmp_path / "stuck.yaml"
-    path.write_text("pegs: {red: [-0.06, 0.03], blue: [-0.06, -0.03]}\nrings:\n  red: {peg: blue}\n  blue: {peg: red}\n")
+    path.write_text("pegs: {red: [-0.06, 0.03], blue: [-0.06, -0.03]}\nrings:\n  green: {base: [-0.04, 0.0]}\n")
     res = runner.invoke(app, ["plan", str(path), "--json"])
-    assert res.exit_code == 1 and json.loads(res.stdout)["status"] == "unsatisfiable"
+    doc = json.loads(res.stdout)
+    assert res.exit_code == 1 and doc["status"] == "unsatisfiable"
+    assert any("no arm reaches peg green" in line for line in doc["explanation"])
 
 
 def test_timeout_exits_1():

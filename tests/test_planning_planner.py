@@ -7,7 +7,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from autosurg.awareness import facts_from_scenario
-from autosurg.reasoning import TaskPlanner
+from autosurg.reasoning import TaskPlanner, lower_bound
 from autosurg.world import ARMS, GREY_PEGS, InconsistentFactsError, RING_COLOURS, SensedFacts, load_scenario, parse_scenario
 
 from plan_model import bfs_horizon, check_plan
@@ -114,13 +114,28 @@ def test_unreachable_peg_is_explained(planner):
     assert any("no arm reaches peg green" in line for line in result.explanation)
 
 
-def test_deadlock_of_occupied_pegs_is_explained_by_the_core(planner):
-    # Two rings on each other's pegs and no free peg: the occupied-peg constraint blocks both.
-    scenario = parse_scenario("pegs: {red: [-0.06, 0.03], blue: [-0.06, -0.03]}\nrings:\n  red: {peg: blue}\n  blue: {peg: red}\n")
-    result = planner.plan(facts_from_scenario(scenario))
+def test_blocked_peg_is_explained_by_the_core(planner):
+    # The blue ring sits on the red peg where no arm can take it (not reachable): the red ring
+    # can never go home, and the core names the goal and the occupied-peg constraint.
+    facts = SensedFacts.from_atoms([
+        "reachable(psm1,ring,red)", "on(ring,blue,peg,red)",
+        *[f"reachable(psm1,peg,{p})" for p in ("red", "blue", "grey1", "grey2")],
+        *[f"reachable(psm2,peg,{p})" for p in ("green", "yellow", "grey3", "grey4")],
+    ])
+    result = planner.plan(facts)
     assert result.status == "unsatisfiable" and not result.optimal
-    assert any("a ring cannot be placed on an occupied peg" in line for line in result.core)
-    assert any("free reachable pegs: none" in line for line in result.explanation)
+    assert bfs_horizon(facts, parallel=False) is None
+    assert result.core[0] == "Placing ring red on its peg is impossible because a ring cannot be placed on an occupied peg."
+    assert any("peg red holds ring blue" in line for line in result.explanation)
+
+
+def test_two_rings_on_each_others_pegs_are_swapped_through_a_hand_over(planner):
+    # Only psm1 reaches both pegs and there is no grey peg: psm2's hand is the buffer.
+    scenario = parse_scenario("pegs: {red: [-0.06, 0.03], blue: [-0.06, -0.03]}\nrings:\n  red: {peg: blue}\n  blue: {peg: red}\n")
+    facts = facts_from_scenario(scenario)
+    result = planner.plan(facts)
+    assert result.status == "plan" and any(a.kind == "move_center" for a in result.actions)
+    assert result.horizon == bfs_horizon(facts, parallel=False)
 
 
 def test_timeout_is_reported_not_hung():
@@ -183,17 +198,28 @@ def test_random_sequential_plans_pass_the_checker(planner, facts, optimize):
     assert check_plan(facts, _json_actions(result), result.horizon, False) == []
 
 
-@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(facts=random_facts(max_rings=2))
 def test_random_sequential_horizon_equals_breadth_first_search(planner, facts):
     result = planner.plan(facts, "sequential")
     assert result.horizon == bfs_horizon(facts, parallel=False)
 
 
-@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(facts=random_facts(max_rings=2))
 def test_random_parallel_plans_pass_the_checker_and_match_search(planner, facts):
     result = planner.plan(facts, "parallel")
     assert result.status == "plan"
+    assert check_plan(facts, _json_actions(result), result.horizon, True) == []
+    shortest = bfs_horizon(facts, parallel=True)
+    assert result.horizon == shortest
+    assert lower_bound(facts, True) <= shortest and lower_bound(facts, False) <= bfs_horizon(facts, parallel=False)
+
+
+@pytest.mark.parametrize("name", ["a", "a-transfer"])
+def test_two_ring_paper_scenarios_in_parallel_match_search(planner, name):
+    # a: the arm that hands the yellow ring over may not leave while psm2 grasps it
+    facts = facts_from_scenario(load_scenario(name))
+    result = planner.plan(facts, "parallel")
     assert check_plan(facts, _json_actions(result), result.horizon, True) == []
     assert result.horizon == bfs_horizon(facts, parallel=True)

@@ -5,7 +5,8 @@ Lower bound: each ring needs a fixed minimum number of actions whatever the othe
 + release when the picking arm reaches its peg, else the 5 actions of a hand-over: move to the
 centre, the other arm's grasp, release, move to peg, release). In sequential mode the
 horizon is at least the sum; in parallel mode at least the longest per-ring chain, half the
-sum (two arms), and the work forced on each single arm.
+sum (two arms), the work forced on each single arm, and the time the unavoidable hand-overs
+take one after the other (:func:`handover_bound`).
 
 Upper bound: a search bound, not a theorem. Every ring can be moved at most twice (once to
 a free grey peg, once home), each time with at most 8 actions; a plan that needs more is
@@ -36,7 +37,7 @@ def ring_costs(facts: SensedFacts) -> dict[str, dict[str, tuple[int, int]]]:
     """
     costs: dict[str, dict[str, tuple[int, int]]] = {}
     peg_reach = {arm: {p for a, p in facts.reachable_pegs if a == arm} for arm in ARMS}
-    for ring in facts.present_rings():
+    for ring in facts.goal_rings():
         peg = facts.ring_on(ring)
         holder = facts.holder(ring)
         if peg == ring and holder is None:
@@ -68,7 +69,31 @@ def lower_bound(facts: SensedFacts, parallel: bool) -> int:
             (arm, (own, other)), = per_arm.items()
             load[arm] += own
             load[other_arm(arm)] += other
-    return max([math.ceil(total / 2), *best.values(), *load.values()], default=0)
+    return max([math.ceil(total / 2), *best.values(), *load.values(), handover_bound(facts, costs)], default=0)
+
+
+def handover_bound(facts: SensedFacts, costs: dict[str, dict[str, tuple[int, int]]] | None = None) -> int:
+    """Parallel-mode bound from the hand-overs that no plan can avoid.
+
+    A hand-over window (move to the centre, the other arm's grasp, the release) occupies
+    both arms, so windows never overlap. Between two windows in the same direction the
+    receiver must first place the ring it took (2 steps); when the direction changes it must
+    also pick its own ring (4 steps). Before the first window the giver picks its ring; after
+    the last the receiver places it (2 steps). This holds only when no peg is reachable by
+    both arms (a ring could otherwise change sides through a peg instead of a hand-over).
+    """
+    costs = ring_costs(facts) if costs is None else costs
+    shared_pegs = {p for a, p in facts.reachable_pegs if (other_arm(a), p) in facts.reachable_pegs}
+    if shared_pegs:
+        return 0
+    forced = {ring: next(iter(c)) for ring, c in costs.items() if c and "-" not in c and all(v[1] > 0 for v in c.values())}
+    if not forced or any(len(costs[r]) > 1 for r in forced):
+        return 0
+    n = len(forced)
+    givers = set(forced.values())
+    before_first = min(costs[r][a][0] - _GIVE for r, a in forced.items())
+    gaps = 2 * (n - 1) + (2 if len(givers) == 2 else 0)
+    return before_first + 3 * n + gaps + 2
 
 
 def upper_bound(facts: SensedFacts) -> int:

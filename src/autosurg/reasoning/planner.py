@@ -31,8 +31,12 @@ def encoding_text(names: tuple[str, ...] = ENCODING) -> str:
     return "\n".join((folder / name).read_text() for name in names)
 
 
-def sensed_externals(facts: SensedFacts, parallel: bool) -> set[clingo.Symbol]:
-    """The externals that are true for ``facts`` (all others are false)."""
+def sensed_externals(facts: SensedFacts, parallel: bool, optimize: bool = True) -> set[clingo.Symbol]:
+    """The externals that are true for ``facts`` (all others are false).
+
+    Distances become ``farther/4`` externals only when optimising: they matter to nothing
+    else, and leaving them out lets symmetric rings be told apart by name (pruning.lp).
+    """
     F, S = clingo.Function, clingo.Function
     ring, peg = F("ring"), F("peg")
     true = {F("reachable", [F(a), ring, F(c)]) for a, c in facts.reachable_rings}
@@ -40,7 +44,7 @@ def sensed_externals(facts: SensedFacts, parallel: bool) -> set[clingo.Symbol]:
     true |= {F("on", [ring, F(c), peg, F(p)]) for c, p in facts.on}
     true |= {F("in_hand", [F(a), ring, F(c)]) for a, c in facts.in_hand}
     true |= {F("closed_gripper", [F(a)]) for a in facts.closed_grippers}
-    for a1, c1, d1 in facts.distances:
+    for a1, c1, d1 in facts.distances if optimize else ():
         for a2, c2, d2 in facts.distances:
             if d1 > d2:
                 true.add(F("farther", [F(a1), F(c1), F(a2), F(c2)]))
@@ -134,7 +138,7 @@ class TaskPlanner:
         times = {"ground_s": 0.0, "solve_s": 0.0}
         parallel = mode == "parallel"
         lb = bounds.lower_bound(facts, parallel)
-        goal_rings = [r for r in facts.present_rings()]
+        goal_rings = facts.goal_rings()
         header = [f"Goal: {', '.join(f'on(ring,{r},peg,{r})' for r in goal_rings) or 'nothing to do'}."]
 
         blocked = bounds.unplaceable_rings(facts)
@@ -144,7 +148,7 @@ class TaskPlanner:
 
         for sym in self._sensed:
             self._set(sym, False)
-        for sym in sensed_externals(facts, parallel):
+        for sym in sensed_externals(facts, parallel, optimize):
             self._set(sym, True)
         self._ctl.configuration.solve.opt_mode = "opt" if optimize else "ignore"
         self._ctl.configuration.solve.models = 0 if optimize else 1
@@ -239,7 +243,7 @@ class TaskPlanner:
     def _explain_unsat(self, facts: SensedFacts, horizon: int, remaining: float, times: dict[str, float]) -> list[str]:
         """Which goals and constraints conflict: a minimal unsatisfiable core under assumptions."""
         F = clingo.Function
-        candidates = [F("goal", [F(r)]) for r in facts.present_rings()] + [F("enforce", [F(k)]) for k in CONSTRAINTS]
+        candidates = [F("goal", [F(r)]) for r in facts.goal_rings()] + [F("enforce", [F(k)]) for k in CONSTRAINTS]
         for sym in candidates:
             self._set(sym, None)  # free, decided by the assumptions below
         literal_of = {self._ctl.symbolic_atoms[s].literal: s for s in candidates}

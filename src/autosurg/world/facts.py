@@ -106,6 +106,12 @@ class SensedFacts:
         named = {r for _, r in self.reachable_rings} | {r for r, _ in self.on} | {r for _, r in self.in_hand}
         return [c for c in RING_COLOURS if c in named]
 
+    def goal_rings(self) -> list[str]:
+        """Rings the goal is about: reachable by an arm or held (the paper: "all reachable
+        rings"), in vocabulary order. A ring seen on a peg no arm reaches is not among them."""
+        named = {r for _, r in self.reachable_rings} | {r for _, r in self.in_hand}
+        return [c for c in RING_COLOURS if c in named]
+
     def to_atoms(self) -> list[str]:
         """The facts as ASP atoms in the paper's spelling, sorted by kind then name."""
         atoms = [f"reachable({a},ring,{c})" for a, c in sorted(self.reachable_rings)]

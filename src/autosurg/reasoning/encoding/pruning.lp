@@ -39,27 +39,32 @@ holds(carrying(A),t) :- holds(carrying(A),t-1), not acted(A,t).
 #program check(t).
 :- query(t), holds(expect(A,X),t).
 
-#program base.
-% Actions that name the ring they concern.
-about(move(A,ring,C),C) :- arm(A), ring(C).
-about(grasp(A,ring,C),C) :- arm(A), ring(C).
-about(extract(A,ring,C),C) :- arm(A), ring(C).
-% Actions that concern the ring their arm holds.
-with_held(move(A,peg,P)) :- arm(A), peg(P).
-with_held(move(A,center)) :- arm(A).
-with_held(release(A)) :- arm(A).
-
 #program step(t).
 % No empty step before an action: a plan with one could be one step shorter, and every
 % shorter horizon has been refuted (or is below the admissible lower bound) when t is tried.
 busy_step(t) :- occurs(X,t).
 :- busy_step(t), not busy_step(t-1), t > 1.
 
-% Sequential mode: a ring, once approached, is dealt with until it is released onto a peg
-% (its "episode"); interleaving episodes never shortens a one-action-per-step plan.
-engaged(C,t-1) :- holds(held(C),t-1).
-engaged(C,t-1) :- holds(expect(A,grasp(A,ring,C)),t-1).
-engaged_any(t-1) :- engaged(C,t-1).
-on_engaged(t) :- occurs(X,t), about(X,C), engaged(C,t-1).
-on_engaged(t) :- occurs(X,t), with_held(X), actor(X,A), holds(in_hand(A,C),t-1), engaged(C,t-1).
-:- not parallel, busy_step(t), engaged_any(t-1), not on_engaged(t).
+% Symmetry breaking: two rings that nothing tells apart (same arms reach them and their pegs,
+% both free on the base, their pegs free, no distance preference between them) can swap roles
+% in any plan, pegs included; so the first in vocabulary order is approached first.
+#program base.
+differ(C1,C2) :- ring(C1), ring(C2), arm(A), reachable(A,ring,C1), not reachable(A,ring,C2).
+differ(C1,C2) :- ring(C1), ring(C2), arm(A), reachable(A,peg,C1), not reachable(A,peg,C2).
+differ(C1,C2) :- ring(C1), ring(C2), on(ring,C1,peg,P).
+differ(C1,C2) :- ring(C1), ring(C2), in_hand(A,ring,C1).
+differ(C1,C2) :- ring(C1), ring(C2), on(ring,C,peg,C1).
+differ(C1,C2) :- ring(C1), ring(C2), farther(A,C1,B,C).
+differ(C1,C2) :- ring(C1), ring(C2), farther(A,C,B,C1).
+differ(C1,C2) :- ring(C1), ring(C2), goal(C1), not goal(C2).
+interchangeable(C1,C2) :- ring(C1), ring(C2), C1 < C2, relevant(C1), relevant(C2),
+                          not differ(C1,C2), not differ(C2,C1).
+
+#program state(t).
+approached(C,t) :- holds(first_by(A,C),t).
+
+#program step(t).
+first_approach(A,C,t) :- occurs(move(A,ring,C),t), not approached(C,t-1).
+holds(first_by(A,C),t) :- first_approach(A,C,t).
+holds(first_by(A,C),t) :- holds(first_by(A,C),t-1).
+:- interchangeable(C1,C2), first_approach(A,C2,t), not approached(C1,t).
