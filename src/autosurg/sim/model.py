@@ -20,7 +20,14 @@ Physical parameters (documented in README "Simulator"; our choice unless stated)
 * grasping: one weld equality per (arm, ring), inactive until a grasp, relative pose taken
   at the moment of the grasp;
 * camera: the endoscope's camera, MuJoCo convention (looks along -z, y up) derived from the
-  OpenCV ``T_world_camera`` of the layout.
+  OpenCV ``T_world_camera`` of the layout;
+* calibration target (optional, ``build_mjcf(..., calibration_target="psm1")``): four
+  spheres of radius :data:`CALIBRATION_SPHERE_RADIUS` in the ring colours, rigidly fixed to
+  the arm's last link at the offsets :data:`CALIBRATION_TARGET_SPHERES` given in the
+  tool-tip frame (z = approach), on thin grey struts from the wrist. They sit 12-26 mm
+  behind the tip and 14 mm off the tool axis (clear of the shaft and jaws for wrist bends
+  up to ~35 deg), three in one plane and one 14 mm out of it. Visual only (the arm
+  class: no contacts with rings, pegs or the board), rendered by the camera (group 1).
 """
 
 from __future__ import annotations
@@ -43,6 +50,18 @@ PARKING_Y = 0.35
 HIDDEN_GROUP = 5
 #: Table top height (m).
 TABLE_Z = -0.01
+#: Calibration target: sphere colour -> centre in the tool-tip frame (m; z = approach, x =
+#: jaw hinge). Three spheres at 12 mm behind the tip, 120 deg apart at 14 mm from the tool
+#: axis, the yellow one 26 mm behind the tip: non-coplanar, all pairwise distances distinct
+#: enough (>= 15 mm) that no sphere can stand in for another.
+CALIBRATION_TARGET_SPHERES: dict[str, tuple[float, float, float]] = {
+    "red": (0.014, 0.0, -0.012),
+    "green": (-0.007, 0.012124, -0.012),
+    "blue": (-0.007, -0.012124, -0.012),
+    "yellow": (0.0, 0.014, -0.026),
+}
+#: Radius of the calibration spheres (m).
+CALIBRATION_SPHERE_RADIUS = 0.003
 
 
 @dataclass(frozen=True)
@@ -93,8 +112,25 @@ def _ring_body(colour: str, pos: np.ndarray, quat: np.ndarray, p: PhysicsParams)
     )
 
 
-def _psm_chain(arm: str, T_world_rcm: np.ndarray, p: PhysicsParams) -> str:
-    """Nested bodies psm?_link1..6 on DH frames, with a tool-tip site and two jaws."""
+def _calibration_target(arm: str, ind: str) -> list[str]:
+    """A body on the tool-tip frame (inside link6) holding the four target spheres and struts."""
+    tip = TOOL_ROTATION[:, 2] * JAW_LENGTH
+    out = [f'{ind}<body name="{arm}_calib_target" pos="{_f(tip)}" quat="{_f(matrix_to_quaternion(TOOL_ROTATION))}">']
+    wrist = np.array([0.0, 0.0, -JAW_LENGTH])  # link6's origin (the wrist-yaw axis) in the tip frame
+    for colour, c in CALIBRATION_TARGET_SPHERES.items():
+        rgba = _f([*COLOUR_RGB[colour], 1.0])
+        out.append(f'{ind}  <geom name="{arm}_calib_{colour}" class="arm" type="sphere" size="{CALIBRATION_SPHERE_RADIUS}" pos="{_f(c)}" rgba="{rgba}"/>')
+        # strut stops short of the sphere so no strut point lies on the sphere's surface
+        c = np.asarray(c)
+        end = c - (c - wrist) / np.linalg.norm(c - wrist) * (CALIBRATION_SPHERE_RADIUS * 0.9)
+        out.append(f'{ind}  <geom class="arm" type="capsule" fromto="{_f(wrist)} {_f(end)}" size="0.0006" rgba="0.4 0.4 0.42 1"/>')
+    out.append(f"{ind}</body>")
+    return out
+
+
+def _psm_chain(arm: str, T_world_rcm: np.ndarray, p: PhysicsParams, calibration_target: bool = False) -> str:
+    """Nested bodies psm?_link1..6 on DH frames, with a tool-tip site, two jaws and
+    optionally the calibration target."""
     pos, quat = T_world_rcm[:3, 3], matrix_to_quaternion(T_world_rcm[:3, :3])
     out = [f'    <body name="{arm}_rcm" pos="{_f(pos)}" quat="{_f(quat)}">']
     # cannula and instrument body behind the RCM (visual only)
@@ -131,6 +167,8 @@ def _psm_chain(arm: str, T_world_rcm: np.ndarray, p: PhysicsParams) -> str:
         end = TOOL_ROTATION[:, 2] * JAW_LENGTH + np.array([sign * 0.0006, 0, 0])
         out.append(f'{ind}  <geom class="arm" type="capsule" fromto="0 0 0 {_f(end)}" size="0.0007" rgba="0.55 0.55 0.6 1"/>')
         out.append(f"{ind}</body>")
+    if calibration_target:
+        out.extend(_calibration_target(arm, ind))
     for d in range(depth - 1, 2, -1):
         out.append(" " * (2 * d) + "</body>")
     out.append("    </body>")
@@ -166,9 +204,13 @@ def initial_ring_poses(scenario: Scenario, layout: SceneLayout) -> dict[str, tup
     return poses
 
 
-def build_mjcf(scenario: Scenario, layout: SceneLayout | None = None, params: PhysicsParams | None = None) -> str:
+def build_mjcf(scenario: Scenario, layout: SceneLayout | None = None, params: PhysicsParams | None = None,
+               calibration_target: str | None = None) -> str:
     """MJCF text of the scene of ``scenario`` (all four rings always exist; rings the
-    scenario does not place are parked out of view)."""
+    scenario does not place are parked out of view); ``calibration_target`` names the arm
+    that carries the calibration target (None: no target)."""
+    if calibration_target is not None and calibration_target not in ARMS:
+        raise ValueError(f"Expected the calibration target on one of {ARMS}, got {calibration_target!r}.")
     layout = layout or SceneLayout()
     p = params or PhysicsParams()
     bx, by = BOARD_SIZE[0] / 2, BOARD_SIZE[1] / 2
@@ -181,7 +223,7 @@ def build_mjcf(scenario: Scenario, layout: SceneLayout | None = None, params: Ph
     )
     ring_poses = initial_ring_poses(scenario, layout)
     rings = "\n".join(_ring_body(c, *ring_poses[c], p) for c in RING_COLOURS)
-    arms = "\n".join(_psm_chain(a, layout.T_world_rcm[a], p) for a in ARMS)
+    arms = "\n".join(_psm_chain(a, layout.T_world_rcm[a], p, a == calibration_target) for a in ARMS)
     Tc = layout.T_world_camera.copy()
     Tc[:3, 1:3] *= -1.0  # OpenCV (y down, z forward) -> MuJoCo camera (y up, looks along -z)
     fovy = np.degrees(2 * np.arctan(layout.intrinsics.height / 2 / layout.intrinsics.fy))
@@ -236,4 +278,4 @@ def build_mjcf(scenario: Scenario, layout: SceneLayout | None = None, params: Ph
 """
 
 
-__all__ = ["HIDDEN_GROUP", "PARKING_Y", "PhysicsParams", "RING_SEGMENTS", "TABLE_Z", "build_mjcf", "initial_ring_poses", "ring_capsules"]
+__all__ = ["CALIBRATION_SPHERE_RADIUS", "CALIBRATION_TARGET_SPHERES", "HIDDEN_GROUP", "PARKING_Y", "PhysicsParams", "RING_SEGMENTS", "TABLE_Z", "build_mjcf", "initial_ring_poses", "ring_capsules"]

@@ -85,6 +85,9 @@ class SimWorld:
     faults : sequence of Fault, optional schedule
     seed : int, seeds the fault injector (and is the default camera noise seed)
     control_dt : float, s, a multiple of the physics timestep
+    calibration_target : bool or arm name; True puts the four-sphere calibration target
+        (:data:`autosurg.sim.model.CALIBRATION_TARGET_SPHERES`) on PSM1's tool, an arm name
+        on that arm's; False (default) builds the scene without it
     """
 
     def __init__(
@@ -95,12 +98,17 @@ class SimWorld:
         faults: list[Fault] | tuple[Fault, ...] = (),
         seed: int = 0,
         control_dt: float = 0.005,
+        calibration_target: bool | str = False,
     ) -> None:
         self.scenario = scenario
         self.layout = layout or SceneLayout()
         self.params = params or PhysicsParams()
         self.seed = int(seed)
-        self.model = mujoco.MjModel.from_xml_string(build_mjcf(scenario, self.layout, self.params))
+        if calibration_target is True:
+            calibration_target = ARMS[0]
+        #: Arm carrying the calibration target, or None.
+        self.calibration_arm: str | None = calibration_target or None
+        self.model = mujoco.MjModel.from_xml_string(build_mjcf(scenario, self.layout, self.params, self.calibration_arm))
         self.data = mujoco.MjData(self.model)
         self.substeps = max(1, int(round(control_dt / self.model.opt.timestep)))
         self.control_dt = self.substeps * self.model.opt.timestep
@@ -389,6 +397,25 @@ class SimWorld:
         T[:3, :3] = self.data.site_xmat[self._tip_site[arm]].reshape(3, 3)
         T[:3, 3] = self.data.site_xpos[self._tip_site[arm]]
         return T
+
+    def camera_transform(self) -> np.ndarray:
+        """Ground truth ``T_world_camera``, shape (4, 4), OpenCV optical frame (x right, y
+        down, z forward), read from the MuJoCo model's endoscope camera."""
+        cam = self.model.camera("endoscope").id
+        T = np.eye(4)
+        T[:3, :3] = self.data.cam_xmat[cam].reshape(3, 3)
+        T[:3, 3] = self.data.cam_xpos[cam]
+        T[:3, 1:3] *= -1.0  # MuJoCo camera (y up, looks along -z) -> OpenCV
+        return T
+
+    def calibration_sphere_centres(self) -> dict[str, np.ndarray]:
+        """Ground truth: world-frame centres (3,) of the calibration target's spheres, from
+        MuJoCo's geom poses (empty when the scene has no target)."""
+        if self.calibration_arm is None:
+            return {}
+        from .model import CALIBRATION_TARGET_SPHERES
+
+        return {c: self.data.geom_xpos[self.model.geom(f"{self.calibration_arm}_calib_{c}").id].copy() for c in CALIBRATION_TARGET_SPHERES}
 
     def measured_joints(self, arm: str) -> np.ndarray:
         """Joint positions, shape (6,)."""

@@ -1,0 +1,227 @@
+"""Hand-eye calibration in the MuJoCo simulator: PSM1 carries the sphere target through
+well-spread poses, the endoscope camera sees it, :func:`calibrate_from_views` solves.
+
+This driver is the only place that imports both :mod:`autosurg.sim` and
+:mod:`autosurg.perception` for the calibration (perception never imports sim): it moves the
+arm with :meth:`SimArm.servo_pose`, waits for it to settle with ``world.step``, captures a
+frame from :class:`SimCamera` and pairs it with the arm's measured tool pose
+(``measured_pose()``, the kinematic chain on the measured joints). The camera pose the
+simulator was built with is used only afterwards, to score the result.
+
+Poses (:func:`calibration_poses`): tool tips in a box over the carrying arm's half of the
+board (10-55 mm from the centre line in x, +-30 mm in y: mostly inside the camera's view),
+25-55 mm above it, the tool pointing down tilted 10-35 deg about a random horizontal
+axis and rolled freely; candidates the arm cannot reach (IK within joint limits) are
+discarded, and the requested number is chosen from the rest by greedy farthest-point
+sampling in a combined metric (20 mm of position ~ 20 deg of rotation), so the set is spread
+in both, as a hand-eye solve needs. Near the edges of the view a sphere can leave the image
+or hide behind the shaft: :func:`collect_views` checks each view with perception's own
+target detection (no ground truth) and goes on to spare poses, in farthest-point order,
+until it has the requested number of views with at least three spheres.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from autosurg.perception.handeye import (
+    HandEyeResult, SphereTarget, calibrate_from_views, camera_points, pose_error, target_centres, target_pose,
+)
+from autosurg.sim import SimWorld
+from autosurg.sim.model import CALIBRATION_SPHERE_RADIUS, CALIBRATION_TARGET_SPHERES
+from autosurg.world import Pose, Scenario, load_scenario
+
+#: The simulated target as perception sees it: its layout is the tool-frame layout of the
+#: MuJoCo model (so the true ``T_tool_target`` is the identity).
+SIM_TARGET = SphereTarget(dict(CALIBRATION_TARGET_SPHERES), CALIBRATION_SPHERE_RADIUS)
+#: Board points (world frame) over which the mean displacement error is taken.
+BOARD_POINTS = np.stack(np.meshgrid(np.linspace(-0.1, 0.1, 11), np.linspace(-0.07, 0.07, 8), [0.0]), -1).reshape(-1, 3)
+#: Settling: the measured tip within these of the commanded pose and still (m, deg, m per 20 ms).
+SETTLE_POSITION, SETTLE_ANGLE_DEG, SETTLE_STILL = 2e-5, 0.02, 2e-6
+#: Simulated-time budget (s) to reach and settle at one pose.
+SETTLE_BUDGET = 3.0
+
+
+@dataclass(frozen=True)
+class SimCalibration:
+    """One calibration run in the simulator and its error against the simulator's camera.
+
+    Attributes
+    ----------
+    result : the solver's output
+    T_world_camera_true : (4, 4) the simulator's camera pose (OpenCV optical frame)
+    mean_error_mm : mean displacement of board points mapped through the estimate
+    translation_error_mm, rotation_error_deg : camera position and orientation errors
+    target_mounting_error_mm : error of the estimated ``T_tool_target`` (truth: identity)
+    poses_commanded : poses the arm was sent to; ``result.poses`` of them saw the target
+    unsettled : poses where the arm did not settle within the budget (captured anyway)
+    sim_time_s, wall_time_s : simulated time spent moving, wall time of the whole run
+    solve_s : wall time of :func:`calibrate_from_views` alone
+    views : the (measured tool pose, frame) pairs, for re-solving (e.g. with perturbed poses)
+    """
+
+    result: HandEyeResult
+    T_world_camera_true: np.ndarray
+    mean_error_mm: float
+    translation_error_mm: float
+    rotation_error_deg: float
+    target_mounting_error_mm: float
+    poses_commanded: int
+    unsettled: int
+    sim_time_s: float
+    wall_time_s: float
+    solve_s: float
+    views: list = field(default_factory=list, repr=False)
+
+
+def calibration_poses(world: SimWorld, count: int, seed: int, candidates: int = 300) -> list[np.ndarray]:
+    """``count`` reachable, well-spread tool-tip poses ``T_world_tip`` (4, 4) for the arm
+    carrying the target (see the module docstring); seeded by ``seed``."""
+    arm = world.calibration_arm
+    if arm is None:
+        raise ValueError("The world has no calibration target (build it with calibration_target=True).")
+    if count < 1:
+        raise ValueError(f"Expected a positive pose count, got {count}.")
+    rng = np.random.default_rng(seed)
+    kin = world.arms_state[arm].kin
+    side = -1.0 if world.layout.T_world_rcm[arm][0, 3] < 0 else 1.0
+    down = Rotation.from_euler("x", 180.0, degrees=True)
+    pool: list[np.ndarray] = []
+    for _ in range(20 * candidates):  # draw budget
+        if len(pool) == candidates:
+            break
+        axis = np.array([*rng.normal(size=2), 0.0])
+        axis /= np.linalg.norm(axis)
+        R = Rotation.from_rotvec(axis * np.radians(rng.uniform(10.0, 35.0))) * down * Rotation.from_euler("z", rng.uniform(-np.pi, np.pi))
+        T = np.eye(4)
+        T[:3, :3] = R.as_matrix()
+        T[:3, 3] = [side * rng.uniform(0.01, 0.055), rng.uniform(-0.03, 0.03), rng.uniform(0.025, 0.055)]
+        if kin.reachable(T):
+            pool.append(T)
+    if len(pool) < count:
+        raise RuntimeError(f"Only {len(pool)} reachable calibration poses found, {count} needed.")
+    # greedy farthest-point sampling: start at the pool's first pose
+    chosen = [0]
+    dist = np.full(len(pool), np.inf)
+    rots = Rotation.from_matrix(np.array([T[:3, :3] for T in pool]))
+    pos = np.array([T[:3, 3] for T in pool])
+    while len(chosen) < count:
+        last = chosen[-1]
+        d = np.linalg.norm(pos - pos[last], axis=1) / 0.02 + np.degrees((rots[last].inv() * rots).magnitude()) / 20.0
+        dist = np.minimum(dist, d)
+        dist[chosen] = -1.0
+        chosen.append(int(np.argmax(dist)))
+    return [pool[i] for i in chosen]
+
+
+def move_and_settle(world: SimWorld, arm_name: str, T: np.ndarray, budget: float = SETTLE_BUDGET) -> bool:
+    """Servo ``arm_name`` to ``T`` (4, 4) and step the world until the measured tip is at the
+    commanded pose and still, at most ``budget`` simulated seconds. True when settled."""
+    arm = world.arms[arm_name]
+    arm.servo_pose(Pose.from_matrix(T))
+    goal = arm.goal_pose().as_matrix()
+    prev = arm.measured_pose().as_matrix()[:3, 3]
+    t_end = world.time + budget
+    while world.time < t_end:
+        world.step(control_steps=4)
+        M = arm.measured_pose().as_matrix()
+        ang = np.degrees(Rotation.from_matrix(goal[:3, :3].T @ M[:3, :3]).magnitude())
+        still = np.linalg.norm(M[:3, 3] - prev) < SETTLE_STILL
+        prev = M[:3, 3]
+        if np.linalg.norm(M[:3, 3] - goal[:3, 3]) < SETTLE_POSITION and ang < SETTLE_ANGLE_DEG and still:
+            return True
+    return False
+
+
+def collect_views(world: SimWorld, camera, poses: list[np.ndarray], *, wanted: int | None = None,
+                  kinematic_noise: float = 0.0, seed: int = 0,
+                  frame_retries: int = 20) -> tuple[list[tuple[np.ndarray, object]], int, int]:
+    """Move through ``poses`` and capture a frame at each.
+
+    Stops once ``wanted`` views (default: all poses) show the target with at least three
+    spheres, judged by :func:`autosurg.perception.handeye.target_centres` alone.
+    ``kinematic_noise`` (m, 1 sigma per axis) perturbs the reported tool positions, as a real
+    arm's kinematics err; a dropped frame is retried up to ``frame_retries`` times, 5 ms apart.
+
+    Returns
+    -------
+    views : pairs (measured ``T_world_tool`` (4, 4), frame or None), every pose visited
+    unsettled : poses where the arm did not settle within the budget (captured anyway)
+    visited : poses visited
+    """
+    arm_name = world.calibration_arm
+    wanted = len(poses) if wanted is None else wanted
+    rng = np.random.default_rng(seed)
+    views, unsettled, good = [], 0, 0
+    for T in poses:
+        if good >= wanted:
+            break
+        unsettled += not move_and_settle(world, arm_name, T)
+        frame = None
+        for _ in range(frame_retries):
+            frame = camera.capture()
+            if frame is not None:
+                break
+            world.step(control_steps=1)
+        measured = world.arms[arm_name].measured_pose().as_matrix()
+        if kinematic_noise > 0:
+            measured[:3, 3] += rng.normal(0.0, kinematic_noise, 3)
+        views.append((measured, frame))
+        if frame is not None:
+            pts, cols = camera_points(frame, camera.intrinsics)
+            good += target_pose(target_centres(pts, cols, target=SIM_TARGET), SIM_TARGET) is not None
+    return views, unsettled, len(views)
+
+
+def score(result: HandEyeResult, T_true: np.ndarray) -> tuple[float, float, float, float]:
+    """(mean board-point error mm, camera translation error mm, rotation error deg, target
+    mounting error mm) of ``result`` against the simulator's camera ``T_true``."""
+    mean_mm, trans_mm, rot_deg = pose_error(result.T_world_camera, T_true, BOARD_POINTS)
+    model = np.array(list(CALIBRATION_TARGET_SPHERES.values()))
+    Y = result.T_tool_target
+    mount_mm = float(np.mean(np.linalg.norm(model @ Y[:3, :3].T + Y[:3, 3] - model, axis=1)) * 1e3)
+    return mean_mm, trans_mm, rot_deg, mount_mm
+
+
+def run_sim_calibration(poses: int = 12, seed: int = 0, *, scenario: Scenario | None = None, noise=None,
+                        kinematic_noise: float = 0.0, world: SimWorld | None = None) -> SimCalibration:
+    """Calibrate ``T_world_camera`` in the simulator and score it (see the module docstring).
+
+    Parameters
+    ----------
+    poses : views wanted with the target seen (>= 10 for the solver); up to half as many
+        again (plus two) spare poses are visited when some views miss the target
+    seed : seeds the pose draw and the camera noise
+    scenario : the scene (default built-in ``a``: rings and pegs in view, which the target
+        detection must not mistake for spheres)
+    noise : :class:`autosurg.sim.camera.DepthNoise` (default D435-like), ``NO_NOISE`` for
+        ideal frames
+    kinematic_noise : metres, error added to the reported tool positions
+    world : an existing world with a calibration target (else one is built)
+    """
+    t0 = time.perf_counter()
+    if world is None:
+        world = SimWorld(scenario or load_scenario("a"), seed=seed, calibration_target=True)
+    camera = world.camera(seed=seed, **({} if noise is None else {"noise": noise}))
+    try:
+        t_sim = world.time
+        # spare poses (half as many again) for views where the target is not seen
+        views, unsettled, visited = collect_views(world, camera, calibration_poses(world, poses + poses // 2 + 2, seed),
+                                                  wanted=poses, kinematic_noise=kinematic_noise, seed=seed + 1)
+        sim_time = world.time - t_sim
+        t1 = time.perf_counter()
+        result = calibrate_from_views(views, camera.intrinsics, SIM_TARGET)
+        solve_s = time.perf_counter() - t1
+    finally:
+        camera.close()
+    T_true = world.camera_transform()
+    mean_mm, trans_mm, rot_deg, mount_mm = score(result, T_true)
+    return SimCalibration(result, T_true, mean_mm, trans_mm, rot_deg, mount_mm, visited, unsettled, sim_time,
+                          time.perf_counter() - t0, solve_s, views)
+
+
+__all__ = ["SIM_TARGET", "SimCalibration", "calibration_poses", "collect_views", "move_and_settle", "run_sim_calibration", "score"]
