@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from autosurg.interfaces import CameraIntrinsics
 from autosurg.perception.handeye import (
     HandEyeResult, SphereTarget, calibrate_from_views, camera_points, pose_error, target_centres, target_pose,
 )
@@ -62,6 +63,7 @@ class SimCalibration:
     sim_time_s, wall_time_s : simulated time spent moving, wall time of the whole run
     solve_s : wall time of :func:`calibrate_from_views` alone
     views : the (measured tool pose, frame) pairs, for re-solving (e.g. with perturbed poses)
+    intrinsics : the camera's intrinsics (of the frames in ``views``)
     """
 
     result: HandEyeResult
@@ -76,6 +78,7 @@ class SimCalibration:
     wall_time_s: float
     solve_s: float
     views: list = field(default_factory=list, repr=False)
+    intrinsics: CameraIntrinsics | None = None
 
 
 def calibration_poses(world: SimWorld, count: int, seed: int, candidates: int = 300) -> list[np.ndarray]:
@@ -221,7 +224,7 @@ def run_sim_calibration(poses: int = 12, seed: int = 0, *, scenario: Scenario | 
     T_true = world.camera_transform()
     mean_mm, trans_mm, rot_deg, mount_mm = score(result, T_true)
     return SimCalibration(result, T_true, mean_mm, trans_mm, rot_deg, mount_mm, visited, unsettled, sim_time,
-                          time.perf_counter() - t0, solve_s, views)
+                          time.perf_counter() - t0, solve_s, views, camera.intrinsics)
 
 
 __all__ = ["SIM_TARGET", "SimCalibration", "calibration_poses", "collect_views", "move_and_settle", "run_sim_calibration", "score"]

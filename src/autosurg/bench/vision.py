@@ -7,12 +7,24 @@ random scenes against the renderer's ground truth: median and 95th-percentile ri
 error (mm), median normal error (deg), detection rate of the rings in view, false
 detections of rings not in view.
 
-Row ``hand_eye``: a sphere target on the tool seen at 12 tool poses, calibrated with
-:func:`autosurg.perception.handeye.calibrate_hand_eye`; ``calibration_error_mm`` is the mean
-displacement of board points mapped through the estimated instead of the true
-``T_world_camera`` (median over the runs), with the tool poses exact as the simulator
-reports them; ``calibration_error_kinematic_noise_mm`` repeats it with 0.5 mm of Gaussian
-error on the reported tool positions (a real arm's kinematics are not exact).
+Row ``hand_eye`` (MuJoCo, :mod:`autosurg.bench.handeye_sim`): PSM1 carries the simulator's
+four-sphere calibration target through :data:`HAND_EYE_POSES` well-spread poses (servoed,
+settled), the endoscope camera (D435-like noise) sees it, and
+:func:`autosurg.perception.handeye.calibrate_from_views` solves from the frames and the
+arm's measured tool poses; over :data:`HAND_EYE_RUNS` seeded runs (medians):
+``calibration_error_mm`` = camera position error against the simulator's camera,
+``rotation_error_deg``, ``board_point_error_mm`` (mean displacement of board points mapped
+through the estimate instead of the truth: what a perceived position is off by),
+``calibration_error_ideal_camera_mm`` (the same runs with noise-free frames),
+``calibration_error_kinematic_noise_mm`` (the noisy-camera views re-solved with 0.5 mm
+Gaussian error per axis on the reported tool positions: a real arm's kinematics are not
+exact), ``poses`` (views used per calibration) and ``poses_visited``; ``median_s`` is the
+solve time (detection in every frame + solver), ``run_wall_median_s`` a whole run with the
+arm's motion.
+
+Row ``hand_eye_analytic`` (secondary, NOT the simulator scene): the same solver on a sphere
+target rendered by the analytic ray-caster :mod:`autosurg.perception.synthetic` at random
+tool poses, seen from the simulator camera's pose and intrinsics.
 
 Frames come from the MuJoCo simulator's camera (``autosurg.sim``) when it is installed, else
 from the analytic ray-cast renderer :mod:`autosurg.perception.synthetic`; the ``renderer``
@@ -41,6 +53,9 @@ SCENES = 50
 SEED = 2020
 #: Tool-position error (m, 1 sigma per axis) of the second hand-eye figure.
 KINEMATIC_NOISE = 0.0005
+#: Views with the target seen per simulator calibration, and calibration runs.
+HAND_EYE_POSES = 16
+HAND_EYE_RUNS = 5
 
 
 @dataclass
@@ -185,8 +200,61 @@ def frame_row(scenes: int, renderer: str, console: Any = None) -> dict[str, Any]
     }
 
 
+def hand_eye_sim_row(runs: int = HAND_EYE_RUNS, poses: int = HAND_EYE_POSES, console: Any = None) -> dict[str, Any]:
+    """Hand-eye calibration in the MuJoCo scene over ``runs`` seeded runs of ``poses`` views."""
+    from autosurg.bench.handeye_sim import SIM_TARGET, run_sim_calibration, score
+    from autosurg.perception.handeye import calibrate_from_views
+    from autosurg.sim.camera import NO_NOISE
+
+    trans, rots, board, ideal, kin, kin_board, solve, wall, used, visited, rms = ([] for _ in range(11))
+    for k in range(runs):
+        seed = SEED + 2000 + k
+        res = run_sim_calibration(poses, seed)
+        trans.append(res.translation_error_mm)
+        rots.append(res.rotation_error_deg)
+        board.append(res.mean_error_mm)
+        solve.append(res.solve_s)
+        wall.append(res.wall_time_s)
+        used.append(res.result.poses)
+        visited.append(res.poses_commanded)
+        rms.append(res.result.rms * 1e3)
+        ideal.append(run_sim_calibration(poses, seed, noise=NO_NOISE).translation_error_mm)
+        # the noisy-camera views again, the arm now reporting its tool position with 0.5 mm error per axis
+        rng = np.random.default_rng(seed + 7)
+        perturbed = []
+        for T, frame in res.views:
+            T = T.copy()
+            T[:3, 3] += rng.normal(0.0, KINEMATIC_NOISE, 3)
+            perturbed.append((T, frame))
+        kin_score = score(calibrate_from_views(perturbed, res.intrinsics, SIM_TARGET), res.T_world_camera_true)
+        kin.append(kin_score[1])
+        kin_board.append(kin_score[0])
+        if console is not None:
+            console.print(f"  hand-eye (MuJoCo): {k + 1}/{runs} runs, {res.translation_error_mm:.3f} mm, {res.rotation_error_deg:.4f} deg")
+    return {
+        "name": "hand_eye",
+        "median_s": statistics.median(solve),
+        "runs": runs,
+        "calibration_error_mm": statistics.median(trans),
+        "calibration_error_max_mm": max(trans),
+        "rotation_error_deg": statistics.median(rots),
+        "board_point_error_mm": statistics.median(board),
+        "calibration_error_ideal_camera_mm": statistics.median(ideal),
+        "calibration_error_kinematic_noise_mm": statistics.median(kin),
+        "board_point_error_kinematic_noise_mm": statistics.median(kin_board),
+        "kinematic_noise_mm": KINEMATIC_NOISE * 1e3,
+        "residual_rms_mm": statistics.median(rms),
+        "poses": int(statistics.median(used)),
+        "poses_visited": int(max(visited)),
+        "run_wall_median_s": statistics.median(wall),
+        "target_mm": 1.0,
+        "renderer": "sim: MuJoCo target on PSM1, D435-like camera noise",
+    }
+
+
 def hand_eye_row(runs: int, renderer: str) -> dict[str, Any]:
-    """Hand-eye calibration error over ``runs`` calibrations of 12 poses each."""
+    """Secondary row ``hand_eye_analytic``: the analytic ray-cast target (not the MuJoCo
+    scene) at 12 random tool poses, over ``runs`` calibrations."""
     from scipy.spatial.transform import Rotation
 
     if renderer == "auto":
@@ -218,7 +286,7 @@ def hand_eye_row(runs: int, renderer: str) -> dict[str, Any]:
                                     seed=SEED + k, kinematic_noise=KINEMATIC_NOISE)
         noisy.append(pose_error(calibrate_hand_eye(A, B, C).T_world_camera, T_true, board)[0])
     return {
-        "name": "hand_eye",
+        "name": "hand_eye_analytic",
         "median_s": statistics.median(times),
         "runs": runs,
         "calibration_error_mm": statistics.median(errs),
@@ -232,6 +300,11 @@ def hand_eye_row(runs: int, renderer: str) -> dict[str, Any]:
 
 
 def run(repeat: int | None, console: Any) -> list[dict[str, Any]]:
-    """Rows ``frame_640x480`` and ``hand_eye``; ``repeat`` sets the number of scenes (>= 50 by default)."""
+    """Rows ``frame_640x480``, ``hand_eye`` (MuJoCo; when the simulator is installed) and
+    ``hand_eye_analytic``; ``repeat`` sets the number of scenes (>= 50 by default)."""
     scenes = max(repeat or SCENES, 1)
-    return [frame_row(scenes, "auto", console), hand_eye_row(5, "auto")]
+    rows = [frame_row(scenes, "auto", console)]
+    if sim_available():
+        rows.append(hand_eye_sim_row(console=console))
+    rows.append(hand_eye_row(5, "auto"))
+    return rows
