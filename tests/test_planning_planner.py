@@ -95,6 +95,16 @@ def test_replan_reuses_the_grounded_steps(planner):
     assert check_plan(moved, _json_actions(result), result.horizon, False) == []
 
 
+def test_a_ring_that_appears_later_is_planned_for():
+    planner = TaskPlanner()
+    first = facts_from_scenario(parse_scenario("rings:\n  red: {base: [-0.05, 0.0]}\n  blue: hidden\n"))
+    assert planner.plan(first).horizon == 4
+    seen = facts_from_scenario(parse_scenario("rings:\n  red: {base: [-0.05, 0.0]}\n  blue: {base: [0.05, 0.0]}\n"))
+    result = planner.plan(seen)  # blue is new to the program: it is rebuilt for both rings
+    assert result.horizon == 11 and check_plan(seen, _json_actions(result), 11, False) == []
+    assert planner.plan(first).horizon == 4  # and the old facts still plan on the new program
+
+
 def test_a_hidden_ring_is_not_part_of_the_goal(planner):
     scenario = parse_scenario("rings:\n  red: {base: [-0.05, 0.0]}\n  blue: hidden\n")
     result = planner.plan(facts_from_scenario(scenario))

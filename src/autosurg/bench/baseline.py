@@ -13,8 +13,8 @@ import time
 
 import clingo
 
-from autosurg.reasoning.planner import encoding_text, sensed_externals
-from autosurg.world import RING_COLOURS, SensedFacts
+from autosurg.reasoning.planner import encoding_text, objects_program, sensed_externals
+from autosurg.world import PEG_NAMES, RING_COLOURS, SensedFacts
 
 BASELINE_ENCODING = ("domain.lp",)
 BASELINE_OPTIMIZE_ENCODING = ("domain.lp", "optimize.lp")
@@ -24,7 +24,9 @@ def baseline_plan(facts: SensedFacts, mode: str, optimize: bool, timeout: float,
     """Shortest horizon (None on timeout or beyond ``max_horizon``) and wall time of the call."""
     start = time.perf_counter()
     ctl = clingo.Control(["--warn=none", "--opt-mode=opt" if optimize else "--opt-mode=ignore", "0" if optimize else "1"])
-    ctl.add("base", [], encoding_text(BASELINE_OPTIMIZE_ENCODING if optimize else BASELINE_ENCODING))
+    # the paper's program knows every object of the task
+    ctl.add("base", [], encoding_text(BASELINE_OPTIMIZE_ENCODING if optimize else BASELINE_ENCODING)
+            + "\n#program base.\n" + objects_program(RING_COLOURS, PEG_NAMES))
     ctl.ground([("base", []), ("state", [clingo.Number(0)])])
     F = clingo.Function
     for ring in RING_COLOURS:

@@ -1,9 +1,8 @@
 """``autosurg bench planning``: the paper's Table I, with two references in the same run.
 
-Rows ``<scenario>/<mode>[/optimize]``: our planner's ``plan`` call on a ready planner
-(``median_s``: a fresh ``TaskPlanner(ground_steps=28)``, as the supervisor keeps one alive,
-so no clause learnt on the same problem helps) and cold (``cold_median_s``: construction,
-all grounding and the call, as for the references), the paper-faithful baseline (:mod:`autosurg.bench.baseline`) and Fast
+Rows ``<scenario>/<mode>[/optimize]``: our planner from scratch (``median_s``: a fresh
+``TaskPlanner`` each run, so construction, all grounding and solving are included, as for
+the references; ``ground_s``/``solve_s`` of the last run), the paper-faithful baseline (:mod:`autosurg.bench.baseline`) and Fast
 Downward (optimal, on the PDDL model; sequential semantics only). Rows ``replan/<scenario>``
 time a re-plan on a live planner after one sensed fact changed. Every call has a time budget;
 a reference that runs out of it is reported at the budget (its speedup is then a lower bound,
@@ -33,8 +32,6 @@ ROWS = [
     ("complete", "parallel", False), ("complete", "parallel", True),
 ]
 REFERENCE_BUDGET_S = 60.0
-#: steps a long-lived planner grounds when it is created (TaskPlanner(ground_steps=...))
-READY_STEPS = 28
 PAPER_S = {("a", False): 0.108, ("a", True): 0.424, ("b", False): 0.133, ("c", False): 0.113,
            ("complete", False): 1.780, ("complete", True): 8.636}
 
@@ -67,15 +64,10 @@ def run(repeat: int | None, console: Console) -> list[dict[str, Any]]:
         facts = facts_from_scenario(load_scenario(name))
         label = f"{name}/{mode}" + ("/optimize" if optimize else "")
         console.print(f"[dim]{label} ...[/dim]")
-        cold, _, result = time_calls(lambda: TaskPlanner().plan(facts, mode, optimize, timeout=REFERENCE_BUDGET_S), repeat)
-        ready = []
-        for _ in range(repeat):  # a fresh planner each time, so no clause learnt on this problem helps
-            planner = TaskPlanner(ground_steps=READY_STEPS)
-            t0 = time.perf_counter()
-            planner.plan(facts, mode, optimize, timeout=REFERENCE_BUDGET_S)
-            ready.append(time.perf_counter() - t0)
+        median, _, result = time_calls(lambda: TaskPlanner().plan(facts, mode, optimize, timeout=REFERENCE_BUDGET_S), repeat)
         row: dict[str, Any] = {"name": label, "horizon": result.horizon, "status": result.status, "optimal": result.optimal,
-                               "median_s": statistics.median(ready), "cold_median_s": cold, "runs": repeat}
+                               "median_s": median, "runs": repeat,
+                               "ground_s": result.times["ground_s"], "solve_s": result.times["solve_s"]}
         if (name, optimize) in PAPER_S and mode == "sequential":
             row["paper_s"] = PAPER_S[(name, optimize)]
         # the paper-faithful baseline: fewer runs when one run is slow
@@ -90,7 +82,6 @@ def run(repeat: int | None, console: Console) -> list[dict[str, Any]]:
         row["baseline_horizon"] = horizon
         row["baseline_timed_out"] = horizon is None
         row["speedup_vs_baseline"] = row["baseline_median_s"] / row["median_s"]
-        row["cold_speedup_vs_baseline"] = row["baseline_median_s"] / cold
         if fd is not None:
             if name not in fd_cache:
                 problem = fd.problem(facts)
@@ -104,8 +95,7 @@ def run(repeat: int | None, console: Console) -> list[dict[str, Any]]:
             length, fd_median, fd_runs = fd_cache[name]
             row.update({"fast_downward_median_s": fd_median, "fast_downward_runs": fd_runs,
                         "fast_downward_plan_length": length, "fast_downward_model": "sequential",
-                        "speedup_vs_fast_downward": fd_median / row["median_s"],
-                        "cold_speedup_vs_fast_downward": fd_median / cold})
+                        "speedup_vs_fast_downward": fd_median / row["median_s"]})
             if mode == "sequential" and length is not None and length != result.horizon:
                 console.print(f"[red]{label}: Fast Downward plan length {length} != our horizon {result.horizon}[/red]")
         if horizon is not None and horizon != result.horizon:
@@ -115,7 +105,7 @@ def run(repeat: int | None, console: Console) -> list[dict[str, Any]]:
         facts = facts_from_scenario(load_scenario(name))
         mode = load_scenario(name).mode
         changed = changed_fact(facts)
-        planner = TaskPlanner(ground_steps=READY_STEPS)
+        planner = TaskPlanner()
         planner.plan(facts, mode)
 
         def replan() -> Any:
@@ -132,5 +122,5 @@ def run(repeat: int | None, console: Console) -> list[dict[str, Any]]:
 
 
 #: keys shown in the printed table (the JSON file has every key)
-TABLE_COLUMNS = ["name", "horizon", "median_s", "cold_median_s", "baseline_median_s", "speedup_vs_baseline",
+TABLE_COLUMNS = ["name", "horizon", "median_s", "baseline_median_s", "speedup_vs_baseline",
                  "fast_downward_median_s", "speedup_vs_fast_downward", "paper_s"]

@@ -53,58 +53,79 @@ def sensed_externals(facts: SensedFacts, parallel: bool, optimize: bool = True) 
     return true
 
 
-def all_sensed_externals() -> list[clingo.Symbol]:
-    """Every sensed external the encoding declares (the domain of :func:`sensed_externals`)."""
+def all_sensed_externals(rings: tuple[str, ...] = RING_COLOURS, pegs: tuple[str, ...] = PEG_NAMES) -> list[clingo.Symbol]:
+    """Every sensed external the encoding declares for these objects (the domain of
+    :func:`sensed_externals`)."""
     F = clingo.Function
     ring, peg = F("ring"), F("peg")
     syms = [F("parallel")]
     for a in ARMS:
         syms.append(F("closed_gripper", [F(a)]))
-        syms += [F("reachable", [F(a), ring, F(c)]) for c in RING_COLOURS]
-        syms += [F("reachable", [F(a), peg, F(p)]) for p in PEG_NAMES]
-        syms += [F("in_hand", [F(a), ring, F(c)]) for c in RING_COLOURS]
-        for c in RING_COLOURS:
-            syms += [F("farther", [F(a), F(c), F(a2), F(c2)]) for a2 in ARMS for c2 in RING_COLOURS]
-    syms += [F("on", [ring, F(c), peg, F(p)]) for c in RING_COLOURS for p in PEG_NAMES]
+        syms += [F("reachable", [F(a), ring, F(c)]) for c in rings]
+        syms += [F("reachable", [F(a), peg, F(p)]) for p in pegs]
+        syms += [F("in_hand", [F(a), ring, F(c)]) for c in rings]
+        for c in rings:
+            syms += [F("farther", [F(a), F(c), F(a2), F(c2)]) for a2 in ARMS for c2 in rings]
+    syms += [F("on", [ring, F(c), peg, F(p)]) for c in rings for p in pegs]
     return syms
+
+
+def objects_program(rings: tuple[str, ...], pegs: tuple[str, ...]) -> str:
+    """The instance: ``ring/1`` and ``peg/1`` facts (a ring's own peg is implied)."""
+    return " ".join([f"ring({r})." for r in rings] + [f"peg({p})." for p in pegs])
+
+
+def sensed_objects(facts: SensedFacts) -> tuple[set[str], set[str]]:
+    """Rings and pegs the facts mention (a ring's own peg included)."""
+    rings = set(facts.present_rings())
+    pegs = {p for _, p in facts.reachable_pegs} | {p for _, p in facts.on} | rings
+    return rings, pegs
 
 
 class TaskPlanner:
     """Shortest, explained plans for the peg-and-ring task from sensed facts.
 
+    The clingo program covers the rings and pegs sensed so far (fewer objects, smaller
+    ground program). Facts that mention a ring or peg it has not seen yet, e.g. a hidden ring
+    that becomes visible, make it start a new program covering all objects seen so far; every
+    other re-plan reuses the grounded program.
+
     Parameters
     ----------
     timeout : default time budget per :meth:`plan` call, seconds
-    ground_steps : time steps to ground at construction, so that the first :meth:`plan`
-        call costs no more than a re-plan (28 covers the paper's worst case in sequential
-        mode); more steps are grounded on demand
     """
 
-    def __init__(self, timeout: float = 10.0, ground_steps: int = 0) -> None:
+    def __init__(self, timeout: float = 10.0) -> None:
         if not timeout > 0:
             raise InputError(f"Expected a positive planning timeout in seconds, got {timeout!r}.")
         self.timeout = float(timeout)
-        self._ctl = clingo.Control(["--warn=none"])
-        self._ctl.add("base", [], encoding_text())
+        self._rings: tuple[str, ...] = ()
+        self._pegs: tuple[str, ...] = ()
+        self._ctl: clingo.Control | None = None
+
+    def _start_program(self, rings: set[str], pegs: set[str], times: dict[str, float]) -> None:
+        """A new Control for these objects, base part and time 0 grounded, switches set."""
         t0 = time.perf_counter()
+        self._rings = tuple(r for r in RING_COLOURS if r in rings)
+        self._pegs = tuple(p for p in PEG_NAMES if p in pegs)
+        self._ctl = clingo.Control(["--warn=none"])
+        self._ctl.add("base", [], encoding_text() + "\n#program base.\n" + objects_program(self._rings, self._pegs))
         self._ctl.ground([("base", []), ("state", [clingo.Number(0)])])
-        self._initial_ground_s = time.perf_counter() - t0
         self._grounded = 0
         self._checks: set[int] = set()
         self._values: dict[clingo.Symbol, bool] = {}
         self._query: int | None = None
-        for ring in RING_COLOURS:
+        for ring in self._rings:
             self._set(clingo.Function("goal", [clingo.Function(ring)]), True)
         for name in CONSTRAINTS:
             self._set(clingo.Function("enforce", [clingo.Function(name)]), True)
-        self._sensed = all_sensed_externals()
+        self._sensed = all_sensed_externals(self._rings, self._pegs)
         for sym in self._sensed:
             self._set(sym, False)
         self._set(clingo.Function("query", [clingo.Number(0)]), False)
-        if ground_steps > 0:
-            self._ground_to(int(ground_steps), {"ground_s": 0.0})
         self._pre = self._preconditions("pre")
         self._pren = self._preconditions("pren")
+        times["ground_s"] += time.perf_counter() - t0
 
     # ------------------------------------------------------------------ public
     def plan(
@@ -146,6 +167,9 @@ class TaskPlanner:
             explanation = header + [bounds.explain_unplaceable(facts, r) for r in blocked]
             return self._finish(PlanResult("unsatisfiable", 0, False, explanation=explanation, lower_bound=lb), times, start)
 
+        rings, pegs = sensed_objects(facts)
+        if self._ctl is None or not (rings <= set(self._rings) and pegs <= set(self._pegs)):
+            self._start_program(rings | set(self._rings), pegs | set(self._pegs), times)
         for sym in self._sensed:
             self._set(sym, False)
         for sym in sensed_externals(facts, parallel, optimize):

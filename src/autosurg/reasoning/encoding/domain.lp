@@ -15,9 +15,8 @@
 #program base.
 arm(psm1;psm2).
 other(psm1,psm2). other(psm2,psm1).
-ring(red;green;blue;yellow).
+% ring/1 and peg/1 facts come with the instance (TaskPlanner: the objects sensed so far).
 peg(C) :- ring(C).
-peg(grey1;grey2;grey3;grey4).
 
 % Sensed facts: set by situation awareness through TaskPlanner.
 #external reachable(A,ring,C) : arm(A), ring(C).
