@@ -17,8 +17,9 @@ test: setup
 
 setup: sysdeps $(STAMP)
 
-# Open3D's wheel links libusb; MuJoCo's offscreen renderer needs EGL and OpenGL.
-SYSLIBS := libusb-1.0-0 libegl1 libgl1 libgomp1
+# Open3D's wheel links libusb; MuJoCo's offscreen renderer needs EGL and OpenGL; the tests
+# open the episode report in Debian's headless Chromium.
+SYSLIBS := libusb-1.0-0 libegl1 libgl1 libgomp1 chromium
 sysdeps:
 	@missing=""; for p in $(SYSLIBS); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
 	if [ -n "$$missing" ]; then \
