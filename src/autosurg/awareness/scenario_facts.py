@@ -15,15 +15,18 @@ from autosurg.world import ARMS, Scenario, SensedFacts
 from autosurg.world.scenario import CENTRE_LINE_MARGIN
 
 
+def arms_serving(arm_sides: dict[str, str], x: float) -> list[str]:
+    """Arms whose half of the board holds the point at ``x`` (world frame, metres); both arms
+    within ``CENTRE_LINE_MARGIN`` of the centre line."""
+    return [
+        arm for arm in ARMS
+        if abs(x) <= CENTRE_LINE_MARGIN or (arm_sides[arm] == "left" and x < 0) or (arm_sides[arm] == "right" and x > 0)
+    ]
+
+
 def arms_reaching(scenario: Scenario, xy: tuple[float, float]) -> list[str]:
     """Arms that reach the board point ``xy`` (world frame, metres)."""
-    x = xy[0]
-    reach = []
-    for arm in ARMS:
-        side = scenario.arm_sides[arm]
-        if abs(x) <= CENTRE_LINE_MARGIN or (side == "left" and x < 0) or (side == "right" and x > 0):
-            reach.append(arm)
-    return reach
+    return arms_serving(scenario.arm_sides, xy[0])
 
 
 def facts_from_scenario(scenario: Scenario) -> SensedFacts:

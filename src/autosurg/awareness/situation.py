@@ -28,9 +28,10 @@ from typing import Callable
 import numpy as np
 
 from autosurg.world import ARMS, RING_COLOURS, SensedFacts
-from autosurg.world.scenario import CENTRE_LINE_MARGIN, HANDOVER_POINT, PEG_HEIGHT
+from autosurg.world.scenario import HANDOVER_POINT, PEG_HEIGHT
 
 from .geometry import JAW_CONTACT_ANGLE, core_circle_distance, grasp_transform, ring_on_peg
+from .scenario_facts import arms_serving
 
 #: A held ring seen farther than this from where the grasp puts it has left the jaws (m).
 FOLLOW_TOLERANCE = 0.006
@@ -218,12 +219,7 @@ class Situation:
 
     def arms_serving(self, x: float) -> list[str]:
         """Arms serving a board point at ``x`` (both within the centre-line margin)."""
-        out = []
-        for arm in ARMS:
-            side = self.arm_sides[arm]
-            if abs(x) <= CENTRE_LINE_MARGIN or (side == "left" and x < 0) or (side == "right" and x > 0):
-                out.append(arm)
-        return out
+        return arms_serving(self.arm_sides, x)
 
     def ring_reachable(self, arm: str, ring: str) -> bool:
         """Side of the board, then (with a reach check) one grasp pose within joint limits."""
