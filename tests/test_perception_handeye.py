@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from autosurg.perception.handeye import calibrate_hand_eye, fit_sphere, kabsch, pose_error
+from autosurg.perception.handeye import SphereTarget, calibrate_hand_eye, fit_sphere, kabsch, pose_error
 from autosurg.perception.synthetic import D435_640x480, DEFAULT_T_WORLD_CAMERA, random_tool_poses, simulate_hand_eye
 from autosurg.world import InputError
 
@@ -63,3 +63,14 @@ def test_too_few_or_degenerate_poses_are_refused():
         calibrate_hand_eye(pure_translations, pure_translations)
     with pytest.raises(InputError, match="as many"):
         calibrate_hand_eye(A + A[:2], B)
+
+
+def test_bad_targets_are_refused():
+    with pytest.raises(InputError, match="collinear"):
+        SphereTarget({"red": (0, 0, 0), "green": (0.01, 0, 0), "blue": (0.02, 0, 0)}, 0.002)
+    with pytest.raises(InputError, match="at least 3"):
+        SphereTarget({"red": (0, 0, 0), "green": (0.01, 0, 0)}, 0.002)
+    with pytest.raises(InputError, match="colours"):
+        SphereTarget({"purple": (0, 0, 0), "green": (0.01, 0, 0), "blue": (0, 0.01, 0)}, 0.002)
+    with pytest.raises(InputError, match="radius"):
+        SphereTarget({"red": (0, 0, 0), "green": (0.01, 0, 0), "blue": (0, 0.01, 0)}, 0.0)

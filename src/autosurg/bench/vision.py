@@ -23,8 +23,9 @@ solve time (detection in every frame + solver), ``run_wall_median_s`` a whole ru
 arm's motion.
 
 Row ``hand_eye_analytic`` (secondary, NOT the simulator scene): the same solver on a sphere
-target rendered by the analytic ray-caster :mod:`autosurg.perception.synthetic` at random
-tool poses, seen from the simulator camera's pose and intrinsics.
+target rendered by the analytic ray-caster :mod:`autosurg.perception.synthetic` at 12 random
+tool poses, seen from the simulator camera's pose and intrinsics; same keys (camera position
+error as ``calibration_error_mm``).
 
 Frames come from the MuJoCo simulator's camera (``autosurg.sim``) when it is installed, else
 from the analytic ray-cast renderer :mod:`autosurg.perception.synthetic`; the ``renderer``
@@ -248,7 +249,7 @@ def hand_eye_sim_row(runs: int = HAND_EYE_RUNS, poses: int = HAND_EYE_POSES, con
         "poses_visited": int(max(visited)),
         "run_wall_median_s": statistics.median(wall),
         "target_mm": 1.0,
-        "renderer": "sim: MuJoCo target on PSM1, D435-like camera noise",
+        "renderer": "sim (MuJoCo target on PSM1, D435 noise)",
     }
 
 
@@ -284,18 +285,19 @@ def hand_eye_row(runs: int, renderer: str) -> dict[str, Any]:
         # the same run with the arm reporting its tool position with 0.5 mm (1 sigma) error per axis
         A, B, C = simulate_hand_eye(T_true, intr, Y, random_tool_poses(np.random.default_rng(SEED + 1000 + k), 12),
                                     seed=SEED + k, kinematic_noise=KINEMATIC_NOISE)
-        noisy.append(pose_error(calibrate_hand_eye(A, B, C).T_world_camera, T_true, board)[0])
+        noisy.append(pose_error(calibrate_hand_eye(A, B, C).T_world_camera, T_true, board))
     return {
         "name": "hand_eye_analytic",
         "median_s": statistics.median(times),
         "runs": runs,
-        "calibration_error_mm": statistics.median(errs),
-        "camera_position_error_mm": statistics.median(trans),
+        "calibration_error_mm": statistics.median(trans),
         "rotation_error_deg": statistics.median(rots),
-        "calibration_error_kinematic_noise_mm": statistics.median(noisy),
+        "board_point_error_mm": statistics.median(errs),
+        "calibration_error_kinematic_noise_mm": statistics.median([n[1] for n in noisy]),
+        "board_point_error_kinematic_noise_mm": statistics.median([n[0] for n in noisy]),
         "kinematic_noise_mm": KINEMATIC_NOISE * 1e3,
         "poses": 12,
-        "renderer": "analytic target at the " + ("simulator's camera pose" if renderer == "sim" else "analytic camera pose"),
+        "renderer": "analytic (ray-cast target, not the MuJoCo scene)",
     }
 
 

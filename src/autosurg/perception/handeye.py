@@ -159,7 +159,9 @@ def _sphere_candidates(pts: np.ndarray, radius: float, min_points: int, max_cand
         if np.ptp(cl, axis=0).max() > 2.4 * radius:
             continue
         centre, rms = fit_sphere(cl.astype(float), radius)
-        if rms < 0.15 * radius and np.all(np.linalg.norm(cl - centre, axis=1) < 1.5 * radius):
+        # the camera (at the origin) sees the near cap: the centre lies beyond it
+        behind = np.linalg.norm(centre) > np.mean(np.linalg.norm(cl, axis=1))
+        if behind and rms < 0.15 * radius and np.all(np.linalg.norm(cl - centre, axis=1) < 1.5 * radius):
             out.append(centre)
         if len(out) == max_candidates:
             break
