@@ -90,7 +90,7 @@ def test_replan_reuses_the_grounded_steps(planner):
     moved = SensedFacts.from_atoms([a for a in facts.to_atoms() if "ring,red" not in a] + ["reachable(psm1,ring,red)"])
     result = planner.plan(moved)
     # no time step grounded again: only the goal check of the new horizon is added
-    assert planner._grounded == grounded and planner._checks - checks <= {25}
+    assert planner._grounded == grounded and planner._checks - checks <= {("check", 25), ("check_sequential", 25)}
     assert result.horizon == 25  # red no longer needs a hand-over: 28 - 7 + 4
     assert check_plan(moved, _json_actions(result), result.horizon, False) == []
 

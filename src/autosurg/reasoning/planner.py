@@ -112,7 +112,7 @@ class TaskPlanner:
         self._ctl.add("base", [], encoding_text() + "\n#program base.\n" + objects_program(self._rings, self._pegs))
         self._ctl.ground([("base", []), ("state", [clingo.Number(0)])])
         self._grounded = 0
-        self._checks: set[int] = set()
+        self._checks: set[tuple[str, int]] = set()
         self._values: dict[clingo.Symbol, bool] = {}
         self._query: int | None = None
         for ring in self._rings:
@@ -179,7 +179,7 @@ class TaskPlanner:
 
         ub = max(bounds.upper_bound(facts), lb)
         for horizon in range(lb, ub + 1):
-            self._ground_to(horizon, times)
+            self._ground_to(horizon, mode, times)
             self._set_query(horizon)
             remaining = budget - (time.perf_counter() - start)
             outcome, model = self._solve(remaining, times)
@@ -212,21 +212,22 @@ class TaskPlanner:
             self._ctl.assign_external(sym, value)
             self._values[sym] = value
 
-    def _ground_to(self, horizon: int, times: dict[str, float]) -> None:
-        """Ground the time steps up to ``horizon`` and the goal check of ``horizon`` itself."""
-        if horizon <= self._grounded and horizon in self._checks:
+    def _ground_to(self, horizon: int, mode: str, times: dict[str, float]) -> None:
+        """Ground the time steps up to ``horizon``, and the goal and bound checks of ``horizon``
+        itself for ``mode``."""
+        checks = [name for name in ("check", f"check_{mode}") if (name, horizon) not in self._checks]
+        if horizon <= self._grounded and not checks:
             return
         t0 = time.perf_counter()
         parts = []
         for t in range(self._grounded + 1, horizon + 1):
             parts += [("step", [clingo.Number(t)]), ("state", [clingo.Number(t)])]
-        if horizon not in self._checks:
-            parts.append(("check", [clingo.Number(horizon)]))
+        parts += [(name, [clingo.Number(horizon)]) for name in checks]
         self._ctl.ground(parts)
         for t in range(self._grounded + 1, horizon + 1):
             self._set(clingo.Function("query", [clingo.Number(t)]), False)
         self._grounded = max(self._grounded, horizon)
-        self._checks.add(horizon)
+        self._checks.update((name, horizon) for name in checks)
         times["ground_s"] += time.perf_counter() - t0
 
     def _set_query(self, horizon: int) -> None:

@@ -24,7 +24,6 @@ sole_holder(A,C,t) :- holds(in_hand(A,C),t), not shared(C,t).
 someone_at(C,t) :- holds(at(A,ring(C)),t).
 picker(A,C,t) :- holds(reach(A,ring(C)),t).
 picker(A,C,t) :- holds(at(A,ring(C)),t).
-has_picker(C,t) :- picker(A,C,t).
 handover_started(A,C,t) :- holds(at(A,center),t), other(A,B), holds(at(B,ring(C)),t).
 
 % a ring still on a peg other than its own, or held while on a peg, needs an extraction
@@ -34,9 +33,11 @@ cost(C,t,extract,1) :- goal_ring(C), holds(on(C,C),t), holds(held(C),t).
 % by the best arm that can pick it
 cost(C,t,grasp,1) :- goal_ring(C), not holds(held(C),t), not home(C,t).
 cost(C,t,approach,1) :- goal_ring(C), not holds(held(C),t), not home(C,t), not someone_at(C,t).
-cost(C,t,place,W) :- goal_ring(C), not holds(held(C),t), not home(C,t), has_picker(C,t),
-                     W = #min { V,A : picker(A,C,t), place(A,C,V) }.
-cost(C,t,place,99) :- goal_ring(C), not holds(held(C),t), not home(C,t), not has_picker(C,t).
+direct_picker(C,t) :- picker(A,C,t), place(A,C,2).
+handover_picker(C,t) :- picker(A,C,t), place(A,C,5).
+cost(C,t,place,2) :- goal_ring(C), not holds(held(C),t), not home(C,t), direct_picker(C,t).
+cost(C,t,place,5) :- goal_ring(C), not holds(held(C),t), not home(C,t), handover_picker(C,t), not direct_picker(C,t).
+cost(C,t,place,99) :- goal_ring(C), not holds(held(C),t), not home(C,t), not direct_picker(C,t), not handover_picker(C,t).
 % a ring in one hand
 cost(C,t,place,1) :- goal_ring(C), sole_holder(A,C,t), holds(at(A,peg(C)),t).
 cost(C,t,place,W) :- goal_ring(C), sole_holder(A,C,t), not holds(at(A,peg(C)),t), place(A,C,W), W != 5.
@@ -45,7 +46,11 @@ cost(C,t,place,5) :- goal_ring(C), sole_holder(A,C,t), place(A,C,5), not handove
 % a ring in both hands (mid hand-over): a release, a move to the peg, a release
 cost(C,t,place,3) :- goal_ring(C), shared(C,t).
 
-#program check(t).
+% Grounded for the mode and horizon being solved only (TaskPlanner grounds the part of the
+% current mode beside check(t)).
+#program check_sequential(t).
 :- query(t), not parallel, T = 0..t, #sum { W,C,K : cost(C,T,K,W) } > t - T.
+
+#program check_parallel(t).
 :- query(t), parallel, T = 0..t, #sum { W,C,K : cost(C,T,K,W) } > 2 * (t - T).
 :- query(t), parallel, T = 0..t, ring(C), #sum { W,K : cost(C,T,K,W) } > t - T.
