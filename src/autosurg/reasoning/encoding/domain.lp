@@ -148,5 +148,9 @@ holds(on(C,P),t) :- holds(on(C,P),t-1), not extracted(C,t).
 :- query(t), relevant(C), goal(C), not holds(on(C,C),t).
 
 #program base.
+% Shown: the plan and the inertial fluents its explanation is read from.
 #show occurs/2.
-#show holds/2.
+#show holds(at(A,L),T) : holds(at(A,L),T).
+#show holds(in_hand(A,C),T) : holds(in_hand(A,C),T).
+#show holds(closed(A),T) : holds(closed(A),T).
+#show holds(on(C,P),T) : holds(on(C,P),T).
