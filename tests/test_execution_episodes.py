@@ -1,8 +1,8 @@
 """End-to-end episodes in simulation, perception from the simulated camera.
 
 Each episode runs once per module (fixtures) and is judged by the simulator's ground truth;
-safety is measured over every run. The full paper set (``c`` and ``complete`` in both modes)
-runs in ``autosurg bench run``.
+safety is measured over every run. ``c`` (both modes) and ``complete`` run in
+test_execution_paper_set.py; ``autosurg bench run`` times them all.
 """
 
 from __future__ import annotations
