@@ -42,6 +42,7 @@ holds(carrying(A),t) :- holds(carrying(A),t-1), not acted(A,t).
 #program step(t).
 % No empty step before an action: a plan with one could be one step shorter, and every
 % shorter horizon has been refuted (or is below the admissible lower bound) when t is tried.
+busy_step(t) :- occurs(X,t).
 :- busy_step(t), not busy_step(t-1), t > 1.
 
 % Symmetry breaking: two rings that nothing tells apart (same arms reach them and their pegs,
