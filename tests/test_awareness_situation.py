@@ -16,6 +16,7 @@ from autosurg.awareness import (
 )
 from autosurg.awareness.geometry import JAW_CONTACT_ANGLE, segment_distance
 from autosurg.awareness.targets import extraction_target, peg_score
+from autosurg.sim.layout import tool_down_pose
 from autosurg.world import InconsistentFactsError
 from autosurg.world.scenario import DEFAULT_PEGS, HANDOVER_POINT, PEG_HEIGHT, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
 
@@ -23,12 +24,7 @@ SIDES = {"psm1": "left", "psm2": "right"}
 
 
 def tool_down(p, yaw=0.0):
-    T = np.eye(4)
-    x = np.array([math.cos(yaw), math.sin(yaw), 0.0])
-    z = np.array([0.0, 0.0, -1.0])
-    T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
-    T[:3, 3] = p
-    return T
+    return tool_down_pose(np.asarray(p, float), yaw)
 
 
 def sighting(colour, xy, z=RING_TUBE_RADIUS, t=0.0):
