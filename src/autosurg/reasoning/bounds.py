@@ -31,9 +31,8 @@ def ring_costs(facts: SensedFacts) -> dict[str, dict[str, tuple[int, int]]]:
     Returns
     -------
     costs : ring colour -> {arm: (actions of that arm, actions of the other arm)} when
-        ``arm`` handles the ring first; an empty mapping for a ring that no plan can place
-        (no arm reaches its peg), and ``{}`` is never returned for a ring already on its own
-        peg, which maps to ``{"-": (0, 0)}``.
+        ``arm`` handles the ring first; ``{"-": (0, 0)}`` for a ring already on its own peg;
+        an empty mapping for a ring that no plan can place (no arm reaches its peg).
     """
     costs: dict[str, dict[str, tuple[int, int]]] = {}
     peg_reach = {arm: {p for a, p in facts.reachable_pegs if a == arm} for arm in ARMS}

@@ -37,7 +37,7 @@ def sensed_externals(facts: SensedFacts, parallel: bool, optimize: bool = True) 
     Distances become ``farther/4`` externals only when optimising: they matter to nothing
     else, and leaving them out lets symmetric rings be told apart by name (pruning.lp).
     """
-    F, S = clingo.Function, clingo.Function
+    F = clingo.Function
     ring, peg = F("ring"), F("peg")
     true = {F("reachable", [F(a), ring, F(c)]) for a, c in facts.reachable_rings}
     true |= {F("reachable", [F(a), peg, F(p)]) for a, p in facts.reachable_pegs}
@@ -49,7 +49,7 @@ def sensed_externals(facts: SensedFacts, parallel: bool, optimize: bool = True) 
             if d1 > d2:
                 true.add(F("farther", [F(a1), F(c1), F(a2), F(c2)]))
     if parallel:
-        true.add(S("parallel"))
+        true.add(F("parallel"))
     return true
 
 
