@@ -36,7 +36,7 @@ from autosurg.awareness.situation import GRASP_REACH, HOLD_ANGLE
 from autosurg.world import ARMS, InputError, other_arm
 from autosurg.world.scenario import MODES
 
-from .executors import JawExecutor, LineExecutor, MotionExecutor, Sequence, pose_error
+from .executors import JawExecutor, LineExecutor, MotionExecutor, Sequence
 from .log import EpisodeLog
 
 #: Lift of a released tool before it returns home (m) and the durations of both (s).

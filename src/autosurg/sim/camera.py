@@ -30,7 +30,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from autosurg.interfaces import CameraIntrinsics, RGBDFrame
-from autosurg.world import RING_COLOURS
 
 from .model import HIDDEN_GROUP
 
