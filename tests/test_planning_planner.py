@@ -64,6 +64,7 @@ def test_optimisation_takes_the_closest_ring_first(planner):
     result = planner.plan(facts, optimize=True)
     first = next(a for a in result.actions if a.kind == "move_ring")
     assert first.atom == "move(psm1,ring,red)" and result.cost == 0
+    assert any(line.startswith("Optimisation") and "(optimal)" in line for line in result.explanation)
     # Swap the distances: now yellow must come first, with the same horizon.
     swapped = SensedFacts(facts.reachable_rings, facts.reachable_pegs, facts.on, facts.in_hand,
                           facts.closed_grippers, (("psm1", "red", 90), ("psm1", "yellow", 40)))

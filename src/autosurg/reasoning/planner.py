@@ -190,11 +190,12 @@ class TaskPlanner:
                 ]
                 return self._finish(PlanResult("timeout", horizon, False, explanation=explanation, lower_bound=lb), times, start)
             if model is not None:
-                symbols, cost, proven = model
+                symbols, cost = model
                 actions = build_actions(symbols, horizon, self._pre, self._pren)
                 explanation = header + [self._horizon_sentence(lb, horizon, mode)]
                 if optimize:
-                    explanation.append(self._preference_sentence(actions, facts, cost, proven and outcome != "timeout"))
+                    # every model is enumerated until the search ends: an ended search proves the optimum
+                    explanation.append(self._preference_sentence(actions, facts, cost, outcome == "sat"))
                 explanation += [describe_action(a) for a in actions]
                 result = PlanResult(
                     "plan", horizon, True, actions, explanation, lower_bound=lb,
@@ -241,7 +242,7 @@ class TaskPlanner:
         best: list = [None]
 
         def on_model(m: clingo.Model) -> None:
-            best[0] = (m.symbols(shown=True), list(m.cost), m.optimality_proven)
+            best[0] = (m.symbols(shown=True), list(m.cost))
 
         t0 = time.perf_counter()
         try:
