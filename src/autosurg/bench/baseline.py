@@ -37,7 +37,7 @@ def baseline_plan(facts: SensedFacts, mode: str, optimize: bool, timeout: float,
         ctl.assign_external(sym, True)
     for t in range(1, max_horizon + 1):
         n = clingo.Number(t)
-        ctl.ground([("step", [n]), ("state", [n]), ("check", [n])])
+        ctl.ground([("step", [n]), ("state", [n]), ("check", [n])] + ([("optimize_step", [n])] if optimize else []))
         if t > 1:
             ctl.assign_external(F("query", [clingo.Number(t - 1)]), False)
         ctl.assign_external(F("query", [n]), True)

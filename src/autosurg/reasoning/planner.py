@@ -109,9 +109,11 @@ class TaskPlanner:
         self._rings = tuple(r for r in RING_COLOURS if r in rings)
         self._pegs = tuple(p for p in PEG_NAMES if p in pegs)
         self._ctl = clingo.Control(["--warn=none"])
+        self._default_heuristic = str(self._ctl.configuration.solver.heuristic)
         self._ctl.add("base", [], encoding_text() + "\n#program base.\n" + objects_program(self._rings, self._pegs))
         self._ctl.ground([("base", []), ("state", [clingo.Number(0)])])
         self._grounded = 0
+        self._opt_grounded = 0
         self._checks: set[tuple[str, int]] = set()
         self._values: dict[clingo.Symbol, bool] = {}
         self._query: int | None = None
@@ -176,10 +178,13 @@ class TaskPlanner:
             self._set(sym, True)
         self._ctl.configuration.solve.opt_mode = "opt" if optimize else "ignore"
         self._ctl.configuration.solve.models = 0 if optimize else 1
+        # forward, time-ordered decisions (pruning.lp) suit one action per step; with two arms
+        # per step they thrash, so parallel mode keeps clasp's default heuristic
+        self._ctl.configuration.solver.heuristic = self._default_heuristic if parallel else "domain"
 
         ub = max(bounds.upper_bound(facts), lb)
         for horizon in range(lb, ub + 1):
-            self._ground_to(horizon, mode, times)
+            self._ground_to(horizon, mode, optimize, times)
             self._set_query(horizon)
             remaining = budget - (time.perf_counter() - start)
             outcome, model = self._solve(remaining, times)
@@ -213,21 +218,24 @@ class TaskPlanner:
             self._ctl.assign_external(sym, value)
             self._values[sym] = value
 
-    def _ground_to(self, horizon: int, mode: str, times: dict[str, float]) -> None:
-        """Ground the time steps up to ``horizon``, and the goal and bound checks of ``horizon``
-        itself for ``mode``."""
+    def _ground_to(self, horizon: int, mode: str, optimize: bool, times: dict[str, float]) -> None:
+        """Ground the time steps up to ``horizon`` (with their preference rules when optimising),
+        and the goal and bound checks of ``horizon`` itself for ``mode``."""
         checks = [name for name in ("check", f"check_{mode}") if (name, horizon) not in self._checks]
-        if horizon <= self._grounded and not checks:
+        opt_to = horizon if optimize else 0
+        if horizon <= self._grounded and not checks and opt_to <= self._opt_grounded:
             return
         t0 = time.perf_counter()
         parts = []
         for t in range(self._grounded + 1, horizon + 1):
             parts += [("step", [clingo.Number(t)]), ("state", [clingo.Number(t)])]
+        parts += [("optimize_step", [clingo.Number(t)]) for t in range(self._opt_grounded + 1, opt_to + 1)]
         parts += [(name, [clingo.Number(horizon)]) for name in checks]
         self._ctl.ground(parts)
         for t in range(self._grounded + 1, horizon + 1):
             self._set(clingo.Function("query", [clingo.Number(t)]), False)
         self._grounded = max(self._grounded, horizon)
+        self._opt_grounded = max(self._opt_grounded, opt_to)
         self._checks.update((name, horizon) for name in checks)
         times["ground_s"] += time.perf_counter() - t0
 

@@ -97,15 +97,16 @@ unmet(X,t) :- pren(X,F), holds(F,t-1).
 :- not parallel, 2 { occurs(X,t) : action(X) }.
 :- arm(A), 2 { occurs(X,t) : actor(X,A) }.
 % Nothing happens after the horizon.
-:- occurs(X,t), done(t-1).
 acted(A,t) :- occurs(X,t), actor(X,A).
+:- acted(A,t), done(t-1).
 
 % Effects of moves: move(A,center) also brings the free arm to the ring (hand-over).
 holds(at(A,ring(C)),t) :- occurs(move(A,ring,C),t).
 holds(at(A,peg(P)),t) :- occurs(move(A,peg,P),t).
 holds(at(A,center),t) :- occurs(move(A,center),t).
 holds(at(B,ring(C)),t) :- occurs(move(A,center),t), other(A,B), holds(in_hand(A,C),t-1).
-relocated(A,t) :- occurs(X,t), moves(X,A).
+moving(A,t) :- occurs(X,t), moves(X,A).
+relocated(A,t) :- moving(A,t).
 relocated(B,t) :- occurs(move(A,center),t), other(A,B).
 holds(at(A,L),t) :- holds(at(A,L),t-1), not relocated(A,t).
 
@@ -127,17 +128,18 @@ holds(on(C,P),t) :- holds(on(C,P),t-1), not extracted(C,t).
 % (1) a ring cannot be grasped by an arm with a closed gripper;
 :- occurs(grasp(A,ring,C),t), holds(closed(A),t-1), enforce(grasp_closed).
 % (2) a ring on a peg cannot be moved before extraction;
-:- occurs(X,t), moves(X,A), holds_ring_on_peg(A,t-1), enforce(move_on_peg).
+:- moving(A,t), holds_ring_on_peg(A,t-1), enforce(move_on_peg).
 % (3) a ring cannot be placed on an occupied peg.
-:- occurs(release(A),t), holds(at(A,peg(P)),t-1), holds(in_hand(A,C),t-1),
-   holds(occupied(P),t-1), not holds(on(C,P),t-1), enforce(occupied_peg).
+%     (A releasing arm's ring is on no peg: it was extracted, or the arm could not have moved.)
+:- occurs(release(A),t), holds(at(A,peg(P)),t-1), holds(occupied(P),t-1),
+   not holds_ring_on_peg(A,t-1), enforce(occupied_peg).
 
 % Physical rules of the two-arm scene.
 % A released ring lands on a peg or stays in the other arm's hand: it is never dropped.
 :- occurs(release(A),t), holds(in_hand(A,C),t-1), not at_peg(A,t-1), not held_by_other(A,C,t-1).
 % A ring held by both arms cannot be carried, nor while the other arm is grasping it.
-:- occurs(X,t), moves(X,A), shares_ring(A,t-1).
-:- occurs(X,t), moves(X,A), holds(in_hand(A,C),t-1), other(A,B), occurs(grasp(B,ring,C),t).
+:- moving(A,t), shares_ring(A,t-1).
+:- moving(A,t), holds(in_hand(A,C),t-1), other(A,B), occurs(grasp(B,ring,C),t).
 % The receiving arm of a hand-over has an open gripper and does nothing else meanwhile.
 :- occurs(move(A,center),t), other(A,B), holds(closed(B),t-1).
 :- occurs(move(A,center),t), other(A,B), acted(B,t).

@@ -42,7 +42,7 @@ holds(carrying(A),t) :- holds(carrying(A),t-1), not acted(A,t).
 #program step(t).
 % No empty step before an action: a plan with one could be one step shorter, and every
 % shorter horizon has been refuted (or is below the admissible lower bound) when t is tried.
-busy_step(t) :- occurs(X,t).
+busy_step(t) :- acted(A,t).
 :- busy_step(t), not busy_step(t-1), t > 1.
 
 % Symmetry breaking: two rings that nothing tells apart (same arms reach them and their pegs,
@@ -60,11 +60,12 @@ differ(C1,C2) :- ring(C1), ring(C2), goal(C1), not goal(C2).
 interchangeable(C1,C2) :- ring(C1), ring(C2), C1 < C2, relevant(C1), relevant(C2),
                           not differ(C1,C2), not differ(C2,C1).
 
-#program state(t).
-approached(C,t) :- holds(first_by(A,C),t).
-
 #program step(t).
-first_approach(A,C,t) :- occurs(move(A,ring,C),t), not approached(C,t-1).
-holds(first_by(A,C),t) :- first_approach(A,C,t).
-holds(first_by(A,C),t) :- holds(first_by(A,C),t-1).
+% first_approach/3 and approached/2 are defined in optimize.lp
 :- interchangeable(C1,C2), first_approach(A,C2,t), not approached(C1,t).
+
+% Search heuristic (used in sequential mode, where TaskPlanner selects clasp's domain heuristic):
+% decide the actions in time order, as a forward search does. With the remaining-action bound
+% of bound.lp every wasted action fails at once, so this finds plans with few conflicts.
+#program step(t).
+#heuristic occurs(X,t) : action(X). [1000-t, level]
