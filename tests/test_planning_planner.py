@@ -106,6 +106,30 @@ def test_a_ring_that_appears_later_is_planned_for():
     assert planner.plan(first).horizon == 4  # and the old facts still plan on the new program
 
 
+def test_a_plan_of_lower_bound_length_comes_from_the_program_without_free_pegs():
+    planner = TaskPlanner()
+    facts = facts_from_scenario(load_scenario("complete"))
+    result = planner.plan(facts)
+    assert result.horizon == lower_bound(facts, parallel=False) == 28 and result.optimal
+    assert not set(GREY_PEGS) & set(planner._pegs)  # the four free grey pegs were left out
+    assert check_plan(facts, _json_actions(result), result.horizon, False) == []
+
+
+def test_when_a_free_peg_is_needed_the_full_program_finds_the_shortest_plan():
+    # Each arm holds the ring only the other arm can place, both grippers closed: no hand-over
+    # can start until one ring is parked on a grey peg, so the lower bound (10) is not reached.
+    facts = SensedFacts.from_atoms([
+        "in_hand(psm1,ring,green)", "in_hand(psm2,ring,red)", "closed_gripper(psm1)", "closed_gripper(psm2)",
+        "reachable(psm1,peg,red)", "reachable(psm1,peg,grey1)", "reachable(psm2,peg,green)", "reachable(psm2,peg,grey3)",
+    ])
+    planner = TaskPlanner()
+    result = planner.plan(facts)
+    assert result.lower_bound == 10 and result.horizon == bfs_horizon(facts, parallel=False) == 15
+    assert {"grey1", "grey3"} <= set(planner._pegs)
+    assert check_plan(facts, _json_actions(result), result.horizon, False) == []
+    assert any(a.atom in ("move(psm1,peg,grey1)", "move(psm2,peg,grey3)") for a in result.actions)
+
+
 def test_a_hidden_ring_is_not_part_of_the_goal(planner):
     scenario = parse_scenario("rings:\n  red: {base: [-0.05, 0.0]}\n  blue: hidden\n")
     result = planner.plan(facts_from_scenario(scenario))

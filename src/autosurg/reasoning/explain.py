@@ -1,8 +1,8 @@
 """Readable explanations of plans, in the paper's vocabulary.
 
-The encoding's internal fluent terms (``holds(F,T)``) are spelled as the paper's atoms, and
-each action is explained by the preconditions that held before it (``pre/2``, ``pren/2`` of
-the encoding) and by the change it made to the inertial fluents.
+The encoding's shown atoms (flat, e.g. ``move_ring(psm1,red,3)``) are spelled as the paper's
+atoms, and each action is explained by the preconditions that held before it (``pre/2``,
+``pren/2`` of the encoding) and by the change it made to the inertial fluents.
 """
 
 from __future__ import annotations
@@ -13,77 +13,98 @@ import clingo
 
 from .plan import Action
 
-INERTIAL = ("at", "in_hand", "closed", "on")
-
 CONSTRAINTS = {
     "grasp_closed": "a ring cannot be grasped by an arm with a closed gripper",
     "move_on_peg": "a ring on a peg cannot be moved before extraction",
     "occupied_peg": "a ring cannot be placed on an occupied peg",
 }
 
+# The shown atoms of the encoding (flat, time last) in the paper's spelling, from their
+# arguments without the time step.
+ACTION_SPELLING = {
+    "move_ring": "move({0},ring,{1})", "move_peg": "move({0},peg,{1})", "move_center": "move({0},center)",
+    "grasp": "grasp({0},ring,{1})", "extract": "extract({0},ring,{1})", "release": "release({0})",
+}
+FLUENT_SPELLING = {
+    "at_ring": "at({0},ring,{1})", "at_peg": "at({0},peg,{1})", "at_center": "at({0},center)",
+    "hand": "in_hand({0},ring,{1})", "closed": "closed_gripper({0})", "on": "on(ring,{0},peg,{1})",
+}
+# Derived fluents of the precondition table, and the prefix of the fact that makes each hold.
+DERIVED = {"holding": "in_hand({0},ring,", "held": "in_hand(", "on_peg": "on(ring,{0},peg,"}
 
-def spell(term: clingo.Symbol, state: set[clingo.Symbol] | None = None) -> str:
-    """The paper's spelling of an internal fluent term.
 
-    Derived fluents (``holding``, ``held``, ``on_peg``) are resolved to the fact behind them
-    when the ``state`` (fluent terms holding at that time) is given.
-    """
+def spell(term: clingo.Symbol) -> str:
+    """The paper's spelling of a fluent term of the precondition table (``pre/2``, ``pren/2``)."""
     name, args = term.name, term.arguments
-    if name == "at":
+    if name in ("at", "reach"):
         where = args[1]
+        verb = "at" if name == "at" else "reachable"
         if where.name in ("ring", "peg"):
-            return f"at({args[0]},{where.name},{where.arguments[0]})"
-        return f"at({args[0]},{where})"
-    if name == "reach":
-        where = args[1]
-        return f"reachable({args[0]},{where.name},{where.arguments[0]})"
+            return f"{verb}({args[0]},{where.name},{where.arguments[0]})"
+        return f"{verb}({args[0]},{where})"
     if name == "in_hand":
         return f"in_hand({args[0]},ring,{args[1]})"
     if name == "closed":
         return f"closed_gripper({args[0]})"
     if name == "on":
         return f"on(ring,{args[0]},peg,{args[1]})"
-    if state is not None:
-        for fluent in sorted(state):
-            if name == "holding" and fluent.name == "in_hand" and fluent.arguments[0] == args[0]:
-                return spell(fluent)
-            if name == "held" and fluent.name == "in_hand" and fluent.arguments[1] == args[0]:
-                return spell(fluent)
-            if name == "on_peg" and fluent.name == "on" and fluent.arguments[0] == args[0]:
-                return spell(fluent)
     return str(term)
 
 
-def build_actions(
-    symbols: list[clingo.Symbol],
-    horizon: int,
-    pre: dict[clingo.Symbol, list[clingo.Symbol]],
-    pren: dict[clingo.Symbol, list[clingo.Symbol]],
-) -> list[Action]:
+def precondition_table(pre: list[tuple[clingo.Symbol, clingo.Symbol]], pren: list[tuple[clingo.Symbol, clingo.Symbol]]) -> dict[str, list[str]]:
+    """Action atom -> what the explanation lists as enabling it, in the paper's spelling.
+
+    A derived fluent (``holding``, ``held``, ``on_peg``) is kept as ``"?name:arg"`` and resolved
+    against the state by :func:`build_actions`. Of the negative preconditions only the gripper
+    state reads as a sensed fact.
+    """
+    table: dict[str, list[str]] = {}
+    for action, fluent in pre:
+        text = f"?{fluent.name}:{fluent.arguments[0]}" if fluent.name in DERIVED else spell(fluent)
+        table.setdefault(str(action), []).append(text)
+    for action, fluent in pren:
+        if fluent.name == "closed":
+            table.setdefault(str(action), []).append(f"not {spell(fluent)}")
+    return table
+
+
+def _resolve(text: str, state: set[str]) -> str:
+    if not text.startswith("?"):
+        return text
+    name, arg = text[1:].split(":")
+    prefix = DERIVED[name].format(arg)
+    for fact in sorted(state):
+        if fact.startswith(prefix) and (name != "held" or fact.endswith(f",ring,{arg})")):
+            return fact
+    return f"{name}({arg})"
+
+
+def build_actions(symbols: list[clingo.Symbol], horizon: int, table: dict[str, list[str]]) -> list[Action]:
     """Actions of a model with what enabled them and what they changed.
 
     Parameters
     ----------
-    symbols : shown atoms of the model (``occurs/2`` and ``holds/2``)
+    symbols : shown atoms of the model (flat actions and fluents, time step last)
     horizon : last step to read
-    pre, pren : action term -> positive / negative precondition fluent terms
+    table : :func:`precondition_table` of the encoding
     """
-    state: dict[int, set[clingo.Symbol]] = defaultdict(set)
-    occurs: list[tuple[int, clingo.Symbol]] = []
+    state: dict[int, set[str]] = defaultdict(set)
+    occurs: list[tuple[int, str, str]] = []
     for sym in symbols:
-        if sym.name == "holds":
-            state[sym.arguments[1].number].add(sym.arguments[0])
-        elif sym.name == "occurs" and sym.arguments[1].number <= horizon:
-            occurs.append((sym.arguments[1].number, sym.arguments[0]))
+        text = str(sym)
+        name, _, inner = text[:-1].partition("(")
+        *args, step = inner.split(",")
+        t = int(step)
+        if name in ACTION_SPELLING:
+            if t <= horizon:
+                occurs.append((t, args[0], ACTION_SPELLING[name].format(*args)))
+        else:
+            state[t].add(FLUENT_SPELLING[name].format(*args))
     actions = []
-    for t, term in sorted(occurs, key=lambda o: (o[0], str(o[1].arguments[0]), str(o[1]))):
+    for t, arm, atom in sorted(occurs):
         before, after = state[t - 1], state[t]
-        enabled = [spell(f, before) for f in pre.get(term, [])]
-        # Of the negative preconditions only the gripper state reads as a sensed fact.
-        enabled += [f"not {spell(f)}" for f in pren.get(term, []) if f.name == "closed"]
-        gained = sorted(spell(f) for f in after - before if f.name in INERTIAL)
-        lost = sorted(spell(f) for f in before - after if f.name in INERTIAL)
-        actions.append(Action(t, str(term.arguments[0]), str(term), tuple(enabled), tuple(gained), tuple(lost)))
+        enabled = [_resolve(text, before) for text in table.get(atom, [])]
+        actions.append(Action(t, arm, atom, tuple(enabled), tuple(sorted(after - before)), tuple(sorted(before - after))))
     return actions
 
 

@@ -11,6 +11,7 @@ solver, so the plan returned is proven shortest. Every solve has a time budget.
 from __future__ import annotations
 
 import time
+from functools import lru_cache
 from importlib import resources
 
 import clingo
@@ -19,12 +20,13 @@ from autosurg.world import ARMS, PEG_NAMES, RING_COLOURS, InputError, SensedFact
 from autosurg.world.scenario import MODES
 
 from . import bounds
-from .explain import CONSTRAINTS, build_actions, describe_action
+from .explain import CONSTRAINTS, build_actions, describe_action, precondition_table
 from .plan import PlanResult
 
 ENCODING = ("domain.lp", "pruning.lp", "bound.lp", "optimize.lp")
 
 
+@lru_cache(maxsize=8)
 def encoding_text(names: tuple[str, ...] = ENCODING) -> str:
     """The concatenated text of encoding files shipped in ``autosurg.reasoning.encoding``."""
     folder = resources.files("autosurg.reasoning") / "encoding"
@@ -53,7 +55,8 @@ def sensed_externals(facts: SensedFacts, parallel: bool, optimize: bool = True) 
     return true
 
 
-def all_sensed_externals(rings: tuple[str, ...] = RING_COLOURS, pegs: tuple[str, ...] = PEG_NAMES) -> list[clingo.Symbol]:
+@lru_cache(maxsize=64)
+def all_sensed_externals(rings: tuple[str, ...] = RING_COLOURS, pegs: tuple[str, ...] = PEG_NAMES) -> tuple[clingo.Symbol, ...]:
     """Every sensed external the encoding declares for these objects (the domain of
     :func:`sensed_externals`)."""
     F = clingo.Function
@@ -67,7 +70,7 @@ def all_sensed_externals(rings: tuple[str, ...] = RING_COLOURS, pegs: tuple[str,
         for c in rings:
             syms += [F("farther", [F(a), F(c), F(a2), F(c2)]) for a2 in ARMS for c2 in rings]
     syms += [F("on", [ring, F(c), peg, F(p)]) for c in rings for p in pegs]
-    return syms
+    return tuple(syms)
 
 
 def objects_program(rings: tuple[str, ...], pegs: tuple[str, ...]) -> str:
@@ -80,6 +83,12 @@ def sensed_objects(facts: SensedFacts) -> tuple[set[str], set[str]]:
     rings = set(facts.present_rings())
     pegs = {p for _, p in facts.reachable_pegs} | {p for _, p in facts.on} | rings
     return rings, pegs
+
+
+def pegs_of_home(facts: SensedFacts) -> set[str]:
+    """The pegs a plan of lower-bound length can involve: the present rings' own pegs and
+    the pegs rings sit on."""
+    return set(facts.present_rings()) | {p for _, p in facts.on}
 
 
 class TaskPlanner:
@@ -121,12 +130,9 @@ class TaskPlanner:
             self._set(clingo.Function("goal", [clingo.Function(ring)]), True)
         for name in CONSTRAINTS:
             self._set(clingo.Function("enforce", [clingo.Function(name)]), True)
-        self._sensed = all_sensed_externals(self._rings, self._pegs)
-        for sym in self._sensed:
-            self._set(sym, False)
+        self._sensed = all_sensed_externals(self._rings, self._pegs)  # assigned by _search
         self._set(clingo.Function("query", [clingo.Number(0)]), False)
-        self._pre = self._preconditions("pre")
-        self._pren = self._preconditions("pren")
+        self._preconditions = precondition_table(self._table("pre"), self._table("pren"))
         times["ground_s"] += time.perf_counter() - t0
 
     # ------------------------------------------------------------------ public
@@ -169,50 +175,80 @@ class TaskPlanner:
             explanation = header + [bounds.explain_unplaceable(facts, r) for r in blocked]
             return self._finish(PlanResult("unsatisfiable", 0, False, explanation=explanation, lower_bound=lb), times, start)
 
-        rings, pegs = sensed_objects(facts)
-        if self._ctl is None or not (rings <= set(self._rings) and pegs <= set(self._pegs)):
-            self._start_program(rings | set(self._rings), pegs | set(self._pegs), times)
-        for sym in self._sensed:
-            self._set(sym, False)
-        for sym in sensed_externals(facts, parallel, optimize):
-            self._set(sym, True)
-        self._ctl.configuration.solve.opt_mode = "opt" if optimize else "ignore"
-        self._ctl.configuration.solve.models = 0 if optimize else 1
-        # forward, time-ordered decisions (pruning.lp) suit one action per step; with two arms
-        # per step they thrash, so parallel mode keeps clasp's default heuristic
-        self._ctl.configuration.solver.heuristic = self._default_heuristic if parallel else "domain"
-
         ub = max(bounds.upper_bound(facts), lb)
-        for horizon in range(lb, ub + 1):
-            self._ground_to(horizon, mode, optimize, times)
-            self._set_query(horizon)
-            remaining = budget - (time.perf_counter() - start)
-            outcome, model = self._solve(remaining, times)
-            if outcome == "timeout" and model is None:
-                explanation = header + [
-                    f"timeout: no plan found within {budget:g} s; horizons {lb}..{horizon - 1} were refuted, "
-                    f"horizon {horizon} was still being searched."
-                ]
-                return self._finish(PlanResult("timeout", horizon, False, explanation=explanation, lower_bound=lb), times, start)
-            if model is not None:
-                symbols, cost = model
-                actions = build_actions(symbols, horizon, self._pre, self._pren)
-                explanation = header + [self._horizon_sentence(lb, horizon, mode)]
-                if optimize:
-                    # every model is enumerated until the search ends: an ended search proves the optimum
-                    explanation.append(self._preference_sentence(actions, facts, cost, outcome == "sat"))
-                explanation += [describe_action(a) for a in actions]
-                result = PlanResult(
-                    "plan", horizon, True, actions, explanation, lower_bound=lb,
-                    cost=(cost[0] if cost else 0) if optimize else None,
-                )
+        rings, pegs = sensed_objects(facts)
+        if not self._covers(rings, pegs) and self._home_pegs_suffice(facts, mode):
+            # a plan of lb steps is proven shortest whatever the program, so try it first on the
+            # smaller program without free pegs; a plan of lb steps never needs them (see below)
+            home = pegs_of_home(facts)
+            if not self._covers(rings, home):
+                self._start_program(rings | set(self._rings), home | set(self._pegs), times)
+            result = self._search(facts, mode, optimize, lb, lb, lb, start + budget, budget, header, times)
+            if result is not None:
                 return self._finish(result, times, start)
-        core = self._explain_unsat(facts, ub, budget - (time.perf_counter() - start), times)
+        if not self._covers(rings, pegs):
+            self._start_program(rings | set(self._rings), pegs | set(self._pegs), times)
+        result = self._search(facts, mode, optimize, lb, lb, ub, start + budget, budget, header, times)
+        if result is not None:
+            return self._finish(result, times, start)
+        core = self._explain_unsat(facts, ub, start + budget - time.perf_counter(), times)
         explanation = header + [f"No plan of at most {ub} steps exists (search bound; horizons {lb}..{ub} refuted)."]
         explanation += core
         return self._finish(PlanResult("unsatisfiable", ub, False, explanation=explanation, lower_bound=lb, core=core), times, start)
 
     # ------------------------------------------------------------------ internals
+    def _covers(self, rings: set[str], pegs: set[str]) -> bool:
+        return self._ctl is not None and rings <= set(self._rings) and pegs <= set(self._pegs)
+
+    @staticmethod
+    def _home_pegs_suffice(facts: SensedFacts, mode: str) -> bool:
+        """Whether to try a plan of lower-bound length on the program without free pegs first.
+
+        In a sequential plan exactly as long as the lower bound every action advances one
+        ring along its shortest handling (bound.lp's per-step check), so no ring is ever put on
+        a peg other than its own: such plans are the same with or without the free pegs, and
+        so is the best of them by the preference. When a ring sits on another ring's peg the
+        bound is rarely tight (rings must be shuffled), and in parallel mode it often is not
+        either, so the full program is used at once.
+        """
+        return mode == "sequential" and all(peg == ring or peg not in RING_COLOURS for ring, peg in facts.on)
+
+    def _search(self, facts: SensedFacts, mode: str, optimize: bool, lb: int, first: int, last: int,
+                deadline: float, budget: float, header: list[str], times: dict[str, float]) -> PlanResult | None:
+        """Solve horizons ``first..last`` in turn on the current program until ``deadline``
+        (``time.perf_counter``; ``budget`` is the call's, for the message): the first plan, a
+        timeout result, or None when every horizon was refuted."""
+        parallel = mode == "parallel"
+        true = sensed_externals(facts, parallel, optimize)
+        for sym in self._sensed:
+            self._set(sym, sym in true)
+        self._ctl.configuration.solve.opt_mode = "opt" if optimize else "ignore"
+        self._ctl.configuration.solve.models = 0 if optimize else 1
+        # forward, time-ordered decisions (pruning.lp) suit one action per step; with two arms
+        # per step they thrash, so parallel mode keeps clasp's default heuristic
+        self._ctl.configuration.solver.heuristic = self._default_heuristic if parallel else "domain"
+        for horizon in range(first, last + 1):
+            self._ground_to(horizon, mode, optimize, times)
+            self._set_query(horizon)
+            outcome, model = self._solve(deadline - time.perf_counter(), times)
+            if outcome == "timeout" and model is None:
+                explanation = header + [
+                    f"timeout: no plan found within {budget:g} s; horizons {lb}..{horizon - 1} were refuted, "
+                    f"horizon {horizon} was still being searched."
+                ]
+                return PlanResult("timeout", horizon, False, explanation=explanation, lower_bound=lb)
+            if model is not None:
+                symbols, cost = model
+                actions = build_actions(symbols, horizon, self._preconditions)
+                explanation = header + [self._horizon_sentence(lb, horizon, mode)]
+                if optimize:
+                    # every model is enumerated until the search ends: an ended search proves the optimum
+                    explanation.append(self._preference_sentence(actions, facts, cost, outcome == "sat"))
+                explanation += [describe_action(a) for a in actions]
+                return PlanResult("plan", horizon, True, actions, explanation, lower_bound=lb,
+                                  cost=(cost[0] if cost else 0) if optimize else None)
+        return None
+
     def _set(self, sym: clingo.Symbol, value: bool | None) -> None:
         if self._values.get(sym, "unset") != value:
             self._ctl.assign_external(sym, value)
@@ -267,12 +303,8 @@ class TaskPlanner:
         finally:
             times["solve_s"] += time.perf_counter() - t0
 
-    def _preconditions(self, name: str) -> dict[clingo.Symbol, list[clingo.Symbol]]:
-        table: dict[clingo.Symbol, list[clingo.Symbol]] = {}
-        for atom in self._ctl.symbolic_atoms.by_signature(name, 2):
-            action, fluent = atom.symbol.arguments
-            table.setdefault(action, []).append(fluent)
-        return table
+    def _table(self, name: str) -> list[tuple[clingo.Symbol, clingo.Symbol]]:
+        return [tuple(atom.symbol.arguments) for atom in self._ctl.symbolic_atoms.by_signature(name, 2)]
 
     def _explain_unsat(self, facts: SensedFacts, horizon: int, remaining: float, times: dict[str, float]) -> list[str]:
         """Which goals and constraints conflict: a minimal unsatisfiable core under assumptions."""

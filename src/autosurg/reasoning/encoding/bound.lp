@@ -18,29 +18,28 @@ place(A,C,5) :- arm(A), ring(C), not reachable(A,peg,C), other(A,B), reachable(B
 place(A,C,99) :- arm(A), ring(C), not reachable(A,peg,C), other(A,B), not reachable(B,peg,C).
 
 #program state(t).
-home(C,t) :- holds(on(C,C),t), not holds(held(C),t).
-shared(C,t) :- holds(in_hand(psm1,C),t), holds(in_hand(psm2,C),t).
-sole_holder(A,C,t) :- holds(in_hand(A,C),t), not shared(C,t).
-someone_at(C,t) :- holds(at(A,ring(C)),t).
-picker(A,C,t) :- holds(reach(A,ring(C)),t).
-picker(A,C,t) :- holds(at(A,ring(C)),t).
-handover_started(A,C,t) :- holds(at(A,center),t), other(A,B), holds(at(B,ring(C)),t).
+home(C,t) :- on(C,C,t), not held(C,t).
+shared(C,t) :- hand(psm1,C,t), hand(psm2,C,t).
+sole_holder(A,C,t) :- hand(A,C,t), not shared(C,t).
+someone_at(C,t) :- at_ring(_,C,t).
+picker(A,C,t) :- reach(A,C,t).
+picker(A,C,t) :- at_ring(A,C,t).
+handover_started(A,C,t) :- at_center(A,t), other(A,B), at_ring(B,C,t).
 
 % a ring still on a peg other than its own, or held while on a peg, needs an extraction
-cost(C,t,extract,1) :- goal_ring(C), holds(on(C,P),t), P != C.
-cost(C,t,extract,1) :- goal_ring(C), holds(on(C,C),t), holds(held(C),t).
+cost(C,t,extract,1) :- goal_ring(C), on_peg(C,t), not home(C,t).
 % a free ring away from home: a grasp, a move unless an arm is already at it, and placing
 % by the best arm that can pick it
-cost(C,t,grasp,1) :- goal_ring(C), not holds(held(C),t), not home(C,t).
-cost(C,t,approach,1) :- goal_ring(C), not holds(held(C),t), not home(C,t), not someone_at(C,t).
+cost(C,t,grasp,1) :- goal_ring(C), not held(C,t), not home(C,t).
+cost(C,t,approach,1) :- goal_ring(C), not held(C,t), not home(C,t), not someone_at(C,t).
 direct_picker(C,t) :- picker(A,C,t), place(A,C,2).
 handover_picker(C,t) :- picker(A,C,t), place(A,C,5).
-cost(C,t,place,2) :- goal_ring(C), not holds(held(C),t), not home(C,t), direct_picker(C,t).
-cost(C,t,place,5) :- goal_ring(C), not holds(held(C),t), not home(C,t), handover_picker(C,t), not direct_picker(C,t).
-cost(C,t,place,99) :- goal_ring(C), not holds(held(C),t), not home(C,t), not direct_picker(C,t), not handover_picker(C,t).
+cost(C,t,place,2) :- goal_ring(C), not held(C,t), not home(C,t), direct_picker(C,t).
+cost(C,t,place,5) :- goal_ring(C), not held(C,t), not home(C,t), handover_picker(C,t), not direct_picker(C,t).
+cost(C,t,place,99) :- goal_ring(C), not held(C,t), not home(C,t), not direct_picker(C,t), not handover_picker(C,t).
 % a ring in one hand
-cost(C,t,place,1) :- goal_ring(C), sole_holder(A,C,t), holds(at(A,peg(C)),t).
-cost(C,t,place,W) :- goal_ring(C), sole_holder(A,C,t), not holds(at(A,peg(C)),t), place(A,C,W), W != 5.
+cost(C,t,place,1) :- goal_ring(C), sole_holder(A,C,t), at_peg(A,C,t).
+cost(C,t,place,W) :- goal_ring(C), sole_holder(A,C,t), not at_peg(A,C,t), place(A,C,W), W != 5.
 cost(C,t,place,4) :- goal_ring(C), sole_holder(A,C,t), place(A,C,5), handover_started(A,C,t).
 cost(C,t,place,5) :- goal_ring(C), sole_holder(A,C,t), place(A,C,5), not handover_started(A,C,t).
 % a ring in both hands (mid hand-over): a release, a move to the peg, a release

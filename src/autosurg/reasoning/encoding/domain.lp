@@ -1,15 +1,18 @@
 % autosurg: the peg-and-ring domain of Ginesi et al. (IROS 2020), multi-shot.
 %
-%   #program base.      domains, sensed externals, action schemas and preconditions
+%   #program base.      domains, sensed externals, the initial state, the precondition table
 %   #program state(t).  derived fluents at time t (grounded for t = 0, 1, ...)
 %   #program step(t).   actions at step t, their effects at t, constraints
 %   #program check(t).  the goal at horizon t, switched on by the external query(t);
 %                       grounded only for the horizons actually solved
 %
-% Fluents are holds(F,T). Fluent terms print as the paper's atoms once spelled out:
-%   at(A,ring(C)) = at(A,ring,C)   at(A,peg(P)) = at(A,peg,P)   at(A,center)
-%   in_hand(A,C) = in_hand(A,ring,C)   closed(A) = closed_gripper(A)
-%   on(C,P) = on(ring,C,peg,P)   reach(A,ring(C)) = reachable(A,ring,C)
+% Fluents and actions are flat predicates with the time step last (flat atoms ground faster
+% than nested fluent terms); #show spells them as the paper's atoms:
+%   at_ring(A,C,T) = at(A,ring,C)   at_peg(A,P,T) = at(A,peg,P)   at_center(A,T) = at(A,center)
+%   hand(A,C,T) = in_hand(A,ring,C)   closed(A,T) = closed_gripper(A)   on(C,P,T) = on(ring,C,peg,P)
+%   move_ring(A,C,T) = move(A,ring,C)   move_peg(A,P,T) = move(A,peg,P)   move_center(A,T) =
+%   move(A,center)   grasp(A,C,T) = grasp(A,ring,C)   extract(A,C,T) = extract(A,ring,C)
+%   release(A,T) = release(A)
 % A ring's own peg has the ring's colour; grey pegs are grey1..grey4.
 
 #program base.
@@ -36,29 +39,13 @@ relevant(C) :- reachable(_,ring,C).
 relevant(C) :- in_hand(_,ring,C).
 
 % Initial state.
-holds(in_hand(A,C),0) :- in_hand(A,ring,C).
-holds(closed(A),0) :- closed_gripper(A).
-holds(on(C,P),0) :- on(ring,C,peg,P).
-holds(moved(C),0) :- in_hand(_,ring,C).
+hand(A,C,0) :- in_hand(A,ring,C).
+closed(A,0) :- closed_gripper(A).
+on(C,P,0) :- on(ring,C,peg,P).
+moved(C,0) :- in_hand(_,ring,C).
 
-% Actions, their actor, and the moves among them.
-action(move(A,ring,C)) :- arm(A), ring(C).
-action(move(A,peg,P)) :- arm(A), peg(P).
-action(move(A,center)) :- arm(A).
-action(grasp(A,ring,C)) :- arm(A), ring(C).
-action(extract(A,ring,C)) :- arm(A), ring(C).
-action(release(A)) :- arm(A).
-actor(move(A,ring,C),A) :- arm(A), ring(C).
-actor(move(A,peg,P),A) :- arm(A), peg(P).
-actor(move(A,center),A) :- arm(A).
-actor(grasp(A,ring,C),A) :- arm(A), ring(C).
-actor(extract(A,ring,C),A) :- arm(A), ring(C).
-actor(release(A),A) :- arm(A).
-moves(move(A,ring,C),A) :- arm(A), ring(C).
-moves(move(A,peg,P),A) :- arm(A), peg(P).
-moves(move(A,center),A) :- arm(A).
-
-% The paper's preconditions: pre(X,F) needs F to hold before X.
+% The paper's preconditions as the explanation reads them: pre(X,F) needs fluent F to hold
+% before action X (the choice rules of step(t) below implement exactly these).
 pre(move(A,ring,C), reach(A,ring(C))) :- arm(A), ring(C).
 pre(move(A,peg,P), reach(A,peg(P))) :- arm(A), peg(P).
 pre(move(A,center), holding(A)) :- arm(A).
@@ -66,7 +53,6 @@ pre(grasp(A,ring,C), at(A,ring(C))) :- arm(A), ring(C).
 pre(extract(A,ring,C), in_hand(A,C)) :- arm(A), ring(C).
 pre(extract(A,ring,C), on_peg(C)) :- arm(A), ring(C).
 pre(release(A), closed(A)) :- arm(A).
-
 #defined pren/2.
 
 #program state(t).
@@ -76,83 +62,93 @@ done(t) :- query(t).
 done(t) :- done(t-1).
 
 % A ring not yet moved is where it was sensed; a moved ring is on a peg or in a hand.
-holds(reach(A,ring(C)),t) :- reachable(A,ring,C), not holds(moved(C),t).
-holds(reach(A,ring(C)),t) :- holds(moved(C),t), holds(on(C,P),t), reachable(A,peg,P).
-holds(reach(A,peg(P)),t) :- reachable(A,peg,P).
-holds(holding(A),t) :- holds(in_hand(A,C),t).
-holds(held(C),t) :- holds(in_hand(A,C),t).
-holds(on_peg(C),t) :- holds(on(C,P),t).
-at_peg(A,t) :- holds(at(A,peg(P)),t).
-held_by_other(A,C,t) :- holds(in_hand(B,C),t), other(A,B).
-holds_ring_on_peg(A,t) :- holds(in_hand(A,C),t), holds(on_peg(C),t).
-shares_ring(A,t) :- holds(in_hand(A,C),t), held_by_other(A,C,t).
-holds(occupied(P),t) :- holds(on(C,P),t).
+reach(A,C,t) :- reachable(A,ring,C), not moved(C,t).
+reach(A,C,t) :- moved(C,t), on(C,P,t), reachable(A,peg,P).
+holding(A,t) :- hand(A,_,t).
+held(C,t) :- hand(_,C,t).
+on_peg(C,t) :- on(C,_,t).
+at_a_peg(A,t) :- at_peg(A,_,t).
+held_by_other(A,C,t) :- hand(B,C,t), other(A,B).
+holds_ring_on_peg(A,t) :- hand(A,C,t), on_peg(C,t).
+shares_ring(A,t) :- hand(A,C,t), held_by_other(A,C,t).
+occupied(P,t) :- on(_,P,t).
 
 #program step(t).
-unmet(X,t) :- pre(X,F), not holds(F,t-1).
-unmet(X,t) :- pren(X,F), holds(F,t-1).
-{ occurs(X,t) : action(X), not unmet(X,t) }.
+% Actions whose preconditions hold (pre/2 above).
+{ move_ring(A,C,t) } :- reach(A,C,t-1).
+{ move_peg(A,P,t) } :- arm(A), reachable(A,peg,P).
+{ move_center(A,t) } :- holding(A,t-1).
+{ grasp(A,C,t) } :- at_ring(A,C,t-1).
+{ extract(A,C,t) } :- hand(A,C,t-1), on_peg(C,t-1).
+{ release(A,t) } :- closed(A,t-1).
+
+moving(A,t) :- move_ring(A,_,t).
+moving(A,t) :- move_peg(A,_,t).
+moving(A,t) :- move_center(A,t).
+acted(A,t) :- moving(A,t).
+acted(A,t) :- grasp(A,_,t).
+acted(A,t) :- extract(A,_,t).
+acted(A,t) :- release(A,t).
 
 % The paper's aggregate: at most one action per step, or per arm and step in parallel mode.
-:- not parallel, 2 { occurs(X,t) : action(X) }.
-:- arm(A), 2 { occurs(X,t) : actor(X,A) }.
+:- arm(A), 2 { move_ring(A,C,t) : ring(C); move_peg(A,P,t) : peg(P); move_center(A,t);
+               grasp(A,C,t) : ring(C); extract(A,C,t) : ring(C); release(A,t) }.
+:- not parallel, acted(psm1,t), acted(psm2,t).
 % Nothing happens after the horizon.
-acted(A,t) :- occurs(X,t), actor(X,A).
 :- acted(A,t), done(t-1).
 
 % Effects of moves: move(A,center) also brings the free arm to the ring (hand-over).
-holds(at(A,ring(C)),t) :- occurs(move(A,ring,C),t).
-holds(at(A,peg(P)),t) :- occurs(move(A,peg,P),t).
-holds(at(A,center),t) :- occurs(move(A,center),t).
-holds(at(B,ring(C)),t) :- occurs(move(A,center),t), other(A,B), holds(in_hand(A,C),t-1).
-moving(A,t) :- occurs(X,t), moves(X,A).
+at_ring(A,C,t) :- move_ring(A,C,t).
+at_ring(B,C,t) :- move_center(A,t), other(A,B), hand(A,C,t-1).
+at_peg(A,P,t) :- move_peg(A,P,t).
+at_center(A,t) :- move_center(A,t).
 relocated(A,t) :- moving(A,t).
-relocated(B,t) :- occurs(move(A,center),t), other(A,B).
-holds(at(A,L),t) :- holds(at(A,L),t-1), not relocated(A,t).
+relocated(B,t) :- move_center(A,t), other(A,B).
+at_ring(A,C,t) :- at_ring(A,C,t-1), not relocated(A,t).
+at_peg(A,P,t) :- at_peg(A,P,t-1), not relocated(A,t).
+at_center(A,t) :- at_center(A,t-1), not relocated(A,t).
 
 % Grasp closes the gripper on the ring; release opens it.
-holds(in_hand(A,C),t) :- occurs(grasp(A,ring,C),t).
-holds(closed(A),t) :- occurs(grasp(A,ring,C),t).
-holds(moved(C),t) :- occurs(grasp(A,ring,C),t).
-holds(in_hand(A,C),t) :- holds(in_hand(A,C),t-1), not occurs(release(A),t).
-holds(closed(A),t) :- holds(closed(A),t-1), not occurs(release(A),t).
-holds(moved(C),t) :- holds(moved(C),t-1).
+hand(A,C,t) :- grasp(A,C,t).
+closed(A,t) :- grasp(A,_,t).
+moved(C,t) :- grasp(_,C,t).
+hand(A,C,t) :- hand(A,C,t-1), not release(A,t).
+closed(A,t) :- closed(A,t-1), not release(A,t).
+moved(C,t) :- moved(C,t-1).
 
 % A ring released at a peg lands on it, unless the other arm still holds it; extract lifts it off.
-holds(on(C,P),t) :- occurs(release(A),t), holds(at(A,peg(P)),t-1), holds(in_hand(A,C),t-1),
-                    not held_by_other(A,C,t-1).
-extracted(C,t) :- occurs(extract(A,ring,C),t).
-holds(on(C,P),t) :- holds(on(C,P),t-1), not extracted(C,t).
+lets_go(A,C,t) :- release(A,t), hand(A,C,t-1), not held_by_other(A,C,t-1).
+on(C,P,t) :- lets_go(A,C,t), at_peg(A,P,t-1).
+extracted(C,t) :- extract(_,C,t).
+on(C,P,t) :- on(C,P,t-1), not extracted(C,t).
 
 % The paper's executability constraints.
 % (1) a ring cannot be grasped by an arm with a closed gripper;
-:- occurs(grasp(A,ring,C),t), holds(closed(A),t-1), enforce(grasp_closed).
+:- grasp(A,_,t), closed(A,t-1), enforce(grasp_closed).
 % (2) a ring on a peg cannot be moved before extraction;
 :- moving(A,t), holds_ring_on_peg(A,t-1), enforce(move_on_peg).
-% (3) a ring cannot be placed on an occupied peg.
-%     (A releasing arm's ring is on no peg: it was extracted, or the arm could not have moved.)
-:- occurs(release(A),t), holds(at(A,peg(P)),t-1), holds(occupied(P),t-1),
-   not holds_ring_on_peg(A,t-1), enforce(occupied_peg).
+% (3) a ring cannot be placed on an occupied peg (other than the one it is still on).
+:- release(A,t), at_peg(A,P,t-1), hand(A,C,t-1), occupied(P,t-1), not on(C,P,t-1), enforce(occupied_peg).
 
 % Physical rules of the two-arm scene.
 % A released ring lands on a peg or stays in the other arm's hand: it is never dropped.
-:- occurs(release(A),t), holds(in_hand(A,C),t-1), not at_peg(A,t-1), not held_by_other(A,C,t-1).
+:- lets_go(A,C,t), not at_a_peg(A,t-1).
 % A ring held by both arms cannot be carried, nor while the other arm is grasping it.
 :- moving(A,t), shares_ring(A,t-1).
-:- moving(A,t), holds(in_hand(A,C),t-1), other(A,B), occurs(grasp(B,ring,C),t).
+:- moving(A,t), hand(A,C,t-1), other(A,B), grasp(B,C,t).
 % The receiving arm of a hand-over has an open gripper and does nothing else meanwhile.
-:- occurs(move(A,center),t), other(A,B), holds(closed(B),t-1).
-:- occurs(move(A,center),t), other(A,B), acted(B,t).
+:- move_center(A,t), other(A,B), closed(B,t-1).
+:- move_center(A,t), other(A,B), acted(B,t).
 % The two arms are never at the same ring or peg.
-:- holds(at(psm1,L),t), holds(at(psm2,L),t), L != center.
+:- at_ring(psm1,C,t), at_ring(psm2,C,t).
+:- at_peg(psm1,P,t), at_peg(psm2,P,t).
 
 #program check(t).
-:- query(t), relevant(C), goal(C), not holds(on(C,C),t).
+:- query(t), relevant(C), goal(C), not on(C,C,t).
 
 #program base.
-% Shown: the plan and the inertial fluents its explanation is read from.
-#show occurs/2.
-#show holds(at(A,L),T) : holds(at(A,L),T).
-#show holds(in_hand(A,C),T) : holds(in_hand(A,C),T).
-#show holds(closed(A),T) : holds(closed(A),T).
-#show holds(on(C,P),T) : holds(on(C,P),T).
+% Shown: the actions and the inertial fluents the explanation is read from (explain.py spells
+% them as the paper's atoms).
+#show move_ring/3. #show move_peg/3. #show move_center/2. #show grasp/3. #show extract/3.
+#show release/2. #show at_ring/3. #show at_peg/3. #show at_center/2. #show hand/3.
+#show closed/2. #show on/3.

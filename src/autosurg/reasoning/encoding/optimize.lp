@@ -11,17 +11,16 @@
 #program base.
 #external farther(A1,C1,A2,C2) : arm(A1), ring(C1), arm(A2), ring(C2).
 
-% When each ring is first approached, and by which arm (pruning.lp's symmetry breaking reads
-% it too, so it is grounded with every step).
-#program state(t).
-approached(C,t) :- holds(first_by(A,C),t).
-
+% When each ring is first approached (pruning.lp's symmetry breaking reads it too, so it is
+% grounded with every step).
 #program step(t).
-first_approach(A,C,t) :- occurs(move(A,ring,C),t), not approached(C,t-1).
-holds(first_by(A,C),t) :- first_approach(A,C,t).
-holds(first_by(A,C),t) :- holds(first_by(A,C),t-1).
+first_approach(A,C,t) :- move_ring(A,C,t), not approached(C,t-1).
+approached(C,t) :- move_ring(_,C,t).
+approached(C,t) :- approached(C,t-1).
 
-% The preference itself: grounded only for calls that optimise (TaskPlanner, baseline).
+% Which arm approached each ring first, and the preference: grounded only for calls that optimise (TaskPlanner, baseline).
 #program optimize_step(t).
-inversion(C1,C2,t) :- first_approach(A2,C2,t), holds(first_by(A1,C1),t-1), farther(A1,C1,A2,C2).
+first_by(A,C,t) :- first_approach(A,C,t).
+first_by(A,C,t) :- first_by(A,C,t-1).
+inversion(C1,C2,t) :- first_approach(A2,C2,t), first_by(A1,C1,t-1), farther(A1,C1,A2,C2).
 #minimize { 1@1,C1,C2,t : inversion(C1,C2,t) }.

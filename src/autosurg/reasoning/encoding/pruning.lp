@@ -6,6 +6,8 @@
 % In parallel mode they also stop an idle arm from adding useless actions to a plan.
 
 #program base.
+% Further preconditions, as the explanation reads them (pre/pren: must / must not hold before);
+% the constraints of step(t) below implement them.
 % Approach a ring only with an open gripper, not a ring another arm holds, not where it is.
 pren(move(A,ring,C), closed(A)) :- arm(A), ring(C).
 pren(move(A,ring,C), held(C)) :- arm(A), ring(C).
@@ -16,33 +18,44 @@ pren(move(A,peg,P), at(A,peg(P))) :- arm(A), peg(P).
 pren(move(A,center), at(A,center)) :- arm(A).
 % A ring already on its own peg is never touched.
 pren(grasp(A,ring,C), on(C,C)) :- arm(A), ring(C).
-carry(extract(A,ring,C)) :- arm(A), ring(C).
-carry(move(A,peg,P)) :- arm(A), peg(P).
-carry(move(A,center)) :- arm(A).
 
 #program step(t).
+:- move_ring(A,_,t), closed(A,t-1).
+:- move_ring(_,C,t), held(C,t-1).
+:- move_ring(A,C,t), at_ring(A,C,t-1).
+:- move_peg(A,_,t), not holding(A,t-1).
+:- move_peg(A,P,t), at_peg(A,P,t-1).
+:- move_center(A,t), at_center(A,t-1).
+:- grasp(_,C,t), on(C,C,t-1).
+
 % Each move is followed, as the arm's next action, by the action it prepares:
 % a grasp after reaching a ring, a release after reaching a peg or the centre, and the
 % receiving arm's grasp after a hand-over approach.
-holds(expect(A,grasp(A,ring,C)),t) :- occurs(move(A,ring,C),t).
-holds(expect(A,release(A)),t) :- occurs(move(A,peg,P),t).
-holds(expect(A,release(A)),t) :- occurs(move(A,center),t).
-holds(expect(B,grasp(B,ring,C)),t) :- occurs(move(A,center),t), other(A,B), holds(in_hand(A,C),t-1).
-holds(expect(A,X),t) :- holds(expect(A,X),t-1), not acted(A,t).
-:- holds(expect(A,Y),t-1), acted(A,t), not occurs(Y,t).
-% After a grasp or an extraction the arm's next action carries the ring away.
-holds(carrying(A),t) :- occurs(grasp(A,ring,C),t).
-holds(carrying(A),t) :- occurs(extract(A,ring,C),t).
-holds(carrying(A),t) :- holds(carrying(A),t-1), not acted(A,t).
-:- occurs(X,t), actor(X,A), holds(carrying(A),t-1), not carry(X).
+expect_grasp(A,C,t) :- move_ring(A,C,t).
+expect_grasp(B,C,t) :- move_center(A,t), other(A,B), hand(A,C,t-1).
+expect_release(A,t) :- move_peg(A,_,t).
+expect_release(A,t) :- move_center(A,t).
+expect_grasp(A,C,t) :- expect_grasp(A,C,t-1), not acted(A,t).
+expect_release(A,t) :- expect_release(A,t-1), not acted(A,t).
+:- expect_grasp(A,C,t-1), acted(A,t), not grasp(A,C,t).
+:- expect_release(A,t-1), acted(A,t), not release(A,t).
+% After a grasp or an extraction the arm's next action carries the ring away
+% (an extraction, a move to a peg or a hand-over approach).
+carrying(A,t) :- grasp(A,_,t).
+carrying(A,t) :- extract(A,_,t).
+carrying(A,t) :- carrying(A,t-1), not acted(A,t).
+:- carrying(A,t-1), move_ring(A,_,t).
+:- carrying(A,t-1), grasp(A,_,t).
+:- carrying(A,t-1), release(A,t).
 
 #program check(t).
-:- query(t), holds(expect(A,X),t).
+:- query(t), expect_grasp(_,_,t).
+:- query(t), expect_release(_,t).
 
 #program step(t).
 % No empty step before an action: a plan with one could be one step shorter, and every
 % shorter horizon has been refuted (or is below the admissible lower bound) when t is tried.
-busy_step(t) :- acted(A,t).
+busy_step(t) :- acted(_,t).
 :- busy_step(t), not busy_step(t-1), t > 1.
 
 % Symmetry breaking: two rings that nothing tells apart (same arms reach them and their pegs,
@@ -62,10 +75,14 @@ interchangeable(C1,C2) :- ring(C1), ring(C2), C1 < C2, relevant(C1), relevant(C2
 
 #program step(t).
 % first_approach/3 and approached/2 are defined in optimize.lp
-:- interchangeable(C1,C2), first_approach(A,C2,t), not approached(C1,t).
+:- interchangeable(C1,C2), first_approach(_,C2,t), not approached(C1,t).
 
 % Search heuristic (used in sequential mode, where TaskPlanner selects clasp's domain heuristic):
 % decide the actions in time order, as a forward search does. With the remaining-action bound
 % of bound.lp every wasted action fails at once, so this finds plans with few conflicts.
-#program step(t).
-#heuristic occurs(X,t) : action(X). [1000-t, level]
+#heuristic move_ring(A,C,t) : arm(A), ring(C). [1000-t, level]
+#heuristic move_peg(A,P,t) : arm(A), peg(P). [1000-t, level]
+#heuristic move_center(A,t) : arm(A). [1000-t, level]
+#heuristic grasp(A,C,t) : arm(A), ring(C). [1000-t, level]
+#heuristic extract(A,C,t) : arm(A), ring(C). [1000-t, level]
+#heuristic release(A,t) : arm(A). [1000-t, level]
