@@ -21,7 +21,7 @@ place(A,C,99) :- arm(A), ring(C), not reachable(A,peg,C), other(A,B), not reacha
 home(C,t) :- on(C,C,t), not held(C,t).
 shared(C,t) :- hand(psm1,C,t), hand(psm2,C,t).
 sole_holder(A,C,t) :- hand(A,C,t), not shared(C,t).
-someone_at(C,t) :- at_ring(_,C,t).
+someone_at(C,t) :- at_ring(A,C,t).
 picker(A,C,t) :- reach(A,C,t).
 picker(A,C,t) :- at_ring(A,C,t).
 handover_started(A,C,t) :- at_center(A,t), other(A,B), at_ring(B,C,t).

@@ -35,14 +35,14 @@ peg(C) :- ring(C).
 #external enforce(grasp_closed; move_on_peg; occupied_peg).
 
 % Goal: every reachable ring (or one already in a hand) on the peg of its colour.
-relevant(C) :- reachable(_,ring,C).
-relevant(C) :- in_hand(_,ring,C).
+relevant(C) :- reachable(A,ring,C).
+relevant(C) :- in_hand(A,ring,C).
 
 % Initial state.
 hand(A,C,0) :- in_hand(A,ring,C).
 closed(A,0) :- closed_gripper(A).
 on(C,P,0) :- on(ring,C,peg,P).
-moved(C,0) :- in_hand(_,ring,C).
+moved(C,0) :- in_hand(A,ring,C).
 
 % The paper's preconditions as the explanation reads them: pre(X,F) needs fluent F to hold
 % before action X (the choice rules of step(t) below implement exactly these).
@@ -64,14 +64,14 @@ done(t) :- done(t-1).
 % A ring not yet moved is where it was sensed; a moved ring is on a peg or in a hand.
 reach(A,C,t) :- reachable(A,ring,C), not moved(C,t).
 reach(A,C,t) :- moved(C,t), on(C,P,t), reachable(A,peg,P).
-holding(A,t) :- hand(A,_,t).
-held(C,t) :- hand(_,C,t).
-on_peg(C,t) :- on(C,_,t).
-at_a_peg(A,t) :- at_peg(A,_,t).
+holding(A,t) :- hand(A,C,t).
+held(C,t) :- hand(A,C,t).
+on_peg(C,t) :- on(C,P,t).
+at_a_peg(A,t) :- at_peg(A,P,t).
 held_by_other(A,C,t) :- hand(B,C,t), other(A,B).
 holds_ring_on_peg(A,t) :- hand(A,C,t), on_peg(C,t).
 shares_ring(A,t) :- hand(A,C,t), held_by_other(A,C,t).
-occupied(P,t) :- on(_,P,t).
+occupied(P,t) :- on(C,P,t).
 
 #program step(t).
 % Actions whose preconditions hold (pre/2 above).
@@ -82,12 +82,12 @@ occupied(P,t) :- on(_,P,t).
 { extract(A,C,t) } :- hand(A,C,t-1), on_peg(C,t-1).
 { release(A,t) } :- closed(A,t-1).
 
-moving(A,t) :- move_ring(A,_,t).
-moving(A,t) :- move_peg(A,_,t).
+moving(A,t) :- move_ring(A,C,t).
+moving(A,t) :- move_peg(A,P,t).
 moving(A,t) :- move_center(A,t).
 acted(A,t) :- moving(A,t).
-acted(A,t) :- grasp(A,_,t).
-acted(A,t) :- extract(A,_,t).
+acted(A,t) :- grasp(A,C,t).
+acted(A,t) :- extract(A,C,t).
 acted(A,t) :- release(A,t).
 
 % The paper's aggregate: at most one action per step, or per arm and step in parallel mode.
@@ -110,8 +110,8 @@ at_center(A,t) :- at_center(A,t-1), not relocated(A,t).
 
 % Grasp closes the gripper on the ring; release opens it.
 hand(A,C,t) :- grasp(A,C,t).
-closed(A,t) :- grasp(A,_,t).
-moved(C,t) :- grasp(_,C,t).
+closed(A,t) :- grasp(A,C,t).
+moved(C,t) :- grasp(A,C,t).
 hand(A,C,t) :- hand(A,C,t-1), not release(A,t).
 closed(A,t) :- closed(A,t-1), not release(A,t).
 moved(C,t) :- moved(C,t-1).
@@ -119,12 +119,12 @@ moved(C,t) :- moved(C,t-1).
 % A ring released at a peg lands on it, unless the other arm still holds it; extract lifts it off.
 lets_go(A,C,t) :- release(A,t), hand(A,C,t-1), not held_by_other(A,C,t-1).
 on(C,P,t) :- lets_go(A,C,t), at_peg(A,P,t-1).
-extracted(C,t) :- extract(_,C,t).
+extracted(C,t) :- extract(A,C,t).
 on(C,P,t) :- on(C,P,t-1), not extracted(C,t).
 
 % The paper's executability constraints.
 % (1) a ring cannot be grasped by an arm with a closed gripper;
-:- grasp(A,_,t), closed(A,t-1), enforce(grasp_closed).
+:- grasp(A,C,t), closed(A,t-1), enforce(grasp_closed).
 % (2) a ring on a peg cannot be moved before extraction;
 :- moving(A,t), holds_ring_on_peg(A,t-1), enforce(move_on_peg).
 % (3) a ring cannot be placed on an occupied peg (other than the one it is still on).

@@ -15,7 +15,7 @@
 % grounded with every step).
 #program step(t).
 first_approach(A,C,t) :- move_ring(A,C,t), not approached(C,t-1).
-approached(C,t) :- move_ring(_,C,t).
+approached(C,t) :- move_ring(A,C,t).
 approached(C,t) :- approached(C,t-1).
 
 % Which arm approached each ring first, and the preference: grounded only for calls that optimise (TaskPlanner, baseline).

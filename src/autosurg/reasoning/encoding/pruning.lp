@@ -20,20 +20,20 @@ pren(move(A,center), at(A,center)) :- arm(A).
 pren(grasp(A,ring,C), on(C,C)) :- arm(A), ring(C).
 
 #program step(t).
-:- move_ring(A,_,t), closed(A,t-1).
-:- move_ring(_,C,t), held(C,t-1).
+:- move_ring(A,C,t), closed(A,t-1).
+:- move_ring(A,C,t), held(C,t-1).
 :- move_ring(A,C,t), at_ring(A,C,t-1).
-:- move_peg(A,_,t), not holding(A,t-1).
+:- move_peg(A,P,t), not holding(A,t-1).
 :- move_peg(A,P,t), at_peg(A,P,t-1).
 :- move_center(A,t), at_center(A,t-1).
-:- grasp(_,C,t), on(C,C,t-1).
+:- grasp(A,C,t), on(C,C,t-1).
 
 % Each move is followed, as the arm's next action, by the action it prepares:
 % a grasp after reaching a ring, a release after reaching a peg or the centre, and the
 % receiving arm's grasp after a hand-over approach.
 expect_grasp(A,C,t) :- move_ring(A,C,t).
 expect_grasp(B,C,t) :- move_center(A,t), other(A,B), hand(A,C,t-1).
-expect_release(A,t) :- move_peg(A,_,t).
+expect_release(A,t) :- move_peg(A,P,t).
 expect_release(A,t) :- move_center(A,t).
 expect_grasp(A,C,t) :- expect_grasp(A,C,t-1), not acted(A,t).
 expect_release(A,t) :- expect_release(A,t-1), not acted(A,t).
@@ -41,21 +41,21 @@ expect_release(A,t) :- expect_release(A,t-1), not acted(A,t).
 :- expect_release(A,t-1), acted(A,t), not release(A,t).
 % After a grasp or an extraction the arm's next action carries the ring away
 % (an extraction, a move to a peg or a hand-over approach).
-carrying(A,t) :- grasp(A,_,t).
-carrying(A,t) :- extract(A,_,t).
+carrying(A,t) :- grasp(A,C,t).
+carrying(A,t) :- extract(A,C,t).
 carrying(A,t) :- carrying(A,t-1), not acted(A,t).
-:- carrying(A,t-1), move_ring(A,_,t).
-:- carrying(A,t-1), grasp(A,_,t).
+:- carrying(A,t-1), move_ring(A,C,t).
+:- carrying(A,t-1), grasp(A,C,t).
 :- carrying(A,t-1), release(A,t).
 
 #program check(t).
-:- query(t), expect_grasp(_,_,t).
-:- query(t), expect_release(_,t).
+:- query(t), expect_grasp(A,C,t).
+:- query(t), expect_release(A,t).
 
 #program step(t).
 % No empty step before an action: a plan with one could be one step shorter, and every
 % shorter horizon has been refuted (or is below the admissible lower bound) when t is tried.
-busy_step(t) :- acted(_,t).
+busy_step(t) :- acted(A,t).
 :- busy_step(t), not busy_step(t-1), t > 1.
 
 % Symmetry breaking: two rings that nothing tells apart (same arms reach them and their pegs,
@@ -75,7 +75,7 @@ interchangeable(C1,C2) :- ring(C1), ring(C2), C1 < C2, relevant(C1), relevant(C2
 
 #program step(t).
 % first_approach/3 and approached/2 are defined in optimize.lp
-:- interchangeable(C1,C2), first_approach(_,C2,t), not approached(C1,t).
+:- interchangeable(C1,C2), first_approach(A,C2,t), not approached(C1,t).
 
 % Search heuristic (used in sequential mode, where TaskPlanner selects clasp's domain heuristic):
 % decide the actions in time order, as a forward search does. With the remaining-action bound
