@@ -33,14 +33,29 @@ FLUENT_SPELLING = {
 DERIVED = {"holding": "in_hand({0},ring,", "held": "in_hand(", "on_peg": "on(ring,{0},peg,"}
 
 
-def spell(term: clingo.Symbol) -> str:
-    """The paper's spelling of a fluent term of the precondition table (``pre/2``, ``pren/2``)."""
-    name, args = term.name, term.arguments
+def _split_top(text: str) -> list[str]:
+    """Arguments of a term string, split at the commas outside parentheses."""
+    parts, depth, start = [], 0, 0
+    for k, ch in enumerate(text):
+        if ch == "(":
+            depth += 1
+        elif ch == ")":
+            depth -= 1
+        elif ch == "," and depth == 0:
+            parts.append(text[start:k])
+            start = k + 1
+    parts.append(text[start:])
+    return parts
+
+
+def spell(term: str) -> str:
+    """The paper's spelling of a fluent term of the precondition table (``pre/2``, ``pren/2``),
+    e.g. ``reach(psm1,ring(red))`` -> ``reachable(psm1,ring,red)``."""
+    name, _, inner = term[:-1].partition("(")
+    args = _split_top(inner)
     if name in ("at", "reach"):
-        where = args[1]
         verb = "at" if name == "at" else "reachable"
-        if where.name in ("ring", "peg"):
-            return f"{verb}({args[0]},{where.name},{where.arguments[0]})"
+        where = args[1].rstrip(")").replace("(", ",")
         return f"{verb}({args[0]},{where})"
     if name == "in_hand":
         return f"in_hand({args[0]},ring,{args[1]})"
@@ -48,23 +63,29 @@ def spell(term: clingo.Symbol) -> str:
         return f"closed_gripper({args[0]})"
     if name == "on":
         return f"on(ring,{args[0]},peg,{args[1]})"
-    return str(term)
+    return term
 
 
-def precondition_table(pre: list[tuple[clingo.Symbol, clingo.Symbol]], pren: list[tuple[clingo.Symbol, clingo.Symbol]]) -> dict[str, list[str]]:
+def precondition_table(pre: list[str], pren: list[str]) -> dict[str, list[str]]:
     """Action atom -> what the explanation lists as enabling it, in the paper's spelling.
 
-    A derived fluent (``holding``, ``held``, ``on_peg``) is kept as ``"?name:arg"`` and resolved
+    ``pre`` and ``pren`` are the encoding's ``pre/2`` and ``pren/2`` atoms as strings. A
+    derived fluent (``holding``, ``held``, ``on_peg``) is kept as ``"?name:arg"`` and resolved
     against the state by :func:`build_actions`. Of the negative preconditions only the gripper
     state reads as a sensed fact.
     """
     table: dict[str, list[str]] = {}
-    for action, fluent in pre:
-        text = f"?{fluent.name}:{fluent.arguments[0]}" if fluent.name in DERIVED else spell(fluent)
-        table.setdefault(str(action), []).append(text)
-    for action, fluent in pren:
-        if fluent.name == "closed":
-            table.setdefault(str(action), []).append(f"not {spell(fluent)}")
+    for negative, atoms in ((False, pre), (True, pren)):
+        for atom in atoms:
+            action, fluent = _split_top(atom[atom.index("(") + 1:-1])
+            name = fluent.partition("(")[0]
+            if negative:
+                if name == "closed":
+                    table.setdefault(action, []).append(f"not {spell(fluent)}")
+            elif name in DERIVED:
+                table.setdefault(action, []).append(f"?{name}:{fluent[len(name) + 1:-1]}")
+            else:
+                table.setdefault(action, []).append(spell(fluent))
     return table
 
 

@@ -131,7 +131,8 @@ class TaskPlanner:
         for name in CONSTRAINTS:
             self._set(clingo.Function("enforce", [clingo.Function(name)]), True)
         self._sensed = all_sensed_externals(self._rings, self._pegs)  # assigned by _search
-        self._set(clingo.Function("query", [clingo.Number(0)]), False)
+        self._values.update(dict.fromkeys(self._sensed, False))  # an #external starts false
+        self._values[clingo.Function("query", [clingo.Number(0)])] = False
         self._preconditions = precondition_table(self._table("pre"), self._table("pren"))
         times["ground_s"] += time.perf_counter() - t0
 
@@ -269,7 +270,7 @@ class TaskPlanner:
         parts += [(name, [clingo.Number(horizon)]) for name in checks]
         self._ctl.ground(parts)
         for t in range(self._grounded + 1, horizon + 1):
-            self._set(clingo.Function("query", [clingo.Number(t)]), False)
+            self._values[clingo.Function("query", [clingo.Number(t)])] = False  # new externals start false
         self._grounded = max(self._grounded, horizon)
         self._opt_grounded = max(self._opt_grounded, opt_to)
         self._checks.update((name, horizon) for name in checks)
@@ -303,8 +304,8 @@ class TaskPlanner:
         finally:
             times["solve_s"] += time.perf_counter() - t0
 
-    def _table(self, name: str) -> list[tuple[clingo.Symbol, clingo.Symbol]]:
-        return [tuple(atom.symbol.arguments) for atom in self._ctl.symbolic_atoms.by_signature(name, 2)]
+    def _table(self, name: str) -> list[str]:
+        return [str(atom.symbol) for atom in self._ctl.symbolic_atoms.by_signature(name, 2)]
 
     def _explain_unsat(self, facts: SensedFacts, horizon: int, remaining: float, times: dict[str, float]) -> list[str]:
         """Which goals and constraints conflict: a minimal unsatisfiable core under assumptions."""

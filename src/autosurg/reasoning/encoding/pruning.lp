@@ -62,15 +62,17 @@ busy_step(t) :- acted(A,t).
 % both free on the base, their pegs free, no distance preference between them) can swap roles
 % in any plan, pegs included; so the first in vocabulary order is approached first.
 #program base.
+% A ring on a peg, in a hand, with a ring on its peg or with a distance preference is told
+% apart from every other ring; other rings differ by which arms reach them or their pegs.
+distinct(C) :- on(ring,C,peg,P).
+distinct(C) :- in_hand(A,ring,C).
+distinct(C) :- ring(C), on(ring,D,peg,C).
+distinct(C) :- farther(A,C,B,D).
+distinct(C) :- farther(A,D,B,C).
 differ(C1,C2) :- ring(C1), ring(C2), arm(A), reachable(A,ring,C1), not reachable(A,ring,C2).
 differ(C1,C2) :- ring(C1), ring(C2), arm(A), reachable(A,peg,C1), not reachable(A,peg,C2).
-differ(C1,C2) :- ring(C1), ring(C2), on(ring,C1,peg,P).
-differ(C1,C2) :- ring(C1), ring(C2), in_hand(A,ring,C1).
-differ(C1,C2) :- ring(C1), ring(C2), on(ring,C,peg,C1).
-differ(C1,C2) :- ring(C1), ring(C2), farther(A,C1,B,C).
-differ(C1,C2) :- ring(C1), ring(C2), farther(A,C,B,C1).
 differ(C1,C2) :- ring(C1), ring(C2), goal(C1), not goal(C2).
-interchangeable(C1,C2) :- ring(C1), ring(C2), C1 < C2, relevant(C1), relevant(C2),
+interchangeable(C1,C2) :- ring(C1), ring(C2), C1 < C2, relevant(C1), relevant(C2), not distinct(C1), not distinct(C2),
                           not differ(C1,C2), not differ(C2,C1).
 
 #program step(t).
