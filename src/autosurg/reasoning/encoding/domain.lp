@@ -7,7 +7,7 @@
 %                       grounded only for the horizons actually solved
 %
 % Fluents and actions are flat predicates with the time step last (flat atoms ground faster
-% than nested fluent terms); #show spells them as the paper's atoms:
+% than nested fluent terms); reasoning/explain.py spells them as the paper's atoms:
 %   at_ring(A,C,T) = at(A,ring,C)   at_peg(A,P,T) = at(A,peg,P)   at_center(A,T) = at(A,center)
 %   hand(A,C,T) = in_hand(A,ring,C)   closed(A,T) = closed_gripper(A)   on(C,P,T) = on(ring,C,peg,P)
 %   move_ring(A,C,T) = move(A,ring,C)   move_peg(A,P,T) = move(A,peg,P)   move_center(A,T) =
