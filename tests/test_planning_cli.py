@@ -89,7 +89,7 @@ def test_bench_planning_json_contract(tmp_path, monkeypatch):
     assert set(rows) == {"a/sequential/optimize", "c/parallel", "replan/a", "replan/b", "replan/c", "replan/complete"}
     for name in ("a/sequential/optimize", "c/parallel"):
         row = rows[name]
-        assert row["horizon"] == row["baseline_horizon"] and row["runs"] == 2
+        assert row["horizon"] == row["baseline_horizon"] and row["runs"] == 2 and row["free_s"] > 0
         assert row["speedup_vs_baseline"] == row["baseline_median_s"] / row["median_s"]
         assert row["speedup_vs_fast_downward"] == row["fast_downward_median_s"] / row["median_s"]
     assert rows["a/sequential/optimize"]["fast_downward_plan_length"] == 12

@@ -2,8 +2,10 @@
 
 Rows ``<scenario>/<mode>[/optimize]``: our planner from scratch (``median_s``: a fresh
 ``TaskPlanner`` each run, so construction, all grounding and solving are included, as for
-the references; ``ground_s``/``solve_s`` of the last run), the paper-faithful baseline (:mod:`autosurg.bench.baseline`) and Fast
-Downward (optimal, on the PDDL model; sequential semantics only). Rows ``replan/<scenario>``
+the references; ``ground_s``/``solve_s`` of the last run; freeing the clingo Control
+afterwards is timed apart as ``free_s``, as the baseline's Control is freed after its time is
+taken), the paper-faithful baseline (:mod:`autosurg.bench.baseline`) and Fast Downward
+(optimal, on the PDDL model; sequential semantics only). Rows ``replan/<scenario>``
 time a re-plan on a live planner after one sensed fact changed. Every call has a time budget;
 a reference that runs out of it is reported at the budget (its speedup is then a lower bound,
 flagged by ``<ref>_timed_out``).
@@ -22,7 +24,6 @@ from autosurg.reasoning import TaskPlanner
 from autosurg.world import SensedFacts, load_scenario
 
 from .baseline import baseline_plan
-from .common import time_calls
 
 ROWS = [
     ("a", "sequential", False), ("a", "sequential", True), ("a", "parallel", False), ("a", "parallel", True),
@@ -50,6 +51,23 @@ def changed_fact(facts: SensedFacts) -> SensedFacts:
     return SensedFacts.from_atoms([a for a in atoms if not a.startswith(f"on(ring,{ring},")])
 
 
+def time_fresh_planner(facts: SensedFacts, mode: str, optimize: bool, repeat: int) -> tuple[float, float, Any]:
+    """Medians of (planning with a new TaskPlanner, freeing it afterwards) over ``repeat`` runs
+    after one untimed run, and the last result."""
+    plan_s, free_s, result = [], [], None
+    for i in range(repeat + 1):
+        t0 = time.perf_counter()
+        planner = TaskPlanner()
+        result = planner.plan(facts, mode, optimize, timeout=REFERENCE_BUDGET_S)
+        t1 = time.perf_counter()
+        del planner
+        t2 = time.perf_counter()
+        if i:
+            plan_s.append(t1 - t0)
+            free_s.append(t2 - t1)
+    return statistics.median(plan_s), statistics.median(free_s), result
+
+
 def run(repeat: int | None, console: Console) -> list[dict[str, Any]]:
     repeat = repeat or 10
     rows: list[dict[str, Any]] = []
@@ -64,9 +82,9 @@ def run(repeat: int | None, console: Console) -> list[dict[str, Any]]:
         facts = facts_from_scenario(load_scenario(name))
         label = f"{name}/{mode}" + ("/optimize" if optimize else "")
         console.print(f"[dim]{label} ...[/dim]")
-        median, _, result = time_calls(lambda: TaskPlanner().plan(facts, mode, optimize, timeout=REFERENCE_BUDGET_S), repeat)
+        median, free, result = time_fresh_planner(facts, mode, optimize, repeat)
         row: dict[str, Any] = {"name": label, "horizon": result.horizon, "status": result.status, "optimal": result.optimal,
-                               "median_s": median, "runs": repeat,
+                               "median_s": median, "runs": repeat, "free_s": free,
                                "ground_s": result.times["ground_s"], "solve_s": result.times["solve_s"]}
         if (name, optimize) in PAPER_S and mode == "sequential":
             row["paper_s"] = PAPER_S[(name, optimize)]
