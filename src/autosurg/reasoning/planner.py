@@ -228,8 +228,10 @@ class TaskPlanner:
         # forward, time-ordered decisions (pruning.lp) suit one action per step; with two arms
         # per step they thrash, so parallel mode keeps clasp's default heuristic
         self._ctl.configuration.solver.heuristic = self._default_heuristic if parallel else "domain"
-        for horizon in range(first, last + 1):
-            self._ground_to(horizon, mode, optimize, times)
+        for refuted, horizon in enumerate(range(first, last + 1)):
+            # each ground call costs a few ms beyond its rules, so after k refuted horizons the
+            # next k + 1 are grounded at once
+            self._ground_to(horizon, min(last, horizon + refuted), mode, optimize, times)
             self._set_query(horizon)
             outcome, model = self._solve(deadline - time.perf_counter(), times)
             if outcome == "timeout" and model is None:
@@ -255,25 +257,30 @@ class TaskPlanner:
             self._ctl.assign_external(sym, value)
             self._values[sym] = value
 
-    def _ground_to(self, horizon: int, mode: str, optimize: bool, times: dict[str, float]) -> None:
-        """Ground the time steps up to ``horizon`` (with their preference rules when optimising),
-        and the goal and bound checks of ``horizon`` itself for ``mode``."""
-        checks = [name for name in ("check", f"check_{mode}") if (name, horizon) not in self._checks]
+    def _ground_to(self, horizon: int, ahead: int, mode: str, optimize: bool, times: dict[str, float]) -> None:
+        """Make ``horizon`` solvable: when its time steps (with their preference rules when
+        optimising) or its goal and bound checks for ``mode`` are missing, ground the steps up to
+        ``ahead`` (>= ``horizon``) and the checks of the horizons ``horizon..ahead``."""
         opt_to = horizon if optimize else 0
-        if horizon <= self._grounded and not checks and opt_to <= self._opt_grounded:
+        if horizon <= self._grounded and opt_to <= self._opt_grounded and \
+                all((name, horizon) in self._checks for name in ("check", f"check_{mode}")):
             return
         t0 = time.perf_counter()
+        steps_to = max(horizon, ahead)
+        opt_to = steps_to if optimize else 0
         parts = []
-        for t in range(self._grounded + 1, horizon + 1):
+        for t in range(self._grounded + 1, steps_to + 1):
             parts += [("step", [clingo.Number(t)]), ("state", [clingo.Number(t)])]
         parts += [("optimize_step", [clingo.Number(t)]) for t in range(self._opt_grounded + 1, opt_to + 1)]
-        parts += [(name, [clingo.Number(horizon)]) for name in checks]
+        checks = [(name, h) for h in range(horizon, steps_to + 1) for name in ("check", f"check_{mode}")
+                  if (name, h) not in self._checks]
+        parts += [(name, [clingo.Number(h)]) for name, h in checks]
         self._ctl.ground(parts)
-        for t in range(self._grounded + 1, horizon + 1):
+        for t in range(self._grounded + 1, steps_to + 1):
             self._values[clingo.Function("query", [clingo.Number(t)])] = False  # new externals start false
-        self._grounded = max(self._grounded, horizon)
+        self._grounded = max(self._grounded, steps_to)
         self._opt_grounded = max(self._opt_grounded, opt_to)
-        self._checks.update((name, horizon) for name in checks)
+        self._checks.update(checks)
         times["ground_s"] += time.perf_counter() - t0
 
     def _set_query(self, horizon: int) -> None:
