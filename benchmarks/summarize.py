@@ -46,9 +46,7 @@ def main() -> None:
         doc = json.loads(path.read_text())
         m = doc["machine"]
         print(f"### `autosurg bench {doc['benchmark']}`\n")
-        loop = m.get("reference_loop_s") or {}
-        speed = ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in loop.items() if v is not None)
-        print(f"{m['cpu']}, {m['cores']} cores, Python {m['python']}" + (f"; reference loop {speed}" if speed else "") + ".\n")
+        print(f"{m['cpu']}, {m['cores']} cores, Python {m['python']}.\n")
         print("\n".join(planning(doc) if doc["benchmark"] == "planning" else generic(doc)))
         print()
 

@@ -77,7 +77,7 @@ def test_bad_input_exits_2_with_one_sentence(tmp_path):
 
 def test_bench_planning_json_contract(tmp_path, monkeypatch):
     # Two small rows of Table I (the full table takes minutes): the JSON rows, both references
-    # on the same problems, the re-plan rows and the host's reference loop.
+    # on the same problems and the re-plan rows.
     import autosurg.bench.planning as planning
 
     monkeypatch.setattr(planning, "ROWS", [("a", "sequential", True), ("c", "parallel", False)])
@@ -94,4 +94,3 @@ def test_bench_planning_json_contract(tmp_path, monkeypatch):
         assert row["speedup_vs_fast_downward"] == row["fast_downward_median_s"] / row["median_s"]
     assert rows["a/sequential/optimize"]["fast_downward_plan_length"] == 12
     assert rows["replan/complete"]["horizon"] == 25
-    assert all(v > 0 for v in doc["machine"]["reference_loop_s"].values())

@@ -48,34 +48,14 @@ def machine() -> dict[str, Any]:
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version()}
 
 
-def reference_loop_s() -> float:
-    """Median wall time of a fixed pure-Python loop (three runs of 10^6 multiply-adds).
-
-    A shared host's speed drifts (by a factor of two on this project's machine); the loop,
-    timed before and after a benchmark, tells how fast the machine was during it.
-    """
-    samples = []
-    for _ in range(3):
-        t0 = time.perf_counter()
-        total = 0
-        for i in range(1_000_000):
-            total += i * i
-        samples.append(time.perf_counter() - t0)
-    return statistics.median(samples)
-
-
 def report(
-    name: str, rows: list[dict[str, Any]], console: Console, json_file: Path | None, columns: list[str] | None = None,
-    reference_before_s: float | None = None,
+    name: str, rows: list[dict[str, Any]], console: Console, json_file: Path | None, columns: list[str] | None = None
 ) -> dict[str, Any]:
     """Print ``rows`` as a table and, with ``json_file``, write the DESIGN.md JSON document.
 
     ``columns`` picks the keys shown in the table (all keys by default); the JSON has them all.
-    ``reference_before_s`` is :func:`reference_loop_s` before the run; it is measured again now.
     """
-    host = machine()
-    host["reference_loop_s"] = {"before": reference_before_s, "after": reference_loop_s()}
-    doc = {"benchmark": name, "machine": host, "rows": rows}
+    doc = {"benchmark": name, "machine": machine(), "rows": rows}
     if columns is None:
         columns = []
         for row in rows:
@@ -86,9 +66,6 @@ def report(
     for row in rows:
         table.add_row(*(_fmt(row.get(c)) for c in columns))
     console.print(table)
-    loop = host["reference_loop_s"]
-    console.print("Reference loop (host speed, lower is faster): " + ", ".join(
-        f"{k} {1e3 * v:.0f} ms" for k, v in loop.items() if v is not None) + ".")
     if json_file is not None:
         json_file.parent.mkdir(parents=True, exist_ok=True)
         json_file.write_text(json.dumps(doc, indent=2) + "\n")

@@ -11,7 +11,7 @@ import typer
 from rich.console import Console
 
 from autosurg.bench import BENCHMARKS
-from autosurg.bench.common import reference_loop_s, report
+from autosurg.bench.common import report
 
 from ._common import fail, user_errors
 
@@ -37,6 +37,5 @@ def register(app: typer.Typer) -> None:
             raise fail(f"benchmark {name!r} needs the optional package {exc.name!r}: pip install 'autosurg[bench]'.", 1) from None
         # a wide table even when piped to a file (rich assumes 80 columns then)
         console = Console(width=None if sys.stdout.isatty() else 200)
-        before = reference_loop_s()
         rows = module.run(repeat=repeat, console=console)
-        report(name, rows, console, json_file, getattr(module, "TABLE_COLUMNS", None), before)
+        report(name, rows, console, json_file, getattr(module, "TABLE_COLUMNS", None))
