@@ -258,3 +258,47 @@ def test_two_ring_paper_scenarios_in_parallel_match_search(planner, name):
     result = planner.plan(facts, "parallel")
     assert check_plan(facts, _json_actions(result), result.horizon, True) == []
     assert result.horizon == bfs_horizon(facts, parallel=True)
+
+
+@st.composite
+def random_reach_facts(draw, max_rings: int = 2):
+    """Valid sensed facts with any reachability: each peg and each free ring reached by no arm,
+    one arm or both (a ring on a peg by the arms that reach the peg)."""
+    reach = st.sampled_from([(), ("psm1",), ("psm2",), ARMS])
+    pegs = {(a, p) for p in list(RING_COLOURS) + list(GREY_PEGS) for a in draw(reach)}
+    rings = draw(st.lists(st.sampled_from(RING_COLOURS), min_size=1, max_size=max_rings, unique=True))
+    free_pegs, free_arms = list(RING_COLOURS) + list(GREY_PEGS), list(ARMS)
+    rr, on, hand, dist = set(), [], [], []
+    for ring in rings:
+        where = draw(st.sampled_from(["base", "peg", "hand"] if free_arms else ["base", "peg"]))
+        if where == "hand":
+            arm = draw(st.sampled_from(free_arms))
+            free_arms.remove(arm)
+            hand.append((arm, ring))
+            continue
+        if where == "peg":
+            peg = draw(st.sampled_from(free_pegs))
+            free_pegs.remove(peg)
+            on.append((ring, peg))
+            arms = [a for a in ARMS if (a, peg) in pegs]
+        else:
+            arms = list(draw(reach))
+        for arm in arms:
+            rr.add((arm, ring))
+            dist.append((arm, ring, draw(st.integers(20, 120))))
+    return SensedFacts(frozenset(rr), frozenset(pegs), tuple(on), tuple(hand), frozenset(a for a, _ in hand), tuple(dist))
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(facts=random_reach_facts(), mode=st.sampled_from(["sequential", "parallel"]), optimize=st.booleans(),
+       fresh=st.booleans())
+def test_random_reachability_plans_match_search(planner, facts, mode, optimize, fresh):
+    # Pegs or rings reached by both arms or by none, on the shared planner or a fresh one (the
+    # first try without free pegs, then the full program).
+    result = (TaskPlanner(timeout=30) if fresh else planner).plan(facts, mode, optimize)
+    shortest = bfs_horizon(facts, parallel=mode == "parallel")
+    if shortest is None:
+        assert result.status == "unsatisfiable"
+    else:
+        assert result.status == "plan" and result.horizon == shortest
+        assert check_plan(facts, _json_actions(result), result.horizon, mode == "parallel") == []
