@@ -199,11 +199,21 @@ LEFT_PEGS = ["red", "blue", "grey1", "grey2"]
 
 
 @st.composite
-def random_facts(draw, max_rings: int = 2):
-    """Valid sensed facts: default peg sides, rings on the base, on a peg or in a hand."""
+def random_facts(draw, max_rings: int = 2, any_reach: bool = False):
+    """Valid sensed facts: rings on the base, on a peg or in a hand.
+
+    By default each peg is reached by the arm of its side and a ring on the base by one arm;
+    with ``any_reach`` each peg and each ring on the base is reached by no arm, one or both.
+    A ring on a peg is reached by the arms that reach the peg.
+    """
+    reach = st.sampled_from([(), ("psm1",), ("psm2",), ARMS])
+    all_pegs = list(RING_COLOURS) + list(GREY_PEGS)
+    if any_reach:
+        pegs = {(a, p) for p in all_pegs for a in draw(reach)}
+    else:
+        pegs = {("psm1" if p in LEFT_PEGS else "psm2", p) for p in all_pegs}
     rings = draw(st.lists(st.sampled_from(RING_COLOURS), min_size=1, max_size=max_rings, unique=True))
-    free_pegs = list(RING_COLOURS) + list(GREY_PEGS)
-    free_arms = list(ARMS)
+    free_pegs, free_arms = list(all_pegs), list(ARMS)
     rr, on, hand, dist = set(), [], [], []
     for ring in rings:
         where = draw(st.sampled_from(["base", "peg", "hand"] if free_arms else ["base", "peg"]))
@@ -216,12 +226,12 @@ def random_facts(draw, max_rings: int = 2):
             peg = draw(st.sampled_from(free_pegs))
             free_pegs.remove(peg)
             on.append((ring, peg))
-            side = "psm1" if peg in LEFT_PEGS else "psm2"
+            arms = [a for a in ARMS if (a, peg) in pegs]
         else:
-            side = draw(st.sampled_from(ARMS))
-        rr.add((side, ring))
-        dist.append((side, ring, draw(st.integers(20, 120))))
-    pegs = {("psm1" if p in LEFT_PEGS else "psm2", p) for p in list(RING_COLOURS) + list(GREY_PEGS)}
+            arms = list(draw(reach)) if any_reach else [draw(st.sampled_from(ARMS))]
+        for arm in arms:
+            rr.add((arm, ring))
+            dist.append((arm, ring, draw(st.integers(20, 120))))
     return SensedFacts(frozenset(rr), frozenset(pegs), tuple(on), tuple(hand), frozenset(a for a, _ in hand), tuple(dist))
 
 
@@ -260,37 +270,8 @@ def test_two_ring_paper_scenarios_in_parallel_match_search(planner, name):
     assert result.horizon == bfs_horizon(facts, parallel=True)
 
 
-@st.composite
-def random_reach_facts(draw, max_rings: int = 2):
-    """Valid sensed facts with any reachability: each peg and each free ring reached by no arm,
-    one arm or both (a ring on a peg by the arms that reach the peg)."""
-    reach = st.sampled_from([(), ("psm1",), ("psm2",), ARMS])
-    pegs = {(a, p) for p in list(RING_COLOURS) + list(GREY_PEGS) for a in draw(reach)}
-    rings = draw(st.lists(st.sampled_from(RING_COLOURS), min_size=1, max_size=max_rings, unique=True))
-    free_pegs, free_arms = list(RING_COLOURS) + list(GREY_PEGS), list(ARMS)
-    rr, on, hand, dist = set(), [], [], []
-    for ring in rings:
-        where = draw(st.sampled_from(["base", "peg", "hand"] if free_arms else ["base", "peg"]))
-        if where == "hand":
-            arm = draw(st.sampled_from(free_arms))
-            free_arms.remove(arm)
-            hand.append((arm, ring))
-            continue
-        if where == "peg":
-            peg = draw(st.sampled_from(free_pegs))
-            free_pegs.remove(peg)
-            on.append((ring, peg))
-            arms = [a for a in ARMS if (a, peg) in pegs]
-        else:
-            arms = list(draw(reach))
-        for arm in arms:
-            rr.add((arm, ring))
-            dist.append((arm, ring, draw(st.integers(20, 120))))
-    return SensedFacts(frozenset(rr), frozenset(pegs), tuple(on), tuple(hand), frozenset(a for a, _ in hand), tuple(dist))
-
-
 @settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(facts=random_reach_facts(), mode=st.sampled_from(["sequential", "parallel"]), optimize=st.booleans(),
+@given(facts=random_facts(any_reach=True), mode=st.sampled_from(["sequential", "parallel"]), optimize=st.booleans(),
        fresh=st.booleans())
 def test_random_reachability_plans_match_search(planner, facts, mode, optimize, fresh):
     # Pegs or rings reached by both arms or by none, on the shared planner or a fresh one (the

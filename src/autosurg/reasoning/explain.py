@@ -29,8 +29,13 @@ FLUENT_SPELLING = {
     "at_ring": "at({0},ring,{1})", "at_peg": "at({0},peg,{1})", "at_center": "at({0},center)",
     "hand": "in_hand({0},ring,{1})", "closed": "closed_gripper({0})", "on": "on(ring,{0},peg,{1})",
 }
-# Derived fluents of the precondition table, and the prefix of the fact that makes each hold.
-DERIVED = {"holding": "in_hand({0},ring,", "held": "in_hand(", "on_peg": "on(ring,{0},peg,"}
+# Derived fluents of the precondition table: whether a spelled fact makes one hold for its
+# argument (an arm for holding, a ring for held and on_peg).
+DERIVED = {
+    "holding": lambda arg, fact: fact.startswith(f"in_hand({arg},ring,"),
+    "held": lambda arg, fact: fact.startswith("in_hand(") and fact.endswith(f",ring,{arg})"),
+    "on_peg": lambda arg, fact: fact.startswith(f"on(ring,{arg},peg,"),
+}
 
 
 def _split_top(text: str) -> list[str]:
@@ -93,9 +98,8 @@ def _resolve(text: str, state: set[str]) -> str:
     if not text.startswith("?"):
         return text
     name, arg = text[1:].split(":")
-    prefix = DERIVED[name].format(arg)
     for fact in sorted(state):
-        if fact.startswith(prefix) and (name != "held" or fact.endswith(f",ring,{arg})")):
+        if DERIVED[name](arg, fact):
             return fact
     return f"{name}({arg})"
 

@@ -184,12 +184,12 @@ class TaskPlanner:
             home = pegs_of_home(facts)
             if not self._covers(rings, home):
                 self._start_program(rings | set(self._rings), home | set(self._pegs), times)
-            result = self._search(facts, mode, optimize, lb, lb, lb, start + budget, budget, header, times)
+            result = self._search(facts, mode, optimize, lb, lb, start + budget, budget, header, times)
             if result is not None:
                 return self._finish(result, times, start)
         if not self._covers(rings, pegs):
             self._start_program(rings | set(self._rings), pegs | set(self._pegs), times)
-        result = self._search(facts, mode, optimize, lb, lb, ub, start + budget, budget, header, times)
+        result = self._search(facts, mode, optimize, lb, ub, start + budget, budget, header, times)
         if result is not None:
             return self._finish(result, times, start)
         core = self._explain_unsat(facts, ub, start + budget - time.perf_counter(), times)
@@ -214,9 +214,9 @@ class TaskPlanner:
         """
         return mode == "sequential" and all(peg == ring or peg not in RING_COLOURS for ring, peg in facts.on)
 
-    def _search(self, facts: SensedFacts, mode: str, optimize: bool, lb: int, first: int, last: int,
+    def _search(self, facts: SensedFacts, mode: str, optimize: bool, lb: int, last: int,
                 deadline: float, budget: float, header: list[str], times: dict[str, float]) -> PlanResult | None:
-        """Solve horizons ``first..last`` in turn on the current program until ``deadline``
+        """Solve horizons ``lb..last`` in turn on the current program until ``deadline``
         (``time.perf_counter``; ``budget`` is the call's, for the message): the first plan, a
         timeout result, or None when every horizon was refuted."""
         parallel = mode == "parallel"
@@ -228,7 +228,7 @@ class TaskPlanner:
         # forward, time-ordered decisions (pruning.lp) suit one action per step; with two arms
         # per step they thrash, so parallel mode keeps clasp's default heuristic
         self._ctl.configuration.solver.heuristic = self._default_heuristic if parallel else "domain"
-        for refuted, horizon in enumerate(range(first, last + 1)):
+        for refuted, horizon in enumerate(range(lb, last + 1)):
             # each ground call costs a few ms beyond its rules, so after k refuted horizons the
             # next k + 1 are grounded at once
             self._ground_to(horizon, min(last, horizon + refuted), mode, optimize, times)
@@ -261,8 +261,7 @@ class TaskPlanner:
         """Make ``horizon`` solvable: when its time steps (with their preference rules when
         optimising) or its goal and bound checks for ``mode`` are missing, ground the steps up to
         ``ahead`` (>= ``horizon``) and the checks of the horizons ``horizon..ahead``."""
-        opt_to = horizon if optimize else 0
-        if horizon <= self._grounded and opt_to <= self._opt_grounded and \
+        if horizon <= self._grounded and (not optimize or horizon <= self._opt_grounded) and \
                 all((name, horizon) in self._checks for name in ("check", f"check_{mode}")):
             return
         t0 = time.perf_counter()
