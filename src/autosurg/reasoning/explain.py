@@ -8,6 +8,7 @@ atoms, and each action is explained by the preconditions that held before it (``
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Mapping, Sequence
 
 import clingo
 
@@ -104,7 +105,7 @@ def _resolve(text: str, state: set[str]) -> str:
     return f"{name}({arg})"
 
 
-def build_actions(symbols: list[clingo.Symbol], horizon: int, table: dict[str, list[str]]) -> list[Action]:
+def build_actions(symbols: list[clingo.Symbol], horizon: int, table: Mapping[str, Sequence[str]]) -> list[Action]:
     """Actions of a model with what enabled them and what they changed.
 
     Parameters

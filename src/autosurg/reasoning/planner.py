@@ -11,10 +11,13 @@ solver, so the plan returned is proven shortest. Every solve has a time budget.
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
 from functools import lru_cache
 from importlib import resources
+from types import MappingProxyType
 
 import clingo
+from clingo import ast
 
 from autosurg.world import ARMS, PEG_NAMES, RING_COLOURS, InputError, SensedFacts
 from autosurg.world.scenario import MODES
@@ -31,6 +34,41 @@ def encoding_text(names: tuple[str, ...] = ENCODING) -> str:
     """The concatenated text of encoding files shipped in ``autosurg.reasoning.encoding``."""
     folder = resources.files("autosurg.reasoning") / "encoding"
     return "\n".join((folder / name).read_text() for name in names)
+
+
+@lru_cache(maxsize=8)
+def encoding_statements(names: tuple[str, ...] = ENCODING) -> tuple[ast.AST, ...]:
+    """The parsed encoding: adding parsed statements to a new Control costs about a quarter
+    of parsing the text again."""
+    statements: list[ast.AST] = []
+    ast.parse_string(encoding_text(names), statements.append)
+    return tuple(statements)
+
+
+def new_program(rings: tuple[str, ...], pegs: tuple[str, ...], names: tuple[str, ...] = ENCODING) -> clingo.Control:
+    """A Control holding the encoding and the objects, nothing grounded yet."""
+    ctl = clingo.Control(["--warn=none"])
+    with ast.ProgramBuilder(ctl) as builder:
+        for statement in encoding_statements(names):
+            builder.add(statement)
+    ctl.add("base", [], objects_program(rings, pegs))
+    return ctl
+
+
+@lru_cache(maxsize=64)
+def preconditions_for(rings: tuple[str, ...], pegs: tuple[str, ...]) -> Mapping[str, tuple[str, ...]]:
+    """The precondition table (``pre/2``, ``pren/2`` of the encoding's ``preconditions`` part)
+    for these objects, as :func:`~autosurg.reasoning.explain.precondition_table` reads it.
+
+    It depends on the objects alone, so it is grounded once, in a Control of its own."""
+    ctl = new_program(rings, pegs)
+    ctl.ground([("base", []), ("preconditions", [])])
+
+    def atoms(name: str) -> list[str]:
+        return [str(atom.symbol) for atom in ctl.symbolic_atoms.by_signature(name, 2)]
+
+    table = precondition_table(atoms("pre"), atoms("pren"))
+    return MappingProxyType({action: tuple(needs) for action, needs in table.items()})  # shared: read-only
 
 
 def sensed_externals(facts: SensedFacts, parallel: bool, optimize: bool = True) -> set[clingo.Symbol]:
@@ -117,9 +155,8 @@ class TaskPlanner:
         t0 = time.perf_counter()
         self._rings = tuple(r for r in RING_COLOURS if r in rings)
         self._pegs = tuple(p for p in PEG_NAMES if p in pegs)
-        self._ctl = clingo.Control(["--warn=none"])
+        self._ctl = new_program(self._rings, self._pegs)
         self._default_heuristic = str(self._ctl.configuration.solver.heuristic)
-        self._ctl.add("base", [], encoding_text() + "\n#program base.\n" + objects_program(self._rings, self._pegs))
         self._ctl.ground([("base", []), ("state", [clingo.Number(0)])])
         self._grounded = 0
         self._opt_grounded = 0
@@ -133,7 +170,7 @@ class TaskPlanner:
         self._sensed = all_sensed_externals(self._rings, self._pegs)  # assigned by _search
         self._values.update(dict.fromkeys(self._sensed, False))  # an #external starts false
         self._values[clingo.Function("query", [clingo.Number(0)])] = False
-        self._preconditions = precondition_table(self._table("pre"), self._table("pren"))
+        self._preconditions = preconditions_for(self._rings, self._pegs)
         times["ground_s"] += time.perf_counter() - t0
 
     # ------------------------------------------------------------------ public
@@ -309,9 +346,6 @@ class TaskPlanner:
             return "unsat", None
         finally:
             times["solve_s"] += time.perf_counter() - t0
-
-    def _table(self, name: str) -> list[str]:
-        return [str(atom.symbol) for atom in self._ctl.symbolic_atoms.by_signature(name, 2)]
 
     def _explain_unsat(self, facts: SensedFacts, horizon: int, remaining: float, times: dict[str, float]) -> list[str]:
         """Which goals and constraints conflict: a minimal unsatisfiable core under assumptions."""

@@ -1,10 +1,11 @@
 % autosurg: the peg-and-ring domain of Ginesi et al. (IROS 2020), multi-shot.
 %
-%   #program base.      domains, sensed externals, the initial state, the precondition table
-%   #program state(t).  derived fluents at time t (grounded for t = 0, 1, ...)
-%   #program step(t).   actions at step t, their effects at t, constraints
-%   #program check(t).  the goal at horizon t, switched on by the external query(t);
-%                       grounded only for the horizons actually solved
+%   #program base.           domains, sensed externals, the initial state
+%   #program preconditions.  the precondition table the explanations quote
+%   #program state(t).       derived fluents at time t (grounded for t = 0, 1, ...)
+%   #program step(t).        actions at step t, their effects at t, constraints
+%   #program check(t).       the goal at horizon t, switched on by the external query(t);
+%                            grounded only for the horizons actually solved
 %
 % Fluents and actions are flat predicates with the time step last (flat atoms ground faster
 % than nested fluent terms); reasoning/explain.py spells them as the paper's atoms:
@@ -45,7 +46,10 @@ on(C,P,0) :- on(ring,C,peg,P).
 moved(C,0) :- in_hand(A,ring,C).
 
 % The paper's preconditions as the explanation reads them: pre(X,F) needs fluent F to hold
-% before action X (the choice rules of step(t) below implement exactly these).
+% before action X (the choice rules of step(t) below implement exactly these). They depend on
+% the objects only, so TaskPlanner grounds this part once per set of objects, apart from the
+% planning program.
+#program preconditions.
 pre(move(A,ring,C), reach(A,ring(C))) :- arm(A), ring(C).
 pre(move(A,peg,P), reach(A,peg(P))) :- arm(A), peg(P).
 pre(move(A,center), holding(A)) :- arm(A).

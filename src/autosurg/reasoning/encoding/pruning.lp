@@ -5,7 +5,7 @@
 % they cut the search space the solver must refute when it proves a horizon too short.
 % In parallel mode they also stop an idle arm from adding useless actions to a plan.
 
-#program base.
+#program preconditions.
 % Further preconditions, as the explanation reads them (pre/pren: must / must not hold before);
 % the constraints of step(t) below implement them.
 % Approach a ring only with an open gripper, not a ring another arm holds, not where it is.
