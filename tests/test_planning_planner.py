@@ -87,11 +87,11 @@ def test_paper_figure_5_sequence_after_the_yellow_ring_fell(planner):
 def test_replan_reuses_the_grounded_steps(planner):
     facts = facts_from_scenario(load_scenario("complete"))
     planner.plan(facts)
-    grounded, checks = planner._grounded, set(planner._checks)
+    grounded = set(planner._parts)
     moved = SensedFacts.from_atoms([a for a in facts.to_atoms() if "ring,red" not in a] + ["reachable(psm1,ring,red)"])
     result = planner.plan(moved)
-    # no time step grounded again: only the goal check of the new horizon is added
-    assert planner._grounded == grounded and planner._checks - checks <= {("check", 25), ("check_sequential", 25)}
+    # nothing grounded again: only the goal and bound checks of the new horizon are added
+    assert grounded <= planner._parts and planner._parts - grounded <= {("check", 25), ("check_sequential", 25)}
     assert result.horizon == 25  # red no longer needs a hand-over: 28 - 7 + 4
     assert check_plan(moved, _json_actions(result), result.horizon, False) == []
 
@@ -283,3 +283,17 @@ def test_random_reachability_plans_match_search(planner, facts, mode, optimize, 
     else:
         assert result.status == "plan" and result.horizon == shortest
         assert check_plan(facts, _json_actions(result), result.horizon, mode == "parallel") == []
+
+
+def test_switching_to_parallel_grounds_the_bound_at_every_step():
+    # sequential mode checks the bound at every third step only; a parallel call on the same
+    # program adds the missing checkpoints and plans as a fresh planner does
+    facts = facts_from_scenario(load_scenario("complete"))
+    planner = TaskPlanner()
+    sequential = planner.plan(facts)
+    assert ("bound_state", 1) not in planner._parts and ("bound_state", 3) in planner._parts
+    parallel = planner.plan(facts, mode="parallel")
+    assert all(("bound_state", t) in planner._parts for t in range(parallel.horizon + 1))
+    assert parallel.horizon == TaskPlanner().plan(facts, mode="parallel").horizon
+    assert check_plan(facts, _json_actions(parallel), parallel.horizon, True) == []
+    assert planner.plan(facts).horizon == sequential.horizon == 28

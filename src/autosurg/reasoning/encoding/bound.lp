@@ -1,13 +1,17 @@
-% autosurg: an admissible bound on the remaining actions, checked at every time step.
+% autosurg: an admissible bound on the remaining actions, checked at checkpoints.
 %
 % cost(C,T,K,W): part K of the fewest actions ring C still needs at time T, whatever the
 % other rings do (the per-ring counts of reasoning/bounds.py, extended to states part-way
 % through a ring's handling). Every action advances at most one ring by at most one unit,
-% so with H the horizon queried:
+% so with H the horizon queried, at every checkpoint T:
 %   sequential:  T + sum_C h(C,T) <= H;
 %   parallel:    T + h(C,T) <= H for each ring (its actions are serial), and
 %                2 (H - T) >= sum_C h(C,T) (two arms).
-% A step that wastes an action violates the bound at once, instead of deep in the search.
+% A plan that wastes an action violates the bound at the next checkpoint, instead of deep in
+% the search. The checkpoints are the steps whose part bound_state(t) TaskPlanner grounds:
+% every third step in sequential mode (the time-ordered search meets a violation a step or
+% two later at most, for a third of the ground rules), every step in parallel mode. Fewer
+% checkpoints only weaken the pruning: every constraint here holds in every plan.
 
 #program base.
 goal_ring(C) :- relevant(C), goal(C).
@@ -17,7 +21,8 @@ place(A,C,2) :- arm(A), ring(C), reachable(A,peg,C).
 place(A,C,5) :- arm(A), ring(C), not reachable(A,peg,C), other(A,B), reachable(B,peg,C).
 place(A,C,99) :- arm(A), ring(C), not reachable(A,peg,C), other(A,B), not reachable(B,peg,C).
 
-#program state(t).
+#program bound_state(t).
+checkpoint(t).
 home(C,t) :- on(C,C,t), not held(C,t).
 shared(C,t) :- hand(psm1,C,t), hand(psm2,C,t).
 sole_holder(A,C,t) :- hand(A,C,t), not shared(C,t).
@@ -48,8 +53,8 @@ cost(C,t,place,3) :- goal_ring(C), shared(C,t).
 % Grounded for the mode and horizon being solved only (TaskPlanner grounds the part of the
 % current mode beside check(t)).
 #program check_sequential(t).
-:- query(t), not parallel, T = 0..t, #sum { W,C,K : cost(C,T,K,W) } > t - T.
+:- query(t), not parallel, checkpoint(T), T <= t, #sum { W,C,K : cost(C,T,K,W) } > t - T.
 
 #program check_parallel(t).
-:- query(t), parallel, T = 0..t, #sum { W,C,K : cost(C,T,K,W) } > 2 * (t - T).
-:- query(t), parallel, T = 0..t, ring(C), #sum { W,K : cost(C,T,K,W) } > t - T.
+:- query(t), parallel, checkpoint(T), T <= t, #sum { W,C,K : cost(C,T,K,W) } > 2 * (t - T).
+:- query(t), parallel, checkpoint(T), T <= t, ring(C), #sum { W,K : cost(C,T,K,W) } > t - T.
