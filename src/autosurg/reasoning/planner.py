@@ -27,6 +27,8 @@ from .explain import CONSTRAINTS, build_actions, describe_action, precondition_t
 from .plan import PlanResult
 
 ENCODING = ("domain.lp", "pruning.lp", "bound.lp", "optimize.lp")
+# the first program of a sequential call: plans of lower-bound length only (shortest.lp)
+SHORTEST_ENCODING = ENCODING + ("shortest.lp",)
 # bound.lp's remaining-action bound is checked at every third step in sequential mode (about
 # 8 % fewer instructions per plan than every step, search effort nearly unchanged) and at
 # every step in parallel mode, where clasp's default heuristic leans on it more
@@ -153,13 +155,16 @@ class TaskPlanner:
         self._rings: tuple[str, ...] = ()
         self._pegs: tuple[str, ...] = ()
         self._ctl: clingo.Control | None = None
+        self._shortest_only = False
 
-    def _start_program(self, rings: set[str], pegs: set[str], times: dict[str, float]) -> None:
-        """A new Control for these objects, base part and time 0 grounded, switches set."""
+    def _start_program(self, rings: set[str], pegs: set[str], times: dict[str, float], shortest_only: bool = False) -> None:
+        """A new Control for these objects, base part and time 0 grounded, switches set; with
+        ``shortest_only`` the program for plans of lower-bound length (shortest.lp)."""
         t0 = time.perf_counter()
         self._rings = tuple(r for r in RING_COLOURS if r in rings)
         self._pegs = tuple(p for p in PEG_NAMES if p in pegs)
-        self._ctl = new_program(self._rings, self._pegs)
+        self._shortest_only = shortest_only
+        self._ctl = new_program(self._rings, self._pegs, SHORTEST_ENCODING if shortest_only else ENCODING)
         self._default_heuristic = str(self._ctl.configuration.solver.heuristic)
         self._ctl.ground([("base", []), ("state", [clingo.Number(0)])])
         self._parts: set[tuple[str, int]] = {("state", 0)}  # the parametrised parts grounded so far
@@ -218,11 +223,11 @@ class TaskPlanner:
         ub = max(bounds.upper_bound(facts), lb)
         rings, pegs = sensed_objects(facts)
         if not self._covers(rings, pegs) and self._home_pegs_suffice(facts, mode):
-            # a plan of lb steps is proven shortest whatever the program, so try it first on the
-            # smaller program without free pegs; a plan of lb steps never needs them (see below)
+            # a plan of lb steps is proven shortest whatever the program, so try it first on a
+            # smaller program: without free pegs and without the rules such a plan cannot use
             home = pegs_of_home(facts)
-            if not self._covers(rings, home):
-                self._start_program(rings | set(self._rings), home | set(self._pegs), times)
+            if not self._covers(rings, home, shortest_only=True):
+                self._start_program(rings | set(self._rings), home | set(self._pegs), times, shortest_only=True)
             result = self._search(facts, mode, optimize, lb, lb, start + budget, budget, header, times)
             if result is not None:
                 return self._finish(result, times, start)
@@ -237,17 +242,21 @@ class TaskPlanner:
         return self._finish(PlanResult("unsatisfiable", ub, False, explanation=explanation, lower_bound=lb, core=core), times, start)
 
     # ------------------------------------------------------------------ internals
-    def _covers(self, rings: set[str], pegs: set[str]) -> bool:
-        return self._ctl is not None and rings <= set(self._rings) and pegs <= set(self._pegs)
+    def _covers(self, rings: set[str], pegs: set[str], shortest_only: bool = False) -> bool:
+        """Whether the current program holds these objects, for plans of any length (or, with
+        ``shortest_only``, for plans of lower-bound length only)."""
+        return (self._ctl is not None and rings <= set(self._rings) and pegs <= set(self._pegs)
+                and (shortest_only or not self._shortest_only))
 
     @staticmethod
     def _home_pegs_suffice(facts: SensedFacts, mode: str) -> bool:
-        """Whether to try a plan of lower-bound length on the program without free pegs first.
+        """Whether to try a plan of lower-bound length on the smaller program first: no free
+        pegs, and the rules such a plan cannot use switched off (shortest.lp).
 
         In a sequential plan exactly as long as the lower bound every action advances one
-        ring along its shortest handling (bound.lp's per-step check), so no ring is ever put on
-        a peg other than its own: such plans are the same with or without the free pegs, and
-        so is the best of them by the preference. When a ring sits on another ring's peg the
+        ring along its shortest handling (bound.lp: the bound falls by one at every step), so
+        no ring is ever put on a peg other than its own: such plans are the same in both
+        programs, and so is the best of them by the preference. When a ring sits on another ring's peg the
         bound is rarely tight (rings must be shuffled), and in parallel mode it often is not
         either, so the full program is used at once.
         """

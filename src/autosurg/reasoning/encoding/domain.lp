@@ -35,6 +35,12 @@ peg(C) :- ring(C).
 #external goal(C) : ring(C).
 #external enforce(grasp_closed; move_on_peg; occupied_peg).
 
+% shortest_only: a fact in the program TaskPlanner builds to look for plans of lower-bound
+% length only (shortest.lp); the rules it switches off cannot take part in such a plan.
+#defined shortest_only/0.
+% lands(C,P): a ring released at peg P lands on it (shortest.lp: its own peg only).
+lands(C,P) :- ring(C), peg(P), not shortest_only.
+
 % Goal: every reachable ring (or one already in a hand) on the peg of its colour.
 relevant(C) :- reachable(A,ring,C).
 relevant(C) :- in_hand(A,ring,C).
@@ -67,15 +73,15 @@ done(t) :- done(t-1).
 
 % A ring not yet moved is where it was sensed; a moved ring is on a peg or in a hand.
 reach(A,C,t) :- reachable(A,ring,C), not moved(C,t).
-reach(A,C,t) :- moved(C,t), on(C,P,t), reachable(A,peg,P).
+reach(A,C,t) :- moved(C,t), on(C,P,t), reachable(A,peg,P), not shortest_only.
 holding(A,t) :- hand(A,C,t).
 held(C,t) :- hand(A,C,t).
 on_peg(C,t) :- on(C,P,t).
-at_a_peg(A,t) :- at_peg(A,P,t).
+at_a_peg(A,t) :- at_peg(A,P,t), not shortest_only.
 held_by_other(A,C,t) :- hand(B,C,t), other(A,B).
 holds_ring_on_peg(A,t) :- hand(A,C,t), on_peg(C,t).
 shares_ring(A,t) :- hand(A,C,t), held_by_other(A,C,t).
-occupied(P,t) :- on(C,P,t).
+occupied(P,t) :- on(C,P,t), not shortest_only.
 
 #program step(t).
 % Actions whose preconditions hold (pre/2 above).
@@ -122,7 +128,7 @@ moved(C,t) :- moved(C,t-1).
 
 % A ring released at a peg lands on it, unless the other arm still holds it; extract lifts it off.
 lets_go(A,C,t) :- release(A,t), hand(A,C,t-1), not held_by_other(A,C,t-1).
-on(C,P,t) :- lets_go(A,C,t), at_peg(A,P,t-1).
+on(C,P,t) :- lets_go(A,C,t), at_peg(A,P,t-1), lands(C,P).
 extracted(C,t) :- extract(A,C,t).
 on(C,P,t) :- on(C,P,t-1), not extracted(C,t).
 
@@ -136,7 +142,7 @@ on(C,P,t) :- on(C,P,t-1), not extracted(C,t).
 
 % Physical rules of the two-arm scene.
 % A released ring lands on a peg or stays in the other arm's hand: it is never dropped.
-:- lets_go(A,C,t), not at_a_peg(A,t-1).
+:- lets_go(A,C,t), not at_a_peg(A,t-1), not shortest_only.
 % A ring held by both arms cannot be carried, nor while the other arm is grasping it.
 :- moving(A,t), shares_ring(A,t-1).
 :- moving(A,t), hand(A,C,t-1), other(A,B), grasp(B,C,t).
