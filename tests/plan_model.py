@@ -192,3 +192,41 @@ def bfs_horizon(facts: SensedFacts, parallel: bool, max_states: int = 200_000) -
                 raise RuntimeError("state space larger than the test allows")
             frontier.append((n, d + 1))
     return None
+
+
+def canonical_form_errors(facts: SensedFacts, actions: list[dict]) -> list[str]:
+    """Where a plan leaves the canonical form its planner promises (pruning.lp's comment):
+    after a move the arm's next action is the one it prepares (a grasp after reaching a ring,
+    a release after reaching a peg or the centre, and the receiving arm's grasp after a
+    hand-over approach); after a grasp or an extraction the arm's next action carries the
+    ring away (an extraction, a move to a peg or to the centre)."""
+    holder = {arm: ring for arm, ring in facts.in_hand}
+    expected: dict[str, tuple[str, ...]] = {}  # arm -> atoms its next action may be
+    errs = []
+    for a in sorted(actions, key=lambda a: (a["step"], a["arm"])):
+        arm, atom = a["arm"], a["atom"]
+        name, *args = parse(atom)
+        if arm in expected and atom not in expected[arm] and not (expected[arm] == ("carry",) and _carries(atom)):
+            due = "an action carrying the ring" if expected[arm] == ("carry",) else " or ".join(expected[arm])
+            errs.append(f"step {a['step']}: {atom} where {due} was due")
+        expected.pop(arm, None)
+        if name == "move" and args[1] == "ring":
+            expected[arm] = (f"grasp({arm},ring,{args[2]})",)
+        elif name == "move":
+            expected[arm] = (f"release({arm})",)
+            if args[1] == "center" and holder.get(arm):
+                other = other_arm(arm)
+                expected[other] = (f"grasp({other},ring,{holder[arm]})",)
+        elif name in ("grasp", "extract"):
+            expected[arm] = ("carry",)
+        if name == "grasp":
+            holder[arm] = args[2]
+        elif name == "release":
+            holder.pop(arm, None)
+    errs += [f"the plan ends with {arm}'s {' or '.join(due)} still due" for arm, due in expected.items() if due != ("carry",)]
+    return errs
+
+
+def _carries(atom: str) -> bool:
+    name, *args = parse(atom)
+    return name == "extract" or (name == "move" and args[1] in ("peg", "center"))

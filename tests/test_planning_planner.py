@@ -10,7 +10,7 @@ from autosurg.awareness import facts_from_scenario
 from autosurg.reasoning import TaskPlanner, lower_bound
 from autosurg.world import ARMS, GREY_PEGS, InconsistentFactsError, RING_COLOURS, SensedFacts, load_scenario, parse_scenario
 
-from plan_model import bfs_horizon, check_plan
+from plan_model import bfs_horizon, canonical_form_errors, check_plan
 
 # Horizons worked out by hand from the paper's domain (DESIGN.md): a hand-over costs 7
 # actions, a direct placement 4, an extraction 1 more.
@@ -40,6 +40,7 @@ def test_builtin_scenarios_plan_to_the_expected_horizon(planner, name, mode):
     assert result.status == "plan" and result.optimal
     assert result.horizon == EXPECTED[(name, mode)]
     assert check_plan(facts, _json_actions(result), result.horizon, mode == "parallel") == []
+    assert canonical_form_errors(facts, _json_actions(result)) == []
     assert len(result.explanation) == len(result.actions) + 2
 
 
@@ -241,6 +242,7 @@ def test_random_sequential_plans_pass_the_checker(planner, facts, optimize):
     result = planner.plan(facts, "sequential", optimize)
     assert result.status == "plan"
     assert check_plan(facts, _json_actions(result), result.horizon, False) == []
+    assert canonical_form_errors(facts, _json_actions(result)) == []
 
 
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -283,6 +285,7 @@ def test_random_reachability_plans_match_search(planner, facts, mode, optimize, 
     else:
         assert result.status == "plan" and result.horizon == shortest
         assert check_plan(facts, _json_actions(result), result.horizon, mode == "parallel") == []
+        assert canonical_form_errors(facts, _json_actions(result)) == []
 
 
 def test_switching_to_parallel_grounds_the_bound_at_every_step():
@@ -297,3 +300,16 @@ def test_switching_to_parallel_grounds_the_bound_at_every_step():
     assert parallel.horizon == TaskPlanner().plan(facts, mode="parallel").horizon
     assert check_plan(facts, _json_actions(parallel), parallel.horizon, True) == []
     assert planner.plan(facts).horizon == sequential.horizon == 28
+
+
+def test_the_canonical_form_check_flags_a_move_not_followed_by_its_action():
+    facts = facts_from_scenario(load_scenario("a-transfer"))
+    steps = ["move(psm1,ring,blue)", "move(psm1,ring,red)", "grasp(psm1,ring,red)", "release(psm1)"]
+    actions = [{"step": t, "arm": "psm1", "atom": atom} for t, atom in enumerate(steps, 1)]
+    errors = canonical_form_errors(facts, actions)
+    assert errors[0] == "step 2: move(psm1,ring,red) where grasp(psm1,ring,blue) was due"
+    assert errors[1] == "step 4: release(psm1) where an action carrying the ring was due"
+    handover = ["move(psm1,ring,blue)", "grasp(psm1,ring,blue)", "move(psm1,center)"]
+    actions = [{"step": t, "arm": "psm1", "atom": atom} for t, atom in enumerate(handover, 1)]
+    assert canonical_form_errors(facts, actions) == [
+        "the plan ends with psm1's release(psm1) still due", "the plan ends with psm2's grasp(psm2,ring,blue) still due"]

@@ -31,18 +31,19 @@ pren(grasp(A,ring,C), on(C,C)) :- arm(A), ring(C).
 % Each move is followed, as the arm's next action, by the action it prepares:
 % a grasp after reaching a ring, a release after reaching a peg or the centre, and the
 % receiving arm's grasp after a hand-over approach.
-expect_grasp(A,C,t) :- move_ring(A,C,t).
-expect_grasp(B,C,t) :- move_center(A,t), other(A,B), hand(A,C,t-1).
-expect_release(A,t) :- move_peg(A,P,t).
-expect_release(A,t) :- move_center(A,t).
+% (Off in shortest.lp's program: a plan of lower-bound length has this form anyway.)
+expect_grasp(A,C,t) :- move_ring(A,C,t), not shortest_only.
+expect_grasp(B,C,t) :- move_center(A,t), other(A,B), hand(A,C,t-1), not shortest_only.
+expect_release(A,t) :- move_peg(A,P,t), not shortest_only.
+expect_release(A,t) :- move_center(A,t), not shortest_only.
 expect_grasp(A,C,t) :- expect_grasp(A,C,t-1), not acted(A,t).
 expect_release(A,t) :- expect_release(A,t-1), not acted(A,t).
 :- expect_grasp(A,C,t-1), acted(A,t), not grasp(A,C,t).
 :- expect_release(A,t-1), acted(A,t), not release(A,t).
 % After a grasp or an extraction the arm's next action carries the ring away
 % (an extraction, a move to a peg or a hand-over approach).
-carrying(A,t) :- grasp(A,C,t).
-carrying(A,t) :- extract(A,C,t).
+carrying(A,t) :- grasp(A,C,t), not shortest_only.
+carrying(A,t) :- extract(A,C,t), not shortest_only.
 carrying(A,t) :- carrying(A,t-1), not acted(A,t).
 :- carrying(A,t-1), move_ring(A,C,t).
 :- carrying(A,t-1), grasp(A,C,t).

@@ -9,6 +9,10 @@
 %     ring's peg (TaskPlanner._home_pegs_suffice), and a ring lands only on its own.
 % The rules of domain.lp that serve other plans only are switched off (shortest_only), and the
 % landing rule is narrowed to a ring's own peg. A plan found here is a plan of the full domain.
+% Such a plan also has pruning.lp's canonical form without being told: after a move the arm's
+% next action is the grasp or release it prepares, and after a grasp or an extraction it
+% carries the ring away, because any other action of that arm would not lower the bound. So
+% those rules (expect_*, carrying) are switched off here too; the tests check the form.
 
 #program base.
 shortest_only.
