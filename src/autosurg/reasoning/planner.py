@@ -100,9 +100,11 @@ def sensed_externals(facts: SensedFacts, parallel: bool, optimize: bool = True) 
 
 
 @lru_cache(maxsize=64)
-def all_sensed_externals(rings: tuple[str, ...] = RING_COLOURS, pegs: tuple[str, ...] = PEG_NAMES) -> tuple[clingo.Symbol, ...]:
+def all_sensed_externals(rings: tuple[str, ...] = RING_COLOURS, pegs: tuple[str, ...] = PEG_NAMES,
+                         shortest_only: bool = False) -> tuple[clingo.Symbol, ...]:
     """Every sensed external the encoding declares for these objects (the domain of
-    :func:`sensed_externals`)."""
+    :func:`sensed_externals`); ``shortest_only``: in shortest.lp's program, where a ring can
+    sit only on its own peg or a grey one."""
     F = clingo.Function
     ring, peg = F("ring"), F("peg")
     syms = [F("parallel")]
@@ -113,7 +115,7 @@ def all_sensed_externals(rings: tuple[str, ...] = RING_COLOURS, pegs: tuple[str,
         syms += [F("in_hand", [F(a), ring, F(c)]) for c in rings]
         for c in rings:
             syms += [F("farther", [F(a), F(c), F(a2), F(c2)]) for a2 in ARMS for c2 in rings]
-    syms += [F("on", [ring, F(c), peg, F(p)]) for c in rings for p in pegs]
+    syms += [F("on", [ring, F(c), peg, F(p)]) for c in rings for p in pegs if not shortest_only or p == c or p not in rings]
     return tuple(syms)
 
 
@@ -174,7 +176,8 @@ class TaskPlanner:
             self._set(clingo.Function("goal", [clingo.Function(ring)]), True)
         for name in CONSTRAINTS:
             self._set(clingo.Function("enforce", [clingo.Function(name)]), True)
-        self._sensed = all_sensed_externals(self._rings, self._pegs)  # assigned by _search
+        self._sensed = all_sensed_externals(self._rings, self._pegs, shortest_only)  # assigned by _search
+        self._sensed_set = frozenset(self._sensed)
         self._values.update(dict.fromkeys(self._sensed, False))  # an #external starts false
         self._values[clingo.Function("query", [clingo.Number(0)])] = False
         self._preconditions = preconditions_for(self._rings, self._pegs)
@@ -269,6 +272,11 @@ class TaskPlanner:
         timeout result, or None when every horizon was refuted."""
         parallel = mode == "parallel"
         true = sensed_externals(facts, parallel, optimize)
+        # facts about pegs the program leaves out are meant to be ignored (free pegs), but a ring
+        # must never sit where the program cannot put it: clingo would ignore that fact silently
+        unheld = {sym for sym in true if sym.name == "on"} - self._sensed_set
+        if unheld:
+            raise RuntimeError(f"The planning program cannot hold {sorted(map(str, unheld))}.")
         for sym in self._sensed:
             self._set(sym, sym in true)
         self._ctl.configuration.solve.opt_mode = "opt" if optimize else "ignore"

@@ -25,7 +25,7 @@ peg(C) :- ring(C).
 % Sensed facts: set by situation awareness through TaskPlanner.
 #external reachable(A,ring,C) : arm(A), ring(C).
 #external reachable(A,peg,P) : arm(A), peg(P).
-#external on(ring,C,peg,P) : ring(C), peg(P).
+#external on(ring,C,peg,P) : ring(C), peg(P), may_sit(C,P).
 #external in_hand(A,ring,C) : arm(A), ring(C).
 #external closed_gripper(A) : arm(A).
 
@@ -38,8 +38,10 @@ peg(C) :- ring(C).
 % shortest_only: a fact in the program TaskPlanner builds to look for plans of lower-bound
 % length only (shortest.lp); the rules it switches off cannot take part in such a plan.
 #defined shortest_only/0.
-% lands(C,P): a ring released at peg P lands on it (shortest.lp: its own peg only).
+% lands(C,P): a ring released at peg P lands on it; may_sit(C,P): ring C may be sensed on
+% peg P (shortest.lp: its own peg only; its own or a grey one).
 lands(C,P) :- ring(C), peg(P), not shortest_only.
+may_sit(C,P) :- ring(C), peg(P), not shortest_only.
 
 % Goal: every reachable ring (or one already in a hand) on the peg of its colour.
 relevant(C) :- reachable(A,ring,C).

@@ -17,6 +17,9 @@
 #program base.
 shortest_only.
 lands(C,C) :- ring(C).
+% pegs are the present rings' own and the grey ones rings sit on: no ring sits on another's
+may_sit(C,C) :- ring(C).
+may_sit(C,P) :- ring(C), peg(P), not ring(P).
 
 #program step(t).
 % the released ring lands on its own peg or stays in the other arm's hand
