@@ -29,9 +29,9 @@ from .plan import PlanResult
 ENCODING = ("domain.lp", "pruning.lp", "bound.lp", "optimize.lp")
 # the first program of a sequential call: plans of lower-bound length only (shortest.lp)
 SHORTEST_ENCODING = ENCODING + ("shortest.lp",)
-# bound.lp's remaining-action bound is checked at every third step in sequential mode (about
-# 8 % fewer instructions per plan than every step, search effort nearly unchanged) and at
-# every step in parallel mode, where clasp's default heuristic leans on it more
+# bound.lp's remaining-action bound is checked at every third step in sequential mode (on
+# complete 13 % fewer instructions per plan than at every step, the search nearly unchanged)
+# and at every step in parallel mode, where clasp's default heuristic leans on it more
 SEQUENTIAL_CHECKPOINT_EVERY = 3
 
 
