@@ -19,7 +19,7 @@ from types import MappingProxyType
 import clingo
 from clingo import ast
 
-from autosurg.world import ARMS, PEG_NAMES, RING_COLOURS, InputError, SensedFacts
+from autosurg.world import PEG_NAMES, RING_COLOURS, InputError, SensedFacts
 from autosurg.world.scenario import MODES
 
 from . import bounds
@@ -99,24 +99,18 @@ def sensed_externals(facts: SensedFacts, parallel: bool, optimize: bool = True) 
     return true
 
 
-@lru_cache(maxsize=64)
-def all_sensed_externals(rings: tuple[str, ...] = RING_COLOURS, pegs: tuple[str, ...] = PEG_NAMES,
-                         shortest_only: bool = False) -> tuple[clingo.Symbol, ...]:
-    """Every sensed external the encoding declares for these objects (the domain of
-    :func:`sensed_externals`); ``shortest_only``: in shortest.lp's program, where a ring can
-    sit only on its own peg or a grey one."""
-    F = clingo.Function
-    ring, peg = F("ring"), F("peg")
-    syms = [F("parallel")]
-    for a in ARMS:
-        syms.append(F("closed_gripper", [F(a)]))
-        syms += [F("reachable", [F(a), ring, F(c)]) for c in rings]
-        syms += [F("reachable", [F(a), peg, F(p)]) for p in pegs]
-        syms += [F("in_hand", [F(a), ring, F(c)]) for c in rings]
-        for c in rings:
-            syms += [F("farther", [F(a), F(c), F(a2), F(c2)]) for a2 in ARMS for c2 in rings]
-    syms += [F("on", [ring, F(c), peg, F(p)]) for c in rings for p in pegs if not shortest_only or p == c or p not in rings]
-    return tuple(syms)
+# the sensed externals' signatures in the encoding (what sensed_externals makes true)
+SENSED_SIGNATURES = (("parallel", 0), ("closed_gripper", 1), ("reachable", 3), ("in_hand", 3), ("farther", 4), ("on", 4))
+_DECLARED: dict[tuple, tuple[clingo.Symbol, ...]] = {}
+
+
+def declared_sensed_externals(ctl: clingo.Control, key: tuple) -> tuple[clingo.Symbol, ...]:
+    """The sensed externals a grounded program declares, read from it (shortest.lp's program
+    declares fewer); cached by ``key``, the encoding and objects that define the program."""
+    if key not in _DECLARED:
+        _DECLARED[key] = tuple(atom.symbol for name, arity in SENSED_SIGNATURES
+                               for atom in ctl.symbolic_atoms.by_signature(name, arity) if atom.is_external)
+    return _DECLARED[key]
 
 
 def objects_program(rings: tuple[str, ...], pegs: tuple[str, ...]) -> str:
@@ -166,7 +160,8 @@ class TaskPlanner:
         self._rings = tuple(r for r in RING_COLOURS if r in rings)
         self._pegs = tuple(p for p in PEG_NAMES if p in pegs)
         self._shortest_only = shortest_only
-        self._ctl = new_program(self._rings, self._pegs, SHORTEST_ENCODING if shortest_only else ENCODING)
+        names = SHORTEST_ENCODING if shortest_only else ENCODING
+        self._ctl = new_program(self._rings, self._pegs, names)
         self._default_heuristic = str(self._ctl.configuration.solver.heuristic)
         self._ctl.ground([("base", []), ("state", [clingo.Number(0)])])
         self._parts: set[tuple[str, int]] = {("state", 0)}  # the parametrised parts grounded so far
@@ -176,7 +171,7 @@ class TaskPlanner:
             self._set(clingo.Function("goal", [clingo.Function(ring)]), True)
         for name in CONSTRAINTS:
             self._set(clingo.Function("enforce", [clingo.Function(name)]), True)
-        self._sensed = all_sensed_externals(self._rings, self._pegs, shortest_only)  # assigned by _search
+        self._sensed = declared_sensed_externals(self._ctl, (names, self._rings, self._pegs))  # assigned by _search
         self._sensed_set = frozenset(self._sensed)
         self._values.update(dict.fromkeys(self._sensed, False))  # an #external starts false
         self._values[clingo.Function("query", [clingo.Number(0)])] = False
@@ -259,9 +254,9 @@ class TaskPlanner:
         In a sequential plan exactly as long as the lower bound every action advances one
         ring along its shortest handling (bound.lp: the bound falls by one at every step), so
         no ring is ever put on a peg other than its own: such plans are the same in both
-        programs, and so is the best of them by the preference. When a ring sits on another ring's peg the
-        bound is rarely tight (rings must be shuffled), and in parallel mode it often is not
-        either, so the full program is used at once.
+        programs, and so is the best of them by the preference. When a ring sits on another
+        ring's peg the bound is rarely tight (rings must be shuffled), and in parallel mode it
+        often is not either, so the full program is used at once.
         """
         return mode == "sequential" and all(peg == ring or peg not in RING_COLOURS for ring, peg in facts.on)
 
