@@ -33,7 +33,6 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from autosurg.interfaces import CameraIntrinsics
 from autosurg.perception.handeye import (
@@ -41,17 +40,15 @@ from autosurg.perception.handeye import (
 )
 from autosurg.sim import SimWorld
 from autosurg.sim.model import CALIBRATION_SPHERE_RADIUS, CALIBRATION_TARGET_SPHERES
-from autosurg.world import Pose, Scenario, load_scenario
+from autosurg.world import Scenario, load_scenario
 
 #: The simulated target as perception sees it: its layout is the tool-frame layout of the
 #: MuJoCo model (so the true ``T_tool_target`` is the identity).
 SIM_TARGET = SphereTarget(dict(CALIBRATION_TARGET_SPHERES), CALIBRATION_SPHERE_RADIUS)
 #: Board points (world frame) over which the mean displacement error is taken.
 BOARD_POINTS = np.stack(np.meshgrid(np.linspace(-0.1, 0.1, 11), np.linspace(-0.07, 0.07, 8), [0.0]), -1).reshape(-1, 3)
-#: Settling: the measured tip (averaged over SETTLE_WINDOW readings) within these of the
-#: commanded pose and still (m, deg, m per 20 ms; the still test widens to three standard
-#: errors of the average when the readings are noisy).
-SETTLE_POSITION, SETTLE_ANGLE_DEG, SETTLE_STILL = 2e-5, 0.02, 2e-6
+#: Readings averaged per view (control steps): the settling window of
+#: :func:`autosurg.execution.calibration.settle`.
 SETTLE_WINDOW = 8
 #: Simulated-time budget (s) to reach and settle at one pose.
 SETTLE_BUDGET = 3.0
@@ -91,73 +88,44 @@ class SimCalibration:
     intrinsics: CameraIntrinsics | None = None
 
 
+class WorldClock:
+    """A :class:`autosurg.interfaces.Clock` on a :class:`SimWorld`: one control step per ``step()``."""
+
+    def __init__(self, world: SimWorld) -> None:
+        self.world = world
+        self.dt = world.control_dt
+
+    @property
+    def time(self) -> float:
+        return self.world.time
+
+    def step(self) -> None:
+        self.world.step(control_steps=1)
+
+
 def calibration_poses(world: SimWorld, count: int, seed: int, candidates: int = 300) -> list[np.ndarray]:
     """``count`` reachable, well-spread tool-tip poses ``T_world_tip`` (4, 4) for the arm
-    carrying the target (see the module docstring); seeded by ``seed``."""
+    carrying the target (see the module docstring); seeded by ``seed``
+    (:func:`autosurg.execution.calibration.calibration_poses` over this module's region)."""
+    from autosurg.execution.arm_correction import psm_kinematics
+    from autosurg.execution.calibration import calibration_poses as poses_for
+
     arm = world.calibration_arm
     if arm is None:
         raise ValueError("The world has no calibration target (build it with calibration_target=True).")
-    if count < 1:
-        raise ValueError(f"Expected a positive pose count, got {count}.")
-    rng = np.random.default_rng(seed)
-    kin = world.arms_state[arm].kin
-    side = -1.0 if world.layout.T_world_rcm[arm][0, 3] < 0 else 1.0
-    down = Rotation.from_euler("x", 180.0, degrees=True)
-    pool: list[np.ndarray] = []
-    for _ in range(20 * candidates):  # draw budget
-        if len(pool) == candidates:
-            break
-        axis = np.array([*rng.normal(size=2), 0.0])
-        axis /= np.linalg.norm(axis)
-        R = Rotation.from_rotvec(axis * np.radians(rng.uniform(10.0, 35.0))) * down * Rotation.from_euler("z", rng.uniform(-np.pi, np.pi))
-        T = np.eye(4)
-        T[:3, :3] = R.as_matrix()
-        T[:3, 3] = [side * rng.uniform(0.01, 0.055), rng.uniform(-0.03, 0.03), rng.uniform(0.025, 0.055)]
-        if kin.reachable(T):
-            pool.append(T)
-    if len(pool) < count:
-        raise RuntimeError(f"Only {len(pool)} reachable calibration poses found, {count} needed.")
-    # greedy farthest-point sampling: start at the pool's first pose
-    chosen = [0]
-    dist = np.full(len(pool), np.inf)
-    rots = Rotation.from_matrix(np.array([T[:3, :3] for T in pool]))
-    pos = np.array([T[:3, 3] for T in pool])
-    while len(chosen) < count:
-        last = chosen[-1]
-        d = np.linalg.norm(pos - pos[last], axis=1) / 0.02 + np.degrees((rots[last].inv() * rots).magnitude()) / 20.0
-        dist = np.minimum(dist, d)
-        dist[chosen] = -1.0
-        chosen.append(int(np.argmax(dist)))
-    return [pool[i] for i in chosen]
+    kin = psm_kinematics({arm: world.layout.T_world_rcm[arm]})[arm]
+    return poses_for(kin, count, seed, region_x=(0.01, 0.055), region_y=(-0.03, 0.03), region_z=(0.025, 0.055),
+                     candidates=candidates)
 
 
 def move_and_settle(world: SimWorld, arm_name: str, T: np.ndarray, budget: float = SETTLE_BUDGET) -> bool:
     """Servo ``arm_name`` to ``T`` (4, 4) and step the world until the measured tip, averaged
     over the last :data:`SETTLE_WINDOW` readings (one per control step), is at the commanded
-    pose and still, at most ``budget`` simulated seconds. True when settled."""
-    arm = world.arms[arm_name]
-    arm.servo_pose(Pose.from_matrix(T))
-    goal = arm.goal_pose().as_matrix()
-    readings: list[np.ndarray] = []
-    prev = None
-    t_end = world.time + budget
-    while world.time < t_end:
-        for _ in range(4):
-            world.step(control_steps=1)
-            readings.append(arm.measured_pose().as_matrix())
-        readings = readings[-SETTLE_WINDOW:]
-        pos = np.array([R[:3, 3] for R in readings])
-        avg = pos.mean(axis=0)
-        rotvec = np.degrees(Rotation.from_matrix(np.array([goal[:3, :3].T @ R[:3, :3] for R in readings])).as_rotvec())
-        # noisy readings: tolerances of three standard errors of the window's averages
-        sem = float(np.linalg.norm(pos.std(axis=0))) / np.sqrt(len(pos))
-        sem_ang = float(np.linalg.norm(rotvec.std(axis=0))) / np.sqrt(len(rotvec))
-        still = prev is not None and np.linalg.norm(avg - prev) < max(SETTLE_STILL, 3 * sem)
-        prev = avg
-        if (np.linalg.norm(avg - goal[:3, 3]) < max(SETTLE_POSITION, 3 * sem)
-                and float(np.linalg.norm(rotvec.mean(axis=0))) < max(SETTLE_ANGLE_DEG, 3 * sem_ang) and still):
-            return True
-    return False
+    pose and still, at most ``budget`` simulated seconds
+    (:func:`autosurg.execution.calibration.settle`). True when settled."""
+    from autosurg.execution.calibration import settle
+
+    return settle({arm_name: world.arms[arm_name]}, {arm_name: T}, WorldClock(world), budget)[arm_name]
 
 
 def averaged_pose(world: SimWorld, arm_name: str, readings: int = SETTLE_WINDOW) -> np.ndarray:
@@ -278,8 +246,9 @@ def calibrate_in_place(world: SimWorld, camera, poses: int = 16, seed: int = 0) 
         raise ValueError("The world has no calibration target (build it with calibration_target=True).")
     cal = run_sim_calibration(poses, seed, world=world, camera=camera)
     camera.T_world_camera = cal.result.T_world_camera.copy()
-    world.remove_calibration_target()
-    move_and_settle(world, world.calibration_arm, world.home_pose(world.calibration_arm))
+    arm = world.calibration_arm
+    world.remove_calibration_target(arm)
+    move_and_settle(world, arm, world.home_pose(arm))
     return cal
 
 
@@ -295,6 +264,6 @@ def calibration_summary(cal: SimCalibration, T_nominal: np.ndarray) -> dict:
 
 
 __all__ = [
-    "SIM_TARGET", "SimCalibration", "averaged_pose", "calibrate_in_place", "calibration_poses", "calibration_summary",
+    "SIM_TARGET", "SimCalibration", "WorldClock", "averaged_pose", "calibrate_in_place", "calibration_poses", "calibration_summary",
     "collect_views", "move_and_settle", "run_sim_calibration", "score",
 ]

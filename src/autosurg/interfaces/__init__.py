@@ -83,6 +83,41 @@ class Arm(Protocol):
 
 
 @runtime_checkable
+class JointArm(Arm, Protocol):
+    """An :class:`Arm` that also reads and commands its joints (CRTK ``measured_js`` and
+    ``servo_jp``): what a kinematic calibration and its correction need.
+
+    Joints ``q`` (6,): outer yaw, outer pitch (rad), insertion (m), instrument roll, wrist
+    pitch, wrist yaw (rad), in the arm's own (encoder) frame.
+    """
+
+    def measured_joints(self) -> np.ndarray:
+        """Joint readings, shape (6,)."""
+        ...
+
+    def servo_joints(self, q: np.ndarray) -> None:
+        """Command joints, shape (6,) (followed from the next control step; clipped to the
+        joint limits)."""
+        ...
+
+
+@runtime_checkable
+class Clock(Protocol):
+    """The control loop's clock: ``time`` (s), the control period ``dt`` (s), and ``step()``
+    to let one control cycle pass (on a simulator it advances the physics; on a robot it
+    waits for the next cycle)."""
+
+    dt: float
+
+    @property
+    def time(self) -> float:
+        ...
+
+    def step(self) -> None:
+        ...
+
+
+@runtime_checkable
 class DepthCamera(Protocol):
     """An RGB-D camera with known intrinsics and extrinsics."""
 
@@ -107,4 +142,4 @@ class DepthCamera(Protocol):
 # the D435 specification needs CameraIntrinsics: imported after it is defined
 from .d435 import D435, D435Spec, look_at  # noqa: E402
 
-__all__ = ["Arm", "CameraIntrinsics", "D435", "D435Spec", "DepthCamera", "RGBDFrame", "look_at"]
+__all__ = ["Arm", "CameraIntrinsics", "Clock", "D435", "D435Spec", "DepthCamera", "JointArm", "RGBDFrame", "look_at"]

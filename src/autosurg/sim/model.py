@@ -33,7 +33,8 @@ Physical parameters (documented in README "Simulator"; our choice unless stated)
   colour camera, ``endoscope_depth`` the depth sensor (left imager, 14.6 mm along the
   colour camera's +x), MuJoCo convention (looks along -z, y up) derived from the OpenCV
   ``T_world_camera`` of the layout;
-* calibration target (optional, ``build_mjcf(..., calibration_target="psm1")``): four
+* calibration targets (optional, ``build_mjcf(..., calibration_target="psm1")``, or a tuple
+  of arms for one target on each): four
   spheres of radius :data:`CALIBRATION_SPHERE_RADIUS` in the ring colours, rigidly fixed to
   the arm's last link at the offsets :data:`CALIBRATION_TARGET_SPHERES` given in the
   tool-tip frame (z = approach), on thin grey struts from the wrist. They sit 12-26 mm
@@ -238,18 +239,34 @@ def initial_ring_poses(scenario: Scenario, layout: SceneLayout) -> dict[str, tup
     return poses
 
 
+def calibration_target_arms(spec: "bool | str | tuple[str, ...] | list[str] | None") -> tuple[str, ...]:
+    """The arms that carry a calibration target, from ``spec``: True (PSM1, the single-target
+    form of before), an arm name, ``"both"``, a tuple or list of arm names, False or None
+    (none). Raises ValueError naming the spec when it names no arm."""
+    if spec is None or spec is False:
+        return ()
+    if spec is True:
+        return (ARMS[0],)
+    if spec == "both":
+        return tuple(ARMS)
+    names = (spec,) if isinstance(spec, str) else tuple(spec) if isinstance(spec, (tuple, list)) else None
+    if names is None or not all(isinstance(a, str) and a in ARMS for a in names) or len(set(names)) != len(names):
+        raise ValueError(f"Expected the calibration target as True, 'both', an arm of {ARMS} or a tuple of them, got {spec!r}.")
+    return tuple(a for a in ARMS if a in names)  # in the arms' order
+
+
 def build_mjcf(scenario: Scenario, layout: SceneLayout | None = None, params: PhysicsParams | None = None,
-               calibration_target: str | None = None, joint_offsets: dict[str, np.ndarray] | None = None,
+               calibration_target: "str | tuple[str, ...] | None" = None, joint_offsets: dict[str, np.ndarray] | None = None,
                instrument_contacts: bool = True) -> str:
     """MJCF text of the scene of ``scenario`` (all four rings always exist; rings the
     scenario does not place are parked out of view); ``calibration_target`` names the arm
-    that carries the calibration target (None: no target). ``layout`` is where things truly
+    (or a tuple of arms, each its own target) that carries a calibration target (None: no
+    target). ``layout`` is where things truly
     are (with an error model: :meth:`autosurg.sim.errors.EpisodeErrors.true_layout`) and
     ``joint_offsets`` (arm -> (6,)) the hidden encoder offsets (joint ranges shift by them).
     ``instrument_contacts`` False builds the ``ghost`` instrument: shaft, wrist and jaws
     collide with nothing (no jaw-ring pairs)."""
-    if calibration_target is not None and calibration_target not in ARMS:
-        raise ValueError(f"Expected the calibration target on one of {ARMS}, got {calibration_target!r}.")
+    targets = calibration_target_arms(calibration_target)
     layout = layout or SceneLayout()
     p = params or PhysicsParams()
     bx, by = BOARD_SIZE[0] / 2, BOARD_SIZE[1] / 2
@@ -263,7 +280,7 @@ def build_mjcf(scenario: Scenario, layout: SceneLayout | None = None, params: Ph
     ring_poses = initial_ring_poses(scenario, layout)
     rings = "\n".join(_ring_body(c, *ring_poses[c], p) for c in RING_COLOURS)
     offsets = joint_offsets or {}
-    arms = "\n".join(_psm_chain(a, layout.T_world_rcm[a], p, a == calibration_target, offsets.get(a)) for a in ARMS)
+    arms = "\n".join(_psm_chain(a, layout.T_world_rcm[a], p, a in targets, offsets.get(a)) for a in ARMS)
     Tc = layout.T_world_camera.copy()
     Tc[:3, 1:3] *= -1.0  # OpenCV (y down, z forward) -> MuJoCo camera (y up, looks along -z)
     fovy = np.degrees(2 * np.arctan(layout.intrinsics.height / 2 / layout.intrinsics.fy))
@@ -340,6 +357,7 @@ def build_mjcf(scenario: Scenario, layout: SceneLayout | None = None, params: Ph
 
 __all__ = [
     "BIT_BOARD", "BIT_JAW", "BIT_PUSHER", "BIT_RING", "BIT_TOOL", "PAIR_OFF_MARGIN", "CALIBRATION_SPHERE_RADIUS", "CALIBRATION_TARGET_SPHERES",
+    "calibration_target_arms",
     "HIDDEN_GROUP", "PARKING_Y", "PUSHER_HALF_LENGTH", "PUSHER_PARK", "PUSHER_RADIUS", "PhysicsParams", "RING_SEGMENTS",
     "SHAFT_COLLISION_LENGTH", "TABLE_Z", "build_mjcf", "initial_ring_poses", "ring_capsules",
 ]

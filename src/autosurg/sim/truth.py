@@ -106,14 +106,16 @@ class GroundTruth:
         T[:3, 1:3] *= -1.0  # MuJoCo camera (y up, looks along -z) -> OpenCV
         return T
 
-    def calibration_sphere_centres(self) -> dict[str, np.ndarray]:
-        """Ground truth: world-frame centres (3,) of the calibration target's spheres, from
-        MuJoCo's geom poses (empty when the scene has no target)."""
-        if self.calibration_arm is None:
+    def calibration_sphere_centres(self, arm: str | None = None) -> dict[str, np.ndarray]:
+        """Ground truth: world-frame centres (3,) of the spheres of ``arm``'s calibration
+        target (default: the first arm with one), from MuJoCo's geom poses (empty when that
+        arm has no target)."""
+        arm = self.calibration_arm if arm is None else arm
+        if arm not in self.calibration_arms:
             return {}
         from .model import CALIBRATION_TARGET_SPHERES
 
-        return {c: self.data.geom_xpos[self.model.geom(f"{self.calibration_arm}_calib_{c}").id].copy() for c in CALIBRATION_TARGET_SPHERES}
+        return {c: self.data.geom_xpos[self.model.geom(f"{arm}_calib_{c}").id].copy() for c in CALIBRATION_TARGET_SPHERES}
 
     def true_joints(self, arm: str) -> np.ndarray:
         """Ground truth: the physical joint positions, shape (6,)."""

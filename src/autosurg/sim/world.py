@@ -42,7 +42,7 @@ from .instrument import (
 )
 from .kinematics import PSMKinematics
 from .layout import SceneLayout, tool_down_pose
-from .model import HIDDEN_GROUP, PhysicsParams, build_mjcf
+from .model import HIDDEN_GROUP, PhysicsParams, build_mjcf, calibration_target_arms
 from .pusher import Pusher, clear_push_direction
 from .readings import ArmReadings
 from .realism import RealismProfile, load_realism
@@ -91,9 +91,11 @@ class SimWorld(GroundTruth):
     seed : int, seeds the fault injector, the error model's draws and readings, and is the
         default camera noise seed
     control_dt : float, s, a multiple of the physics timestep
-    calibration_target : bool or arm name; True puts the four-sphere calibration target
-        (:data:`autosurg.sim.model.CALIBRATION_TARGET_SPHERES`) on PSM1's tool, an arm name
-        on that arm's; False (default) builds the scene without it
+    calibration_target : bool, arm name, ``"both"`` or a tuple of arm names; True puts the
+        four-sphere calibration target (:data:`autosurg.sim.model.CALIBRATION_TARGET_SPHERES`)
+        on PSM1's tool, an arm name on that arm's, ``"both"`` or a tuple one target on each
+        arm named (the same layout in each arm's tool frame); False (default) builds the
+        scene without one
     realism : RealismProfile, built-in name (``ideal``, ``dvrk``, ``harsh``) or YAML path;
         default ``ideal`` (exact kinematics, the true camera pose)
 
@@ -112,7 +114,7 @@ class SimWorld(GroundTruth):
         faults: list[Fault] | tuple[Fault, ...] = (),
         seed: int = 0,
         control_dt: float = 0.005,
-        calibration_target: bool | str = False,
+        calibration_target: "bool | str | tuple[str, ...]" = False,
         realism: "RealismProfile | str | None" = None,
     ) -> None:
         self.scenario = scenario
@@ -122,10 +124,10 @@ class SimWorld(GroundTruth):
         self.realism = load_realism(realism)
         self.errors = draw_errors(self.realism, self.layout, self.seed)
         self._true_layout = self.errors.true_layout(self.layout)
-        if calibration_target is True:
-            calibration_target = ARMS[0]
-        #: Arm carrying the calibration target, or None.
-        self.calibration_arm: str | None = calibration_target or None
+        #: Arms built with a calibration target, in the arms' order.
+        self.calibration_arms: tuple[str, ...] = calibration_target_arms(calibration_target)
+        #: The first of them (the single-target form of before), or None.
+        self.calibration_arm: str | None = self.calibration_arms[0] if self.calibration_arms else None
         offsets = {a: e.joint_offsets for a, e in self.errors.arms.items()}
         #: The instrument's contact model is made of bodies (else the "ghost" of before).
         self.bodies = self.realism.contact.model == "bodies"
@@ -134,7 +136,7 @@ class SimWorld(GroundTruth):
         self.jaw_open_angle = JAW_OPEN_ANGLE if self.bodies else GHOST_OPEN_ANGLE
         self.jaw_contact_angle = JAW_CONTACT_ANGLE if self.bodies else GHOST_CONTACT_ANGLE
         self.model = mujoco.MjModel.from_xml_string(
-            build_mjcf(scenario, self._true_layout, self.params, self.calibration_arm, offsets, self.bodies)
+            build_mjcf(scenario, self._true_layout, self.params, self.calibration_arms, offsets, self.bodies)
         )
         self.data = mujoco.MjData(self.model)
         self._reading_rng = np.random.default_rng([self.seed, STREAM_READINGS])
@@ -347,14 +349,16 @@ class SimWorld(GroundTruth):
         self._set_ring_pose(ring, np.array([xy[0], xy[1], PEG_HEIGHT + RING_TUBE_RADIUS + 0.005]), np.array([1.0, 0, 0, 0]))
         return ""
 
-    def remove_calibration_target(self) -> None:
-        """Take the calibration target off the tool: its spheres and struts are no longer
-        rendered (a real target comes off after the calibration)."""
-        if self.calibration_arm is None:
-            return
-        body = self.model.body(f"{self.calibration_arm}_calib_target").id
-        for g in np.flatnonzero(self.model.geom_bodyid == body):
-            self.model.geom_group[g] = HIDDEN_GROUP
+    def remove_calibration_target(self, arm: str | None = None) -> None:
+        """Take the calibration target off ``arm``'s tool (default: off every arm that has
+        one): its spheres and struts are no longer rendered (a real target comes off after
+        the calibration). An arm without a target is left as it is."""
+        if arm is not None and arm not in ARMS:
+            raise ValueError(f"Expected an arm of {ARMS}, got {arm!r}.")
+        for a in self.calibration_arms if arm is None else [a for a in self.calibration_arms if a == arm]:
+            body = self.model.body(f"{a}_calib_target").id
+            for g in np.flatnonzero(self.model.geom_bodyid == body):
+                self.model.geom_group[g] = HIDDEN_GROUP
 
     # ------------------------------------------------------------------ readings
     def measured_joints(self, arm: str) -> np.ndarray:
