@@ -102,7 +102,8 @@ def calibration_trial(profile: Any, seed: int, *, scenario: str = "a", eval_pose
     """One calibration and its evaluation (see the module docstring); plain data, m -> mm."""
     from autosurg.bench.handeye_sim import BOARD_POINTS, SIM_TARGET
     from autosurg.execution.arm_correction import psm_kinematics
-    from autosurg.execution.calibration import calibrate_at_start, settle
+    from autosurg.execution.calibration import calibrate_at_start
+    from autosurg.execution.calibration_motion import settle
     from autosurg.sim import SimWorld
 
     wall0 = time.perf_counter()

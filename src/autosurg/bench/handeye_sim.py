@@ -48,7 +48,7 @@ SIM_TARGET = SphereTarget(dict(CALIBRATION_TARGET_SPHERES), CALIBRATION_SPHERE_R
 #: Board points (world frame) over which the mean displacement error is taken.
 BOARD_POINTS = np.stack(np.meshgrid(np.linspace(-0.1, 0.1, 11), np.linspace(-0.07, 0.07, 8), [0.0]), -1).reshape(-1, 3)
 #: Readings averaged per view (control steps): the settling window of
-#: :func:`autosurg.execution.calibration.settle`.
+#: :func:`autosurg.execution.calibration_motion.settle`.
 SETTLE_WINDOW = 8
 #: Simulated-time budget (s) to reach and settle at one pose.
 SETTLE_BUDGET = 3.0
@@ -106,9 +106,9 @@ class WorldClock:
 def calibration_poses(world: SimWorld, count: int, seed: int, candidates: int = 300) -> list[np.ndarray]:
     """``count`` reachable, well-spread tool-tip poses ``T_world_tip`` (4, 4) for the arm
     carrying the target (see the module docstring); seeded by ``seed``
-    (:func:`autosurg.execution.calibration.calibration_poses` over this module's region)."""
+    (:func:`autosurg.execution.calibration_motion.calibration_poses` over this module's region)."""
     from autosurg.execution.arm_correction import psm_kinematics
-    from autosurg.execution.calibration import calibration_poses as poses_for
+    from autosurg.execution.calibration_motion import calibration_poses as poses_for
 
     arm = world.calibration_arm
     if arm is None:
@@ -122,8 +122,8 @@ def move_and_settle(world: SimWorld, arm_name: str, T: np.ndarray, budget: float
     """Servo ``arm_name`` to ``T`` (4, 4) and step the world until the measured tip, averaged
     over the last :data:`SETTLE_WINDOW` readings (one per control step), is at the commanded
     pose and still, at most ``budget`` simulated seconds
-    (:func:`autosurg.execution.calibration.settle`). True when settled."""
-    from autosurg.execution.calibration import settle
+    (:func:`autosurg.execution.calibration_motion.settle`). True when settled."""
+    from autosurg.execution.calibration_motion import settle
 
     return settle({arm_name: world.arms[arm_name]}, {arm_name: T}, WorldClock(world), budget)[arm_name]
 

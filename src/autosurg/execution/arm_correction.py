@@ -1,17 +1,27 @@
 """A calibrated arm: any :class:`autosurg.interfaces.Arm` seen through its kinematic correction.
 
 The correction (:class:`ArmCorrection`, estimated by :mod:`.calibration`) says where the
-tool truly is for given joint readings: ``T_world_tip = T_world_rcm' FK(q + dq)``, with the
-arm's constant joint offsets ``dq`` (6,) and its corrected remote centre ``T_world_rcm'``
-(4, 4), in the calibrated world frame (the frame the calibrated camera reports rings in).
+tool truly is for given joint readings: ``T_world_tip = T_world_rcm' FK(q + dq + (p - c))``,
+with the arm's constant joint offsets ``dq`` (6,), its corrected remote centre
+``T_world_rcm'`` (4, 4), in the calibrated world frame (the frame the calibrated camera
+reports rings in), and the cables' play: a joint with play half-width ``h`` sits at ``p``,
+which follows the commanded ``c`` only once the slack is taken up
+(``p <- clip(p, c - h, c + h)``, a play operator the wrapper runs on its own commands).
 :class:`CorrectedArm` wraps the arm so that
 
 * :meth:`CorrectedArm.measured_pose` is the corrected estimate of the true tip (the
-  corrected forward kinematics of the joint readings);
+  corrected forward kinematics of the joint readings and the modelled play);
 * :meth:`CorrectedArm.servo_pose` commands the joints that put the *true* tip at the given
   pose: inverse kinematics of the corrected model (warm-started at the last solution),
-  minus the offsets, sent with ``servo_joints`` (CRTK ``servo_jp``) when the arm has it,
-  else as the nominal pose of those joints (the arm's own IK then finds the same joints).
+  minus the offsets, plus the play's half-width in the direction of the motion (the inverse
+  play operator: a joint that must move up is commanded ``h`` beyond, so that its lagging
+  end stops where wanted; one that stays put keeps its command), sent with
+  ``servo_joints`` (CRTK ``servo_jp``) when the arm has it, else as the nominal pose of
+  those joints (the arm's own IK then finds the same joints).
+
+The play model holds while the wrapper sees every command the arm gets and the arm follows
+them (commands within the joint speed limits, or a motion that does not reverse before it
+ends); during a fast motion :meth:`measured_pose` is off by up to the play.
 
 The kinematics come in as callables (:class:`ArmKinematics`); :func:`psm_kinematics` gives
 the dVRK PSM's (:mod:`autosurg.sim.kinematics`, plain NumPy).
@@ -20,7 +30,7 @@ the dVRK PSM's (:mod:`autosurg.sim.kinematics`, plain NumPy).
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -87,15 +97,21 @@ class ArmCorrection:
     arm : name
     joint_offsets : (6,) ``q_true = q_reading + joint_offsets`` (rad; m for the insertion)
     T_world_rcm : (4, 4) corrected remote-centre frame, calibrated world frame
+    half_play : (6,) play half-widths (0: no play modelled)
+    direction : (6,) sign of each joint's last motion when the correction takes over (+1, -1;
+        0 unknown: the play then starts centred)
     """
 
     arm: str
     joint_offsets: np.ndarray
     T_world_rcm: np.ndarray
+    half_play: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    direction: np.ndarray = field(default_factory=lambda: np.zeros(6))
 
     def tip(self, kin: ArmKinematics, q: np.ndarray) -> np.ndarray:
-        """Corrected ``T_world_tip`` (4, 4) at joint readings ``q`` (6,)."""
-        return self.T_world_rcm @ kin.forward(np.asarray(q, float) + self.joint_offsets)
+        """Corrected ``T_world_tip`` (4, 4) at settled joint readings ``q`` (6,), the joints
+        having last moved in ``direction``."""
+        return self.T_world_rcm @ kin.forward(np.asarray(q, float) + self.joint_offsets - self.half_play * np.sign(self.direction))
 
 
 class CorrectedArm:
@@ -122,6 +138,9 @@ class CorrectedArm:
         self._lo, self._hi = kinematics.joint_limits[:, 0], kinematics.joint_limits[:, 1]
         self._q_goal: np.ndarray | None = None  # last IK solution, true joints (warm start)
         self._servo_joints = getattr(arm, "servo_joints", None)
+        self._h = np.asarray(correction.half_play, float)
+        self._c = np.asarray(arm.measured_joints(), float).copy()  # last command (settled: the readings)
+        self._p = self._c - self._h * np.sign(np.asarray(correction.direction, float))  # where the play left each joint
 
     # ------------------------------------------------------------------ readings
     def measured_joints(self) -> np.ndarray:
@@ -130,7 +149,8 @@ class CorrectedArm:
 
     def measured_pose(self) -> Pose:
         """Corrected estimate of the true tool tip (calibrated world frame)."""
-        return Pose.from_matrix(self._T_rcm @ self.kinematics.forward(self.arm.measured_joints() + self._dq))
+        q = self.arm.measured_joints() + self._dq + (self._p - self._c)
+        return Pose.from_matrix(self._T_rcm @ self.kinematics.forward(q))
 
     # ------------------------------------------------------------------ commands
     def command_for(self, T_world_tip: np.ndarray) -> np.ndarray:
@@ -143,13 +163,14 @@ class CorrectedArm:
             when the corrected model cannot reach the pose within the joint limits.
         """
         T = np.asarray(T_world_tip, float)
-        seed = self._q_goal if self._q_goal is not None else self.arm.measured_joints() + self._dq
+        seed = self._q_goal if self._q_goal is not None else self.arm.measured_joints() + self._dq + (self._p - self._c)
         try:
             q_true = self.kinematics.inverse(self._T_rcm_inv @ T, seed)
         except InputError as exc:
             raise type(exc)(f"{self.name} (calibrated): pose at {np.round(T[:3, 3] * 1000, 1).tolist()} mm (world) is out of "
                             f"reach: {str(exc).split(' is out of reach: ', 1)[-1]}") from None
-        q = q_true - self._dq
+        p = q_true - self._dq  # where each joint's end must be
+        q = np.where(p > self._p + 1e-12, p + self._h, np.where(p < self._p - 1e-12, p - self._h, self._c))
         if np.any(q < self._lo - 1e-9) or np.any(q > self._hi + 1e-9):
             j = int(np.argmax(np.maximum(self._lo - q, q - self._hi)))
             raise self.kinematics.reach_error(
@@ -157,6 +178,7 @@ class CorrectedArm:
                 f"joint {j + 1} would need a reading of {q[j]:.4f}, outside [{self._lo[j]:.4f}, {self._hi[j]:.4f}] once its "
                 f"calibrated offset is taken off.")
         self._q_goal = q_true
+        self._c, self._p = q, np.clip(self._p, q - self._h, q + self._h)
         return q
 
     def servo_pose(self, pose: Pose) -> None:
@@ -170,6 +192,8 @@ class CorrectedArm:
     def servo_joints(self, q: np.ndarray) -> None:
         """Command joints (6,), encoder frame, as they are (no correction applies to joints)."""
         self._q_goal = None
+        q = np.clip(np.asarray(q, float), self._lo, self._hi)
+        self._c, self._p = q, np.clip(self._p, q - self._h, q + self._h)
         if self._servo_joints is None:
             self.arm.servo_pose(Pose.from_matrix(self.kinematics.nominal_tip(np.asarray(q, float))))
         else:

@@ -53,6 +53,11 @@ from autosurg.world.errors import AutosurgError
 
 from .handeye import SphereTarget
 
+#: Joints whose cables have play (outer yaw, outer pitch, insertion): the joint lags its
+#: motor by the play's half-width ``h`` against its last motion, ``q_true = q_reading + dq -
+#: h * direction`` (a play operator; Seita et al. ICRA 2018 and Hwang et al. RA-L 2020 find
+#: this hysteresis in the dVRK's cables).
+PLAY_JOINTS = (0, 1, 2)
 #: Standard deviation of a measured sphere-centre coordinate (m, camera frame, per axis):
 #: the weight of a centre residual. Measured in the simulator against ground truth (3 mm
 #: spheres 0.13-0.19 m from the D435, 3-4 spheres per view): 0.05-0.07 mm per axis with
@@ -66,8 +71,9 @@ PLANE_SD = 5.0e-5
 PLANE_PATCH = 0.04
 #: Solver budget (function evaluations of least_squares).
 MAX_NFEV = 200
-#: A view is an outlier when one of its centres is this many CENTRE_SD off the fit.
-OUTLIER_SIGMAS = 6.0
+#: A view is an outlier when one of its centres is this many CENTRE_SD off the robust fit
+#: (soft-L1 loss, linear up to ROBUST_SCALE CENTRE_SD), which the final plain fit then leaves out.
+OUTLIER_SIGMAS, ROBUST_SCALE = 6.0, 3.0
 JOINT_LABELS = ("outer_yaw", "outer_pitch", "insertion", "roll", "wrist_pitch", "wrist_yaw")
 
 
@@ -107,11 +113,14 @@ class ArmView:
     arm : arm name
     joints : array (6,), the arm's joint readings at the frame (averaged over the settled window)
     centres : colour -> sphere centre (3,), camera frame (OpenCV optical), m; at least 3
+    directions : array (6,) or None: per joint the sign of its last motion before the view
+        (+1, -1; 0 unknown): where a cable's play left the joint (see :data:`PLAY_JOINTS`)
     """
 
     arm: str
     joints: np.ndarray
     centres: Mapping[str, np.ndarray]
+    directions: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -126,7 +135,9 @@ class BoardPlane:
 @dataclass(frozen=True)
 class OffsetPrior:
     """Zero-mean prior on the offsets (the gauge, see the module docstring): standard
-    deviations per joint (rad; m for the insertion) and per remote-centre axis (m).
+    deviations per joint (rad; m for the insertion) and per remote-centre axis (m), and on
+    the half-widths of the cables' play (``play``: estimate them; 0.25 deg and 0.25 mm,
+    twice the larger simulated play).
 
     Our choice, the same for every set-up: 2 deg on the revolute joints, 3 mm on the
     insertion, 5 mm on the remote centre; several times a calibrated dVRK's errors (the AMBF
@@ -137,11 +148,15 @@ class OffsetPrior:
     joint_sd: tuple[float, ...] = (np.radians(2.0), np.radians(2.0), 0.003, np.radians(2.0), np.radians(2.0), np.radians(2.0))
     rcm_sd: float = 0.005
     estimate: tuple[bool, ...] = (True,) * 6
+    play_sd: tuple[float, ...] = (np.radians(0.25), np.radians(0.25), 0.00025)
+    play: bool = True
 
     def __post_init__(self) -> None:
-        if len(self.joint_sd) != 6 or len(self.estimate) != 6 or not all(s > 0 for s in self.joint_sd) or self.rcm_sd <= 0:
-            raise InputError(f"Expected 6 positive joint prior sizes, 6 estimate flags and a positive RCM size, got "
-                             f"{self.joint_sd}, {self.estimate}, {self.rcm_sd}.")
+        if (len(self.joint_sd) != 6 or len(self.estimate) != 6 or not all(s > 0 for s in self.joint_sd) or self.rcm_sd <= 0
+                or len(self.play_sd) != len(PLAY_JOINTS) or not all(s > 0 for s in self.play_sd)):
+            raise InputError(f"Expected 6 positive joint prior sizes, 6 estimate flags, a positive RCM size and "
+                             f"{len(PLAY_JOINTS)} positive play sizes, got {self.joint_sd}, {self.estimate}, {self.rcm_sd}, "
+                             f"{self.play_sd}.")
 
 
 @dataclass(frozen=True)
@@ -159,6 +174,8 @@ class ArmCalibration:
     rms : RMS of the centre residuals per coordinate (m); ``max_residual`` the largest (m, 3D)
     tip_sd, tip_sd_vertical : expected tip accuracy at the check joints, (median, max) of the
         3D and of the vertical (world z) standard deviation, m, as the camera sees the tip
+    half_play, half_play_sd : (6,) the cables' play half-widths (zero on joints without play
+        or when not estimated) and their standard deviations
     """
 
     arm: str
@@ -174,6 +191,8 @@ class ArmCalibration:
     tip_sd: tuple[float, float] = (0.0, 0.0)
     tip_sd_vertical: tuple[float, float] = (0.0, 0.0)
     dropped: tuple[int, ...] = ()
+    half_play: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    half_play_sd: np.ndarray = field(default_factory=lambda: np.zeros(6))
 
 
 @dataclass(frozen=True)
@@ -216,7 +235,8 @@ def _transform(R: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 class _Problem:
     """Parameter layout and residuals: x = [camera rotvec (3), camera shift (3), then per
-    arm: its estimated joint offsets (k), its RCM offset (3)], all relative to the start."""
+    arm: its estimated joint offsets (k), its RCM offset (3), its play half-widths (3, when
+    estimated)], all relative to the start."""
 
     def __init__(self, views: Sequence[ArmView], models: Mapping[str, ArmModel], T_tool_target: np.ndarray,
                  target: SphereTarget, X0: np.ndarray, prior: OffsetPrior, plane: BoardPlane | None) -> None:
@@ -224,16 +244,27 @@ class _Problem:
         self.arms = [a for a in models if any(v.arm == a for v in views)]
         self.mask = np.array(prior.estimate, bool)
         k = int(self.mask.sum())
-        self.slices = {a: slice(6 + i * (k + 3), 6 + (i + 1) * (k + 3)) for i, a in enumerate(self.arms)}
-        self.n = 6 + len(self.arms) * (k + 3)
+        self.play = {a: prior.play and any(v.arm == a and v.directions is not None and np.any(v.directions) for v in views)
+                     for a in self.arms}
+        self.slices, i = {}, 6
+        for a in self.arms:
+            n = k + 3 + (len(PLAY_JOINTS) if self.play[a] else 0)
+            self.slices[a] = slice(i, i + n)
+            i += n
+        self.n = i
+        self.lower = np.full(self.n, -np.inf)
+        for a in self.arms:
+            if self.play[a]:
+                self.lower[self.slices[a].stop - len(PLAY_JOINTS) : self.slices[a].stop] = 0.0  # half-widths >= 0
         model_pts = target.model()
         self.views = list(views)
-        self.S, self.M = [], []  # per view: (n_j, 4) homogeneous tip-frame points, (n_j, 3) measured
+        self.S, self.M, self.D = [], [], []  # per view: (n_j, 4) tip-frame points, (n_j, 3) measured, (6,) directions
         for v in self.views:
             names = [c for c in model_pts if c in v.centres]
             pts = np.array([model_pts[c] for c in names])
             self.S.append(np.hstack([pts @ T_tool_target[:3, :3].T + T_tool_target[:3, 3], np.ones((len(names), 1))]))
             self.M.append(np.array([np.asarray(v.centres[c], float) for c in names]))
+            self.D.append(np.zeros(6) if v.directions is None else np.sign(np.asarray(v.directions, float)))
         self.n_centres = sum(len(m) for m in self.M)
         if plane is not None:
             n = np.asarray(plane.normal, float)
@@ -244,29 +275,35 @@ class _Problem:
             w = np.cross(n, u)
             self.plane_pts = np.array([foot, foot + PLANE_PATCH * u, foot + PLANE_PATCH * w])
 
-    def unpack(self, x: np.ndarray) -> tuple[np.ndarray, dict[str, tuple[np.ndarray, np.ndarray]]]:
+    def unpack(self, x: np.ndarray) -> tuple[np.ndarray, dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]]:
+        """Camera (4, 4) and per arm (joint offsets (6,), RCM offset (3,), play half-widths (6,))."""
         X = _transform(Rotation.from_rotvec(x[:3]).as_matrix() @ self.X0[:3, :3], self.X0[:3, 3] + x[3:6])
+        k = int(self.mask.sum())
         out = {}
         for a, s in self.slices.items():
             p = x[s]
-            dq = np.zeros(6)
-            dq[self.mask] = p[:-3]
-            out[a] = (dq, p[-3:].copy())
+            dq, h = np.zeros(6), np.zeros(6)
+            dq[self.mask] = p[:k]
+            if self.play[a]:
+                h[list(PLAY_JOINTS)] = p[k + 3 :]
+            out[a] = (dq, p[k : k + 3].copy(), h)
         return X, out
 
     def residuals(self, x: np.ndarray) -> np.ndarray:
         X, offs = self.unpack(x)
         Rt, t = X[:3, :3].T, X[:3, 3]
         res = []
-        for v, S, M in zip(self.views, self.S, self.M):
-            dq, rcm = offs[v.arm]
-            T = corrected_tip(self.models[v.arm], dq, rcm, v.joints)
+        for v, S, M, D in zip(self.views, self.S, self.M, self.D):
+            dq, rcm, h = offs[v.arm]
+            T = corrected_tip(self.models[v.arm], dq - h * D, rcm, v.joints)
             world = S @ T[:3, :].T
             res.append(((world - t) @ Rt.T - M).ravel() / CENTRE_SD)
         for a in self.arms:
-            dq, rcm = offs[a]
+            dq, rcm, h = offs[a]
             res.append((dq / np.asarray(self.prior.joint_sd))[self.mask])
             res.append(rcm / self.prior.rcm_sd)
+            if self.play[a]:
+                res.append(h[list(PLAY_JOINTS)] / np.asarray(self.prior.play_sd))
         if self.plane is not None:
             res.append((self.plane_pts @ X[:3, :3].T + X[:3, 3])[:, 2] / PLANE_SD)
         return np.concatenate(res)
@@ -319,8 +356,8 @@ def solve_joint_calibration(views: Sequence[ArmView], models: Mapping[str, ArmMo
     check_joints : arm -> (n, 6) joints at which to report the expected tip accuracy
         (default: the views' joints)
     min_views : fewest views per arm
-    drop_outliers : one round of dropping views with a centre more than
-        :data:`OUTLIER_SIGMAS` off the fit, then solving again
+    drop_outliers : a robust fit first, then views with a centre more than
+        :data:`OUTLIER_SIGMAS` off it are left out of the final least-squares fit
 
     Raises
     ------
@@ -334,20 +371,33 @@ def solve_joint_calibration(views: Sequence[ArmView], models: Mapping[str, ArmMo
     views = list(views)
     keep = list(range(len(views)))
     prob = _Problem(views, models, Y, target, X0, prior, plane)
-    sol = least_squares(prob.residuals, np.zeros(prob.n), method="trf", x_scale="jac", max_nfev=MAX_NFEV)
     dropped: list[int] = []
     if drop_outliers:
+        # a robust fit first, so that a grossly wrong view cannot drag the others off
+        sol = least_squares(prob.residuals, _start(prob), method="trf", x_scale="jac", max_nfev=MAX_NFEV,
+                            loss="soft_l1", f_scale=ROBUST_SCALE, bounds=(prob.lower, np.inf))
         worst = [float(np.max(np.linalg.norm(r, axis=1))) for r in prob.centre_residuals(sol.x)]
         dropped = [i for i, w in enumerate(worst) if w > OUTLIER_SIGMAS * CENTRE_SD]
         if dropped:
             keep = [i for i in keep if i not in dropped]
             prob = _Problem([views[i] for i in keep], models, Y, target, X0, prior, plane)
-            if any(0 < sum(views[i].arm == a for i in keep) < min_views for a in models):
+            viewed = {v.arm for v in views}
+            if any(sum(views[i].arm == a for i in keep) < min_views for a in viewed):
                 raise CalibrationRejected(
                     f"{len(dropped)} of {len(views)} calibration views disagree with the kinematic model by more than "
                     f"{OUTLIER_SIGMAS * CENTRE_SD * 1e3:.1f} mm, leaving an arm with fewer than {min_views} views.")
-            sol = least_squares(prob.residuals, sol.x, method="trf", x_scale="jac", max_nfev=MAX_NFEV)
+        x0 = sol.x if len(sol.x) == prob.n else _start(prob)
+    else:
+        x0 = _start(prob)
+    sol = least_squares(prob.residuals, x0, method="trf", x_scale="jac", max_nfev=MAX_NFEV, bounds=(prob.lower, np.inf))
     return _result(prob, sol, views, keep, dropped, check_joints)
+
+
+def _start(prob: _Problem, x: np.ndarray | None = None) -> np.ndarray:
+    """Start vector: ``x`` (from the same layout) or zeros, the play half-widths just inside
+    their bound."""
+    x0 = np.zeros(prob.n) if x is None else np.array(x, float)
+    return np.where(np.isfinite(prob.lower), np.maximum(x0, 1e-7), x0)
 
 
 def _covariance(prob: _Problem, sol) -> np.ndarray:
@@ -359,10 +409,12 @@ def _covariance(prob: _Problem, sol) -> np.ndarray:
 
 
 def _tip_in_camera(prob: _Problem, x: np.ndarray, arm: str, Q: np.ndarray) -> np.ndarray:
+    """Corrected tips (n, 3), camera frame, at joints ``Q`` (n, 6) reached with every played
+    joint's last motion positive (one of its two states; the other has the same spread)."""
     X, offs = prob.unpack(x)
-    dq, rcm = offs[arm]
+    dq, rcm, h = offs[arm]
     model = prob.models[arm]
-    tips = np.array([corrected_tip(model, dq, rcm, q)[:3, 3] for q in Q])
+    tips = np.array([corrected_tip(model, dq - h, rcm, q)[:3, 3] for q in Q])
     return (tips - X[:3, 3]) @ X[:3, :3]
 
 
@@ -394,18 +446,21 @@ def _result(prob: _Problem, sol, views: list[ArmView], keep: list[int], dropped:
         idx = [i for i, v in enumerate(prob.views) if v.arm == a]
         r = np.concatenate([res[i] for i in idx])
         s = sd[prob.slices[a]]
-        dq_sd = np.zeros(6)
-        dq_sd[prob.mask] = s[:-3]
+        k = int(prob.mask.sum())
+        dq_sd, h_sd = np.zeros(6), np.zeros(6)
+        dq_sd[prob.mask] = s[:k]
+        if prob.play[a]:
+            h_sd[list(PLAY_JOINTS)] = s[k + 3 :]
         Q = np.asarray(check_joints[a], float) if check_joints and a in check_joints else np.array([prob.views[i].joints for i in idx])
         tip, vert = expected_tip_sd(prob, sol.x, cov, a, Q)
-        dq, rcm = offs[a]
+        dq, rcm, h = offs[a]
         T_rcm = prob.models[a].T_world_rcm.copy()
         T_rcm[:3, 3] += rcm
         arms[a] = ArmCalibration(
-            a, dq, rcm, T_rcm, dq_sd, s[-3:], len(idx), len(r), float(np.sqrt(np.mean(r ** 2))),
+            a, dq, rcm, T_rcm, dq_sd, s[k : k + 3], len(idx), len(r), float(np.sqrt(np.mean(r ** 2))),
             float(np.max(np.linalg.norm(r, axis=1))), (float(np.median(tip)), float(np.max(tip))),
             (float(np.median(vert)), float(np.max(vert))),
-            tuple(i for i in dropped if views[i].arm == a),
+            tuple(i for i in dropped if views[i].arm == a), h, h_sd,
         )
     all_r = np.concatenate(res)
     return JointCalibration(X, arms, float(np.sqrt(np.mean(all_r ** 2))), prob.plane is not None, sd[:6], int(sol.nfev),
@@ -419,9 +474,11 @@ class PlausibilityLimits:
     Attributes
     ----------
     max_rms : m, RMS of the centre residuals per coordinate. The centres are measured to
-        0.05-0.15 mm per axis (:data:`CENTRE_SD`); a fit that leaves 3x the worst of that
-        means the model does not explain the views (a target that moved on the tool, an arm
-        that had not settled, a sphere taken for another).
+        0.05-0.15 mm per axis (:data:`CENTRE_SD`) and the cable backlash the model leaves out
+        moves a target by up to ~0.1 mm, so a good fit leaves at most ~0.18 mm (0.16 mm
+        measured with profile ``harsh``); twice 0.15 mm means the model does not explain the
+        views (a target built or mounted 1.5 mm off its layout already leaves 0.36 mm, and
+        would put the tip 0.5 mm off; an arm that had not settled; a sphere taken for another).
     max_tip_sd_vertical : m, the largest expected vertical tip standard deviation at the
         check joints: the caller derives it from its tolerance (e.g. a third of the grasp's
         0.77 mm, so that 3 sigma stays within it).
@@ -429,7 +486,7 @@ class PlausibilityLimits:
         encoder or set-up error of a working arm (a wrong solution or a wrong model).
     """
 
-    max_rms: float = 3.0 * 1.5e-4
+    max_rms: float = 2.0 * 1.5e-4
     max_tip_sd_vertical: float = 0.77e-3 / 3
     max_offset_sigmas: float = 4.0
 
@@ -458,7 +515,7 @@ def plausibility_problems(cal: JointCalibration, prior: OffsetPrior | None = Non
 
 
 __all__ = [
-    "ArmCalibration", "ArmModel", "ArmView", "BoardPlane", "CENTRE_SD", "CalibrationRejected", "JointCalibration",
+    "ArmCalibration", "ArmModel", "ArmView", "BoardPlane", "CENTRE_SD", "PLAY_JOINTS", "CalibrationRejected", "JointCalibration",
     "OffsetPrior", "PLANE_SD", "PlausibilityLimits", "corrected_tip", "expected_tip_sd", "plausibility_problems",
     "solve_joint_calibration",
 ]

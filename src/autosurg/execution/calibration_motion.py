@@ -1,0 +1,289 @@
+"""Where the arms go during the calibration at start, and how they get there, through the
+interfaces only (:mod:`.calibration` drives it).
+
+* :func:`calibration_poses`: a fixed set of reachable, well-spread poses (the hand-eye
+  calibration of :mod:`autosurg.bench.handeye_sim` uses it);
+* :class:`PoseChooser`: the calibration at start's poses, chosen one at a time per arm:
+  among random candidates over the arm's own half (:data:`REGION_X` from the centre line,
+  :data:`REGION_Y`, tips :data:`REGION_Z` above the board: 10 mm above the peg tops, 30 mm
+  above the rings; the tool tilted :data:`REGION_TILT` about a random horizontal axis, the
+  jaw hinge within :data:`HEADING_RANGE` of the home heading), those whose target the camera sees with a margin under its current pose
+  estimate, farthest from the poses already visited, reachable by the nominal IK, at least
+  :data:`MIN_TIP_SEPARATION` from the other arm's tip. The first pose of each arm is the
+  one whose target is most central in the nominal view (the camera may be 10-40 mm off
+  before any view); after the first view the camera estimate is good to the arms' few
+  millimetres of error and the margin narrows;
+* :func:`settle`, :func:`average_joints`, :func:`capture`: servo and wait through a clock.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from autosurg.world import InputError, Pose
+from autosurg.world.scenario import HANDOVER_POINT, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
+
+from .arm_correction import ArmKinematics
+
+#: Tool tips of the two arms at least this far apart at every view (m): the shafts converge
+#: towards the centre, and each target must stay on its own side of the cloud.
+MIN_TIP_SEPARATION = 0.045
+#: Candidate region (world, m; distance from the centre line, y, tip height) and tilt (deg).
+REGION_X, REGION_Y, REGION_Z, REGION_TILT = (0.005, 0.075), (-0.06, 0.04), (0.035, 0.06), (10.0, 35.0)
+#: The jaw hinge turns at most this far (rad) either side of the arm's home heading (the
+#: instrument roll then moves less between poses: a full turn takes 1.6 s at 4 rad/s).
+HEADING_RANGE = np.pi / 2
+#: Random candidate poses per arm.
+CANDIDATES = 400
+#: Image margin (px) a target's spheres keep from the border: with the nominal camera pose
+#: (known to 10-40 mm: 40-170 px at 0.14 m) and once a view has placed the camera to the
+#: arms' few millimetres (30 px ~ 7 mm at 0.14 m).
+MARGIN_NOMINAL_PX, MARGIN_KNOWN_PX = 60.0, 30.0
+#: Nearest depth a sphere may have (m): the D435 with the close-range disparity shift of
+#: the simulator's profiles returns from 0.115 m.
+MIN_TARGET_DEPTH = 0.125
+#: Travel-time estimate of a move (a turn at the wrist's 4 rad/s, a shift at the insertion's
+#: 0.1 m/s: the simulated PSM's set-point speed limits) and its weight in the choice of the
+#: next pose (1 s of travel counts like 40 mm of spread).
+WRIST_SPEED, INSERTION_SPEED, TRAVEL_WEIGHT = 4.0, 0.1, 2.0
+#: Settling: the measured tip, averaged over SETTLE_WINDOW readings (one per control cycle),
+#: within these of the commanded pose and still (m, deg, m per 4 cycles); each widens to
+#: three standard errors of the average when the readings are noisy.
+SETTLE_POSITION, SETTLE_ANGLE_DEG, SETTLE_STILL = 2e-5, 0.02, 2e-6
+SETTLE_WINDOW = 8
+#: Readings averaged for a view (control cycles).
+READINGS_AVERAGED = 8
+#: Simulated-time budget (s) to reach and settle at one pose.
+MOVE_BUDGET = 3.0
+#: A dropped frame is retried this many times, one control cycle apart.
+FRAME_RETRIES = 20
+
+
+# --------------------------------------------------------------------------- poses
+def calibration_poses(kin: ArmKinematics, count: int, seed: int, *, region_x: tuple[float, float] = (0.015, 0.065),
+                      region_y: tuple[float, float] = (-0.035, 0.035), region_z: tuple[float, float] = REGION_Z,
+                      tilt_deg: tuple[float, float] = REGION_TILT, candidates: int = 300) -> list[np.ndarray]:
+    """``count`` reachable, well-spread tool-tip poses ``T_world_tip`` (4, 4) over the arm's
+    own half (the side of its remote centre), seeded by ``seed``.
+
+    Candidates: tips uniform in the region (``region_x`` from the centre line), the tool
+    pointing down tilted by ``tilt_deg`` about a random horizontal axis and rolled freely;
+    those the nominal IK cannot reach are dropped; ``count`` are chosen by greedy
+    farthest-point sampling in a combined metric (20 mm of position ~ 20 deg of rotation).
+    """
+    if count < 1:
+        raise InputError(f"Expected a positive calibration pose count, got {count}.")
+    rng = np.random.default_rng(seed)
+    side = -1.0 if kin.T_world_rcm[0, 3] < 0 else 1.0
+    down = Rotation.from_euler("x", 180.0, degrees=True)
+    pool: list[np.ndarray] = []
+    for _ in range(20 * candidates):  # draw budget
+        if len(pool) == candidates:
+            break
+        axis = np.array([*rng.normal(size=2), 0.0])
+        axis /= np.linalg.norm(axis)
+        R = Rotation.from_rotvec(axis * np.radians(rng.uniform(*tilt_deg))) * down * Rotation.from_euler("z", rng.uniform(-np.pi, np.pi))
+        T = np.eye(4)
+        T[:3, :3] = R.as_matrix()
+        T[:3, 3] = [side * rng.uniform(*region_x), rng.uniform(*region_y), rng.uniform(*region_z)]
+        if kin.reachable(T):
+            pool.append(T)
+    if len(pool) < count:
+        raise InputError(f"{kin.name}: only {len(pool)} reachable calibration poses found, {count} needed.")
+    chosen = [0]
+    dist = np.full(len(pool), np.inf)
+    rots = Rotation.from_matrix(np.array([T[:3, :3] for T in pool]))
+    pos = np.array([T[:3, 3] for T in pool])
+    while len(chosen) < count:
+        d = np.linalg.norm(pos - pos[chosen[-1]], axis=1) / 0.02 + np.degrees((rots[chosen[-1]].inv() * rots).magnitude()) / 20.0
+        dist = np.minimum(dist, d)
+        dist[chosen] = -1.0
+        chosen.append(int(np.argmax(dist)))
+    return [pool[i] for i in chosen]
+
+
+def _pose_distance(A: np.ndarray, B: np.ndarray) -> float:
+    return float(np.linalg.norm(A[:3, 3] - B[:3, 3]) / 0.02
+                 + np.degrees(Rotation.from_matrix(A[:3, :3].T @ B[:3, :3]).magnitude()) / 20.0)
+
+
+def candidate_poses(kin: ArmKinematics, count: int, rng: np.random.Generator, *, region_x=REGION_X, region_y=REGION_Y,
+                    region_z=REGION_Z, tilt_deg=REGION_TILT) -> np.ndarray:
+    """``count`` random tool-tip poses ``T_world_tip`` (count, 4, 4) over the arm's own half
+    (see the module docstring); not checked for reach."""
+    side = -1.0 if kin.T_world_rcm[0, 3] < 0 else 1.0
+    axes = np.column_stack([rng.normal(size=(count, 2)), np.zeros(count)])
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    tilt = np.radians(rng.uniform(*tilt_deg, count))
+    R = (Rotation.from_rotvec(axes * tilt[:, None]) * Rotation.from_euler("x", 180.0, degrees=True)
+         * Rotation.from_euler("z", side * np.pi / 2 + rng.uniform(-HEADING_RANGE, HEADING_RANGE, count)[:, None]))
+    T = np.tile(np.eye(4), (count, 1, 1))
+    T[:, :3, :3] = R.as_matrix()
+    T[:, :3, 3] = np.column_stack([side * rng.uniform(*region_x, count), rng.uniform(*region_y, count), rng.uniform(*region_z, count)])
+    return T
+
+
+def target_margin(T: np.ndarray, X: np.ndarray, intrinsics: Any, points_tool: np.ndarray) -> np.ndarray:
+    """Smallest distance (px) of any sphere of each pose's target to the image border (negative:
+    outside; -inf: nearer than :data:`MIN_TARGET_DEPTH`), for poses ``T`` (n, 4, 4) seen by a
+    camera at ``X`` (4, 4); ``points_tool`` (k, 3) the spheres in the tool-tip frame."""
+    world = np.einsum("nij,kj->nki", T[:, :3, :3], points_tool) + T[:, None, :3, 3]
+    cam = (world - X[:3, 3]) @ X[:3, :3]
+    z = cam[..., 2]
+    u = intrinsics.fx * cam[..., 0] / z + intrinsics.cx
+    v = intrinsics.fy * cam[..., 1] / z + intrinsics.cy
+    m = np.minimum(np.minimum(u, intrinsics.width - u), np.minimum(v, intrinsics.height - v))
+    m = np.where(z < MIN_TARGET_DEPTH, -np.inf, m)
+    return m.min(axis=1)
+
+
+class PoseChooser:
+    """One arm's calibration poses, chosen one at a time (see the module docstring).
+
+    Parameters
+    ----------
+    kin : the arm's nominal kinematics
+    points_tool : (k, 3) the target's spheres in the tool-tip frame
+    intrinsics : the camera's
+    seed : seeds the candidates
+    """
+
+    def __init__(self, kin: ArmKinematics, points_tool: np.ndarray, intrinsics: Any, seed: int,
+                 candidates: int = CANDIDATES) -> None:
+        self.kin, self.points, self.intrinsics = kin, np.asarray(points_tool, float), intrinsics
+        self.pool = candidate_poses(kin, candidates, np.random.default_rng(seed))
+        self._rot = Rotation.from_matrix(self.pool[:, :3, :3])
+        self.left = np.ones(len(self.pool), bool)
+        self.visited: list[int] = []
+
+    def _spread(self) -> np.ndarray:
+        """Each candidate's distance to the nearest visited pose (20 mm ~ 20 deg)."""
+        d = np.full(len(self.pool), np.inf)
+        for i in self.visited:
+            dp = np.linalg.norm(self.pool[:, :3, 3] - self.pool[i, :3, 3], axis=1) / 0.02
+            dr = np.degrees((self._rot[i].inv() * self._rot).magnitude()) / 20.0
+            d = np.minimum(d, dp + dr)
+        return d
+
+    def next(self, X: np.ndarray, margin_px: float, avoid: Sequence[np.ndarray] = (),
+             min_separation: float = MIN_TIP_SEPARATION) -> np.ndarray | None:
+        """The next pose ``T_world_tip`` (4, 4) for a camera believed at ``X`` (4, 4), tips
+        at least ``min_separation`` from each of the points ``avoid`` (3,); None when no
+        candidate is left."""
+        margin = target_margin(self.pool, X, self.intrinsics, self.points)
+        ok = self.left & (margin >= margin_px)
+        for p in avoid:
+            ok &= np.linalg.norm(self.pool[:, :3, 3] - p, axis=1) >= min_separation
+        if self.visited:
+            # spread, less the travel (s) from the last pose: long wrist turns cost most
+            last = self.visited[-1]
+            turn = (self._rot[last].inv() * self._rot).magnitude() / WRIST_SPEED
+            shift = np.linalg.norm(self.pool[:, :3, 3] - self.pool[last, :3, 3], axis=1) / INSERTION_SPEED
+            score = self._spread() - TRAVEL_WEIGHT * np.maximum(turn, shift)
+        else:
+            score = margin
+        for i in np.argsort(-np.where(ok, score, -np.inf)):
+            if not ok[i]:
+                return None
+            self.left[i] = False
+            if self.kin.reachable(self.pool[i]):
+                self.visited.append(int(i))
+                return self.pool[i].copy()
+        return None
+
+
+def task_check_joints(kin: ArmKinematics) -> np.ndarray:
+    """Joints (n, 6) of grasp-like poses where the expected accuracy is reported: the tool
+    down at a flat ring's grasp height over the arm's half (10-90 mm from the centre line,
+    y in +-50 mm, four jaw headings), the hand-over hold and receive, 10 mm above the peg tops."""
+    side = -1.0 if kin.T_world_rcm[0, 3] < 0 else 1.0
+    poses = []
+    for heading in np.arange(4) * np.pi / 2:
+        for y in (-0.05, 0.0, 0.05):
+            for x in (0.01, 0.05, 0.09):
+                poses.append(_tool_down([side * x, y, RING_TUBE_RADIUS], heading))
+    c = np.asarray(HANDOVER_POINT, float)
+    for a in (0.0, np.pi / 2, -np.pi / 2):
+        p = c + RING_MAJOR_RADIUS * np.array([side * np.cos(a), np.sin(a), 0.0])
+        poses.append(_tool_down(p, np.pi / 2 + a))
+    out, seed = [], None
+    for T in poses:
+        try:
+            seed = kin.inverse(np.linalg.inv(kin.T_world_rcm) @ T, seed)
+        except InputError:
+            continue
+        out.append(seed)
+    return np.array(out)
+
+
+def _tool_down(p: Sequence[float], heading: float) -> np.ndarray:
+    T = np.eye(4)
+    x = np.array([np.cos(heading), np.sin(heading), 0.0])
+    z = np.array([0.0, 0.0, -1.0])
+    T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+    T[:3, 3] = p
+    return T
+
+
+# --------------------------------------------------------------------------- motion through the interfaces
+def settle(arms: Mapping[str, Any], goals: Mapping[str, np.ndarray], clock: Any, budget: float = MOVE_BUDGET) -> dict[str, bool]:
+    """Servo each arm of ``goals`` to its pose (4, 4) and let control cycles pass until every
+    one's measured tip, averaged over :data:`SETTLE_WINDOW` readings, is at its commanded
+    pose and still (tolerances in the module constants), at most ``budget`` s. Returns
+    arm -> settled."""
+    for a, T in goals.items():
+        arms[a].servo_pose(Pose.from_matrix(T))
+    readings: dict[str, list[np.ndarray]] = {a: [] for a in goals}
+    prev: dict[str, np.ndarray | None] = {a: None for a in goals}
+    done = {a: False for a in goals}
+    t_end = clock.time + budget
+    while clock.time < t_end and not all(done.values()):
+        for _ in range(4):
+            clock.step()
+            for a in goals:
+                readings[a].append(arms[a].measured_pose().as_matrix())
+        for a, T in goals.items():
+            if done[a]:
+                continue
+            win = readings[a] = readings[a][-SETTLE_WINDOW:]
+            pos = np.array([R[:3, 3] for R in win])
+            avg = pos.mean(axis=0)
+            rotvec = np.degrees(Rotation.from_matrix(np.array([T[:3, :3].T @ R[:3, :3] for R in win])).as_rotvec())
+            sem = float(np.linalg.norm(pos.std(axis=0))) / np.sqrt(len(pos))
+            sem_ang = float(np.linalg.norm(rotvec.std(axis=0))) / np.sqrt(len(rotvec))
+            still = prev[a] is not None and np.linalg.norm(avg - prev[a]) < max(SETTLE_STILL, 3 * sem)
+            prev[a] = avg
+            done[a] = bool(np.linalg.norm(avg - T[:3, 3]) < max(SETTLE_POSITION, 3 * sem)
+                           and float(np.linalg.norm(rotvec.mean(axis=0))) < max(SETTLE_ANGLE_DEG, 3 * sem_ang) and still)
+    return done
+
+
+def average_joints(arms: Mapping[str, Any], names: Sequence[str], clock: Any, cycles: int = READINGS_AVERAGED) -> dict[str, np.ndarray]:
+    """Each named arm's joint readings (6,) averaged over ``cycles`` control cycles (one
+    reading is as noisy as the encoders)."""
+    acc = {a: np.zeros(6) for a in names}
+    for _ in range(cycles):
+        clock.step()
+        for a in names:
+            acc[a] += arms[a].measured_joints()
+    return {a: v / cycles for a, v in acc.items()}
+
+
+def capture(camera: Any, clock: Any, retries: int = FRAME_RETRIES):
+    """The next frame, retrying a dropped one up to ``retries`` times a cycle apart (or None)."""
+    for _ in range(retries):
+        frame = camera.capture()
+        if frame is not None:
+            return frame
+        clock.step()
+    return None
+
+
+__all__ = [
+    "CANDIDATES", "MIN_TIP_SEPARATION", "PoseChooser", "average_joints", "calibration_poses", "candidate_poses", "capture",
+    "settle", "target_margin", "task_check_joints",
+]
