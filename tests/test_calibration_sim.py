@@ -178,3 +178,34 @@ def test_targets_on_both_arms_are_rigid_on_their_tools_and_come_off_one_at_a_tim
         SimWorld(load_scenario("a"), calibration_target=("psm1", "psm3"))
     with pytest.raises(ValueError, match="Expected an arm"):
         world.remove_calibration_target("psm3")
+
+
+def test_with_the_true_parameters_the_correction_lands_the_tip_whichever_way_the_joints_come():
+    """The correction built from the simulator's hidden values (offsets, RCM, play): its
+    inverse play operator against the simulator's own play (profile harsh: the largest)."""
+    from autosurg.world import parse_scenario
+
+    world = SimWorld(parse_scenario("rings:\n  red: hidden\n", default_name="empty"), seed=2, realism="harsh")
+    clock = WorldClock(world)
+    kin = psm_kinematics(world.layout.T_world_rcm)
+    arm = "psm2"
+    e = world.errors.arms[arm]
+    T_rcm = world.layout.T_world_rcm[arm].copy()
+    T_rcm[:3, 3] += e.rcm_offset
+    errors = {}
+    for name, play in (("with play", e.backlash / 2), ("without", np.zeros(6))):
+        corrected = {arm: CorrectedArm(world.arms[arm], ArmCorrection(arm, e.joint_offsets, T_rcm, play), kin[arm])}
+        errs, beliefs = [], []
+        for p, start in (((0.05, 0.0, 0.01), (0.0, 0.0, 0.02)), ((0.05, 0.0, 0.01), (0.02, 0.02, -0.008)),
+                         ((0.03, -0.02, 0.02), (-0.02, -0.01, 0.015)), ((0.03, -0.02, 0.02), (0.015, 0.02, -0.01))):
+            T = tool_down_pose(np.array(p), np.pi / 2)
+            S = T.copy()
+            S[:3, 3] += start  # approach from this side
+            settle(corrected, {arm: S}, clock)
+            settle(corrected, {arm: T}, clock)
+            errs.append(np.linalg.norm(world.tool_tip(arm)[:3, 3] - T[:3, 3]))
+            belief = np.mean([(clock.step(), corrected[arm].measured_pose().position)[1] for _ in range(16)], axis=0)
+            beliefs.append(np.linalg.norm(world.tool_tip(arm)[:3, 3] - belief))
+        errors[name] = (max(errs), max(beliefs))
+    assert errors["with play"][0] < 0.03e-3 and errors["with play"][1] < 0.05e-3, errors
+    assert errors["without"][0] > 0.08e-3, errors

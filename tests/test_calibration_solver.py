@@ -54,8 +54,10 @@ def _pose_joints() -> dict[str, np.ndarray]:
     return out
 
 
-def _views(truth, X, rng, n=12, noise=1e-4, layout=None, joints=None):
-    """Per arm ``n`` views at the calibration poses (or all at ``joints[arm]``)."""
+def _views(truth, X, rng, n=12, noise=1e-4, layout=None, joints=None, play=None):
+    """Per arm ``n`` views at the calibration poses (or all at ``joints[arm]``); with
+    ``play`` (arm -> (6,) half-widths) each view's joints lag by the play against a random
+    last motion, which the view records."""
     model = SIM_TARGET.model() if layout is None else layout
     Xi = np.linalg.inv(X)
     views = []
@@ -63,12 +65,14 @@ def _views(truth, X, rng, n=12, noise=1e-4, layout=None, joints=None):
         for q in _pose_joints()[a][:n]:
             q = q if joints is None else joints[a]
             dq, rcm = truth[a]
-            Tt = corrected_tip(MODELS[a], dq, rcm, q)
+            d = rng.choice([-1.0, 1.0], 6) if play is not None else None
+            lag = 0.0 if play is None else -play[a] * d
+            Tt = corrected_tip(MODELS[a], dq + lag, rcm, q)
             centres = {}
             for c, p in model.items():
                 pw = Tt[:3, :3] @ p + Tt[:3, 3]
                 centres[c] = Xi[:3, :3] @ pw + Xi[:3, 3] + rng.normal(0, noise, 3)
-            views.append(ArmView(a, q, centres))
+            views.append(ArmView(a, q, centres, d))
     return views
 
 
@@ -136,6 +140,23 @@ def test_noisy_views_recover_the_offsets_within_their_reported_uncertainty(seed)
         assert err.max() < 0.25e-3  # grasp-like poses, 25-60 mm below the calibration poses
         assert err.max() < 4 * c.tip_sd[1]
         assert c.tip_sd_vertical[1] < 0.1e-3
+
+
+def test_the_cables_play_is_recovered_from_views_that_record_the_last_motion():
+    rng = np.random.default_rng(10)
+    truth, X = _truth(rng)
+    play = {a: np.array([rng.uniform(0.02, 0.1) * DEG, rng.uniform(0.02, 0.1) * DEG, rng.uniform(2e-5, 1.5e-4), 0, 0, 0])
+            for a in KIN}
+    views = _views(truth, X, rng, noise=0.0, play=play)
+    cal = solve_joint_calibration(views, MODELS, SIM_TARGET, _start(X, rng), plane=_plane(X), check_joints=CHECKS)
+    for a, c in cal.arms.items():
+        np.testing.assert_allclose(c.half_play, play[a], atol=1e-5)
+        np.testing.assert_allclose(c.joint_offsets, truth[a][0], atol=3e-4)  # 0.02 deg: the prior's pull
+    # the same views without their directions: the play is not estimated, and the offsets
+    # absorb what they can of it
+    blind = [ArmView(v.arm, v.joints, v.centres) for v in views]
+    cal = solve_joint_calibration(blind, MODELS, SIM_TARGET, _start(X, rng), plane=_plane(X))
+    assert all(not np.any(c.half_play) for c in cal.arms.values()) and cal.rms > 1e-5
 
 
 def test_without_the_board_plane_the_tip_as_the_camera_sees_it_is_still_recovered():

@@ -8,7 +8,7 @@ through the interfaces, the targets taken off, the arms wrapped in their correct
 each arm is commanded, one after the other, to :data:`EVAL_POSES` grasp-like poses (tool
 down, tip at a flat ring's grasp height 1.5 mm above the board, 10-90 mm from the centre
 line, |y| <= 50 mm, any jaw heading, at least 12 mm from every peg axis and 15 mm from every
-ring; approached from 15 mm above as a grasp is) and to the three hand-over holds, settles,
+ring, the shaft 3 mm clear of the pegs; approached from 15 mm above as a grasp is) and to the three hand-over holds, settles,
 and its true tip (``world.tool_tip``) is compared with the commanded pose *in the frame
 perception reports rings in*: a point the camera sees at the true position ``p`` is reported
 at ``D p`` with ``D = T_world_camera(calibrated) T_world_camera(true)^-1``, so the residual
@@ -35,9 +35,10 @@ from .handeye_sim import WorldClock
 from autosurg.world import ARMS, Pose, load_scenario
 from autosurg.world.scenario import HANDOVER_POINT, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
 
-#: Grasp-like evaluation poses per arm (plus the three hand-over holds), and their clearances (m).
+#: Grasp-like evaluation poses per arm (plus the three hand-over holds), and their clearances
+#: (m): the tip from the peg axes and ring centres, the shaft from the peg surfaces.
 EVAL_POSES = 16
-PEG_CLEARANCE, RING_CLEARANCE = 0.012, 0.015
+PEG_CLEARANCE, RING_CLEARANCE, SHAFT_CLEARANCE = 0.012, 0.015, 0.003
 #: Seeds per profile of the ``bench vision`` rows, and the first seed.
 SEEDS, SEED0 = 5, 4000
 PROFILES = ("ideal", "dvrk", "harsh")
@@ -47,6 +48,19 @@ def _tool_down(p: np.ndarray, heading: float) -> np.ndarray:
     from autosurg.sim.layout import tool_down_pose
 
     return tool_down_pose(np.asarray(p, float), heading)
+
+
+def shaft_clear(world: Any, arm: str, T: np.ndarray, clearance: float = SHAFT_CLEARANCE) -> bool:
+    """The instrument's shaft, from the wrist of pose ``T`` (4, 4) up to the arm's remote
+    centre, keeps ``clearance`` (m) from every peg's surface (the shaft is 4.2 mm thick)."""
+    from autosurg.awareness.geometry import segment_distance
+    from autosurg.sim.kinematics import JAW_LENGTH, PSM_DH
+    from autosurg.world.scenario import PEG_HEIGHT, PEG_RADIUS
+
+    wrist = T[:3, 3] - (JAW_LENGTH + PSM_DH[5][2]) * T[:3, 2]
+    rcm = world.layout.T_world_rcm[arm][:3, 3]
+    return all(segment_distance(wrist, rcm, np.array([x, y, 0.0]), np.array([x, y, PEG_HEIGHT])) > PEG_RADIUS + 0.0042 + clearance
+               for x, y in world.scenario.pegs.values())
 
 
 def evaluation_poses(world: Any, arm: str, rng: np.random.Generator, n: int = EVAL_POSES) -> list[np.ndarray]:
@@ -63,6 +77,8 @@ def evaluation_poses(world: Any, arm: str, rng: np.random.Generator, n: int = EV
         p = np.array([side * rng.uniform(0.01, 0.09), rng.uniform(-0.05, 0.05), RING_TUBE_RADIUS])
         if np.min(np.linalg.norm(pegs - p[:2], axis=1)) < PEG_CLEARANCE or (
                 len(rings) and np.min(np.linalg.norm(rings - p[:2], axis=1)) < RING_CLEARANCE):
+            continue
+        if not shaft_clear(world, arm, _tool_down(p, 0.0)):
             continue
         T = _tool_down(p, rng.uniform(-np.pi, np.pi))
         if kin.reachable(T) and kin.reachable(_lifted(T)):
@@ -203,4 +219,4 @@ def calibration_rows(profiles: tuple = PROFILES, seeds: int = SEEDS, seed0: int 
     return rows
 
 
-__all__ = ["calibration_rows", "calibration_trial", "evaluation_poses", "summarise"]
+__all__ = ["calibration_rows", "calibration_trial", "evaluation_poses", "shaft_clear", "summarise"]

@@ -53,6 +53,7 @@ class ArmKinematics:
     joint_limits : (6, 2) lower and upper limits of the joint readings
     reach_error : the InputError subclass raised for a pose out of reach (``IKError`` for
         the PSM)
+    joint_speed : (6,) how fast each joint moves (rad/s, m/s), to estimate travel times
     """
 
     name: str
@@ -61,6 +62,7 @@ class ArmKinematics:
     inverse: Callable[[np.ndarray, "np.ndarray | None"], np.ndarray]
     joint_limits: np.ndarray
     reach_error: type = InputError
+    joint_speed: np.ndarray = field(default_factory=lambda: np.array([2.0, 2.0, 0.1, 4.0, 4.0, 4.0]))
 
     def model(self) -> ArmModel:
         """The forward model for :mod:`autosurg.perception.arm_calibration`."""
@@ -81,11 +83,13 @@ class ArmKinematics:
 
 def psm_kinematics(T_world_rcm: Mapping[str, np.ndarray]) -> dict[str, ArmKinematics]:
     """The dVRK PSM's modified-DH kinematics (:mod:`autosurg.sim.kinematics`) for arms whose
-    nominal remote centres are ``T_world_rcm`` (arm -> (4, 4))."""
+    nominal remote centres are ``T_world_rcm`` (arm -> (4, 4)), with the simulated PSM's
+    joint speeds."""
     from autosurg.sim.kinematics import JOINT_LIMITS, IKError, forward_kinematics, inverse_kinematics
+    from autosurg.sim.world import JOINT_SPEED
 
     return {a: ArmKinematics(a, np.asarray(T, float).copy(), forward_kinematics, inverse_kinematics, np.array(JOINT_LIMITS),
-                             IKError) for a, T in T_world_rcm.items()}
+                             IKError, np.array(JOINT_SPEED)) for a, T in T_world_rcm.items()}
 
 
 @dataclass(frozen=True)

@@ -55,9 +55,13 @@ from .calibration_motion import (
 )
 from .errors import RunFailure
 
-#: Views wanted per arm (each with at least three spheres found), and the most poses visited.
+#: Views wanted per arm (each with at least three spheres found; 10, the hand-eye's
+#: minimum, are enough when the poses in view run out), and the most poses visited.
 VIEWS_PER_ARM = 12
 MAX_POSES = 30
+#: Views before the camera estimate that predicts the targets takes its orientation from
+#: them (fewer: its position only).
+ROTATION_VIEWS = 4
 #: Simulated-time budget (s) for the motion and capture.
 TIME_BUDGET = 20.0
 #: A joint's motion sets the side its play is taken up on when it exceeds this (rad, m):
@@ -204,10 +208,12 @@ def board_plane(points_camera: np.ndarray, X: np.ndarray, seed: int) -> BoardPla
 
 
 def nominal_camera(views: list[ArmView], kinematics: Mapping[str, ArmKinematics], target: SphereTarget,
-                   Y: np.ndarray) -> tuple[np.ndarray, float]:
+                   Y: np.ndarray, rotation: np.ndarray | None = None) -> tuple[np.ndarray, float]:
     """``T_world_camera`` (4, 4) by absolute orientation (Kabsch) of every sphere seen against
     where the nominal kinematics put it, and the residual RMS (m): good to the arms' few
-    millimetres of error, from a single view on."""
+    millimetres of error once the views span the workspace. With ``rotation`` (3, 3) only
+    the position is fitted (a view or two: the orientation of one small target carries the
+    tool's own orientation error, a degree or more)."""
     model = target.model()
     src, dst = [], []
     for v in views:
@@ -216,7 +222,12 @@ def nominal_camera(views: list[ArmView], kinematics: Mapping[str, ArmKinematics]
             src.append(m)
             dst.append(T[:3, :3] @ model[c] + T[:3, 3])
     src, dst = np.array(src), np.array(dst)
-    X = kabsch(src, dst)
+    if rotation is None:
+        X = kabsch(src, dst)
+    else:
+        X = np.eye(4)
+        X[:3, :3] = rotation
+        X[:3, 3] = dst.mean(axis=0) - rotation @ src.mean(axis=0)
     r = src @ X[:3, :3].T + X[:3, 3] - dst
     return X, float(np.sqrt(np.mean(r ** 2)))
 
@@ -257,7 +268,8 @@ def calibrate_at_start(arms: Mapping[str, Any], camera: Any, clock: Any, kinemat
         in the tool-tip frame
     seed : seeds the calibration poses and the plane's RANSAC (recorded in the result)
     log : an episode log (``write(event, t, **fields)``): one ``calibration`` record
-    views_per_arm : views wanted per arm (>= 10, the hand-eye's minimum)
+    views_per_arm : views wanted per arm (>= 10, the hand-eye's minimum); when the poses
+        in view or the time run out first, 10 are enough
     time_budget : s of (simulated) time for the motion and capture
     prior, limits : the solver's gauge prior and the rejection limits (defaults: their
         documented sizes, the vertical tip limit a third of :data:`GRASP_HEIGHT_TOLERANCE`)
@@ -292,12 +304,18 @@ def calibrate_at_start(arms: Mapping[str, Any], camera: Any, clock: Any, kinemat
     direction = {a: np.zeros(6) for a in names}  # sign of each joint's last motion (0: not yet known)
     while visited < MAX_POSES and clock.time - t0 < time_budget:
         goals: dict[str, np.ndarray] = {}
-        margin = MARGIN_KNOWN_PX if views else MARGIN_NOMINAL_PX
-        for a in names:
-            if count[a] < views_per_arm:
-                T = choosers[a].next(X_pred, margin, avoid=[G[:3, 3] for G in goals.values()])
-                if T is not None:
-                    goals[a] = T
+        # once a view has placed the camera, its estimate is better than the nominal pose
+        tries = ((X_pred, MARGIN_KNOWN_PX),) if len(views) >= ROTATION_VIEWS else (
+            (X_pred, MARGIN_KNOWN_PX if views else MARGIN_NOMINAL_PX), (X_before, MARGIN_NOMINAL_PX))
+        for X_try, margin in tries:
+            for a in names:
+                if count[a] < views_per_arm and a not in goals:
+                    T = choosers[a].next(X_try, margin, np.asarray(arms[a].measured_joints(), float),
+                                         avoid=[G[:3, 3] for G in goals.values()])
+                    if T is not None:
+                        goals[a] = T
+            if goals:
+                break
         if not goals:
             break
         done = settle(arms, goals, clock)
@@ -324,13 +342,14 @@ def calibrate_at_start(arms: Mapping[str, Any], camera: Any, clock: Any, kinemat
                 views.append(ArmView(a, q[a], centres, direction[a].copy()))
                 count[a] += 1
         if views:
-            X_pred = nominal_camera(views, kinematics, target, Y)[0]
+            few = len(views) < ROTATION_VIEWS
+            X_pred = nominal_camera(views, kinematics, target, Y, X_before[:3, :3] if few else None)[0]
     sim_time = clock.time - t0
-    short = [a for a in names if count[a] < views_per_arm]
+    short = [a for a in names if count[a] < min(MIN_POSES, views_per_arm)]
     if short:
         seen = " and ".join(f"of {a} in {count[a]}" for a in names)
         raise CalibrationFailed(f"the calibration saw the target {seen} of the {visited} poses visited within {sim_time:.1f} s; "
-                                f"{views_per_arm} views per arm are needed.")
+                                f"{MIN_POSES} views per arm are needed.")
     t1 = time.perf_counter()
     plane = board_plane(first_cloud, X_pred, seed)  # the board found with the views' camera estimate
     X0, he_rms = initial_camera(views, kinematics, target, Y)

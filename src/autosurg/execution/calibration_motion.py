@@ -5,8 +5,9 @@ interfaces only (:mod:`.calibration` drives it).
   calibration of :mod:`autosurg.bench.handeye_sim` uses it);
 * :class:`PoseChooser`: the calibration at start's poses, chosen one at a time per arm:
   among random candidates over the arm's own half (:data:`REGION_X` from the centre line,
-  :data:`REGION_Y`, tips :data:`REGION_Z` above the board: 10 mm above the peg tops, 30 mm
-  above the rings; the tool tilted :data:`REGION_TILT` about a random horizontal axis, the
+  15 mm across it too, where the other arm is not,
+  :data:`REGION_Y`, tips :data:`REGION_Z` above the board: at least 5 mm above the peg
+  tops, 25 mm above the rings; the tool tilted :data:`REGION_TILT` about a random horizontal axis, the
   jaw hinge within :data:`HEADING_RANGE` of the home heading), those whose target the camera sees with a margin under its current pose
   estimate, farthest from the poses already visited, reachable by the nominal IK, at least
   :data:`MIN_TIP_SEPARATION` from the other arm's tip. The first pose of each arm is the
@@ -33,23 +34,22 @@ from .arm_correction import ArmKinematics
 #: towards the centre, and each target must stay on its own side of the cloud.
 MIN_TIP_SEPARATION = 0.045
 #: Candidate region (world, m; distance from the centre line, y, tip height) and tilt (deg).
-REGION_X, REGION_Y, REGION_Z, REGION_TILT = (0.005, 0.075), (-0.06, 0.04), (0.035, 0.06), (10.0, 35.0)
+REGION_X, REGION_Y, REGION_Z, REGION_TILT = (-0.015, 0.075), (-0.06, 0.04), (0.03, 0.06), (10.0, 35.0)
 #: The jaw hinge turns at most this far (rad) either side of the arm's home heading (the
 #: instrument roll then moves less between poses: a full turn takes 1.6 s at 4 rad/s).
 HEADING_RANGE = np.pi / 2
 #: Random candidate poses per arm.
-CANDIDATES = 400
+CANDIDATES = 600
 #: Image margin (px) a target's spheres keep from the border: with the nominal camera pose
 #: (known to 10-40 mm: 40-170 px at 0.14 m) and once a view has placed the camera to the
 #: arms' few millimetres (30 px ~ 7 mm at 0.14 m).
 MARGIN_NOMINAL_PX, MARGIN_KNOWN_PX = 60.0, 30.0
 #: Nearest depth a sphere may have (m): the D435 with the close-range disparity shift of
-#: the simulator's profiles returns from 0.115 m.
-MIN_TARGET_DEPTH = 0.125
-#: Travel-time estimate of a move (a turn at the wrist's 4 rad/s, a shift at the insertion's
-#: 0.1 m/s: the simulated PSM's set-point speed limits) and its weight in the choice of the
-#: next pose (1 s of travel counts like 40 mm of spread).
-WRIST_SPEED, INSERTION_SPEED, TRAVEL_WEIGHT = 4.0, 0.1, 2.0
+#: the simulator's profiles returns from 0.115 m; 3 mm more for the camera estimate's error.
+MIN_TARGET_DEPTH = 0.118
+#: Candidates whose travel is weighed (the farthest in view), and the weight of a move's
+#: travel time in the choice (1 s counts like 40 mm of spread).
+SHORTLIST, TRAVEL_WEIGHT = 8, 2.0
 #: Settling: the measured tip, averaged over SETTLE_WINDOW readings (one per control cycle),
 #: within these of the commanded pose and still (m, deg, m per 4 cycles); each widens to
 #: three standard errors of the average when the readings are noisy.
@@ -169,31 +169,40 @@ class PoseChooser:
             d = np.minimum(d, dp + dr)
         return d
 
-    def next(self, X: np.ndarray, margin_px: float, avoid: Sequence[np.ndarray] = (),
+    def next(self, X: np.ndarray, margin_px: float, q_now: np.ndarray, avoid: Sequence[np.ndarray] = (),
              min_separation: float = MIN_TIP_SEPARATION) -> np.ndarray | None:
-        """The next pose ``T_world_tip`` (4, 4) for a camera believed at ``X`` (4, 4), tips
-        at least ``min_separation`` from each of the points ``avoid`` (3,); None when no
-        candidate is left."""
+        """The next pose ``T_world_tip`` (4, 4) for a camera believed at ``X`` (4, 4), the arm
+        at joints ``q_now`` (6,), its tip at least ``min_separation`` from each of the points
+        ``avoid`` (3,); None when no candidate is left.
+
+        Among the :data:`SHORTLIST` candidates in view that are farthest from the visited
+        poses (the most central in view for the first), the one with the best spread less
+        :data:`TRAVEL_WEIGHT` times its travel time: the joints' moves, by the nominal IK
+        warm-started at ``q_now`` as the arm's own IK is, over :attr:`ArmKinematics.joint_speed`.
+        """
         margin = target_margin(self.pool, X, self.intrinsics, self.points)
         ok = self.left & (margin >= margin_px)
         for p in avoid:
             ok &= np.linalg.norm(self.pool[:, :3, 3] - p, axis=1) >= min_separation
-        if self.visited:
-            # spread, less the travel (s) from the last pose: long wrist turns cost most
-            last = self.visited[-1]
-            turn = (self._rot[last].inv() * self._rot).magnitude() / WRIST_SPEED
-            shift = np.linalg.norm(self.pool[:, :3, 3] - self.pool[last, :3, 3], axis=1) / INSERTION_SPEED
-            score = self._spread() - TRAVEL_WEIGHT * np.maximum(turn, shift)
-        else:
-            score = margin
+        score = self._spread() if self.visited else margin / 20.0  # 20 px of margin ~ one unit
+        T_rcm_inv = np.linalg.inv(self.kin.T_world_rcm)
+        shortlist: list[tuple[float, int]] = []
         for i in np.argsort(-np.where(ok, score, -np.inf)):
-            if not ok[i]:
-                return None
-            self.left[i] = False
-            if self.kin.reachable(self.pool[i]):
-                self.visited.append(int(i))
-                return self.pool[i].copy()
-        return None
+            if not ok[i] or len(shortlist) == SHORTLIST:
+                break
+            try:
+                q = self.kin.inverse(T_rcm_inv @ self.pool[i], q_now)
+            except InputError:
+                self.left[i] = False
+                continue
+            travel = float(np.max(np.abs(q - q_now) / self.kin.joint_speed))
+            shortlist.append((float(score[i]) - TRAVEL_WEIGHT * travel, int(i)))
+        if not shortlist:
+            return None
+        i = max(shortlist)[1]
+        self.left[i] = False
+        self.visited.append(i)
+        return self.pool[i].copy()
 
 
 def task_check_joints(kin: ArmKinematics) -> np.ndarray:
