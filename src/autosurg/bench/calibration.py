@@ -8,7 +8,8 @@ through the interfaces, the targets taken off, the arms wrapped in their correct
 each arm is commanded, one after the other, to :data:`EVAL_POSES` grasp-like poses (tool
 down, tip at a flat ring's grasp height 1.5 mm above the board, 10-90 mm from the centre
 line, |y| <= 50 mm, any jaw heading, at least 12 mm from every peg axis and 15 mm from every
-ring, the shaft 3 mm clear of the pegs; approached from 15 mm above as a grasp is) and to the three hand-over holds, settles,
+ring, the shaft 3 mm clear of the pegs; reached over the pegs and approached from 15 mm above
+as a grasp is) and to the three hand-over holds, settles,
 and its true tip (``world.tool_tip``) is compared with the commanded pose *in the frame
 perception reports rings in*: a point the camera sees at the true position ``p`` is reported
 at ``D p`` with ``D = T_world_camera(calibrated) T_world_camera(true)^-1``, so the residual
@@ -32,13 +33,15 @@ import numpy as np
 from autosurg.perception.handeye import pose_error
 
 from .handeye_sim import WorldClock
-from autosurg.world import ARMS, Pose, load_scenario
+from autosurg.world import ARMS, load_scenario
 from autosurg.world.scenario import HANDOVER_POINT, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
 
 #: Grasp-like evaluation poses per arm (plus the three hand-over holds), and their clearances
 #: (m): the tip from the peg axes and ring centres, the shaft from the peg surfaces.
 EVAL_POSES = 16
 PEG_CLEARANCE, RING_CLEARANCE, SHAFT_CLEARANCE = 0.012, 0.015, 0.003
+#: Tip height of the moves between evaluation poses (m): 10 mm over the peg tops.
+TRAVEL_HEIGHT = 0.035
 #: Seeds per profile of the ``bench vision`` rows, and the first seed.
 SEEDS, SEED0 = 5, 4000
 PROFILES = ("ideal", "dvrk", "harsh")
@@ -90,8 +93,16 @@ def evaluation_poses(world: Any, arm: str, rng: np.random.Generator, n: int = EV
 
 
 def _lifted(T: np.ndarray, dz: float = 0.015) -> np.ndarray:
+    """``T`` (4, 4) raised by ``dz`` (m)."""
     U = T.copy()
     U[2, 3] += dz
+    return U
+
+
+def _at_least(T: np.ndarray, z: float | None = None) -> np.ndarray:
+    """``T`` (4, 4) raised to a tip height of at least ``z`` (m, default :data:`TRAVEL_HEIGHT`)."""
+    U = T.copy()
+    U[2, 3] = max(U[2, 3], TRAVEL_HEIGHT if z is None else z)
     return U
 
 
@@ -114,8 +125,11 @@ def _stats(values: list[float]) -> dict[str, float]:
     return {"median": float(np.median(v)), "p95": float(np.percentile(v, 95)), "max": float(v.max())}
 
 
-def calibration_trial(profile: Any, seed: int, *, scenario: str = "a", eval_poses: int = EVAL_POSES) -> dict[str, Any]:
-    """One calibration and its evaluation (see the module docstring); plain data, m -> mm."""
+def calibration_trial(profile: Any, seed: int, *, scenario: str = "a", eval_poses: int = EVAL_POSES,
+                      prior: Any = None) -> dict[str, Any]:
+    """One calibration and its evaluation (see the module docstring); plain data, m -> mm.
+    ``prior``: the solver's :class:`~autosurg.perception.arm_calibration.OffsetPrior`
+    (``OffsetPrior(play=False)``: the cables' play not modelled)."""
     from autosurg.bench.handeye_sim import BOARD_POINTS, SIM_TARGET
     from autosurg.execution.arm_correction import psm_kinematics
     from autosurg.execution.calibration import calibrate_at_start
@@ -128,7 +142,7 @@ def calibration_trial(profile: Any, seed: int, *, scenario: str = "a", eval_pose
     clock = WorldClock(world)
     try:
         cal = calibrate_at_start(world.arms, camera, clock, psm_kinematics(world.layout.T_world_rcm), target=SIM_TARGET,
-                                 seed=seed)
+                                 seed=seed, prior=prior)
     finally:
         camera.close()
     cal_wall = time.perf_counter() - wall0
@@ -142,6 +156,9 @@ def calibration_trial(profile: Any, seed: int, *, scenario: str = "a", eval_pose
     for a in ARMS:
         after, before, raw, settled = [], [], [], 0
         for T in evaluation_poses(world, a, rng, eval_poses):
+            # over the pegs (35 mm up), then down to the pose as a grasp approaches it
+            settle(arms, {a: _at_least(arms[a].measured_pose().as_matrix())}, clock)
+            settle(arms, {a: _at_least(T)}, clock)
             settle(arms, {a: _lifted(T)}, clock)
             settled += all(settle(arms, {a: T}, clock).values())
             tip = world.tool_tip(a)[:3, 3]
@@ -176,11 +193,11 @@ def _joint_errors(v: np.ndarray) -> list[float]:
     return [round(float(x * 1e3 if i == 2 else np.degrees(x)), 4) for i, x in enumerate(v)]
 
 
-def summarise(profile_name: str, trials: list[dict[str, Any]]) -> dict[str, Any]:
-    """One row ``calibration/<profile>`` over ``trials``: medians of the per-trial camera and
-    time figures; tip figures pooled over every pose of every trial, per arm."""
+def summarise(name: str, trials: list[dict[str, Any]]) -> dict[str, Any]:
+    """One row ``name`` over ``trials``: medians of the per-trial camera and time figures
+    (and the largest simulated time); tip figures pooled over every pose of every trial, per arm."""
     row: dict[str, Any] = {
-        "name": f"calibration/{profile_name}", "median_s": statistics.median(t["calibration_wall_s"] for t in trials),
+        "name": name, "median_s": statistics.median(t["calibration_wall_s"] for t in trials),
         "runs": len(trials), "seeds": [t["seed"] for t in trials],
         "sim_time_s": statistics.median(t["sim_time_s"] for t in trials),
         "sim_time_max_s": max(t["sim_time_s"] for t in trials),
@@ -203,19 +220,21 @@ def summarise(profile_name: str, trials: list[dict[str, Any]]) -> dict[str, Any]
     return row
 
 
-def calibration_rows(profiles: tuple = PROFILES, seeds: int = SEEDS, seed0: int = SEED0, console: Any = None) -> list[dict[str, Any]]:
-    """Rows ``calibration/<profile>`` over ``seeds`` seeds each."""
+def calibration_rows(profiles: tuple = PROFILES, seeds: int = SEEDS, seed0: int = SEED0, console: Any = None,
+                     prior: Any = None, suffix: str = "") -> list[dict[str, Any]]:
+    """Rows ``calibration/<profile><suffix>`` over ``seeds`` seeds each (``prior``: see
+    :func:`calibration_trial`)."""
     rows = []
     for p in profiles:
         trials = []
         for k in range(seeds):
-            trials.append(calibration_trial(p, seed0 + k))
+            trials.append(calibration_trial(p, seed0 + k, prior=prior))
             if console is not None:
                 t = trials[-1]
                 console.print(f"  calibration/{p}: seed {t['seed']}, camera {t['camera_board_point_error_mm']:.3f} mm, "
                               f"psm1 {t['arms']['psm1']['after_mm']['median']:.3f} mm, psm2 {t['arms']['psm2']['after_mm']['median']:.3f} mm, "
                               f"{t['sim_time_s']:.1f} s simulated")
-        rows.append(summarise(getattr(p, "name", str(p)), trials))
+        rows.append(summarise(f"calibration/{getattr(p, 'name', str(p))}{suffix}", trials))
     return rows
 
 

@@ -27,6 +27,14 @@ target rendered by the analytic ray-caster :mod:`autosurg.perception.synthetic` 
 tool poses, seen from the simulator camera's pose and intrinsics; same keys (camera position
 error as ``calibration_error_mm``).
 
+Rows ``calibration/ideal``, ``calibration/dvrk``, ``calibration/harsh`` (MuJoCo,
+:mod:`autosurg.bench.calibration`): the calibration at start (camera pose and both arms'
+kinematic corrections, :func:`autosurg.execution.calibration.calibrate_at_start`) over
+:data:`autosurg.bench.calibration.SEEDS` seeded worlds of each profile, scored against the
+simulator's truth: camera board-point error, per-arm residual tip error of the corrected
+arms at grasp-like poses (median, p95, max, vertical separately), the error before
+correction, simulated time, wall time (``median_s``).
+
 Frames come from the MuJoCo simulator's camera (``autosurg.sim``) when it is installed, else
 from the analytic ray-cast renderer :mod:`autosurg.perception.synthetic`; the ``renderer``
 column says which.
@@ -319,11 +327,15 @@ def hand_eye_row(runs: int, renderer: str) -> dict[str, Any]:
 
 
 def run(repeat: int | None, console: Any) -> list[dict[str, Any]]:
-    """Rows ``frame_640x480``, ``hand_eye`` (MuJoCo; when the simulator is installed) and
-    ``hand_eye_analytic``; ``repeat`` sets the number of scenes (>= 50 by default)."""
+    """Rows ``frame_640x480``, ``hand_eye`` and ``calibration/<profile>`` (MuJoCo; when the
+    simulator is installed) and ``hand_eye_analytic``; ``repeat`` sets the number of scenes
+    (>= 50 by default)."""
     scenes = max(repeat or SCENES, 1)
     rows = [frame_row(scenes, "auto", console)]
     if sim_available():
+        from autosurg.bench.calibration import calibration_rows
+
         rows.append(hand_eye_sim_row(console=console))
+        rows += calibration_rows(console=console)
     rows.append(hand_eye_row(5, "auto"))
     return rows

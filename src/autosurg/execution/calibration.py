@@ -43,15 +43,15 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from autosurg.perception.arm_calibration import (
-    ArmView, BoardPlane, CalibrationRejected, JointCalibration, OffsetPrior, PlausibilityLimits, plausibility_problems,
-    solve_joint_calibration,
+    PLAY_JOINTS, ArmView, BoardPlane, CalibrationRejected, JointCalibration, OffsetPrior, PlausibilityLimits,
+    plausibility_problems, solve_joint_calibration,
 )
 from autosurg.perception.handeye import MIN_POSES, SphereTarget, calibrate_hand_eye, camera_points, kabsch, target_centres, target_pose
 from autosurg.world import InputError
 
 from .arm_correction import ArmCorrection, ArmKinematics, CorrectedArm
 from .calibration_motion import (
-    MARGIN_KNOWN_PX, MARGIN_NOMINAL_PX, PoseChooser, average_joints, capture, settle, task_check_joints,
+    MARGIN_KNOWN_PX, MARGIN_NOMINAL_PX, PoseChooser, approach, average_joints, capture, move, settle, task_check_joints,
 )
 from .errors import RunFailure
 
@@ -64,9 +64,8 @@ MAX_POSES = 30
 ROTATION_VIEWS = 4
 #: Simulated-time budget (s) for the motion and capture.
 TIME_BUDGET = 20.0
-#: A joint's motion sets the side its play is taken up on when it exceeds this (rad, m):
-#: more than twice the play's half-width (0.1 deg, 0.15 mm at most in the simulator).
-DIRECTION_MIN = np.array([np.radians(0.3), np.radians(0.3), 0.0003, np.inf, np.inf, np.inf])
+#: Joints whose play the calibration measures (the perception model's PLAY_JOINTS).
+PLAY_MASK = np.isin(np.arange(6), PLAY_JOINTS)
 #: Vertical tolerance the calibrated tip must meet at a grasp (m): a tool higher than
 #: r sin(atan mu) = 0.77 mm over the tube's top misses it (README "Simulator", grasp tolerances).
 GRASP_HEIGHT_TOLERANCE = 0.77e-3
@@ -185,12 +184,6 @@ def _joint_dict(v: np.ndarray) -> dict[str, float]:
             for i, n in enumerate(JOINT_LABELS)}
 
 
-def _directions(dq: np.ndarray, previous: np.ndarray) -> np.ndarray:
-    """Each joint's last motion's sign after a move by ``dq`` (6,): moves under
-    :data:`DIRECTION_MIN` (less than twice any plausible play) leave it as it was."""
-    return np.where(np.abs(dq) > DIRECTION_MIN, np.sign(dq), previous)
-
-
 def board_plane(points_camera: np.ndarray, X: np.ndarray, seed: int) -> BoardPlane | None:
     """The board's plane (camera frame) in a camera-frame cloud (N, 3), searched among the
     points that the camera pose ``X`` (4, 4) puts over the board's inner part (70 x 45 mm of
@@ -300,8 +293,10 @@ def calibrate_at_start(arms: Mapping[str, Any], camera: Any, clock: Any, kinemat
     count = {a: 0 for a in names}
     visited = unsettled = 0
     first_cloud: np.ndarray | None = None
-    q_last = {a: np.asarray(arms[a].measured_joints(), float) for a in names}
-    direction = {a: np.zeros(6) for a in names}  # sign of each joint's last motion (0: not yet known)
+    # the play's side at each view, made known by ending each motion in a drawn direction
+    play = (prior is None or prior.play) and all(callable(getattr(arms[a], "servo_joints", None)) for a in names)
+    rng = np.random.default_rng([seed, 0xCA1])
+    direction = {a: np.zeros(6) for a in names}
     while visited < MAX_POSES and clock.time - t0 < time_budget:
         goals: dict[str, np.ndarray] = {}
         # once a view has placed the camera, its estimate is better than the nominal pose
@@ -318,14 +313,20 @@ def calibrate_at_start(arms: Mapping[str, Any], camera: Any, clock: Any, kinemat
                 break
         if not goals:
             break
-        done = settle(arms, goals, clock)
+        if play:  # straight to the pose, the last step in a drawn direction
+            move(arms, goals, clock)
+            for a in goals:
+                direction[a] = np.where(PLAY_MASK, rng.choice([-1.0, 1.0], 6), 0.0)
+            done, q = approach(arms, {a: direction[a] for a in goals}, clock)
+            frame = capture(camera, clock)  # the readings of the still window just before
+        else:
+            done = settle(arms, goals, clock)
+            frame = capture(camera, clock)
+            q = average_joints(arms, list(goals), clock)
+        for a in names:  # an arm that stayed where it was: one reading places its target
+            q.setdefault(a, np.asarray(arms[a].measured_joints(), float))
         visited += 1
         unsettled += sum(not ok for ok in done.values())
-        frame = capture(camera, clock)
-        q = average_joints(arms, names, clock)
-        for a in goals:
-            direction[a] = _directions(q[a] - q_last[a], direction[a])
-            q_last[a] = q[a]
         if frame is None:
             continue
         pts, cols = camera_points(frame, camera.intrinsics)
@@ -339,7 +340,7 @@ def calibrate_at_start(arms: Mapping[str, Any], camera: Any, clock: Any, kinemat
                 continue  # a view it already gave
             centres = target_centres(pts[idx], cols[idx], target=target)
             if len(centres) >= 3:
-                views.append(ArmView(a, q[a], centres, direction[a].copy()))
+                views.append(ArmView(a, q[a], centres, direction[a].copy() if play else None))
                 count[a] += 1
         if views:
             few = len(views) < ROTATION_VIEWS
@@ -374,9 +375,12 @@ def calibrate_at_start(arms: Mapping[str, Any], camera: Any, clock: Any, kinemat
     camera.T_world_camera = sol.T_world_camera.copy()
     if return_to_start:
         settle(arms, starts, clock)
-        q = average_joints(arms, names, clock, 1)
-        for a in names:  # the play as the return left it, for the corrected arms
-            corrections[a] = dataclasses.replace(corrections[a], direction=_directions(q[a] - q_last[a], direction[a]))
+        if play:  # the corrected arms start from a known side of the play
+            for a in names:
+                direction[a] = np.where(PLAY_MASK, 1.0, 0.0)
+            approach(arms, direction, clock)
+    for a in names:
+        corrections[a] = dataclasses.replace(corrections[a], direction=direction[a].copy() if play else np.zeros(6))
     cal.sim_time_s = clock.time - t0
     cal.wall_time_s = time.perf_counter() - wall0
     if log is not None:

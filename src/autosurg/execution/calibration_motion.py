@@ -14,7 +14,9 @@ interfaces only (:mod:`.calibration` drives it).
   one whose target is most central in the nominal view (the camera may be 10-40 mm off
   before any view); after the first view the camera estimate is good to the arms' few
   millimetres of error and the margin narrows;
-* :func:`settle`, :func:`average_joints`, :func:`capture`: servo and wait through a clock.
+* :func:`move`, :func:`settle`, :func:`approach`, :func:`average_joints`, :func:`capture`:
+  move along straight lines, servo and wait, end a motion in a known direction, through a
+  clock.
 """
 
 from __future__ import annotations
@@ -48,17 +50,28 @@ MARGIN_NOMINAL_PX, MARGIN_KNOWN_PX = 60.0, 30.0
 #: the simulator's profiles returns from 0.115 m; 3 mm more for the camera estimate's error.
 MIN_TARGET_DEPTH = 0.118
 #: Candidates whose travel is weighed (the farthest in view), and the weight of a move's
-#: travel time in the choice (1 s counts like 40 mm of spread).
-SHORTLIST, TRAVEL_WEIGHT = 8, 2.0
+#: travel time in the choice (1 s counts like 60 mm of spread).
+SHORTLIST, TRAVEL_WEIGHT = 8, 3.0
 #: Settling: the measured tip, averaged over SETTLE_WINDOW readings (one per control cycle),
 #: within these of the commanded pose and still (m, deg, m per 4 cycles); each widens to
 #: three standard errors of the average when the readings are noisy.
 SETTLE_POSITION, SETTLE_ANGLE_DEG, SETTLE_STILL = 2e-5, 0.02, 2e-6
 SETTLE_WINDOW = 8
+#: Joint settling tolerance (rad, m): a reading within it of the command and still.
+SETTLE_JOINTS = np.array([np.radians(0.005), np.radians(0.005), 5e-6, np.radians(0.01), np.radians(0.01), np.radians(0.01)])
+#: The last step of each played joint before a view (rad, rad, m): more than twice the
+#: largest play a PSM's cables are given here (0.2 deg, 0.3 mm), a tip motion under a millimetre.
+APPROACH_STEP = np.array([np.radians(0.4), np.radians(0.4), 0.0004, 0.0, 0.0, 0.0])
+#: Control cycles the first step of :func:`approach` is held (the motors cover 0.4 deg in one).
+APPROACH_DWELL = 3
 #: Readings averaged for a view (control cycles).
 READINGS_AVERAGED = 8
-#: Simulated-time budget (s) to reach and settle at one pose.
-MOVE_BUDGET = 3.0
+#: Tool-tip speeds of a move (m/s vertically and horizontally, rad/s): within the simulated
+#: PSM's set-point limits (insertion 0.1 m/s, mostly vertical motion; outer joints 2 rad/s at
+#: a lever of 0.08 m or more, horizontal motion; wrist 4 rad/s).
+LINEAR_SPEED, LATERAL_SPEED, ANGULAR_SPEED = 0.09, 0.15, 3.0
+#: Simulated-time budget (s) to settle at a pose once the move has ended.
+MOVE_BUDGET = 1.5
 #: A dropped frame is retried this many times, one control cycle apart.
 FRAME_RETRIES = 20
 
@@ -175,10 +188,10 @@ class PoseChooser:
         at joints ``q_now`` (6,), its tip at least ``min_separation`` from each of the points
         ``avoid`` (3,); None when no candidate is left.
 
-        Among the :data:`SHORTLIST` candidates in view that are farthest from the visited
-        poses (the most central in view for the first), the one with the best spread less
-        :data:`TRAVEL_WEIGHT` times its travel time: the joints' moves, by the nominal IK
-        warm-started at ``q_now`` as the arm's own IK is, over :attr:`ArmKinematics.joint_speed`.
+        Among the :data:`SHORTLIST` reachable candidates in view that are farthest from the
+        visited poses (the most central in view for the first), the one with the best spread
+        less :data:`TRAVEL_WEIGHT` times its travel time (:func:`move_time` from the pose of
+        ``q_now``).
         """
         margin = target_margin(self.pool, X, self.intrinsics, self.points)
         ok = self.left & (margin >= margin_px)
@@ -186,17 +199,17 @@ class PoseChooser:
             ok &= np.linalg.norm(self.pool[:, :3, 3] - p, axis=1) >= min_separation
         score = self._spread() if self.visited else margin / 20.0  # 20 px of margin ~ one unit
         T_rcm_inv = np.linalg.inv(self.kin.T_world_rcm)
+        here = self.kin.nominal_tip(q_now)
         shortlist: list[tuple[float, int]] = []
         for i in np.argsort(-np.where(ok, score, -np.inf)):
             if not ok[i] or len(shortlist) == SHORTLIST:
                 break
             try:
-                q = self.kin.inverse(T_rcm_inv @ self.pool[i], q_now)
+                self.kin.inverse(T_rcm_inv @ self.pool[i], q_now)
             except InputError:
                 self.left[i] = False
                 continue
-            travel = float(np.max(np.abs(q - q_now) / self.kin.joint_speed))
-            shortlist.append((float(score[i]) - TRAVEL_WEIGHT * travel, int(i)))
+            shortlist.append((float(score[i]) - TRAVEL_WEIGHT * move_time(here, self.pool[i]), int(i)))
         if not shortlist:
             return None
         i = max(shortlist)[1]
@@ -239,11 +252,61 @@ def _tool_down(p: Sequence[float], heading: float) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- motion through the interfaces
+def interpolated_poses(A: np.ndarray, B: np.ndarray, n: int) -> list[np.ndarray]:
+    """``n`` poses (4, 4) from ``A`` (excluded) to ``B`` (included): positions on the straight
+    line, orientations by slerp."""
+    from scipy.spatial.transform import Slerp
+
+    slerp = Slerp([0.0, 1.0], Rotation.from_matrix(np.array([A[:3, :3], B[:3, :3]])))
+    out = []
+    for s in np.arange(1, n + 1) / n:
+        T = np.eye(4)
+        T[:3, :3] = slerp([s]).as_matrix()[0]
+        T[:3, 3] = (1 - s) * A[:3, 3] + s * B[:3, 3]
+        out.append(T)
+    return out
+
+
+def move_time(A: np.ndarray, B: np.ndarray) -> float:
+    """Duration (s) of a :func:`move` from pose ``A`` to ``B`` (4, 4)."""
+    turn = Rotation.from_matrix(A[:3, :3].T @ B[:3, :3]).magnitude()
+    d = B[:3, 3] - A[:3, 3]
+    return max(abs(float(d[2])) / LINEAR_SPEED, float(np.linalg.norm(d[:2])) / LATERAL_SPEED, float(turn) / ANGULAR_SPEED)
+
+
+def move(arms: Mapping[str, Any], goals: Mapping[str, np.ndarray], clock: Any) -> None:
+    """Move each arm of ``goals`` to its pose (4, 4) along the straight line from where it
+    measures itself, within :data:`LINEAR_SPEED`, :data:`LATERAL_SPEED` and
+    :data:`ANGULAR_SPEED` (:func:`move_time`), one servo
+    command per control cycle, all arms arriving together. A servoed joint-space move would
+    swing the tip below both ends (the outer joints finish before the insertion) and into the
+    pegs; on the line the tip never goes lower than the lower end."""
+    starts = {a: arms[a].measured_pose().as_matrix() for a in goals}
+    duration = max(move_time(starts[a], T) for a, T in goals.items())
+    n = max(1, int(np.ceil(duration / clock.dt)))
+    paths = {a: interpolated_poses(starts[a], T, n) for a, T in goals.items()}
+    for k in range(n):
+        for a in goals:
+            try:
+                arms[a].servo_pose(Pose.from_matrix(paths[a][k]))
+            except InputError:
+                continue  # a waypoint out of reach: the next one (the goal is reachable)
+        clock.step()
+
+
+def _standard_error(x: np.ndarray) -> float:
+    """Standard error (norm over the columns) of the mean of readings ``x`` (n, k) whose noise
+    is independent from one reading to the next, taken from successive differences so that
+    a motion still under way does not pass for noise (and widen the tolerances with it)."""
+    return float(np.linalg.norm(np.std(np.diff(x, axis=0), axis=0) / np.sqrt(2.0))) / np.sqrt(len(x))
+
+
 def settle(arms: Mapping[str, Any], goals: Mapping[str, np.ndarray], clock: Any, budget: float = MOVE_BUDGET) -> dict[str, bool]:
-    """Servo each arm of ``goals`` to its pose (4, 4) and let control cycles pass until every
-    one's measured tip, averaged over :data:`SETTLE_WINDOW` readings, is at its commanded
-    pose and still (tolerances in the module constants), at most ``budget`` s. Returns
-    arm -> settled."""
+    """Move each arm of ``goals`` to its pose (4, 4) (:func:`move`) and let control cycles pass
+    until every one's measured tip, averaged over :data:`SETTLE_WINDOW` readings, is at its
+    commanded pose and still (tolerances in the module constants), at most ``budget`` s after
+    the move. Returns arm -> settled."""
+    move(arms, goals, clock)
     for a, T in goals.items():
         arms[a].servo_pose(Pose.from_matrix(T))
     readings: dict[str, list[np.ndarray]] = {a: [] for a in goals}
@@ -259,16 +322,65 @@ def settle(arms: Mapping[str, Any], goals: Mapping[str, np.ndarray], clock: Any,
             if done[a]:
                 continue
             win = readings[a] = readings[a][-SETTLE_WINDOW:]
+            if len(win) < SETTLE_WINDOW:
+                continue
             pos = np.array([R[:3, 3] for R in win])
             avg = pos.mean(axis=0)
             rotvec = np.degrees(Rotation.from_matrix(np.array([T[:3, :3].T @ R[:3, :3] for R in win])).as_rotvec())
-            sem = float(np.linalg.norm(pos.std(axis=0))) / np.sqrt(len(pos))
-            sem_ang = float(np.linalg.norm(rotvec.std(axis=0))) / np.sqrt(len(rotvec))
+            sem, sem_ang = _standard_error(pos), _standard_error(rotvec)
             still = prev[a] is not None and np.linalg.norm(avg - prev[a]) < max(SETTLE_STILL, 3 * sem)
             prev[a] = avg
             done[a] = bool(np.linalg.norm(avg - T[:3, 3]) < max(SETTLE_POSITION, 3 * sem)
                            and float(np.linalg.norm(rotvec.mean(axis=0))) < max(SETTLE_ANGLE_DEG, 3 * sem_ang) and still)
     return done
+
+
+def approach(arms: Mapping[str, Any], directions: Mapping[str, np.ndarray], clock: Any,
+             budget: float = MOVE_BUDGET) -> tuple[dict[str, bool], dict[str, np.ndarray]]:
+    """End each arm's motion on its played joints in a known direction: from where it is
+    (its readings ``c``, the end of a move), command ``c - direction * APPROACH_STEP`` for
+    :data:`APPROACH_DWELL` cycles, then ``c`` again and wait until the readings are still
+    there (:func:`settle_joints`); every played joint has then last moved by more than twice
+    its play in ``directions[arm]`` (6,) (+1, -1), so the play sits on a known side (the
+    calibration tells it from the offsets when the signs vary). Needs ``servo_joints``.
+    Returns (arm -> settled, arm -> the readings (6,) averaged over the last still window)."""
+    q0 = average_joints(arms, list(directions), clock, 2)
+    for a, d in directions.items():
+        arms[a].servo_joints(q0[a] - np.sign(d) * APPROACH_STEP)
+    for _ in range(APPROACH_DWELL):  # the play follows the command side, which moves at once
+        clock.step()
+    for a in directions:
+        arms[a].servo_joints(q0[a])
+    return settle_joints(arms, q0, clock, budget)
+
+
+def settle_joints(arms: Mapping[str, Any], goals: Mapping[str, np.ndarray], clock: Any,
+                  budget: float = MOVE_BUDGET) -> tuple[dict[str, bool], dict[str, np.ndarray]]:
+    """Let control cycles pass until each arm's joint readings, averaged over
+    :data:`SETTLE_WINDOW` cycles, are within :data:`SETTLE_JOINTS` (or three standard errors)
+    of ``goals[arm]`` (6,) and still, at most ``budget`` s. Returns (arm -> settled, arm ->
+    the last window's average (6,): a still arm's readings with the noise averaged down)."""
+    readings: dict[str, list[np.ndarray]] = {a: [] for a in goals}
+    prev: dict[str, np.ndarray | None] = {a: None for a in goals}
+    avg_of: dict[str, np.ndarray] = {}
+    done = {a: False for a in goals}
+    t_end = clock.time + budget
+    while clock.time < t_end and not all(done.values()):
+        for _ in range(4):
+            clock.step()
+            for a in goals:
+                readings[a].append(np.asarray(arms[a].measured_joints(), float))
+        for a, q in goals.items():
+            if done[a]:
+                continue
+            win = readings[a] = readings[a][-SETTLE_WINDOW:]
+            if len(win) < SETTLE_WINDOW:
+                continue
+            avg = avg_of[a] = np.mean(win, axis=0)
+            tol = np.maximum(SETTLE_JOINTS, 3 * np.std(np.diff(win, axis=0), axis=0) / np.sqrt(2.0 * len(win)))
+            done[a] = bool(prev[a] is not None and np.all(np.abs(avg - q) < tol) and np.all(np.abs(avg - prev[a]) < tol))
+            prev[a] = avg
+    return done, {a: avg_of.get(a, np.mean(readings[a], axis=0)) for a in goals}
 
 
 def average_joints(arms: Mapping[str, Any], names: Sequence[str], clock: Any, cycles: int = READINGS_AVERAGED) -> dict[str, np.ndarray]:
@@ -294,5 +406,5 @@ def capture(camera: Any, clock: Any, retries: int = FRAME_RETRIES):
 
 __all__ = [
     "CANDIDATES", "MIN_TIP_SEPARATION", "PoseChooser", "average_joints", "calibration_poses", "candidate_poses", "capture",
-    "settle", "target_margin", "task_check_joints",
+    "approach", "interpolated_poses", "move", "move_time", "settle", "settle_joints", "target_margin", "task_check_joints",
 ]
