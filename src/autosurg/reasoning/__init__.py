@@ -7,8 +7,8 @@ explained :class:`PlanResult`. The encoding lives in ``encoding/*.lp`` (package 
 first).
 """
 
-from .bounds import lower_bound, upper_bound
+from .bounds import lower_bound
 from .plan import Action, PlanResult
-from .planner import TaskPlanner, encoding_text
+from .planner import PlannerError, TaskPlanner, encoding_text
 
-__all__ = ["Action", "PlanResult", "TaskPlanner", "encoding_text", "lower_bound", "upper_bound"]
+__all__ = ["Action", "PlanResult", "PlannerError", "TaskPlanner", "encoding_text", "lower_bound"]

@@ -1,109 +1,77 @@
 """Admissible bounds on the plan horizon, computed from sensed facts alone.
 
-Lower bound: each ring needs a fixed minimum number of actions whatever the other rings do
-(0 when on its own peg; move + grasp to pick it up, +1 to extract it from a peg, + move to peg
-+ release when the picking arm reaches its peg, else the 5 actions of a hand-over: move to the
-centre, the other arm's grasp, release, move to peg, release). In sequential mode the
-horizon is at least the sum; in parallel mode at least the longest per-ring chain, half the
-sum (two arms), the work forced on each single arm, and the time the unavoidable hand-overs
-take one after the other (:func:`handover_bound`).
+The per-ring minima come from the reference model (:func:`autosurg.reasoning.costs.need` on the
+sensed state): no number of actions is written twice. Every action is an action of at most one
+ring, so in sequential mode the horizon is at least the sum of the rings' fewest actions. In
+parallel mode it is at least the largest of: half that sum (two arms), each ring's fewest steps,
+the fewest actions each arm must take (summed over the rings, the minimum over each ring's
+routes of that arm's share), and the time the unavoidable hand-overs take one after the other
+(:func:`handover_bound`).
 
-Upper bound: a search bound, not a theorem. Every ring can be moved at most twice (once to
-a free grey peg, once home), each time with at most 8 actions; a plan that needs more is
-reported as "no plan within the bound".
+No upper bound is needed: whether any plan exists is decided by exhaustive search of the
+reference model (:mod:`~autosurg.reasoning.feasibility`).
 """
 
 from __future__ import annotations
 
 import math
 
-from autosurg.world import ARMS, SensedFacts, other_arm
+from autosurg.world import ARMS, SensedFacts
 
-_PICK = 2  # move(A,ring,C), grasp(A,ring,C)
-_DIRECT = 2  # move(A,peg,C), release(A)
-_GIVE = 2  # the giver's share of a hand-over: move(A,center), release(A)
-_TAKE = 3  # the receiver's share: grasp(B,ring,C), move(B,peg,C), release(B)
+from .costs import RingNeed, need
+from .model import Problem
+
+HANDOVER_WINDOW = 3  # move(X,center), grasp(Y), release(X): no other hand-over fits in between
+HANDOVER_TAIL = 5  # the steps of a route from move(X,center) to the receiver's release at the peg
 
 
-def ring_costs(facts: SensedFacts) -> dict[str, dict[str, tuple[int, int]]]:
-    """Minimum actions per ring, for each arm that could start on it.
-
-    Returns
-    -------
-    costs : ring colour -> {arm: (actions of that arm, actions of the other arm)} when
-        ``arm`` handles the ring first; ``{"-": (0, 0)}`` for a ring already on its own peg;
-        an empty mapping for a ring that no plan can place (no arm reaches its peg).
-    """
-    costs: dict[str, dict[str, tuple[int, int]]] = {}
-    peg_reach = {arm: {p for a, p in facts.reachable_pegs if a == arm} for arm in ARMS}
-    for ring in facts.goal_rings():
-        peg = facts.ring_on(ring)
-        holder = facts.holder(ring)
-        if peg == ring and holder is None:
-            costs[ring] = {"-": (0, 0)}
-            continue
-        start = (0 if holder is not None else _PICK) + (1 if peg is not None else 0)
-        starters = [holder] if holder is not None else sorted(a for a, r in facts.reachable_rings if r == ring)
-        per_arm = {}
-        for arm in starters:
-            if ring in peg_reach[arm]:
-                per_arm[arm] = (start + _DIRECT, 0)
-            elif ring in peg_reach[other_arm(arm)]:
-                per_arm[arm] = (start + _GIVE, _TAKE)
-        costs[ring] = per_arm
-    return costs
+def ring_needs(facts: SensedFacts) -> dict[str, RingNeed | None]:
+    """Goal ring -> its minima in the sensed state (None: no plan can bring it home)."""
+    problem = Problem.from_facts(facts)
+    return {ring: need(problem, problem.initial, ring) for ring in facts.goal_rings()}
 
 
 def lower_bound(facts: SensedFacts, parallel: bool) -> int:
     """Admissible lower bound on the horizon (see the module docstring)."""
-    costs = ring_costs(facts)
-    best = {ring: min(sum(v) for v in c.values()) for ring, c in costs.items() if c}
-    total = sum(best.values())
+    needs = [n for n in ring_needs(facts).values() if n is not None]
+    total = sum(n.actions for n in needs)
     if not parallel:
         return total
-    # Work that only one arm can do: rings with a single possible starting arm.
-    load = dict.fromkeys(ARMS, 0)
-    for per_arm in costs.values():
-        if len(per_arm) == 1 and "-" not in per_arm:
-            (arm, (own, other)), = per_arm.items()
-            load[arm] += own
-            load[other_arm(arm)] += other
-    return max([math.ceil(total / 2), *best.values(), *load.values(), handover_bound(facts, costs)], default=0)
+    loads = [sum(n.work[arm] for n in needs) for arm in range(len(ARMS))]
+    return max([math.ceil(total / 2), *(n.steps for n in needs), *loads, handover_bound(facts)], default=0)
 
 
-def handover_bound(facts: SensedFacts, costs: dict[str, dict[str, tuple[int, int]]] | None = None) -> int:
-    """Parallel-mode bound from the hand-overs that no plan can avoid.
+def handover_bound(facts: SensedFacts) -> int:
+    """Parallel-mode bound from the hand-overs no plan can avoid.
 
-    A hand-over window (move to the centre, the other arm's grasp, the release) occupies
-    both arms, so windows never overlap. Between two windows in the same direction the
-    receiver must first place the ring it took (2 steps); when the direction changes it must
-    also pick its own ring (4 steps). Before the first window the giver picks its ring; after
-    the last the receiver places it (2 steps). This holds only when no peg is reachable by
-    both arms (a ring could otherwise change sides through a peg instead of a hand-over).
+    A ring is *forced* when every route of it hands it over from the same arm (the giver picks
+    it, only the other arm reaches its peg, and it cannot reach that arm another way: through
+    letting go of it where it sits on a peg the other arm reaches, see
+    :mod:`~autosurg.reasoning.costs`). Without a peg reached by both arms a ring changes hands
+    no other way. A hand-over window (move to the centre, the receiver's grasp, the giver's
+    release) occupies both arms (the receiver idles during the approach, the giver cannot act
+    while its ring is being grasped, the receiver cannot move while both hold the ring), so
+    windows never overlap. Between two windows in the same direction the receiver must first
+    place the ring it took (2 steps); when the direction changes it must also pick its own ring
+    (4 steps). Before the first window its giver picks its ring; after the last the receiver
+    places it (2 steps).
     """
-    costs = ring_costs(facts) if costs is None else costs
-    shared_pegs = {p for a, p in facts.reachable_pegs if (other_arm(a), p) in facts.reachable_pegs}
+    shared_pegs = {p for a, p in facts.reachable_pegs if (ARMS[1 - ARMS.index(a)], p) in facts.reachable_pegs}
     if shared_pegs:
         return 0
-    forced = {ring: next(iter(c)) for ring, c in costs.items() if c and "-" not in c and all(v[1] > 0 for v in c.values())}
-    if not forced or any(len(costs[r]) > 1 for r in forced):
+    forced = [n for n in ring_needs(facts).values() if n is not None and n.giver is not None]
+    if not forced:
         return 0
     n = len(forced)
-    givers = set(forced.values())
-    before_first = min(costs[r][a][0] - _GIVE for r, a in forced.items())
+    givers = {f.giver for f in forced}
+    before_first = min(f.steps - HANDOVER_TAIL for f in forced)
     gaps = 2 * (n - 1) + (2 if len(givers) == 2 else 0)
-    return before_first + 3 * n + gaps + 2
-
-
-def upper_bound(facts: SensedFacts) -> int:
-    """Search bound on the horizon (see the module docstring)."""
-    moving = [r for r, c in ring_costs(facts).items() if "-" not in c]
-    return 16 * len(moving) + 2 * len(ARMS)
+    return before_first + HANDOVER_WINDOW * n + gaps + 2
 
 
 def unplaceable_rings(facts: SensedFacts) -> list[str]:
     """Rings of the goal that no plan can place, with the reason in :func:`explain_unplaceable`."""
-    return [ring for ring, c in ring_costs(facts).items() if not c]
+    return [ring for ring, n in ring_needs(facts).items() if n is None]
 
 
 def explain_unplaceable(facts: SensedFacts, ring: str) -> str:

@@ -1,17 +1,23 @@
-"""Readable explanations of plans, in the paper's vocabulary.
+"""Readable explanations of plans, in the paper's vocabulary, built from clingo symbols.
 
-The encoding's shown atoms (flat, e.g. ``move_ring(psm1,red,3)``) are spelled as the paper's
-atoms, and each action is explained by the preconditions that held before it (``pre/2``,
-``pren/2`` of the encoding) and by the change it made to the inertial fluents.
+The encoding's shown atoms are flat, time step last (``move_ring(psm1,red,3)``,
+``hand(psm1,red,3)``); they are read by name and arguments, never by parsing their text. An
+action is identified by its step and atom. It is explained by the preconditions that held
+before it (the table ``pre/2``, ``pren/2`` of ``domain.lp``, resolved against the state before
+the step) and by the changes its step made to the inertial fluents that are its own: a change
+of an arm's location, hand or gripper belongs to that arm's action (or, when that arm did
+nothing, to the other arm's hand-over approach, which moved it), a ring landing on or leaving
+a peg to the action of the arm that released or extracted it.
 """
 
 from __future__ import annotations
 
 from collections import defaultdict
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 
 import clingo
 
+from .model import atom as spell_action
 from .plan import Action
 
 CONSTRAINTS = {
@@ -20,93 +26,114 @@ CONSTRAINTS = {
     "occupied_peg": "a ring cannot be placed on an occupied peg",
 }
 
-# The shown atoms of the encoding (flat, time last) in the paper's spelling, from their
-# arguments without the time step.
-ACTION_SPELLING = {
-    "move_ring": "move({0},ring,{1})", "move_peg": "move({0},peg,{1})", "move_center": "move({0},center)",
-    "grasp": "grasp({0},ring,{1})", "extract": "extract({0},ring,{1})", "release": "release({0})",
-}
-FLUENT_SPELLING = {
+Fact = tuple  # (fluent name, arguments as strings), e.g. ("hand", ("psm1", "red"))
+Key = tuple  # an action as the reference model writes it, e.g. ("move_ring", "psm1", "red")
+
+# The encoding's flat actions (arguments without the time step) as model actions.
+_ACTIONS = {"move_ring": 2, "move_peg": 2, "move_center": 1, "grasp": 2, "extract": 2, "release": 1}
+# The shown inertial fluents in the paper's spelling.
+_SPELLING = {
     "at_ring": "at({0},ring,{1})", "at_peg": "at({0},peg,{1})", "at_center": "at({0},center)",
     "hand": "in_hand({0},ring,{1})", "closed": "closed_gripper({0})", "on": "on(ring,{0},peg,{1})",
 }
-# Derived fluents of the precondition table: whether a spelled fact makes one hold for its
-# argument (an arm for holding, a ring for held and on_peg).
-DERIVED = {
-    "holding": lambda arg, fact: fact.startswith(f"in_hand({arg},ring,"),
-    "held": lambda arg, fact: fact.startswith("in_hand(") and fact.endswith(f",ring,{arg})"),
-    "on_peg": lambda arg, fact: fact.startswith(f"on(ring,{arg},peg,"),
-}
+_ARM_FLUENTS = ("at_ring", "at_peg", "at_center", "hand", "closed")
 
 
-def _split_top(text: str) -> list[str]:
-    """Arguments of a term string, split at the commas outside parentheses."""
-    parts, depth, start = [], 0, 0
-    for k, ch in enumerate(text):
-        if ch == "(":
-            depth += 1
-        elif ch == ")":
-            depth -= 1
-        elif ch == "," and depth == 0:
-            parts.append(text[start:k])
-            start = k + 1
-    parts.append(text[start:])
-    return parts
+def spell(fact: Fact) -> str:
+    """The paper's spelling of a shown fluent, e.g. ``("hand", ("psm1", "red"))`` ->
+    ``in_hand(psm1,ring,red)``."""
+    return _SPELLING[fact[0]].format(*fact[1])
 
 
-def spell(term: str) -> str:
-    """The paper's spelling of a fluent term of the precondition table (``pre/2``, ``pren/2``),
-    e.g. ``reach(psm1,ring(red))`` -> ``reachable(psm1,ring,red)``."""
-    name, _, inner = term[:-1].partition("(")
-    args = _split_top(inner)
-    if name in ("at", "reach"):
-        verb = "at" if name == "at" else "reachable"
-        where = args[1].rstrip(")").replace("(", ",")
-        return f"{verb}({args[0]},{where})"
+def _names(symbol: clingo.Symbol) -> tuple[str, ...]:
+    return tuple(arg.name for arg in symbol.arguments)
+
+
+def action_key(term: clingo.Symbol) -> Key:
+    """The model action of a ``pre/2`` action term (``move(A,ring,C)``, ``move(A,center)``,
+    ``grasp(A,ring,C)``, ``extract(A,ring,C)``, ``release(A)``)."""
+    args = _names(term)
+    if term.name == "move":
+        return ("move_center", args[0], None) if args[1] == "center" else (f"move_{args[1]}", args[0], args[2])
+    return (term.name, args[0], args[2] if len(args) == 3 else None)
+
+
+def precondition_table(pre: Iterable[clingo.Symbol], pren: Iterable[clingo.Symbol]) -> dict[Key, list[tuple[bool, clingo.Symbol]]]:
+    """Action -> its conditions (negated?, condition term), from the encoding's ``pre/2``
+    (must hold) and ``pren/2`` (must not hold) atoms."""
+    table: dict[Key, list[tuple[bool, clingo.Symbol]]] = defaultdict(list)
+    for negated, atoms in ((False, pre), (True, pren)):
+        for sym in atoms:
+            action, condition = sym.arguments
+            table[action_key(action)].append((negated, condition))
+    return dict(table)
+
+
+class _Timeline:
+    """The shown fluents of a model, per time step, with which rings have been moved."""
+
+    def __init__(self, fluents: dict[int, set[Fact]], grasped: dict[str, int]) -> None:
+        self.fluents = fluents
+        self.grasped = grasped  # ring -> first step it was grasped (0: held at the start)
+
+    def moved(self, ring: str, t: int) -> bool:
+        return ring in self.grasped and self.grasped[ring] <= t
+
+    def find(self, t: int, name: str, **fixed: str) -> list[tuple[str, ...]]:
+        """Arguments of the fluents ``name`` at ``t`` whose positions match ``fixed``
+        (``first``/``second`` argument)."""
+        want = {0: fixed.get("first"), 1: fixed.get("second")}
+        return sorted(args for n, args in self.fluents[t] if n == name
+                      and all(v is None or args[i] == v for i, v in want.items()))
+
+
+def _resolve(negated: bool, condition: clingo.Symbol, t: int, line: _Timeline) -> list[str]:
+    """The facts that make ``condition`` (a term of ``pre/2``) hold before step ``t + 1``."""
+    name, args = condition.name, condition.arguments
+    if negated:  # only the gripper reads as a sensed fact
+        return [f"not closed_gripper({args[0].name})"] if name == "closed" else []
+    if name == "reach":
+        arm, target = args[0].name, args[1]
+        obj = target.arguments[0].name
+        if target.name == "peg":
+            return [f"reachable({arm},peg,{obj})"]
+        if not line.moved(obj, t):
+            return [f"reachable({arm},ring,{obj})"]
+        return [f"on(ring,{obj},peg,{p})" for _, p in line.find(t, "on", first=obj)] + \
+               [f"reachable({arm},peg,{p})" for _, p in line.find(t, "on", first=obj)]
+    if name == "holding":
+        return [f"in_hand({a},ring,{c})" for a, c in line.find(t, "hand", first=args[0].name)]
+    if name == "at":
+        where = args[1]
+        return [f"at({args[0].name},{where.name},{where.arguments[0].name})"]
     if name == "in_hand":
-        return f"in_hand({args[0]},ring,{args[1]})"
+        return [f"in_hand({args[0].name},ring,{args[1].name})"]
+    if name == "on_peg":
+        return [f"on(ring,{c},peg,{p})" for c, p in line.find(t, "on", first=args[0].name)]
     if name == "closed":
-        return f"closed_gripper({args[0]})"
-    if name == "on":
-        return f"on(ring,{args[0]},peg,{args[1]})"
-    return term
+        return [f"closed_gripper({args[0].name})"]
+    return [str(condition)]  # a condition this reader does not know: cited as the encoding writes it
 
 
-def precondition_table(pre: list[str], pren: list[str]) -> dict[str, list[str]]:
-    """Action atom -> what the explanation lists as enabling it, in the paper's spelling.
-
-    ``pre`` and ``pren`` are the encoding's ``pre/2`` and ``pren/2`` atoms as strings. A
-    derived fluent (``holding``, ``held``, ``on_peg``) is kept as ``"?name:arg"`` and resolved
-    against the state by :func:`build_actions`. Of the negative preconditions only the gripper
-    state reads as a sensed fact.
-    """
-    table: dict[str, list[str]] = {}
-    for negative, atoms in ((False, pre), (True, pren)):
-        for atom in atoms:
-            action, fluent = _split_top(atom[atom.index("(") + 1:-1])
-            name = fluent.partition("(")[0]
-            if negative:
-                if name == "closed":
-                    table.setdefault(action, []).append(f"not {spell(fluent)}")
-            elif name in DERIVED:
-                table.setdefault(action, []).append(f"?{name}:{fluent[len(name) + 1:-1]}")
-            else:
-                table.setdefault(action, []).append(spell(fluent))
-    return table
+def _owner(fact: Fact, step: list[tuple[str, Key]], before: set[Fact]) -> int:
+    """Index in ``step`` of the action whose effect the changed ``fact`` is."""
+    arms = [key[1] for _, key in step]
+    name, args = fact
+    if name in _ARM_FLUENTS:
+        if args[0] in arms:
+            return arms.index(args[0])
+        return next((i for i, (_, k) in enumerate(step) if k[0] == "move_center"), 0)
+    ring = args[0]  # on(ring, peg): released or extracted
+    for i, (_, key) in enumerate(step):
+        if key[0] == "extract" and key[2] == ring:
+            return i
+        if key[0] == "release" and ("hand", (key[1], ring)) in before:
+            return i
+    return 0
 
 
-def _resolve(text: str, state: set[str]) -> str:
-    if not text.startswith("?"):
-        return text
-    name, arg = text[1:].split(":")
-    for fact in sorted(state):
-        if DERIVED[name](arg, fact):
-            return fact
-    return f"{name}({arg})"
-
-
-def build_actions(symbols: list[clingo.Symbol], horizon: int, table: Mapping[str, Sequence[str]]) -> list[Action]:
-    """Actions of a model with what enabled them and what they changed.
+def build_actions(symbols: Sequence[clingo.Symbol], horizon: int, table: Mapping[Key, Sequence[tuple[bool, clingo.Symbol]]]) -> list[Action]:
+    """The actions of a model, each with what enabled it and what it changed.
 
     Parameters
     ----------
@@ -114,24 +141,47 @@ def build_actions(symbols: list[clingo.Symbol], horizon: int, table: Mapping[str
     horizon : last step to read
     table : :func:`precondition_table` of the encoding
     """
-    state: dict[int, set[str]] = defaultdict(set)
-    occurs: list[tuple[int, str, str]] = []
+    fluents: dict[int, set[Fact]] = defaultdict(set)
+    steps: dict[int, list[tuple[str, Key]]] = defaultdict(list)
+    grasped: dict[str, int] = {}
     for sym in symbols:
-        text = str(sym)
-        name, _, inner = text[:-1].partition("(")
-        *args, step = inner.split(",")
-        t = int(step)
-        if name in ACTION_SPELLING:
+        *args, time = sym.arguments
+        t = time.number
+        names = tuple(a.name for a in args)
+        if sym.name in _ACTIONS:
+            key = (sym.name, names[0], names[1] if len(names) > 1 else None)
             if t <= horizon:
-                occurs.append((t, args[0], ACTION_SPELLING[name].format(*args)))
-        else:
-            state[t].add(FLUENT_SPELLING[name].format(*args))
+                steps[t].append((names[0], key))
+            if sym.name == "grasp":
+                grasped[names[1]] = min(grasped.get(names[1], t), t)
+        elif sym.name in _SPELLING:
+            fluents[t].add((sym.name, names))
+            if sym.name == "hand" and t == 0:
+                grasped[names[1]] = 0
+    line = _Timeline(fluents, grasped)
     actions = []
-    for t, arm, atom in sorted(occurs):
-        before, after = state[t - 1], state[t]
-        enabled = [_resolve(text, before) for text in table.get(atom, [])]
-        actions.append(Action(t, arm, atom, tuple(enabled), tuple(sorted(after - before)), tuple(sorted(before - after))))
+    for t in sorted(steps):
+        step = sorted(steps[t])
+        before, after = fluents[t - 1], fluents[t]
+        achieved: list[list[str]] = [[] for _ in step]
+        ended: list[list[str]] = [[] for _ in step]
+        for fact in after - before:
+            achieved[_owner(fact, step, before)].append(spell(fact))
+        for fact in before - after:
+            ended[_owner(fact, step, before)].append(spell(fact))
+        for i, (arm, key) in enumerate(step):
+            enabled = [f for negated, cond in table.get(key, ()) for f in _resolve(negated, cond, t - 1, line)]
+            actions.append(Action(t, arm, spell_action(key), tuple(enabled), tuple(sorted(achieved[i])), tuple(sorted(ended[i]))))
     return actions
+
+
+def core_sentence(facts, rings: list[str], constraints: list[str]) -> str:
+    """The sentence for a conflict: rings no plan brings home together, and the constraints
+    without which one could (see :func:`autosurg.reasoning.feasibility.conflict`)."""
+    rules = [CONSTRAINTS[c] for c in constraints]
+    many = len(rings) != 1
+    sentence = f"Placing ring{'s' if many else ''} {', '.join(rings) or '(none)'} on {'their pegs' if many else 'its peg'} is impossible"
+    return sentence + (f" because {' and '.join(rules)}." if rules else " whatever the constraints.")
 
 
 def describe_action(action: Action) -> str:
@@ -141,8 +191,8 @@ def describe_action(action: Action) -> str:
         parts.append(f"enabled by {', '.join(action.enabled_by)}")
     effects = []
     for fact in action.achieves:
-        goal = fact.startswith("on(ring,") and fact.split(",")[1] == fact.split(",")[3].rstrip(")")
-        effects.append(fact + (" (goal)" if goal else ""))
+        home = fact.startswith("on(ring,") and fact.split(",")[1] == fact.split(",")[3].rstrip(")")
+        effects.append(fact + (" (goal)" if home else ""))
     effects += [f"no longer {fact}" for fact in action.ends if not fact.startswith("at(")]
     if effects:
         parts.append(f"achieves {', '.join(effects)}")

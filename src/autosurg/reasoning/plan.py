@@ -14,12 +14,13 @@ class Action:
 
     Attributes
     ----------
-    step : int, 1-based time step
+    step : int, 1-based time step (an action is identified by its step and atom)
     arm : str, the acting arm
     atom : str, spelled as the paper does, e.g. ``move(psm1,ring,red)``
-    enabled_by : facts that held before the step and enabled the action
-    achieves : facts that hold after the step and did not before
-    ends : facts that held before the step and no longer hold after it
+    enabled_by : facts that held before the step and enabled the action (its preconditions;
+        ``not closed_gripper(A)`` for a condition that must not hold)
+    achieves : facts this action made hold at its step (did not hold before)
+    ends : facts this action ended at its step
     """
 
     step: int
@@ -44,7 +45,9 @@ class Action:
         return tuple(self.atom[self.atom.index("(") + 1 : -1].split(","))
 
     def to_json(self) -> dict[str, Any]:
-        return {"step": self.step, "arm": self.arm, "atom": self.atom}
+        """The action as the CLI's ``--json`` gives it."""
+        return {"step": self.step, "arm": self.arm, "atom": self.atom, "enabled_by": list(self.enabled_by),
+                "achieves": list(self.achieves), "ends": list(self.ends)}
 
 
 @dataclass
@@ -61,7 +64,8 @@ class PlanResult:
     times : ``ground_s``, ``solve_s``, ``total_s`` (seconds)
     lower_bound : the admissible lower bound the search started from
     cost : optimisation cost (inversions of the closest-first order) when optimising
-    core : for an unsatisfiable result, the goals and constraints that conflict
+    core : for an unsatisfiable result, sentences naming the goals and constraints that
+        conflict (also at the end of ``explanation``)
     """
 
     status: str
@@ -81,6 +85,9 @@ class PlanResult:
             "horizon": self.horizon,
             "optimal": self.optimal,
             "actions": [a.to_json() for a in self.actions],
+            "lower_bound": self.lower_bound,
+            "cost": self.cost,
+            "core": list(self.core),
             "explanation": list(self.explanation),
             "times": {k: round(v, 6) for k, v in self.times.items()},
         }

@@ -23,16 +23,29 @@ from autosurg.world import PEG_NAMES, RING_COLOURS, InputError, SensedFacts
 from autosurg.world.scenario import MODES
 
 from . import bounds
-from .explain import CONSTRAINTS, build_actions, describe_action, precondition_table
+from .explain import CONSTRAINTS, build_actions, core_sentence, describe_action, precondition_table
+from .feasibility import OutOfTime, conflict, witness_length
+from .model import Problem
 from .plan import PlanResult
 
-ENCODING = ("domain.lp", "pruning.lp", "bound.lp", "optimize.lp")
+# the paper's domain, then what lives beside it: canonical-form rules, search heuristic,
+# remaining-action bound, preference
+ENCODING = ("domain.lp", "pruning.lp", "heuristic.lp", "bound.lp", "optimize.lp")
 # the first program of a sequential call: plans of lower-bound length only (shortest.lp)
-SHORTEST_ENCODING = ENCODING + ("shortest.lp",)
+SHORTEST_ENCODING = ("domain.lp", "heuristic.lp", "bound.lp", "optimize.lp", "shortest.lp")
+# the precondition table the explanations quote: the paper's, in domain.lp
+PRECONDITION_ENCODING = ("domain.lp",)
 # bound.lp's remaining-action bound is checked at every third step in sequential mode (on
 # complete 13 % fewer instructions per plan than at every step, the search nearly unchanged)
 # and at every step in parallel mode, where clasp's default heuristic leans on it more
 SEQUENTIAL_CHECKPOINT_EVERY = 3
+# horizons the ASP program refutes from the lower bound before the reference model is asked
+# whether any plan exists (most plans are found by then; the model's search costs ~10-50 ms)
+REFUTE_BEFORE_SEARCHING_THE_MODEL = 3
+
+
+class PlannerError(RuntimeError):
+    """The ASP program and the reference model disagree (a bug, never bad input)."""
 
 
 @lru_cache(maxsize=8)
@@ -62,16 +75,16 @@ def new_program(rings: tuple[str, ...], pegs: tuple[str, ...], names: tuple[str,
 
 
 @lru_cache(maxsize=64)
-def preconditions_for(rings: tuple[str, ...], pegs: tuple[str, ...]) -> Mapping[str, tuple[str, ...]]:
+def preconditions_for(rings: tuple[str, ...], pegs: tuple[str, ...]) -> Mapping[tuple, tuple]:
     """The precondition table (``pre/2``, ``pren/2`` of the encoding's ``preconditions`` part)
     for these objects, as :func:`~autosurg.reasoning.explain.precondition_table` reads it.
 
     It depends on the objects alone, so it is grounded once, in a Control of its own."""
-    ctl = new_program(rings, pegs)
+    ctl = new_program(rings, pegs, PRECONDITION_ENCODING)
     ctl.ground([("base", []), ("preconditions", [])])
 
-    def atoms(name: str) -> list[str]:
-        return [str(atom.symbol) for atom in ctl.symbolic_atoms.by_signature(name, 2)]
+    def atoms(name: str) -> list[clingo.Symbol]:
+        return [atom.symbol for atom in ctl.symbolic_atoms.by_signature(name, 2)]
 
     table = precondition_table(atoms("pre"), atoms("pren"))
     return MappingProxyType({action: tuple(needs) for action, needs in table.items()})  # shared: read-only
@@ -151,16 +164,16 @@ class TaskPlanner:
         self._rings: tuple[str, ...] = ()
         self._pegs: tuple[str, ...] = ()
         self._ctl: clingo.Control | None = None
-        self._shortest_only = False
+        self._lower_bound_only = False
 
-    def _start_program(self, rings: set[str], pegs: set[str], times: dict[str, float], shortest_only: bool = False) -> None:
+    def _start_program(self, rings: set[str], pegs: set[str], times: dict[str, float], lower_bound_only: bool = False) -> None:
         """A new Control for these objects, base part and time 0 grounded, switches set; with
-        ``shortest_only`` the program for plans of lower-bound length (shortest.lp)."""
+        ``lower_bound_only`` the program for plans of lower-bound length (shortest.lp)."""
         t0 = time.perf_counter()
         self._rings = tuple(r for r in RING_COLOURS if r in rings)
         self._pegs = tuple(p for p in PEG_NAMES if p in pegs)
-        self._shortest_only = shortest_only
-        names = SHORTEST_ENCODING if shortest_only else ENCODING
+        self._lower_bound_only = lower_bound_only
+        names = SHORTEST_ENCODING if lower_bound_only else ENCODING
         self._ctl = new_program(self._rings, self._pegs, names)
         self._default_heuristic = str(self._ctl.configuration.solver.heuristic)
         self._ctl.ground([("base", []), ("state", [clingo.Number(0)])])
@@ -215,36 +228,74 @@ class TaskPlanner:
 
         blocked = bounds.unplaceable_rings(facts)
         if blocked:
-            explanation = header + [bounds.explain_unplaceable(facts, r) for r in blocked]
-            return self._finish(PlanResult("unsatisfiable", 0, False, explanation=explanation, lower_bound=lb), times, start)
+            core = [bounds.explain_unplaceable(facts, r) for r in blocked]
+            return self._finish(PlanResult("unsatisfiable", 0, False, explanation=header + core, lower_bound=lb, core=core),
+                                times, start)
 
-        ub = max(bounds.upper_bound(facts), lb)
+        deadline = start + budget
         rings, pegs = sensed_objects(facts)
         if not self._covers(rings, pegs) and self._home_pegs_suffice(facts, mode):
             # a plan of lb steps is proven shortest whatever the program, so try it first on a
-            # smaller program: without free pegs and without the rules such a plan cannot use
+            # smaller program: without free pegs, with constraints only such plans satisfy
             home = pegs_of_home(facts)
-            if not self._covers(rings, home, shortest_only=True):
-                self._start_program(rings | set(self._rings), home | set(self._pegs), times, shortest_only=True)
-            result = self._search(facts, mode, optimize, lb, lb, start + budget, budget, header, times)
+            if not self._covers(rings, home, lower_bound_only=True):
+                self._start_program(rings | set(self._rings), home | set(self._pegs), times, lower_bound_only=True)
+            result = self._search(facts, mode, optimize, lb, lb, lb, deadline, budget, header, times)
             if result is not None:
                 return self._finish(result, times, start)
         if not self._covers(rings, pegs):
             self._start_program(rings | set(self._rings), pegs | set(self._pegs), times)
-        result = self._search(facts, mode, optimize, lb, ub, start + budget, budget, header, times)
+        first_refuted = lb + REFUTE_BEFORE_SEARCHING_THE_MODEL
+        result = self._search(facts, mode, optimize, lb, first_refuted - 1, lb, deadline, budget, header, times)
         if result is not None:
             return self._finish(result, times, start)
-        core = self._explain_unsat(facts, ub, start + budget - time.perf_counter(), times)
-        explanation = header + [f"No plan of at most {ub} steps exists (search bound; horizons {lb}..{ub} refuted)."]
-        explanation += core
-        return self._finish(PlanResult("unsatisfiable", ub, False, explanation=explanation, lower_bound=lb, core=core), times, start)
+        # no plan near the bound: ask the reference model whether any plan exists
+        problem = Problem.from_facts(facts)
+        try:
+            t0 = time.perf_counter()
+            length = witness_length(problem, parallel, deadline)
+        except OutOfTime:
+            return self._finish(self._timeout(header, budget, lb, first_refuted), times, start)
+        finally:
+            times["solve_s"] += time.perf_counter() - t0
+        if length is None:
+            return self._finish(self._unsatisfiable(facts, problem, parallel, header, lb, first_refuted - 1, deadline), times, start)
+        result = self._search(facts, mode, optimize, first_refuted, max(length, first_refuted), lb, deadline, budget, header, times,
+                              refuted_before=first_refuted - lb)
+        if result is not None:
+            return self._finish(result, times, start)
+        raise PlannerError(f"The ASP program has no plan of at most {length} steps although the reference model has one "
+                           f"for {facts.to_atoms()} ({mode}): a pruning rule removed every plan; please report this.")
+
+    def _timeout(self, header: list[str], budget: float, lb: int, horizon: int) -> PlanResult:
+        explanation = header + [f"timeout: no plan found within {budget:g} s; horizons {lb}..{horizon - 1} were refuted, "
+                                f"the search for any plan was still running."]
+        return PlanResult("timeout", horizon, False, explanation=explanation, lower_bound=lb)
+
+    def _unsatisfiable(self, facts: SensedFacts, problem: Problem, parallel: bool, header: list[str], lb: int, last: int,
+                       deadline: float) -> PlanResult:
+        """The result when no plan exists (the model's search visited every reachable state),
+        with the conflicting goals and constraints (:func:`~autosurg.reasoning.feasibility.conflict`)."""
+        explanation = header + [f"No plan exists: the horizons {lb}..{last} were refuted and a search of every state "
+                                "reachable from the sensed facts finds none."]
+        try:
+            rings, constraints = conflict(problem, parallel, deadline)
+        except OutOfTime:
+            core = ["The conflict could not be narrowed down within the time budget."]
+        else:
+            core = [core_sentence(facts, rings, constraints)]
+            if "occupied_peg" in constraints:
+                occupied = ", ".join(f"peg {p} holds ring {r}" for r, p in sorted(facts.on))
+                free = [p for p in PEG_NAMES if p not in {p for _, p in facts.on} and any(q == p for _, q in facts.reachable_pegs)]
+                core.append(f"Occupied pegs: {occupied or 'none'}; free reachable pegs: {', '.join(free) or 'none'}.")
+        return PlanResult("unsatisfiable", last, False, explanation=explanation + core, lower_bound=lb, core=core)
 
     # ------------------------------------------------------------------ internals
-    def _covers(self, rings: set[str], pegs: set[str], shortest_only: bool = False) -> bool:
+    def _covers(self, rings: set[str], pegs: set[str], lower_bound_only: bool = False) -> bool:
         """Whether the current program holds these objects, for plans of any length (or, with
-        ``shortest_only``, for plans of lower-bound length only)."""
+        ``lower_bound_only``, for plans of lower-bound length only)."""
         return (self._ctl is not None and rings <= set(self._rings) and pegs <= set(self._pegs)
-                and (shortest_only or not self._shortest_only))
+                and (lower_bound_only or not self._lower_bound_only))
 
     @staticmethod
     def _home_pegs_suffice(facts: SensedFacts, mode: str) -> bool:
@@ -260,11 +311,13 @@ class TaskPlanner:
         """
         return mode == "sequential" and all(peg == ring or peg not in RING_COLOURS for ring, peg in facts.on)
 
-    def _search(self, facts: SensedFacts, mode: str, optimize: bool, lb: int, last: int,
-                deadline: float, budget: float, header: list[str], times: dict[str, float]) -> PlanResult | None:
-        """Solve horizons ``lb..last`` in turn on the current program until ``deadline``
-        (``time.perf_counter``; ``budget`` is the call's, for the message): the first plan, a
-        timeout result, or None when every horizon was refuted."""
+    def _search(self, facts: SensedFacts, mode: str, optimize: bool, first: int, last: int, lb: int,
+                deadline: float, budget: float, header: list[str], times: dict[str, float],
+                refuted_before: int = 0) -> PlanResult | None:
+        """Solve horizons ``first..last`` in turn on the current program until ``deadline``
+        (``time.perf_counter``; ``budget`` is the call's, for the message; ``lb`` the lower
+        bound, ``refuted_before`` how many horizons were refuted before ``first``): the first
+        plan, a timeout result, or None when every horizon was refuted."""
         parallel = mode == "parallel"
         true = sensed_externals(facts, parallel, optimize)
         # facts about pegs the program leaves out are meant to be ignored (free pegs), but a ring
@@ -279,7 +332,7 @@ class TaskPlanner:
         # forward, time-ordered decisions (pruning.lp) suit one action per step; with two arms
         # per step they thrash, so parallel mode keeps clasp's default heuristic
         self._ctl.configuration.solver.heuristic = self._default_heuristic if parallel else "domain"
-        for refuted, horizon in enumerate(range(lb, last + 1)):
+        for refuted, horizon in enumerate(range(first, last + 1), start=refuted_before):
             # each ground call costs a few ms beyond its rules, so after k refuted horizons the
             # next k + 1 are grounded at once
             self._ground_to(horizon, min(last, horizon + refuted), mode, optimize, times)
@@ -360,43 +413,6 @@ class TaskPlanner:
             return "unsat", None
         finally:
             times["solve_s"] += time.perf_counter() - t0
-
-    def _explain_unsat(self, facts: SensedFacts, horizon: int, remaining: float, times: dict[str, float]) -> list[str]:
-        """Which goals and constraints conflict: a minimal unsatisfiable core under assumptions."""
-        F = clingo.Function
-        candidates = [F("goal", [F(r)]) for r in facts.goal_rings()] + [F("enforce", [F(k)]) for k in CONSTRAINTS]
-        for sym in candidates:
-            self._set(sym, None)  # free, decided by the assumptions below
-        literal_of = {self._ctl.symbolic_atoms[s].literal: s for s in candidates}
-        deadline = time.perf_counter() + max(remaining, 0.0)
-        try:
-            core = list(candidates)
-            found: list[list[clingo.Symbol]] = []
-            outcome, _ = self._solve(deadline - time.perf_counter(), times, [(s, True) for s in core],
-                                     on_core=lambda lits: found.append([literal_of[l] for l in lits if l in literal_of]))
-            if outcome != "unsat":
-                return ["The conflict could not be narrowed down within the time budget."]
-            core = found[-1] if found and found[-1] else core
-            for sym in list(core):  # deletion-based minimisation of the core
-                trial = [s for s in core if s != sym]
-                outcome, _ = self._solve(deadline - time.perf_counter(), times, [(s, True) for s in trial])
-                if outcome == "unsat":
-                    core = trial
-                elif outcome == "timeout":
-                    break
-        finally:
-            for sym in candidates:
-                self._set(sym, True)
-        rings = [str(s.arguments[0]) for s in core if s.name == "goal"]
-        rules = [CONSTRAINTS[str(s.arguments[0])] for s in core if s.name == "enforce"]
-        sentence = f"Placing ring{'s' if len(rings) != 1 else ''} {', '.join(rings) or '(none)'} on {'their pegs' if len(rings) != 1 else 'its peg'} is impossible"
-        sentence += f" because {' and '.join(rules)}." if rules else " whatever the constraints."
-        detail = []
-        if "occupied_peg" in {str(s.arguments[0]) for s in core if s.name == "enforce"}:
-            occupied = ", ".join(f"peg {p} holds ring {r}" for r, p in sorted(facts.on))
-            free = [p for p in PEG_NAMES if p not in {p for _, p in facts.on} and any(q == p for _, q in facts.reachable_pegs)]
-            detail.append(f"Occupied pegs: {occupied or 'none'}; free reachable pegs: {', '.join(free) or 'none'}.")
-        return [sentence, *detail]
 
     def _horizon_sentence(self, lb: int, horizon: int, mode: str) -> str:
         per = "one action per step" if mode == "sequential" else "one action per arm per step"

@@ -1,60 +1,92 @@
 % autosurg: an admissible bound on the remaining actions, checked at checkpoints.
 %
-% cost(C,T,K,W): part K of the fewest actions ring C still needs at time T, whatever the
-% other rings do (the per-ring counts of reasoning/bounds.py, extended to states part-way
-% through a ring's handling). Every action advances at most one ring by at most one unit,
-% so with H the horizon queried, at every checkpoint T:
-%   sequential:  T + sum_C h(C,T) <= H;
-%   parallel:    T + h(C,T) <= H for each ring (its actions are serial), and
-%                2 (H - T) >= sum_C h(C,T) (two arms).
+% need(C,T,W): the fewest actions ring C still needs at time T, whatever the other rings do;
+% span(C,T,S): the fewest steps they take with both arms working. They are the minima over the
+% routes of reasoning/costs.py (the reference, whose docstring argues each route;
+% tests/test_planning_costs.py checks these rules against it on states reached by search).
+% Every action is an action of at most one ring, so with H the horizon queried, at every
+% checkpoint T:
+%   sequential:  T + sum_C need(C,T) <= H;
+%   parallel:    2 (H - T) >= sum_C need(C,T) (two arms), and T + span(C,T) <= H per ring.
 % A plan that wastes an action violates the bound at the next checkpoint, instead of deep in
 % the search. The checkpoints are the steps whose part bound_state(t) TaskPlanner grounds:
-% every third step in sequential mode (the time-ordered search meets a violation a step or
-% two later at most, for a third of the ground rules), every step in parallel mode. Fewer
+% every third step in sequential mode (the time-ordered search meets a violation a step or two
+% later at most, for a third of the ground rules), every step in parallel mode. Fewer
 % checkpoints only weaken the pruning: every constraint here holds in every plan.
 
 #program base.
 goal_ring(C) :- relevant(C), goal(C).
-% placing a held ring: 2 (move to peg, release) when its holder reaches the ring's peg,
-% else the 5 actions of a hand-over, else impossible (99).
-place(A,C,2) :- arm(A), ring(C), reachable(A,peg,C).
-place(A,C,5) :- arm(A), ring(C), not reachable(A,peg,C), other(A,B), reachable(B,peg,C).
-place(A,C,99) :- arm(A), ring(C), not reachable(A,peg,C), other(A,B), not reachable(B,peg,C).
+direct(A,C) :- arm(A), ring(C), reachable(A,peg,C).  % A can place ring C itself
+placeable(C) :- direct(A,C).
 
 #program bound_state(t).
+% The minima of costs.py written case by case (at most one need/3 and one span/3 rule applies
+% per ring; the routes of costs.py that never give a minimum, the let-go-in-place routes of a
+% free ring, are left out).
 checkpoint(t).
-home(C,t) :- on(C,C,t), not held(C,t).
-shared(C,t) :- hand(psm1,C,t), hand(psm2,C,t).
-sole_holder(A,C,t) :- hand(A,C,t), not shared(C,t).
-someone_at(C,t) :- at_ring(A,C,t).
-picker(A,C,t) :- reach(A,C,t).
-picker(A,C,t) :- at_ring(A,C,t).
-handover_started(A,C,t) :- at_center(A,t), other(A,B), at_ring(B,C,t).
-
-% a ring still on a peg other than its own, or held while on a peg, needs an extraction
-cost(C,t,extract,1) :- goal_ring(C), on_peg(C,t), not home(C,t).
-% a free ring away from home: a grasp, a move unless an arm is already at it, and placing
-% by the best arm that can pick it
-cost(C,t,grasp,1) :- goal_ring(C), not held(C,t), not home(C,t).
-cost(C,t,approach,1) :- goal_ring(C), not held(C,t), not home(C,t), not someone_at(C,t).
-direct_picker(C,t) :- picker(A,C,t), place(A,C,2).
-handover_picker(C,t) :- picker(A,C,t), place(A,C,5).
-cost(C,t,place,2) :- goal_ring(C), not held(C,t), not home(C,t), direct_picker(C,t).
-cost(C,t,place,5) :- goal_ring(C), not held(C,t), not home(C,t), handover_picker(C,t), not direct_picker(C,t).
-cost(C,t,place,99) :- goal_ring(C), not held(C,t), not home(C,t), not direct_picker(C,t), not handover_picker(C,t).
-% a ring in one hand
-cost(C,t,place,1) :- goal_ring(C), sole_holder(A,C,t), at_peg(A,C,t).
-cost(C,t,place,W) :- goal_ring(C), sole_holder(A,C,t), not at_peg(A,C,t), place(A,C,W), W != 5.
-cost(C,t,place,4) :- goal_ring(C), sole_holder(A,C,t), place(A,C,5), handover_started(A,C,t).
-cost(C,t,place,5) :- goal_ring(C), sole_holder(A,C,t), place(A,C,5), not handover_started(A,C,t).
-% a ring in both hands (mid hand-over): a release, a move to the peg, a release
-cost(C,t,place,3) :- goal_ring(C), shared(C,t).
+need(C,t,0) :- goal_ring(C), home(C,t).
+span(C,t,0) :- goal_ring(C), home(C,t).
+% a free ring: a picker approaches it (unless at it), grasps it, extracts it from a peg and
+% places it: the best picker costs 2 (at the ring, reaches the peg), 3 (reaches ring and peg),
+% 5 (at the ring, hands over) or 6 (reaches the ring, hands over), plus grasp and extraction
+free(C,t) :- goal_ring(C), not held(C,t), not home(C,t).
+extra(C,t,1) :- free(C,t), on_peg(C,t).
+extra(C,t,0) :- free(C,t), not on_peg(C,t).
+picker(A,C,t) :- free(C,t), reach(A,C,t).
+picker(A,C,t) :- free(C,t), at_ring(A,C,t).
+best(C,t,2) :- free(C,t), at_ring(A,C,t), direct(A,C).
+best(C,t,3) :- free(C,t), not best(C,t,2), picker(A,C,t), direct(A,C).
+best(C,t,5) :- free(C,t), not best(C,t,2), not best(C,t,3), at_ring(A,C,t), placeable(C).
+best(C,t,6) :- free(C,t), not best(C,t,2), not best(C,t,3), not best(C,t,5), picker(A,C,t), placeable(C).
+need(C,t,1+E+B) :- best(C,t,B), extra(C,t,E).
+span(C,t,1+E+B) :- best(C,t,B), extra(C,t,E).
+% a ring one arm holds: on its own peg, a release
+sole(A,C,t) :- goal_ring(C), hand(A,C,t), not held_by_other(A,C,t).
+need(C,t,1) :- sole(A,C,t), on(C,C,t).
+span(C,t,1) :- sole(A,C,t), on(C,C,t).
+% ... off any peg: release at its peg (1), carry it there (2), the other arm, at the ring,
+% takes it over (4), or a hand-over (5)
+loose(A,C,t) :- sole(A,C,t), not on_peg(C,t).
+hold(C,t,1) :- loose(A,C,t), at_peg(A,C,t).
+hold(C,t,2) :- loose(A,C,t), not at_peg(A,C,t), direct(A,C).
+hold(C,t,4) :- loose(A,C,t), not at_peg(A,C,t), not direct(A,C), other(A,B), at_ring(B,C,t), direct(B,C).
+hold(C,t,5) :- loose(A,C,t), not at_peg(A,C,t), not direct(A,C), other(A,B), not at_ring(B,C,t), direct(B,C).
+need(C,t,W) :- hold(C,t,W).
+span(C,t,W) :- hold(C,t,W).
+% ... on another peg: extract and carry it (3); or the other arm takes it while the holder
+% lets go in place (5 actions in 4 steps when at the ring, else as many as a hand-over, 6,
+% in 5 steps when it reaches the ring)
+stuck(A,C,t) :- sole(A,C,t), on_peg(C,t), not on(C,C,t).
+need(C,t,3) :- stuck(A,C,t), direct(A,C).
+span(C,t,3) :- stuck(A,C,t), direct(A,C).
+taken_over(A,B,C,t) :- stuck(A,C,t), not direct(A,C), other(A,B), direct(B,C).
+need(C,t,5) :- taken_over(A,B,C,t), at_ring(B,C,t).
+span(C,t,4) :- taken_over(A,B,C,t), at_ring(B,C,t).
+need(C,t,6) :- taken_over(A,B,C,t), not at_ring(B,C,t).
+span(C,t,5) :- taken_over(A,B,C,t), not at_ring(B,C,t), reach(B,C,t).
+span(C,t,6) :- taken_over(A,B,C,t), not at_ring(B,C,t), not reach(B,C,t).
+% a ring both arms hold: on its own peg, both release in one step; on another, one extracts
+% while the other lets go, then it is carried; off any peg, one lets go, the other carries it
+shared(C,t) :- goal_ring(C), hand(psm1,C,t), hand(psm2,C,t).
+need(C,t,2) :- shared(C,t), on(C,C,t).
+span(C,t,1) :- shared(C,t), on(C,C,t).
+need(C,t,4) :- shared(C,t), on_peg(C,t), not on(C,C,t), placeable(C).
+span(C,t,3) :- shared(C,t), on_peg(C,t), not on(C,C,t), placeable(C).
+shared_at_peg(C,t) :- shared(C,t), not on_peg(C,t), at_peg(A,C,t).
+need(C,t,2) :- shared_at_peg(C,t).
+span(C,t,2) :- shared_at_peg(C,t).
+need(C,t,3) :- shared(C,t), not on_peg(C,t), not shared_at_peg(C,t), placeable(C).
+span(C,t,3) :- shared(C,t), not on_peg(C,t), not shared_at_peg(C,t), placeable(C).
+% no route: the ring cannot be brought home
+routed(C,t) :- need(C,t,W), W < 99.
+need(C,t,99) :- goal_ring(C), not routed(C,t).
+span(C,t,99) :- goal_ring(C), not routed(C,t).
 
 % Grounded for the mode and horizon being solved only (TaskPlanner grounds the part of the
 % current mode beside check(t)).
 #program check_sequential(t).
-:- query(t), not parallel, checkpoint(T), T <= t, #sum { W,C,K : cost(C,T,K,W) } > t - T.
+:- query(t), not parallel, checkpoint(T), T <= t, #sum { W,C : need(C,T,W) } > t - T.
 
 #program check_parallel(t).
-:- query(t), parallel, checkpoint(T), T <= t, #sum { W,C,K : cost(C,T,K,W) } > 2 * (t - T).
-:- query(t), parallel, checkpoint(T), T <= t, ring(C), #sum { W,K : cost(C,T,K,W) } > t - T.
+:- query(t), parallel, checkpoint(T), T <= t, #sum { W,C : need(C,T,W) } > 2 * (t - T).
+:- query(t), parallel, checkpoint(T), T <= t, span(C,T,S), S > t - T.

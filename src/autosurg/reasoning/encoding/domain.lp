@@ -25,7 +25,7 @@ peg(C) :- ring(C).
 % Sensed facts: set by situation awareness through TaskPlanner.
 #external reachable(A,ring,C) : arm(A), ring(C).
 #external reachable(A,peg,P) : arm(A), peg(P).
-#external on(ring,C,peg,P) : ring(C), peg(P), may_sit(C,P).
+#external on(ring,C,peg,P) : ring(C), peg(P).
 #external in_hand(A,ring,C) : arm(A), ring(C).
 #external closed_gripper(A) : arm(A).
 
@@ -35,15 +35,10 @@ peg(C) :- ring(C).
 #external goal(C) : ring(C).
 #external enforce(grasp_closed; move_on_peg; occupied_peg).
 
-% shortest_only: a fact in the program TaskPlanner builds to look for plans of lower-bound
-% length only (shortest.lp); the rules it switches off cannot take part in such a plan.
-#defined shortest_only/0.
-% lands(C,P): a ring released at peg P lands on it; may_sit(C,P): ring C may be sensed on
-% peg P (shortest.lp: its own peg only; its own or a grey one).
-lands(C,P) :- ring(C), peg(P), not shortest_only.
-may_sit(C,P) :- ring(C), peg(P), not shortest_only.
-
-% Goal: every reachable ring (or one already in a hand) on the peg of its colour.
+% Goal: every reachable ring (or one already in a hand) on the peg of its colour, and released.
+% Released is our addition to the paper's goal text, on purpose: an arm still holding its ring
+% cannot leave, and the simulator's judge counts a ring as placed only when nobody holds it.
+% So a ring held on its own peg needs one action, release.
 relevant(C) :- reachable(A,ring,C).
 relevant(C) :- in_hand(A,ring,C).
 
@@ -65,7 +60,8 @@ pre(grasp(A,ring,C), at(A,ring(C))) :- arm(A), ring(C).
 pre(extract(A,ring,C), in_hand(A,C)) :- arm(A), ring(C).
 pre(extract(A,ring,C), on_peg(C)) :- arm(A), ring(C).
 pre(release(A), closed(A)) :- arm(A).
-#defined pren/2.
+% constraint (1) below, as a precondition: grasp with an open gripper
+pren(grasp(A,ring,C), closed(A)) :- arm(A), ring(C).
 
 #program state(t).
 % The horizon: query(t) is true for the one horizon being solved; check(t) holds its goal.
@@ -75,15 +71,16 @@ done(t) :- done(t-1).
 
 % A ring not yet moved is where it was sensed; a moved ring is on a peg or in a hand.
 reach(A,C,t) :- reachable(A,ring,C), not moved(C,t).
-reach(A,C,t) :- moved(C,t), on(C,P,t), reachable(A,peg,P), not shortest_only.
+reach(A,C,t) :- moved(C,t), on(C,P,t), reachable(A,peg,P).
 holding(A,t) :- hand(A,C,t).
 held(C,t) :- hand(A,C,t).
 on_peg(C,t) :- on(C,P,t).
-at_a_peg(A,t) :- at_peg(A,P,t), not shortest_only.
+home(C,t) :- on(C,C,t), not held(C,t).
+at_a_peg(A,t) :- at_peg(A,P,t).
 held_by_other(A,C,t) :- hand(B,C,t), other(A,B).
 holds_ring_on_peg(A,t) :- hand(A,C,t), on_peg(C,t).
 shares_ring(A,t) :- hand(A,C,t), held_by_other(A,C,t).
-occupied(P,t) :- on(C,P,t), not shortest_only.
+occupied(P,t) :- on(C,P,t).
 
 #program step(t).
 % Actions whose preconditions hold (pre/2 above).
@@ -128,9 +125,10 @@ hand(A,C,t) :- hand(A,C,t-1), not release(A,t).
 closed(A,t) :- closed(A,t-1), not release(A,t).
 moved(C,t) :- moved(C,t-1).
 
-% A ring released at a peg lands on it, unless the other arm still holds it; extract lifts it off.
+% A released ring stays in the other arm's hand if it holds it too, stays on the peg it sits on,
+% or lands on the peg the arm is at; extract lifts it off.
 lets_go(A,C,t) :- release(A,t), hand(A,C,t-1), not held_by_other(A,C,t-1).
-on(C,P,t) :- lets_go(A,C,t), at_peg(A,P,t-1), lands(C,P).
+on(C,P,t) :- lets_go(A,C,t), not on_peg(C,t-1), at_peg(A,P,t-1).
 extracted(C,t) :- extract(A,C,t).
 on(C,P,t) :- on(C,P,t-1), not extracted(C,t).
 
@@ -139,12 +137,13 @@ on(C,P,t) :- on(C,P,t-1), not extracted(C,t).
 :- grasp(A,C,t), closed(A,t-1), enforce(grasp_closed).
 % (2) a ring on a peg cannot be moved before extraction;
 :- moving(A,t), holds_ring_on_peg(A,t-1), enforce(move_on_peg).
-% (3) a ring cannot be placed on an occupied peg (other than the one it is still on).
-:- release(A,t), at_peg(A,P,t-1), hand(A,C,t-1), occupied(P,t-1), not on(C,P,t-1), enforce(occupied_peg).
+% (3) a ring cannot be placed on an occupied peg.
+:- lets_go(A,C,t), not on_peg(C,t-1), at_peg(A,P,t-1), occupied(P,t-1), enforce(occupied_peg).
 
 % Physical rules of the two-arm scene.
-% A released ring lands on a peg or stays in the other arm's hand: it is never dropped.
-:- lets_go(A,C,t), not at_a_peg(A,t-1), not shortest_only.
+% A released ring stays on its peg, lands on a peg or stays in the other arm's hand: it is
+% never dropped on the base.
+:- lets_go(A,C,t), not on_peg(C,t-1), not at_a_peg(A,t-1).
 % A ring held by both arms cannot be carried, nor while the other arm is grasping it.
 :- moving(A,t), shares_ring(A,t-1).
 :- moving(A,t), hand(A,C,t-1), other(A,B), grasp(B,C,t).
@@ -156,7 +155,7 @@ on(C,P,t) :- on(C,P,t-1), not extracted(C,t).
 :- at_peg(psm1,P,t), at_peg(psm2,P,t).
 
 #program check(t).
-:- query(t), relevant(C), goal(C), not on(C,C,t).
+:- query(t), relevant(C), goal(C), not home(C,t).
 
 #program base.
 % Shown: the actions and the inertial fluents the explanation is read from (explain.py spells

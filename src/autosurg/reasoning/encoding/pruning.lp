@@ -5,23 +5,8 @@
 % they cut the search space the solver must refute when it proves a horizon too short.
 % In parallel mode they also stop an idle arm from adding useless actions to a plan.
 
-#program preconditions.
-% Further preconditions, as the explanation reads them (pre/pren: must / must not hold before);
-% the constraints of step(t) below implement them.
-% Approach a ring only with an open gripper, not a ring another arm holds, not where it is.
-pren(move(A,ring,C), closed(A)) :- arm(A), ring(C).
-pren(move(A,ring,C), held(C)) :- arm(A), ring(C).
-pren(move(A,ring,C), at(A,ring(C))) :- arm(A), ring(C).
-% Go to a peg only to carry a ring there.
-pre(move(A,peg,P), holding(A)) :- arm(A), peg(P).
-pren(move(A,peg,P), at(A,peg(P))) :- arm(A), peg(P).
-pren(move(A,center), at(A,center)) :- arm(A).
-% A ring already on its own peg is never touched.
-pren(grasp(A,ring,C), on(C,C)) :- arm(A), ring(C).
-
 #program step(t).
 :- move_ring(A,C,t), closed(A,t-1).
-:- move_ring(A,C,t), held(C,t-1).
 :- move_ring(A,C,t), at_ring(A,C,t-1).
 :- move_peg(A,P,t), not holding(A,t-1).
 :- move_peg(A,P,t), at_peg(A,P,t-1).
@@ -31,19 +16,18 @@ pren(grasp(A,ring,C), on(C,C)) :- arm(A), ring(C).
 % Each move is followed, as the arm's next action, by the action it prepares:
 % a grasp after reaching a ring, a release after reaching a peg or the centre, and the
 % receiving arm's grasp after a hand-over approach.
-% (Off in shortest.lp's program: a plan of lower-bound length has this form anyway.)
-expect_grasp(A,C,t) :- move_ring(A,C,t), not shortest_only.
-expect_grasp(B,C,t) :- move_center(A,t), other(A,B), hand(A,C,t-1), not shortest_only.
-expect_release(A,t) :- move_peg(A,P,t), not shortest_only.
-expect_release(A,t) :- move_center(A,t), not shortest_only.
+expect_grasp(A,C,t) :- move_ring(A,C,t).
+expect_grasp(B,C,t) :- move_center(A,t), other(A,B), hand(A,C,t-1).
+expect_release(A,t) :- move_peg(A,P,t).
+expect_release(A,t) :- move_center(A,t).
 expect_grasp(A,C,t) :- expect_grasp(A,C,t-1), not acted(A,t).
 expect_release(A,t) :- expect_release(A,t-1), not acted(A,t).
 :- expect_grasp(A,C,t-1), acted(A,t), not grasp(A,C,t).
 :- expect_release(A,t-1), acted(A,t), not release(A,t).
 % After a grasp or an extraction the arm's next action carries the ring away
 % (an extraction, a move to a peg or a hand-over approach).
-carrying(A,t) :- grasp(A,C,t), not shortest_only.
-carrying(A,t) :- extract(A,C,t), not shortest_only.
+carrying(A,t) :- grasp(A,C,t).
+carrying(A,t) :- extract(A,C,t).
 carrying(A,t) :- carrying(A,t-1), not acted(A,t).
 :- carrying(A,t-1), move_ring(A,C,t).
 :- carrying(A,t-1), grasp(A,C,t).
@@ -79,13 +63,3 @@ interchangeable(C1,C2) :- ring(C1), ring(C2), C1 < C2, relevant(C1), relevant(C2
 #program step(t).
 % first_approach/3 and approached/2 are defined in optimize.lp
 :- interchangeable(C1,C2), first_approach(A,C2,t), not approached(C1,t).
-
-% Search heuristic (used in sequential mode, where TaskPlanner selects clasp's domain heuristic):
-% decide the actions in time order, as a forward search does. With the remaining-action bound
-% of bound.lp every wasted action fails at once, so this finds plans with few conflicts.
-#heuristic move_ring(A,C,t) : arm(A), ring(C). [1000-t, level]
-#heuristic move_peg(A,P,t) : arm(A), peg(P). [1000-t, level]
-#heuristic move_center(A,t) : arm(A). [1000-t, level]
-#heuristic grasp(A,C,t) : arm(A), ring(C). [1000-t, level]
-#heuristic extract(A,C,t) : arm(A), ring(C). [1000-t, level]
-#heuristic release(A,t) : arm(A). [1000-t, level]
