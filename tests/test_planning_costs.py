@@ -19,7 +19,7 @@ import random
 import clingo
 import pytest
 
-from autosurg.reasoning.costs import need
+from autosurg.reasoning.costs import handover_chain, need
 from autosurg.reasoning.generate import random_facts
 from autosurg.reasoning.model import CONSTRAINTS, Problem, apply, fluents
 from autosurg.reasoning.planner import encoding_text, objects_program, sensed_externals, sensed_objects
@@ -65,10 +65,11 @@ class _AspReplay:
         rings, pegs = tuple(r for r in RING_COLOURS if r in rings), tuple(p for p in PEG_NAMES if p in pegs)
         self.ctl = clingo.Control(["--warn=none"])
         self.ctl.add("base", [], encoding_text(("domain.lp", "bound.lp")) + "\n#program base.\n" + objects_program(rings, pegs)
-                     + "\n#show need/3. #show span/3.")
-        parts = [("base", []), ("state", [clingo.Number(0)]), ("bound_state", [clingo.Number(0)])]
-        for t in range(1, horizon + 1):
-            parts += [("step", [clingo.Number(t)]), ("state", [clingo.Number(t)]), ("bound_state", [clingo.Number(t)])]
+                     + "\n#show need/3. #show span/3. #show window/4. #show first/2. #show turn/2. #show shared_peg/0.")
+        parts = [("base", [])]
+        for t in range(0, horizon + 1):
+            parts += [("step", [clingo.Number(t)])] if t else []
+            parts += [(name, [clingo.Number(t)]) for name in ("state", "bound_state", "bound_parallel")]
         self.ctl.ground(parts)
         F = clingo.Function
         true = sensed_externals(facts, parallel, optimize=False)
@@ -88,6 +89,16 @@ class _AspReplay:
         found: list = []
         self.ctl.solve(assumptions=assumptions, on_model=lambda m: found.append(m.symbols(shown=True)))
         return found[0] if found else None
+
+
+def _asp_chain(symbols, t: int, shared_peg: bool) -> int:
+    """bound.lp's hand-over chain at ``t``: first + turn + the sum of (window + 2)."""
+    windows = [x.arguments[3].number for x in symbols if x.name == "window" and x.arguments[1].number == t]
+    if shared_peg or not windows:
+        return 0
+    first = next(x.arguments[1].number for x in symbols if x.name == "first" and x.arguments[0].number == t)
+    turn = next(x.arguments[1].number for x in symbols if x.name == "turn" and x.arguments[0].number == t)
+    return first + turn + sum(w + 2 for w in windows)
 
 
 def _spelled(symbols, t: int) -> set[str]:
@@ -111,6 +122,7 @@ def test_domain_lp_and_bound_lp_follow_the_model_on_random_walks(seed):
         s = problem.initial
         values = {(x.name, x.arguments[0].name, x.arguments[1].number): x.arguments[2].number
                   for x in symbols if x.name in ("need", "span")}
+        shared_peg = any(x.name == "shared_peg" for x in symbols)
         for t in range(len(steps) + 1):
             if t:
                 s = apply(s, steps[t - 1])
@@ -119,6 +131,7 @@ def test_domain_lp_and_bound_lp_follow_the_model_on_random_walks(seed):
                 n = need(problem, s, ring)
                 assert values[("need", ring, t)] == (99 if n is None else n.actions), (facts.to_atoms(), steps[:t], ring)
                 assert values[("span", ring, t)] == (99 if n is None else n.steps), (facts.to_atoms(), steps[:t], ring)
+            assert _asp_chain(symbols, t, shared_peg) == handover_chain(problem, s), (facts.to_atoms(), steps[:t])
         # a step the model refuses, after the walk, is refused by domain.lp too
         candidates = [(a,) for i in range(len(ARMS)) for a in problem.candidates(i)]
         refused = [c for c in candidates if problem.step_errors(s, c, parallel)]
@@ -150,3 +163,4 @@ def test_ring_minima_are_admissible_and_fall_by_at_most_one_per_action(seed):
         for s, d in par.items():
             needs = [need(problem, s, r) for r in problem.goal]
             assert math.ceil(sum(n.actions for n in needs) / 2) <= d and max([n.steps for n in needs], default=0) <= d
+            assert handover_chain(problem, s) <= d, (facts.to_atoms(), s)

@@ -18,11 +18,8 @@ import math
 
 from autosurg.world import ARMS, SensedFacts
 
-from .costs import RingNeed, need
+from .costs import RingNeed, handover_chain, need
 from .model import Problem
-
-HANDOVER_WINDOW = 3  # move(X,center), grasp(Y), release(X): no other hand-over fits in between
-HANDOVER_TAIL = 5  # the steps of a route from move(X,center) to the receiver's release at the peg
 
 
 def ring_needs(facts: SensedFacts) -> dict[str, RingNeed | None]:
@@ -42,31 +39,10 @@ def lower_bound(facts: SensedFacts, parallel: bool) -> int:
 
 
 def handover_bound(facts: SensedFacts) -> int:
-    """Parallel-mode bound from the hand-overs no plan can avoid.
-
-    A ring is *forced* when every route of it hands it over from the same arm (the giver picks
-    it, only the other arm reaches its peg, and it cannot reach that arm another way: through
-    letting go of it where it sits on a peg the other arm reaches, see
-    :mod:`~autosurg.reasoning.costs`). Without a peg reached by both arms a ring changes hands
-    no other way. A hand-over window (move to the centre, the receiver's grasp, the giver's
-    release) occupies both arms (the receiver idles during the approach, the giver cannot act
-    while its ring is being grasped, the receiver cannot move while both hold the ring), so
-    windows never overlap. Between two windows in the same direction the receiver must first
-    place the ring it took (2 steps); when the direction changes it must also pick its own ring
-    (4 steps). Before the first window its giver picks its ring; after the last the receiver
-    places it (2 steps).
-    """
-    shared_pegs = {p for a, p in facts.reachable_pegs if (ARMS[1 - ARMS.index(a)], p) in facts.reachable_pegs}
-    if shared_pegs:
-        return 0
-    forced = [n for n in ring_needs(facts).values() if n is not None and n.giver is not None]
-    if not forced:
-        return 0
-    n = len(forced)
-    givers = {f.giver for f in forced}
-    before_first = min(f.steps - HANDOVER_TAIL for f in forced)
-    gaps = 2 * (n - 1) + (2 if len(givers) == 2 else 0)
-    return before_first + HANDOVER_WINDOW * n + gaps + 2
+    """Parallel-mode bound from the hand-overs no plan can avoid
+    (:func:`autosurg.reasoning.costs.handover_chain` on the sensed state)."""
+    problem = Problem.from_facts(facts)
+    return handover_chain(problem, problem.initial)
 
 
 def unplaceable_rings(facts: SensedFacts) -> list[str]:

@@ -51,11 +51,14 @@ class Route:
     work : the ring's actions by psm1 and by psm2
     steps : fewest steps these take, the two arms working in parallel
     giver : the arm that hands the ring over (index), None when the route has no hand-over
+    window : steps of the hand-over in which both arms are busy: 3 (approach, grasp, release),
+        2 when the receiver is at the ring already; 0 without a hand-over
     """
 
     work: tuple[int, int]
     steps: int
     giver: int | None = None
+    window: int = 0
 
     @property
     def actions(self) -> int:
@@ -65,15 +68,15 @@ class Route:
         """This route preceded by ``actions`` of ``arm`` taking ``steps`` (default: one each)."""
         work = list(self.work)
         work[arm] += actions
-        return Route((work[0], work[1]), self.steps + (actions if steps is None else steps), self.giver)
+        return Route((work[0], work[1]), self.steps + (actions if steps is None else steps), self.giver, self.window)
 
 
 HOME = Route((0, 0), 0)
 
 
-def _route(arm: int, own: int, other: int, steps: int, giver: int | None = None) -> Route:
+def _route(arm: int, own: int, other: int, steps: int, giver: int | None = None, window: int = 0) -> Route:
     """A route of ``own`` actions by ``arm`` and ``other`` by the other arm."""
-    return Route((own, other) if arm == 0 else (other, own), steps, giver)
+    return Route((own, other) if arm == 0 else (other, own), steps, giver, window)
 
 
 def placing(problem: Problem, s: State, arm: int, ring: str, fresh: bool) -> list[Route]:
@@ -86,9 +89,9 @@ def placing(problem: Problem, s: State, arm: int, ring: str, fresh: bool) -> lis
     if (ARMS[arm], ring) in problem.reach_peg:
         out.append(_route(arm, 2, 0, 2))
     if (ARMS[other], ring) in problem.reach_peg:
-        out.append(_route(arm, 2, 3, 5, giver=arm))
+        out.append(_route(arm, 2, 3, 5, giver=arm, window=3))
         if not fresh and s.loc[other] == ("ring", ring):  # the receiver is at the ring already
-            out.append(_route(arm, 1, 3, 4, giver=arm))
+            out.append(_route(arm, 1, 3, 4, giver=arm, window=2))
     return out
 
 
@@ -152,12 +155,16 @@ class RingNeed:
     work : fewest actions of each arm, (psm1, psm2)
     giver : the arm every route hands the ring over from, None when some route has no hand-over
         or the routes disagree
+    prefix : with a giver, the fewest steps before its hand-over (pick-up, extraction)
+    window : with a giver, the fewest steps of its hand-over both arms are busy with
     """
 
     actions: int
     steps: int
     work: tuple[int, int]
     giver: int | None
+    prefix: int = 0
+    window: int = 0
 
 
 def need(problem: Problem, s: State, ring: str) -> RingNeed | None:
@@ -167,5 +174,32 @@ def need(problem: Problem, s: State, ring: str) -> RingNeed | None:
         return None
     givers = {r.giver for r in rs}
     giver = givers.pop() if len(givers) == 1 else None
+    prefix = min(r.steps - r.window - PLACE_AFTER_HANDOVER for r in rs) if giver is not None else 0
+    window = min(r.window for r in rs) if giver is not None else 0
     return RingNeed(min(r.actions for r in rs), min(r.steps for r in rs),
-                    (min(r.work[0] for r in rs), min(r.work[1] for r in rs)), giver)
+                    (min(r.work[0] for r in rs), min(r.work[1] for r in rs)), giver, prefix, window)
+
+
+PLACE_AFTER_HANDOVER = 2  # the receiver's move to the peg and release
+
+
+def handover_chain(problem: Problem, s: State) -> int:
+    """Fewest steps left, in parallel mode, from the hand-overs no plan can avoid (0 when the
+    argument does not apply).
+
+    A ring is *forced* when every route of it hands it over from the same arm (:func:`need`:
+    ``giver``). With no peg reached by both arms a ring changes hands no other way (the routes
+    above list the others: letting go in place where the other arm reaches the peg). A
+    hand-over occupies both arms for its window (the receiver idles during the approach, the
+    giver cannot act while its ring is being grasped, the receiver cannot move while both hold
+    it), so windows never overlap. Between two windows in the same direction the receiver places
+    the ring it took (2 steps); when the direction changes it also picks its own ring (2 more,
+    counted once). Before the first window its giver picks its ring (the fewest ``prefix``);
+    after the last the receiver places it (2 steps)."""
+    if any((ARMS[1 - ARMS.index(a)], p) in problem.reach_peg for a, p in problem.reach_peg):
+        return 0
+    forced = [n for n in (need(problem, s, r) for r in problem.goal) if n is not None and n.giver is not None]
+    if not forced:
+        return 0
+    turn = 2 if len({n.giver for n in forced}) == 2 else 0
+    return min(n.prefix for n in forced) + sum(n.window + PLACE_AFTER_HANDOVER for n in forced) + turn

@@ -37,8 +37,10 @@ SHORTEST_ENCODING = ("domain.lp", "heuristic.lp", "bound.lp", "optimize.lp", "sh
 PRECONDITION_ENCODING = ("domain.lp",)
 # bound.lp's remaining-action bound is checked at every third step in sequential mode (on
 # complete 13 % fewer instructions per plan than at every step, the search nearly unchanged)
-# and at every step in parallel mode, where clasp's default heuristic leans on it more
+# and at every second step in parallel mode, where the per-ring steps and the hand-over chain
+# are checked too (a third fewer ground rules on complete than at every step)
 SEQUENTIAL_CHECKPOINT_EVERY = 3
+PARALLEL_CHECKPOINT_EVERY = 2
 # horizons the ASP program refutes from the lower bound before the reference model is asked
 # whether any plan exists (most plans are found by then; the model's search costs ~10-50 ms)
 REFUTE_BEFORE_SEARCHING_THE_MODEL = 3
@@ -234,7 +236,7 @@ class TaskPlanner:
 
         deadline = start + budget
         rings, pegs = sensed_objects(facts)
-        if not self._covers(rings, pegs) and self._home_pegs_suffice(facts, mode):
+        if not self._covers(rings, pegs) and self._home_pegs_suffice(facts, mode, optimize, lb):
             # a plan of lb steps is proven shortest whatever the program, so try it first on a
             # smaller program: without free pegs, with constraints only such plans satisfy
             home = pegs_of_home(facts)
@@ -298,18 +300,22 @@ class TaskPlanner:
                 and (lower_bound_only or not self._lower_bound_only))
 
     @staticmethod
-    def _home_pegs_suffice(facts: SensedFacts, mode: str) -> bool:
-        """Whether to try a plan of lower-bound length on the smaller program first: no free
-        pegs, and the rules such a plan cannot use switched off (shortest.lp).
+    def _home_pegs_suffice(facts: SensedFacts, mode: str, optimize: bool, lb: int) -> bool:
+        """Whether to try a plan of lower-bound length on the smaller program first (free pegs
+        left out, shortest.lp's constraints added): a plan it finds is a plan of the domain
+        and, being as long as the bound, proven shortest.
 
-        In a sequential plan exactly as long as the lower bound every action advances one
-        ring along its shortest handling (bound.lp: the bound falls by one at every step), so
-        no ring is ever put on a peg other than its own: such plans are the same in both
-        programs, and so is the best of them by the preference. When a ring sits on another
-        ring's peg the bound is rarely tight (rings must be shuffled), and in parallel mode it
-        often is not either, so the full program is used at once.
+        Only when no ring sits on another ring's peg (the bound is then rarely tight: rings
+        must be shuffled). In sequential mode every plan of lower-bound length lowers the
+        bound by one at every step, so it satisfies shortest.lp (see there) and the best of
+        them by the preference is found here too. In parallel mode that argument fails, so
+        the smaller program is tried only without ``optimize`` and when the hand-over chain
+        sets the bound (where it is tight when a plan avoids needless waits, as in
+        ``complete``); otherwise the full program is used at once.
         """
-        return mode == "sequential" and all(peg == ring or peg not in RING_COLOURS for ring, peg in facts.on)
+        if not all(peg == ring or peg not in RING_COLOURS for ring, peg in facts.on):
+            return False
+        return mode == "sequential" or (not optimize and 0 < bounds.handover_bound(facts) == lb)
 
     def _search(self, facts: SensedFacts, mode: str, optimize: bool, first: int, last: int, lb: int,
                 deadline: float, budget: float, header: list[str], times: dict[str, float],
@@ -329,9 +335,11 @@ class TaskPlanner:
             self._set(sym, sym in true)
         self._ctl.configuration.solve.opt_mode = "opt" if optimize else "ignore"
         self._ctl.configuration.solve.models = 0 if optimize else 1
-        # forward, time-ordered decisions (pruning.lp) suit one action per step; with two arms
-        # per step they thrash, so parallel mode keeps clasp's default heuristic
-        self._ctl.configuration.solver.heuristic = self._default_heuristic if parallel else "domain"
+        # forward, time-ordered decisions (heuristic.lp) suit one action per step, where the
+        # remaining-action bound fails a wasted action at once; with two arms per step they do so
+        # only when the hand-over chain bounds the horizon tightly, else clasp's default heuristic
+        timed = not parallel or bounds.handover_bound(facts) > 0
+        self._ctl.configuration.solver.heuristic = "domain" if timed else self._default_heuristic
         for refuted, horizon in enumerate(range(first, last + 1), start=refuted_before):
             # each ground call costs a few ms beyond its rules, so after k refuted horizons the
             # next k + 1 are grounded at once
@@ -379,10 +387,11 @@ class TaskPlanner:
     def _missing_parts(self, first: int, last: int, mode: str, optimize: bool) -> list[tuple[str, int]]:
         """The parts horizons ``first..last`` need that are not grounded yet, in grounding order:
         time steps (and their preference rules), the bound's checkpoints, then the checks."""
-        every = 1 if mode == "parallel" else SEQUENTIAL_CHECKPOINT_EVERY
+        every = PARALLEL_CHECKPOINT_EVERY if mode == "parallel" else SEQUENTIAL_CHECKPOINT_EVERY
         wanted = [(name, t) for t in range(1, last + 1) for name in ("step", "state")]
         wanted += [("optimize_step", t) for t in range(1, last + 1)] if optimize else []
         wanted += [("bound_state", t) for t in range(0, last + 1, every)]
+        wanted += [("bound_parallel", t) for t in range(0, last + 1, every)] if mode == "parallel" else []
         wanted += [(name, h) for h in range(first, last + 1) for name in ("check", f"check_{mode}")]
         return [part for part in wanted if part not in self._parts]
 
@@ -422,14 +431,18 @@ class TaskPlanner:
                 f"horizon{'s' if horizon - lb > 1 else ''} {lb}{'..' + str(horizon - 1) if horizon - lb > 1 else ''}.")
 
     def _preference_sentence(self, actions, facts: SensedFacts, cost: list[int], proven: bool) -> str:
-        order = []
-        for a in actions:
-            if a.kind == "move_ring" and a.args[2] not in [o[0] for o in order]:
-                order.append((a.args[2], facts.distance(a.arm, a.args[2])))
+        order: list[tuple[str, int | None]] = []
+        came_to: dict[str, str] = {}
+        for a in actions:  # pick-ups as optimize.lp defines them: a grasp right after the move to the ring
+            ring = a.args[2] if len(a.args) == 3 else None
+            if a.kind == "grasp" and came_to.get(a.arm) == ring and ring not in [c for c, _ in order]:
+                order.append((ring, facts.distance(a.arm, ring)))
+            came_to[a.arm] = ring if a.kind == "move_ring" else ""
         listed = ", then ".join(f"{c} ({d} mm)" if d is not None else c for c, d in order)
         inversions = cost[0] if cost else 0
         status = "optimal" if proven else "best found before the time budget ran out"
-        return f"Optimisation (closest ring first): rings approached {listed or 'none'}; {inversions} inversion(s) of the closest-first order ({status})."
+        return (f"Optimisation (closest ring first): rings picked up {listed or 'none'}; {inversions} inversion(s) "
+                f"of the closest-first order ({status}).")
 
     def _finish(self, result: PlanResult, times: dict[str, float], start: float) -> PlanResult:
         result.times = {"ground_s": times["ground_s"], "solve_s": times["solve_s"], "total_s": time.perf_counter() - start}

@@ -140,42 +140,68 @@ def farther_pairs(facts: SensedFacts) -> frozenset:
     return frozenset((a1, c1, a2, c2) for a1, c1, d1 in facts.distances for a2, c2, d2 in facts.distances if d1 > d2)
 
 
+def _pick_ups(step: tuple, came_to: tuple) -> tuple[list[tuple[str, str]], tuple]:
+    """The pick-ups of ``step`` ((ring, arm): a grasp by an arm that came to that ring by its
+    own move and has not been moved since) and, per arm, the ring it came to so afterwards
+    (or None)."""
+    picks = []
+    after = list(came_to)
+    for kind, arm, obj in step:
+        i = ARMS.index(arm)
+        if kind == "grasp" and came_to[i] == obj:
+            picks.append((obj, arm))
+        if kind == "move_ring":
+            after[i] = obj
+        elif kind in MOVES:
+            after[i] = None
+            if kind == "move_center":
+                after[1 - i] = None  # the hand-over approach moves the other arm too
+    return picks, tuple(after)
+
+
 def fewest_inversions(problem: Problem, farther: frozenset, parallel: bool, horizon: int,
                       max_states: int = 600_000) -> int | None:
     """The fewest inversions of the closest-first order over plans of exactly ``horizon`` steps
-    (None when there is none): a ring C1 first approached (``move(A1,ring,C1)``) at an earlier
-    step than a ring C2 (by ``A2``) with ``(A1, C1, A2, C2)`` in ``farther``. Rings first
-    approached in the same step are not ordered. Layered search over (state, first approaches).
+    (None when there is none): a ring C1 first picked up (``grasp(A1,ring,C1)`` by an arm that
+    came to it by its own ``move(A1,ring,C1)`` and was not moved since) at an earlier step than a
+    ring C2 (by ``A2``) with ``(A1, C1, A2, C2)`` in ``farther``. Rings first picked up in the
+    same step are not ordered. Layered search over (state, first pick-ups, the ring each arm
+    came to).
 
     Raises
     ------
     SearchLimit
         when a layer holds more than ``max_states`` states.
     """
-    layer: dict[tuple, int] = {(problem.initial, frozenset()): 0}
+    layer: dict[tuple, int] = {(problem.initial, frozenset(), (None, None)): 0}
     for _ in range(horizon):
         nxt: dict[tuple, int] = {}
-        for (s, firsts), cost in layer.items():
+        for (s, firsts, last_moves), cost in layer.items():
             for step, n in successors(problem, s, parallel):
-                new = [(a[2], a[1]) for a in step if a[0] == "move_ring" and all(a[2] != c for c, _ in firsts)]
-                added = sum((a1, c1, a2, c2) in farther for c2, a2 in new for c1, a1 in firsts)
-                key = (n, firsts | frozenset(new)) if new else (n, firsts)
-                if nxt.get(key, added + cost + 1) > added + cost:
-                    nxt[key] = added + cost
+                picks, last = _pick_ups(step, last_moves)
+                new = [(c, a) for c, a in picks if all(c != d for d, _ in firsts)]
+                added = cost + sum((a1, c1, a2, c2) in farther for c2, a2 in new for c1, a1 in firsts)
+                key = (n, firsts | frozenset(new), last)
+                if key not in nxt or nxt[key] > added:
+                    nxt[key] = added
         if len(nxt) > max_states:
             raise SearchLimit(f"more than {max_states} states in one layer")
         layer = nxt
-    costs = [c for (s, _), c in layer.items() if problem.is_goal(s)]
+    costs = [c for (s, _, _), c in layer.items() if problem.is_goal(s)]
     return min(costs) if costs else None
 
 
 def inversions(plan: Iterable[tuple[int, str]], farther: frozenset) -> int:
     """The inversions of the closest-first order in ``plan`` ((step, atom) pairs)."""
+    by_step: dict[int, list] = {}
+    for step, text in plan:
+        by_step.setdefault(step, []).append(parse_atom(text))
     first: dict[str, tuple[int, str]] = {}
-    for step, text in sorted(plan):
-        kind, arm, ring = parse_atom(text)
-        if kind == "move_ring" and ring not in first:
-            first[ring] = (step, arm)
+    last: tuple = (None, None)
+    for step in sorted(by_step):
+        picks, last = _pick_ups(tuple(by_step[step]), last)
+        for ring, arm in picks:
+            first.setdefault(ring, (step, arm))
     return sum((a1, c1, a2, c2) in farther for c1, (t1, a1) in first.items() for c2, (t2, a2) in first.items() if t1 < t2)
 
 

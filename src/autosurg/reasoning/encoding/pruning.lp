@@ -1,51 +1,94 @@
 % autosurg: redundant rules that keep only plans in a canonical form.
 %
-% They remove actions that cannot shorten any plan, so the shortest horizon is unchanged
-% (tests compare it with a breadth-first search over the domain without these rules), and
-% they cut the search space the solver must refute when it proves a horizon too short.
-% In parallel mode they also stop an idle arm from adding useless actions to a plan.
+% Each rule removes plans of the domain (domain.lp), never every shortest one: the comment above
+% each says why (from any shortest plan that breaks the rule, a plan of the same length that
+% keeps it and the other rules, with no more inversions of the preference of optimize.lp). They
+% cut the search space the solver must refute when it proves a horizon too short, and in
+% parallel mode they stop an idle arm from adding useless actions to a plan. `autosurg check
+% planner` compares the planner (these rules included) with a breadth-first search over the
+% reference model, which has none of them.
+%
+% Two facts the arguments use:
+%  (i) the only rule of the domain that an arm can break by staying where it is is that the two
+%      arms are never at the same ring or peg; deleting an arm's move keeps every other rule
+%      when its next actions do not need the place it moved to.
+% (ii) an arm that is at the centre, where it started, or at the ring it holds off any peg
+%      blocks no move of the other arm: the centre and the start are no place of the rule
+%      above, and a held ring off a peg is reached by no move (domain.lp: reach/3) but the
+%      hand-over approach, which moves the holder too. Otherwise the arm is "blocking" (at a
+%      peg, or at a ring it does not hold).
+
+#program state(t).
+blocking(A,t) :- at_peg(A,P,t).
+blocking(A,t) :- at_ring(A,C,t), not hand(A,C,t).
 
 #program step(t).
-:- move_ring(A,C,t), closed(A,t-1).
-:- move_ring(A,C,t), at_ring(A,C,t-1).
-:- move_peg(A,P,t), not holding(A,t-1).
+% No move to the ring an arm came to by its own move (came_to/3, optimize.lp) or to the peg it
+% is at, and no hand-over approach from the centre when the receiver is at the ring already:
+% the action changes nothing (the state after it is the state before), so deleting it keeps
+% the plan, and a step left empty is a shorter plan (see the last rule).
+:- move_ring(A,C,t), came_to(A,C,t-1).
 :- move_peg(A,P,t), at_peg(A,P,t-1).
-:- move_center(A,t), at_center(A,t-1).
-:- grasp(A,C,t), on(C,C,t-1).
+:- move_center(A,t), at_center(A,t-1), other(A,B), hand(A,C,t-1), at_ring(B,C,t-1).
 
-% Each move is followed, as the arm's next action, by the action it prepares:
-% a grasp after reaching a ring, a release after reaching a peg or the centre, and the
-% receiving arm's grasp after a hand-over approach.
-expect_grasp(A,C,t) :- move_ring(A,C,t).
-expect_grasp(B,C,t) :- move_center(A,t), other(A,B), hand(A,C,t-1).
-expect_release(A,t) :- move_peg(A,P,t).
-expect_release(A,t) :- move_center(A,t).
+% No approach to a ring with a gripper closed on nothing: the arm must open it before it can
+% grasp; releasing at the step of its first move instead (the moves it made closed follow at
+% their steps, the first one at the release's step) keeps every other action at its step and
+% only opens the gripper earlier, which nothing forbids (the arm holds no ring; a hand-over to
+% it needs it open).
+:- move_ring(A,C,t), closed(A,t-1), not holding(A,t-1).
+% No approach to a ring while holding one, from a place that blocks nothing (ii): the arm can
+% grasp neither ring before it lets go of its own, which needs a peg or a hand-over approach
+% (the other arm reaches the held ring no other way), so it moves again first, and the
+% approach can be deleted (i, ii).
+:- move_ring(A,C,t), holding(A,t-1), not blocking(A,t-1).
+% No move to a peg with nothing in hand from the centre or the start: it enables nothing (a
+% release there lands no ring) and the arm blocked nothing where it was (i, ii).
+:- move_peg(A,P,t), not holding(A,t-1), not blocking(A,t-1).
+
+% An approach from a place that blocks nothing is followed, as the arm's next action, by the
+% grasp of that ring: the next action cannot be a release (the gripper is open, by the rules
+% above), an extraction (the arm held no ring on a peg, or it could not have moved) or another
+% grasp, so it is a move, or there is none; either way the approach is useless and can be
+% deleted (i, ii). It is no pick-up of the preference either (the arm moves before grasping).
+expect_grasp(A,C,t) :- move_ring(A,C,t), not blocking(A,t-1).
 expect_grasp(A,C,t) :- expect_grasp(A,C,t-1), not acted(A,t).
-expect_release(A,t) :- expect_release(A,t-1), not acted(A,t).
 :- expect_grasp(A,C,t-1), acted(A,t), not grasp(A,C,t).
-:- expect_release(A,t-1), acted(A,t), not release(A,t).
-% After a grasp or an extraction the arm's next action carries the ring away
-% (an extraction, a move to a peg or a hand-over approach).
+% A move to a peg with a ring in hand, from a place that blocks nothing, is followed by the
+% release: the arm's next action cannot be a grasp (closed) or an extraction (the ring is off
+% any peg), so otherwise it is a move and the first move can be deleted (i, ii).
+expect_release(A,t) :- move_peg(A,P,t), holding(A,t-1), not blocking(A,t-1).
+expect_release(A,t) :- expect_release(A,t-1), not acted(A,t).
+:- expect_release(A,t-1), moving(A,t).
+% After a grasp or an extraction the arm does not let go of the ring at once, unless the ring
+% sits on a peg (a ring is let go in place so that the other arm can take it from its peg):
+% a ring off any peg can be let go only into the other arm's hand, so after a grasp the arm
+% received it in a hand-over and gives it back (delete both: the giver could do nothing
+% meanwhile, its ring being held by both), and after an extraction the other arm holds it too
+% (it took the ring over on its peg): that arm extracts it instead, in the same step.
 carrying(A,t) :- grasp(A,C,t).
 carrying(A,t) :- extract(A,C,t).
 carrying(A,t) :- carrying(A,t-1), not acted(A,t).
-:- carrying(A,t-1), move_ring(A,C,t).
-:- carrying(A,t-1), grasp(A,C,t).
-:- carrying(A,t-1), release(A,t).
+:- carrying(A,t-1), release(A,t), not holds_ring_on_peg(A,t-1).
 
 #program check(t).
 :- query(t), expect_grasp(A,C,t).
-:- query(t), expect_release(A,t).
 
 #program step(t).
-% No empty step before an action: a plan with one could be one step shorter, and every
-% shorter horizon has been refuted (or is below the admissible lower bound) when t is tried.
+% No empty step before an action: deleting the empty step gives a plan one step shorter (every
+% state is the same, each action one step earlier, the order of the pick-ups unchanged), and
+% every shorter horizon has been refuted (or is below the admissible lower bound) when t is
+% tried.
 busy_step(t) :- acted(A,t).
 :- busy_step(t), not busy_step(t-1), t > 1.
 
 % Symmetry breaking: two rings that nothing tells apart (same arms reach them and their pegs,
 % both free on the base, their pegs free, no distance preference between them) can swap roles
-% in any plan, pegs included; so the first in vocabulary order is approached first.
+% in any plan, pegs included (the swap maps every rule here and in the domain to itself, so it
+% maps canonical plans of a horizon to canonical plans of that horizon, of the same cost); so
+% the first in vocabulary order is approached first. Interchangeable rings are classes of equal
+% attributes, so sorting a class by first approach is a permutation of it, and one plan keeps
+% every pair in order.
 #program base.
 % A ring on a peg, in a hand, with a ring on its peg or with a distance preference is told
 % apart from every other ring; other rings differ by which arms reach them or their pegs.
@@ -61,5 +104,6 @@ interchangeable(C1,C2) :- ring(C1), ring(C2), C1 < C2, relevant(C1), relevant(C2
                           not differ(C1,C2), not differ(C2,C1).
 
 #program step(t).
-% first_approach/3 and approached/2 are defined in optimize.lp
-:- interchangeable(C1,C2), first_approach(A,C2,t), not approached(C1,t).
+approached(C,t) :- move_ring(A,C,t).
+approached(C,t) :- approached(C,t-1).
+:- interchangeable(C1,C2), move_ring(A,C2,t), not approached(C1,t).
