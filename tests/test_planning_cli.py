@@ -20,11 +20,17 @@ def test_plan_json_contract():
     res = runner.invoke(app, ["plan", "a", "--json"])
     assert res.exit_code == 0
     doc = json.loads(res.stdout)
-    assert set(doc) == {"status", "horizon", "optimal", "actions", "explanation", "times"}
-    assert doc["status"] == "plan" and doc["horizon"] == 12 and doc["optimal"] is True
+    assert set(doc) == {"status", "horizon", "optimal", "actions", "lower_bound", "cost", "core", "explanation", "times"}
+    assert doc["status"] == "plan" and doc["horizon"] == 12 and doc["optimal"] is True and doc["lower_bound"] == 12
+    assert doc["core"] == [] and doc["cost"] is None
     assert set(doc["times"]) == {"ground_s", "solve_s", "total_s"}
-    assert all(set(a) == {"step", "arm", "atom"} for a in doc["actions"])
+    assert all(set(a) == {"step", "arm", "atom", "enabled_by", "achieves", "ends"} for a in doc["actions"])
     assert {"move(psm1,center)", "release(psm2)", "extract(psm1,ring,red)"} <= {a["atom"] for a in doc["actions"]}
+    extract = next(a for a in doc["actions"] if a["atom"] == "extract(psm1,ring,red)")
+    assert set(extract["enabled_by"]) == {"in_hand(psm1,ring,red)", "on(ring,red,peg,grey1)"}
+    assert extract["ends"] == ["on(ring,red,peg,grey1)"]
+    placed = [a for a in doc["actions"] if "on(ring,yellow,peg,yellow)" in a["achieves"]]
+    assert [a["atom"] for a in placed] == ["release(psm2)"]
 
 
 def test_plan_json_actions_replay(tmp_path):
@@ -51,8 +57,21 @@ def test_unsatisfiable_exits_1(tmp_path):
     path.write_text("pegs: {red: [-0.06, 0.03], blue: [-0.06, -0.03]}\nrings:\n  green: {base: [-0.04, 0.0]}\n")
     res = runner.invoke(app, ["plan", str(path), "--json"])
     doc = json.loads(res.stdout)
-    assert res.exit_code == 1 and doc["status"] == "unsatisfiable"
-    assert any("no arm reaches peg green" in line for line in doc["explanation"])
+    assert res.exit_code == 1 and doc["status"] == "unsatisfiable" and doc["optimal"] is False
+    assert any("no arm reaches peg green" in line for line in doc["core"])
+    assert doc["core"][0] in doc["explanation"]
+
+
+def test_unsatisfiable_json_carries_the_conflict_core(tmp_path):
+    # each arm holds the ring only the other can place, and the two rings' pegs are the only
+    # ones: parked on the other's peg, each blocks the other's way home
+    path = tmp_path / "swap.yaml"
+    path.write_text("pegs: {red: [0.06, 0.03], blue: [-0.06, -0.03]}\nrings:\n  red: {hand: psm1}\n  blue: {hand: psm2}\n")
+    res = runner.invoke(app, ["plan", str(path), "--json"])
+    doc = json.loads(res.stdout)
+    assert res.exit_code == 1 and doc["status"] == "unsatisfiable" and doc["optimal"] is False, doc
+    assert doc["core"][0] == "Placing ring red on its peg is impossible because a ring cannot be placed on an occupied peg."
+    assert all(line in doc["explanation"] for line in doc["core"])
 
 
 def test_timeout_exits_1():

@@ -37,7 +37,8 @@ def problem_text(facts: SensedFacts, name: str = "scenario") -> str:
         if r in on:
             init.append(f"(stuck {a})")
     init += [f"(closed {a})" for a in sorted(facts.closed_grippers)]
-    goal = " ".join(f"(on r-{r} p-{r})" for r in facts.goal_rings())
+    # the model's goal: every goal ring on its own peg, held by no arm
+    goal = " ".join(f"(on r-{r} p-{r}) (not (in-hand psm1 r-{r})) (not (in-hand psm2 r-{r}))" for r in facts.goal_rings())
     return (f"(define (problem {name}) (:domain peg-ring)\n  (:objects {' '.join(o for o in objs if o)})\n"
             f"  (:init {' '.join(init)})\n  (:goal (and {goal})))\n")
 

@@ -21,6 +21,7 @@ app = typer.Typer(
 # Subcommand modules, registered in this order (their help lists them so).
 _COMMAND_MODULES = [
     "autosurg.cli.plan",
+    "autosurg.cli.check",
     "autosurg.cli.bench",
     "autosurg.cli.sim",
     "autosurg.cli.perceive",

@@ -10,8 +10,9 @@ search over the reference model (:mod:`~autosurg.reasoning.search`):
 * the lower bound is at most the shortest horizon;
 * the plan replays without a violated precondition or constraint and reaches the goal;
 * every action's ``enabled_by`` held before its step and its ``achieves`` are changes of its step;
-* with ``--optimize``: the reported cost is the plan's own number of inversions and the fewest
-  any plan of that horizon has (a layered search; skipped, and counted, when too large);
+* with ``--optimize``: the reported cost is the plan's own number of inversions and, when it is
+  not 0, the fewest any plan of that horizon has (a layered search; skipped, and counted, when
+  too large);
 * every planner call has a time budget: running out is a disagreement of its own kind.
 
 A case whose state space is larger than the search may explore is skipped and counted.
@@ -77,37 +78,50 @@ class Report:
     patterns: Counter = field(default_factory=Counter)
     outcomes: Counter = field(default_factory=Counter)
     seconds: float = 0.0
+    clock: Counter = field(default_factory=Counter)
+    slowest: tuple[float, str] = (0.0, "")
 
     def to_json(self) -> dict[str, Any]:
         return {"seed": self.seed, "cases": self.cases, "checked": self.checked, "skipped": self.skipped,
                 "cost_unchecked": self.cost_unchecked, "disagreements": [d.to_json() for d in self.disagreements],
                 "outcomes": dict(sorted(self.outcomes.items())), "patterns": dict(sorted(self.patterns.items())),
-                "seconds": round(self.seconds, 3)}
+                "seconds": round(self.seconds, 3), "planner_s": round(self.clock["planner"], 3),
+                "search_s": round(self.clock["search"], 3), "slowest_case_s": round(self.slowest[0], 3)}
 
 
 def check_case(plan: Callable[..., PlanResult], facts: SensedFacts, mode: str, optimize: bool, timeout: float,
-               max_states: int = 300_000) -> tuple[str, list[Disagreement]]:
+               max_states: int = 300_000, clock: Counter | None = None) -> tuple[str, list[Disagreement]]:
     """Plan ``facts`` with ``plan(facts, mode, optimize, timeout)`` and compare with the search.
 
     Returns
     -------
-    outcome : ``plan``, ``unsatisfiable``, ``skipped`` (search too large) or the planner's status
+    outcome : ``plan``, ``unsatisfiable``, ``skipped`` (search too large), ``plan, cost
+        unchecked`` (the fewest inversions too large to search) or the planner's status
     disagreements : empty when all agree
+
+    ``clock``, when given, accumulates the seconds spent in ``planner`` and ``search``.
     """
+    clock = Counter() if clock is None else clock
     parallel = mode == "parallel"
     problem = Problem.from_facts(facts)
+    t0 = time.perf_counter()
     try:
         shortest = shortest_horizon(problem, parallel, max_states)
     except SearchLimit:
         return "skipped", []
+    finally:
+        clock["search"] += time.perf_counter() - t0
 
     def differ(kind: str, detail: str) -> list[Disagreement]:
         return [Disagreement(kind, detail, facts, mode, optimize)]
 
+    t0 = time.perf_counter()
     try:
         result = plan(facts, mode, optimize, timeout)
     except Exception as exc:  # a crash is a finding, not the end of the run
         return "error", differ("error", f"the planner raised {type(exc).__name__}: {exc}")
+    finally:
+        clock["planner"] += time.perf_counter() - t0
     if result.status == "timeout":
         return "timeout", differ("timeout", f"no answer within {timeout:g} s (shortest horizon {shortest})")
     if shortest is None:
@@ -133,10 +147,12 @@ def check_case(plan: Callable[..., PlanResult], facts: SensedFacts, mode: str, o
     else:
         found += [Disagreement("explanation", e, facts, mode, optimize) for e in explanation_errors(facts, result, states)[:1]]
     if optimize and not errors:
-        costs, checked = _cost_disagreements(problem, facts, result, shortest, parallel, max_states, differ)
+        t0 = time.perf_counter()
+        costs, searched = _cost_disagreements(problem, facts, result, shortest, parallel, max_states, differ)
+        clock["search"] += time.perf_counter() - t0
         found += costs
-        if not checked:
-            return "plan, cost unchecked", found
+        if searched is not None:
+            return "plan, fewest inversions searched" if searched else "plan, cost unchecked", found
     return result.status, found
 
 
@@ -166,12 +182,15 @@ def explanation_errors(facts: SensedFacts, result: PlanResult, states: list) -> 
     return errors
 
 
-def _cost_disagreements(problem, facts, result, shortest, parallel, max_states, differ) -> tuple[list[Disagreement], bool]:
-    """Disagreements on the preference, and whether the fewest inversions could be searched."""
+def _cost_disagreements(problem, facts, result, shortest, parallel, max_states, differ) -> tuple[list[Disagreement], bool | None]:
+    """Disagreements on the preference, and whether the fewest inversions were searched (None:
+    not needed, the plan has none; False: the search was too large)."""
     farther = farther_pairs(facts)
     own = inversions([(a.step, a.atom) for a in result.actions], farther)
     if result.cost != own:
-        return differ("cost", f"the reported cost is {result.cost}, the plan has {own} inversions"), True
+        return differ("cost", f"the reported cost is {result.cost}, the plan has {own} inversions"), None
+    if own == 0:  # nothing has fewer
+        return [], None
     try:
         best = fewest_inversions(problem, farther, parallel, shortest, max_states)
     except SearchLimit:
@@ -210,7 +229,11 @@ def run(cases: int, seed: int, modes: tuple[str, ...] = MODES, max_rings: int = 
             planner = new_planner() if fresh else shared
             report.patterns[mode] += 1
             report.patterns["optimize" if use_optimize else "no optimize"] += 1
-            outcome, found = check_case(planner.plan, facts, mode, use_optimize, timeout, max_states)
+            t0 = time.perf_counter()
+            outcome, found = check_case(planner.plan, facts, mode, use_optimize, timeout, max_states, report.clock)
+            took = time.perf_counter() - t0
+            if took > report.slowest[0]:
+                report.slowest = (took, f"{facts.to_atoms()} {mode} optimize={use_optimize}")
             report.outcomes[outcome] += 1
             report.cost_unchecked += outcome == "plan, cost unchecked"
             if outcome == "skipped":

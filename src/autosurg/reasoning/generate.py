@@ -6,8 +6,9 @@ any of those pegs, its own included). An arm's gripper may be closed on nothing.
 reached by psm1, psm2, both or neither, either by the side of the board it lies on (as
 situation awareness senses a scene) or at random; each ring by the arms reaching its peg or,
 in a third of the rings, by any set of arms, regardless of its peg (nothing in the format ties
-them). So some rings reach nobody and some goals cannot be reached. Distances (integer mm,
-ties included) are sensed for most reachable pairs. Every case passes ``validate()``.
+them). So some rings reach nobody and some goals cannot be reached; in one case of thirty
+nothing at all is reachable. Distances (integer mm, ties included) are sensed for most
+reachable pairs. Every case passes ``validate()``.
 """
 
 from __future__ import annotations
@@ -48,6 +49,9 @@ def random_facts(rng: random.Random, max_rings: int = 3) -> SensedFacts:
     # fewer grey pegs keep the independent search small; zero to four are reachable
     for p in rng.sample(GREY_PEGS, rng.randint(0, 4)):
         peg_arms[p] = ()
+    nothing_reachable = rng.random() < 1 / 30
+    if nothing_reachable:
+        peg_arms = dict.fromkeys(PEG_NAMES, ())
     reach_pegs = {(a, p) for p, arms in peg_arms.items() for a in arms}
     free_pegs = list(PEG_NAMES)
     free_hands = list(ARMS)
@@ -69,7 +73,9 @@ def random_facts(rng: random.Random, max_rings: int = 3) -> SensedFacts:
             arm = rng.choice(free_hands)
             free_hands.remove(arm)
             in_hand.append((arm, ring))
-        if peg is not None and rng.random() < 2 / 3:
+        if nothing_reachable:
+            arms = ()
+        elif peg is not None and rng.random() < 2 / 3:
             arms = peg_arms[peg]
         else:
             arms = rng.choice(ARM_SETS)
@@ -106,6 +112,8 @@ def patterns_of(facts: SensedFacts) -> frozenset:
         found.add("closed gripper, nothing held")
     if facts.distances:
         found.add("distances")
+    if not facts.reachable_rings and not facts.reachable_pegs:
+        found.add("nothing reachable")
     return frozenset(found)
 
 

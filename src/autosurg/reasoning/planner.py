@@ -226,7 +226,7 @@ class TaskPlanner:
         parallel = mode == "parallel"
         lb = bounds.lower_bound(facts, parallel)
         goal_rings = facts.goal_rings()
-        header = [f"Goal: {', '.join(f'on(ring,{r},peg,{r})' for r in goal_rings) or 'nothing to do'}."]
+        header = [f"Goal: {', '.join(f'on(ring,{r},peg,{r})' for r in goal_rings) + ', each released' if goal_rings else 'nothing to do'}."]
 
         blocked = bounds.unplaceable_rings(facts)
         if blocked:
@@ -289,7 +289,7 @@ class TaskPlanner:
             if "occupied_peg" in constraints:
                 occupied = ", ".join(f"peg {p} holds ring {r}" for r, p in sorted(facts.on))
                 free = [p for p in PEG_NAMES if p not in {p for _, p in facts.on} and any(q == p for _, q in facts.reachable_pegs)]
-                core.append(f"Occupied pegs: {occupied or 'none'}; free reachable pegs: {', '.join(free) or 'none'}.")
+                core.append(f"Occupied pegs as sensed: {occupied or 'none'}; reachable pegs free: {', '.join(free) or 'none'}.")
         return PlanResult("unsatisfiable", last, False, explanation=explanation + core, lower_bound=lb, core=core)
 
     # ------------------------------------------------------------------ internals

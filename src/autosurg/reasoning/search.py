@@ -160,24 +160,29 @@ def _pick_ups(step: tuple, came_to: tuple) -> tuple[list[tuple[str, str]], tuple
 
 
 def fewest_inversions(problem: Problem, farther: frozenset, parallel: bool, horizon: int,
-                      max_states: int = 600_000) -> int | None:
+                      max_states: int = 300_000) -> int | None:
     """The fewest inversions of the closest-first order over plans of exactly ``horizon`` steps
     (None when there is none): a ring C1 first picked up (``grasp(A1,ring,C1)`` by an arm that
     came to it by its own ``move(A1,ring,C1)`` and was not moved since) at an earlier step than a
     ring C2 (by ``A2``) with ``(A1, C1, A2, C2)`` in ``farther``. Rings first picked up in the
     same step are not ordered. Layered search over (state, first pick-ups, the ring each arm
-    came to).
+    came to), keeping only the states from which the goal can still be reached in the steps
+    left (:func:`distances_to_goal`).
 
     Raises
     ------
     SearchLimit
-        when a layer holds more than ``max_states`` states.
+        when more than ``max_states`` states are reachable, or held by a layer.
     """
+    dist = distances_to_goal(problem, parallel, max_states)
     layer: dict[tuple, int] = {(problem.initial, frozenset(), (None, None)): 0}
-    for _ in range(horizon):
+    for depth in range(horizon):
         nxt: dict[tuple, int] = {}
+        left = horizon - depth - 1
         for (s, firsts, last_moves), cost in layer.items():
             for step, n in successors(problem, s, parallel):
+                if dist.get(n, left + 1) > left:
+                    continue
                 picks, last = _pick_ups(step, last_moves)
                 new = [(c, a) for c, a in picks if all(c != d for d, _ in firsts)]
                 added = cost + sum((a1, c1, a2, c2) in farther for c2, a2 in new for c1, a1 in firsts)

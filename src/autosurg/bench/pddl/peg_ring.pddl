@@ -1,7 +1,11 @@
 ; autosurg: the peg-and-ring domain of Ginesi et al. (IROS 2020) in PDDL, sequential
-; semantics, written to match src/autosurg/reasoning/encoding/domain.lp (without its
-; pruning rules) so that Fast Downward's optimal plan length can be compared with ours.
-; Conditional effects are compiled into action variants so that optimal heuristics apply.
+; semantics: the rules of the reference model (src/autosurg/reasoning/model.py), so that Fast
+; Downward's optimal plan length can be compared with ours. tests/test_planning_pddl.py walks
+; random states with unified-planning's sequential simulator and the model side by side and
+; compares the applicable actions, the successors and the goal. Conditional effects are
+; compiled into action variants so that optimal heuristics apply. (stuck ?a): ?a holds a ring
+; that sits on a peg; (sharing ?a): both arms hold ?a's ring. The goal (problem_text): every
+; goal ring on its peg and held by no arm.
 (define (domain peg-ring)
   (:requirements :strips :typing :negative-preconditions)
   (:types arm ring peg loc)
@@ -48,27 +52,43 @@
     :parameters (?a - arm ?b - arm ?r - ring ?p - peg ?l - loc)
     :precondition (and (other ?a ?b) (ringloc ?r ?l) (at ?a ?l) (not (closed ?a)) (on ?r ?p) (not (in-hand ?b ?r)))
     :effect (and (in-hand ?a ?r) (holding ?a) (closed ?a) (moved ?r) (stuck ?a)))
-  ; grasp(B,ring,C) of the ring the other arm holds at the centre (hand-over)
+  ; grasp(B,ring,C) of the ring the other arm holds off any peg (hand-over)
   (:action grasp-handover
     :parameters (?a - arm ?b - arm ?r - ring ?l - loc)
-    :precondition (and (other ?a ?b) (ringloc ?r ?l) (at ?a ?l) (not (closed ?a)) (in-hand ?b ?r))
+    :precondition (and (other ?a ?b) (ringloc ?r ?l) (at ?a ?l) (not (closed ?a)) (in-hand ?b ?r) (loose ?r))
     :effect (and (in-hand ?a ?r) (holding ?a) (closed ?a) (sharing ?a) (sharing ?b)))
-  ; extract(A,ring,C)
+  ; grasp(B,ring,C) of the ring the other arm holds on a peg (take-over)
+  (:action grasp-takeover
+    :parameters (?a - arm ?b - arm ?r - ring ?p - peg ?l - loc)
+    :precondition (and (other ?a ?b) (ringloc ?r ?l) (at ?a ?l) (not (closed ?a)) (in-hand ?b ?r) (on ?r ?p))
+    :effect (and (in-hand ?a ?r) (holding ?a) (closed ?a) (sharing ?a) (sharing ?b) (stuck ?a)))
+  ; extract(A,ring,C) of a ring only A holds
   (:action extract
-    :parameters (?a - arm ?r - ring ?p - peg)
-    :precondition (and (in-hand ?a ?r) (on ?r ?p))
+    :parameters (?a - arm ?b - arm ?r - ring ?p - peg)
+    :precondition (and (other ?a ?b) (in-hand ?a ?r) (not (in-hand ?b ?r)) (on ?r ?p))
     :effect (and (not (on ?r ?p)) (not (occupied ?p)) (loose ?r) (not (stuck ?a))))
+  ; extract(A,ring,C) of a ring both arms hold
+  (:action extract-shared
+    :parameters (?a - arm ?b - arm ?r - ring ?p - peg)
+    :precondition (and (other ?a ?b) (in-hand ?a ?r) (in-hand ?b ?r) (on ?r ?p))
+    :effect (and (not (on ?r ?p)) (not (occupied ?p)) (loose ?r) (not (stuck ?a)) (not (stuck ?b))))
   ; release(A) onto a free peg
   (:action release-place
     :parameters (?a - arm ?b - arm ?r - ring ?p - peg ?l - loc)
     :precondition (and (other ?a ?b) (closed ?a) (in-hand ?a ?r) (not (in-hand ?b ?r)) (at ?a ?l) (pegloc ?p ?l)
                        (not (occupied ?p)) (loose ?r))
     :effect (and (not (in-hand ?a ?r)) (not (holding ?a)) (not (closed ?a)) (on ?r ?p) (occupied ?p) (not (loose ?r))))
-  ; release(A) of a ring the other arm also holds (end of a hand-over)
+  ; release(A) of a ring sitting on a peg that only A holds: it stays there
+  (:action release-in-place
+    :parameters (?a - arm ?b - arm ?r - ring ?p - peg)
+    :precondition (and (other ?a ?b) (closed ?a) (in-hand ?a ?r) (not (in-hand ?b ?r)) (on ?r ?p))
+    :effect (and (not (in-hand ?a ?r)) (not (holding ?a)) (not (closed ?a)) (not (stuck ?a))))
+  ; release(A) of a ring the other arm also holds (end of a hand-over or take-over)
   (:action release-handover
     :parameters (?a - arm ?b - arm ?r - ring)
     :precondition (and (other ?a ?b) (closed ?a) (in-hand ?a ?r) (in-hand ?b ?r))
-    :effect (and (not (in-hand ?a ?r)) (not (holding ?a)) (not (closed ?a)) (not (sharing ?a)) (not (sharing ?b))))
+    :effect (and (not (in-hand ?a ?r)) (not (holding ?a)) (not (closed ?a)) (not (sharing ?a)) (not (sharing ?b))
+                 (not (stuck ?a))))
   ; release(A) of an empty closed gripper
   (:action release-empty
     :parameters (?a - arm)

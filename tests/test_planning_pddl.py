@@ -1,0 +1,102 @@
+"""The shipped PDDL model (Fast Downward's reference) against the reference model.
+
+Random walks from random sensed facts (1-2 rings; the simulator grounds every object, so more
+rings make it slow), stepped in unified-planning's sequential simulator on the PDDL problem and
+in the reference model side by side: at every state the fluents, the applicable actions (as the
+paper's atoms) and the goal must agree.
+"""
+
+from __future__ import annotations
+
+import random
+import tempfile
+from importlib import resources
+from pathlib import Path
+
+import pytest
+
+up = pytest.importorskip("unified_planning", reason="the PDDL reference needs the bench extra")
+
+from unified_planning.io import PDDLReader  # noqa: E402
+from unified_planning.shortcuts import SequentialSimulator, get_environment  # noqa: E402
+
+from autosurg.bench.fast_downward import problem_text  # noqa: E402
+from autosurg.reasoning.generate import random_facts  # noqa: E402
+from autosurg.reasoning.model import Problem, atom, fluents  # noqa: E402
+from autosurg.reasoning.search import successors  # noqa: E402
+from autosurg.world import ARMS, PEG_NAMES, RING_COLOURS  # noqa: E402
+
+get_environment().credits_stream = None
+
+
+def _parse(facts):
+    domain = resources.files("autosurg.bench") / "pddl" / "peg_ring.pddl"
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "problem.pddl"
+        path.write_text(problem_text(facts))
+        with resources.as_file(domain) as domain_path:
+            return PDDLReader().parse_problem(str(domain_path), str(path))
+
+
+def _atom(action, params) -> str:
+    """The paper's atom of a grounded PDDL action."""
+    name, args = action.name, [str(p) for p in params]
+    arm = args[0]
+    if name.startswith("move-ring"):
+        return f"move({arm},ring,{args[2][2:]})"
+    if name == "move-peg":
+        return f"move({arm},peg,{args[2][2:]})"
+    if name == "move-center":
+        return f"move({arm},center)"
+    if name.startswith(("grasp", "extract")):
+        return f"{name.split('-')[0]}({arm},ring,{args[2][2:]})"
+    return f"release({arm})"
+
+
+class _Fluents:
+    """Reads a simulator state as the reference model's fluents."""
+
+    def __init__(self, problem, rings):
+        obj, fl = problem.object, problem.fluent
+        self.items = []
+        for arm in ARMS:
+            for ring in rings:
+                self.items.append((fl("at")(obj(arm), obj(f"lr-{ring}")), f"at({arm},ring,{ring})"))
+                self.items.append((fl("in-hand")(obj(arm), obj(f"r-{ring}")), f"in_hand({arm},ring,{ring})"))
+            for peg in PEG_NAMES:
+                self.items.append((fl("at")(obj(arm), obj(f"lp-{peg}")), f"at({arm},peg,{peg})"))
+            self.items.append((fl("at")(obj(arm), obj("center")), f"at({arm},center)"))
+            self.items.append((fl("closed")(obj(arm)), f"closed_gripper({arm})"))
+        for ring in rings:
+            for peg in PEG_NAMES:
+                self.items.append((fl("on")(obj(f"r-{ring}"), obj(f"p-{peg}")), f"on(ring,{ring},peg,{peg})"))
+
+    def read(self, state) -> set[str]:
+        return {text for exp, text in self.items if state.get_value(exp).bool_constant_value()}
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_pddl_steps_like_the_reference_model(seed):
+    rng = random.Random(seed)
+    facts = random_facts(rng, 2)
+    while not facts.reachable_pegs:  # a walk needs something to do
+        facts = random_facts(rng, 2)
+    model = Problem.from_facts(facts)
+    pddl = _parse(facts)
+    read = _Fluents(pddl, [r for r in RING_COLOURS if r in model.rings])
+    with SequentialSimulator(pddl) as sim:
+        state, s = sim.get_initial_state(), model.initial
+        for _ in range(30):
+            assert read.read(state) == fluents(s), facts.to_atoms()
+            applicable: dict[str, list] = {}
+            for action, params in sim.get_applicable_actions(state):
+                applicable.setdefault(_atom(action, params), []).append((action, params))
+            steps = {atom(step[0]): n for step, n in successors(model, s, parallel=False)}
+            assert set(applicable) == set(steps), (facts.to_atoms(), s)
+            assert sim.is_goal(state) == model.is_goal(s), (facts.to_atoms(), s)
+            if not steps:
+                break
+            chosen = rng.choice(sorted(steps))
+            nexts = [sim.apply(state, a, p) for a, p in applicable[chosen]]
+            assert all(read.read(n) == fluents(steps[chosen]) for n in nexts), (facts.to_atoms(), s, chosen)
+            state, s = nexts[0], steps[chosen]
