@@ -85,6 +85,8 @@ class _AspReplay:
             for kind, arm, obj in step:
                 args = [clingo.Function(arm)] + ([clingo.Function(obj)] if obj is not None else []) + [clingo.Number(t)]
                 chosen.add(clingo.Function(kind, args))
+        if not chosen <= set(self.actions):
+            return None  # an action the program does not even ground cannot be taken
         assumptions = [(a, a in chosen) for a in self.actions if a.arguments[-1].number <= len(steps)]
         found: list = []
         self.ctl.solve(assumptions=assumptions, on_model=lambda m: found.append(m.symbols(shown=True)))

@@ -80,19 +80,18 @@ need(C,t,99) :- goal_ring(C), not routed(C,t).
 % ring, in which both arms are busy; windows never overlap; each is followed by 2 steps, the
 % receiver placing its ring; 2 more when both arms must give; first the fewest steps before
 % any window).
-span(C,t,0) :- goal_ring(C), home(C,t).
-span(C,t,1+E+B) :- best(C,t,B), extra(C,t,E).
-span(C,t,1) :- sole(A,C,t), on(C,C,t).
-span(C,t,W) :- hold(C,t,W).
-span(C,t,3) :- stuck(A,C,t), direct(A,C).
+% as need/3, except where both arms work on the ring in one step: a ring both hold on a peg
+% (both let go of it on its own peg; on another, one extracts while the other lets go), and a
+% ring one holds on another peg while the other takes it over (its release overlaps)
+quicker(C,t) :- shared(C,t), on_peg(C,t).
+quicker(C,t) :- taken_over(A,B,C,t).
+span(C,t,W) :- need(C,t,W), not quicker(C,t).
+span(C,t,1) :- shared(C,t), on(C,C,t).
+span(C,t,3) :- shared(C,t), on_peg(C,t), not on(C,C,t), placeable(C).
 span(C,t,4) :- taken_over(A,B,C,t), at_ring(B,C,t).
 span(C,t,5) :- taken_over(A,B,C,t), not at_ring(B,C,t), reach(B,C,t).
 span(C,t,6) :- taken_over(A,B,C,t), not at_ring(B,C,t), not reach(B,C,t).
-span(C,t,1) :- shared(C,t), on(C,C,t).
-span(C,t,3) :- shared(C,t), on_peg(C,t), not on(C,C,t), placeable(C).
-span(C,t,2) :- shared_at_peg(C,t).
-span(C,t,3) :- shared(C,t), not on_peg(C,t), not shared_at_peg(C,t), placeable(C).
-span(C,t,99) :- goal_ring(C), not routed(C,t).
+span(C,t,99) :- quicker(C,t), not routed(C,t).
 flip_now(C,t) :- flip_ring(C), free(C,t), not moved(C,t).
 window(C,t,A,3) :- best(C,t,B), B >= 5, picker(A,C,t), not flip_now(C,t).
 prefix(C,t,1+E) :- best(C,t,5), extra(C,t,E), not flip_now(C,t).

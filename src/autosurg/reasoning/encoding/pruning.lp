@@ -1,22 +1,25 @@
 % autosurg: redundant rules that keep only plans in a canonical form.
 %
-% Each rule removes plans of the domain (domain.lp), never every shortest one: the comment above
-% each says why (from any shortest plan that breaks the rule, a plan of the same length that
-% keeps it and the other rules, with no more inversions of the preference of optimize.lp). They
-% cut the search space the solver must refute when it proves a horizon too short, and in
-% parallel mode they stop an idle arm from adding useless actions to a plan. `autosurg check
-% planner` compares the planner (these rules included) with a breadth-first search over the
-% reference model, which has none of them.
+% None of them removes every shortest plan, nor every shortest plan of the fewest inversions
+% (optimize.lp). The argument: among the plans of the shortest horizon take one that is least
+% in the order (inversions, actions, X1, X2, X3), where X1 counts moves made with a gripper
+% closed on nothing, X2 the steps at which an arm holds a ring while at another ring, X3 the
+% extractions the extracting arm follows by its release. The comment above each rule shows how
+% a plan that breaks the rule gives a plan of the same horizon (or a shorter one) that is less
+% in that order, so the least plan keeps every rule at once. They cut the search space the
+% solver must refute when it proves a horizon too short, and in parallel mode they stop an
+% idle arm from adding useless actions. `autosurg check planner` compares the planner (these
+% rules included) with breadth-first search over the reference model, which has none of them.
 %
 % Two facts the arguments use:
-%  (i) the only rule of the domain that an arm can break by staying where it is is that the two
-%      arms are never at the same ring or peg; deleting an arm's move keeps every other rule
-%      when its next actions do not need the place it moved to.
-% (ii) an arm that is at the centre, where it started, or at the ring it holds off any peg
-%      blocks no move of the other arm: the centre and the start are no place of the rule
-%      above, and a held ring off a peg is reached by no move (domain.lp: reach/3) but the
-%      hand-over approach, which moves the holder too. Otherwise the arm is "blocking" (at a
-%      peg, or at a ring it does not hold).
+%  (i) the only rule of the domain an arm can break by staying where it is, is that the two
+%      arms are never at the same ring or peg: deleting a move keeps every other rule when the
+%      arm's next actions do not need the place it moved to;
+% (ii) an arm at the centre, where it started, or at the ring it holds off any peg blocks no
+%      move of the other arm: the centre and the start are no place of that rule, and a held
+%      ring off a peg is reached by no move (domain.lp: reach/3) but the hand-over approach,
+%      which moves the holder too. Otherwise the arm is "blocking" (at a peg, or at a ring it
+%      does not hold).
 
 #program state(t).
 blocking(A,t) :- at_peg(A,P,t).
@@ -25,22 +28,26 @@ blocking(A,t) :- at_ring(A,C,t), not hand(A,C,t).
 #program step(t).
 % No move to the ring an arm came to by its own move (came_to/3, optimize.lp) or to the peg it
 % is at, and no hand-over approach from the centre when the receiver is at the ring already:
-% the action changes nothing (the state after it is the state before), so deleting it keeps
-% the plan, and a step left empty is a shorter plan (see the last rule).
+% the action changes nothing (the state after it is the state before, came_to/3 included), so
+% deleting it leaves a plan with one action fewer.
 :- move_ring(A,C,t), came_to(A,C,t-1).
 :- move_peg(A,P,t), at_peg(A,P,t-1).
 :- move_center(A,t), at_center(A,t-1), other(A,B), hand(A,C,t-1), at_ring(B,C,t-1).
 
-% No approach to a ring with a gripper closed on nothing: the arm must open it before it can
-% grasp; releasing at the step of its first move instead (the moves it made closed follow at
-% their steps, the first one at the release's step) keeps every other action at its step and
-% only opens the gripper earlier, which nothing forbids (the arm holds no ring; a hand-over to
-% it needs it open).
+% No approach to a ring with a gripper closed on nothing (such a gripper is the sensed one: a
+% grasp always takes a ring). Until it releases, the arm only moves (it cannot grasp, it holds
+% nothing to extract or hand over). Let it release at the step of its first move instead and
+% drop that move, or, when it was its only move before the release, make that move at the
+% release's step: every place the arm is at is then the same as before or its start (ii), and
+% its gripper opens earlier, which nothing forbids. Fewer actions, or as many and a smaller X1.
 :- move_ring(A,C,t), closed(A,t-1), not holding(A,t-1).
-% No approach to a ring while holding one, from a place that blocks nothing (ii): the arm can
-% grasp neither ring before it lets go of its own, which needs a peg or a hand-over approach
-% (the other arm reaches the held ring no other way), so it moves again first, and the
-% approach can be deleted (i, ii).
+% No approach to a ring while holding one, from a place that blocks nothing (ii): the arm
+% grasps neither ring before letting go of its own, which needs a peg (a move first: delete the
+% approach, i, ii) or the other arm's grasp of the held ring. The other arm can grasp it only
+% where it waits at the ring since a hand-over approach (it reaches a held ring no other way):
+% let it grasp at the approach's step, the holder release at the next, and approach after
+% that, by its next grasp at the latest (the waiting arm did nothing since it arrived, the
+% holder nothing but its release). As many actions, a smaller X2.
 :- move_ring(A,C,t), holding(A,t-1), not blocking(A,t-1).
 % No move to a peg with nothing in hand from the centre or the start: it enables nothing (a
 % release there lands no ring) and the arm blocked nothing where it was (i, ii).
@@ -65,7 +72,8 @@ expect_release(A,t) :- expect_release(A,t-1), not acted(A,t).
 % a ring off any peg can be let go only into the other arm's hand, so after a grasp the arm
 % received it in a hand-over and gives it back (delete both: the giver could do nothing
 % meanwhile, its ring being held by both), and after an extraction the other arm holds it too
-% (it took the ring over on its peg): that arm extracts it instead, in the same step.
+% (it took the ring over on its peg): that arm extracts it instead, in the same step, and this
+% one lets go in place at that step. As many actions, a smaller X3.
 carrying(A,t) :- grasp(A,C,t).
 carrying(A,t) :- extract(A,C,t).
 carrying(A,t) :- carrying(A,t-1), not acted(A,t).
@@ -76,19 +84,18 @@ carrying(A,t) :- carrying(A,t-1), not acted(A,t).
 
 #program step(t).
 % No empty step before an action: deleting the empty step gives a plan one step shorter (every
-% state is the same, each action one step earlier, the order of the pick-ups unchanged), and
-% every shorter horizon has been refuted (or is below the admissible lower bound) when t is
-% tried.
+% state is the same, each later action one step earlier, the order of the pick-ups unchanged):
+% a shortest plan has none.
 busy_step(t) :- acted(A,t).
 :- busy_step(t), not busy_step(t-1), t > 1.
 
 % Symmetry breaking: two rings that nothing tells apart (same arms reach them and their pegs,
 % both free on the base, their pegs free, no distance preference between them) can swap roles
-% in any plan, pegs included (the swap maps every rule here and in the domain to itself, so it
-% maps canonical plans of a horizon to canonical plans of that horizon, of the same cost); so
-% the first in vocabulary order is approached first. Interchangeable rings are classes of equal
-% attributes, so sorting a class by first approach is a permutation of it, and one plan keeps
-% every pair in order.
+% in any plan, pegs included: the swap maps every rule of the domain and here to itself and
+% keeps every measure of the order above, so it maps least plans to least plans; so the first
+% in vocabulary order is approached first. Interchangeable rings form classes of equal
+% attributes: sorting a class by first approach is a permutation of it, and one least plan
+% keeps every pair in order.
 #program base.
 % A ring on a peg, in a hand, with a ring on its peg or with a distance preference is told
 % apart from every other ring; other rings differ by which arms reach them or their pegs.
