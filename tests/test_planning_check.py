@@ -9,7 +9,7 @@ import json
 import pytest
 from typer.testing import CliRunner
 
-import autosurg.reasoning.planner as planner_module
+import autosurg.reasoning.program as program_module
 from autosurg.cli import app
 from autosurg.reasoning import PlanResult, TaskPlanner
 from autosurg.reasoning.differential import check_case, run
@@ -65,19 +65,19 @@ def test_the_checker_flags_a_stubbed_wrong_result(lie, kind):
 def unsafe_rule(monkeypatch):
     """The planner with the pruning rule issue 11 found unsafe added back: no approach to a
     ring the other arm holds."""
-    text = planner_module.encoding_text.__wrapped__
+    text = program_module.encoding_text.__wrapped__
 
-    def with_rule(names=planner_module.ENCODING):
+    def with_rule(names=program_module.ENCODING):
         extra = "\n#program step(t).\n:- move_ring(A,C,t), held(C,t-1).\n" if "pruning.lp" in names else ""
         return text(names) + extra
 
     def clear():
-        for cache in (planner_module.encoding_statements, planner_module.preconditions_for):
+        for cache in (program_module.encoding_statements, program_module.preconditions_for):
             cache.cache_clear()
-        planner_module._DECLARED.clear()
+        program_module._DECLARED.clear()
 
     clear()
-    monkeypatch.setattr(planner_module, "encoding_text", with_rule)
+    monkeypatch.setattr(program_module, "encoding_text", with_rule)
     yield
     monkeypatch.undo()
     clear()

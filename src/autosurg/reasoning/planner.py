@@ -5,36 +5,30 @@ re-plan assigns externals and solves again; time steps already grounded are reus
 only new steps are grounded. Each call searches horizons upward from an admissible lower
 bound (:mod:`autosurg.reasoning.bounds`): horizons below the bound are infeasible by
 argument, every horizon from the bound to the returned one minus one is refuted by the
-solver, so the plan returned is proven shortest. Every solve has a time budget.
+solver, so the plan returned is proven shortest. When a few horizons are refuted, an
+exhaustive search of the reference model (:mod:`autosurg.reasoning.feasibility`) decides
+whether any plan exists at all. Every solve and search has a time budget.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
-from functools import lru_cache
-from importlib import resources
-from types import MappingProxyType
 
 import clingo
-from clingo import ast
 
 from autosurg.world import PEG_NAMES, RING_COLOURS, InputError, SensedFacts
 from autosurg.world.scenario import MODES
 
 from . import bounds
-from .explain import CONSTRAINTS, build_actions, core_sentence, describe_action, precondition_table
+from .explain import CONSTRAINTS, build_actions, core_sentence, describe_action
 from .feasibility import OutOfTime, conflict, witness_length
 from .model import Problem
 from .plan import PlanResult
+# the programs' pieces, re-exported for the paper-faithful baseline and the tests
+from .program import (ENCODING, SHORTEST_ENCODING, declared_sensed_externals, encoding_statements,  # noqa: F401
+                      encoding_text, new_program, objects_program, pegs_of_home, preconditions_for,
+                      sensed_externals, sensed_objects)
 
-# the paper's domain, then what lives beside it: canonical-form rules, search heuristic,
-# remaining-action bound, preference
-ENCODING = ("domain.lp", "pruning.lp", "heuristic.lp", "bound.lp", "optimize.lp")
-# the first program of a sequential call: plans of lower-bound length only (shortest.lp)
-SHORTEST_ENCODING = ("domain.lp", "heuristic.lp", "bound.lp", "optimize.lp", "shortest.lp")
-# the precondition table the explanations quote: the paper's, in domain.lp
-PRECONDITION_ENCODING = ("domain.lp",)
 # bound.lp's remaining-action bound is checked at every third step in sequential mode (on
 # complete 13 % fewer instructions per plan than at every step, the search nearly unchanged)
 # and at every second step in parallel mode, where the per-ring steps and the hand-over chain
@@ -48,102 +42,6 @@ REFUTE_BEFORE_SEARCHING_THE_MODEL = 3
 
 class PlannerError(RuntimeError):
     """The ASP program and the reference model disagree (a bug, never bad input)."""
-
-
-@lru_cache(maxsize=8)
-def encoding_text(names: tuple[str, ...] = ENCODING) -> str:
-    """The concatenated text of encoding files shipped in ``autosurg.reasoning.encoding``."""
-    folder = resources.files("autosurg.reasoning") / "encoding"
-    return "\n".join((folder / name).read_text() for name in names)
-
-
-@lru_cache(maxsize=8)
-def encoding_statements(names: tuple[str, ...] = ENCODING) -> tuple[ast.AST, ...]:
-    """The parsed encoding: adding parsed statements to a new Control costs about a quarter
-    of parsing the text again."""
-    statements: list[ast.AST] = []
-    ast.parse_string(encoding_text(names), statements.append)
-    return tuple(statements)
-
-
-def new_program(rings: tuple[str, ...], pegs: tuple[str, ...], names: tuple[str, ...] = ENCODING) -> clingo.Control:
-    """A Control holding the encoding and the objects, nothing grounded yet."""
-    ctl = clingo.Control(["--warn=none"])
-    with ast.ProgramBuilder(ctl) as builder:
-        for statement in encoding_statements(names):
-            builder.add(statement)
-    ctl.add("base", [], objects_program(rings, pegs))
-    return ctl
-
-
-@lru_cache(maxsize=64)
-def preconditions_for(rings: tuple[str, ...], pegs: tuple[str, ...]) -> Mapping[tuple, tuple]:
-    """The precondition table (``pre/2``, ``pren/2`` of the encoding's ``preconditions`` part)
-    for these objects, as :func:`~autosurg.reasoning.explain.precondition_table` reads it.
-
-    It depends on the objects alone, so it is grounded once, in a Control of its own."""
-    ctl = new_program(rings, pegs, PRECONDITION_ENCODING)
-    ctl.ground([("base", []), ("preconditions", [])])
-
-    def atoms(name: str) -> list[clingo.Symbol]:
-        return [atom.symbol for atom in ctl.symbolic_atoms.by_signature(name, 2)]
-
-    table = precondition_table(atoms("pre"), atoms("pren"))
-    return MappingProxyType({action: tuple(needs) for action, needs in table.items()})  # shared: read-only
-
-
-def sensed_externals(facts: SensedFacts, parallel: bool, optimize: bool = True) -> set[clingo.Symbol]:
-    """The externals that are true for ``facts`` (all others are false).
-
-    Distances become ``farther/4`` externals only when optimising: they matter to nothing
-    else, and leaving them out lets symmetric rings be told apart by name (pruning.lp).
-    """
-    F = clingo.Function
-    ring, peg = F("ring"), F("peg")
-    true = {F("reachable", [F(a), ring, F(c)]) for a, c in facts.reachable_rings}
-    true |= {F("reachable", [F(a), peg, F(p)]) for a, p in facts.reachable_pegs}
-    true |= {F("on", [ring, F(c), peg, F(p)]) for c, p in facts.on}
-    true |= {F("in_hand", [F(a), ring, F(c)]) for a, c in facts.in_hand}
-    true |= {F("closed_gripper", [F(a)]) for a in facts.closed_grippers}
-    for a1, c1, d1 in facts.distances if optimize else ():
-        for a2, c2, d2 in facts.distances:
-            if d1 > d2:
-                true.add(F("farther", [F(a1), F(c1), F(a2), F(c2)]))
-    if parallel:
-        true.add(F("parallel"))
-    return true
-
-
-# the sensed externals' signatures in the encoding (what sensed_externals makes true)
-SENSED_SIGNATURES = (("parallel", 0), ("closed_gripper", 1), ("reachable", 3), ("in_hand", 3), ("farther", 4), ("on", 4))
-_DECLARED: dict[tuple, tuple[clingo.Symbol, ...]] = {}
-
-
-def declared_sensed_externals(ctl: clingo.Control, key: tuple) -> tuple[clingo.Symbol, ...]:
-    """The sensed externals a grounded program declares, read from it (shortest.lp's program
-    declares fewer); cached by ``key``, the encoding and objects that define the program."""
-    if key not in _DECLARED:
-        _DECLARED[key] = tuple(atom.symbol for name, arity in SENSED_SIGNATURES
-                               for atom in ctl.symbolic_atoms.by_signature(name, arity) if atom.is_external)
-    return _DECLARED[key]
-
-
-def objects_program(rings: tuple[str, ...], pegs: tuple[str, ...]) -> str:
-    """The instance: ``ring/1`` and ``peg/1`` facts (a ring's own peg is implied)."""
-    return " ".join([f"ring({r})." for r in rings] + [f"peg({p})." for p in pegs])
-
-
-def sensed_objects(facts: SensedFacts) -> tuple[set[str], set[str]]:
-    """Rings and pegs the facts mention (a ring's own peg included)."""
-    rings = set(facts.present_rings())
-    pegs = {p for _, p in facts.reachable_pegs} | {p for _, p in facts.on} | rings
-    return rings, pegs
-
-
-def pegs_of_home(facts: SensedFacts) -> set[str]:
-    """The pegs a plan of lower-bound length can involve: the present rings' own pegs and
-    the pegs rings sit on."""
-    return set(facts.present_rings()) | {p for _, p in facts.on}
 
 
 class TaskPlanner:
