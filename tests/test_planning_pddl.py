@@ -24,7 +24,7 @@ from autosurg.bench.fast_downward import problem_text  # noqa: E402
 from autosurg.reasoning.generate import random_facts  # noqa: E402
 from autosurg.reasoning.model import Problem, atom, fluents  # noqa: E402
 from autosurg.reasoning.search import successors  # noqa: E402
-from autosurg.world import ARMS, PEG_NAMES, RING_COLOURS  # noqa: E402
+from autosurg.world import ARMS, PEG_NAMES, RING_COLOURS, SensedFacts  # noqa: E402
 
 get_environment().credits_stream = None
 
@@ -44,7 +44,7 @@ def _atom(action, params) -> str:
     arm = args[0]
     if name.startswith("move-ring"):
         return f"move({arm},ring,{args[2][2:]})"
-    if name == "move-peg":
+    if name.startswith("move-peg"):
         return f"move({arm},peg,{args[2][2:]})"
     if name == "move-center":
         return f"move({arm},center)"
@@ -100,3 +100,24 @@ def test_pddl_steps_like_the_reference_model(seed):
             nexts = [sim.apply(state, a, p) for a, p in applicable[chosen]]
             assert all(read.read(n) == fluents(steps[chosen]) for n in nexts), (facts.to_atoms(), s, chosen)
             state, s = nexts[0], steps[chosen]
+
+
+def test_pddl_and_model_agree_when_a_ring_is_carried_away_from_the_arm_waiting_at_it():
+    # the walk the random ones rarely take: after the hand-over's move(psm2,center) psm1 waits at
+    # blue; psm2 carries blue off to its peg, which leaves psm1 at no place (it may not grasp blue)
+    facts = SensedFacts.from_atoms(["in_hand(psm2,ring,blue)", "closed_gripper(psm2)", "reachable(psm2,peg,blue)",
+                                    "reachable(psm1,peg,blue)", "reachable(psm2,ring,red)", "reachable(psm1,peg,red)"])
+    model = Problem.from_facts(facts)
+    pddl = _parse(facts)
+    read = _Fluents(pddl, [r for r in RING_COLOURS if r in model.rings])
+    with SequentialSimulator(pddl) as sim:
+        state, s = sim.get_initial_state(), model.initial
+        for chosen in ("move(psm2,center)", "move(psm2,peg,blue)", "move(psm1,peg,red)"):
+            applicable = {_atom(a, p): (a, p) for a, p in sim.get_applicable_actions(state)}
+            steps = {atom(step[0]): n for step, n in successors(model, s, parallel=False)}
+            assert set(applicable) == set(steps), (s, chosen)
+            state, s = sim.apply(state, *applicable[chosen]), steps[chosen]
+            assert read.read(state) == fluents(s), chosen
+            if chosen == "move(psm2,peg,blue)":
+                assert "at(psm1,ring,blue)" not in fluents(s)
+                assert "grasp(psm1,ring,blue)" not in {atom(step[0]) for step, _ in successors(model, s, parallel=False)}

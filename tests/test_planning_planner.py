@@ -271,3 +271,22 @@ def test_no_plan_when_the_rings_block_each_other_is_proven_by_exhaustive_search(
         result = TaskPlanner(timeout=10).plan(facts, mode)
         assert result.status == "unsatisfiable" and not result.optimal and result.core
         assert any("search of every state" in line for line in result.explanation)
+
+
+
+def test_a_receiver_is_left_at_no_place_when_the_ring_is_carried_off():
+    # seen in `complete` (sequential, before the rule): after move(psm2,center) psm2 went on to
+    # ring red holding blue, and psm1 then grasped blue at the centre, where blue no longer was
+    from autosurg.reasoning.model import Problem, apply
+    facts = SensedFacts.from_atoms(["in_hand(psm2,ring,blue)", "closed_gripper(psm2)", "reachable(psm2,ring,red)",
+                                    "reachable(psm1,peg,blue)"])
+    model = Problem.from_facts(facts)
+    s = apply(model.initial, (("move_center", "psm2", None),))
+    assert s.loc[0] == ("ring", "blue") and not list(model.action_errors(s, ("grasp", "psm1", "blue")))
+    for move in (("move_ring", "psm2", "red"), ("move_peg", "psm2", "blue")):
+        t = apply(s, (move,))
+        assert t.loc[0] is None
+        assert list(model.action_errors(t, ("grasp", "psm1", "blue")))
+    # the same move by psm1 itself (both arms moving) puts psm1 where it went
+    t = apply(s, (("move_ring", "psm2", "red"), ("move_peg", "psm1", "blue")))
+    assert t.loc[0] == ("peg", "blue")

@@ -27,7 +27,7 @@ def problem_text(facts: SensedFacts, name: str = "scenario") -> str:
     objs = [f"{' '.join(ARMS)} - arm", f"{' '.join('r-' + r for r in rings)} - ring" if rings else "",
             f"{' '.join('p-' + p for p in PEG_NAMES)} - peg",
             f"{' '.join('lr-' + r for r in rings)} {' '.join('lp-' + p for p in PEG_NAMES)} center nowhere - loc"]
-    init = ["(other psm1 psm2)", "(other psm2 psm1)", "(is-center center)"]
+    init = ["(other psm1 psm2)", "(other psm2 psm1)", "(is-center center)", "(is-nowhere nowhere)"]
     init += [f"(ringloc r-{r} lr-{r})" for r in rings] + [f"(pegloc p-{p} lp-{p})" for p in PEG_NAMES]
     init += [f"(at {a} nowhere)" for a in ARMS]
     init += [f"(reach-ring {a} r-{r})" for a, r in sorted(facts.reachable_rings)]

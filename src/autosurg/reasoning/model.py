@@ -29,6 +29,8 @@ The rules (our choices, where the paper leaves one open, are marked *choice*):
 * ``release(A)`` needs ``closed_gripper(A)``. The ring in the hand, if any, stays on the peg it
   sits on, or in the other arm's hand; otherwise the arm must be at a peg and the ring lands on
   it (a ring is never dropped on the base). By constraint 3 that peg holds no other ring.
+* An arm that carries its ring away (any move with the ring in its hand) leaves the other
+  arm, if it was waiting at that ring, at no place: it is where the ring was. *choice*
 * Constraint 2: an arm holding a ring that sits on a peg does not move. A ring held by both arms
   is not carried, nor while the other arm is grasping it in the same step. The two arms are
   never at the same ring or the same peg.
@@ -273,6 +275,14 @@ def apply(s: State, step: tuple) -> State:
                 where = s.loc[arm]
                 if where is not None and where[0] == "peg":
                     on.add((held, where[1]))
+    # an arm carrying its ring away leaves the other arm, waiting at that ring, at no place
+    movers = {a[1] for a in step if a[0] in MOVES}
+    for kind, arm_name, _ in step:
+        arm = ARMS.index(arm_name)
+        held, other = s.hand[arm], 1 - arm
+        if kind in ("move_ring", "move_peg") and held is not None and s.loc[other] == ("ring", held) \
+                and ARMS[other] not in movers:
+            loc[other] = None
     return State(tuple(loc), tuple(hand), tuple(closed), frozenset(on), frozenset(moved))
 
 

@@ -11,31 +11,70 @@
   (:types arm ring peg loc)
   (:predicates
     (other ?a - arm ?b - arm)
-    (ringloc ?r - ring ?l - loc) (pegloc ?p - peg ?l - loc) (is-center ?l - loc)
+    (ringloc ?r - ring ?l - loc) (pegloc ?p - peg ?l - loc) (is-center ?l - loc) (is-nowhere ?l - loc)
     (reach-ring ?a - arm ?r - ring) (reach-peg ?a - arm ?p - peg)
     (at ?a - arm ?l - loc)
     (moved ?r - ring) (on ?r - ring ?p - peg) (loose ?r - ring) (occupied ?p - peg)
     (in-hand ?a - arm ?r - ring) (holding ?a - arm) (closed ?a - arm)
     (stuck ?a - arm) (sharing ?a - arm))
 
-  ; move(A,ring,C) to a ring not moved yet: reachable as sensed
+  ; move(A,ring,C) to a ring not moved yet: reachable as sensed: with an empty hand; carrying a ring the other arm is not at; carrying a ring
+  ; the other arm waits at, which leaves that arm at no place (nowhere)
   (:action move-ring-sensed
     :parameters (?a - arm ?b - arm ?r - ring ?l - loc ?from - loc)
     :precondition (and (other ?a ?b) (ringloc ?r ?l) (at ?a ?from) (not (moved ?r)) (reach-ring ?a ?r)
-                       (not (stuck ?a)) (not (sharing ?a)) (not (at ?b ?l)))
+                       (not (stuck ?a)) (not (sharing ?a)) (not (at ?b ?l)) (not (holding ?a)))
     :effect (and (not (at ?a ?from)) (at ?a ?l)))
-  ; move(A,ring,C) to a moved ring: reachable where its peg is
+  (:action move-ring-sensed-carrying
+    :parameters (?a - arm ?b - arm ?r - ring ?l - loc ?from - loc ?h - ring ?lh - loc)
+    :precondition (and (other ?a ?b) (ringloc ?r ?l) (at ?a ?from) (not (moved ?r)) (reach-ring ?a ?r)
+                       (not (stuck ?a)) (not (sharing ?a)) (not (at ?b ?l))
+                       (in-hand ?a ?h) (ringloc ?h ?lh) (not (at ?b ?lh)))
+    :effect (and (not (at ?a ?from)) (at ?a ?l)))
+  (:action move-ring-sensed-leaving
+    :parameters (?a - arm ?b - arm ?r - ring ?l - loc ?from - loc ?h - ring ?lh - loc ?n - loc)
+    :precondition (and (other ?a ?b) (ringloc ?r ?l) (at ?a ?from) (not (moved ?r)) (reach-ring ?a ?r)
+                       (not (stuck ?a)) (not (sharing ?a)) (not (at ?b ?l))
+                       (in-hand ?a ?h) (ringloc ?h ?lh) (at ?b ?lh) (is-nowhere ?n))
+    :effect (and (not (at ?a ?from)) (at ?a ?l) (not (at ?b ?lh)) (at ?b ?n)))
+  ; move(A,ring,C) to a moved ring: reachable where its peg is: with an empty hand; carrying a ring the other arm is not at; carrying a ring
+  ; the other arm waits at, which leaves that arm at no place (nowhere)
   (:action move-ring-on-peg
     :parameters (?a - arm ?b - arm ?r - ring ?p - peg ?l - loc ?from - loc)
     :precondition (and (other ?a ?b) (ringloc ?r ?l) (at ?a ?from) (moved ?r) (on ?r ?p) (reach-peg ?a ?p)
-                       (not (stuck ?a)) (not (sharing ?a)) (not (at ?b ?l)))
+                       (not (stuck ?a)) (not (sharing ?a)) (not (at ?b ?l)) (not (holding ?a)))
     :effect (and (not (at ?a ?from)) (at ?a ?l)))
-  ; move(A,peg,P)
+  (:action move-ring-on-peg-carrying
+    :parameters (?a - arm ?b - arm ?r - ring ?p - peg ?l - loc ?from - loc ?h - ring ?lh - loc)
+    :precondition (and (other ?a ?b) (ringloc ?r ?l) (at ?a ?from) (moved ?r) (on ?r ?p) (reach-peg ?a ?p)
+                       (not (stuck ?a)) (not (sharing ?a)) (not (at ?b ?l))
+                       (in-hand ?a ?h) (ringloc ?h ?lh) (not (at ?b ?lh)))
+    :effect (and (not (at ?a ?from)) (at ?a ?l)))
+  (:action move-ring-on-peg-leaving
+    :parameters (?a - arm ?b - arm ?r - ring ?p - peg ?l - loc ?from - loc ?h - ring ?lh - loc ?n - loc)
+    :precondition (and (other ?a ?b) (ringloc ?r ?l) (at ?a ?from) (moved ?r) (on ?r ?p) (reach-peg ?a ?p)
+                       (not (stuck ?a)) (not (sharing ?a)) (not (at ?b ?l))
+                       (in-hand ?a ?h) (ringloc ?h ?lh) (at ?b ?lh) (is-nowhere ?n))
+    :effect (and (not (at ?a ?from)) (at ?a ?l) (not (at ?b ?lh)) (at ?b ?n)))
+  ; move(A,peg,P): with an empty hand; carrying a ring the other arm is not at; carrying a ring
+  ; the other arm waits at, which leaves that arm at no place (nowhere)
   (:action move-peg
     :parameters (?a - arm ?b - arm ?p - peg ?l - loc ?from - loc)
     :precondition (and (other ?a ?b) (pegloc ?p ?l) (at ?a ?from) (reach-peg ?a ?p)
-                       (not (stuck ?a)) (not (sharing ?a)) (not (at ?b ?l)))
+                       (not (stuck ?a)) (not (sharing ?a)) (not (at ?b ?l)) (not (holding ?a)))
     :effect (and (not (at ?a ?from)) (at ?a ?l)))
+  (:action move-peg-carrying
+    :parameters (?a - arm ?b - arm ?p - peg ?l - loc ?from - loc ?h - ring ?lh - loc)
+    :precondition (and (other ?a ?b) (pegloc ?p ?l) (at ?a ?from) (reach-peg ?a ?p)
+                       (not (stuck ?a)) (not (sharing ?a)) (not (at ?b ?l))
+                       (in-hand ?a ?h) (ringloc ?h ?lh) (not (at ?b ?lh)))
+    :effect (and (not (at ?a ?from)) (at ?a ?l)))
+  (:action move-peg-leaving
+    :parameters (?a - arm ?b - arm ?p - peg ?l - loc ?from - loc ?h - ring ?lh - loc ?n - loc)
+    :precondition (and (other ?a ?b) (pegloc ?p ?l) (at ?a ?from) (reach-peg ?a ?p)
+                       (not (stuck ?a)) (not (sharing ?a)) (not (at ?b ?l))
+                       (in-hand ?a ?h) (ringloc ?h ?lh) (at ?b ?lh) (is-nowhere ?n))
+    :effect (and (not (at ?a ?from)) (at ?a ?l) (not (at ?b ?lh)) (at ?b ?n)))
   ; move(A,center): the other arm, gripper open, is brought to the ring
   (:action move-center
     :parameters (?a - arm ?b - arm ?r - ring ?c - loc ?lr - loc ?froma - loc ?fromb - loc)

@@ -113,7 +113,10 @@ at_peg(A,P,t) :- move_peg(A,P,t).
 at_center(A,t) :- move_center(A,t).
 relocated(A,t) :- moving(A,t).
 relocated(B,t) :- move_center(A,t), other(A,B).
-at_ring(A,C,t) :- at_ring(A,C,t-1), not relocated(A,t).
+% An arm carrying its ring away leaves the other arm, waiting at that ring, at no ring: it was
+% at the ring's old place (without this a hand-over's receiver could grasp a ring carried off).
+left_behind(B,t) :- moving(A,t), hand(A,C,t-1), other(A,B), at_ring(B,C,t-1).
+at_ring(A,C,t) :- at_ring(A,C,t-1), not relocated(A,t), not left_behind(A,t).
 at_peg(A,P,t) :- at_peg(A,P,t-1), not relocated(A,t).
 at_center(A,t) :- at_center(A,t-1), not relocated(A,t).
 
