@@ -13,7 +13,8 @@ Public API: :class:`PositionDMP`, :class:`QuaternionDMP`, :class:`CartesianDMP` 
 ``learn``, ``open_loop``, ``reset``, ``step``), :class:`DMPConfig`, obstacles
 (:class:`Superquadric`, :func:`peg_obstacle`, :func:`pegs_as_obstacles`, :class:`ObstacleSet`),
 demonstrations (:class:`Demonstration`, writers/loaders, the JIGSAWS loader, the synthetic
-generator) and the :class:`GestureLibrary`.
+generator), the :class:`GestureLibrary` and time laws that run a path as fast as an arm can
+track it (:class:`SpeedLimits`, :func:`time_law`, :func:`line_duration`).
 """
 
 from .bases import BASES, basis_parameters, basis_values, design_matrix, forcing, phase
@@ -29,12 +30,14 @@ from .library import GESTURES, GestureLibrary, gesture_of_action
 from .obstacles import Superquadric, coupling, peg_obstacle, pegs_as_obstacles
 from .rotations import minimal_rotation, roto_dilatation, upright_rotation
 from .synthetic import DemoGenerator, UserModel, generate_demonstrations
+from .timing import SpeedLimits, TimeLaw, line_duration, time_law
 
 __all__ = [
     "BASES", "CartesianDMP", "DMPConfig", "DemoGenerator", "Demonstration", "GESTURES", "GestureLibrary",
-    "ObstacleSet", "PositionDMP", "QuaternionDMP", "StepResult", "Superquadric", "Trajectory", "UserModel",
+    "ObstacleSet", "PositionDMP", "QuaternionDMP", "SpeedLimits", "StepResult", "Superquadric", "TimeLaw", "Trajectory",
+    "UserModel",
     "basis_parameters", "basis_values", "coupling", "design_matrix", "forcing", "generate_demonstrations",
-    "gesture_of_action", "load_demonstration", "load_demonstrations", "load_jigsaws_kinematics",
+    "gesture_of_action", "line_duration", "load_demonstration", "load_demonstrations", "load_jigsaws_kinematics",
     "minimal_rotation", "peg_obstacle", "pegs_as_obstacles", "phase", "roto_dilatation", "save_demonstration",
-    "upright_rotation",
+    "time_law", "upright_rotation",
 ]

@@ -15,7 +15,14 @@ Every primitive has the same verbs: ``learn`` (one or many demonstrations), ``op
 (a whole rollout), ``reset`` (start a motion) and ``step`` (advance it online, with a goal that may
 move, obstacles that may move and an optional measured state). A motion ends when it has
 converged (``|g − x| < tol_position``, orientation error < ``tol_rotation``, speed
-< ``tol_speed`` and ``t >= τ``) or when its time budget (default 3 τ) runs out.
+< ``tol_speed`` and ``u >= 1``) or when its time budget (default 3 τ) runs out.
+
+Time scaling: the state ``(x, v, q, η, s)`` evolves in the normalised time ``u`` (``du = dt / τ``),
+so the path does not depend on τ (the static and the dynamic obstacle potentials take ``v``,
+the scaled velocity, so they are τ-invariant too). τ may change while a motion runs
+(:meth:`_Primitive.set_tau`): that warps time along the same path, which is how a motion is
+run as fast as an arm can track (:mod:`.timing`). :meth:`_Primitive.predict` rolls the path
+out from the current state in normalised time without disturbing the motion.
 """
 
 from __future__ import annotations
@@ -235,6 +242,7 @@ class _Primitive:
         self.eta = np.zeros(3)
         self.s = np.ones(1)
         self.t = 0.0
+        self.u = 0.0  # normalised time: integral of dt / tau
         self.obstacles = _as_obstacle_set(obstacles, self.d)
         self.time_budget = 3.0 * tau if time_budget is None else float(time_budget)
         if not (math.isfinite(self.time_budget) and self.time_budget > 0):
@@ -255,6 +263,48 @@ class _Primitive:
                 self.q0, self.gq, self.Rq0, self.wr, self.config.Ko, self.Do, self.with_rot,
                 self.centres, self.widths, self.kind, self.config.alpha, self.tau,
                 ob.centres, ob.axes, ob.exponents, ob.params)
+
+    def set_tau(self, tau: float) -> None:
+        """Change the temporal scaling τ (s) of the running motion from the next step on.
+
+        The normalised state is kept, so the motion continues along the same path at the
+        speed ``dx/du / τ``: a time warp, not a new motion.
+        """
+        if not self._started:
+            raise InputError("set_tau: call reset(...) before changing the time scaling of a motion.")
+        tau = float(tau)
+        if not (math.isfinite(tau) and tau > 0):
+            raise InputError(f"tau: expected a positive duration in seconds, got {tau!r}.")
+        if tau != self.tau:
+            self.tau = tau
+            self._args = self._kernel_args()
+
+    def predict(self, du: float = 0.002, max_u: float = 3.0) -> Trajectory:
+        """The rest of the path from the current state, in normalised time, until it converges
+        (``u >= 1`` and the tolerances) or ``max_u``; the motion itself is not advanced.
+
+        Returns
+        -------
+        Trajectory whose ``t`` is the normalised time ``u`` (starting at the current ``u``),
+        positions (n, d) and quaternions (n, 4) (None without orientation).
+        """
+        if not self._started:
+            raise InputError("predict: call reset(...) before predicting a motion.")
+        if not (du > 0 and math.isfinite(du) and max_u > 0):
+            raise InputError(f"predict: expected du > 0 and max_u > 0, got {du!r} and {max_u!r}.")
+        state = [a.copy() for a in (self.x, self.v, self.q, self.eta, self.s)]
+        args = tuple(state) + self._args[5:22] + (1.0,) + self._args[23:]
+        n = max(1, int(math.ceil(max(max_u - self.u, du) / du)))
+        out_x = np.empty((n + 1, self.d))
+        out_q = np.empty((n + 1, 4))
+        # the rollout's phase test: s below exp(-alpha) is u >= 1 counted from the motion's start
+        taken = _kernels.ROLLOUT_FUNCTIONS[self.backend](
+            *args, du, n, out_x, out_q, self.tol_position, self.tol_rotation, self.tol_speed,
+            math.exp(-self.config.alpha) * (1 + 1e-9), True,
+        )
+        u = self.u + np.arange(taken + 1) * du
+        return Trajectory(u, out_x[: taken + 1], out_q[: taken + 1] if self.with_rot else None,
+                          "predicted", self.backend)
 
     def _use_obstacles(self, obstacles) -> None:
         if obstacles is not self.obstacles:
@@ -296,6 +346,7 @@ class _Primitive:
         if self.status == "running":
             self._step_fn(*self._args, dt / n_substeps, n_substeps)
             self.t += dt
+            self.u += dt / self.tau
             self.status = self._check_status()
         return StepResult(self.x.copy(), self.q.copy() if self.with_rot else None, self.v / self.tau,
                           float(self.s[0]), self.t, self.status)
@@ -304,7 +355,7 @@ class _Primitive:
         if not math.isfinite(float(self.x.sum()) + float(self.q.sum())):
             # cannot happen with finite inputs (clamped potentials); never hand NaN onwards
             raise InputError("step: the integration diverged; reduce dt or the obstacle strength.")
-        if self.t >= self.tau - 1e-12:
+        if self.u >= 1.0 - 1e-12:
             dx = self.g - self.x
             if math.sqrt(float(dx @ dx)) < self.tol_position and math.sqrt(float(self.v @ self.v)) / self.tau < self.tol_speed:
                 if not self.with_rot or self.rotation_error() < self.tol_rotation:
@@ -337,6 +388,7 @@ class _Primitive:
             math.exp(-self.config.alpha) * (1 + 1e-9), stop_early,
         )
         self.t = taken * dt
+        self.u = self.t / self.tau
         if not (np.all(np.isfinite(out_x[: taken + 1])) and np.all(np.isfinite(out_q[: taken + 1]))):
             raise InputError("open_loop: the integration diverged; reduce dt or the obstacle strength.")
         status = self._check_status() if stop_early else ("converged" if self._check_status() == "converged" else "running")
@@ -478,6 +530,12 @@ class CartesianDMP(_Primitive):
         if not isinstance(start, Pose) or not isinstance(goal, Pose):
             raise InputError(f"reset: expected start and goal as Pose, got {type(start).__name__} and {type(goal).__name__}.")
         self._reset(start.position, goal.position, start.quaternion, goal.quaternion, tau, obstacles, velocity, time_budget)
+
+    def set_goal(self, goal: Pose) -> None:
+        """Move the goal of the running motion to pose ``goal`` (world frame) without stepping."""
+        if not isinstance(goal, Pose):
+            raise InputError(f"set_goal: expected a Pose, got {type(goal).__name__}.")
+        self._set_goal(goal.position, goal.quaternion)
 
     def step(self, dt: float = 1e-3, goal: Pose | None = None, obstacles=None, measured: Pose | None = None,
              substeps: int = 1) -> StepResult:
