@@ -77,9 +77,9 @@ def test_no_plan_when_no_arm_reaches_the_rings_peg(tmp_path):
 
 
 def test_time_budget_counts_from_the_start_of_the_episode(one_ring, tmp_path):
-    # the first grasp misses (at ~2 s), the second plan needs ~5.5 s: each plan fits in 6 s,
-    # the episode does not
-    budget = 6.0
+    # the first grasp misses (at ~1.3 s), the second plan needs ~1.6 s: each plan fits in
+    # 2.5 s, the episode does not
+    budget = 2.5
     res = run_episode(one_ring, faults=parse_faults("grasp_miss@grasp:ring=blue", "one"), seed=0, oracle=True,
                       out_dir=tmp_path / "out", config=SupervisorConfig(time_budget=budget))
     o = res.outcome

@@ -29,12 +29,17 @@ def tip_speeds(traj: dict, arm: str) -> tuple[np.ndarray, np.ndarray]:
     return t[1:], np.linalg.norm(np.diff(p, axis=0), axis=1) / np.diff(t)
 
 
-def both_arms_moving(traj: dict, speed: float = 0.005) -> float:
-    """Seconds during which both tool tips moved faster than ``speed`` (m/s) at once."""
+def moving_together(traj: dict, speed: float = 0.005) -> np.ndarray:
+    """Times (s) at which both tool tips moved faster than ``speed`` (m/s)."""
     t, v1 = tip_speeds(traj, "psm1")
     _, v2 = tip_speeds(traj, "psm2")
-    dt = float(np.median(np.diff(t)))
-    return float(np.sum((v1 > speed) & (v2 > speed)) * dt)
+    return t[(v1 > speed) & (v2 > speed)]
+
+
+def both_arms_moving(traj: dict, speed: float = 0.005) -> float:
+    """Seconds during which both tool tips moved faster than ``speed`` (m/s) at once."""
+    dt = float(np.median(np.diff(traj["t"])))
+    return float(moving_together(traj, speed).size * dt)
 
 
 def test_c_in_parallel_finishes_sooner_than_sequential():
@@ -43,10 +48,14 @@ def test_c_in_parallel_finishes_sooner_than_sequential():
     check_success_and_safety(par)
     check_success_and_safety(seq)
     assert par.outcome.plans[0]["horizon"] < seq.outcome.plans[0]["horizon"]
-    # the arms really worked at the same time (their tips moved together), which sequential
-    # mode never does
+    # the arms really worked at the same time (their tips moved together); sequential mode
+    # does one planned action at a time, so its tips move together only while a released
+    # arm returns home in the background (plus the few cycles its tip takes to stop)
     assert both_arms_moving(par.outcome.trajectory) > 2.0
-    assert both_arms_moving(seq.outcome.trajectory) == 0.0
+    together = moving_together(seq.outcome.trajectory)
+    retreats = [(r.t0, r.t1) for r in seq.outcome.retreats]
+    assert together.size and retreats
+    assert all(any(t0 <= t <= t1 + 0.05 for t0, t1 in retreats) for t in together)
     assert par.task_time < 0.75 * seq.task_time
 
 
@@ -54,7 +63,7 @@ def test_parallel_actions_are_stamped_when_they_end(tmp_path):
     path = tmp_path / "asym.yaml"
     path.write_text(ASYMMETRIC)
     # the red ring slips during its extraction, after PSM2's grasp of the same step ended
-    res = run_episode(str(path), faults=parse_faults("slip@grasp:ring=red,delay=0.8", "asym"), seed=0, oracle=True,
+    res = run_episode(str(path), faults=parse_faults("slip@grasp:ring=red,delay=0.3", "asym"), seed=0, oracle=True,
                       out_dir=tmp_path / "out", report=False)
     assert res.success, res.reason
     o = res.outcome

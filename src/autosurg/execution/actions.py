@@ -23,13 +23,22 @@ from autosurg.world import other_arm
 
 from .executors import JawExecutor, LineExecutor, MotionExecutor, Sequence
 
-#: Lift of a released tool before it returns home (m) and the durations of both (s).
+#: Lift of a released tool before it returns home (m); with no timing, the durations of the
+#: lift and of the return (s).
 RETREAT_LIFT = 0.015
 RETREAT_LIFT_S, RETREAT_HOME_S = 0.4, 1.0
-#: Extraction lift duration (s).
+#: A releasing jaw is clear of the ring's tube once this open (rad): the tips are then
+#: 2 * 10.2 mm * sin(17.5 deg) = 6.1 mm apart around a 3 mm tube; the lift starts then.
+RELEASE_CLEAR_ANGLE = math.radians(35.0)
+#: Extraction lift duration with no timing (s).
 EXTRACT_S = 1.2
 #: Longest wait for a camera frame after a release over a peg (s) and the retry period (s).
 FRAME_WAIT_S, FRAME_RETRY_S = 1.0, 0.05
+#: Longest wait, once the ring reached the hand-over point, for a frame showing where it is
+#: (s); without one the free arm grasps where the ring was meant to be.
+HANDOVER_FRAME_WAIT_S = 0.3
+#: A verdict that needs more evidence (a frame after the tool moved away).
+UNDECIDED = "undecided"
 
 
 class ActionRun:
@@ -40,17 +49,22 @@ class ActionRun:
     action : reasoning.Action
     executors : executors ticked together every cycle (``tick(t, dt) -> status``)
     check : per-cycle failure check, or None
-    finish : check once the executors are done (and, with ``needs_frame``, a frame taken
-        after that was processed), or None
+    finish : ``finish(final) -> Failure | None | UNDECIDED``, run once the executors are
+        done (and, with ``needs_frame``, a frame taken after that was processed), or None;
+        UNDECIDED (only when ``final`` is False) runs the ``retreat`` as part of the action
+        and asks again, finally, from a frame taken after it
     helper : the free arm's executor of a hand-over (also in ``executors``), or None
     needs_frame : ``finish`` needs a camera frame taken after the executors ended
+    retreat : callable() -> executor taking the arm home after the action (a release); the
+        scheduler runs it in the background, unless the action needed it (``retreated``)
     """
 
     def __init__(self, action: Any, executors: list, check: Callable[[], Failure | None] | None = None,
-                 finish: Callable[[], Failure | None] | None = None, helper: Any = None,
-                 needs_frame: bool = False) -> None:
+                 finish: Callable[[bool], Any] | None = None, helper: Any = None,
+                 needs_frame: bool = False, retreat: Callable[[], Any] | None = None) -> None:
         self.action, self.executors, self.check, self.finish = action, executors, check, finish
-        self.helper, self.needs_frame = helper, needs_frame
+        self.helper, self.needs_frame, self.retreat = helper, needs_frame, retreat
+        self.retreated = False
         self.done = False
         self.ended_at: float | None = None  # when the executors finished
         self.record: Any = None
@@ -77,8 +91,15 @@ class ActionRun:
             # judging from a sighting older than the action would be judging the past
             return Failure("unverified", self.action.atom, f"no camera frame in the {FRAME_WAIT_S:g} s after "
                                                            f"{self.action.atom} to check its outcome.", t)
+        final = self.retreat is None or self.retreated
+        verdict = self.finish(final) if self.finish is not None else None
+        if verdict == UNDECIDED and not final:
+            # not seen where it should be yet (the tool may hide it, the ring may still slide):
+            # go home first and look again
+            self.executors, self.retreated, self.ended_at = [self.retreat()], True, None
+            return None
         self.done = True
-        return self.finish() if self.finish is not None else None
+        return None if verdict == UNDECIDED else verdict
 
 
 class ActionBuilder:
@@ -101,8 +122,9 @@ class ActionBuilder:
             if sa.held.get(arm_name) != ring:
                 return Failure("ring_fallen", act.atom, f"{arm_name} does not hold the {ring} ring.", t)
             T_tip_ring = sa.T_tip_ring[arm_name]
+            timing = self.sup.timing.get(arm_name)
             ex = LineExecutor(self.sup.arms[arm_name], lambda: extraction_target(sa.arms[arm_name].tip, T_tip_ring),
-                              EXTRACT_S, act.atom)
+                              None if timing is not None else EXTRACT_S, act.atom, timing=timing)
             return ActionRun(act, [ex], check=lambda: check_carry(sa, act.atom, arm_name, ring))
         if kind == "move_peg":
             peg = args[2]
@@ -113,7 +135,7 @@ class ActionBuilder:
                 return Failure("peg_not_seen", act.atom, f"the {peg} peg was not found by perception.", t)
             goal = peg_target(sa.pegs[peg], sa.arms[arm_name].tip, sa.T_tip_ring[arm_name], reach=self.sup.reach.get(arm_name))
             ex = MotionExecutor(self.sup.arms[arm_name], self.sup.dmps[arm_name]["move_peg"], lambda: goal,
-                                self.sup.obstacles_except({peg}), act.atom)
+                                self.sup.obstacles_except({peg}), act.atom, timing=self.sup.timing.get(arm_name))
             return ActionRun(act, [ex], check=lambda: check_move_peg(sa, act.atom, arm_name, ring, peg))
         if kind == "move_center":
             return self._move_center(act, arm_name)
@@ -125,7 +147,7 @@ class ActionBuilder:
         sup, sa = self.sup, self.sup.sa
         giver = sa.holder(ring)
 
-        def finish() -> Failure | None:
+        def finish(final: bool) -> Failure | None:
             sup.measure()
             if giver is not None and giver != arm_name:
                 r = sa.arms[arm_name]
@@ -169,7 +191,7 @@ class ActionBuilder:
 
         on = ring_on_peg(T_ring[:3, 3], sa.pegs)
         ex = MotionExecutor(sup.arms[arm_name], sup.dmps[arm_name]["move_ring"], goal,
-                            sup.obstacles_except({on} if on else set()), act.atom)
+                            sup.obstacles_except({on} if on else set()), act.atom, timing=sup.timing.get(arm_name))
         sup.log.write("target", sup.clock.time, atom=act.atom, grasp_angle_deg=round(math.degrees(chosen[1]), 1),
                       grasp_point_mm=[round(float(v) * 1000, 2) for v in chosen[0][:3, 3]])
         return ActionRun(act, [ex], check=lambda: check_move_ring(sa, act.atom, arm_name, ring, planned_peg=on))
@@ -182,19 +204,28 @@ class ActionBuilder:
         free = other_arm(main)
         T_main, T_free, _ = handover_targets(sup.arm_sides[main], sa.arms[main].tip, sa.T_tip_ring[main])
         ex_main = MotionExecutor(sup.arms[main], sup.dmps[main]["move_center"], lambda: T_main,
-                                 sup.obstacles_except(set()), act.atom)
-        state = {"T": T_free}
+                                 sup.obstacles_except(set()), act.atom, timing=sup.timing.get(main))
+        state = {"T": T_free, "final": False}
 
         def free_goal() -> np.ndarray:
-            # once the ring has arrived, grasp where it is seen, opposite the main arm's jaws
-            if ex_main.status == "done" or ex_main.ended_at is not None:
+            # once the ring has arrived, grasp where a frame taken since shows it, opposite
+            # the main arm's jaws (or, with no such frame in time, where it was meant to be)
+            if ex_main.status == "done" and not state["final"]:
                 s = sa.rings.get(ring)
-                if s is not None and sa.visible(ring) and s.time >= (ex_main.ended_at or 0.0):
-                    state["T"] = opposite_grasp(s.transform(), sa.arms[main].tip)
+                seen = s is not None and sa.visible(ring) and s.time >= ex_main.done_at
+                if seen or sup.clock.time - ex_main.done_at > HANDOVER_FRAME_WAIT_S:
+                    T = opposite_grasp(s.transform(), sa.arms[main].tip) if seen else state["T"]
+                    sup.log.write("target", sup.clock.time, atom=f"{free} to the hand-over ({act.atom})", ring_seen=seen,
+                                  correction_mm=round(float(np.linalg.norm(T[:3, 3] - state["T"][:3, 3])) * 1000, 2),
+                                  grasp_point_mm=[round(float(v) * 1000, 2) for v in T[:3, 3]])
+                    state["T"], state["final"] = T, True
+                else:
+                    sup.request_frame(sup.clock.time)
             return state["T"]
 
         ex_free = MotionExecutor(sup.arms[free], sup.dmps[free]["move_ring"], free_goal, sup.obstacles_except(set()),
-                                 f"{free} to the hand-over")
+                                 f"{free} to the hand-over", timing=sup.timing.get(free),
+                                 goal_final=lambda: state["final"])
         return ActionRun(act, [ex_main, ex_free], check=lambda: check_carry(sa, act.atom, main, ring), helper=ex_free)
 
     def _release(self, act: Any, arm_name: str) -> ActionRun:
@@ -214,13 +245,31 @@ class ActionBuilder:
             T[2, 3] += RETREAT_LIFT
             return T
 
-        parts = [JawExecutor(arm, False, act.atom), LineExecutor(arm, lift, RETREAT_LIFT_S, f"{arm_name} lifts"),
-                 LineExecutor(arm, sup.homes[arm_name], RETREAT_HOME_S, f"{arm_name} returns home")]
+        timing = sup.timing.get(arm_name)
+        parts = [JawExecutor(arm, False, act.atom, until=RELEASE_CLEAR_ANGLE),
+                 LineExecutor(arm, lift, None if timing is not None else RETREAT_LIFT_S, f"{arm_name} lifts", timing=timing)]
         seq = Sequence(parts, on_done={0: lambda: sa.mark_release(arm_name)})
+
+        def home() -> LineExecutor:
+            return LineExecutor(arm, sup.homes[arm_name], None if timing is not None else RETREAT_HOME_S,
+                                f"{arm_name} returns home", timing=timing)
+
         if placing is None:
-            return ActionRun(act, [seq])
-        # once settled (a frame after the retreat): is the ring on the peg?
-        return ActionRun(act, [seq], finish=lambda: check_placement(sa, act.atom, ring, placing), needs_frame=True)
+            return ActionRun(act, [seq], retreat=home)
+
+        def finish(final: bool) -> Any:
+            # judged from a frame taken after the lift; a ring not yet seen on the peg is
+            # looked at again from a frame taken once the tool is home
+            s = sa.rings.get(ring)
+            seen_on = s is not None and sa.visible(ring) and ring_on_peg(s.centre, sa.pegs) == placing
+            if not final and not seen_on:
+                return UNDECIDED
+            return check_placement(sa, act.atom, ring, placing)
+
+        return ActionRun(act, [seq], finish=finish, needs_frame=True, retreat=home)
 
 
-__all__ = ["ActionBuilder", "ActionRun", "EXTRACT_S", "RETREAT_HOME_S", "RETREAT_LIFT", "RETREAT_LIFT_S"]
+__all__ = [
+    "ActionBuilder", "ActionRun", "EXTRACT_S", "HANDOVER_FRAME_WAIT_S", "RELEASE_CLEAR_ANGLE", "RETREAT_HOME_S",
+    "RETREAT_LIFT", "RETREAT_LIFT_S", "UNDECIDED",
+]

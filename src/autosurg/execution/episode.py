@@ -57,6 +57,34 @@ def gesture_library(seed: int = 0, cache_dir: Path | None = None) -> Any:
     return lib
 
 
+def joint_map(kinematics: Any) -> Any:
+    """A :data:`.timing.JointMap` of a simulated PSM: world-frame tool-tip poses (n, 4, 4) ->
+    joints (n, 6), each solved by inverse kinematics warm-started from the one before (so
+    the samples stay on one branch); raises the kinematics' IKError for a pose out of reach."""
+
+    def joints(T_world_tips: np.ndarray) -> np.ndarray:
+        out, q = [], None
+        for T in T_world_tips:
+            q = kinematics.inverse(T, q_seed=q)
+            out.append(q)
+        return np.asarray(out)
+
+    return joints
+
+
+def arm_timing(kinematics: Any, limits: Any = None) -> Any:
+    """The :class:`.timing.ArmTiming` of a simulated PSM: the default speed limits of
+    :class:`autosurg.motion.SpeedLimits` and the simulator's joint speed limits (the
+    set-points' rate limits), checked along each path through the arm's kinematics."""
+    from autosurg.motion import SpeedLimits
+    from autosurg.sim.world import JOINT_SPEED
+
+    from .timing import ArmTiming
+
+    limits = limits or SpeedLimits(joint_speed=tuple(float(v) for v in JOINT_SPEED))
+    return ArmTiming(limits, joint_map(kinematics))
+
+
 class SimClock:
     """The simulator's clock for the supervisor: one control cycle per ``step()``."""
 
@@ -287,7 +315,7 @@ class Episode:
 def prepare_episode(scenario: str | Scenario, mode: str | None = None, optimize: bool | None = None,
                     faults: tuple = (), seed: int = 0, out_dir: str | Path | None = None, oracle: bool = False,
                     config: SupervisorConfig | None = None, report: bool = True, camera_backend: str = "auto",
-                    layout: Any = None) -> Episode:
+                    layout: Any = None, timed: bool = True) -> Episode:
     """Set up one simulated episode (see :func:`run_episode` for the parameters)."""
     from autosurg.motion import pegs_as_obstacles
     from autosurg.reasoning import TaskPlanner
@@ -327,14 +355,15 @@ def prepare_episode(scenario: str | Scenario, mode: str | None = None, optimize:
     monitor = GroundTruthMonitor(world, log)
     sup = Supervisor(dict(world.arms), SimClock(world), sensor, TaskPlanner(timeout=cfg.plan_timeout), library,
                      sc.arm_sides, cfg, log, reach={a: kin[a].reachable for a in ARMS}, layout_pegs=sc.pegs,
-                     obstacles=obstacles, observers=(monitor,))
+                     obstacles=obstacles, observers=(monitor,),
+                     timing={a: arm_timing(kin[a]) for a in ARMS} if timed else None)
     return Episode(sc, mode, seed, tuple(faults), world, sensor, sup, monitor, log, out, report, wall0)
 
 
 def run_episode(scenario: str | Scenario, mode: str | None = None, optimize: bool | None = None,
                 faults: tuple = (), seed: int = 0, out_dir: str | Path | None = None, oracle: bool = False,
                 config: SupervisorConfig | None = None, report: bool = True, camera_backend: str = "auto",
-                layout: Any = None) -> EpisodeResult:
+                layout: Any = None, timed: bool = True) -> EpisodeResult:
     """Run one episode in simulation and judge it by the supervisor and the ground truth.
 
     Parameters
@@ -348,6 +377,8 @@ def run_episode(scenario: str | Scenario, mode: str | None = None, optimize: boo
     oracle : ground-truth sightings instead of the camera and perception
     config : SupervisorConfig (time budget, re-plans, ...); mode and optimize override it
     layout : sim.SceneLayout (where the arms and the camera stand), default the simulator's
+    timed : run the gestures and lines as fast as the arms' speed limits allow (time laws,
+        :mod:`.timing`); False runs them at the demonstrations' learned durations
 
     Returns
     -------
@@ -355,10 +386,10 @@ def run_episode(scenario: str | Scenario, mode: str | None = None, optimize: boo
     an unsuccessful result with its reason, and the log and report are written all the same.
     """
     return prepare_episode(scenario, mode, optimize, faults, seed, out_dir, oracle, config, report, camera_backend,
-                           layout).run()
+                           layout, timed).run()
 
 
 __all__ = [
-    "Episode", "EpisodeResult", "GroundTruthMonitor", "SimClock", "check_out_dir", "gesture_library", "judge",
-    "prepare_episode", "run_episode", "verdict",
+    "Episode", "EpisodeResult", "GroundTruthMonitor", "SimClock", "arm_timing", "check_out_dir", "gesture_library",
+    "joint_map", "judge", "prepare_episode", "run_episode", "verdict",
 ]

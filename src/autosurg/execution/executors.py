@@ -10,6 +10,7 @@ Each has a simulated-time budget.
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from typing import Any, Callable
@@ -18,11 +19,19 @@ import numpy as np
 
 from autosurg.world import InputError, Pose
 
+from .timing import slerp
+
 #: A motion is done when the measured tip is this close to its goal (m, rad) ...
 POSITION_TOLERANCE = 0.0006
 ANGLE_TOLERANCE = math.radians(2.0)
 #: ... or, after the primitive ended, once this much time passed (s).
 SETTLE_BUDGET = 1.0
+#: A timed gesture is timed again when its goal moved this far from the one it was timed for (m, rad).
+RETIME_DISTANCE = 0.002
+RETIME_ANGLE = math.radians(3.0)
+#: Sampling of predicted paths for the clearance checks: normalised time step, samples per line.
+PATH_STEP = 0.01
+PATH_SAMPLES = 11
 
 
 def pose_of(T: np.ndarray, like: np.ndarray | None = None) -> Pose:
@@ -63,50 +72,96 @@ class _Base:
 class MotionExecutor(_Base):
     """A learned gesture from the measured pose to a goal, the goal re-evaluated online.
 
+    With a ``timing`` the gesture runs on a time law (:mod:`.timing`): the path the DMP
+    predicts from the start (pegs as obstacles) is timed as fast as the arm's limits allow,
+    and timed again when the goal moves by more than :data:`RETIME_DISTANCE` /
+    :data:`RETIME_ANGLE`; without one it lasts ``tau`` (default the learned duration).
+
     Parameters
     ----------
     arm : interfaces.Arm
     dmp : CartesianDMP (reset here)
     goal : callable() -> T_world_tip (4, 4), evaluated every cycle (the target may move)
     obstacles : list of Superquadric (pegs; the target peg left out)
-    tau : duration (s), default the primitive's learned duration
+    tau : duration (s) without a timing, default the primitive's learned duration
     substeps : DMP integration substeps per control cycle
+    timing : ArmTiming or None
+    goal_final : callable() -> bool; the motion is not done, however close, before the goal
+        is final (the free arm of a hand-over waits to see where the ring is), or None
     """
 
     def __init__(self, arm: Any, dmp: Any, goal: Callable[[], np.ndarray], obstacles: list, label: str,
-                 tau: float | None = None, substeps: int = 5) -> None:
+                 tau: float | None = None, substeps: int = 5, timing: Any = None,
+                 goal_final: Callable[[], bool] | None = None) -> None:
         super().__init__(arm, label)
         self.dmp, self.goal_fn, self.obstacles, self.tau, self.substeps = dmp, goal, obstacles, tau, substeps
+        self.timing, self.goal_final = timing, goal_final
         self.goal_T: np.ndarray | None = None
-        self.ended_at: float | None = None
+        self.ended_at: float | None = None  # when the primitive ended (the arm may still catch up)
+        self.done_at: float | None = None  # when the measured tip reached the goal
+        self.law: Any = None
+        self._law_goal: np.ndarray | None = None
+        self._settle_from = 0.0
+
+    def _begin(self, t: float, goal_T: np.ndarray) -> None:
+        self.t0 = t
+        start = self.arm.measured_pose()
+        self.goal_T = goal_T
+        self.dmp.reset(start, pose_of(goal_T, start.quaternion), tau=self.tau, obstacles=self.obstacles)
+        if self.timing is not None:
+            self._retime(None)
+            # the DMP's own budget (3 tau) in the law's time, plus the time to catch up
+            self.dmp.time_budget = 3.0 * max(self.law.duration, self.timing.limits.min_duration) + SETTLE_BUDGET
+
+    def _retime(self, rate0: float | None) -> None:
+        tr = self.dmp.predict()
+        self.law = self.timing.law(tr.t, tr.position, tr.quaternion, rate0)
+        self._law_goal = self.goal_T.copy()
+        self.dmp.set_tau(1.0 / self.law.rate_at(self.dmp.u))
+
+    def predicted_path(self) -> np.ndarray:
+        """Tool-tip positions (n, 3) still to come (world frame): the DMP's prediction from
+        its current state, or from the measured pose to the goal before the first tick, or
+        the goal once the gesture ended."""
+        if self.status != "running" or self.ended_at is not None:
+            return (self.goal_T if self.goal_T is not None else self.goal_fn())[:3, 3][None].copy()
+        if self.t0 is None:
+            probe = copy.deepcopy(self.dmp)
+            start = self.arm.measured_pose()
+            goal_T = self.goal_fn()
+            probe.reset(start, pose_of(goal_T, start.quaternion), tau=self.tau, obstacles=self.obstacles)
+            return probe.predict(du=PATH_STEP).position
+        return self.dmp.predict(du=PATH_STEP).position
 
     def tick(self, t: float, dt: float) -> str:
         if self.status != "running":
             return self.status
         goal_T = self.goal_fn()
         if self.t0 is None:
-            self.t0 = t
-            start = self.arm.measured_pose()
-            self.goal_T = goal_T
-            self.dmp.reset(start, pose_of(goal_T, start.quaternion), tau=self.tau, obstacles=self.obstacles)
-            self._q_ref = start.quaternion
-        new_goal = None
+            self._begin(t, goal_T)
         if np.linalg.norm(goal_T[:3, 3] - self.goal_T[:3, 3]) > 2e-4 or pose_error(goal_T, self.goal_T)[1] > 1e-3:
             self.goal_T = goal_T
-            new_goal = pose_of(goal_T, self.dmp.q)
-        res = self.dmp.step(dt, goal=new_goal, substeps=self.substeps)
+            self.dmp.set_goal(pose_of(goal_T, self.dmp.q))
+            self._settle_from = t  # a goal moved after the primitive ended gets its own settling time
+            if self.law is not None and self.dmp.status == "running":
+                moved, turned = pose_error(goal_T, self._law_goal)
+                if moved > RETIME_DISTANCE or turned > RETIME_ANGLE:
+                    self._retime(1.0 / self.dmp.tau)
+        if self.law is not None and self.dmp.status == "running":
+            self.dmp.set_tau(1.0 / self.law.rate_at(self.dmp.u))
+        res = self.dmp.step(dt, substeps=self.substeps)
         if res.done:
             if self.ended_at is None:
-                self.ended_at = t
+                self.ended_at = self._settle_from = t
             T = self.goal_T  # hold the goal exactly while the joints catch up
         else:
             T = Pose(res.position, res.quaternion).as_matrix()
         if not self._servo(T):
             return self.status
-        if self.ended_at is not None:
+        if self.ended_at is not None and (self.goal_final is None or self.goal_final()):
             dp, da = pose_error(self.arm.measured_pose().as_matrix(), self.goal_T)
-            if (dp < POSITION_TOLERANCE and da < ANGLE_TOLERANCE) or t - self.ended_at > SETTLE_BUDGET:
-                self.status = "done"
+            if (dp < POSITION_TOLERANCE and da < ANGLE_TOLERANCE) or t - max(self.ended_at, self._settle_from) > SETTLE_BUDGET:
+                self.status, self.done_at = "done", t
         return self.status
 
 
@@ -118,11 +173,32 @@ def min_jerk(u: float) -> float:
 
 class LineExecutor(_Base):
     """Straight line (position) and slerp (orientation) on a minimum-jerk law, to a goal
-    transform given or computed (callable) at the first tick."""
+    transform given or computed (callable) at the first tick; it lasts ``duration`` (s) or,
+    with ``duration=None``, what the ``timing`` (ArmTiming) allows for that line."""
 
-    def __init__(self, arm: Any, goal: np.ndarray | Callable[[], np.ndarray], duration: float, label: str) -> None:
+    def __init__(self, arm: Any, goal: np.ndarray | Callable[[], np.ndarray], duration: float | None, label: str,
+                 timing: Any = None) -> None:
         super().__init__(arm, label)
-        self.goal, self.duration = goal, float(duration)
+        if duration is None and timing is None:
+            raise InputError(f"{label}: a line needs a duration or a timing to choose one.")
+        self.goal, self.duration, self.timing = goal, None if duration is None else float(duration), timing
+        self.T1: np.ndarray | None = None
+
+    def _goal(self) -> np.ndarray:
+        return self.goal() if callable(self.goal) else self.goal
+
+    def predicted_path(self, start: np.ndarray | None = None) -> np.ndarray:
+        """Tool-tip positions (n, 3) still to come (world frame), from ``start`` (3,) when the
+        line has not begun and another motion comes first (default the measured tip)."""
+        if self.status != "running":
+            return (self.T1 if self.T1 is not None else self._goal())[:3, 3][None].copy()
+        if self.commanded is not None:
+            p0 = self.commanded[:3, 3]
+        else:
+            p0 = self.arm.measured_pose().position if start is None else np.asarray(start, float)
+        p1 = (self.T1 if self.T1 is not None else self._goal())[:3, 3]
+        s = np.linspace(0.0, 1.0, PATH_SAMPLES)[:, None]
+        return (1 - s) * p0[None] + s * p1[None]
 
     def tick(self, t: float, dt: float) -> str:
         if self.status != "running":
@@ -130,13 +206,15 @@ class LineExecutor(_Base):
         if self.t0 is None:
             self.t0 = t
             self.T0 = self.commanded_start()
-            self.T1 = self.goal() if callable(self.goal) else self.goal
+            self.T1 = self._goal()
+            if self.duration is None:
+                self.duration = self.timing.line_duration(self.T0, self.T1)
             q0 = Pose.from_matrix(self.T0).quaternion
             q1 = pose_of(self.T1, q0).quaternion
             self.q0, self.q1 = q0, q1
         s = min_jerk((t - self.t0 + dt) / self.duration)
         p = (1 - s) * self.T0[:3, 3] + s * self.T1[:3, 3]
-        q = _slerp(self.q0, self.q1, s)
+        q = slerp(self.q0, self.q1, s)
         if not self._servo(Pose(p, q).as_matrix()):
             return self.status
         if t - self.t0 + dt >= self.duration:
@@ -149,23 +227,21 @@ class LineExecutor(_Base):
         return self.arm.measured_pose().as_matrix()
 
 
-def _slerp(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
-    d = float(np.dot(q0, q1))
-    if d > 0.9995:
-        q = q0 + s * (q1 - q0)
-        return q / np.linalg.norm(q)
-    th = math.acos(min(1.0, d))
-    return (math.sin((1 - s) * th) * q0 + math.sin(s * th) * q1) / math.sin(th)
-
-
 class JawExecutor(_Base):
-    """Open or close the jaw; done when the measured angle has stopped moving (or the budget)."""
+    """Open or close the jaw; done when the measured angle has stopped moving (or the budget),
+    or, opening with ``until`` (rad), once the jaw is at least that open (it keeps opening)."""
 
-    def __init__(self, arm: Any, close: bool, label: str, budget: float = 0.6) -> None:
+    moves = False  # the tool tip stays where it is
+
+    def __init__(self, arm: Any, close: bool, label: str, budget: float = 0.6, until: float | None = None) -> None:
         super().__init__(arm, label)
-        self.close, self.budget = close, budget
+        self.close, self.budget, self.until = close, budget, until
         self._last = None
         self._still = 0
+
+    def predicted_path(self) -> np.ndarray:
+        """The tool tip does not move: its measured position (1, 3)."""
+        return self.arm.measured_pose().position[None].copy()
 
     def tick(self, t: float, dt: float) -> str:
         if self.status != "running":
@@ -174,6 +250,9 @@ class JawExecutor(_Base):
             self.t0 = t
             (self.arm.close_jaw if self.close else self.arm.open_jaw)()
         a = self.arm.jaw_angle()
+        if self.until is not None and not self.close and a >= self.until:
+            self.status = "done"
+            return self.status
         if self._last is not None and abs(a - self._last) < math.radians(0.1):
             self._still += 1
         else:
@@ -196,6 +275,13 @@ class Sequence:
     @property
     def current(self) -> Any:
         return self.parts[min(self.i, len(self.parts) - 1)]
+
+    def predicted_path(self) -> np.ndarray:
+        """Tool-tip positions (n, 3) still to come: the current part's, then the lines' goals."""
+        paths = [self.current.predicted_path()]
+        for part in self.parts[self.i + 1:]:
+            paths.append(part.predicted_path(paths[-1][-1]) if isinstance(part, LineExecutor) else part.predicted_path())
+        return np.concatenate(paths, axis=0)
 
     def tick(self, t: float, dt: float) -> str:
         while self.status == "running":

@@ -30,8 +30,14 @@ class SupervisorConfig:
         sensing, every plan's actions, recoveries and the final check (every waiting loop
         checks it, so none outlives it)
     plan_timeout : seconds per planning call
-    step_budget : seconds per plan step
+    step_budget : seconds per action, from its start
     settle_max : longest wait for the scene to come to rest when re-sensing (s)
+    arm_clearance : distance (m) the two tool tips' paths keep when one arm's motion starts
+        while the other's runs out of the plan's step (a retreat, or an action not of the
+        same step; :mod:`.scheduler`): the safety monitor's 5 mm plus 5 mm for tracking and
+        calibration errors
+    frame_interval : shortest time between two camera frames (s): the camera's frame rate,
+        which frames requested by an action (after a release, at a hand-over) respect
     """
 
     mode: str = "sequential"
@@ -42,14 +48,18 @@ class SupervisorConfig:
     plan_timeout: float = 30.0
     step_budget: float = 12.0
     settle_max: float = 2.0
+    arm_clearance: float = 0.010
+    frame_interval: float = 1.0 / 30.0
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
             raise InputError(f"mode must be one of {', '.join(MODES)}, got {self.mode!r}.")
-        positive = (self.sense_period, self.time_budget, self.plan_timeout, self.step_budget)
+        positive = (self.sense_period, self.time_budget, self.plan_timeout, self.step_budget, self.frame_interval)
         if not all(math.isfinite(v) and v > 0 for v in positive) or self.max_replans < 0:
-            raise InputError("sense_period, time_budget, plan_timeout and step_budget must be positive and finite, "
-                             "and max_replans >= 0.")
+            raise InputError("sense_period, time_budget, plan_timeout, step_budget and frame_interval must be positive "
+                             "and finite, and max_replans >= 0.")
+        if not (math.isfinite(self.arm_clearance) and self.arm_clearance >= 0):
+            raise InputError(f"arm_clearance must be a distance >= 0 in metres, got {self.arm_clearance!r}.")
 
 
 @dataclass
@@ -77,7 +87,9 @@ class ActionRecord:
 class Outcome:
     """What an episode did (the supervisor's view; ground truth is judged by the caller).
 
-    ``stop`` says how it ended (one of :data:`STOPS`)."""
+    ``stop`` says how it ended (one of :data:`STOPS`); ``actions`` are the planned actions
+    (and the free arm's approach at a hand-over, ``helper``), ``retreats`` the released arms'
+    returns home, which are not planned actions (atom ``retreat(Arm)``)."""
 
     success: bool
     reason: str
@@ -87,6 +99,7 @@ class Outcome:
     failures: list[dict] = field(default_factory=list)
     recoveries: list[dict] = field(default_factory=list)
     actions: list[ActionRecord] = field(default_factory=list)
+    retreats: list[ActionRecord] = field(default_factory=list)  # released arms going home, in the background
     snapshots: list[tuple[float, str, np.ndarray]] = field(default_factory=list)
     trajectory: dict[str, np.ndarray] = field(default_factory=dict)
     cycle_s: list[float] = field(default_factory=list)

@@ -5,10 +5,13 @@ One episode (:meth:`Supervisor.run`):
 1. sense until the scene is at rest (camera frames through perception, arm kinematics);
 2. plan with the ASP task planner from the sensed facts (one :class:`TaskPlanner` per episode,
    so re-plans reuse its grounding);
-3. execute the plan step by step; the actions of a step (one per arm in parallel mode) run
-   together, each as executors servoing its arm(s) every control cycle (:mod:`.actions`);
-   SA is updated and the action's failure checks run every control cycle, camera frames
-   every ``sense_period``; each action is stamped when it ends;
+3. execute the plan (:mod:`.scheduler`): each action starts when the actions it depends on
+   are done (:mod:`.schedule`: in sequential mode the one before it), as executors servoing
+   its arm(s) every control cycle (:mod:`.actions`), its motions timed as fast as the arm's
+   limits allow (:mod:`.timing`); a released arm returns home in the background, clear of
+   the other arm; SA is updated and the action's failure checks run every control cycle,
+   camera frames every ``sense_period`` and when an action needs one; each action is
+   stamped when it ends;
 4. on a failure: stop every motion (hold the measured pose), re-sense until at rest, re-plan
    (at most ``max_replans`` times); when no plan exists, stop safely and say why;
 5. when a plan is done, re-sense and plan again: an empty plan means the goal holds.
@@ -28,7 +31,6 @@ from __future__ import annotations
 
 import copy
 import math
-import time
 from typing import Any, Callable
 
 import numpy as np
@@ -38,6 +40,7 @@ from autosurg.awareness.situation import GRASP_REACH, HOLD_ANGLE
 from autosurg.world import ARMS, InconsistentFactsError, InputError
 
 from .actions import ActionBuilder, ActionRun
+from .scheduler import PlanRun, Retreats
 from .errors import BudgetExceeded, RunFailure
 from .executors import JawExecutor, TrackedArm
 from .log import EpisodeLog
@@ -68,6 +71,8 @@ class Supervisor:
         safety, to keep the motion clear of where such a peg may stand.
     obstacles : callable(pegs dict, excluded names) -> list of obstacles for the DMPs
     observers : callables ``f(supervisor)`` run every control cycle (safety, fault log)
+    timing : optional arm -> :class:`.timing.ArmTiming`; an arm without one runs its gestures
+        at the demonstrations' learned durations and its lines at fixed durations
     """
 
     def __init__(self, arms: dict[str, Any], clock: Any, sensor: Any, planner: Any, library: Any,
@@ -75,7 +80,7 @@ class Supervisor:
                  reach: dict[str, Callable[[np.ndarray], bool]] | None = None,
                  layout_pegs: dict[str, tuple[float, float]] | None = None,
                  obstacles: Callable[[dict, set], list] | None = None,
-                 observers: tuple = ()) -> None:
+                 observers: tuple = (), timing: dict[str, Any] | None = None) -> None:
         self.arms = {a: TrackedArm(arm) for a, arm in arms.items()}
         self.clock, self.sensor, self.planner, self.config, self.log = clock, sensor, planner, config, log
         self.arm_sides = dict(arm_sides)
@@ -83,6 +88,7 @@ class Supervisor:
         self.layout_pegs = dict(layout_pegs or {})
         self.obstacles = obstacles
         self.observers = tuple(observers)
+        self.timing = dict(timing or {})
         # one primitive per arm and gesture: both arms may run the same gesture at once
         self.dmps = {a: {g: copy.deepcopy(library[g]) for g in library.names()} for a in ARMS}
         self.sa: Situation | None = None
@@ -90,7 +96,9 @@ class Supervisor:
         self.plan_version = 0
         self.homes: dict[str, np.ndarray] = {}
         self._builder = ActionBuilder(self)
+        self.retreats = Retreats(self)
         self._next_sense = 0.0
+        self._last_frame = -math.inf
         self._pending_readings: dict[str, ArmReading] = {}
         self._open: list[ActionRecord] = []  # records of actions under way
         self._t_start = 0.0
@@ -147,7 +155,7 @@ class Supervisor:
                 return self._finish(True, "every ring in view is on the peg of its colour", "goal")
             if plans > cfg.max_replans + 4:
                 return self._finish(False, f"gave up after {plans - 1} plans without reaching the goal", "plan_limit")
-            failure = self._execute(result)
+            failure = PlanRun(self, result, facts.to_atoms()).run()
             if failure is None:
                 self._sense_until_settled()
                 continue
@@ -181,7 +189,7 @@ class Supervisor:
         return self._finish(False, exc.message.rstrip("."), "time_budget" if isinstance(exc, BudgetExceeded) else "runtime_failure")
 
     def _finish(self, success: bool, reason: str, stop: str) -> Outcome:
-        self._stop_motion()
+        self._stop_motion("the episode ended")
         self._snapshot("end of the episode")
         out = self.out
         out.success, out.reason, out.stop, out.task_time = success, reason, stop, self.clock.time - self._t_start
@@ -213,8 +221,9 @@ class Supervisor:
                 self._pending_readings[a] = reading
 
     def request_frame(self, t: float) -> None:
-        """Sense at the first control cycle at or after ``t``."""
-        self._next_sense = min(self._next_sense, t)
+        """Sense at the first control cycle at or after ``t``, and no sooner than
+        ``frame_interval`` after the last frame (the camera's frame rate)."""
+        self._next_sense = min(self._next_sense, max(t, self._last_frame + self.config.frame_interval))
 
     def obstacles_except(self, exclude: set) -> list:
         """DMP obstacles: the pegs perception found and, for safety, where the layout puts a
@@ -229,6 +238,7 @@ class Supervisor:
         t = self.clock.time
         sightings = self.sensor.sense(t)
         self._next_sense = t + self.config.sense_period
+        self._last_frame = t
         if sightings is None:
             return False
         if self.sa is None:
@@ -300,6 +310,7 @@ class Supervisor:
         for _ in range(max(1, n)):
             self._advance()
             self.measure()
+            self.retreats.tick(self.clock.time, self.clock.dt)
             self._record()
             for obs in self.observers:
                 obs(self)
@@ -332,7 +343,8 @@ class Supervisor:
         self.measure()
         return opened
 
-    def _stop_motion(self) -> None:
+    def _stop_motion(self, why: str = "the supervisor stopped every motion") -> None:
+        self.retreats.cancel_all(why)
         for a, arm in self.arms.items():
             try:
                 arm.servo_pose(arm.measured_pose())
@@ -363,68 +375,6 @@ class Supervisor:
         rec.t1, rec.status = self.clock.time, status
         self.log.write("action_end", rec.t1, plan=rec.plan, step=rec.step, arm=rec.arm, atom=rec.atom, status=status,
                        helper=rec.helper)
-
-    def _execute(self, result: Any) -> Failure | None:
-        steps: dict[int, list] = {}
-        for act in result.actions:
-            steps.setdefault(act.step, []).append(act)
-        for step in sorted(steps):
-            runs = []
-            for act in steps[step]:
-                run = self._builder.make(act)
-                if isinstance(run, Failure):  # it cannot start: the step's other actions do not either
-                    rec = ActionRecord(self.plan_version, step, act.arm, act.atom, self.clock.time, self.clock.time,
-                                       "failed", action_why(act))
-                    self.out.actions.append(rec)
-                    return run
-                runs.append(run)
-            for run in runs:
-                self._start(run, step)
-            failure = self._run_step(runs, self.clock.time + self.config.step_budget)
-            if failure is not None:
-                return failure
-        return None
-
-    def _run_step(self, runs: list[ActionRun], deadline: float) -> Failure | None:
-        dt = self.clock.dt
-        pending = list(runs)
-        while True:
-            self._advance()
-            c0 = time.perf_counter()
-            servo0 = sum(a.servo_time for a in self.arms.values())
-            sensor0 = self.sensor.time_s  # capture + perception, excluded from the cycle cost
-            self.measure()
-            t = self.clock.time
-            if t >= self._next_sense:
-                self._sense()
-            failure, failed = None, None
-            for run in list(pending):
-                failure = run.tick(t, dt, self)
-                if run.helper is not None and run.helper.status == "done":
-                    self._close(run.helper_record, "done")
-                if failure is not None:
-                    failed = run
-                    break
-                if run.done:
-                    self._close(run.record, "done")
-                    pending.remove(run)
-            servo = sum(a.servo_time for a in self.arms.values()) - servo0
-            self.out.cycle_s.append(time.perf_counter() - c0 - (self.sensor.time_s - sensor0) - servo)
-            self.out.servo_s.append(servo)
-            self._record()
-            for obs in self.observers:
-                obs(self)
-            if failure is None and not pending:
-                return None
-            if failure is None and t > deadline:
-                failed = pending[0]
-                failure = Failure("timeout", failed.action.atom, f"step did not finish within {self.config.step_budget:g} s.", t)
-            if failure is not None:
-                for run in pending:
-                    self._close(run.record, "failed" if run is failed else "stopped")
-                    helper_failed = run is failed and run.helper is not None and run.helper.status == "failed"
-                    self._close(run.helper_record, "failed" if helper_failed else "stopped")
-                return failure
 
 
 __all__ = ["ActionRecord", "Outcome", "Supervisor", "SupervisorConfig"]
