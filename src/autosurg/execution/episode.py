@@ -110,17 +110,26 @@ class GroundTruthMonitor:
     joint_violations : control cycles with a commanded joint set-point outside the limits
     peg_contacts : list of (time, arm, peg) where a tool segment touched a peg while moving
     min_peg_clearance : smallest distance from a moving tool segment to a peg surface (m)
+    max_tracking_error : largest distance between the commanded tool tip (the pose of the
+        commanded joints) and the measured one (m)
+    rate_limited_cycles : control cycles (summed over the arms) in which an arm was commanded
+        further than its joints' speed limits let the set-points move in one cycle, so the
+        arm left the commanded path
     """
 
     def __init__(self, world: Any, log: EpisodeLog) -> None:
         from autosurg.sim.kinematics import JOINT_LIMITS
+        from autosurg.sim.world import JOINT_SPEED
 
         self.world, self.log = world, log
         self.limits = JOINT_LIMITS
+        self.speed_step = JOINT_SPEED * world.control_dt
         self.min_tip_distance = math.inf
         self.joint_violations = 0
         self.peg_contacts: list[tuple[float, str, str]] = []
         self.min_peg_clearance = math.inf
+        self.max_tracking_error = 0.0
+        self.rate_limited_cycles = 0
         self._faults_seen = 0
         self._prev_tip = {a: None for a in ARMS}
         self._pegs = {p: np.array([xy[0], xy[1]]) for p, xy in world.scenario.pegs.items()}
@@ -132,9 +141,16 @@ class GroundTruthMonitor:
         tips = {a: w.tool_tip(a) for a in ARMS}
         self.min_tip_distance = min(self.min_tip_distance, float(np.linalg.norm(tips[ARMS[0]][:3, 3] - tips[ARMS[1]][:3, 3])))
         for a in ARMS:
-            q = w.arms_state[a].q_goal
+            st = w.arms_state[a]
+            q = st.q_goal
             if np.any(q < self.limits[:, 0] - 1e-9) or np.any(q > self.limits[:, 1] + 1e-9):
                 self.joint_violations += 1
+            # observers run after the cycle's commands: a set-point more than one control
+            # step of the speed limits behind the command will be clipped
+            if np.any(np.abs(q - st.q_set) > self.speed_step + 1e-12):
+                self.rate_limited_cycles += 1
+            err = float(np.linalg.norm(st.kin.forward(q)[:3, 3] - tips[a][:3, 3]))
+            self.max_tracking_error = max(self.max_tracking_error, err)
             p = tips[a][:3, 3]
             prev = self._prev_tip[a]
             self._prev_tip[a] = p.copy()
@@ -159,6 +175,8 @@ class GroundTruthMonitor:
             "joint_limit_violations": self.joint_violations,
             "peg_contacts": [list(c) for c in self.peg_contacts],
             "min_peg_clearance_mm": round(self.min_peg_clearance * 1000, 2) if math.isfinite(self.min_peg_clearance) else None,
+            "max_tracking_error_mm": round(self.max_tracking_error * 1000, 2),
+            "rate_limited_cycles": self.rate_limited_cycles,
         }
 
 
@@ -194,12 +212,19 @@ class EpisodeResult:
         return self.outcome.task_time
 
     def summary(self) -> dict:
+        """The result as one JSON-ready mapping (``autosurg run --json``); ``task_time_s`` is
+        simulated time, ``task_time_per_ring_s`` divides it by the rings moved (grasped)."""
+        from .profile import rings_moved, time_profile
+
         o = self.outcome
+        moved = rings_moved(o)
         return {
             "scenario": self.scenario, "mode": self.mode, "seed": self.seed, "success": self.success,
             "reason": self.reason, "supervisor_success": o.success, "supervisor_reason": o.reason, "stop": o.stop,
             "ground_truth_success": self.ground_truth_success, "ground_truth_reason": self.ground_truth_reason,
-            "task_time_s": round(o.task_time, 3), "wall_s": round(self.wall_s, 3), "plans": len(o.plans),
+            "task_time_s": round(o.task_time, 3), "rings_moved": moved,
+            "task_time_per_ring_s": round(o.task_time / len(moved), 3) if moved else None,
+            "time_profile": time_profile(o), "wall_s": round(self.wall_s, 3), "plans": len(o.plans),
             "failures": o.failures, "recoveries": o.recoveries, "actions": len([a for a in o.actions if not a.helper]),
             "frames": o.frames, "dropped_frames": o.dropped_frames, "safety": self.safety, "final_rings": self.final_rings,
             "faults": self.faults, "fault_log": self.fault_log,

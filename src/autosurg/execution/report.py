@@ -23,7 +23,7 @@ from autosurg.world import ARMS
 
 KIND_COLOURS = {
     "move_ring": "#4e79a7", "move_peg": "#59a14f", "move_center": "#b07aa1", "grasp": "#f28e2b",
-    "release": "#edc948", "extract": "#76b7b2", "helper": "#bab0ac",
+    "release": "#edc948", "extract": "#76b7b2", "helper": "#bab0ac", "retreat": "#d7d2cc",
 }
 
 
@@ -54,7 +54,8 @@ def _kind(atom: str) -> str:
 
 def timeline_svg(actions: list, failures: list, t_end: float, width: int = 1000) -> str:
     """Inline SVG: one lane per arm, a bar per action (colour by kind, red outline when it
-    failed, hatched when stopped), red markers at failures, a time axis in seconds."""
+    failed, hatched when stopped; the released arms' returns home, ``retreat(Arm)``, pale),
+    red markers at failures, a time axis in seconds."""
     lane_h, left, top = 34, 60, 10
     t_end = max(t_end, 1e-3)
     sx = (width - left - 10) / t_end
@@ -165,8 +166,19 @@ def render_report(result: Any) -> str:
         parts.append("<h2>Injected faults</h2>" + _table([[esc(str(f))] for f in result.faults], ["fault (schedule)"])
                      + _table([[f"{r['time']:.2f}", esc(r["kind"]), esc(r["detail"]), "yes" if r["fired"] else "no"] for r in result.fault_log],
                               ["t (s)", "kind", "what the simulator did", "fired"]))
-    t_end = max([o.task_time] + [a.t1 for a in o.actions if math.isfinite(a.t1)])
-    parts.append("<h2>Timeline</h2>" + timeline_svg(o.actions, o.failures, t_end))
+    from .profile import rings_moved, time_profile
+
+    prof, moved = time_profile(o), rings_moved(o)
+    per_ring = f"{o.task_time / len(moved):.2f} s per ring moved ({len(moved)})" if moved else "no ring moved"
+    kinds = ", ".join(f"{k} {v:.2f} s" for k, v in prof["actions_s"].items())
+    parts.append("<h2>Where the simulated time went</h2>" + _table([[
+        f"{o.task_time:.2f} s, {per_ring}", esc(kinds) or "none", f"{prof['acting_s']:.2f} s", f"{prof['idle_s']:.2f} s",
+        f"{prof['both_arms_acting_s']:.2f} s", f"{prof['retreat_s']:.2f} s ({prof['retreat_overlap_s']:.2f} s beside the other arm's actions)"]],
+        ["task", "planned actions by kind (summed over the arms)", "some action under way", "sensing, settling, planning",
+         "both arms acting", "returns home in the background"]))
+    bars = list(o.actions) + list(getattr(o, "retreats", []))
+    t_end = max([o.task_time] + [a.t1 for a in bars if math.isfinite(a.t1)])
+    parts.append("<h2>Timeline</h2>" + timeline_svg(bars, o.failures, t_end))
     legend = " ".join(f"<span style='background:{c};color:#fff;padding:1px 4px'>{k}</span>" for k, c in KIND_COLOURS.items())
     parts.append(f"<p style='font-size:11px'>{legend} — hover a bar for the action and why it was chosen.</p>")
     parts.append("<h2>Failures and recoveries</h2>")

@@ -104,6 +104,8 @@ class CameraSensor:
 class OracleSensor:
     """Ground-truth sightings from a :class:`autosurg.sim.SimWorld` (a debugging aid): rings in
     view (in play, not occluded by a fault) with their true pose; dropped frames still drop.
+    A ring is symmetric under a flip, so, like perception, the sighting's normal points up
+    (world +z side) whichever side of the simulated ring body faces up.
 
     ``camera`` (optional) is used only for report snapshots.
     """
@@ -132,7 +134,8 @@ class OracleSensor:
         for c in RING_COLOURS:
             if w.ring_in_view(c):
                 T = w.ring_transform(c)
-                out[c] = RingSighting(c, T[:3, 3].copy(), T[:3, 2].copy(), np.zeros((0, 3)), t)
+                normal = T[:3, 2] if T[2, 2] >= 0 else -T[:3, 2]
+                out[c] = RingSighting(c, T[:3, 3].copy(), normal.copy(), np.zeros((0, 3)), t)
             else:
                 out[c] = None
         self.time_s += time.perf_counter() - t0

@@ -42,6 +42,8 @@ from .rotations import quat_conj, quat_log, quat_mul
 #: of distance and duration: max ds/dτ = 15/8, max d²s/dτ² = 10/√3.
 MIN_JERK_PEAK_SPEED = 1.875
 MIN_JERK_PEAK_ACCEL = 10.0 / math.sqrt(3.0)
+#: Smallest rate of a law, as a share of its largest cap (a motion never stalls).
+MIN_RATE_SHARE = 1e-3
 
 
 @dataclass(frozen=True)
@@ -101,10 +103,11 @@ class TimeLaw:
 
     @property
     def duration(self) -> float:
-        """Seconds from ``u[0]`` to ``u[-1]`` (trapezoidal rule on 1/r)."""
+        """Seconds from ``u[0]`` to ``u[-1]``: each interval at constant acceleration of u,
+        ``dt = 2 du / (r_i + r_i+1)``."""
         if self.u.size < 2:
             return 0.0
-        return float(np.sum(np.diff(self.u) * 0.5 * (1.0 / self.rate[1:] + 1.0 / self.rate[:-1])))
+        return float(np.sum(2.0 * np.diff(self.u) / (self.rate[1:] + self.rate[:-1])))
 
 
 def _angular_derivative(u: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -148,6 +151,9 @@ def rate_caps(u: np.ndarray, x: np.ndarray, q: np.ndarray | None, limits: SpeedL
             raise InputError(f"rate_caps: expected joint samples of shape ({u.size}, {js.size}), got {jq.shape}.")
         dq = np.abs(np.gradient(jq, u, axis=0))
         cap = np.minimum(cap, np.min(js[None] / np.maximum(dq, tiny), axis=1))
+    # a rate is interpolated between samples: hold each to the caps on both sides of it
+    cap[1:] = np.minimum(cap[1:], cap[:-1].copy())
+    cap[:-1] = np.minimum(cap[:-1], cap[1:].copy())
     return cap, speed
 
 
@@ -170,7 +176,8 @@ def time_law(u: np.ndarray, x: np.ndarray, q: np.ndarray | None, limits: SpeedLi
         r2[i] = min(r2[i], r2[i - 1] + budget[i - 1] * du[i - 1])
     for i in range(u.size - 2, -1, -1):
         r2[i] = min(r2[i], r2[i + 1] + budget[i + 1] * du[i])
-    rate = np.sqrt(np.maximum(r2, 1e-12))
+    # a floor keeps a motion starting from rest (rate0 = 0) moving
+    rate = np.sqrt(np.maximum(r2, (MIN_RATE_SHARE * float(cap.max())) ** 2))
     return TimeLaw(u, rate, limits.max_rate)
 
 

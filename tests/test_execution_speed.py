@@ -1,0 +1,133 @@
+"""Faster execution, checked as behaviour in simulation (not as timing thresholds): a timed
+gesture reaches its goal within tolerance, clear of the pegs and within the arms' joint speed
+limits; a released arm's return home overlaps the other arm's next action while their tips
+keep the clearance; in parallel mode an arm does not wait for the other's unrelated work.
+Sensing is the simulator's ground truth (``oracle``) to keep each test to seconds."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+
+from autosurg.awareness.targets import grasp_target, peg_target
+from autosurg.execution import SupervisorConfig, read_log, run_episode
+from autosurg.execution.episode import GroundTruthMonitor, arm_timing, gesture_library
+from autosurg.execution.executors import ANGLE_TOLERANCE, POSITION_TOLERANCE, MotionExecutor, TrackedArm, pose_error
+from autosurg.motion import pegs_as_obstacles
+from autosurg.sim import SimWorld
+from autosurg.sim.world import JOINT_SPEED
+from autosurg.world import Pose, load_scenario, parse_scenario
+
+from test_execution_paper_set import ASYMMETRIC
+
+HANDOVER_ONE = """\
+name: handover-one
+description: the red ring lies on PSM2's half, its peg on PSM1's
+arms: {psm1: left, psm2: right}
+rings:
+  red: {base: [0.045, 0.012]}
+planning: {mode: parallel, optimize: false}
+"""
+
+
+class _NoLog:
+    def write(self, *args, **kwargs) -> None:
+        pass
+
+
+def _run_motion(world, arm, gesture, goal, exclude, timed):
+    """Drive one gesture to ``goal`` (4, 4); returns (seconds, executor, monitor, worst
+    set-point clipping in joint steps, worst tracking error m)."""
+    scenario = world.scenario
+    ex = MotionExecutor(TrackedArm(world.arms[arm]), copy.deepcopy(gesture_library(0)[gesture]), lambda: goal,
+                        pegs_as_obstacles({p: xy for p, xy in scenario.pegs.items() if p not in exclude}), gesture,
+                        timing=arm_timing(world.arms_state[arm].kin) if timed else None)
+    monitor = GroundTruthMonitor(world, _NoLog())
+    st, t0, clipped, track = world.arms_state[arm], world.time, 0.0, 0.0
+    while ex.tick(world.time, world.control_dt) == "running":
+        world.step(control_steps=1)
+        monitor(None)
+        # after a control step the rate-limited set-point has caught up with the command
+        # unless the command moved faster than the joints' speed limits
+        clipped = max(clipped, float(np.max(np.abs(st.q_goal - st.q_set) / (JOINT_SPEED * world.control_dt))))
+        track = max(track, float(np.linalg.norm(world.arms[arm].measured_pose().position - ex.commanded[:3, 3])))
+        assert world.time - t0 < 10.0
+    return world.time - t0, ex, monitor, clipped, track
+
+
+@pytest.mark.parametrize("target", ["ring", "peg"])
+def test_a_timed_gesture_reaches_its_goal_clear_of_the_pegs_within_the_joint_limits(target):
+    sc = load_scenario("c")
+    ring = np.array([-0.045, -0.02, 0.0015])  # the blue ring, between the blue peg and grey2
+    T_grasp, _ = grasp_target(ring, np.array([0.0, 0.0, 1.0]), sc.pegs)
+    durations = {}
+    for timed in (False, True):
+        world = SimWorld(sc)
+        if target == "ring":
+            gesture, goal, exclude = "move_ring", T_grasp, ()
+        else:  # carry the ring to the blue peg: start at the grasp, the target peg left out
+            world.arms["psm1"].servo_pose(Pose.from_matrix(T_grasp))
+            world.step(1.5)
+            T_ring = np.eye(4)
+            T_ring[:3, 3] = ring
+            gesture, exclude = "move_peg", ("blue",)
+            goal = peg_target(sc.pegs["blue"], T_grasp, np.linalg.inv(T_grasp) @ T_ring)
+        seconds, ex, monitor, clipped, track = _run_motion(world, "psm1", gesture, goal, exclude, timed)
+        durations[timed] = seconds
+        dp, da = pose_error(world.arms["psm1"].measured_pose().as_matrix(), goal)
+        assert ex.status == "done" and dp < POSITION_TOLERANCE and da < ANGLE_TOLERANCE
+        assert monitor.peg_contacts == [] and monitor.min_peg_clearance > 0.001
+        assert clipped <= 1.0 + 1e-6  # never commanded faster than a joint can follow
+        assert track < 0.003  # within the pegs' 4 mm obstacle margin
+    # faster than the demonstrations (the untimed run lasts their learned duration)
+    assert ex.law is not None and durations[True] < min(durations[False], gesture_library(0)[gesture].duration)
+
+
+@pytest.mark.parametrize("clearance", [0.010, 0.030])
+def test_the_retreat_overlaps_the_other_arms_next_action_keeping_the_clearance(clearance, tmp_path):
+    res = run_episode(parse_scenario(HANDOVER_ONE, source="handover-one"), seed=0, oracle=True, out_dir=tmp_path,
+                      report=False, config=SupervisorConfig(arm_clearance=clearance))
+    assert res.success, res.reason
+    s = res.safety
+    assert s["min_tip_distance_mm"] >= 5.0 and s["joint_limit_violations"] == 0 and s["peg_contacts"] == []
+    o = res.outcome
+    acts = {a.atom: a for a in o.actions if not a.helper}
+    # the plan's meaning is kept: the hand-over grasp after the ring reached the centre, the
+    # release after the grasp, the placement after the release
+    assert acts["move(psm2,center)"].t1 <= acts["grasp(psm1,ring,red)"].t0
+    assert acts["grasp(psm1,ring,red)"].t1 <= acts["release(psm2)"].t0 <= acts["release(psm2)"].t1 <= \
+        acts["move(psm1,peg,red)"].t0
+    retreat = next(r for r in o.retreats if r.arm == "psm2")
+    place = acts["move(psm1,peg,red)"]
+    t0, t1 = max(retreat.t0, place.t0), min(retreat.t1, place.t1)
+    assert retreat.status == "done" and t1 - t0 > 0.1  # PSM2 went home while PSM1 carried the ring
+    traj = o.trajectory
+    t = traj["t"]
+    during = (t >= t0) & (t <= t1)
+    p1, p2 = traj["psm1_measured"][during], traj["psm2_measured"][during]
+    v1 = np.linalg.norm(np.diff(p1, axis=0), axis=1) / np.diff(t[during])
+    v2 = np.linalg.norm(np.diff(p2, axis=0), axis=1) / np.diff(t[during])
+    assert np.sum((v1 > 0.005) & (v2 > 0.005)) > 10  # both tips really moved at once
+    gap = float(np.min(np.linalg.norm(p1 - p2, axis=1)))
+    assert gap >= max(0.005, clearance - 0.002)  # the clearance, less the arms' tracking error
+    waited = [r for r in read_log(res.log_path) if r["event"] == "observation" and "waits" in r.get("message", "")]
+    if clearance > 0.02:  # the start 20 mm from PSM2's lifted jaws is too close: PSM1 waited
+        assert waited and place.t0 > retreat.t0
+
+
+def test_parallel_actions_do_not_wait_for_an_unrelated_slower_arm():
+    # PSM1 extracts the red ring from a grey peg (a grasp, then a lift) while PSM2 transfers
+    # the green ring: PSM2's later steps start while PSM1 is still busy with earlier ones
+    res = run_episode(parse_scenario(ASYMMETRIC, source="asym"), seed=0, oracle=True, report=False)
+    assert res.success, res.reason
+    acts = [a for a in res.outcome.actions if not a.helper]
+    ahead = [(y.atom, x.atom) for x in acts for y in acts
+             if x.arm == "psm1" and y.arm == "psm2" and x.step < y.step and y.t0 < x.t1 - 0.05]
+    assert ahead, [(a.step, a.atom, a.t0, a.t1) for a in acts]
+    # each arm still did its own actions in the plan's order
+    for arm in ("psm1", "psm2"):
+        mine = [a for a in acts if a.arm == arm]
+        assert [a.step for a in mine] == sorted(a.step for a in mine)
+        assert all(b.t0 >= a.t1 for a, b in zip(mine, mine[1:]))
