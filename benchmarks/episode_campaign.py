@@ -1,0 +1,127 @@
+"""Success, safety and simulated task time of many episodes, for comparing two checkouts.
+
+    PYTHONPATH=src python benchmarks/episode_campaign.py OUT.jsonl            # this checkout
+    PYTHONPATH=/path/to/other/src python benchmarks/episode_campaign.py OLD.jsonl
+    python benchmarks/episode_campaign.py --compare OLD.jsonl OUT.jsonl      # the table
+
+Runs every built-in (``a``, ``a-transfer``, ``b``, ``c`` and ``complete`` in both modes) with
+its default faults for seeds 0-4, then ten scenarios of the random generator
+(``random_scenario(seed)``, seeds 0-9, episode seed = scenario seed), camera perception, and
+writes one JSON line per episode: success, simulated task time, rings moved (grasped, or held
+at the start and released), the safety figures and the time by action kind. It uses only
+the public API that older checkouts have too, so the same file measures before and after.
+"""
+
+from __future__ import annotations
+
+import json
+import statistics
+import sys
+import traceback
+
+BUILT_INS = (("a", "sequential"), ("a-transfer", "sequential"), ("b", "sequential"), ("c", "sequential"),
+             ("c", "parallel"), ("complete", "sequential"), ("complete", "parallel"))
+SEEDS = range(5)
+RANDOM_SEEDS = range(10)
+
+
+def _kind(atom: str) -> str:
+    return "move_" + atom[5:-1].split(",")[1] if atom.startswith("move(") else atom.split("(")[0]
+
+
+def _rings_moved(outcome, scenario) -> list[str]:
+    moved = {a.atom[:-1].split(",")[2] for a in outcome.actions
+             if a.atom.startswith("grasp(") and a.status == "done" and not a.helper}
+    moved |= {c for c, r in scenario.rings.items() if r.hand is not None}
+    return sorted(moved)
+
+
+def _row(res, scenario, label: str) -> dict:
+    o = res.outcome
+    by: dict[str, float] = {}
+    for a in o.actions:
+        if not a.helper:
+            by[_kind(a.atom)] = by.get(_kind(a.atom), 0.0) + (a.t1 - a.t0)
+    moved = _rings_moved(o, scenario)
+    return {"label": label, "scenario": res.scenario, "mode": res.mode, "seed": res.seed, "success": res.success,
+            "task_time_s": round(o.task_time, 3), "rings_moved": len(moved),
+            "per_ring_s": round(o.task_time / max(len(moved), 1), 3), "failures": [f["kind"] for f in o.failures],
+            "plans": len(o.plans), "safety": res.safety, "by_kind_s": {k: round(v, 3) for k, v in sorted(by.items())},
+            "reason": "" if res.success else res.reason, "wall_s": round(res.wall_s, 1)}
+
+
+def run(path: str) -> None:
+    from autosurg.campaign import random_scenario
+    from autosurg.execution import default_faults, run_episode
+    from autosurg.world import load_scenario
+
+    jobs = [("builtin", sc, mode, seed) for seed in SEEDS for sc, mode in BUILT_INS]
+    jobs += [("random", None, None, seed) for seed in RANDOM_SEEDS]
+    with open(path, "a") as out:
+        for label, name, mode, seed in jobs:
+            try:
+                if label == "builtin":
+                    sc = load_scenario(name)
+                    res = run_episode(sc, mode=mode, faults=default_faults(name), seed=seed, report=False)
+                else:
+                    sc = random_scenario(seed)
+                    res = run_episode(sc, seed=seed, report=False)
+                line = _row(res, sc, label)
+            except Exception:  # noqa: BLE001 - a crash is a result too, recorded with its traceback
+                line = {"label": label, "scenario": name, "mode": mode, "seed": seed, "error": traceback.format_exc()[-2000:]}
+            out.write(json.dumps(line) + "\n")
+            out.flush()
+            print(json.dumps({k: line.get(k) for k in ("scenario", "mode", "seed", "success", "task_time_s", "error")}))
+
+
+def _load(path: str) -> list[dict]:
+    return [json.loads(line) for line in open(path) if line.strip()]
+
+
+def compare(old_path: str, new_path: str) -> None:
+    """Markdown tables: per built-in and mode, then the random scenarios, old against new."""
+    old, new = _load(old_path), _load(new_path)
+
+    def group(rows, key):
+        out: dict = {}
+        for r in rows:
+            out.setdefault(key(r), []).append(r)
+        return out
+
+    def safety(rows) -> str:
+        ok = [r for r in rows if "error" not in r]
+        return (f"{min(r['safety']['min_tip_distance_mm'] for r in ok):.1f} mm, "
+                f"{sum(r['safety']['joint_limit_violations'] for r in ok)}, {sum(len(r['safety']['peg_contacts']) for r in ok)}")
+
+    def cell(rows) -> str:
+        ok = [r for r in rows if "error" not in r]
+        succ = sum(bool(r["success"]) for r in ok)
+        t = statistics.median(r["task_time_s"] for r in ok)
+        pr = [r["per_ring_s"] for r in ok]
+        return f"{succ}/{len(rows)} | {t:.2f} | {statistics.median(pr):.2f} (max {max(pr):.2f})"
+
+    print("| scenario | mode | before: successes, task s (median), s per ring | after | before: closest tips, joint-limit violations, peg contacts | after |")
+    print("|---|---|---|---|---|---|")
+    go = group([r for r in old if r["label"] == "builtin"], lambda r: (r["scenario"], r["mode"]))
+    gn = group([r for r in new if r["label"] == "builtin"], lambda r: (r["scenario"], r["mode"]))
+    for key in go:
+        print(f"| {key[0]} | {key[1]} | {cell(go[key])} | {cell(gn.get(key, []))} | {safety(go[key])} | {safety(gn.get(key, []))} |")
+    ro = {r["seed"]: r for r in old if r["label"] == "random"}
+    rn = {r["seed"]: r for r in new if r["label"] == "random"}
+    print()
+    print("| random seed | mode | rings moved | before: success, task s | after: success, task s | before / after: closest tips mm, peg contacts |")
+    print("|---|---|---|---|---|---|")
+    for seed in sorted(ro):
+        a, b = ro[seed], rn.get(seed, {})
+        fmt = lambda r: "error" if "error" in r or not r else f"{'yes' if r['success'] else 'NO'}, {r['task_time_s']:.2f}"  # noqa: E731
+        tips = lambda r: "" if "error" in r or not r else f"{r['safety']['min_tip_distance_mm']:.1f}, {len(r['safety']['peg_contacts'])}"  # noqa: E731
+        print(f"| {seed} | {a.get('mode', '')} | {a.get('rings_moved', '')} | {fmt(a)} | {fmt(b)} | {tips(a)} / {tips(b)} |")
+
+
+if __name__ == "__main__":
+    if len(sys.argv) == 4 and sys.argv[1] == "--compare":
+        compare(sys.argv[2], sys.argv[3])
+    elif len(sys.argv) == 2 and not sys.argv[1].startswith("-"):
+        run(sys.argv[1])
+    else:
+        sys.exit("usage: episode_campaign.py OUT.jsonl | --compare OLD.jsonl NEW.jsonl")
