@@ -2,11 +2,16 @@
 
 * :mod:`.supervisor` — :class:`Supervisor` (the loop);
 * :mod:`.records` — :class:`SupervisorConfig`, :class:`Outcome`, action records and reasons;
+* :mod:`.schedule` — when a planned action may start (the dependency rule);
+* :mod:`.scheduler` — one plan run on the clock: actions by that rule, released arms going
+  home in the background, the clearance between the arms' motions;
 * :mod:`.actions` — planned actions turned into executors with their SA checks;
 * :mod:`.executors` — per-cycle action executors (learned gestures, lines, jaw);
+* :mod:`.timing` — how fast an arm's motions run (time laws from its speed limits);
 * :mod:`.errors` — :class:`RunFailure`: what goes wrong while the job runs (not bad input);
 * :mod:`.sensing` — camera + perception sensor, ground-truth oracle;
-* :mod:`.episode` — one simulated episode end to end, judged by ground truth, with safety;
+* :mod:`.episode` — one simulated episode end to end, judged by ground truth, with safety
+  (:mod:`.monitor`) and where its time went (:mod:`.profile`);
 * :mod:`.faultspec` — the ``--faults`` SPEC and the built-in runs' default faults;
 * :mod:`.log`, :mod:`.report` — the JSON-lines episode log and the self-contained HTML report.
 

@@ -8,7 +8,6 @@ watches each control cycle from outside to measure safety and to judge the resul
 
 from __future__ import annotations
 
-import math
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -18,17 +17,12 @@ from typing import Any
 import numpy as np
 
 from autosurg.world import ARMS, RING_COLOURS, InputError, Scenario, load_scenario
-from autosurg.world.scenario import PEG_HEIGHT, PEG_RADIUS
 
 from .faultspec import describe_faults
 from .log import EpisodeLog
+from .monitor import GroundTruthMonitor
 from .supervisor import Outcome, Supervisor, SupervisorConfig
 
-#: Tool length checked against the pegs: the jaws and the wrist above the tip (m).
-TOOL_CHECK_LENGTH = 0.03
-#: A tool segment closer than this to a peg axis (below its top) touches the peg:
-#: peg radius + jaw capsule radius (m).
-PEG_CONTACT = PEG_RADIUS + 0.0007
 _LIBRARIES: dict[int, Any] = {}
 
 
@@ -98,86 +92,6 @@ class SimClock:
 
     def step(self) -> None:
         self.world.step(control_steps=1)
-
-
-class GroundTruthMonitor:
-    """Measures safety from the simulator's ground truth every control cycle and forwards the
-    simulator's fault log to the episode log (for the record; the supervisor never reads it).
-
-    Attributes
-    ----------
-    min_tip_distance : smallest distance between the two tool tips (m)
-    joint_violations : control cycles with a commanded joint set-point outside the limits
-    peg_contacts : list of (time, arm, peg) where a tool segment touched a peg while moving
-    min_peg_clearance : smallest distance from a moving tool segment to a peg surface (m)
-    max_tracking_error : largest distance between the commanded tool tip (the pose of the
-        commanded joints) and the measured one (m)
-    rate_limited_cycles : control cycles (summed over the arms) in which an arm was commanded
-        further than its joints' speed limits let the set-points move in one cycle, so the
-        arm left the commanded path
-    """
-
-    def __init__(self, world: Any, log: EpisodeLog) -> None:
-        from autosurg.sim.kinematics import JOINT_LIMITS
-        from autosurg.sim.world import JOINT_SPEED
-
-        self.world, self.log = world, log
-        self.limits = JOINT_LIMITS
-        self.speed_step = JOINT_SPEED * world.control_dt
-        self.min_tip_distance = math.inf
-        self.joint_violations = 0
-        self.peg_contacts: list[tuple[float, str, str]] = []
-        self.min_peg_clearance = math.inf
-        self.max_tracking_error = 0.0
-        self.rate_limited_cycles = 0
-        self._faults_seen = 0
-        self._prev_tip = {a: None for a in ARMS}
-        self._pegs = {p: np.array([xy[0], xy[1]]) for p, xy in world.scenario.pegs.items()}
-
-    def __call__(self, sup: Any) -> None:
-        from autosurg.awareness.geometry import segment_distance
-
-        w = self.world
-        tips = {a: w.tool_tip(a) for a in ARMS}
-        self.min_tip_distance = min(self.min_tip_distance, float(np.linalg.norm(tips[ARMS[0]][:3, 3] - tips[ARMS[1]][:3, 3])))
-        for a in ARMS:
-            st = w.arms_state[a]
-            q = st.q_goal
-            if np.any(q < self.limits[:, 0] - 1e-9) or np.any(q > self.limits[:, 1] + 1e-9):
-                self.joint_violations += 1
-            # observers run after the cycle's commands: a set-point more than one control
-            # step of the speed limits behind the command will be clipped
-            if np.any(np.abs(q - st.q_set) > self.speed_step + 1e-12):
-                self.rate_limited_cycles += 1
-            err = float(np.linalg.norm(st.kin.forward(q)[:3, 3] - tips[a][:3, 3]))
-            self.max_tracking_error = max(self.max_tracking_error, err)
-            p = tips[a][:3, 3]
-            prev = self._prev_tip[a]
-            self._prev_tip[a] = p.copy()
-            if prev is None or np.linalg.norm(p - prev) < 1e-6:
-                continue  # not moving
-            top = p - TOOL_CHECK_LENGTH * tips[a][:3, 2]
-            for peg, xy in self._pegs.items():
-                d = segment_distance(p, top, np.array([xy[0], xy[1], 0.0]), np.array([xy[0], xy[1], PEG_HEIGHT]))
-                self.min_peg_clearance = min(self.min_peg_clearance, d - PEG_RADIUS)
-                if d < PEG_CONTACT:
-                    if not self.peg_contacts or self.peg_contacts[-1][1:] != (a, peg) or w.time - self.peg_contacts[-1][0] > 0.2:
-                        self.peg_contacts.append((round(w.time, 3), a, peg))
-        log = w.faults.log
-        while self._faults_seen < len(log):
-            r = log[self._faults_seen]
-            self._faults_seen += 1
-            self.log.write("fault", r.time, kind=r.kind, detail=r.detail, fired=r.fired)
-
-    def summary(self) -> dict:
-        return {
-            "min_tip_distance_mm": round(self.min_tip_distance * 1000, 2),
-            "joint_limit_violations": self.joint_violations,
-            "peg_contacts": [list(c) for c in self.peg_contacts],
-            "min_peg_clearance_mm": round(self.min_peg_clearance * 1000, 2) if math.isfinite(self.min_peg_clearance) else None,
-            "max_tracking_error_mm": round(self.max_tracking_error * 1000, 2),
-            "rate_limited_cycles": self.rate_limited_cycles,
-        }
 
 
 @dataclass

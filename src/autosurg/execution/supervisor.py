@@ -35,7 +35,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from autosurg.awareness import ArmReading, Failure, Situation, core_circle_distance
+from autosurg.awareness import ArmReading, Situation, core_circle_distance
 from autosurg.awareness.situation import GRASP_REACH, HOLD_ANGLE
 from autosurg.world import ARMS, InconsistentFactsError, InputError
 
