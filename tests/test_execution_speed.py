@@ -11,11 +11,11 @@ import copy
 import numpy as np
 import pytest
 
+from autosurg.awareness.geometry import grasp_transform
 from autosurg.awareness.targets import grasp_target, peg_target
 from autosurg.execution import SupervisorConfig, read_log, run_episode
-from autosurg.execution.episode import GroundTruthMonitor, arm_timing, gesture_library
+from autosurg.execution.episode import GroundTruthMonitor, arm_timing, gesture_library, peg_obstacles
 from autosurg.execution.executors import ANGLE_TOLERANCE, POSITION_TOLERANCE, MotionExecutor, TrackedArm, pose_error
-from autosurg.motion import pegs_as_obstacles
 from autosurg.sim import SimWorld
 from autosurg.sim.world import JOINT_SPEED
 from autosurg.world import Pose, load_scenario, parse_scenario
@@ -37,12 +37,12 @@ class _NoLog:
         pass
 
 
-def _run_motion(world, arm, gesture, goal, exclude, timed):
-    """Drive one gesture to ``goal`` (4, 4); returns (seconds, executor, monitor, worst
-    set-point clipping in joint steps, worst tracking error m)."""
-    scenario = world.scenario
+def _run_motion(world, arm, gesture, goal, exclude, timed, tight=()):
+    """Drive one gesture to ``goal`` (4, 4) among the scenario's pegs (the episodes' obstacle
+    rule); returns (seconds, executor, monitor, worst set-point clipping in joint steps,
+    worst tracking error m)."""
     ex = MotionExecutor(TrackedArm(world.arms[arm]), copy.deepcopy(gesture_library(0)[gesture]), lambda: goal,
-                        pegs_as_obstacles({p: xy for p, xy in scenario.pegs.items() if p not in exclude}), gesture,
+                        peg_obstacles(world.scenario.pegs, set(exclude), set(tight)), gesture,
                         timing=arm_timing(world.arms_state[arm].kin) if timed else None)
     monitor = GroundTruthMonitor(world, _NoLog())
     st, t0, clipped, track = world.arms_state[arm], world.time, 0.0, 0.0
@@ -131,3 +131,38 @@ def test_parallel_actions_do_not_wait_for_an_unrelated_slower_arm():
         mine = [a for a in acts if a.arm == arm]
         assert [a.step for a in mine] == sorted(a.step for a in mine)
         assert all(b.t0 >= a.t1 for a, b in zip(mine, mine[1:]))
+
+
+#: The yellow ring sits on the green peg (random scenario 4, where it was seen).
+RING_ON_A_PEG = """\
+name: ring-on-peg
+description: the yellow ring sits on the green peg
+arms: {psm1: left, psm2: right}
+rings:
+  yellow: {peg: green}
+planning: {mode: sequential, optimize: false}
+"""
+
+
+@pytest.mark.parametrize("rule", ["tight", "excluded"])
+def test_the_approach_to_a_ring_on_a_peg_keeps_off_the_peg(rule):
+    # PSM2 heads for the ring from the hand-over point (where it released the ring before),
+    # so the grasp point lies beyond the peg. The peg stays an obstacle, with a small margin
+    # and a dynamic potential (the grasp point is 5 mm from its surface): the tool keeps off
+    # the peg and reaches its goal. Leaving the peg out (the rule before) touched its top.
+    sc = parse_scenario(RING_ON_A_PEG, source="ring-on-peg")
+    world = SimWorld(sc)
+    start = grasp_transform(np.array([0.0, 0.0, 0.055]), np.array([0.0, 0.0, 1.0]), 0.0)
+    world.arms["psm2"].servo_pose(Pose.from_matrix(start))
+    world.step(1.5)
+    peg = np.array([*sc.pegs["green"], 0.0015])
+    goal, _ = grasp_target(peg, np.array([0.0, 0.0, 1.0]), sc.pegs, reach=world.arms_state["psm2"].kin.reachable)
+    assert goal[0, 3] > peg[0] + 0.004  # beyond the peg, seen from the start
+    tight, exclude = ({"green"}, ()) if rule == "tight" else ((), {"green"})
+    _, ex, monitor, clipped, _ = _run_motion(world, "psm2", "move_ring", goal, exclude, True, tight)
+    if rule == "excluded":
+        assert monitor.peg_contacts, "the test's approach should cross the peg when the peg is left out"
+        return
+    dp, da = pose_error(world.arms["psm2"].measured_pose().as_matrix(), goal)
+    assert ex.status == "done" and dp < POSITION_TOLERANCE and da < ANGLE_TOLERANCE
+    assert monitor.peg_contacts == [] and monitor.min_peg_clearance > 0.001 and clipped <= 1.0 + 1e-6

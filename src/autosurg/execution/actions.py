@@ -191,7 +191,8 @@ class ActionBuilder:
 
         on = ring_on_peg(T_ring[:3, 3], sa.pegs)
         ex = MotionExecutor(sup.arms[arm_name], sup.dmps[arm_name]["move_ring"], goal,
-                            sup.obstacles_except({on} if on else set()), act.atom, timing=sup.timing.get(arm_name))
+                            sup.obstacles_except(set(), tight={on} if on else set()), act.atom,
+                            timing=sup.timing.get(arm_name))
         sup.log.write("target", sup.clock.time, atom=act.atom, grasp_angle_deg=round(math.degrees(chosen[1]), 1),
                       grasp_point_mm=[round(float(v) * 1000, 2) for v in chosen[0][:3, 3]])
         return ActionRun(act, [ex], check=lambda: check_move_ring(sa, act.atom, arm_name, ring, planned_peg=on))

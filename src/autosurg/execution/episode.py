@@ -24,6 +24,12 @@ from .monitor import GroundTruthMonitor
 from .supervisor import Outcome, Supervisor, SupervisorConfig
 
 _LIBRARIES: dict[int, Any] = {}
+#: Margin (m) of the obstacle around a peg whose ring is to be grasped, a dynamic potential
+#: (it acts only on a motion heading towards the peg, so it does not pull the goal away): the
+#: grasp point lies on the ring's core circle, R - peg radius = 5 mm from the peg's surface,
+#: outside a 1.5 mm margin (the default 4 mm would take in the goal), and the approach is
+#: kept off the peg's top.
+TIGHT_PEG_MARGIN = 0.0015
 
 
 def gesture_library(seed: int = 0, cache_dir: Path | None = None) -> Any:
@@ -49,6 +55,17 @@ def gesture_library(seed: int = 0, cache_dir: Path | None = None) -> Any:
             lib.save(path)
     _LIBRARIES[seed] = lib
     return lib
+
+
+def peg_obstacles(pegs: dict, exclude: set = frozenset(), tight: set = frozenset()) -> list:
+    """The DMPs' obstacles (:func:`autosurg.motion.pegs_as_obstacles`): one per peg
+    ``{name: (x, y)}``, ``exclude`` left out (the target peg of a placement), ``tight`` with
+    :data:`TIGHT_PEG_MARGIN` and a dynamic potential (the peg a ring to grasp sits on)."""
+    from autosurg.motion import pegs_as_obstacles
+
+    near = {p: xy for p, xy in pegs.items() if p in tight and p not in exclude}
+    rest = {p: xy for p, xy in pegs.items() if p not in exclude and p not in near}
+    return pegs_as_obstacles(rest) + pegs_as_obstacles(near, margin=TIGHT_PEG_MARGIN, kind="dynamic")
 
 
 def joint_map(kinematics: Any) -> Any:
@@ -256,7 +273,6 @@ def prepare_episode(scenario: str | Scenario, mode: str | None = None, optimize:
                     config: SupervisorConfig | None = None, report: bool = True, camera_backend: str = "auto",
                     layout: Any = None, timed: bool = True) -> Episode:
     """Set up one simulated episode (see :func:`run_episode` for the parameters)."""
-    from autosurg.motion import pegs_as_obstacles
     from autosurg.reasoning import TaskPlanner
     from autosurg.sim import SimWorld
 
@@ -288,13 +304,10 @@ def prepare_episode(scenario: str | Scenario, mode: str | None = None, optimize:
               time_budget_s=cfg.time_budget, max_replans=cfg.max_replans)
     kin = {a: world.layout.kinematics(a) for a in ARMS}
 
-    def obstacles(pegs: dict, exclude: set) -> list:
-        return pegs_as_obstacles({p: xy for p, xy in pegs.items() if p not in exclude})
-
     monitor = GroundTruthMonitor(world, log)
     sup = Supervisor(dict(world.arms), SimClock(world), sensor, TaskPlanner(timeout=cfg.plan_timeout), library,
                      sc.arm_sides, cfg, log, reach={a: kin[a].reachable for a in ARMS}, layout_pegs=sc.pegs,
-                     obstacles=obstacles, observers=(monitor,),
+                     obstacles=peg_obstacles, observers=(monitor,),
                      timing={a: arm_timing(kin[a]) for a in ARMS} if timed else None)
     return Episode(sc, mode, seed, tuple(faults), world, sensor, sup, monitor, log, out, report, wall0)
 
@@ -329,6 +342,6 @@ def run_episode(scenario: str | Scenario, mode: str | None = None, optimize: boo
 
 
 __all__ = [
-    "Episode", "EpisodeResult", "GroundTruthMonitor", "SimClock", "arm_timing", "check_out_dir", "gesture_library",
-    "joint_map", "judge", "prepare_episode", "run_episode", "verdict",
+    "Episode", "EpisodeResult", "GroundTruthMonitor", "SimClock", "TIGHT_PEG_MARGIN", "arm_timing", "check_out_dir",
+    "gesture_library", "joint_map", "judge", "peg_obstacles", "prepare_episode", "run_episode", "verdict",
 ]

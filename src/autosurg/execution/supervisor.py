@@ -69,7 +69,8 @@ class Supervisor:
     layout_pegs : the task's peg layout (name -> (x, y)). Never a source of facts: a peg
         perception did not find is reported and left out of the facts. Only used, for
         safety, to keep the motion clear of where such a peg may stand.
-    obstacles : callable(pegs dict, excluded names) -> list of obstacles for the DMPs
+    obstacles : callable(pegs dict, excluded names, names kept with a small margin) -> list
+        of obstacles for the DMPs
     observers : callables ``f(supervisor)`` run every control cycle (safety, fault log)
     timing : optional arm -> :class:`.timing.ArmTiming`; an arm without one runs its gestures
         at the demonstrations' learned durations and its lines at fixed durations
@@ -225,14 +226,16 @@ class Supervisor:
         ``frame_interval`` after the last frame (the camera's frame rate)."""
         self._next_sense = min(self._next_sense, max(t, self._last_frame + self.config.frame_interval))
 
-    def obstacles_except(self, exclude: set) -> list:
+    def obstacles_except(self, exclude: set, tight: set = frozenset()) -> list:
         """DMP obstacles: the pegs perception found and, for safety, where the layout puts a
-        peg it did not find; ``exclude`` left out (the target peg)."""
+        peg it did not find; ``exclude`` left out (the target peg of a placement), ``tight``
+        kept with a small margin (the peg a ring to grasp sits on: the grasp point is
+        beside it, and the approach must not cross its top)."""
         if self.obstacles is None:
             return []
         pegs = {p: xy for p, xy in self.layout_pegs.items() if p in self.sa.pegs_not_seen}
         pegs.update(self.sa.pegs)
-        return self.obstacles(pegs, exclude)
+        return self.obstacles(pegs, exclude, tight)
 
     def _sense(self) -> bool:
         t = self.clock.time

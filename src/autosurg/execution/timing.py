@@ -69,14 +69,21 @@ class ArmTiming:
 
     def law(self, u: np.ndarray, positions: np.ndarray, quaternions: np.ndarray, rate0: float | None = None) -> TimeLaw:
         """Time law of a predicted path: normalised times (n,), positions (n, 3) and
-        quaternions (n, 4), world frame; ``rate0`` the motion's current rate (None at rest)."""
+        quaternions (n, 4), world frame; ``rate0`` the motion's current rate (None at rest).
+
+        The Cartesian bounds are taken on every sample (a sharp turn past an obstacle is a
+        few samples long); the joints, which cost an inverse kinematics each, on about
+        ``samples`` of them, interpolated in between."""
+        u = np.asarray(u, dtype=float)
+        if u.size < 2:
+            return TimeLaw(u[:1], np.full(1, self.limits.max_rate), self.limits.max_rate)
         k = max(1, int(np.ceil((len(u) - 1) / self.samples)))
         idx = np.unique(np.r_[np.arange(0, len(u), k), len(u) - 1])
-        if idx.size < 2:
-            return TimeLaw(np.asarray(u[:1], float), np.full(1, self.limits.max_rate), self.limits.max_rate)
         x, q = positions[idx], quaternions[idx]
-        Ts = np.array([Pose(x[i], q[i]).as_matrix() for i in range(idx.size)])
-        return time_law(u[idx], x, q, self.limits, self._joints(Ts), rate0)
+        joints = self._joints(np.array([Pose(x[i], q[i]).as_matrix() for i in range(idx.size)]))
+        if joints is not None:
+            joints = np.column_stack([np.interp(u, u[idx], joints[:, j]) for j in range(joints.shape[1])])
+        return time_law(u, positions, quaternions, self.limits, joints, rate0)
 
     def line_duration(self, T0: np.ndarray, T1: np.ndarray) -> float:
         """Duration (s) of a minimum-jerk line from ``T0`` to ``T1`` (4, 4) within the limits."""
