@@ -166,3 +166,19 @@ def test_the_approach_to_a_ring_on_a_peg_keeps_off_the_peg(rule):
     dp, da = pose_error(world.arms["psm2"].measured_pose().as_matrix(), goal)
     assert ex.status == "done" and dp < POSITION_TOLERANCE and da < ANGLE_TOLERANCE
     assert monitor.peg_contacts == [] and monitor.min_peg_clearance > 0.001 and clipped <= 1.0 + 1e-6
+
+
+def test_a_gesture_held_off_its_goal_closes_the_gap_within_the_joint_limits():
+    # a grasp point 6.5 mm from a peg's axis, the peg an obstacle with its usual 4 mm margin:
+    # the potential holds the primitive off the goal until its budget runs out; the rest is
+    # covered on a line the joints can follow (the arm once jumped the last millimetres)
+    sc = load_scenario("c")
+    world = SimWorld(sc)
+    grey2 = np.array(sc.pegs["grey2"])
+    goal = grasp_transform(np.array([grey2[0] + 0.0135, grey2[1], 0.0015]), np.array([0.0, 0.0, 1.0]), np.pi)
+    assert np.hypot(*(goal[:2, 3] - grey2)) == pytest.approx(0.0065)
+    _, ex, monitor, clipped, track = _run_motion(world, "psm1", "move_ring", goal, (), True)
+    assert ex.dmp.status == "budget" and ex._closing is not None  # the case this test is about
+    dp, da = pose_error(world.arms["psm1"].measured_pose().as_matrix(), goal)
+    assert ex.status == "done" and dp < POSITION_TOLERANCE and da < ANGLE_TOLERANCE
+    assert clipped <= 1.0 + 1e-6 and track < 0.003

@@ -20,6 +20,7 @@ from autosurg.awareness import (
 )
 from autosurg.awareness.situation import HOLD_ANGLE
 from autosurg.world import other_arm
+from autosurg.world.scenario import PEG_HEIGHT
 
 from .executors import JawExecutor, LineExecutor, MotionExecutor, Sequence
 
@@ -37,6 +38,9 @@ FRAME_WAIT_S, FRAME_RETRY_S = 1.0, 0.05
 #: Longest wait, once the ring reached the hand-over point, for a frame showing where it is
 #: (s); without one the free arm grasps where the ring was meant to be.
 HANDOVER_FRAME_WAIT_S = 0.3
+#: A peg whose axis is closer than this to a grasp point (below its top) is beside it (m):
+#: peg radius + the obstacles' 4 mm margin + 4 mm, where that margin's potential still acts.
+BESIDE_PEG = 0.010
 #: A verdict that needs more evidence (a frame after the tool moved away).
 UNDECIDED = "undecided"
 
@@ -190,8 +194,13 @@ class ActionBuilder:
             return T
 
         on = ring_on_peg(T_ring[:3, 3], sa.pegs)
+        p = chosen[0][:3, 3]
+        # pegs beside the grasp point (the one the ring sits on, one it leans on) stay
+        # obstacles with a small margin: the usual one would hold the tool off the goal
+        beside = {peg for peg, xy in sa.pegs.items()
+                  if math.hypot(p[0] - xy[0], p[1] - xy[1]) < BESIDE_PEG and p[2] < PEG_HEIGHT}
         ex = MotionExecutor(sup.arms[arm_name], sup.dmps[arm_name]["move_ring"], goal,
-                            sup.obstacles_except(set(), tight={on} if on else set()), act.atom,
+                            sup.obstacles_except(set(), tight=beside | ({on} if on else set())), act.atom,
                             timing=sup.timing.get(arm_name))
         sup.log.write("target", sup.clock.time, atom=act.atom, grasp_angle_deg=round(math.degrees(chosen[1]), 1),
                       grasp_point_mm=[round(float(v) * 1000, 2) for v in chosen[0][:3, 3]])

@@ -26,6 +26,9 @@ POSITION_TOLERANCE = 0.0006
 ANGLE_TOLERANCE = math.radians(2.0)
 #: ... or, after the primitive ended, once this much time passed (s).
 SETTLE_BUDGET = 1.0
+#: Duration of the line closing the gap to the goal when a primitive without a timing ran out
+#: of its budget short of it (s).
+CLOSING_S = 0.3
 #: A timed gesture is timed again when its goal moved this far from the one it was timed for (m, rad).
 RETIME_DISTANCE = 0.002
 RETIME_ANGLE = math.radians(3.0)
@@ -102,6 +105,7 @@ class MotionExecutor(_Base):
         self.law: Any = None
         self._law_goal: np.ndarray | None = None
         self._settle_from = 0.0
+        self._closing: tuple | None = None  # (t0, T0, q0, duration) of a closing line
 
     def _begin(self, t: float, goal_T: np.ndarray) -> None:
         self.t0 = t
@@ -153,16 +157,38 @@ class MotionExecutor(_Base):
         if res.done:
             if self.ended_at is None:
                 self.ended_at = self._settle_from = t
-            T = self.goal_T  # hold the goal exactly while the joints catch up
+                self._begin_closing(t, res)
+            T = self._closing_pose(t)  # the goal, held exactly while the joints catch up
         else:
             T = Pose(res.position, res.quaternion).as_matrix()
         if not self._servo(T):
             return self.status
         if self.ended_at is not None and (self.goal_final is None or self.goal_final()):
             dp, da = pose_error(self.arm.measured_pose().as_matrix(), self.goal_T)
-            if (dp < POSITION_TOLERANCE and da < ANGLE_TOLERANCE) or t - max(self.ended_at, self._settle_from) > SETTLE_BUDGET:
+            settle = SETTLE_BUDGET + (self._closing[3] if self._closing is not None else 0.0)
+            if (dp < POSITION_TOLERANCE and da < ANGLE_TOLERANCE) or t - max(self.ended_at, self._settle_from) > settle:
                 self.status, self.done_at = "done", t
         return self.status
+
+    def _begin_closing(self, t: float, res: Any) -> None:
+        """A primitive that ran out of its budget short of the goal (held off by an obstacle's
+        potential, say) closes the gap on a minimum-jerk line the arm can follow, not in
+        one jump."""
+        T_end = Pose(res.position, res.quaternion).as_matrix()
+        dp, da = pose_error(T_end, self.goal_T)
+        if dp <= POSITION_TOLERANCE and da <= ANGLE_TOLERANCE:
+            return
+        duration = self.timing.line_duration(T_end, self.goal_T) if self.timing is not None else CLOSING_S
+        q0 = Pose.from_matrix(T_end).quaternion
+        self._closing = (t, T_end, q0, duration)
+
+    def _closing_pose(self, t: float) -> np.ndarray:
+        if self._closing is None:
+            return self.goal_T
+        t0, T0, q0, duration = self._closing
+        s = min_jerk((t - t0) / duration)
+        q1 = pose_of(self.goal_T, q0).quaternion  # the goal may still move: close on where it is now
+        return Pose((1 - s) * T0[:3, 3] + s * self.goal_T[:3, 3], slerp(q0, q1, s)).as_matrix()
 
 
 def min_jerk(u: float) -> float:
