@@ -9,11 +9,15 @@ its default faults for seeds 0-4, then ten scenarios of the random generator
 (``random_scenario(seed)``, seeds 0-9, episode seed = scenario seed), camera perception, and
 writes one JSON line per episode: success, simulated task time, rings moved (grasped, or held
 at the start and released), the safety figures and the time by action kind. It uses only
-the public API that older checkouts have too, so the same file measures before and after.
+the public API that older checkouts have too, so the same file measures before and after;
+where a checkout's safety monitor does not report the tracking error and the rate-limited
+cycles yet, it adds them to the monitor (the same definitions as
+``autosurg.execution.monitor``). ``--seeds N`` and ``--random N`` run fewer.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import statistics
 import sys
@@ -50,13 +54,46 @@ def _row(res, scenario, label: str) -> dict:
             "reason": "" if res.success else res.reason, "wall_s": round(res.wall_s, 1)}
 
 
-def run(path: str) -> None:
+def _measure_tracking() -> None:
+    """Give an older checkout's ground-truth monitor the tracking error and the cycles in
+    which an arm was commanded further than its joints move in one cycle."""
+    import numpy as np
+
+    from autosurg.execution import episode
+    from autosurg.sim.world import JOINT_SPEED
+
+    monitor = episode.GroundTruthMonitor
+    if importlib.util.find_spec("autosurg.execution.monitor") is not None:
+        return  # this checkout measures them itself
+    call, summary = monitor.__call__, monitor.summary
+
+    def patched_call(self, sup) -> None:
+        call(self, sup)
+        w = self.world
+        for a in ("psm1", "psm2"):
+            st = w.arms_state[a]
+            if np.any(np.abs(st.q_goal - st.q_set) > JOINT_SPEED * w.control_dt + 1e-12):
+                self.rate_limited_cycles = getattr(self, "rate_limited_cycles", 0) + 1
+            err = float(np.linalg.norm(st.kin.forward(st.q_goal)[:3, 3] - w.tool_tip(a)[:3, 3]))
+            self.max_tracking_error = max(getattr(self, "max_tracking_error", 0.0), err)
+
+    def patched_summary(self) -> dict:
+        out = summary(self)
+        out["max_tracking_error_mm"] = round(getattr(self, "max_tracking_error", 0.0) * 1000, 2)
+        out["rate_limited_cycles"] = getattr(self, "rate_limited_cycles", 0)
+        return out
+
+    monitor.__call__, monitor.summary = patched_call, patched_summary
+
+
+def run(path: str, seeds: int = len(SEEDS), randoms: int = len(RANDOM_SEEDS)) -> None:
     from autosurg.campaign import random_scenario
     from autosurg.execution import default_faults, run_episode
     from autosurg.world import load_scenario
 
-    jobs = [("builtin", sc, mode, seed) for seed in SEEDS for sc, mode in BUILT_INS]
-    jobs += [("random", None, None, seed) for seed in RANDOM_SEEDS]
+    _measure_tracking()
+    jobs = [("builtin", sc, mode, seed) for seed in range(seeds) for sc, mode in BUILT_INS]
+    jobs += [("random", None, None, seed) for seed in range(randoms)]
     with open(path, "a") as out:
         for label, name, mode, seed in jobs:
             try:
@@ -90,8 +127,10 @@ def compare(old_path: str, new_path: str) -> None:
 
     def safety(rows) -> str:
         ok = [r for r in rows if "error" not in r]
-        return (f"{min(r['safety']['min_tip_distance_mm'] for r in ok):.1f} mm, "
-                f"{sum(r['safety']['joint_limit_violations'] for r in ok)}, {sum(len(r['safety']['peg_contacts']) for r in ok)}")
+        s = [r["safety"] for r in ok]
+        return (f"{min(x['min_tip_distance_mm'] for x in s):.1f} mm, {sum(x['joint_limit_violations'] for x in s)}, "
+                f"{sum(len(x['peg_contacts']) for x in s)}, {max(x.get('max_tracking_error_mm', float('nan')) for x in s):.1f} mm, "
+                f"{sum(x.get('rate_limited_cycles', 0) for x in s)}")
 
     def cell(rows) -> str:
         ok = [r for r in rows if "error" not in r]
@@ -100,8 +139,10 @@ def compare(old_path: str, new_path: str) -> None:
         pr = [r["per_ring_s"] for r in ok]
         return f"{succ}/{len(rows)} | {t:.2f} | {statistics.median(pr):.2f} (max {max(pr):.2f})"
 
-    print("| scenario | mode | before: successes, task s (median), s per ring | after | before: closest tips, joint-limit violations, peg contacts | after |")
-    print("|---|---|---|---|---|---|")
+    print("| scenario | mode | before: successes | task s (median) | s per ring (median, max) | after: successes | task s "
+          "| s per ring | before: closest tips, joint-limit violations, peg contacts, tracking error, rate-limited cycles "
+          "| after |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     go = group([r for r in old if r["label"] == "builtin"], lambda r: (r["scenario"], r["mode"]))
     gn = group([r for r in new if r["label"] == "builtin"], lambda r: (r["scenario"], r["mode"]))
     for key in go:
@@ -119,9 +160,17 @@ def compare(old_path: str, new_path: str) -> None:
 
 
 if __name__ == "__main__":
-    if len(sys.argv) == 4 and sys.argv[1] == "--compare":
-        compare(sys.argv[2], sys.argv[3])
-    elif len(sys.argv) == 2 and not sys.argv[1].startswith("-"):
-        run(sys.argv[1])
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("out", nargs="?", help="JSON-lines file to append the episodes to")
+    parser.add_argument("--compare", nargs=2, metavar=("BEFORE", "AFTER"), help="print the before/after tables")
+    parser.add_argument("--seeds", type=int, default=len(SEEDS), help="seeds 0..N-1 of each built-in (default 5)")
+    parser.add_argument("--random", type=int, default=len(RANDOM_SEEDS), help="random scenarios 0..N-1 (default 10)")
+    args = parser.parse_args()
+    if args.compare:
+        compare(*args.compare)
+    elif args.out:
+        run(args.out, args.seeds, args.random)
     else:
-        sys.exit("usage: episode_campaign.py OUT.jsonl | --compare OLD.jsonl NEW.jsonl")
+        parser.error("give OUT.jsonl or --compare BEFORE AFTER")

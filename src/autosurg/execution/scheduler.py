@@ -5,18 +5,22 @@ retreats run in the background, and a clearance check between the two arms' moti
   in sequential mode the one before it, in parallel mode the earlier actions sharing an arm,
   a ring or a peg with it. An action is built (:class:`.actions.ActionBuilder`) when it
   starts, from the situation at that moment, and ticked in the same control cycle.
-* **Retreats**: a release ends once the jaw is open and the tool lifted clear of the ring
-  (and, over a peg, the placement was seen); the return home is not part of the plan and
-  runs in the background. It is skipped when the arm's next action can start at once, and
-  cut short when that action starts later (the gesture starts from where the arm is).
+* **Retreats** (:class:`Retreats`, owned by the supervisor so they go on while it senses
+  and plans between plans): a release ends once the jaw is open and the tool lifted clear of
+  the ring (and, over a peg, the placement was seen); the return home is not part of the
+  plan and runs in the background. It is skipped when the arm's next action can start at
+  once, and cut short when that action starts later (the gesture starts from where the arm
+  is), when an action fails or when the episode ends.
 * **Clearance** (``SupervisorConfig.arm_clearance``): before a motion starts — a planned
   action or a retreat — its predicted tool-tip path is compared with what the other arm
   still has to do: the rest of its running motion (a planned action of another step, or a
   retreat), or where it stands while it waits to retreat. The two must stay ``arm_clearance``
   apart (whatever the timing, as whole paths are compared), otherwise the motion waits and
-  is checked again. Exempt are the actions of one plan step (the planner put them
-  together) and the two arms of a hand-over (one action). While an action waits for
-  clearance, the other arm starts nothing of a later step, so neither can starve.
+  is checked again (every :data:`RECHECK_CYCLES` cycles). Exempt are the actions of one
+  plan step (the planner put them together), the two arms of a hand-over (one action) and
+  jaw actions (the tip does not move). A retreat waits only for the other arm's running
+  motions, so a waiting action and a waiting retreat cannot block each other; while an
+  action waits, the other arm starts nothing of a later step, so neither arm can starve.
 
 Every action has ``SupervisorConfig.step_budget`` seconds from its start. On a failure
 every motion stops (retreats too) and the failure is returned to the supervisor.
