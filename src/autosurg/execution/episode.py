@@ -8,7 +8,6 @@ watches each control cycle from outside to measure safety and to judge the resul
 
 from __future__ import annotations
 
-import math
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -18,18 +17,19 @@ from typing import Any
 import numpy as np
 
 from autosurg.world import ARMS, RING_COLOURS, InputError, Scenario, load_scenario
-from autosurg.world.scenario import PEG_HEIGHT, PEG_RADIUS
 
 from .faultspec import describe_faults
 from .log import EpisodeLog
+from .monitor import GroundTruthMonitor
 from .supervisor import Outcome, Supervisor, SupervisorConfig
 
-#: Tool length checked against the pegs: the jaws and the wrist above the tip (m).
-TOOL_CHECK_LENGTH = 0.03
-#: A tool segment closer than this to a peg axis (below its top) touches the peg:
-#: peg radius + jaw capsule radius (m).
-PEG_CONTACT = PEG_RADIUS + 0.0007
 _LIBRARIES: dict[int, Any] = {}
+#: Margin (m) of the obstacle around a peg whose ring is to be grasped, a dynamic potential
+#: (it acts only on a motion heading towards the peg, so it does not pull the goal away): the
+#: grasp point lies on the ring's core circle, R - peg radius = 5 mm from the peg's surface,
+#: outside a 1.5 mm margin (the default 4 mm would take in the goal), and the approach is
+#: kept off the peg's top.
+TIGHT_PEG_MARGIN = 0.0015
 
 
 def gesture_library(seed: int = 0, cache_dir: Path | None = None) -> Any:
@@ -57,6 +57,45 @@ def gesture_library(seed: int = 0, cache_dir: Path | None = None) -> Any:
     return lib
 
 
+def peg_obstacles(pegs: dict, exclude: set = frozenset(), tight: set = frozenset()) -> list:
+    """The DMPs' obstacles (:func:`autosurg.motion.pegs_as_obstacles`): one per peg
+    ``{name: (x, y)}``, ``exclude`` left out (the target peg of a placement), ``tight`` with
+    :data:`TIGHT_PEG_MARGIN` and a dynamic potential (the peg a ring to grasp sits on)."""
+    from autosurg.motion import pegs_as_obstacles
+
+    near = {p: xy for p, xy in pegs.items() if p in tight and p not in exclude}
+    rest = {p: xy for p, xy in pegs.items() if p not in exclude and p not in near}
+    return pegs_as_obstacles(rest) + pegs_as_obstacles(near, margin=TIGHT_PEG_MARGIN, kind="dynamic")
+
+
+def joint_map(kinematics: Any) -> Any:
+    """A :data:`.timing.JointMap` of a simulated PSM: world-frame tool-tip poses (n, 4, 4) ->
+    joints (n, 6), each solved by inverse kinematics warm-started from the one before (so
+    the samples stay on one branch); raises the kinematics' IKError for a pose out of reach."""
+
+    def joints(T_world_tips: np.ndarray) -> np.ndarray:
+        out, q = [], None
+        for T in T_world_tips:
+            q = kinematics.inverse(T, q_seed=q)
+            out.append(q)
+        return np.asarray(out)
+
+    return joints
+
+
+def arm_timing(kinematics: Any, limits: Any = None) -> Any:
+    """The :class:`.timing.ArmTiming` of a simulated PSM: the default speed limits of
+    :class:`autosurg.motion.SpeedLimits` and the simulator's joint speed limits (the
+    set-points' rate limits), checked along each path through the arm's kinematics."""
+    from autosurg.motion import SpeedLimits
+    from autosurg.sim.world import JOINT_SPEED
+
+    from .timing import ArmTiming
+
+    limits = limits or SpeedLimits(joint_speed=tuple(float(v) for v in JOINT_SPEED))
+    return ArmTiming(limits, joint_map(kinematics))
+
+
 class SimClock:
     """The simulator's clock for the supervisor: one control cycle per ``step()``."""
 
@@ -70,68 +109,6 @@ class SimClock:
 
     def step(self) -> None:
         self.world.step(control_steps=1)
-
-
-class GroundTruthMonitor:
-    """Measures safety from the simulator's ground truth every control cycle and forwards the
-    simulator's fault log to the episode log (for the record; the supervisor never reads it).
-
-    Attributes
-    ----------
-    min_tip_distance : smallest distance between the two tool tips (m)
-    joint_violations : control cycles with a commanded joint set-point outside the limits
-    peg_contacts : list of (time, arm, peg) where a tool segment touched a peg while moving
-    min_peg_clearance : smallest distance from a moving tool segment to a peg surface (m)
-    """
-
-    def __init__(self, world: Any, log: EpisodeLog) -> None:
-        from autosurg.sim.kinematics import JOINT_LIMITS
-
-        self.world, self.log = world, log
-        self.limits = JOINT_LIMITS
-        self.min_tip_distance = math.inf
-        self.joint_violations = 0
-        self.peg_contacts: list[tuple[float, str, str]] = []
-        self.min_peg_clearance = math.inf
-        self._faults_seen = 0
-        self._prev_tip = {a: None for a in ARMS}
-        self._pegs = {p: np.array([xy[0], xy[1]]) for p, xy in world.scenario.pegs.items()}
-
-    def __call__(self, sup: Any) -> None:
-        from autosurg.awareness.geometry import segment_distance
-
-        w = self.world
-        tips = {a: w.tool_tip(a) for a in ARMS}
-        self.min_tip_distance = min(self.min_tip_distance, float(np.linalg.norm(tips[ARMS[0]][:3, 3] - tips[ARMS[1]][:3, 3])))
-        for a in ARMS:
-            q = w.arms_state[a].q_goal
-            if np.any(q < self.limits[:, 0] - 1e-9) or np.any(q > self.limits[:, 1] + 1e-9):
-                self.joint_violations += 1
-            p = tips[a][:3, 3]
-            prev = self._prev_tip[a]
-            self._prev_tip[a] = p.copy()
-            if prev is None or np.linalg.norm(p - prev) < 1e-6:
-                continue  # not moving
-            top = p - TOOL_CHECK_LENGTH * tips[a][:3, 2]
-            for peg, xy in self._pegs.items():
-                d = segment_distance(p, top, np.array([xy[0], xy[1], 0.0]), np.array([xy[0], xy[1], PEG_HEIGHT]))
-                self.min_peg_clearance = min(self.min_peg_clearance, d - PEG_RADIUS)
-                if d < PEG_CONTACT:
-                    if not self.peg_contacts or self.peg_contacts[-1][1:] != (a, peg) or w.time - self.peg_contacts[-1][0] > 0.2:
-                        self.peg_contacts.append((round(w.time, 3), a, peg))
-        log = w.faults.log
-        while self._faults_seen < len(log):
-            r = log[self._faults_seen]
-            self._faults_seen += 1
-            self.log.write("fault", r.time, kind=r.kind, detail=r.detail, fired=r.fired)
-
-    def summary(self) -> dict:
-        return {
-            "min_tip_distance_mm": round(self.min_tip_distance * 1000, 2),
-            "joint_limit_violations": self.joint_violations,
-            "peg_contacts": [list(c) for c in self.peg_contacts],
-            "min_peg_clearance_mm": round(self.min_peg_clearance * 1000, 2) if math.isfinite(self.min_peg_clearance) else None,
-        }
 
 
 @dataclass
@@ -166,12 +143,19 @@ class EpisodeResult:
         return self.outcome.task_time
 
     def summary(self) -> dict:
+        """The result as one JSON-ready mapping (``autosurg run --json``); ``task_time_s`` is
+        simulated time, ``task_time_per_ring_s`` divides it by the rings moved (grasped)."""
+        from .profile import rings_moved, time_profile
+
         o = self.outcome
+        moved = rings_moved(o)
         return {
             "scenario": self.scenario, "mode": self.mode, "seed": self.seed, "success": self.success,
             "reason": self.reason, "supervisor_success": o.success, "supervisor_reason": o.reason, "stop": o.stop,
             "ground_truth_success": self.ground_truth_success, "ground_truth_reason": self.ground_truth_reason,
-            "task_time_s": round(o.task_time, 3), "wall_s": round(self.wall_s, 3), "plans": len(o.plans),
+            "task_time_s": round(o.task_time, 3), "rings_moved": moved,
+            "task_time_per_ring_s": round(o.task_time / len(moved), 3) if moved else None,
+            "time_profile": time_profile(o), "wall_s": round(self.wall_s, 3), "plans": len(o.plans),
             "failures": o.failures, "recoveries": o.recoveries, "actions": len([a for a in o.actions if not a.helper]),
             "frames": o.frames, "dropped_frames": o.dropped_frames, "safety": self.safety, "final_rings": self.final_rings,
             "faults": self.faults, "fault_log": self.fault_log,
@@ -287,9 +271,8 @@ class Episode:
 def prepare_episode(scenario: str | Scenario, mode: str | None = None, optimize: bool | None = None,
                     faults: tuple = (), seed: int = 0, out_dir: str | Path | None = None, oracle: bool = False,
                     config: SupervisorConfig | None = None, report: bool = True, camera_backend: str = "auto",
-                    layout: Any = None) -> Episode:
+                    layout: Any = None, timed: bool = True) -> Episode:
     """Set up one simulated episode (see :func:`run_episode` for the parameters)."""
-    from autosurg.motion import pegs_as_obstacles
     from autosurg.reasoning import TaskPlanner
     from autosurg.sim import SimWorld
 
@@ -321,20 +304,18 @@ def prepare_episode(scenario: str | Scenario, mode: str | None = None, optimize:
               time_budget_s=cfg.time_budget, max_replans=cfg.max_replans)
     kin = {a: world.layout.kinematics(a) for a in ARMS}
 
-    def obstacles(pegs: dict, exclude: set) -> list:
-        return pegs_as_obstacles({p: xy for p, xy in pegs.items() if p not in exclude})
-
     monitor = GroundTruthMonitor(world, log)
     sup = Supervisor(dict(world.arms), SimClock(world), sensor, TaskPlanner(timeout=cfg.plan_timeout), library,
                      sc.arm_sides, cfg, log, reach={a: kin[a].reachable for a in ARMS}, layout_pegs=sc.pegs,
-                     obstacles=obstacles, observers=(monitor,))
+                     obstacles=peg_obstacles, observers=(monitor,),
+                     timing={a: arm_timing(kin[a]) for a in ARMS} if timed else None)
     return Episode(sc, mode, seed, tuple(faults), world, sensor, sup, monitor, log, out, report, wall0)
 
 
 def run_episode(scenario: str | Scenario, mode: str | None = None, optimize: bool | None = None,
                 faults: tuple = (), seed: int = 0, out_dir: str | Path | None = None, oracle: bool = False,
                 config: SupervisorConfig | None = None, report: bool = True, camera_backend: str = "auto",
-                layout: Any = None) -> EpisodeResult:
+                layout: Any = None, timed: bool = True) -> EpisodeResult:
     """Run one episode in simulation and judge it by the supervisor and the ground truth.
 
     Parameters
@@ -348,6 +329,8 @@ def run_episode(scenario: str | Scenario, mode: str | None = None, optimize: boo
     oracle : ground-truth sightings instead of the camera and perception
     config : SupervisorConfig (time budget, re-plans, ...); mode and optimize override it
     layout : sim.SceneLayout (where the arms and the camera stand), default the simulator's
+    timed : run the gestures and lines as fast as the arms' speed limits allow (time laws,
+        :mod:`.timing`); False runs them at the demonstrations' learned durations
 
     Returns
     -------
@@ -355,10 +338,10 @@ def run_episode(scenario: str | Scenario, mode: str | None = None, optimize: boo
     an unsuccessful result with its reason, and the log and report are written all the same.
     """
     return prepare_episode(scenario, mode, optimize, faults, seed, out_dir, oracle, config, report, camera_backend,
-                           layout).run()
+                           layout, timed).run()
 
 
 __all__ = [
-    "Episode", "EpisodeResult", "GroundTruthMonitor", "SimClock", "check_out_dir", "gesture_library", "judge",
-    "prepare_episode", "run_episode", "verdict",
+    "Episode", "EpisodeResult", "GroundTruthMonitor", "SimClock", "TIGHT_PEG_MARGIN", "arm_timing", "check_out_dir",
+    "gesture_library", "joint_map", "judge", "peg_obstacles", "prepare_episode", "run_episode", "verdict",
 ]
