@@ -1,5 +1,5 @@
 """The dependency rule keeps the plan's meaning: every order of execution it allows is a
-valid plan by the independent domain model (tests/plan_model.py), and it does allow more
+valid plan by the reference model of the domain (autosurg.reasoning.model), and it does allow more
 than the plan's step order (an arm goes on without waiting for the other's unrelated work)."""
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from autosurg.execution.schedule import dependencies
 from autosurg.reasoning import TaskPlanner
 from autosurg.world import load_scenario
 
-from plan_model import apply, goal_reached, initial_state, state_errors, violations
+from autosurg.reasoning.model import Problem, apply, parse_atom
 
 BUILT_INS = ("a", "a-transfer", "b", "c", "complete")
 #: Random scenarios whose parallel plans have work for both arms (rings on wrong pegs, held
@@ -38,12 +38,13 @@ def random_orders(deps: list[set[int]], rng: np.random.Generator, n: int) -> lis
 
 def replay_errors(facts, actions, order) -> list[str]:
     """The model's verdict on running ``actions`` one at a time in ``order``."""
-    s, errs = initial_state(facts), []
+    problem = Problem.from_facts(facts)
+    s, errs = problem.initial, []
     for i in order:
-        errs += violations(facts, s, [actions[i].atom], parallel=True)
-        s = apply(s, [actions[i].atom])
-        errs += state_errors(s)
-    if not goal_reached(facts, s):
+        step = (parse_atom(actions[i].atom),)
+        errs += problem.step_errors(s, step, parallel=True)
+        s = apply(s, step)
+    if not problem.is_goal(s):
         errs.append("goal not reached")
     return errs
 
@@ -73,24 +74,25 @@ def test_every_order_the_dependency_rule_allows_is_a_valid_plan(name, scenario):
 
 
 def test_an_arm_goes_on_without_waiting_for_the_others_unrelated_work():
-    # complete, parallel: after the first hand-over PSM2 fetches the red ring while PSM1
-    # places the blue one; PSM2's grasp of red need not wait for PSM1's move to the peg,
-    # but the release after a hand-over waits for the other arm's grasp, and a hand-over
-    # move waits for both arms (the free arm is moved to the ring)
+    # complete, parallel (whatever shortest plan the planner returns): some action of one arm
+    # starts without waiting for an earlier step's action of the other arm; at every hand-over
+    # move(A,center) waits for everything the free arm did before (it is moved to the ring),
+    # the free arm's grasp waits for that move and the giver's release waits for that grasp
     facts = facts_from_scenario(load_scenario("complete"))
     acts = TaskPlanner().plan(facts, "parallel", False, 60).actions
     deps = dependencies(acts, "parallel", facts.to_atoms())
-    index = {(a.step, a.atom): i for i, a in enumerate(acts)}
-    by_atom = lambda atom, nth=0: [i for i, a in enumerate(acts) if a.atom == atom][nth]  # noqa: E731
-    to_peg = by_atom("move(psm1,peg,blue)")
-    grasp_red = by_atom("grasp(psm2,ring,red)")
-    assert acts[to_peg].step < acts[grasp_red].step and to_peg not in deps[grasp_red]
-    first_grasp = by_atom("grasp(psm1,ring,blue)")
-    assert first_grasp in deps[by_atom("release(psm2)")]
-    assert by_atom("move(psm2,center)") in deps[first_grasp]
-    second_handover = by_atom("move(psm2,center)", 1)
-    assert by_atom("release(psm1)") in deps[second_handover]  # PSM1, the free arm, placed blue first
-    assert len(index) == len(acts)
+    assert any(i not in deps[j] for j, b in enumerate(acts) for i, a in enumerate(acts)
+               if a.step < b.step and a.arm != b.arm)
+    handovers = [h for h, a in enumerate(acts) if a.atom.endswith(",center)")]
+    assert len(handovers) >= 2
+    for h in handovers:
+        giver = acts[h].arm
+        free = "psm2" if giver == "psm1" else "psm1"
+        assert {i for i, a in enumerate(acts[:h]) if a.arm == free and a.step < acts[h].step} <= deps[h]
+        grasp = next(i for i in range(h + 1, len(acts)) if acts[i].arm == free)
+        release = next(i for i in range(h + 1, len(acts)) if acts[i].arm == giver)
+        assert acts[grasp].atom.startswith(f"grasp({free},") and h in deps[grasp]
+        assert acts[release].atom == f"release({giver})" and grasp in deps[release]
 
 
 #: A grey peg on the centre line (both arms reach it): PSM1 frees it, PSM2 then uses it.
@@ -133,7 +135,7 @@ def test_a_peg_is_freed_before_the_other_arm_puts_a_ring_on_it():
 
     facts = facts_from_scenario(parse_scenario(SHARED_PEG, source="shared-peg"))
     acts = [Action(step, arm, atom) for step, arm, atom in SHARED_PEG_PLAN]
-    assert check_plan(facts, [{"step": a.step, "atom": a.atom} for a in acts], 10, parallel=True) == []
+    assert check_plan(facts, [{"step": a.step, "arm": a.arm, "atom": a.atom} for a in acts], 10, parallel=True) == []
     deps = dependencies(acts, "parallel", facts.to_atoms())
     park, extract = 6, 4
     assert acts[park].atom == "move(psm2,peg,grey1)" and acts[extract].atom == "extract(psm1,ring,red)"
