@@ -5,130 +5,43 @@ re-plan assigns externals and solves again; time steps already grounded are reus
 only new steps are grounded. Each call searches horizons upward from an admissible lower
 bound (:mod:`autosurg.reasoning.bounds`): horizons below the bound are infeasible by
 argument, every horizon from the bound to the returned one minus one is refuted by the
-solver, so the plan returned is proven shortest. Every solve has a time budget.
+solver, so the plan returned is proven shortest. When a few horizons are refuted, an
+exhaustive search of the reference model (:mod:`autosurg.reasoning.feasibility`) decides
+whether any plan exists at all. Every solve and search has a time budget.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
-from functools import lru_cache
-from importlib import resources
-from types import MappingProxyType
 
 import clingo
-from clingo import ast
 
 from autosurg.world import PEG_NAMES, RING_COLOURS, InputError, SensedFacts
 from autosurg.world.scenario import MODES
 
 from . import bounds
-from .explain import CONSTRAINTS, build_actions, describe_action, precondition_table
+from .explain import CONSTRAINTS, build_actions, core_sentence, describe_action
+from .feasibility import OutOfTime, conflict, witness_length
+from .model import Problem
 from .plan import PlanResult
+# the programs' pieces, re-exported for the paper-faithful baseline and the tests
+from .program import (ENCODING, SHORTEST_ENCODING, declared_sensed_externals, encoding_statements,  # noqa: F401
+                      encoding_text, new_program, objects_program, pegs_of_home, preconditions_for,
+                      sensed_externals, sensed_objects)
 
-ENCODING = ("domain.lp", "pruning.lp", "bound.lp", "optimize.lp")
-# the first program of a sequential call: plans of lower-bound length only (shortest.lp)
-SHORTEST_ENCODING = ENCODING + ("shortest.lp",)
 # bound.lp's remaining-action bound is checked at every third step in sequential mode (on
 # complete 13 % fewer instructions per plan than at every step, the search nearly unchanged)
-# and at every step in parallel mode, where clasp's default heuristic leans on it more
+# and at every second step in parallel mode, where the per-ring steps and the hand-over chain
+# are checked too (a third fewer ground rules on complete than at every step)
 SEQUENTIAL_CHECKPOINT_EVERY = 3
+PARALLEL_CHECKPOINT_EVERY = 2
+# horizons the ASP program refutes from the lower bound before the reference model is asked
+# whether any plan exists (most plans are found by then; the model's search costs ~10-50 ms)
+REFUTE_BEFORE_SEARCHING_THE_MODEL = 3
 
 
-@lru_cache(maxsize=8)
-def encoding_text(names: tuple[str, ...] = ENCODING) -> str:
-    """The concatenated text of encoding files shipped in ``autosurg.reasoning.encoding``."""
-    folder = resources.files("autosurg.reasoning") / "encoding"
-    return "\n".join((folder / name).read_text() for name in names)
-
-
-@lru_cache(maxsize=8)
-def encoding_statements(names: tuple[str, ...] = ENCODING) -> tuple[ast.AST, ...]:
-    """The parsed encoding: adding parsed statements to a new Control costs about a quarter
-    of parsing the text again."""
-    statements: list[ast.AST] = []
-    ast.parse_string(encoding_text(names), statements.append)
-    return tuple(statements)
-
-
-def new_program(rings: tuple[str, ...], pegs: tuple[str, ...], names: tuple[str, ...] = ENCODING) -> clingo.Control:
-    """A Control holding the encoding and the objects, nothing grounded yet."""
-    ctl = clingo.Control(["--warn=none"])
-    with ast.ProgramBuilder(ctl) as builder:
-        for statement in encoding_statements(names):
-            builder.add(statement)
-    ctl.add("base", [], objects_program(rings, pegs))
-    return ctl
-
-
-@lru_cache(maxsize=64)
-def preconditions_for(rings: tuple[str, ...], pegs: tuple[str, ...]) -> Mapping[str, tuple[str, ...]]:
-    """The precondition table (``pre/2``, ``pren/2`` of the encoding's ``preconditions`` part)
-    for these objects, as :func:`~autosurg.reasoning.explain.precondition_table` reads it.
-
-    It depends on the objects alone, so it is grounded once, in a Control of its own."""
-    ctl = new_program(rings, pegs)
-    ctl.ground([("base", []), ("preconditions", [])])
-
-    def atoms(name: str) -> list[str]:
-        return [str(atom.symbol) for atom in ctl.symbolic_atoms.by_signature(name, 2)]
-
-    table = precondition_table(atoms("pre"), atoms("pren"))
-    return MappingProxyType({action: tuple(needs) for action, needs in table.items()})  # shared: read-only
-
-
-def sensed_externals(facts: SensedFacts, parallel: bool, optimize: bool = True) -> set[clingo.Symbol]:
-    """The externals that are true for ``facts`` (all others are false).
-
-    Distances become ``farther/4`` externals only when optimising: they matter to nothing
-    else, and leaving them out lets symmetric rings be told apart by name (pruning.lp).
-    """
-    F = clingo.Function
-    ring, peg = F("ring"), F("peg")
-    true = {F("reachable", [F(a), ring, F(c)]) for a, c in facts.reachable_rings}
-    true |= {F("reachable", [F(a), peg, F(p)]) for a, p in facts.reachable_pegs}
-    true |= {F("on", [ring, F(c), peg, F(p)]) for c, p in facts.on}
-    true |= {F("in_hand", [F(a), ring, F(c)]) for a, c in facts.in_hand}
-    true |= {F("closed_gripper", [F(a)]) for a in facts.closed_grippers}
-    for a1, c1, d1 in facts.distances if optimize else ():
-        for a2, c2, d2 in facts.distances:
-            if d1 > d2:
-                true.add(F("farther", [F(a1), F(c1), F(a2), F(c2)]))
-    if parallel:
-        true.add(F("parallel"))
-    return true
-
-
-# the sensed externals' signatures in the encoding (what sensed_externals makes true)
-SENSED_SIGNATURES = (("parallel", 0), ("closed_gripper", 1), ("reachable", 3), ("in_hand", 3), ("farther", 4), ("on", 4))
-_DECLARED: dict[tuple, tuple[clingo.Symbol, ...]] = {}
-
-
-def declared_sensed_externals(ctl: clingo.Control, key: tuple) -> tuple[clingo.Symbol, ...]:
-    """The sensed externals a grounded program declares, read from it (shortest.lp's program
-    declares fewer); cached by ``key``, the encoding and objects that define the program."""
-    if key not in _DECLARED:
-        _DECLARED[key] = tuple(atom.symbol for name, arity in SENSED_SIGNATURES
-                               for atom in ctl.symbolic_atoms.by_signature(name, arity) if atom.is_external)
-    return _DECLARED[key]
-
-
-def objects_program(rings: tuple[str, ...], pegs: tuple[str, ...]) -> str:
-    """The instance: ``ring/1`` and ``peg/1`` facts (a ring's own peg is implied)."""
-    return " ".join([f"ring({r})." for r in rings] + [f"peg({p})." for p in pegs])
-
-
-def sensed_objects(facts: SensedFacts) -> tuple[set[str], set[str]]:
-    """Rings and pegs the facts mention (a ring's own peg included)."""
-    rings = set(facts.present_rings())
-    pegs = {p for _, p in facts.reachable_pegs} | {p for _, p in facts.on} | rings
-    return rings, pegs
-
-
-def pegs_of_home(facts: SensedFacts) -> set[str]:
-    """The pegs a plan of lower-bound length can involve: the present rings' own pegs and
-    the pegs rings sit on."""
-    return set(facts.present_rings()) | {p for _, p in facts.on}
+class PlannerError(RuntimeError):
+    """The ASP program and the reference model disagree (a bug, never bad input)."""
 
 
 class TaskPlanner:
@@ -151,16 +64,16 @@ class TaskPlanner:
         self._rings: tuple[str, ...] = ()
         self._pegs: tuple[str, ...] = ()
         self._ctl: clingo.Control | None = None
-        self._shortest_only = False
+        self._lower_bound_only = False
 
-    def _start_program(self, rings: set[str], pegs: set[str], times: dict[str, float], shortest_only: bool = False) -> None:
+    def _start_program(self, rings: set[str], pegs: set[str], times: dict[str, float], lower_bound_only: bool = False) -> None:
         """A new Control for these objects, base part and time 0 grounded, switches set; with
-        ``shortest_only`` the program for plans of lower-bound length (shortest.lp)."""
+        ``lower_bound_only`` the program for plans of lower-bound length (shortest.lp)."""
         t0 = time.perf_counter()
         self._rings = tuple(r for r in RING_COLOURS if r in rings)
         self._pegs = tuple(p for p in PEG_NAMES if p in pegs)
-        self._shortest_only = shortest_only
-        names = SHORTEST_ENCODING if shortest_only else ENCODING
+        self._lower_bound_only = lower_bound_only
+        names = SHORTEST_ENCODING if lower_bound_only else ENCODING
         self._ctl = new_program(self._rings, self._pegs, names)
         self._default_heuristic = str(self._ctl.configuration.solver.heuristic)
         self._ctl.ground([("base", []), ("state", [clingo.Number(0)])])
@@ -211,60 +124,104 @@ class TaskPlanner:
         parallel = mode == "parallel"
         lb = bounds.lower_bound(facts, parallel)
         goal_rings = facts.goal_rings()
-        header = [f"Goal: {', '.join(f'on(ring,{r},peg,{r})' for r in goal_rings) or 'nothing to do'}."]
+        header = [f"Goal: {', '.join(f'on(ring,{r},peg,{r})' for r in goal_rings) + ', each released' if goal_rings else 'nothing to do'}."]
 
         blocked = bounds.unplaceable_rings(facts)
         if blocked:
-            explanation = header + [bounds.explain_unplaceable(facts, r) for r in blocked]
-            return self._finish(PlanResult("unsatisfiable", 0, False, explanation=explanation, lower_bound=lb), times, start)
+            core = [bounds.explain_unplaceable(facts, r) for r in blocked]
+            return self._finish(PlanResult("unsatisfiable", 0, False, explanation=header + core, lower_bound=lb, core=core),
+                                times, start)
 
-        ub = max(bounds.upper_bound(facts), lb)
+        deadline = start + budget
         rings, pegs = sensed_objects(facts)
-        if not self._covers(rings, pegs) and self._home_pegs_suffice(facts, mode):
+        if not self._covers(rings, pegs) and self._home_pegs_suffice(facts, mode, optimize, lb):
             # a plan of lb steps is proven shortest whatever the program, so try it first on a
-            # smaller program: without free pegs and without the rules such a plan cannot use
+            # smaller program: without free pegs, with constraints only such plans satisfy
             home = pegs_of_home(facts)
-            if not self._covers(rings, home, shortest_only=True):
-                self._start_program(rings | set(self._rings), home | set(self._pegs), times, shortest_only=True)
-            result = self._search(facts, mode, optimize, lb, lb, start + budget, budget, header, times)
+            if not self._covers(rings, home, lower_bound_only=True):
+                self._start_program(rings | set(self._rings), home | set(self._pegs), times, lower_bound_only=True)
+            result = self._search(facts, mode, optimize, lb, lb, lb, deadline, budget, header, times)
             if result is not None:
                 return self._finish(result, times, start)
         if not self._covers(rings, pegs):
             self._start_program(rings | set(self._rings), pegs | set(self._pegs), times)
-        result = self._search(facts, mode, optimize, lb, ub, start + budget, budget, header, times)
+        first_refuted = lb + REFUTE_BEFORE_SEARCHING_THE_MODEL
+        result = self._search(facts, mode, optimize, lb, first_refuted - 1, lb, deadline, budget, header, times)
         if result is not None:
             return self._finish(result, times, start)
-        core = self._explain_unsat(facts, ub, start + budget - time.perf_counter(), times)
-        explanation = header + [f"No plan of at most {ub} steps exists (search bound; horizons {lb}..{ub} refuted)."]
-        explanation += core
-        return self._finish(PlanResult("unsatisfiable", ub, False, explanation=explanation, lower_bound=lb, core=core), times, start)
+        # no plan near the bound: ask the reference model whether any plan exists
+        problem = Problem.from_facts(facts)
+        try:
+            t0 = time.perf_counter()
+            length = witness_length(problem, parallel, deadline)
+        except OutOfTime:
+            return self._finish(self._timeout(header, budget, lb, first_refuted), times, start)
+        finally:
+            times["solve_s"] += time.perf_counter() - t0
+        if length is None:
+            return self._finish(self._unsatisfiable(facts, problem, parallel, header, lb, first_refuted - 1, deadline), times, start)
+        result = self._search(facts, mode, optimize, first_refuted, max(length, first_refuted), lb, deadline, budget, header, times,
+                              refuted_before=first_refuted - lb)
+        if result is not None:
+            return self._finish(result, times, start)
+        raise PlannerError(f"The ASP program has no plan of at most {length} steps although the reference model has one "
+                           f"for {facts.to_atoms()} ({mode}): a pruning rule removed every plan; please report this.")
+
+    def _timeout(self, header: list[str], budget: float, lb: int, horizon: int) -> PlanResult:
+        explanation = header + [f"timeout: no plan found within {budget:g} s; horizons {lb}..{horizon - 1} were refuted, "
+                                f"the search for any plan was still running."]
+        return PlanResult("timeout", horizon, False, explanation=explanation, lower_bound=lb)
+
+    def _unsatisfiable(self, facts: SensedFacts, problem: Problem, parallel: bool, header: list[str], lb: int, last: int,
+                       deadline: float) -> PlanResult:
+        """The result when no plan exists (the model's search visited every reachable state),
+        with the conflicting goals and constraints (:func:`~autosurg.reasoning.feasibility.conflict`)."""
+        explanation = header + [f"No plan exists: the horizons {lb}..{last} were refuted and a search of every state "
+                                "reachable from the sensed facts finds none."]
+        try:
+            rings, constraints = conflict(problem, parallel, deadline)
+        except OutOfTime:
+            core = ["The conflict could not be narrowed down within the time budget."]
+        else:
+            core = [core_sentence(facts, rings, constraints)]
+            if "occupied_peg" in constraints:
+                occupied = ", ".join(f"peg {p} holds ring {r}" for r, p in sorted(facts.on))
+                free = [p for p in PEG_NAMES if p not in {p for _, p in facts.on} and any(q == p for _, q in facts.reachable_pegs)]
+                core.append(f"Occupied pegs as sensed: {occupied or 'none'}; reachable pegs free: {', '.join(free) or 'none'}.")
+        return PlanResult("unsatisfiable", last, False, explanation=explanation + core, lower_bound=lb, core=core)
 
     # ------------------------------------------------------------------ internals
-    def _covers(self, rings: set[str], pegs: set[str], shortest_only: bool = False) -> bool:
+    def _covers(self, rings: set[str], pegs: set[str], lower_bound_only: bool = False) -> bool:
         """Whether the current program holds these objects, for plans of any length (or, with
-        ``shortest_only``, for plans of lower-bound length only)."""
+        ``lower_bound_only``, for plans of lower-bound length only)."""
         return (self._ctl is not None and rings <= set(self._rings) and pegs <= set(self._pegs)
-                and (shortest_only or not self._shortest_only))
+                and (lower_bound_only or not self._lower_bound_only))
 
     @staticmethod
-    def _home_pegs_suffice(facts: SensedFacts, mode: str) -> bool:
-        """Whether to try a plan of lower-bound length on the smaller program first: no free
-        pegs, and the rules such a plan cannot use switched off (shortest.lp).
+    def _home_pegs_suffice(facts: SensedFacts, mode: str, optimize: bool, lb: int) -> bool:
+        """Whether to try a plan of lower-bound length on the smaller program first (free pegs
+        left out, shortest.lp's constraints added): a plan it finds is a plan of the domain
+        and, being as long as the bound, proven shortest.
 
-        In a sequential plan exactly as long as the lower bound every action advances one
-        ring along its shortest handling (bound.lp: the bound falls by one at every step), so
-        no ring is ever put on a peg other than its own: such plans are the same in both
-        programs, and so is the best of them by the preference. When a ring sits on another
-        ring's peg the bound is rarely tight (rings must be shuffled), and in parallel mode it
-        often is not either, so the full program is used at once.
+        Only when no ring sits on another ring's peg (the bound is then rarely tight: rings
+        must be shuffled). In sequential mode every plan of lower-bound length lowers the
+        bound by one at every step, so it satisfies shortest.lp (see there) and the best of
+        them by the preference is found here too. In parallel mode that argument fails, so
+        the smaller program is tried only without ``optimize`` and when the hand-over chain
+        sets the bound (where it is tight when a plan avoids needless waits, as in
+        ``complete``); otherwise the full program is used at once.
         """
-        return mode == "sequential" and all(peg == ring or peg not in RING_COLOURS for ring, peg in facts.on)
+        if not all(peg == ring or peg not in RING_COLOURS for ring, peg in facts.on):
+            return False
+        return mode == "sequential" or (not optimize and 0 < bounds.handover_bound(facts) == lb)
 
-    def _search(self, facts: SensedFacts, mode: str, optimize: bool, lb: int, last: int,
-                deadline: float, budget: float, header: list[str], times: dict[str, float]) -> PlanResult | None:
-        """Solve horizons ``lb..last`` in turn on the current program until ``deadline``
-        (``time.perf_counter``; ``budget`` is the call's, for the message): the first plan, a
-        timeout result, or None when every horizon was refuted."""
+    def _search(self, facts: SensedFacts, mode: str, optimize: bool, first: int, last: int, lb: int,
+                deadline: float, budget: float, header: list[str], times: dict[str, float],
+                refuted_before: int = 0) -> PlanResult | None:
+        """Solve horizons ``first..last`` in turn on the current program until ``deadline``
+        (``time.perf_counter``; ``budget`` is the call's, for the message; ``lb`` the lower
+        bound, ``refuted_before`` how many horizons were refuted before ``first``): the first
+        plan, a timeout result, or None when every horizon was refuted."""
         parallel = mode == "parallel"
         true = sensed_externals(facts, parallel, optimize)
         # facts about pegs the program leaves out are meant to be ignored (free pegs), but a ring
@@ -276,10 +233,12 @@ class TaskPlanner:
             self._set(sym, sym in true)
         self._ctl.configuration.solve.opt_mode = "opt" if optimize else "ignore"
         self._ctl.configuration.solve.models = 0 if optimize else 1
-        # forward, time-ordered decisions (pruning.lp) suit one action per step; with two arms
-        # per step they thrash, so parallel mode keeps clasp's default heuristic
-        self._ctl.configuration.solver.heuristic = self._default_heuristic if parallel else "domain"
-        for refuted, horizon in enumerate(range(lb, last + 1)):
+        # forward, time-ordered decisions (heuristic.lp) suit one action per step, where the
+        # remaining-action bound fails a wasted action at once; with two arms per step they do so
+        # only when the hand-over chain bounds the horizon tightly, else clasp's default heuristic
+        timed = not parallel or bounds.handover_bound(facts) > 0
+        self._ctl.configuration.solver.heuristic = "domain" if timed else self._default_heuristic
+        for refuted, horizon in enumerate(range(first, last + 1), start=refuted_before):
             # each ground call costs a few ms beyond its rules, so after k refuted horizons the
             # next k + 1 are grounded at once
             self._ground_to(horizon, min(last, horizon + refuted), mode, optimize, times)
@@ -326,10 +285,11 @@ class TaskPlanner:
     def _missing_parts(self, first: int, last: int, mode: str, optimize: bool) -> list[tuple[str, int]]:
         """The parts horizons ``first..last`` need that are not grounded yet, in grounding order:
         time steps (and their preference rules), the bound's checkpoints, then the checks."""
-        every = 1 if mode == "parallel" else SEQUENTIAL_CHECKPOINT_EVERY
+        every = PARALLEL_CHECKPOINT_EVERY if mode == "parallel" else SEQUENTIAL_CHECKPOINT_EVERY
         wanted = [(name, t) for t in range(1, last + 1) for name in ("step", "state")]
         wanted += [("optimize_step", t) for t in range(1, last + 1)] if optimize else []
         wanted += [("bound_state", t) for t in range(0, last + 1, every)]
+        wanted += [("bound_parallel", t) for t in range(0, last + 1, every)] if mode == "parallel" else []
         wanted += [(name, h) for h in range(first, last + 1) for name in ("check", f"check_{mode}")]
         return [part for part in wanted if part not in self._parts]
 
@@ -361,43 +321,6 @@ class TaskPlanner:
         finally:
             times["solve_s"] += time.perf_counter() - t0
 
-    def _explain_unsat(self, facts: SensedFacts, horizon: int, remaining: float, times: dict[str, float]) -> list[str]:
-        """Which goals and constraints conflict: a minimal unsatisfiable core under assumptions."""
-        F = clingo.Function
-        candidates = [F("goal", [F(r)]) for r in facts.goal_rings()] + [F("enforce", [F(k)]) for k in CONSTRAINTS]
-        for sym in candidates:
-            self._set(sym, None)  # free, decided by the assumptions below
-        literal_of = {self._ctl.symbolic_atoms[s].literal: s for s in candidates}
-        deadline = time.perf_counter() + max(remaining, 0.0)
-        try:
-            core = list(candidates)
-            found: list[list[clingo.Symbol]] = []
-            outcome, _ = self._solve(deadline - time.perf_counter(), times, [(s, True) for s in core],
-                                     on_core=lambda lits: found.append([literal_of[l] for l in lits if l in literal_of]))
-            if outcome != "unsat":
-                return ["The conflict could not be narrowed down within the time budget."]
-            core = found[-1] if found and found[-1] else core
-            for sym in list(core):  # deletion-based minimisation of the core
-                trial = [s for s in core if s != sym]
-                outcome, _ = self._solve(deadline - time.perf_counter(), times, [(s, True) for s in trial])
-                if outcome == "unsat":
-                    core = trial
-                elif outcome == "timeout":
-                    break
-        finally:
-            for sym in candidates:
-                self._set(sym, True)
-        rings = [str(s.arguments[0]) for s in core if s.name == "goal"]
-        rules = [CONSTRAINTS[str(s.arguments[0])] for s in core if s.name == "enforce"]
-        sentence = f"Placing ring{'s' if len(rings) != 1 else ''} {', '.join(rings) or '(none)'} on {'their pegs' if len(rings) != 1 else 'its peg'} is impossible"
-        sentence += f" because {' and '.join(rules)}." if rules else " whatever the constraints."
-        detail = []
-        if "occupied_peg" in {str(s.arguments[0]) for s in core if s.name == "enforce"}:
-            occupied = ", ".join(f"peg {p} holds ring {r}" for r, p in sorted(facts.on))
-            free = [p for p in PEG_NAMES if p not in {p for _, p in facts.on} and any(q == p for _, q in facts.reachable_pegs)]
-            detail.append(f"Occupied pegs: {occupied or 'none'}; free reachable pegs: {', '.join(free) or 'none'}.")
-        return [sentence, *detail]
-
     def _horizon_sentence(self, lb: int, horizon: int, mode: str) -> str:
         per = "one action per step" if mode == "sequential" else "one action per arm per step"
         if horizon == lb:
@@ -406,14 +329,18 @@ class TaskPlanner:
                 f"horizon{'s' if horizon - lb > 1 else ''} {lb}{'..' + str(horizon - 1) if horizon - lb > 1 else ''}.")
 
     def _preference_sentence(self, actions, facts: SensedFacts, cost: list[int], proven: bool) -> str:
-        order = []
-        for a in actions:
-            if a.kind == "move_ring" and a.args[2] not in [o[0] for o in order]:
-                order.append((a.args[2], facts.distance(a.arm, a.args[2])))
+        order: list[tuple[str, int | None]] = []
+        came_to: dict[str, str] = {}
+        for a in actions:  # pick-ups as optimize.lp defines them: a grasp right after the move to the ring
+            ring = a.args[2] if len(a.args) == 3 else None
+            if a.kind == "grasp" and came_to.get(a.arm) == ring and ring not in [c for c, _ in order]:
+                order.append((ring, facts.distance(a.arm, ring)))
+            came_to[a.arm] = ring if a.kind == "move_ring" else ""
         listed = ", then ".join(f"{c} ({d} mm)" if d is not None else c for c, d in order)
         inversions = cost[0] if cost else 0
         status = "optimal" if proven else "best found before the time budget ran out"
-        return f"Optimisation (closest ring first): rings approached {listed or 'none'}; {inversions} inversion(s) of the closest-first order ({status})."
+        return (f"Optimisation (closest ring first): rings picked up {listed or 'none'}; {inversions} inversion(s) "
+                f"of the closest-first order ({status}).")
 
     def _finish(self, result: PlanResult, times: dict[str, float], start: float) -> PlanResult:
         result.times = {"ground_s": times["ground_s"], "solve_s": times["solve_s"], "total_s": time.perf_counter() - start}
