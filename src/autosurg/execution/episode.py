@@ -271,7 +271,7 @@ class Episode:
 def prepare_episode(scenario: str | Scenario, mode: str | None = None, optimize: bool | None = None,
                     faults: tuple = (), seed: int = 0, out_dir: str | Path | None = None, oracle: bool = False,
                     config: SupervisorConfig | None = None, report: bool = True, camera_backend: str = "auto",
-                    layout: Any = None, timed: bool = True) -> Episode:
+                    layout: Any = None, timed: bool = True, realism: Any = None) -> Episode:
     """Set up one simulated episode (see :func:`run_episode` for the parameters)."""
     from autosurg.reasoning import TaskPlanner
     from autosurg.sim import SimWorld
@@ -283,7 +283,10 @@ def prepare_episode(scenario: str | Scenario, mode: str | None = None, optimize:
     cfg = config or SupervisorConfig()
     cfg = SupervisorConfig(**{**cfg.__dict__, "mode": mode, "optimize": optimize})
     out = check_out_dir(out_dir) if out_dir is not None else None
-    world = SimWorld(sc, layout=layout, faults=list(faults), seed=seed)
+    from autosurg.sim.realism import load_realism
+
+    profile = load_realism(realism)
+    world = SimWorld(sc, layout=layout, faults=list(faults), seed=seed, realism=profile)
     log = EpisodeLog(out / "episode.jsonl" if out else None)
     camera = world.camera(backend=camera_backend)
     if oracle:
@@ -301,7 +304,7 @@ def prepare_episode(scenario: str | Scenario, mode: str | None = None, optimize:
     log.write("episode", world.time, scenario=sc.name, description=sc.description, mode=mode, optimize=optimize,
               seed=seed, sensor=sensor.name, faults=describe_faults(tuple(faults)),
               gestures={g: round(library[g].duration, 3) for g in library.names()}, control_dt=world.control_dt,
-              time_budget_s=cfg.time_budget, max_replans=cfg.max_replans)
+              time_budget_s=cfg.time_budget, max_replans=cfg.max_replans, realism=world.realism_report())
     kin = {a: world.layout.kinematics(a) for a in ARMS}
 
     monitor = GroundTruthMonitor(world, log)
@@ -315,7 +318,7 @@ def prepare_episode(scenario: str | Scenario, mode: str | None = None, optimize:
 def run_episode(scenario: str | Scenario, mode: str | None = None, optimize: bool | None = None,
                 faults: tuple = (), seed: int = 0, out_dir: str | Path | None = None, oracle: bool = False,
                 config: SupervisorConfig | None = None, report: bool = True, camera_backend: str = "auto",
-                layout: Any = None, timed: bool = True) -> EpisodeResult:
+                layout: Any = None, timed: bool = True, realism: Any = None) -> EpisodeResult:
     """Run one episode in simulation and judge it by the supervisor and the ground truth.
 
     Parameters
@@ -331,6 +334,9 @@ def run_episode(scenario: str | Scenario, mode: str | None = None, optimize: boo
     layout : sim.SceneLayout (where the arms and the camera stand), default the simulator's
     timed : run the gestures and lines as fast as the arms' speed limits allow (time laws,
         :mod:`.timing`); False runs them at the demonstrations' learned durations
+    realism : the simulator's error model: a profile name (``ideal``, ``ideal-contact``,
+        ``dvrk``, ``harsh``), a YAML path or a :class:`autosurg.sim.RealismProfile`; None is
+        ``ideal`` (logged in the ``episode`` record)
 
     Returns
     -------
@@ -338,7 +344,7 @@ def run_episode(scenario: str | Scenario, mode: str | None = None, optimize: boo
     an unsuccessful result with its reason, and the log and report are written all the same.
     """
     return prepare_episode(scenario, mode, optimize, faults, seed, out_dir, oracle, config, report, camera_backend,
-                           layout, timed).run()
+                           layout, timed, realism).run()
 
 
 __all__ = [
