@@ -190,6 +190,21 @@ def test_failure_checks_for_moves():
     assert check_move_peg(sa2, "move(psm1,peg,grey1)", "psm1", "red", "grey1") is None
 
 
+def test_a_ring_missed_before_the_frames_stop_stays_not_retrieved():
+    # a frame misses the red ring, then no frame comes (dropped frames) while the arm goes on:
+    # the ring counts as not retrieved on the arms' clock, not only from frame to frame
+    # (it was once approached and grasped where last seen, after a push out of sight)
+    sa = situation({"red": (-0.045, 0.012)})
+    sa.update_rings({"red": None}, 0.3)
+    for t in (0.5, 0.95):
+        sa.update_arm(ArmReading("psm1", tool_down([-0.05, 0, 0.03]), math.radians(60), False), t)
+    assert sa.unseen_for("red") == pytest.approx(0.65)
+    fail = check_move_ring(sa, "move(psm1,ring,red)", "psm1", "red")
+    assert fail is not None and fail.kind == "ring_not_retrieved"
+    sa.update_rings({"red": sighting("red", (-0.04, 0.001), t=1.0)}, 1.0)  # seen again: retrieved
+    assert sa.unseen_for("red") == 0.0 and check_move_ring(sa, "move(psm1,ring,red)", "psm1", "red") is None
+
+
 def test_two_rings_on_one_peg_are_refused():
     sa = situation({"red": DEFAULT_PEGS["grey1"], "blue": (DEFAULT_PEGS["grey1"][0] + 0.001, DEFAULT_PEGS["grey1"][1])})
     with pytest.raises(InconsistentFactsError):

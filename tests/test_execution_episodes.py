@@ -25,8 +25,10 @@ rings:
   blue: {base: [-0.045, -0.02]}
 planning: {mode: sequential, optimize: false}
 """
-#: push while approached (goal followed online), dropped frames, an occluded ring, a ring put
-#: on a grey peg by someone else: every remaining fault kind of the simulator in one run
+#: push while approached, dropped frames, an occluded ring, a ring put on a grey peg by someone
+#: else: every remaining fault kind of the simulator in one run. Whether red is approached
+#: while in view (the goal follows the push online) or while the occlusion and the dropped
+#: frames hide it (the ring is not retrieved) depends on which shortest plan takes it first.
 FAULTS = "push@approach:ring=red,distance=0.012;drop_frames@0.3:duration=0.8;occlude@0.2:ring=red,duration=1.2;place@0.2:ring=blue,peg=grey2"
 
 
@@ -159,6 +161,8 @@ def test_every_remaining_fault_kind_fires_and_is_recovered(ep_faults):
     assert ep_faults.outcome.dropped_frames > 0
     kinds = {f["kind"] for f in ep_faults.outcome.failures}
     assert kinds & {"ring_not_retrieved", "ring_moved"}
+    # the pushed ring is never grasped blind where it was last seen (the jaw closing on air)
+    assert "grasp_failed" not in kinds
     # the ring put on a grey peg had to be extracted
     assert "extract(psm1,ring,blue)" in [a.atom for a in ep_faults.outcome.actions]
 

@@ -230,9 +230,12 @@ class Situation:
         return ring in self.rings and ring not in self.unseen_since
 
     def unseen_for(self, ring: str) -> float:
-        """Seconds since the ring was last retrieved (0 when seen in the last frame)."""
+        """Seconds since the first frame that missed the ring (0 when seen in the last frame),
+        on the situation's clock: frames lost since then leave the ring not retrieved, they
+        do not stop the count (a ring pushed out of sight during a frame dropout would
+        otherwise be approached and grasped where it was last seen)."""
         t0 = self.unseen_since.get(ring)
-        return 0.0 if t0 is None else max(self.frame_time - t0, 0.0)
+        return 0.0 if t0 is None else max(max(self.time, self.frame_time) - t0, 0.0)
 
     def known_rings(self) -> list[str]:
         """Rings part of the task: held, or seen in the last frame."""
