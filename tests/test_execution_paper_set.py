@@ -90,6 +90,18 @@ def test_parallel_actions_are_stamped_when_they_end(tmp_path):
 def test_complete_hands_every_ring_over():
     res = run_episode("complete", faults=(), seed=0, report=False)
     check_success_and_safety(res)
-    atoms = [a.atom for a in res.outcome.actions]
-    assert atoms.count("move(psm1,center)") + atoms.count("move(psm2,center)") == 4
-    assert len(res.outcome.plans[0]["actions"]) == 28
+    o = res.outcome
+    plan = [a["atom"] for a in o.plans[0]["actions"]]
+    assert len(plan) == 28  # four transfers of 7 actions each: the shortest plan (DESIGN.md)
+    executed = [a.atom for a in o.actions if not a.helper]
+    assert not o.failures and executed == plan  # one plan, run as planned
+    # whichever shortest plan: each ring crosses at the centre once, in the jaws of the arm
+    # that grasped it last, and each hand-over move has its free arm's approach beside it
+    handed = []
+    for i, atom in enumerate(executed):
+        if atom.endswith(",center)"):
+            arm = atom[len("move("):-len(",center)")]
+            handed.append(next(g.split(",")[2].rstrip(")") for g in reversed(executed[:i]) if g.startswith(f"grasp({arm},")))
+    assert sorted(handed) == sorted(res.final_rings)
+    helpers = [a for a in o.actions if a.helper]
+    assert [h.atom for h in helpers] == [f"approach ring at hand-over ({a})" for a in executed if a.endswith(",center)")]

@@ -15,7 +15,9 @@ from autosurg.awareness.geometry import grasp_transform
 from autosurg.awareness.targets import grasp_target, peg_target
 from autosurg.execution import SupervisorConfig, read_log, run_episode
 from autosurg.execution.episode import GroundTruthMonitor, arm_timing, gesture_library, peg_obstacles
-from autosurg.execution.executors import ANGLE_TOLERANCE, POSITION_TOLERANCE, MotionExecutor, TrackedArm, pose_error
+from autosurg.execution.executors import (
+    ANGLE_TOLERANCE, POSITION_TOLERANCE, LineExecutor, MotionExecutor, TrackedArm, pose_error,
+)
 from autosurg.sim import SimWorld
 from autosurg.sim.world import JOINT_SPEED
 from autosurg.world import Pose, load_scenario, parse_scenario
@@ -182,3 +184,40 @@ def test_a_gesture_held_off_its_goal_closes_the_gap_within_the_joint_limits():
     dp, da = pose_error(world.arms["psm1"].measured_pose().as_matrix(), goal)
     assert ex.status == "done" and dp < POSITION_TOLERANCE and da < ANGLE_TOLERANCE
     assert clipped <= 1.0 + 1e-6 and track < 0.003
+
+
+@pytest.mark.parametrize("take_over", [False, True])
+def test_a_gesture_taking_over_a_retreat_under_way_stays_within_the_joint_limits(take_over):
+    # complete, step 10: PSM2's return home after releasing yellow is cut short when the
+    # hand-over sends it to the centre. The measured pose of a moving arm lags its command by
+    # more than the joints move in a cycle, so a gesture starting there set the joints back
+    # too fast; it starts from the retreat's last command instead.
+    sc = load_scenario("complete")
+    world = SimWorld(sc)
+    arm = TrackedArm(world.arms["psm2"])
+    st, timing = world.arms_state["psm2"], arm_timing(world.arms_state["psm2"].kin)
+    home = arm.measured_pose().as_matrix()
+    above_yellow = grasp_transform(np.array([*sc.pegs["yellow"], 0.045]), np.array([0.0, 0.0, 1.0]), 0.0)
+    arm.servo_pose(Pose.from_matrix(above_yellow))
+    world.step(1.5)
+    retreat = LineExecutor(arm, home, None, "psm2 returns home", timing=timing)
+    t0 = world.time
+    while retreat.duration is None or world.time - t0 < 0.4 * retreat.duration:  # cut at speed
+        retreat.tick(world.time, world.control_dt)
+        world.step(control_steps=1)
+    goal = grasp_transform(np.array([0.006, 0.0, 0.04]), np.array([1.0, 0.0, 0.0]), 0.0)
+    ex = MotionExecutor(arm, copy.deepcopy(gesture_library(0)["move_ring"]), lambda: goal, [], "to the centre",
+                        timing=timing)
+    if take_over:
+        ex.start_from(retreat.commanded)
+    clipped = 0.0  # the command's lead over the set-point, in joint steps, before the set-point moves
+    while ex.tick(world.time, world.control_dt) == "running":
+        clipped = max(clipped, float(np.max(np.abs(st.q_goal - st.q_set) / (JOINT_SPEED * world.control_dt))))
+        world.step(control_steps=1)
+        assert world.time - t0 < 10.0
+    dp, da = pose_error(world.arms["psm2"].measured_pose().as_matrix(), goal)
+    assert ex.status == "done" and dp < POSITION_TOLERANCE and da < ANGLE_TOLERANCE
+    if take_over:
+        assert clipped <= 1.0 + 1e-9
+    else:
+        assert clipped > 1.0, "the case this test is about: starting at the measured pose outruns the joints"

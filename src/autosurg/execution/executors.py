@@ -61,6 +61,19 @@ class _Base:
         self.failure = ""
         self.t0: float | None = None
         self.commanded: np.ndarray | None = None  # last commanded T_world_tip
+        self.start_T: np.ndarray | None = None  # set by start_from: where a cut-short motion left the command
+
+    def start_from(self, T: np.ndarray) -> None:
+        """Take over an arm whose motion was cut short while it moved: start from that
+        motion's last command ``T`` (4, 4), world frame, not from the measured pose, which
+        lags the command by the servo's tracking (commanding it would move the set-point
+        back faster than the joints can follow)."""
+        if self.t0 is None:
+            self.start_T = np.array(T, dtype=float)
+
+    def start_pose(self) -> Pose:
+        """Where the motion starts: the measured pose, or the command it takes over."""
+        return Pose.from_matrix(self.start_T) if self.start_T is not None else self.arm.measured_pose()
 
     def _servo(self, T: np.ndarray) -> bool:
         try:
@@ -109,7 +122,7 @@ class MotionExecutor(_Base):
 
     def _begin(self, t: float, goal_T: np.ndarray) -> None:
         self.t0 = t
-        start = self.arm.measured_pose()
+        start = self.start_pose()
         self.goal_T = goal_T
         self.dmp.reset(start, pose_of(goal_T, start.quaternion), tau=self.tau, obstacles=self.obstacles)
         if self.timing is not None:
@@ -131,7 +144,7 @@ class MotionExecutor(_Base):
             return (self.goal_T if self.goal_T is not None else self.goal_fn())[:3, 3][None].copy()
         if self.t0 is None:
             probe = copy.deepcopy(self.dmp)
-            start = self.arm.measured_pose()
+            start = self.start_pose()
             goal_T = self.goal_fn()
             probe.reset(start, pose_of(goal_T, start.quaternion), tau=self.tau, obstacles=self.obstacles)
             return probe.predict(du=PATH_STEP).position
@@ -220,6 +233,8 @@ class LineExecutor(_Base):
             return (self.T1 if self.T1 is not None else self._goal())[:3, 3][None].copy()
         if self.commanded is not None:
             p0 = self.commanded[:3, 3]
+        elif self.start_T is not None:
+            p0 = self.start_T[:3, 3]
         else:
             p0 = self.arm.measured_pose().position if start is None else np.asarray(start, float)
         p1 = (self.T1 if self.T1 is not None else self._goal())[:3, 3]
@@ -250,7 +265,7 @@ class LineExecutor(_Base):
         return self.status
 
     def commanded_start(self) -> np.ndarray:
-        return self.arm.measured_pose().as_matrix()
+        return self.start_pose().as_matrix()
 
 
 class JawExecutor(_Base):
@@ -297,6 +312,12 @@ class Sequence:
         self.i = 0
         self.status = "running"
         self.failure = ""
+
+    def start_from(self, T: np.ndarray) -> None:
+        """Take over a moving arm (:meth:`_Base.start_from`): the first part starts from ``T``
+        when it moves the tool; a jaw first holds the last command, so the arm comes to rest."""
+        if self.i == 0 and getattr(self.parts[0], "moves", True):
+            self.parts[0].start_from(T)
 
     @property
     def current(self) -> Any:

@@ -9,8 +9,9 @@ retreats run in the background, and a clearance check between the two arms' moti
   and plans between plans): a release ends once the jaw is open and the tool lifted clear of
   the ring (and, over a peg, the placement was seen); the return home is not part of the
   plan and runs in the background. It is skipped when the arm's next action can start at
-  once, and cut short when that action starts later (the gesture starts from where the arm
-  is), when an action fails or when the episode ends.
+  once, and cut short when that action starts later (the gesture starts from the retreat's
+  last command: the measured pose of an arm still moving lags it by more than the joints
+  move in a cycle), when an action fails or when the episode ends.
 * **Clearance** (``SupervisorConfig.arm_clearance``): before a motion starts — a planned
   action or a retreat — its predicted tool-tip path is compared with what the other arm
   still has to do: the rest of its running motion (a planned action of another step, or a
@@ -136,10 +137,14 @@ class Retreats:
             self.sup.log.write("retreat_end", r.record.t1, plan=r.record.plan, arm=arm, status=status,
                                **({"why": why} if why else {}))
 
-    def cancel(self, arm: str, why: str) -> None:
-        """Stop ``arm``'s retreat where it is (the next servo command takes over)."""
-        if arm in self.active:
-            self._end(arm, "stopped", why)
+    def cancel(self, arm: str, why: str) -> np.ndarray | None:
+        """Stop ``arm``'s retreat where it is (the next servo command takes over); returns
+        the retreat's last command T_world_tip (4, 4) if it had started moving, else None."""
+        if arm not in self.active:
+            return None
+        commanded = self.active[arm].executor.commanded
+        self._end(arm, "stopped", why)
+        return commanded
 
     def cancel_all(self, why: str) -> None:
         for arm in list(self.active):
@@ -260,8 +265,11 @@ class PlanRun:
                 slot.run, slot.blocked, slot.blocked_at = run, True, self.cycle
                 waiting_step = slot.step if waiting_step is None else min(waiting_step, slot.step)
                 continue
-            for arm in arms:  # the arm's own retreat gives way to its next action
-                sup.retreats.cancel(arm, "its next action starts")
+            for arm, exs in arms.items():  # the arm's own retreat gives way to its next action
+                commanded = sup.retreats.cancel(arm, "its next action starts")
+                if commanded is not None:  # the arm may still be moving: go on from its command
+                    for ex in exs:
+                        ex.start_from(commanded)
             slot.blocked = False
             slot.run, slot.state, slot.t0 = run, "running", t
             sup._start(run, slot.step)
