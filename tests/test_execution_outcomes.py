@@ -61,6 +61,32 @@ def test_replans_exhausted_when_every_grasp_misses(one_ring, tmp_path):
     check_written(res)
 
 
+def test_an_action_that_cannot_start_is_logged_started_and_failed(one_ring, tmp_path):
+    # the situation keeps move(psm1,peg,blue) from starting (as when the ring left the jaws
+    # between the grasp and the move: SA no longer has it in hand); its start and end are
+    # both logged, at the same time, failed, before the failure
+    from autosurg.awareness import Failure
+
+    ep = prepare_episode(one_ring, faults=(), seed=0, oracle=True, out_dir=tmp_path / "out", report=False,
+                         config=SupervisorConfig(max_replans=0))
+    make = ep.supervisor._builder.make
+
+    def refuse_the_placing(act):
+        if act.kind == "move_peg":
+            return Failure("ring_fallen", act.atom, "psm1 holds no ring to place.", ep.supervisor.clock.time)
+        return make(act)
+
+    ep.supervisor._builder.make = refuse_the_placing
+    res = ep.run()
+    assert res.outcome.stop == "replans_exhausted" and [f["kind"] for f in res.outcome.failures] == ["ring_fallen"]
+    recs = [r for r in read_log(res.log_path) if r.get("atom") == "move(psm1,peg,blue)" or r["event"] == "failure"]
+    assert [(r["event"], r.get("status")) for r in recs] == [("action_start", None), ("action_end", "failed"),
+                                                            ("failure", None)]
+    assert recs[0]["t"] == recs[1]["t"] == recs[2]["t"] and recs[0]["why"].startswith(f"step {recs[0]['step']}: ")
+    (rec,) = [a for a in res.outcome.actions if a.atom == "move(psm1,peg,blue)"]
+    assert rec.status == "failed" and rec.t0 == rec.t1
+
+
 def test_no_plan_when_no_arm_reaches_the_rings_peg(tmp_path):
     # PSM2's RCM moved to (0.10, -0.07, 0.10): by its inverse kinematics it reaches its home,
     # the green ring and the hand-over point but none of the placing holds above the green peg

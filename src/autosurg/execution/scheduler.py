@@ -39,7 +39,7 @@ from autosurg.awareness import Failure
 from autosurg.world import ARMS
 
 from .actions import ActionRun
-from .records import ActionRecord, action_why
+from .records import ActionRecord
 from .schedule import dependencies
 
 #: Control cycles between two clearance checks of a waiting motion.
@@ -251,10 +251,8 @@ class PlanRun:
                 waiting_step = slot.step if waiting_step is None else min(waiting_step, slot.step)
                 continue
             run = slot.run if slot.run is not None else sup._builder.make(slot.action)
-            if isinstance(run, Failure):  # it cannot start
-                rec = ActionRecord(sup.plan_version, slot.step, slot.action.arm, slot.action.atom, t, t, "failed",
-                                   action_why(slot.action))
-                sup.out.actions.append(rec)
+            if isinstance(run, Failure):  # it cannot start: logged as started and failed at once
+                sup._close(sup._open_action(slot.action, slot.step), "failed")
                 return self._fail(run, None)
             arms = _executor_arms(run)
             moving = {a: [ex for ex in exs if getattr(ex, "moves", True)] for a, exs in arms.items()}

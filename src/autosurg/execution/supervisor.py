@@ -355,14 +355,19 @@ class Supervisor:
                 pass
 
     # ================================================================== acting
-    def _start(self, run: ActionRun, step: int) -> None:
-        act, t = run.action, self.clock.time
+    def _open_action(self, act: Any, step: int) -> ActionRecord:
+        """Record and log a planned action's start now (closed by :meth:`_close`)."""
+        t = self.clock.time
         rec = ActionRecord(self.plan_version, step, act.arm, act.atom, t, why=action_why(act))
-        run.record = rec
         self.out.actions.append(rec)
         self._open.append(rec)
         self.log.write("action_start", t, plan=self.plan_version, step=step, arm=act.arm, atom=act.atom, why=rec.why,
                        enabled_by=list(act.enabled_by), achieves=list(act.achieves), ends=list(act.ends))
+        return rec
+
+    def _start(self, run: ActionRun, step: int) -> None:
+        act, t = run.action, self.clock.time
+        run.record = self._open_action(act, step)
         if run.helper is not None:
             helper = ActionRecord(self.plan_version, step, run.helper.arm.name, f"approach ring at hand-over ({act.atom})",
                                   t, helper=True)
