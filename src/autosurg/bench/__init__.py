@@ -15,4 +15,5 @@ BENCHMARKS: dict[str, str] = {
     "sim": "autosurg.bench.sim",
     "vision": "autosurg.bench.vision",
     "run": "autosurg.bench.run",
+    "realism": "autosurg.bench.realism",
 }

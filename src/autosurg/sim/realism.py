@@ -330,6 +330,51 @@ def load_realism(spec: "str | Path | RealismProfile | None") -> RealismProfile:
     return _from_mapping(data, f"realism file {text}", path.stem)
 
 
+#: Half-width (mm) of the tip-error range :func:`with_tip_error` asks for: with the joint and
+#: remote-centre offset mix of ``dvrk`` the static error varies by about +-0.5 mm over the
+#: workspace at 4-5 mm, so a narrower range is often impossible to draw (measured with
+#: :func:`autosurg.sim.errors.draw_errors`, seeds 0-9: +-0.5 mm failed 8/10 draws at 4 mm).
+TIP_ERROR_SPREAD_MM = 0.75
+
+
+def with_tip_error(profile: RealismProfile, tip_error_mm: float, spread_mm: float = TIP_ERROR_SPREAD_MM) -> RealismProfile:
+    """``profile`` with its static tool-tip error set to about ``tip_error_mm`` (mm) and every
+    other field kept (backlash, reading noise, camera, calibration, contact).
+
+    The hidden joint and remote-centre offsets keep the profile's mix (their sigmas) and are
+    scaled together (:func:`autosurg.sim.errors.draw_errors`) so that the static tip error
+    lies in ``[tip_error_mm - spread_mm, tip_error_mm + spread_mm]`` (clipped at 0) at every
+    pose of the task workspace. ``tip_error_mm = 0`` sets the offsets to zero instead (a range
+    cannot be met by scaling towards nothing); the backlash and the reading noise stay, so the
+    total error is then the backlash's alone (under 0.2 mm at ``dvrk``). The new profile is
+    named ``<name>-tip<mm>mm``, e.g. ``dvrk-tip3mm``.
+
+    Raises
+    ------
+    InputError
+        for a negative or non-finite level or spread, or a profile without offsets to scale.
+    """
+    import math
+
+    if not (_is_number(tip_error_mm) and math.isfinite(tip_error_mm) and 0 <= tip_error_mm <= 20):
+        raise InputError(f"Expected a tip error between 0 and 20 mm, got {tip_error_mm!r}.")
+    if not (_is_number(spread_mm) and math.isfinite(spread_mm) and spread_mm > 0):
+        raise InputError(f"Expected a positive tip-error spread in mm, got {spread_mm!r}.")
+    k = profile.kinematics
+    level = float(tip_error_mm)
+    if level == 0:
+        kin = dataclasses.replace(k, tip_error_mm=None, outer_offset_deg=0.0, insertion_offset_mm=0.0,
+                                  wrist_offset_deg=0.0, rcm_offset_mm=0.0)
+    else:
+        if not (k.outer_offset_deg or k.insertion_offset_mm or k.wrist_offset_deg or k.rcm_offset_mm):
+            raise InputError(f"realism profile {profile.name!r} has no joint or remote-centre offsets to scale to a tip error.")
+        kin = dataclasses.replace(k, tip_error_mm=(max(0.0, level - spread_mm), level + spread_mm))
+    label = f"{level:g}".replace(".", "p")
+    return dataclasses.replace(profile, name=f"{profile.name}-tip{label}mm", kinematics=kin,
+                               description=f"{profile.name} with a static tip error of about {level:g} mm "
+                                           f"(+-{spread_mm:g} mm over the workspace); other fields as {profile.name}")
+
+
 def field_table(profiles: tuple[RealismProfile, ...] = (IDEAL, IDEAL_CONTACT, DVRK, HARSH)) -> list[dict[str, Any]]:
     """One row per field: ``field`` (section.name), ``unit``, the value in each profile by
     name, ``meaning`` and ``source`` (for README and reports)."""
@@ -347,5 +392,5 @@ def field_table(profiles: tuple[RealismProfile, ...] = (IDEAL, IDEAL_CONTACT, DV
 __all__ = [
     "CalibrationErrors", "CameraErrors", "ContactModel", "DVRK", "HARSH", "IDEAL", "IDEAL_CONTACT", "KinematicErrors",
     "PROFILES", "RealismProfile",
-    "field_table", "load_realism",
+    "TIP_ERROR_SPREAD_MM", "field_table", "load_realism", "with_tip_error",
 ]
