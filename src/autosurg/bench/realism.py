@@ -306,14 +306,19 @@ def check_arguments(episodes: int, workers: int, profiles: str, json_file: Path 
 
 
 def _check_writable(opt: str, path: Path) -> None:
+    """Create the file's directory if needed and open the file for appending (removed again
+    if it did not exist): the only check that holds for every user, root included."""
     if path.is_dir():
         raise InputError(f"{opt} {path}: is a directory, expected a file path.")
-    parent = path.parent if str(path.parent) else Path(".")
-    probe = parent
-    while not probe.exists() and probe != probe.parent:
-        probe = probe.parent
-    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK) or (path.exists() and not os.access(path, os.W_OK)):
-        raise InputError(f"{opt} {path}: cannot be written.")
+    existed = path.exists()
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "a"):
+            pass
+    except OSError as exc:
+        raise InputError(f"{opt} {path}: cannot be written ({exc.strerror or type(exc).__name__}).") from None
+    if not existed:
+        path.unlink()
 
 
 def plot_sweep(row: dict, path: Path) -> None:

@@ -81,7 +81,10 @@ def _realism(json_file: Path | None, console: Console, episodes: int, workers: i
             console.print(f"{row['name']}: tip {lv['tip_error_mm']:g} mm: success {lv['successes']}/{lv['episodes']}, "
                           f"first grasp {lv['first_grasp_success_rate']}")
     if json_file is not None:
-        doc = realism.document(rows, records, seed, ["autosurg", *sys.argv[1:]])
+        # the command as parsed (sys.argv is the caller's when the CLI is invoked in-process)
+        argv = ["autosurg", "bench", "realism", "--episodes", str(episodes), "--workers", str(workers), "--profiles",
+                ",".join(names), "--seed", str(seed), "--sweep" if sweep else "--no-sweep", "--json", str(json_file)]
+        doc = realism.document(rows, records, seed, argv + (["--plot", str(plot)] if plot is not None else []))
         json_file.parent.mkdir(parents=True, exist_ok=True)
         json_file.write_text(json.dumps(doc, indent=2) + "\n")
     if plot is not None:
