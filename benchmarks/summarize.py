@@ -112,7 +112,46 @@ def generic(doc: dict) -> list[str]:
     return out
 
 
-FORMATS = {"planning": planning, "motion": motion}
+def _v(value: Any, fmt: str = "{:.3g}") -> str:
+    return "" if value is None else fmt.format(value)
+
+
+def realism(doc: dict) -> list[str]:
+    """``bench realism``: one line per profile row, its targets, and the sweep's levels."""
+    out = ["| row | success (95 % interval) | first grasp | re-plans / episode | task s / ring | centre error mm "
+           "median (p95) | normal error deg median (p95) | detection | unsafe events | crashed or hung |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
+    targets = []
+    for r in doc["rows"]:
+        if "levels" in r:
+            continue
+        lo, hi = r["success_rate_ci95"]
+        out.append(f"| {r['name']} | {r['successes']}/{r['episodes']} = {_v(r['success_rate'], '{:.0%}')} "
+                   f"({lo:.0%}-{hi:.0%}) | {_v(r['first_grasp_success_rate'], '{:.0%}')} of {r['first_grasp_rings']} | "
+                   f"{_v(r['replans_per_episode'], '{:.2f}')} | {_v(r['task_time_per_ring_s'], '{:.1f}')} | "
+                   f"{_v(r['centre_error_mm'], '{:.2f}')} ({_v(r['centre_error_p95_mm'], '{:.2f}')}) | "
+                   f"{_v(r['normal_error_deg'], '{:.2f}')} ({_v(r['normal_error_p95_deg'], '{:.2f}')}) | "
+                   f"{_v(r['detection_rate'], '{:.1%}')} of {r['detection_trials']} | {r['unsafe_events']} "
+                   f"{r['unsafe_by_kind'] or ''} | {r['errors']} |")
+        for t in r["targets"]:
+            note = f" ({t['note']})" if t.get("note") else ""
+            targets.append(f"| {r['name']} | {t['target']} | {_v(t['measured'], '{:.4g}')} | "
+                           f"{'met' if t['met'] else '**not met**'}{note} |")
+    out += ["", "| row | target (issue 12) | measured | |", "|---|---|---|---|"] + targets
+    for r in doc["rows"]:
+        if "levels" not in r:
+            continue
+        out += ["", f"| {r['name']} ({r['profile']}), tip error mm | success (95 % interval) | first grasp | "
+                    "re-plans / episode | unsafe events |", "|---|---|---|---|---|"]
+        for lv in r["levels"]:
+            lo, hi = lv["success_rate_ci95"]
+            out.append(f"| {lv['tip_error_mm']:g} | {lv['successes']}/{lv['episodes']} ({lo:.0%}-{hi:.0%}) | "
+                       f"{_v(lv['first_grasp_success_rate'], '{:.0%}')} of {lv['first_grasp_rings']} | "
+                       f"{_v(lv['replans_per_episode'], '{:.2f}')} | {lv['unsafe_events']} |")
+    return out
+
+
+FORMATS = {"planning": planning, "motion": motion, "realism": realism}
 
 
 def main() -> None:

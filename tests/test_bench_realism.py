@@ -286,3 +286,11 @@ def test_one_real_episode_writes_the_json_document(tmp_path):
     assert "_samples" not in ep and ep["centre_error_mm"]["n"] > 0
     # the ideal world's perception: sub-millimetre against ground truth in every frame
     assert ep["centre_error_mm"]["p95"] < 1.0 and row["success_rate"] == float(ep["success"])
+
+
+def test_plot_sweep_writes_a_png(tmp_path):
+    ok = {"success": True, "injected_miss": False}
+    row = sweep_row("dvrk", {lv: [_record(lv < 3, 6.0, {"red": ok}, group="sweep", tip=lv)] for lv in (0.0, 2.5, 5.0)})
+    out = tmp_path / "s.png"
+    realism.plot_sweep(row, out)
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 5000

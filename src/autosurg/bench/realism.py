@@ -345,7 +345,7 @@ def plot_sweep(row: dict, path: Path) -> None:
     ax.set_title(f"autosurg bench realism: {row['profile']} with its tip error swept ({lv[0]['episodes']} episodes per level)")
     ax.title.set_fontsize(9)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="lower left")
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)  # below: never over the data
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
