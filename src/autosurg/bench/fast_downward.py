@@ -52,12 +52,15 @@ def problem_text(facts: SensedFacts, name: str = "scenario") -> str:
 class FastDownwardRun(NamedTuple):
     """One solve call, its phases read from Fast Downward's own log (None when absent).
 
-    ``total_s`` is the whole unified-planning call: writing PDDL, starting the driver, the
-    translator and the search processes and reading the plan back. ``planner_s`` is the
-    driver's "Planner time" (translator and search with their process start-ups),
-    ``translate_s`` the translator's wall-clock time (parsing, grounding to SAS+),
-    ``search_s`` the search component's "Search time" (the A* search with LM-cut alone: no
-    translation, no process start-up, no reading of the SAS+ task).
+    ``total_s`` is the whole unified-planning call (wall clock): writing PDDL, starting the
+    driver, the translator and the search processes and reading the plan back. The phases are
+    CPU times, as Fast Downward reports them: ``planner_s`` is the driver's "Planner time" (the
+    CPU time of the driver and its children, ``driver/util.get_elapsed_time``: translator and
+    search with their process start-ups), ``translate_s`` the translator's CPU time (parsing,
+    grounding to SAS+; the CPU figure of its ``Done!`` line, so that it nests in
+    ``planner_s`` on a loaded host too), ``search_s`` the search component's "Search time"
+    (the A* search with LM-cut alone: no translation, no process start-up, no reading of the
+    SAS+ task). On an idle host a single-threaded process's CPU and wall-clock times agree.
     """
 
     plan_length: int | None
@@ -69,7 +72,7 @@ class FastDownwardRun(NamedTuple):
 
 _PHASES = {
     "planner_s": re.compile(r"Planner time: ([0-9.]+)s"),
-    "translate_s": re.compile(r"^Done! \[[0-9.]+s CPU, ([0-9.]+)s wall-clock\]", re.M),
+    "translate_s": re.compile(r"^Done! \[([0-9.]+)s CPU, [0-9.]+s wall-clock\]", re.M),
     "search_s": re.compile(r"\] Search time: ([0-9.]+)s"),
 }
 
