@@ -153,15 +153,38 @@ class EpisodeResult:
             "scenario": self.scenario, "mode": self.mode, "seed": self.seed, "success": self.success,
             "reason": self.reason, "supervisor_success": o.success, "supervisor_reason": o.reason, "stop": o.stop,
             "ground_truth_success": self.ground_truth_success, "ground_truth_reason": self.ground_truth_reason,
-            "task_time_s": round(o.task_time, 3), "rings_moved": moved,
+            "task_time_s": round(o.task_time, 3), "calibration_s": round(o.startup_s, 3), "rings_moved": moved,
             "task_time_per_ring_s": round(o.task_time / len(moved), 3) if moved else None,
             "time_profile": time_profile(o), "wall_s": round(self.wall_s, 3), "plans": len(o.plans),
             "failures": o.failures, "recoveries": o.recoveries, "actions": len([a for a in o.actions if not a.helper]),
             "frames": o.frames, "dropped_frames": o.dropped_frames, "safety": self.safety, "final_rings": self.final_rings,
             "faults": self.faults, "fault_log": self.fault_log,
             "control_cycle_median_ms": round(float(np.median(o.cycle_s)) * 1000, 4) if o.cycle_s else None,
+            "calibration": self.calibration_summary(),
             "log": str(self.log_path) if self.log_path else None, "report": str(self.report_path) if self.report_path else None,
         }
+
+    @property
+    def calibration(self) -> dict | None:
+        """The episode log's ``calibration`` record (None: no calibration at start)."""
+        return next((r for r in self.records if r.get("event") == "calibration"), None)
+
+    def calibration_summary(self) -> dict | None:
+        """The calibration's headline figures for the summary (the full record is in the log)."""
+        c = self.calibration
+        if c is None:
+            return None
+        out = {"accepted": c["accepted"]}
+        if not c["accepted"]:
+            return out | {"reason": c.get("reason", "")}
+        m, ch = c["measured"], c["changed"]
+        out |= {"residual_rms_mm": m["residual_rms_mm"], "views": m["views"], "sim_time_s": c.get("sim_time_s", m["sim_time_s"]),
+                "camera_moved_mm": ch["camera_pose"]["moved_mm"], "camera_turned_deg": ch["camera_pose"]["turned_deg"]}
+        t = c.get("truth", {})
+        if "calibrated_camera" in t:
+            out["truth_camera_board_point_error_mm"] = {"nominal": t["nominal_camera"]["board_point_error_mm"],
+                                                        "calibrated": t["calibrated_camera"]["board_point_error_mm"]}
+        return out
 
 
 def judge(world: Any) -> tuple[bool, str, dict]:
@@ -271,7 +294,8 @@ class Episode:
 def prepare_episode(scenario: str | Scenario, mode: str | None = None, optimize: bool | None = None,
                     faults: tuple = (), seed: int = 0, out_dir: str | Path | None = None, oracle: bool = False,
                     config: SupervisorConfig | None = None, report: bool = True, camera_backend: str = "auto",
-                    layout: Any = None, timed: bool = True, realism: Any = None) -> Episode:
+                    layout: Any = None, timed: bool = True, realism: Any = None,
+                    calibrate: bool | None = None) -> Episode:
     """Set up one simulated episode (see :func:`run_episode` for the parameters)."""
     from autosurg.reasoning import TaskPlanner
     from autosurg.sim import SimWorld
@@ -285,8 +309,12 @@ def prepare_episode(scenario: str | Scenario, mode: str | None = None, optimize:
     out = check_out_dir(out_dir) if out_dir is not None else None
     from autosurg.sim.realism import load_realism
 
+    from .start_calibration import calibration_startup, needs_calibration
+
     profile = load_realism(realism)
-    world = SimWorld(sc, layout=layout, faults=list(faults), seed=seed, realism=profile)
+    calibrate = needs_calibration(profile) if calibrate is None else bool(calibrate)
+    world = SimWorld(sc, layout=layout, faults=list(faults), seed=seed, realism=profile,
+                     calibration_target="both" if calibrate else False)
     log = EpisodeLog(out / "episode.jsonl" if out else None)
     camera = world.camera(backend=camera_backend)
     if oracle:
@@ -304,21 +332,24 @@ def prepare_episode(scenario: str | Scenario, mode: str | None = None, optimize:
     log.write("episode", world.time, scenario=sc.name, description=sc.description, mode=mode, optimize=optimize,
               seed=seed, sensor=sensor.name, faults=describe_faults(tuple(faults)),
               gestures={g: round(library[g].duration, 3) for g in library.names()}, control_dt=world.control_dt,
-              time_budget_s=cfg.time_budget, max_replans=cfg.max_replans, realism=world.realism_report())
+              time_budget_s=cfg.time_budget, max_replans=cfg.max_replans, realism=world.realism_report(),
+              calibration_at_start=calibrate)
     kin = {a: world.layout.kinematics(a) for a in ARMS}
 
     monitor = GroundTruthMonitor(world, log)
     sup = Supervisor(dict(world.arms), SimClock(world), sensor, TaskPlanner(timeout=cfg.plan_timeout), library,
                      sc.arm_sides, cfg, log, reach={a: kin[a].reachable for a in ARMS}, layout_pegs=sc.pegs,
                      obstacles=peg_obstacles, observers=(monitor,),
-                     timing={a: arm_timing(kin[a]) for a in ARMS} if timed else None)
+                     timing={a: arm_timing(kin[a]) for a in ARMS} if timed else None,
+                     startup=calibration_startup(world, camera, seed, log) if calibrate else None)
     return Episode(sc, mode, seed, tuple(faults), world, sensor, sup, monitor, log, out, report, wall0)
 
 
 def run_episode(scenario: str | Scenario, mode: str | None = None, optimize: bool | None = None,
                 faults: tuple = (), seed: int = 0, out_dir: str | Path | None = None, oracle: bool = False,
                 config: SupervisorConfig | None = None, report: bool = True, camera_backend: str = "auto",
-                layout: Any = None, timed: bool = True, realism: Any = None) -> EpisodeResult:
+                layout: Any = None, timed: bool = True, realism: Any = None,
+                calibrate: bool | None = None) -> EpisodeResult:
     """Run one episode in simulation and judge it by the supervisor and the ground truth.
 
     Parameters
@@ -337,14 +368,20 @@ def run_episode(scenario: str | Scenario, mode: str | None = None, optimize: boo
     realism : the simulator's error model: a profile name (``ideal``, ``ideal-contact``,
         ``dvrk``, ``harsh``), a YAML path or a :class:`autosurg.sim.RealismProfile`; None is
         ``ideal`` (logged in the ``episode`` record)
+    calibrate : calibrate the camera and the arms at start (:mod:`.start_calibration`: a
+        target on each tool, removed afterwards; perception then uses the calibrated camera
+        pose and the supervisor commands the corrected arms); None (default) calibrates
+        whenever the profile has an error (not ``ideal``/``ideal-contact``). The calibration's
+        simulated time counts in the time budget, not in ``task_time_s`` (``calibration_s``)
 
     Returns
     -------
     EpisodeResult; a runtime failure (no usable frame, inconsistent sensing, time budget) is
-    an unsuccessful result with its reason, and the log and report are written all the same.
+    an unsuccessful result with its reason, and the log and report are written all the same;
+    so is a calibration at start that fails or is rejected (failure kind ``calibration``).
     """
     return prepare_episode(scenario, mode, optimize, faults, seed, out_dir, oracle, config, report, camera_backend,
-                           layout, timed, realism).run()
+                           layout, timed, realism, calibrate).run()
 
 
 __all__ = [

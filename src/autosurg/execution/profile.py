@@ -63,8 +63,11 @@ def _intervals(records: list[ActionRecord], t_end: float) -> list[tuple[float, f
     return [(r.t0, r.t1 if r.t1 == r.t1 else t_end) for r in records]
 
 
-def time_profile(outcome: Any, t_start: float = 0.0) -> dict:
-    """The simulated time of an episode (module docstring), seconds rounded to 1 ms."""
+def time_profile(outcome: Any, t_start: float | None = None) -> dict:
+    """The simulated time of an episode's task (module docstring), seconds rounded to 1 ms;
+    the task starts at ``t_start`` (default the outcome's, after the calibration at start,
+    whose time is ``startup_s``)."""
+    t_start = getattr(outcome, "t_start", 0.0) if t_start is None else t_start
     t_end = t_start + outcome.task_time
     planned = [a for a in outcome.actions if not a.helper]
     by_kind: dict[str, float] = {}
@@ -87,6 +90,7 @@ def time_profile(outcome: Any, t_start: float = 0.0) -> dict:
         "both_arms_acting_s": round(_length(both), 3),
         "retreat_s": round(_length(_intervals(retreats, t_end)), 3),
         "retreat_overlap_s": round(overlap, 3),
+        "startup_s": round(getattr(outcome, "startup_s", 0.0), 3),
     }
 
 

@@ -107,6 +107,8 @@ class Outcome:
     cycles: int = 0
     frames: int = 0
     dropped_frames: int = 0
+    t_start: float = 0.0  # when the task began (after a start-up phase such as the calibration)
+    startup_s: float = 0.0  # simulated time of that start-up phase
 
 
 def _is_goal(fact: str) -> bool:

@@ -74,6 +74,11 @@ class Supervisor:
     observers : callables ``f(supervisor)`` run every control cycle (safety, fault log)
     timing : optional arm -> :class:`.timing.ArmTiming`; an arm without one runs its gestures
         at the demonstrations' learned durations and its lines at fixed durations
+    startup : optional ``startup(arms, clock) -> arms or None`` run before the first frame
+        (the calibration at start): it gets the raw arms and a clock whose every cycle runs
+        the observers and checks the time budget; the arms it returns (corrected ones)
+        replace them. A :class:`.errors.RunFailure` it raises ends the episode. Its
+        simulated time counts in the time budget, not in the task time (``Outcome.startup_s``).
     """
 
     def __init__(self, arms: dict[str, Any], clock: Any, sensor: Any, planner: Any, library: Any,
@@ -81,8 +86,11 @@ class Supervisor:
                  reach: dict[str, Callable[[np.ndarray], bool]] | None = None,
                  layout_pegs: dict[str, tuple[float, float]] | None = None,
                  obstacles: Callable[[dict, set], list] | None = None,
-                 observers: tuple = (), timing: dict[str, Any] | None = None) -> None:
+                 observers: tuple = (), timing: dict[str, Any] | None = None,
+                 startup: Callable[[dict[str, Any], Any], dict[str, Any] | None] | None = None) -> None:
+        self.raw_arms = dict(arms)
         self.arms = {a: TrackedArm(arm) for a, arm in arms.items()}
+        self.startup = startup
         self.clock, self.sensor, self.planner, self.config, self.log = clock, sensor, planner, config, log
         self.arm_sides = dict(arm_sides)
         self.reach = reach or {}
@@ -113,9 +121,16 @@ class Supervisor:
     def run(self) -> Outcome:
         """Run the episode to the goal, to a safe stop, to the time budget or to a runtime
         failure; the Outcome says which (``stop``) and why (``reason``)."""
-        self._t_start = self.clock.time
+        self._t_start = self.out.t_start = self.clock.time
         self._deadline = self._t_start + self.config.time_budget
         try:
+            if self.startup is not None:
+                arms = self.startup(dict(self.raw_arms), _ObservedClock(self))
+                if arms is not None:
+                    self.arms = {a: TrackedArm(arm) for a, arm in arms.items()}
+                # the task starts now; the budget still counts from the start
+                self.out.startup_s = self.clock.time - self._t_start
+                self._t_start = self.out.t_start = self.clock.time
             return self._episode()
         except RunFailure as exc:
             return self._abort(exc)
@@ -378,6 +393,24 @@ class Supervisor:
         rec.t1, rec.status = self.clock.time, status
         self.log.write("action_end", rec.t1, plan=rec.plan, step=rec.step, arm=rec.arm, atom=rec.atom, status=status,
                        helper=rec.helper)
+
+
+class _ObservedClock:
+    """The supervisor's clock for a start-up phase: each ``step()`` is one control cycle that
+    checks the time budget and runs the observers (safety is measured then too)."""
+
+    def __init__(self, sup: Supervisor) -> None:
+        self._sup = sup
+        self.dt = sup.clock.dt
+
+    @property
+    def time(self) -> float:
+        return self._sup.clock.time
+
+    def step(self) -> None:
+        self._sup._advance()
+        for obs in self._sup.observers:
+            obs(self._sup)
 
 
 __all__ = ["ActionRecord", "Outcome", "Supervisor", "SupervisorConfig"]
