@@ -42,6 +42,7 @@ def test_fault_spec_forms(tmp_path):
     (["run", "a", "--mode", "diagonal"], "--mode"),
     (["run", "a", "--faults", "wobble@1"], "wobble"),
     (["run", "nosuchscenario"], "nosuchscenario"),
+    (["run", "c", "--realism", "nope"], "realism profile 'nope' is neither a built-in"),
 ])
 def test_bad_input_exits_2_with_one_sentence(args, needle):
     r = CliRunner().invoke(app, args)
@@ -53,7 +54,7 @@ def test_run_succeeds_with_json_log_and_report(tmp_path):
     sc = tmp_path / "one.yaml"
     sc.write_text(ONE_RING)
     out = tmp_path / "out"
-    r = CliRunner().invoke(app, ["run", str(sc), "--oracle", "--out", str(out), "--json", "--seed", "3"])
+    r = CliRunner().invoke(app, ["run", str(sc), "--oracle", "--realism", "ideal", "--out", str(out), "--json", "--seed", "3"])
     assert r.exit_code == 0, r.output
     doc = json.loads(r.stdout)
     assert doc["success"] and doc["seed"] == 3 and doc["final_rings"]["blue"]["peg"] == "blue"

@@ -120,7 +120,7 @@ def test_motion_refused_by_the_arms_kinematics(tmp_path):
 # ---------------------------------------------------------------------- runtime failures
 def test_no_usable_frame_is_a_runtime_failure_with_log_and_report(one_ring, tmp_path):
     out = tmp_path / "out"
-    r = CliRunner().invoke(app, ["run", one_ring, "--oracle", "--out", str(out), "--faults", "drop_frames@0:duration=10"])
+    r = CliRunner().invoke(app, ["run", one_ring, "--oracle", "--realism", "ideal", "--out", str(out), "--faults", "drop_frames@0:duration=10"])
     assert r.exit_code == 1, r.output
     assert "no usable frame in 5 s" in r.stderr and "Traceback" not in r.output
     recs = [json.loads(line) for line in (out / "episode.jsonl").read_text().splitlines()]
@@ -217,7 +217,7 @@ def test_exit_0_needs_the_supervisor_and_the_ground_truth_to_agree(one_ring, tmp
     # has the ring on its peg, the supervisor did not confirm it
     budget = release.t1 + 0.05
     assert budget < ok.task_time
-    r = CliRunner().invoke(app, ["run", one_ring, "--oracle", "--out", str(tmp_path / "o"), "--time-budget", str(budget),
+    r = CliRunner().invoke(app, ["run", one_ring, "--oracle", "--realism", "ideal", "--out", str(tmp_path / "o"), "--time-budget", str(budget),
                                  "--json"])
     assert r.exit_code == 1, r.output
     doc = json.loads(r.stdout)
@@ -229,7 +229,7 @@ def test_exit_0_needs_the_supervisor_and_the_ground_truth_to_agree(one_ring, tmp
 def test_exit_1_when_the_ground_truth_disagrees_with_the_supervisor(one_ring, tmp_path):
     # the ring stays hidden from the camera: the supervisor sees nothing to do, the
     # simulator's ground truth says the blue ring is not on its peg
-    r = CliRunner().invoke(app, ["run", one_ring, "--oracle", "--out", str(tmp_path / "o"), "--faults",
+    r = CliRunner().invoke(app, ["run", one_ring, "--oracle", "--realism", "ideal", "--out", str(tmp_path / "o"), "--faults",
                                  "occlude@0:ring=blue,duration=100"])
     assert r.exit_code == 1
     assert "the supervisor reported success" in r.stderr and "blue ring is off the pegs" in r.stderr
@@ -253,7 +253,7 @@ def test_bad_out_exits_2_with_one_sentence_before_any_work(one_ring, tmp_path, m
            "under_read_only": os.path.join(_read_only_dir(tmp_path), "autosurg-out")}[case]
     started = []
     monkeypatch.setattr("autosurg.execution.run_episode", lambda *a, **k: started.append(a))
-    r = CliRunner().invoke(app, ["run", one_ring, "--oracle", "--out", out])
+    r = CliRunner().invoke(app, ["run", one_ring, "--oracle", "--realism", "ideal", "--out", out])
     assert r.exit_code == 2, r.output
     assert "Traceback" not in r.output and isinstance(r.exception, SystemExit)
     lines = r.stderr.strip().splitlines()

@@ -35,7 +35,7 @@ def test_report_loads_in_headless_chromium(tmp_path):
     scenario = tmp_path / "one.yaml"
     scenario.write_text(ONE_RING)
     out = tmp_path / "out"
-    res = CliRunner().invoke(app, ["run", str(scenario), "--oracle", "--out", str(out), "--seed", "1"])
+    res = CliRunner().invoke(app, ["run", str(scenario), "--oracle", "--realism", "ideal", "--out", str(out), "--seed", "1"])
     assert res.exit_code == 0, res.output
     probe = tmp_path / "probe.html"
     probe.write_text((out / "report.html").read_text().replace("</body>", PROBE + "</body>"))

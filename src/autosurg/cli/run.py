@@ -1,5 +1,5 @@
 """``autosurg run SCENARIO [--mode sequential|parallel] [--optimize/--no-optimize] [--faults SPEC]
-[--seed N] [--time-budget S] [--out DIR] [--oracle] [--json]``.
+[--seed N] [--time-budget S] [--realism PROFILE] [--out DIR] [--oracle] [--json]``.
 
 Runs the scenario end to end in simulation: camera frames through perception (or, with
 ``--oracle``, the simulator's ground truth), situation awareness, the ASP planner, learned
@@ -11,6 +11,9 @@ failure: no usable camera frame, inconsistent sensing, the time budget); 2 for b
 including an ``--out`` that is a file or cannot be created or written (checked before any
 work). ``--faults`` takes ``none``, ``default``, a YAML/JSON file or an inline
 ``KIND@WHEN[:FIELD=VALUE,...]`` list separated by ``;`` (see :mod:`autosurg.execution.faultspec`).
+``--realism`` selects the simulator's error model (``ideal``, ``ideal-contact``, ``dvrk``, the
+default, ``harsh`` or a YAML file, :mod:`autosurg.sim.realism`); with any error the episode
+calibrates the camera and the arms at start (:mod:`autosurg.execution.start_calibration`).
 """
 
 from __future__ import annotations
@@ -37,7 +40,8 @@ def register(app: typer.Typer) -> None:
         optimize: Optional[bool] = typer.Option(None, "--optimize/--no-optimize", help="Among shortest plans, approach the closest ring first; default: the scenario's."),
         faults: str = typer.Option("default", "--faults", help="none, default (the built-in run's faults), a YAML/JSON file, or KIND@WHEN[:FIELD=VALUE,...];... e.g. 'slip@grasp:ring=yellow,delay=0.5;drop_frames@3:duration=1'."),
         seed: int = typer.Option(0, "--seed", min=0, help="Seed of faults, camera noise, perception and demonstrations."),
-        time_budget: float = typer.Option(400.0, "--time-budget", help="Simulated seconds for the whole episode (sensing, plans, recoveries)."),
+        time_budget: float = typer.Option(400.0, "--time-budget", help="Simulated seconds for the whole episode (calibration, sensing, plans, recoveries)."),
+        realism: str = typer.Option("dvrk", "--realism", help="Simulator error model: ideal, ideal-contact, dvrk, harsh or a YAML file; with errors the episode calibrates at start."),
         out: Optional[Path] = typer.Option(None, "--out", help="Directory for episode.jsonl and report.html (default out/run-SCENARIO)."),
         oracle: bool = typer.Option(False, "--oracle", help="Use the simulator's ground truth instead of the camera (debugging aid)."),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout and nothing else."),
@@ -54,13 +58,16 @@ def register(app: typer.Typer) -> None:
         from autosurg.execution import SupervisorConfig, check_out_dir, parse_faults, run_episode
 
         schedule = parse_faults(faults, sc.name)
+        from autosurg.sim.realism import load_realism
+
+        profile = load_realism(realism)
         out_dir = out if out is not None else Path("out") / f"run-{sc.name}"
         try:
             check_out_dir(out_dir)
         except InputError as exc:
             raise fail(f"--out: {exc}") from None
         result = run_episode(sc, mode=mode, optimize=optimize, faults=schedule, seed=seed, out_dir=out_dir, oracle=oracle,
-                             config=SupervisorConfig(time_budget=time_budget))
+                             config=SupervisorConfig(time_budget=time_budget), realism=profile)
         doc = result.summary()
         if as_json:
             print(json.dumps(doc, default=str))
@@ -89,6 +96,14 @@ def _print(result, doc: dict) -> None:
     s = doc["safety"]
     con.print(f"safety: closest tool tips {s['min_tip_distance_mm']:.1f} mm, {s['joint_limit_violations']} joint-limit violations, "
               f"{len(s['peg_contacts'])} tool-peg contacts")
+    c = doc.get("calibration")
+    if c is not None and c["accepted"]:
+        cam = c.get("truth_camera_board_point_error_mm")
+        con.print(f"calibration at start: {c['sim_time_s']:.1f} s simulated, residual {c['residual_rms_mm']:.2f} mm RMS, camera moved "
+                  f"{c['camera_moved_mm']:.1f} mm / {c['camera_turned_deg']:.2f} deg from the nominal pose"
+                  + (f" (ground truth: board-point error {cam['nominal']:.2f} -> {cam['calibrated']:.2f} mm)" if cam else ""))
+    elif c is not None:
+        con.print(f"calibration at start rejected: {c['reason']}")
     con.print(f"task time {doc['task_time_s']:.2f} s simulated, {doc['wall_s']:.1f} s wall; log {doc['log']}, report {doc['report']}")
     con.print(f"supervisor: {'success' if o.success else 'not successful'} ({o.stop}); ground truth: "
               f"{'success' if result.ground_truth_success else 'not successful'}", highlight=False)
