@@ -2,7 +2,12 @@
 the supervisor (which never reads it): the tool tips' distance, commanded joints outside their
 limits, tool-peg contacts while moving, the tracking error and the cycles in which an arm
 was commanded faster than its joints can follow; the simulator's fault log is forwarded to
-the episode log for the record."""
+the episode log for the record.
+
+Tool-peg contact is measured on the instrument as the simulator models it (shaft, wrist and
+jaws, :mod:`autosurg.sim.instrument`, by
+:meth:`autosurg.sim.truth.GroundTruth.instrument_peg_distance`), not on a stand-in: a peg
+the 4.2 mm shaft or the 3.5 mm wrist brushes is a contact, as it is in the physics."""
 
 from __future__ import annotations
 
@@ -12,15 +17,14 @@ from typing import Any
 import numpy as np
 
 from autosurg.world import ARMS
-from autosurg.world.scenario import PEG_HEIGHT, PEG_RADIUS
-
 from .log import EpisodeLog
 
-#: Tool length checked against the pegs: the jaws and the wrist above the tip (m).
-TOOL_CHECK_LENGTH = 0.03
-#: A tool segment closer than this to a peg axis (below its top) touches the peg:
-#: peg radius + jaw capsule radius (m).
-PEG_CONTACT = PEG_RADIUS + 0.0007
+#: The instrument touches a peg when its geoms come closer than this to the peg's surface
+#: (m): MuJoCo's soft contacts let touching bodies sit a few micrometres apart or inside
+#: each other.
+PEG_CONTACT = 1e-4
+#: Distances are measured up to this far (m); the clearance is reported up to it.
+CLEARANCE_RANGE = 0.01
 
 
 class GroundTruthMonitor:
@@ -31,8 +35,10 @@ class GroundTruthMonitor:
     ----------
     min_tip_distance : smallest distance between the two tool tips (m)
     joint_violations : control cycles with a commanded joint set-point outside the limits
-    peg_contacts : list of (time, arm, peg) where a tool segment touched a peg while moving
-    min_peg_clearance : smallest distance from a moving tool segment to a peg surface (m)
+    peg_contacts : list of (time, arm, peg) where the instrument touched a peg while moving
+        (a new entry when the same contact lasts: one per 0.2 s)
+    min_peg_clearance : smallest distance from the moving instrument (shaft, wrist, jaws) to a
+        peg surface (m; at most :data:`CLEARANCE_RANGE`, negative when they interpenetrate)
     max_tracking_error : largest distance between the commanded tool tip (the pose of the
         commanded joints) and the measured one (m)
     rate_limited_cycles : control cycles (summed over the arms) in which an arm was commanded
@@ -55,11 +61,9 @@ class GroundTruthMonitor:
         self.rate_limited_cycles = 0
         self._faults_seen = 0
         self._prev_tip = {a: None for a in ARMS}
-        self._pegs = {p: np.array([xy[0], xy[1]]) for p, xy in world.scenario.pegs.items()}
+        self._pegs = list(world.scenario.pegs)
 
     def __call__(self, sup: Any) -> None:
-        from autosurg.awareness.geometry import segment_distance
-
         w = self.world
         tips = {a: w.tool_tip(a) for a in ARMS}
         self.min_tip_distance = min(self.min_tip_distance, float(np.linalg.norm(tips[ARMS[0]][:3, 3] - tips[ARMS[1]][:3, 3])))
@@ -79,10 +83,9 @@ class GroundTruthMonitor:
             self._prev_tip[a] = p.copy()
             if prev is None or np.linalg.norm(p - prev) < 1e-6:
                 continue  # not moving
-            top = p - TOOL_CHECK_LENGTH * tips[a][:3, 2]
-            for peg, xy in self._pegs.items():
-                d = segment_distance(p, top, np.array([xy[0], xy[1], 0.0]), np.array([xy[0], xy[1], PEG_HEIGHT]))
-                self.min_peg_clearance = min(self.min_peg_clearance, d - PEG_RADIUS)
+            for peg in self._pegs:
+                d = w.instrument_peg_distance(a, peg, CLEARANCE_RANGE)
+                self.min_peg_clearance = min(self.min_peg_clearance, d)
                 if d < PEG_CONTACT:
                     if not self.peg_contacts or self.peg_contacts[-1][1:] != (a, peg) or w.time - self.peg_contacts[-1][0] > 0.2:
                         self.peg_contacts.append((round(w.time, 3), a, peg))
@@ -103,4 +106,4 @@ class GroundTruthMonitor:
         }
 
 
-__all__ = ["GroundTruthMonitor", "PEG_CONTACT", "TOOL_CHECK_LENGTH"]
+__all__ = ["CLEARANCE_RANGE", "GroundTruthMonitor", "PEG_CONTACT"]

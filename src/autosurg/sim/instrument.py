@@ -47,6 +47,12 @@ from autosurg.world.scenario import RING_TUBE_RADIUS
 
 from .kinematics import JAW_LENGTH
 
+#: The instrument's shaft (a capsule along the insertion axis, ending 2 mm before the wrist
+#: pitch axis) and its wrist (a sphere on the wrist pitch axis): radii (m). The geoms of
+#: :func:`autosurg.sim.model.build_mjcf` take these; the ground truth's tool-peg distances
+#: (:meth:`autosurg.sim.truth.GroundTruth.instrument_peg_distance`) measure those geoms.
+SHAFT_RADIUS = 0.0042
+WRIST_RADIUS = 0.0035
 #: Jaw box extent along the tool axis starts this far beyond the hinge (m).
 JAW_ROOT = 0.001
 #: Jaw width along the hinge axis and thickness in the closing direction (m).

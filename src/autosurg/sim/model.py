@@ -54,7 +54,7 @@ from autosurg.world.scenario import BOARD_SIZE, PEG_HEIGHT, PEG_RADIUS, RING_MAJ
 
 from autosurg.interfaces import D435
 
-from .instrument import JAW_FRICTION, JAW_ROOT, JAW_THICKNESS, JAW_WIDTH
+from .instrument import JAW_FRICTION, JAW_ROOT, JAW_THICKNESS, JAW_WIDTH, SHAFT_RADIUS, WRIST_RADIUS
 from .kinematics import JAW_LENGTH, JAW_LIMITS, JOINT_LIMITS, PSM_DH, TOOL_ROTATION
 from .layout import SceneLayout
 
@@ -182,10 +182,10 @@ def _psm_chain(arm: str, T_world_rcm: np.ndarray, p: PhysicsParams, calibration_
             # lowest SHAFT_COLLISION_LENGTH collides, the part up to 0.45 m behind is visual
             end = PSM_DH[3][3] - 0.002
             mid = end - SHAFT_COLLISION_LENGTH
-            out.append(f'{ind}  <geom class="arm" type="capsule" fromto="0 0 -0.45 0 0 {mid:.6f}" size="0.0042" rgba="0.75 0.75 0.78 1"/>')
-            out.append(f'{ind}  <geom name="{arm}_shaft" class="tool" type="capsule" fromto="0 0 {mid:.6f} 0 0 {end:.6f}" size="0.0042" rgba="0.75 0.75 0.78 1"/>')
+            out.append(f'{ind}  <geom class="arm" type="capsule" fromto="0 0 -0.45 0 0 {mid:.6f}" size="{SHAFT_RADIUS}" rgba="0.75 0.75 0.78 1"/>')
+            out.append(f'{ind}  <geom name="{arm}_shaft" class="tool" type="capsule" fromto="0 0 {mid:.6f} 0 0 {end:.6f}" size="{SHAFT_RADIUS}" rgba="0.75 0.75 0.78 1"/>')
         if i == 4:
-            out.append(f'{ind}  <geom name="{arm}_wrist" class="tool" type="sphere" size="0.0035" rgba="0.35 0.35 0.38 1"/>')
+            out.append(f'{ind}  <geom name="{arm}_wrist" class="tool" type="sphere" size="{WRIST_RADIUS}" rgba="0.35 0.35 0.38 1"/>')
         depth += 1
     ind = " " * (2 * depth)
     tip = TOOL_ROTATION[:, 2] * JAW_LENGTH

@@ -96,6 +96,31 @@ class GroundTruth:
         T[:3, 3] = self.data.site_xpos[self._tip_site[arm]]
         return T
 
+    def instrument_peg_distance(self, arm: str, peg: str, distmax: float = 0.01) -> float:
+        """Smallest distance (m) between ``arm``'s instrument as modelled, its colliding
+        geoms (the lowest part of the shaft, the wrist sphere, the two jaw boxes:
+        :mod:`autosurg.sim.instrument`), and the peg's cylinder; negative when they
+        interpenetrate, ``distmax`` when farther apart than that. Measured on the model's
+        geoms with MuJoCo's distance queries, whatever the contact model (with ``ghost`` the
+        instrument passes through pegs, and this says by how much)."""
+        import mujoco
+
+        g_peg = self._geom_id(f"peg_{peg}")
+        best = distmax
+        for name in ("shaft", "wrist", "jaw_a", "jaw_b"):
+            best = min(best, mujoco.mj_geomDistance(self.model, self.data, self._geom_id(f"{arm}_{name}"), g_peg, distmax, None))
+        return float(best)
+
+    def _geom_id(self, name: str) -> int:
+        ids = self.__dict__.setdefault("_geom_ids", {})
+        if name not in ids:
+            import mujoco
+
+            ids[name] = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, name)
+            if ids[name] < 0:
+                raise ValueError(f"Expected a geom named {name!r} in the simulator's model.")
+        return ids[name]
+
     def camera_transform(self) -> np.ndarray:
         """Ground truth ``T_world_camera``, shape (4, 4), OpenCV optical frame (x right, y
         down, z forward), read from the MuJoCo model's endoscope camera."""
