@@ -38,11 +38,25 @@ FRAME_WAIT_S, FRAME_RETRY_S = 1.0, 0.05
 #: Longest wait, once the ring reached the hand-over point, for a frame showing where it is
 #: (s); without one the free arm grasps where the ring was meant to be.
 HANDOVER_FRAME_WAIT_S = 0.3
+#: The free arm of a hand-over waits this far back along its approach axis from its grasp
+#: point until the ring is at the hand-over point (m), then descends to it on a line (lasting
+#: HANDOVER_DESCENT_S without timing): the open jaws (40 deg, the tips 3.5 mm off the axis)
+#: are then 13.5 mm above the tube's top, out of the path of the arriving ring.
+HANDOVER_STANDOFF = 0.015
+HANDOVER_DESCENT_S = 0.4
 #: A peg whose axis is closer than this to a grasp point (below its top) is beside it (m):
 #: peg radius + the obstacles' 4 mm margin + 4 mm, where that margin's potential still acts.
 BESIDE_PEG = 0.010
 #: A verdict that needs more evidence (a frame after the tool moved away).
 UNDECIDED = "undecided"
+
+
+def handover_standoff(T_grasp: np.ndarray, distance: float = HANDOVER_STANDOFF) -> np.ndarray:
+    """The tool pose (4, 4) ``distance`` (m) back along the approach axis (tool z) from the
+    grasp pose ``T_grasp`` (4, 4), same orientation."""
+    T = np.array(T_grasp, float)
+    T[:3, 3] -= distance * T[:3, 2]
+    return T
 
 
 class ActionRun:
@@ -217,7 +231,7 @@ class ActionBuilder:
                                  sup.obstacles_except(set()), act.atom, timing=sup.timing.get(main))
         state = {"T": T_free, "final": False}
 
-        def free_goal() -> np.ndarray:
+        def arrived() -> bool:
             # once the ring has arrived, grasp where a frame taken since shows it, opposite
             # the main arm's jaws (or, with no such frame in time, where it was meant to be)
             if ex_main.status == "done" and not state["final"]:
@@ -231,11 +245,20 @@ class ActionBuilder:
                     state["T"], state["final"] = T, True
                 else:
                     sup.request_frame(sup.clock.time)
-            return state["T"]
+            return state["final"]
 
-        ex_free = MotionExecutor(sup.arms[free], sup.dmps[free]["move_ring"], free_goal, sup.obstacles_except(set()),
-                                 f"{free} to the hand-over", timing=sup.timing.get(free),
-                                 goal_final=lambda: state["final"])
+        def standoff() -> np.ndarray:
+            # the free arm waits back along its approach, clear of the ring's path: jaws
+            # (bodies) parked at the grasp point stop the arriving ring and tilt it
+            arrived()
+            return handover_standoff(state["T"])
+
+        timing = sup.timing.get(free)
+        ex_wait = MotionExecutor(sup.arms[free], sup.dmps[free]["move_ring"], standoff, sup.obstacles_except(set()),
+                                 f"{free} to the hand-over", timing=timing, goal_final=arrived)
+        ex_descend = LineExecutor(sup.arms[free], lambda: state["T"], None if timing is not None else HANDOVER_DESCENT_S,
+                                  f"{free} descends to the ring", timing=timing)
+        ex_free = Sequence([ex_wait, ex_descend])
         return ActionRun(act, [ex_main, ex_free], check=lambda: check_carry(sa, act.atom, main, ring), helper=ex_free)
 
     def _release(self, act: Any, arm_name: str) -> ActionRun:
@@ -280,6 +303,6 @@ class ActionBuilder:
 
 
 __all__ = [
-    "ActionBuilder", "ActionRun", "EXTRACT_S", "HANDOVER_FRAME_WAIT_S", "RELEASE_CLEAR_ANGLE", "RETREAT_HOME_S",
-    "RETREAT_LIFT", "RETREAT_LIFT_S", "UNDECIDED",
+    "ActionBuilder", "ActionRun", "EXTRACT_S", "HANDOVER_DESCENT_S", "HANDOVER_FRAME_WAIT_S", "HANDOVER_STANDOFF", "RELEASE_CLEAR_ANGLE", "RETREAT_HOME_S",
+    "RETREAT_LIFT", "RETREAT_LIFT_S", "UNDECIDED", "handover_standoff",
 ]

@@ -302,6 +302,11 @@ class Sequence:
     def current(self) -> Any:
         return self.parts[min(self.i, len(self.parts) - 1)]
 
+    @property
+    def arm(self) -> Any:
+        """The arm the current part drives."""
+        return self.current.arm
+
     def predicted_path(self) -> np.ndarray:
         """Tool-tip positions (n, 3) still to come: the current part's, then the lines' goals."""
         paths = [self.current.predicted_path()]
