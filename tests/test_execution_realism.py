@@ -49,3 +49,98 @@ def test_monitor_counts_the_instruments_real_peg_contacts(lateral_mm, touches):
         assert monitor.min_peg_clearance < 1e-4
     else:
         assert monitor.min_peg_clearance > 5e-4
+
+
+# ---------------------------------------------------------------------- hand-over under jaw bodies
+def test_the_handover_under_jaw_bodies_keeps_the_ring_upright():
+    # the receiving arm used to park at the hand-over point before the ring arrived: the
+    # arriving ring hit its jaws and tilted 45 deg, and the grasp opposite it was out of reach
+    from autosurg.execution import prepare_episode
+    from autosurg.world import parse_scenario
+
+    from test_execution_speed import HANDOVER_ONE
+
+    ep = prepare_episode(parse_scenario(HANDOVER_ONE, source="handover-one"), seed=0, oracle=True, report=False,
+                         realism="ideal-contact")
+    tilt = []  # ground truth: the ring normal's angle from the vertical while PSM2 alone holds it
+
+    def watch(sup) -> None:
+        if ep.world.ring_holders("red") == ("psm2",):
+            tilt.append(float(np.degrees(np.arccos(min(1.0, abs(ep.world.ring_transform("red")[2, 2]))))))
+
+    ep.supervisor.observers += (watch,)
+    res = ep.run()
+    assert res.success, res.reason
+    assert res.outcome.failures == []
+    # the grasp itself may turn the ring a little in the jaws (about 10 deg); the arrival
+    # under the waiting arm adds nothing
+    assert tilt and max(tilt) < 20.0, max(tilt)
+    target = next(r for r in res.records if r["event"] == "target" and "to the hand-over" in r["atom"])
+    assert target["ring_seen"]
+
+
+# ---------------------------------------------------------------------- calibration at start
+def test_a_dvrk_episode_calibrates_and_perception_uses_the_calibrated_camera(tmp_path):
+    from autosurg.execution import parse_faults, prepare_episode
+    from autosurg.perception.handeye import pose_error
+
+    ep = prepare_episode("c", mode="parallel", faults=parse_faults("default", "c"), seed=0, out_dir=tmp_path,
+                         realism="dvrk")
+    used = []  # the camera pose each frame was turned into a cloud with
+    sense = ep.supervisor.sensor.sense
+
+    def recording_sense(t):
+        used.append(np.array(ep.supervisor.sensor.camera.T_world_camera))
+        return sense(t)
+
+    ep.supervisor.sensor.sense = recording_sense
+    nominal = ep.world.layout.T_world_camera.copy()
+    res = ep.run()
+    assert res.success, res.reason
+    cal = res.calibration
+    assert cal is not None and cal["accepted"]
+    assert cal["measured"]["residual_rms_mm"] > 0 and set(cal["measured"]["arms"]) == {"psm1", "psm2"}
+    assert cal["changed"]["camera_pose"]["moved_mm"] > 0 and cal["sim_time_s"] > 0
+    # perception ran only with the calibrated pose: not the truth, nearer to it than the nominal
+    true = ep.world.camera_transform()
+    board = np.stack(np.meshgrid(np.linspace(-0.1, 0.1, 5), np.linspace(-0.07, 0.07, 5), [0.0]), -1).reshape(-1, 3)
+    calibrated = np.array(cal["changed"]["camera_pose"]["T_world_camera"])
+    assert used and all(np.allclose(T, calibrated, atol=1e-6) for T in used)
+    assert not np.allclose(calibrated, true, atol=1e-5)
+    err_cal, err_nominal = pose_error(calibrated, true, board)[0], pose_error(nominal, true, board)[0]
+    assert err_cal < 0.5 * err_nominal, (err_cal, err_nominal)
+    # the supervisor commanded the corrected arms
+    assert all(type(a._arm).__name__ == "CorrectedArm" for a in ep.supervisor.arms.values())
+    assert res.summary()["calibration_s"] == pytest.approx(res.outcome.startup_s, abs=1e-3) and res.outcome.startup_s > 1.0
+    html = (tmp_path / "report.html").read_text()
+    assert "Calibration at start" in html
+
+
+def test_a_rejected_calibration_ends_the_run_with_exit_1_a_log_and_a_report(tmp_path, monkeypatch):
+    import json
+
+    from typer.testing import CliRunner
+
+    from autosurg.cli import app
+    from autosurg.execution.calibration import CalibrationFailed
+
+    def rejected(arms, camera, clock, kinematics, **kwargs):
+        for _ in range(20):  # some motion time before the verdict, as a real calibration takes
+            clock.step()
+        raise CalibrationFailed("calibration rejected: psm1's vertical tip uncertainty 0.40 mm exceeds 0.26 mm.")
+
+    monkeypatch.setattr("autosurg.execution.calibration.calibrate_at_start", rejected)
+    out = tmp_path / "out"
+    r = CliRunner().invoke(app, ["run", "c", "--mode", "parallel", "--out", str(out), "--json"])
+    assert r.exit_code == 1, r.output
+    doc = json.loads(r.stdout)
+    assert not doc["success"] and doc["stop"] == "runtime_failure" and doc["calibration"]["accepted"] is False
+    assert "calibration rejected" in r.stderr and "Traceback" not in r.output
+    recs = [json.loads(line) for line in (out / "episode.jsonl").read_text().splitlines()]
+    cal = next(x for x in recs if x["event"] == "calibration")
+    assert not cal["accepted"] and "vertical tip uncertainty" in cal["reason"] and cal["truth"]["nominal_camera"]
+    failure = next(x for x in recs if x["event"] == "failure")
+    assert failure["kind"] == "calibration"
+    assert not any(x["event"] == "plan" for x in recs)  # nothing ran on an uncalibrated robot
+    assert recs[-1]["event"] == "result" and not recs[-1]["success"]
+    assert "calibration rejected" in (out / "report.html").read_text()

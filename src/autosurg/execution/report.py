@@ -158,6 +158,7 @@ def render_report(result: Any) -> str:
         f"{len(o.plans)} plan version(s), {len(o.failures)} failure(s), seed {result.seed}, "
         f"{o.frames} camera frames ({o.dropped_frames} dropped).</p>",
     ]
+    parts.extend(calibration_section(getattr(result, "calibration", None)))
     s = result.safety
     parts.append("<h2>Safety (measured over the run)</h2>" + _table([[
         f"{s['min_tip_distance_mm']:.1f} mm", str(s["joint_limit_violations"]), str(len(s["peg_contacts"])),
@@ -214,6 +215,46 @@ def render_report(result: Any) -> str:
     return "\n".join(parts)
 
 
+def calibration_section(rec: dict | None) -> list[str]:
+    """The report's "Calibration at start" section from the log's ``calibration`` record:
+    what was measured and changed, then, apart, the simulator's ground truth."""
+    if rec is None:
+        return []
+    esc = html.escape
+    out = ["<h2>Calibration at start</h2>"]
+    if not rec["accepted"]:
+        out.append(f"<p class='bad'>Rejected after {rec.get('sim_time_s', 0):.1f} s: {esc(rec.get('reason', ''))} "
+                   "The episode stopped: nothing runs on an uncalibrated robot.</p>")
+    else:
+        m, ch = rec["measured"], rec["changed"]
+        cam = ch["camera_pose"]
+        out.append(f"<p>{rec.get('sim_time_s', m['sim_time_s']):.1f} s simulated ({m['poses_visited']} poses, views "
+                   f"{esc(', '.join(f'{a} {n}' for a, n in m['views'].items()))}; board plane "
+                   f"{'found' if m['board_plane'] else 'not found'}); residual {m['residual_rms_mm']:.3f} mm RMS "
+                   f"(hand-eye initialisation {m['hand_eye_rms_mm']:.3f} mm). The camera pose moved {cam['moved_mm']:.2f} mm "
+                   f"and turned {cam['turned_deg']:.3f} deg from the nominal one; perception uses the calibrated pose.</p>")
+        rows = []
+        for a, c in m["arms"].items():
+            offs = ", ".join(f"{k} {v:+.3f}" for k, v in c["joint_offsets"].items())
+            rows.append([a, str(c["views"]), f"{c['residual_rms_mm']:.3f} / {c['residual_max_mm']:.3f}", esc(offs),
+                         esc(", ".join(f"{v:+.2f}" for v in c["rcm_offset_mm"])),
+                         f"{c['expected_tip_sd_mm']['max']:.3f} ({c['expected_tip_sd_vertical_mm']['max']:.3f} vertical)"])
+        out.append(_table(rows, ["arm", "views", "residual RMS / max (mm)", "estimated joint offsets (applied)",
+                                 "remote-centre offset (mm, applied)", "expected tip sd, worst (mm)"]))
+    t = rec.get("truth")
+    if t:
+        cells = [f"nominal camera pose: {t['nominal_camera']['board_point_error_mm']:.2f} mm board-point error"]
+        if "calibrated_camera" in t:
+            cells.append(f"calibrated: {t['calibrated_camera']['board_point_error_mm']:.2f} mm "
+                         f"({t['calibrated_camera']['rotation_error_deg']:.3f} deg)")
+            for a, e in t.get("arms", {}).items():
+                cells.append(f"{a}: remote-centre error {', '.join(f'{v:+.2f}' for v in e['rcm_offset_error_mm'])} mm, "
+                             f"hidden tip error {' / '.join(f'{v:.2f}' for v in e['hidden_static_tip_error_mm'])} mm (min / median / max)")
+        out.append("<p style='font-size:11px'>Simulator ground truth (for this report only; the supervisor never "
+                   "reads it): " + esc("; ".join(cells)) + ".</p>")
+    return out
+
+
 def write_report(result: Any, path: str | Path) -> Path:
     """Write :func:`render_report` to ``path``."""
     path = Path(path)
@@ -222,4 +263,4 @@ def write_report(result: Any, path: str | Path) -> Path:
     return path
 
 
-__all__ = ["render_report", "timeline_svg", "trajectory_figure", "write_report"]
+__all__ = ["calibration_section", "render_report", "timeline_svg", "trajectory_figure", "write_report"]
