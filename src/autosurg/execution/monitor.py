@@ -44,6 +44,10 @@ class GroundTruthMonitor:
     rate_limited_cycles : control cycles (summed over the arms) in which an arm was commanded
         further than its joints' speed limits let the set-points move in one cycle, so the
         arm left the commanded path
+    startup_rate_limited_cycles, startup_max_tracking_error : the same two during the
+        supervisor's start-up phase (``sup.starting_up``: the calibration's joint moves are
+        commanded at once and left to the set-points' rate limits), kept apart; the tool
+        tips' distance, the joint limits and the peg contacts count in every phase
     """
 
     def __init__(self, world: Any, log: EpisodeLog) -> None:
@@ -59,6 +63,8 @@ class GroundTruthMonitor:
         self.min_peg_clearance = math.inf
         self.max_tracking_error = 0.0
         self.rate_limited_cycles = 0
+        self.startup_rate_limited_cycles = 0
+        self.startup_max_tracking_error = 0.0
         self._faults_seen = 0
         self._prev_tip = {a: None for a in ARMS}
         self._pegs = list(world.scenario.pegs)
@@ -74,10 +80,17 @@ class GroundTruthMonitor:
                 self.joint_violations += 1
             # observers run after the cycle's commands: a set-point more than one control
             # step of the speed limits behind the command will be clipped
+            starting = bool(getattr(sup, "starting_up", False))
             if np.any(np.abs(q - st.q_set) > self.speed_step + 1e-12):
-                self.rate_limited_cycles += 1
+                if starting:
+                    self.startup_rate_limited_cycles += 1
+                else:
+                    self.rate_limited_cycles += 1
             err = float(np.linalg.norm(st.kin.forward(q)[:3, 3] - tips[a][:3, 3]))
-            self.max_tracking_error = max(self.max_tracking_error, err)
+            if starting:
+                self.startup_max_tracking_error = max(self.startup_max_tracking_error, err)
+            else:
+                self.max_tracking_error = max(self.max_tracking_error, err)
             p = tips[a][:3, 3]
             prev = self._prev_tip[a]
             self._prev_tip[a] = p.copy()
@@ -103,6 +116,8 @@ class GroundTruthMonitor:
             "min_peg_clearance_mm": round(self.min_peg_clearance * 1000, 2) if math.isfinite(self.min_peg_clearance) else None,
             "max_tracking_error_mm": round(self.max_tracking_error * 1000, 2),
             "rate_limited_cycles": self.rate_limited_cycles,
+            "startup_max_tracking_error_mm": round(self.startup_max_tracking_error * 1000, 2),
+            "startup_rate_limited_cycles": self.startup_rate_limited_cycles,
         }
 
 

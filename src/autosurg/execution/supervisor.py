@@ -91,6 +91,7 @@ class Supervisor:
         self.raw_arms = dict(arms)
         self.arms = {a: TrackedArm(arm) for a, arm in arms.items()}
         self.startup = startup
+        self.starting_up = False  # during the start-up phase (observers may tell it apart)
         self.clock, self.sensor, self.planner, self.config, self.log = clock, sensor, planner, config, log
         self.arm_sides = dict(arm_sides)
         self.reach = reach or {}
@@ -125,7 +126,11 @@ class Supervisor:
         self._deadline = self._t_start + self.config.time_budget
         try:
             if self.startup is not None:
-                arms = self.startup(dict(self.raw_arms), _ObservedClock(self))
+                self.starting_up = True
+                try:
+                    arms = self.startup(dict(self.raw_arms), _ObservedClock(self))
+                finally:
+                    self.starting_up = False
                 if arms is not None:
                     self.arms = {a: TrackedArm(arm) for a, arm in arms.items()}
                 # the task starts now; the budget still counts from the start
