@@ -185,7 +185,13 @@ class ActionBuilder:
             return Failure("ring_not_retrieved", act.atom, f"the {ring} ring is not in view.", sup.clock.time)
         s = sa.rings.get(ring)
         reach = sup.reach.get(arm_name)
-        chosen = grasp_target(T_ring[:3, 3], T_ring[:3, 2], sa.pegs, s.points if s is not None else None, reach)
+        points = s.points if s is not None else None
+        clear = sup.grasp_clear.get(arm_name)
+        # a grasp at which the instrument's shaft or wrist would brush a peg comes last
+        chosen = None if clear is None else grasp_target(
+            T_ring[:3, 3], T_ring[:3, 2], sa.pegs, points, lambda T: (reach is None or reach(T)) and clear(T, sa.pegs))
+        instrument_clear = chosen is not None
+        chosen = chosen or grasp_target(T_ring[:3, 3], T_ring[:3, 2], sa.pegs, points, reach)
         if chosen is None:
             return Failure("ring_unreachable", act.atom, f"no grasp of the {ring} ring is within {arm_name}'s joint limits.",
                            sup.clock.time)
@@ -217,7 +223,8 @@ class ActionBuilder:
                             sup.obstacles_except(set(), tight=beside | ({on} if on else set())), act.atom,
                             timing=sup.timing.get(arm_name))
         sup.log.write("target", sup.clock.time, atom=act.atom, grasp_angle_deg=round(math.degrees(chosen[1]), 1),
-                      grasp_point_mm=[round(float(v) * 1000, 2) for v in chosen[0][:3, 3]])
+                      grasp_point_mm=[round(float(v) * 1000, 2) for v in chosen[0][:3, 3]],
+                      instrument_clear_of_pegs=instrument_clear if clear is not None else None)
         return ActionRun(act, [ex], check=lambda: check_move_ring(sa, act.atom, arm_name, ring, planned_peg=on))
 
     def _move_center(self, act: Any, main: str) -> ActionRun | Failure:

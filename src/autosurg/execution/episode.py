@@ -68,6 +68,40 @@ def peg_obstacles(pegs: dict, exclude: set = frozenset(), tight: set = frozenset
     return pegs_as_obstacles(rest) + pegs_as_obstacles(near, margin=TIGHT_PEG_MARGIN, kind="dynamic")
 
 
+#: Clearance (m) the instrument's shaft and wrist must keep from every peg at a grasp pose for
+#: the grasp to be preferred: a calibrated arm's residual tip error (README "Calibration at
+#: start": about 1 mm) plus the settling of the last millimetres of an approach.
+INSTRUMENT_PEG_CLEARANCE = 0.0015
+
+
+def instrument_clear(kinematics: Any, clearance: float = INSTRUMENT_PEG_CLEARANCE) -> Any:
+    """``clear(T_world_tip (4, 4), pegs {name: (x, y)}) -> bool`` for a simulated PSM: at the
+    joints the arm's inverse kinematics gives for that tool pose, its shaft and wrist
+    (:func:`autosurg.sim.instrument.shaft_and_wrist`) keep ``clearance`` (m) from every
+    peg; False when the pose is out of reach. The tool tip's own clearance is the motion's
+    (pegs as obstacles)."""
+    from autosurg.awareness.geometry import segment_distance
+    from autosurg.sim.instrument import SHAFT_RADIUS, WRIST_RADIUS, shaft_and_wrist
+    from autosurg.sim.kinematics import fk_frames
+    from autosurg.world.scenario import PEG_HEIGHT, PEG_RADIUS
+
+    def clear(T_world_tip: np.ndarray, pegs: dict) -> bool:
+        try:
+            q = kinematics.inverse(T_world_tip)
+        except InputError:
+            return False
+        R, p = kinematics.T_world_rcm[:3, :3], kinematics.T_world_rcm[:3, 3]
+        low, high, wrist = (R @ v + p for v in shaft_and_wrist(fk_frames(q)))
+        for x, y in pegs.values():
+            bottom, top = np.array([x, y, 0.0]), np.array([x, y, PEG_HEIGHT])
+            if (segment_distance(low, high, bottom, top) < SHAFT_RADIUS + PEG_RADIUS + clearance
+                    or segment_distance(wrist, wrist, bottom, top) < WRIST_RADIUS + PEG_RADIUS + clearance):
+                return False
+        return True
+
+    return clear
+
+
 def joint_map(kinematics: Any) -> Any:
     """A :data:`.timing.JointMap` of a simulated PSM: world-frame tool-tip poses (n, 4, 4) ->
     joints (n, 6), each solved by inverse kinematics warm-started from the one before (so
@@ -341,6 +375,7 @@ def prepare_episode(scenario: str | Scenario, mode: str | None = None, optimize:
                      sc.arm_sides, cfg, log, reach={a: kin[a].reachable for a in ARMS}, layout_pegs=sc.pegs,
                      obstacles=peg_obstacles, observers=(monitor,),
                      timing={a: arm_timing(kin[a]) for a in ARMS} if timed else None,
+                     grasp_clear={a: instrument_clear(kin[a]) for a in ARMS},
                      startup=calibration_startup(world, camera, seed, log) if calibrate else None)
     return Episode(sc, mode, seed, tuple(faults), world, sensor, sup, monitor, log, out, report, wall0)
 
@@ -385,6 +420,6 @@ def run_episode(scenario: str | Scenario, mode: str | None = None, optimize: boo
 
 
 __all__ = [
-    "Episode", "EpisodeResult", "GroundTruthMonitor", "SimClock", "TIGHT_PEG_MARGIN", "arm_timing", "check_out_dir",
-    "gesture_library", "joint_map", "judge", "peg_obstacles", "prepare_episode", "run_episode", "verdict",
+    "Episode", "EpisodeResult", "GroundTruthMonitor", "INSTRUMENT_PEG_CLEARANCE", "SimClock", "TIGHT_PEG_MARGIN", "arm_timing", "check_out_dir",
+    "gesture_library", "instrument_clear", "joint_map", "judge", "peg_obstacles", "prepare_episode", "run_episode", "verdict",
 ]

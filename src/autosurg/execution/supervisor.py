@@ -79,6 +79,9 @@ class Supervisor:
         the observers and checks the time budget; the arms it returns (corrected ones)
         replace them. A :class:`.errors.RunFailure` it raises ends the episode. Its
         simulated time counts in the time budget, not in the task time (``Outcome.startup_s``).
+    grasp_clear : optional arm -> ``clear(T_world_tip, pegs) -> bool``: the arm's instrument
+        (shaft, wrist) keeps clear of the pegs at that grasp pose; among the grasps of a ring
+        the best-scoring clear one is taken, the best reachable one when none is clear
     """
 
     def __init__(self, arms: dict[str, Any], clock: Any, sensor: Any, planner: Any, library: Any,
@@ -87,10 +90,12 @@ class Supervisor:
                  layout_pegs: dict[str, tuple[float, float]] | None = None,
                  obstacles: Callable[[dict, set], list] | None = None,
                  observers: tuple = (), timing: dict[str, Any] | None = None,
-                 startup: Callable[[dict[str, Any], Any], dict[str, Any] | None] | None = None) -> None:
+                 startup: Callable[[dict[str, Any], Any], dict[str, Any] | None] | None = None,
+                 grasp_clear: dict[str, Callable[[np.ndarray, dict], bool]] | None = None) -> None:
         self.raw_arms = dict(arms)
         self.arms = {a: TrackedArm(arm) for a, arm in arms.items()}
         self.startup = startup
+        self.grasp_clear = dict(grasp_clear or {})
         self.starting_up = False  # during the start-up phase (observers may tell it apart)
         self.clock, self.sensor, self.planner, self.config, self.log = clock, sensor, planner, config, log
         self.arm_sides = dict(arm_sides)

@@ -45,7 +45,7 @@ import numpy as np
 
 from autosurg.world.scenario import RING_TUBE_RADIUS
 
-from .kinematics import JAW_LENGTH
+from .kinematics import JAW_LENGTH, PSM_DH
 
 #: The instrument's shaft (a capsule along the insertion axis, ending 2 mm before the wrist
 #: pitch axis) and its wrist (a sphere on the wrist pitch axis): radii (m). The geoms of
@@ -53,6 +53,10 @@ from .kinematics import JAW_LENGTH
 #: (:meth:`autosurg.sim.truth.GroundTruth.instrument_peg_distance`) measure those geoms.
 SHAFT_RADIUS = 0.0042
 WRIST_RADIUS = 0.0035
+#: Length of the shaft that collides, up from its end (m; the rest stays above the scene),
+#: and the gap between the shaft's end and the wrist pitch axis (m).
+SHAFT_COLLISION_LENGTH = 0.10
+SHAFT_END_GAP = 0.002
 #: Jaw box extent along the tool axis starts this far beyond the hinge (m).
 JAW_ROOT = 0.001
 #: Jaw width along the hinge axis and thickness in the closing direction (m).
@@ -127,3 +131,17 @@ __all__ = [
     "FRICTION_ANGLE", "GHOST_CONTACT_ANGLE", "GHOST_GRASP_TOLERANCE", "GHOST_OPEN_ANGLE", "JAW_CLOSED_ANGLE", "JAW_CONTACT_ANGLE", "JAW_FRICTION", "JAW_OPEN_ANGLE", "JAW_ROOT",
     "JAW_THICKNESS", "JAW_WIDTH", "contact_angle_to_face", "contact_jaw_angle", "grasp_tolerances", "pinch_holds",
 ]
+
+
+def shaft_and_wrist(frames: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Where the colliding shaft and the wrist sphere are for the PSM frames ``frames``
+    (7, 4, 4) of :func:`autosurg.sim.kinematics.fk_frames` (any common base frame): the
+    shaft capsule's axis from its lower end (3,) to its upper end (3,) (radius
+    :data:`SHAFT_RADIUS`) and the wrist sphere's centre (3,) (radius :data:`WRIST_RADIUS`).
+    The MuJoCo model (:func:`autosurg.sim.model.build_mjcf`) places its geoms the same way:
+    the shaft along the insertion axis (frame 3's z), the wrist on the pitch axis (frame 5)."""
+    F3 = frames[2]
+    end = PSM_DH[3][3] - SHAFT_END_GAP
+    low = F3[:3, :3] @ np.array([0.0, 0.0, end]) + F3[:3, 3]
+    high = F3[:3, :3] @ np.array([0.0, 0.0, end - SHAFT_COLLISION_LENGTH]) + F3[:3, 3]
+    return low, high, frames[4][:3, 3].copy()

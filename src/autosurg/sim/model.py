@@ -54,7 +54,7 @@ from autosurg.world.scenario import BOARD_SIZE, PEG_HEIGHT, PEG_RADIUS, RING_MAJ
 
 from autosurg.interfaces import D435
 
-from .instrument import JAW_FRICTION, JAW_ROOT, JAW_THICKNESS, JAW_WIDTH, SHAFT_RADIUS, WRIST_RADIUS
+from .instrument import JAW_FRICTION, JAW_ROOT, JAW_THICKNESS, JAW_WIDTH, SHAFT_COLLISION_LENGTH, SHAFT_END_GAP, SHAFT_RADIUS, WRIST_RADIUS
 from .kinematics import JAW_LENGTH, JAW_LIMITS, JOINT_LIMITS, PSM_DH, TOOL_ROTATION
 from .layout import SceneLayout
 
@@ -78,8 +78,6 @@ CALIBRATION_TARGET_SPHERES: dict[str, tuple[float, float, float]] = {
 }
 #: Radius of the calibration spheres (m).
 CALIBRATION_SPHERE_RADIUS = 0.003
-#: Length of the shaft that collides, up from the wrist (m); the rest stays above the scene.
-SHAFT_COLLISION_LENGTH = 0.10
 #: Collision bits: rings, board, instruments (shaft, wrist), pusher, jaws (jaw-ring contacts
 #: are explicit pairs instead, so that they can be switched off per arm and ring).
 BIT_RING, BIT_BOARD, BIT_TOOL, BIT_PUSHER, BIT_JAW = 1, 2, 4, 8, 16
@@ -180,7 +178,7 @@ def _psm_chain(arm: str, T_world_rcm: np.ndarray, p: PhysicsParams, calibration_
         if i == 2:
             # shaft along link3's z (the insertion axis), ending 2 mm before the wrist: the
             # lowest SHAFT_COLLISION_LENGTH collides, the part up to 0.45 m behind is visual
-            end = PSM_DH[3][3] - 0.002
+            end = PSM_DH[3][3] - SHAFT_END_GAP
             mid = end - SHAFT_COLLISION_LENGTH
             out.append(f'{ind}  <geom class="arm" type="capsule" fromto="0 0 -0.45 0 0 {mid:.6f}" size="{SHAFT_RADIUS}" rgba="0.75 0.75 0.78 1"/>')
             out.append(f'{ind}  <geom name="{arm}_shaft" class="tool" type="capsule" fromto="0 0 {mid:.6f} 0 0 {end:.6f}" size="{SHAFT_RADIUS}" rgba="0.75 0.75 0.78 1"/>')

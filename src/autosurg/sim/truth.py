@@ -98,16 +98,17 @@ class GroundTruth:
 
     def instrument_peg_distance(self, arm: str, peg: str, distmax: float = 0.01) -> float:
         """Smallest distance (m) between ``arm``'s instrument as modelled, its colliding
-        geoms (the lowest part of the shaft, the wrist sphere, the two jaw boxes:
-        :mod:`autosurg.sim.instrument`), and the peg's cylinder; negative when they
-        interpenetrate, ``distmax`` when farther apart than that. Measured on the model's
-        geoms with MuJoCo's distance queries, whatever the contact model (with ``ghost`` the
-        instrument passes through pegs, and this says by how much)."""
+        geoms (the lowest part of the shaft, the wrist sphere and, when the contact model is
+        ``bodies``, the two jaw boxes: :mod:`autosurg.sim.instrument`), and the peg's
+        cylinder; negative when they interpenetrate, ``distmax`` when farther apart than
+        that. Measured on the model's geoms with MuJoCo's distance queries. With the
+        ``ghost`` contact model the instrument passes through pegs and this says by how
+        much; its jaws (opening to 60 deg) are no model of real jaws and are left out."""
         import mujoco
 
         g_peg = self._geom_id(f"peg_{peg}")
         best = distmax
-        for name in ("shaft", "wrist", "jaw_a", "jaw_b"):
+        for name in ("shaft", "wrist", "jaw_a", "jaw_b") if self.bodies else ("shaft", "wrist"):
             best = min(best, mujoco.mj_geomDistance(self.model, self.data, self._geom_id(f"{arm}_{name}"), g_peg, distmax, None))
         return float(best)
 
