@@ -14,7 +14,7 @@ import pytest
 from autosurg.awareness.geometry import grasp_transform
 from autosurg.awareness.targets import grasp_target, peg_target
 from autosurg.execution import SupervisorConfig, read_log, run_episode
-from autosurg.execution.episode import GroundTruthMonitor, arm_timing, gesture_library, peg_obstacles
+from autosurg.execution.episode import GroundTruthMonitor, arm_timing, gesture_library, instrument_clear, peg_obstacles
 from autosurg.execution.executors import ANGLE_TOLERANCE, POSITION_TOLERANCE, MotionExecutor, TrackedArm, pose_error
 from autosurg.sim import SimWorld
 from autosurg.sim.world import JOINT_SPEED
@@ -159,7 +159,9 @@ def test_the_approach_to_a_ring_on_a_peg_keeps_off_the_peg(rule):
     world.arms["psm2"].servo_pose(Pose.from_matrix(start))
     world.step(1.5)
     peg = np.array([*sc.pegs["green"], 0.0015])
-    goal, _ = grasp_target(peg, np.array([0.0, 0.0, 1.0]), sc.pegs, reach=world.arms_state["psm2"].kin.reachable)
+    kin = world.arms_state["psm2"].kin
+    clear = instrument_clear(kin)  # the episodes' choice: the shaft and wrist clear of the pegs
+    goal, _ = grasp_target(peg, np.array([0.0, 0.0, 1.0]), sc.pegs, reach=lambda T: kin.reachable(T) and clear(T, sc.pegs))
     assert goal[0, 3] > peg[0] + 0.004  # beyond the peg, seen from the start
     tight, exclude = ({"green"}, ()) if rule == "tight" else ((), {"green"})
     _, ex, monitor, clipped, _ = _run_motion(world, "psm2", "move_ring", goal, exclude, True, tight)
@@ -171,10 +173,11 @@ def test_the_approach_to_a_ring_on_a_peg_keeps_off_the_peg(rule):
     # the instrument (shaft, wrist, jaws as modelled) never pushes into the peg
     assert monitor.min_peg_clearance > -1e-4 and clipped <= 1.0 + 1e-6
     if monitor.peg_contacts:
-        # known defect, seen since the monitor measures the instrument's true geometry: at
-        # this grasp pose the shaft's end is 0.6 mm from the peg (the grasp angle is chosen
-        # for the tip, not for the shaft) and the last millimetres of the descent brush it
-        pytest.xfail(f"the shaft brushes the peg at the end of the approach: {monitor.peg_contacts}")
+        # known defect, seen since the monitor measures the instrument's true geometry: the
+        # open inner jaw reaches 3.9 mm from the tip towards the peg, the approach keeps the
+        # tip 1.5 mm (TIGHT_PEG_MARGIN) off, and coming down beside the peg the jaw clips its
+        # top edge (at the grasp pose itself it is 0.76 mm clear)
+        pytest.xfail(f"the open jaw clips the peg's top on the way down: {monitor.peg_contacts}")
 
 
 def test_a_gesture_held_off_its_goal_closes_the_gap_within_the_joint_limits():
