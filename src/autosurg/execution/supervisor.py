@@ -2,6 +2,9 @@
 
 One episode (:meth:`Supervisor.run`):
 
+0. with a ``startup`` (the calibration at start, :mod:`.start_calibration`): run it on the
+   raw arms, under the time budget and the observers, and command the arms it returns (the
+   corrected ones) from then on; the task time starts after it;
 1. sense until the scene is at rest (camera frames through perception, arm kinematics);
 2. plan with the ASP task planner from the sensed facts (one :class:`TaskPlanner` per episode,
    so re-plans reuse its grounding);
