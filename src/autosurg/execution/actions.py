@@ -254,11 +254,15 @@ class ActionBuilder:
                     sup.request_frame(sup.clock.time)
             return state["final"]
 
+        wait_at = handover_standoff(T_free)
+
         def standoff() -> np.ndarray:
-            # the free arm waits back along its approach, clear of the ring's path: jaws
-            # (bodies) parked at the grasp point stop the arriving ring and tilt it
+            # the free arm waits back along its approach, clear of the ring's path (jaws,
+            # as bodies, parked at the grasp point stop the arriving ring and tilt it); the
+            # descent's line takes up the correction to where the ring is seen, so the
+            # waiting pose does not jump with it
             arrived()
-            return handover_standoff(state["T"])
+            return wait_at
 
         timing = sup.timing.get(free)
         ex_wait = MotionExecutor(sup.arms[free], sup.dmps[free]["move_ring"], standoff, sup.obstacles_except(set()),
