@@ -27,6 +27,9 @@ PEG_CONTACT = 1e-4
 CLEARANCE_RANGE = 0.01
 
 
+_ORIGIN = np.array([0.0, 0.0, 0.0, 1.0])
+
+
 class GroundTruthMonitor:
     """Measures safety from the simulator's ground truth every control cycle and forwards the
     simulator's fault log to the episode log (for the record; the supervisor never reads it).
@@ -39,8 +42,9 @@ class GroundTruthMonitor:
         (a new entry when the same contact lasts: one per 0.2 s)
     min_peg_clearance : smallest distance from the moving instrument (shaft, wrist, jaws) to a
         peg surface (m; at most :data:`CLEARANCE_RANGE`, negative when they interpenetrate)
-    max_tracking_error : largest distance between the commanded tool tip (the pose of the
-        commanded joints) and the measured one (m)
+    max_tracking_error : largest distance between the commanded tool tip (where the
+        commanded joints put it by the true kinematics, the hidden joint and remote-centre
+        offsets included, backlash not) and the true one (m)
     rate_limited_cycles : control cycles (summed over the arms) in which an arm was commanded
         further than its joints' speed limits let the set-points move in one cycle, so the
         arm left the commanded path
@@ -51,7 +55,7 @@ class GroundTruthMonitor:
     """
 
     def __init__(self, world: Any, log: EpisodeLog) -> None:
-        from autosurg.sim.kinematics import JOINT_LIMITS
+        from autosurg.sim.kinematics import JOINT_LIMITS, forward_kinematics
         from autosurg.sim.world import JOINT_SPEED
 
         self.world, self.log = world, log
@@ -68,6 +72,13 @@ class GroundTruthMonitor:
         self._faults_seen = 0
         self._prev_tip = {a: None for a in ARMS}
         self._pegs = list(world.scenario.pegs)
+        self._fk = forward_kinematics
+        self._offsets = {a: world.errors.arms[a].joint_offsets for a in ARMS}
+        self._true_rcm = {}
+        for a in ARMS:
+            T = world.layout.T_world_rcm[a].copy()
+            T[:3, 3] += world.errors.arms[a].rcm_offset
+            self._true_rcm[a] = T
 
     def __call__(self, sup: Any) -> None:
         w = self.world
@@ -86,7 +97,10 @@ class GroundTruthMonitor:
                     self.startup_rate_limited_cycles += 1
                 else:
                     self.rate_limited_cycles += 1
-            err = float(np.linalg.norm(st.kin.forward(q)[:3, 3] - tips[a][:3, 3]))
+            # where the commanded joints put the tip by the true kinematics (hidden offsets
+            # included): the nominal model would count the arm's kinematic error as lag
+            err = float(np.linalg.norm(self._true_rcm[a] @ self._fk(q + self._offsets[a]) @ _ORIGIN
+                                       - tips[a] @ _ORIGIN))
             if starting:
                 self.startup_max_tracking_error = max(self.startup_max_tracking_error, err)
             else:
