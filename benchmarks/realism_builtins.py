@@ -62,8 +62,9 @@ def run(out_path: str, realism: str, seeds: list[int]) -> None:
 def table(path: str) -> str:
     rows = [json.loads(line) for line in open(path)]
     lines = ["| scenario | mode | seeds | success | first grasps held | re-plans (total) | task s per ring: median (max) "
-             "| calibration s: median | tool-peg contacts | closest tips mm | joint-limit violations | failures |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| calibration s: median | tool-peg contacts | closest tool-peg clearance mm | closest tips mm | joint-limit violations "
+             "| max tracking error mm | rate-limited cycles | failures |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, _ in SCENARIOS:
         rs = [r for r in rows if r["scenario"] == name]
         if not rs:
@@ -78,8 +79,11 @@ def table(path: str) -> str:
             f"| {sum(r['success'] for r in good)}/{len(rs)} | {g_ok}/{g_n} | {sum(r['replans'] for r in good)} "
             f"| {ring_s} | {statistics.median(r['calibration_s'] for r in good):.2f} "
             f"| {sum(len(r['safety']['peg_contacts']) for r in good)} "
+            f"| {min(r['safety']['min_peg_clearance_mm'] for r in good):.2f} "
             f"| {min(r['safety']['min_tip_distance_mm'] for r in good):.1f} "
-            f"| {sum(r['safety']['joint_limit_violations'] for r in good)} | {'; '.join(fails) or 'none'} |")
+            f"| {sum(r['safety']['joint_limit_violations'] for r in good)} "
+            f"| {max(r['safety']['max_tracking_error_mm'] for r in good):.2f} "
+            f"| {sum(r['safety']['rate_limited_cycles'] for r in good)} | {'; '.join(fails) or 'none'} |")
         for r in rs:
             if "error" in r or not r["success"]:
                 lines.append(f"|  | seed {r['seed']} | | {'error: ' + r['error'].splitlines()[-1] if 'error' in r else r['reason']} |")
