@@ -38,11 +38,25 @@ FRAME_WAIT_S, FRAME_RETRY_S = 1.0, 0.05
 #: Longest wait, once the ring reached the hand-over point, for a frame showing where it is
 #: (s); without one the free arm grasps where the ring was meant to be.
 HANDOVER_FRAME_WAIT_S = 0.3
+#: The free arm of a hand-over waits this far back along its approach axis from its grasp
+#: point until the ring is at the hand-over point (m), then descends to it on a line (lasting
+#: HANDOVER_DESCENT_S without timing): the open jaws (40 deg, the tips 3.5 mm off the axis)
+#: are then 13.5 mm above the tube's top, out of the path of the arriving ring.
+HANDOVER_STANDOFF = 0.015
+HANDOVER_DESCENT_S = 0.4
 #: A peg whose axis is closer than this to a grasp point (below its top) is beside it (m):
 #: peg radius + the obstacles' 4 mm margin + 4 mm, where that margin's potential still acts.
 BESIDE_PEG = 0.010
 #: A verdict that needs more evidence (a frame after the tool moved away).
 UNDECIDED = "undecided"
+
+
+def handover_standoff(T_grasp: np.ndarray, distance: float = HANDOVER_STANDOFF) -> np.ndarray:
+    """The tool pose (4, 4) ``distance`` (m) back along the approach axis (tool z) from the
+    grasp pose ``T_grasp`` (4, 4), same orientation."""
+    T = np.array(T_grasp, float)
+    T[:3, 3] -= distance * T[:3, 2]
+    return T
 
 
 class ActionRun:
@@ -171,7 +185,13 @@ class ActionBuilder:
             return Failure("ring_not_retrieved", act.atom, f"the {ring} ring is not in view.", sup.clock.time)
         s = sa.rings.get(ring)
         reach = sup.reach.get(arm_name)
-        chosen = grasp_target(T_ring[:3, 3], T_ring[:3, 2], sa.pegs, s.points if s is not None else None, reach)
+        points = s.points if s is not None else None
+        clear = sup.grasp_clear.get(arm_name)
+        # a grasp at which the instrument's shaft or wrist would brush a peg comes last
+        chosen = None if clear is None else grasp_target(
+            T_ring[:3, 3], T_ring[:3, 2], sa.pegs, points, lambda T: (reach is None or reach(T)) and clear(T, sa.pegs))
+        instrument_clear = chosen is not None
+        chosen = chosen or grasp_target(T_ring[:3, 3], T_ring[:3, 2], sa.pegs, points, reach)
         if chosen is None:
             return Failure("ring_unreachable", act.atom, f"no grasp of the {ring} ring is within {arm_name}'s joint limits.",
                            sup.clock.time)
@@ -203,7 +223,8 @@ class ActionBuilder:
                             sup.obstacles_except(set(), tight=beside | ({on} if on else set())), act.atom,
                             timing=sup.timing.get(arm_name))
         sup.log.write("target", sup.clock.time, atom=act.atom, grasp_angle_deg=round(math.degrees(chosen[1]), 1),
-                      grasp_point_mm=[round(float(v) * 1000, 2) for v in chosen[0][:3, 3]])
+                      grasp_point_mm=[round(float(v) * 1000, 2) for v in chosen[0][:3, 3]],
+                      instrument_clear_of_pegs=instrument_clear if clear is not None else None)
         return ActionRun(act, [ex], check=lambda: check_move_ring(sa, act.atom, arm_name, ring, planned_peg=on))
 
     def _move_center(self, act: Any, main: str) -> ActionRun | Failure:
@@ -217,7 +238,7 @@ class ActionBuilder:
                                  sup.obstacles_except(set()), act.atom, timing=sup.timing.get(main))
         state = {"T": T_free, "final": False}
 
-        def free_goal() -> np.ndarray:
+        def arrived() -> bool:
             # once the ring has arrived, grasp where a frame taken since shows it, opposite
             # the main arm's jaws (or, with no such frame in time, where it was meant to be)
             if ex_main.status == "done" and not state["final"]:
@@ -231,11 +252,24 @@ class ActionBuilder:
                     state["T"], state["final"] = T, True
                 else:
                     sup.request_frame(sup.clock.time)
-            return state["T"]
+            return state["final"]
 
-        ex_free = MotionExecutor(sup.arms[free], sup.dmps[free]["move_ring"], free_goal, sup.obstacles_except(set()),
-                                 f"{free} to the hand-over", timing=sup.timing.get(free),
-                                 goal_final=lambda: state["final"])
+        wait_at = handover_standoff(T_free)
+
+        def standoff() -> np.ndarray:
+            # the free arm waits back along its approach, clear of the ring's path (jaws,
+            # as bodies, parked at the grasp point stop the arriving ring and tilt it); the
+            # descent's line takes up the correction to where the ring is seen, so the
+            # waiting pose does not jump with it
+            arrived()
+            return wait_at
+
+        timing = sup.timing.get(free)
+        ex_wait = MotionExecutor(sup.arms[free], sup.dmps[free]["move_ring"], standoff, sup.obstacles_except(set()),
+                                 f"{free} to the hand-over", timing=timing, goal_final=arrived)
+        ex_descend = LineExecutor(sup.arms[free], lambda: state["T"], None if timing is not None else HANDOVER_DESCENT_S,
+                                  f"{free} descends to the ring", timing=timing)
+        ex_free = Sequence([ex_wait, ex_descend])
         return ActionRun(act, [ex_main, ex_free], check=lambda: check_carry(sa, act.atom, main, ring), helper=ex_free)
 
     def _release(self, act: Any, arm_name: str) -> ActionRun:
@@ -280,6 +314,6 @@ class ActionBuilder:
 
 
 __all__ = [
-    "ActionBuilder", "ActionRun", "EXTRACT_S", "HANDOVER_FRAME_WAIT_S", "RELEASE_CLEAR_ANGLE", "RETREAT_HOME_S",
-    "RETREAT_LIFT", "RETREAT_LIFT_S", "UNDECIDED",
+    "ActionBuilder", "ActionRun", "EXTRACT_S", "HANDOVER_DESCENT_S", "HANDOVER_FRAME_WAIT_S", "HANDOVER_STANDOFF", "RELEASE_CLEAR_ANGLE", "RETREAT_HOME_S",
+    "RETREAT_LIFT", "RETREAT_LIFT_S", "UNDECIDED", "handover_standoff",
 ]

@@ -2,7 +2,12 @@
 the supervisor (which never reads it): the tool tips' distance, commanded joints outside their
 limits, tool-peg contacts while moving, the tracking error and the cycles in which an arm
 was commanded faster than its joints can follow; the simulator's fault log is forwarded to
-the episode log for the record."""
+the episode log for the record.
+
+Tool-peg contact is measured on the instrument as the simulator models it (shaft, wrist and
+jaws, :mod:`autosurg.sim.instrument`, by
+:meth:`autosurg.sim.truth.GroundTruth.instrument_peg_distance`), not on a stand-in: a peg
+the 4.2 mm shaft or the 3.5 mm wrist brushes is a contact, as it is in the physics."""
 
 from __future__ import annotations
 
@@ -12,15 +17,17 @@ from typing import Any
 import numpy as np
 
 from autosurg.world import ARMS
-from autosurg.world.scenario import PEG_HEIGHT, PEG_RADIUS
-
 from .log import EpisodeLog
 
-#: Tool length checked against the pegs: the jaws and the wrist above the tip (m).
-TOOL_CHECK_LENGTH = 0.03
-#: A tool segment closer than this to a peg axis (below its top) touches the peg:
-#: peg radius + jaw capsule radius (m).
-PEG_CONTACT = PEG_RADIUS + 0.0007
+#: The instrument touches a peg when its geoms come closer than this to the peg's surface
+#: (m): MuJoCo's soft contacts let touching bodies sit a few micrometres apart or inside
+#: each other.
+PEG_CONTACT = 1e-4
+#: Distances are measured up to this far (m); the clearance is reported up to it.
+CLEARANCE_RANGE = 0.01
+
+
+_ORIGIN = np.array([0.0, 0.0, 0.0, 1.0])
 
 
 class GroundTruthMonitor:
@@ -31,17 +38,24 @@ class GroundTruthMonitor:
     ----------
     min_tip_distance : smallest distance between the two tool tips (m)
     joint_violations : control cycles with a commanded joint set-point outside the limits
-    peg_contacts : list of (time, arm, peg) where a tool segment touched a peg while moving
-    min_peg_clearance : smallest distance from a moving tool segment to a peg surface (m)
-    max_tracking_error : largest distance between the commanded tool tip (the pose of the
-        commanded joints) and the measured one (m)
+    peg_contacts : list of (time, arm, peg) where the instrument touched a peg while moving
+        (a new entry when the same contact lasts: one per 0.2 s)
+    min_peg_clearance : smallest distance from the moving instrument (shaft, wrist, jaws) to a
+        peg surface (m; at most :data:`CLEARANCE_RANGE`, negative when they interpenetrate)
+    max_tracking_error : largest distance between the commanded tool tip (where the
+        commanded joints put it by the true kinematics, the hidden joint and remote-centre
+        offsets included, backlash not) and the true one (m)
     rate_limited_cycles : control cycles (summed over the arms) in which an arm was commanded
         further than its joints' speed limits let the set-points move in one cycle, so the
         arm left the commanded path
+    startup_rate_limited_cycles, startup_max_tracking_error : the same two during the
+        supervisor's start-up phase (``sup.starting_up``: the calibration's joint moves are
+        commanded at once and left to the set-points' rate limits), kept apart; the tool
+        tips' distance, the joint limits and the peg contacts count in every phase
     """
 
     def __init__(self, world: Any, log: EpisodeLog) -> None:
-        from autosurg.sim.kinematics import JOINT_LIMITS
+        from autosurg.sim.kinematics import JOINT_LIMITS, forward_kinematics
         from autosurg.sim.world import JOINT_SPEED
 
         self.world, self.log = world, log
@@ -53,13 +67,20 @@ class GroundTruthMonitor:
         self.min_peg_clearance = math.inf
         self.max_tracking_error = 0.0
         self.rate_limited_cycles = 0
+        self.startup_rate_limited_cycles = 0
+        self.startup_max_tracking_error = 0.0
         self._faults_seen = 0
         self._prev_tip = {a: None for a in ARMS}
-        self._pegs = {p: np.array([xy[0], xy[1]]) for p, xy in world.scenario.pegs.items()}
+        self._pegs = list(world.scenario.pegs)
+        self._fk = forward_kinematics
+        self._offsets = {a: world.errors.arms[a].joint_offsets for a in ARMS}
+        self._true_rcm = {}
+        for a in ARMS:
+            T = world.layout.T_world_rcm[a].copy()
+            T[:3, 3] += world.errors.arms[a].rcm_offset
+            self._true_rcm[a] = T
 
     def __call__(self, sup: Any) -> None:
-        from autosurg.awareness.geometry import segment_distance
-
         w = self.world
         tips = {a: w.tool_tip(a) for a in ARMS}
         self.min_tip_distance = min(self.min_tip_distance, float(np.linalg.norm(tips[ARMS[0]][:3, 3] - tips[ARMS[1]][:3, 3])))
@@ -70,19 +91,28 @@ class GroundTruthMonitor:
                 self.joint_violations += 1
             # observers run after the cycle's commands: a set-point more than one control
             # step of the speed limits behind the command will be clipped
+            starting = bool(getattr(sup, "starting_up", False))
             if np.any(np.abs(q - st.q_set) > self.speed_step + 1e-12):
-                self.rate_limited_cycles += 1
-            err = float(np.linalg.norm(st.kin.forward(q)[:3, 3] - tips[a][:3, 3]))
-            self.max_tracking_error = max(self.max_tracking_error, err)
+                if starting:
+                    self.startup_rate_limited_cycles += 1
+                else:
+                    self.rate_limited_cycles += 1
+            # where the commanded joints put the tip by the true kinematics (hidden offsets
+            # included): the nominal model would count the arm's kinematic error as lag
+            err = float(np.linalg.norm(self._true_rcm[a] @ self._fk(q + self._offsets[a]) @ _ORIGIN
+                                       - tips[a] @ _ORIGIN))
+            if starting:
+                self.startup_max_tracking_error = max(self.startup_max_tracking_error, err)
+            else:
+                self.max_tracking_error = max(self.max_tracking_error, err)
             p = tips[a][:3, 3]
             prev = self._prev_tip[a]
             self._prev_tip[a] = p.copy()
             if prev is None or np.linalg.norm(p - prev) < 1e-6:
                 continue  # not moving
-            top = p - TOOL_CHECK_LENGTH * tips[a][:3, 2]
-            for peg, xy in self._pegs.items():
-                d = segment_distance(p, top, np.array([xy[0], xy[1], 0.0]), np.array([xy[0], xy[1], PEG_HEIGHT]))
-                self.min_peg_clearance = min(self.min_peg_clearance, d - PEG_RADIUS)
+            for peg in self._pegs:
+                d = w.instrument_peg_distance(a, peg, CLEARANCE_RANGE)
+                self.min_peg_clearance = min(self.min_peg_clearance, d)
                 if d < PEG_CONTACT:
                     if not self.peg_contacts or self.peg_contacts[-1][1:] != (a, peg) or w.time - self.peg_contacts[-1][0] > 0.2:
                         self.peg_contacts.append((round(w.time, 3), a, peg))
@@ -100,7 +130,9 @@ class GroundTruthMonitor:
             "min_peg_clearance_mm": round(self.min_peg_clearance * 1000, 2) if math.isfinite(self.min_peg_clearance) else None,
             "max_tracking_error_mm": round(self.max_tracking_error * 1000, 2),
             "rate_limited_cycles": self.rate_limited_cycles,
+            "startup_max_tracking_error_mm": round(self.startup_max_tracking_error * 1000, 2),
+            "startup_rate_limited_cycles": self.startup_rate_limited_cycles,
         }
 
 
-__all__ = ["GroundTruthMonitor", "PEG_CONTACT", "TOOL_CHECK_LENGTH"]
+__all__ = ["CLEARANCE_RANGE", "GroundTruthMonitor", "PEG_CONTACT"]

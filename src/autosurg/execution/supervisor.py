@@ -2,6 +2,9 @@
 
 One episode (:meth:`Supervisor.run`):
 
+0. with a ``startup`` (the calibration at start, :mod:`.start_calibration`): run it on the
+   raw arms, under the time budget and the observers, and command the arms it returns (the
+   corrected ones) from then on; the task time starts after it;
 1. sense until the scene is at rest (camera frames through perception, arm kinematics);
 2. plan with the ASP task planner from the sensed facts (one :class:`TaskPlanner` per episode,
    so re-plans reuse its grounding);
@@ -74,6 +77,14 @@ class Supervisor:
     observers : callables ``f(supervisor)`` run every control cycle (safety, fault log)
     timing : optional arm -> :class:`.timing.ArmTiming`; an arm without one runs its gestures
         at the demonstrations' learned durations and its lines at fixed durations
+    startup : optional ``startup(arms, clock) -> arms or None`` run before the first frame
+        (the calibration at start): it gets the raw arms and a clock whose every cycle runs
+        the observers and checks the time budget; the arms it returns (corrected ones)
+        replace them. A :class:`.errors.RunFailure` it raises ends the episode. Its
+        simulated time counts in the time budget, not in the task time (``Outcome.startup_s``).
+    grasp_clear : optional arm -> ``clear(T_world_tip, pegs) -> bool``: the arm's instrument
+        (shaft, wrist) keeps clear of the pegs at that grasp pose; among the grasps of a ring
+        the best-scoring clear one is taken, the best reachable one when none is clear
     """
 
     def __init__(self, arms: dict[str, Any], clock: Any, sensor: Any, planner: Any, library: Any,
@@ -81,8 +92,14 @@ class Supervisor:
                  reach: dict[str, Callable[[np.ndarray], bool]] | None = None,
                  layout_pegs: dict[str, tuple[float, float]] | None = None,
                  obstacles: Callable[[dict, set], list] | None = None,
-                 observers: tuple = (), timing: dict[str, Any] | None = None) -> None:
+                 observers: tuple = (), timing: dict[str, Any] | None = None,
+                 startup: Callable[[dict[str, Any], Any], dict[str, Any] | None] | None = None,
+                 grasp_clear: dict[str, Callable[[np.ndarray, dict], bool]] | None = None) -> None:
+        self.raw_arms = dict(arms)
         self.arms = {a: TrackedArm(arm) for a, arm in arms.items()}
+        self.startup = startup
+        self.grasp_clear = dict(grasp_clear or {})
+        self.starting_up = False  # during the start-up phase (observers may tell it apart)
         self.clock, self.sensor, self.planner, self.config, self.log = clock, sensor, planner, config, log
         self.arm_sides = dict(arm_sides)
         self.reach = reach or {}
@@ -113,9 +130,20 @@ class Supervisor:
     def run(self) -> Outcome:
         """Run the episode to the goal, to a safe stop, to the time budget or to a runtime
         failure; the Outcome says which (``stop``) and why (``reason``)."""
-        self._t_start = self.clock.time
+        self._t_start = self.out.t_start = self.clock.time
         self._deadline = self._t_start + self.config.time_budget
         try:
+            if self.startup is not None:
+                self.starting_up = True
+                try:
+                    arms = self.startup(dict(self.raw_arms), _ObservedClock(self))
+                finally:
+                    self.starting_up = False
+                if arms is not None:
+                    self.arms = {a: TrackedArm(arm) for a, arm in arms.items()}
+                # the task starts now; the budget still counts from the start
+                self.out.startup_s = self.clock.time - self._t_start
+                self._t_start = self.out.t_start = self.clock.time
             return self._episode()
         except RunFailure as exc:
             return self._abort(exc)
@@ -383,6 +411,24 @@ class Supervisor:
         rec.t1, rec.status = self.clock.time, status
         self.log.write("action_end", rec.t1, plan=rec.plan, step=rec.step, arm=rec.arm, atom=rec.atom, status=status,
                        helper=rec.helper)
+
+
+class _ObservedClock:
+    """The supervisor's clock for a start-up phase: each ``step()`` is one control cycle that
+    checks the time budget and runs the observers (safety is measured then too)."""
+
+    def __init__(self, sup: Supervisor) -> None:
+        self._sup = sup
+        self.dt = sup.clock.dt
+
+    @property
+    def time(self) -> float:
+        return self._sup.clock.time
+
+    def step(self) -> None:
+        self._sup._advance()
+        for obs in self._sup.observers:
+            obs(self._sup)
 
 
 __all__ = ["ActionRecord", "Outcome", "Supervisor", "SupervisorConfig"]
