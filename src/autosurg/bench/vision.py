@@ -50,7 +50,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from autosurg.perception import Vision
+from autosurg.perception import CameraImage, Vision
 from autosurg.perception.handeye import calibrate_hand_eye, pose_error
 from autosurg.perception.synthetic import (
     D435_640x480, DEFAULT_T_WORLD_CAMERA, SyntheticCamera, SyntheticScene, random_tool_poses, simulate_hand_eye,
@@ -82,6 +82,7 @@ class Shot:
     not_in_view: list[str] = field(default_factory=list)
     realism: str = "ideal"
     calibration: dict | None = None
+    images: list = field(default_factory=list)  # perception.CameraImage per cloud (simulator only)
 
 
 def sim_available() -> bool:
@@ -122,11 +123,12 @@ def _render_sim(scenario: Scenario, seed: int, frames: int, realism: Any = "idea
         cal = calibrate_in_place(world, cam, HAND_EYE_POSES, seed)
         calibration = calibration_summary(cal, world.layout.T_world_camera)
     world.settle()
-    clouds = []
+    clouds, images = [], []
     for _ in range(50 * frames):  # a dropped frame is retried; budget of 50 tries per frame
         frame = cam.capture()
         if frame is not None:
             clouds.append(cam.point_cloud(frame))
+            images.append(CameraImage(frame.rgb, frame.depth, cam.intrinsics.matrix(), np.array(cam.T_world_camera)))
         if len(clouds) == frames:
             break
     truth, missing = {}, []
@@ -137,7 +139,7 @@ def _render_sim(scenario: Scenario, seed: int, frames: int, realism: Any = "idea
         else:
             missing.append(c)
     cam.close()
-    return Shot("sim", clouds, np.array(cam.T_world_camera), truth, dict(scenario.pegs), missing, profile.name, calibration)
+    return Shot("sim", clouds, np.array(cam.T_world_camera), truth, dict(scenario.pegs), missing, profile.name, calibration, images)
 
 
 def _render_analytic(scenario: Scenario, seed: int, frames: int, tilt_fraction: float = 0.25) -> Shot:

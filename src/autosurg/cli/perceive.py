@@ -59,7 +59,7 @@ def register(app: typer.Typer) -> None:
         if not shot.clouds:
             raise fail("the camera delivered no frame.", EXIT_FAILED)
         t0 = time.perf_counter()
-        vision.process(*shot.clouds[0])
+        vision.process(*shot.clouds[0], image=shot.images[0] if shot.images else None)
         t_first = time.perf_counter() - t0
         t0 = time.perf_counter()
         res = vision.process(*shot.clouds[-1])

@@ -19,12 +19,14 @@ from .observations import (
     STATUSES, STATUS_BAD_SHAPE, STATUS_EMPTY, STATUS_NO_BOARD, STATUS_NON_FINITE, STATUS_OK, STATUS_OUT_OF_RANGE,
     STATUS_TOO_LARGE, BasePlane, PegObservation, RingObservation, VisionResult,
 )
-from .scene import detect_pegs, fit_base_plane
+from .peg_image import CameraImage, ImagePegConfig, image_peg_candidates
+from .scene import PegCandidate, detect_pegs, fit_base_plane, name_pegs, peg_candidates
 from .torus import TorusFit, ransac_torus, refine_torus, torus_distance
 from .vision import Vision, VisionConfig
 
 __all__ = [
-    "BasePlane", "CloudCheck", "ColourThresholds", "PegObservation", "RingObservation", "STATUSES", "STATUS_BAD_SHAPE",
+    "BasePlane", "CameraImage", "CloudCheck", "ImagePegConfig", "PegCandidate", "image_peg_candidates", "name_pegs",
+    "peg_candidates", "ColourThresholds", "PegObservation", "RingObservation", "STATUSES", "STATUS_BAD_SHAPE",
     "STATUS_EMPTY", "STATUS_NON_FINITE", "STATUS_NO_BOARD", "STATUS_OK", "STATUS_OUT_OF_RANGE", "STATUS_TOO_LARGE",
     "TorusFit", "Vision", "VisionConfig", "VisionResult", "check_cloud", "classify_colours", "detect_pegs",
     "euclidean_clusters", "fit_base_plane", "ransac_torus", "refine_torus", "rgb_to_hsv", "torus_distance",

@@ -64,6 +64,9 @@ class PegObservation:
     height : float, metres, highest peg point above the base plane
     n_points : int, points of the peg after subsampling
     rms : float, metres, RMS of the known-radius cylinder fit
+    source : ``depth`` (a cluster of the cloud) or ``colour`` (its silhouette in the colour
+        image, where the depth has no return on it; then ``n_points`` counts pixels and
+        ``height`` is the known peg height)
     """
 
     name: str
@@ -73,11 +76,13 @@ class PegObservation:
     height: float
     n_points: int
     rms: float
+    source: str = "depth"
 
     def to_dict(self) -> dict[str, Any]:
         return {
             "name": self.name, "colour": self.colour, "position": _list(self.position),
             "axis": _list(self.axis), "height": self.height, "n_points": self.n_points, "rms_mm": self.rms * 1e3,
+            "source": self.source,
         }
 
 

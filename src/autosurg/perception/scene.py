@@ -14,6 +14,8 @@ decreasing y, which reproduces the default layout's names.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import open3d as o3d
 from scipy.optimize import least_squares, linear_sum_assignment
@@ -89,25 +91,30 @@ def plane_basis(plane: BasePlane) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def detect_pegs(points: np.ndarray, colours: np.ndarray, plane: BasePlane, thresholds: ColourThresholds, *,
-                peg_radius: float = PEG_RADIUS, peg_height: float = PEG_HEIGHT, min_height: float = 0.006,
-                cluster_tolerance: float = 0.002, min_points: int = 15,
-                expected: dict[str, tuple[float, float]] | None = None) -> dict[str, PegObservation]:
+                expected: dict[str, tuple[float, float]] | None = None, **kwargs) -> dict[str, PegObservation]:
+    """Named pegs (:func:`name_pegs`) of :func:`peg_candidates` (same arguments); ``expected``
+    (peg name -> (x, y)) only names the grey pegs."""
+    return name_pegs(peg_candidates(points, colours, plane, thresholds, **kwargs), plane, expected)
+
+
+def peg_candidates(points: np.ndarray, colours: np.ndarray, plane: BasePlane, thresholds: ColourThresholds, *,
+                   peg_radius: float = PEG_RADIUS, peg_height: float = PEG_HEIGHT, min_height: float = 0.006,
+                   cluster_tolerance: float = 0.002, min_points: int = 15) -> list["PegCandidate"]:
     """Pegs in a subsampled cloud (N, 3) with colours (N, 3), world frame.
 
     Points between ``min_height`` (above any ring lying on the base) and ``peg_height`` + 3 mm
     are clustered in 3-D; a cluster is a peg when it fits in a disc of about the peg's
-    radius and spans at least a third of the peg height. ``expected`` (peg name -> (x, y))
-    only names the grey pegs.
+    radius and spans at least a third of the peg height.
 
     Returns
     -------
-    dict peg name -> PegObservation, coloured pegs first, then grey1.. in order.
+    list of :class:`PegCandidate` (unnamed; ``source`` ``depth``).
     """
     h = plane.height(points)
     band = (h > min_height) & (h < peg_height + 0.003)
     pts, cols, hb = points[band], colours[band], h[band]
     origin, ex, ey = plane_basis(plane)
-    found: list[tuple[str, np.ndarray, float, int, float]] = []
+    found: list[PegCandidate] = []
     for idx in euclidean_clusters(pts, cluster_tolerance, min_points):
         p = pts[idx]
         uv = np.stack([(p - origin) @ ex, (p - origin) @ ey], axis=1)
@@ -128,21 +135,42 @@ def detect_pegs(points: np.ndarray, colours: np.ndarray, plane: BasePlane, thres
             continue
         colour = class_name(int(np.bincount(labels).argmax()))
         foot = origin + sol.x[0] * ex + sol.x[1] * ey
-        found.append((colour, foot, float(hb[idx].max()), len(idx), float(np.sqrt(np.mean(sol.fun ** 2)))))
+        found.append(PegCandidate(colour, foot, float(hb[idx].max()), len(idx), float(np.sqrt(np.mean(sol.fun ** 2)))))
+    return found
+
+
+@dataclass(frozen=True)
+class PegCandidate:
+    """A peg found by one detector, before naming: colour class, foot (3,) on the base plane
+    (world frame, m), height above the plane (m), support (points or pixels), fit RMS (m) and
+    which measurement found it (``depth`` or ``colour``)."""
+
+    colour: str
+    foot: np.ndarray
+    height: float
+    support: int
+    rms: float
+    source: str = "depth"
+
+
+def name_pegs(found: list[PegCandidate], plane: BasePlane,
+              expected: dict[str, tuple[float, float]] | None = None) -> dict[str, PegObservation]:
+    """Name the candidates: one peg per colour (the best supported), grey pegs ``grey1``..
+    after the nearest ``expected`` grey peg (or by x, then -y); coloured pegs first."""
     pegs: dict[str, PegObservation] = {}
     for colour in RING_COLOURS:
-        mine = sorted((f for f in found if f[0] == colour), key=lambda f: -f[3])
+        mine = sorted((f for f in found if f.colour == colour), key=lambda f: -f.support)
         if mine:  # two pegs of one colour cannot both be the colour's peg: keep the better supported
-            c, foot, height, n, rms = mine[0]
-            pegs[colour] = PegObservation(colour, colour, foot, plane.normal.copy(), height, n, rms)
-    greys = [f for f in found if f[0] == "grey"][: len(GREY_PEGS)]
-    for name, (c, foot, height, n, rms) in zip(_grey_names(greys, expected), greys):
-        pegs[name] = PegObservation(name, "grey", foot, plane.normal.copy(), height, n, rms)
+            f = mine[0]
+            pegs[colour] = PegObservation(colour, colour, f.foot, plane.normal.copy(), f.height, f.support, f.rms, f.source)
+    greys = [f for f in found if f.colour == "grey"][: len(GREY_PEGS)]
+    for name, f in zip(_grey_names(greys, expected), greys):
+        pegs[name] = PegObservation(name, "grey", f.foot, plane.normal.copy(), f.height, f.support, f.rms, f.source)
     return dict(sorted(pegs.items(), key=lambda kv: (kv[0].startswith("grey"), kv[0])))
 
 
 def _grey_names(greys: list, expected: dict[str, tuple[float, float]] | None) -> list[str]:
-    xy = np.array([f[1][:2] for f in greys]).reshape(-1, 2)
+    xy = np.array([f.foot[:2] for f in greys]).reshape(-1, 2)
     exp = {k: v for k, v in (expected or {}).items() if k in GREY_PEGS}
     if exp and len(greys):
         names = list(exp)

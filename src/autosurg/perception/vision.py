@@ -19,13 +19,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from autosurg.world import GREY_PEGS as GREY_DEFAULT
 from autosurg.world import RING_COLOURS
 from autosurg.world.scenario import PEG_HEIGHT, PEG_RADIUS, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
 
 from .cloud import check_cloud, euclidean_clusters, voxel_subsample
 from .colour import ColourThresholds, classify_colours, saturated_mask
 from .observations import STATUS_NO_BOARD, STATUS_OK, BasePlane, PegObservation, RingObservation, VisionResult
-from .scene import board_visible, detect_pegs, fit_base_plane
+from .peg_image import CameraImage, image_peg_candidates
+from .scene import board_visible, fit_base_plane, name_pegs, peg_candidates
 from .torus import TorusFit, ransac_torus, refine_torus, torus_distance, angular_coverage
 
 
@@ -96,13 +98,17 @@ class Vision:
         self.pegs: dict[str, PegObservation] = {}
 
     # ------------------------------------------------------------------ per frame
-    def process(self, points: np.ndarray, colours: np.ndarray, timestamp: float = float("nan")) -> VisionResult:
+    def process(self, points: np.ndarray, colours: np.ndarray, timestamp: float = float("nan"),
+                image: CameraImage | None = None) -> VisionResult:
         """Run the pipeline on one cloud.
 
         Parameters
         ----------
         points : (N, 3) world frame, metres; colours : (N, 3) RGB in [0, 1]
         timestamp : time of the frame, copied into every observation
+        image : the frame's colour image, registered depth and camera (optional); on the frame
+            that estimates the static scene it finds the pegs the depth missed (a stereo
+            camera's occlusion band next to an instrument, :mod:`.peg_image`)
 
         Returns
         -------
@@ -120,8 +126,7 @@ class Vision:
             if plane is None:
                 return self._refused(STATUS_NO_BOARD, "No board plane was found in the frame.", timestamp, n_in, check.dropped_non_finite)
             self.plane = plane
-            self.pegs = detect_pegs(sub_p, sub_c, plane, cfg.colours, peg_radius=cfg.peg_radius,
-                                    peg_height=cfg.peg_height, expected=self.expected_pegs)
+            self.pegs = self._find_pegs(sub_p, sub_c, image)
         elif not board_visible(pts, self.plane, self.rng):
             return self._refused(STATUS_NO_BOARD, "The board is no longer in view (too few points on the base plane).",
                                  timestamp, n_in, check.dropped_non_finite)
@@ -138,6 +143,22 @@ class Vision:
                             check.dropped_non_finite)
 
     # ------------------------------------------------------------------ helpers
+    def _find_pegs(self, points: np.ndarray, colours: np.ndarray, image: CameraImage | None) -> dict[str, PegObservation]:
+        """Pegs from the cloud; with ``image``, the colours (and, up to the expected count, the
+        grey pegs) the cloud lacks are looked for in the colour image."""
+        cfg = self.config
+        found = peg_candidates(points, colours, self.plane, cfg.colours, peg_radius=cfg.peg_radius, peg_height=cfg.peg_height)
+        if image is not None:
+            have = {f.colour for f in found}
+            missing = [c for c in RING_COLOURS if c not in have]
+            n_grey = sum(1 for name in (self.expected_pegs or GREY_DEFAULT) if name.startswith("grey"))
+            if sum(f.colour == "grey" for f in found) < n_grey:
+                missing.append("grey")
+            if missing:
+                found += image_peg_candidates(image, self.plane, cfg.colours, missing, [f.foot for f in found],
+                                              peg_radius=cfg.peg_radius, peg_height=cfg.peg_height)
+        return name_pegs(found, self.plane, self.expected_pegs)
+
     def _refused(self, status: str, message: str, timestamp: float, n_in: int, dropped: int) -> VisionResult:
         rings = {c: RingObservation(c, False, reason=f"frame refused ({status})", timestamp=timestamp) for c in RING_COLOURS}
         return VisionResult(status, message, rings, dict(self.pegs), self.plane, timestamp, n_in, 0, dropped)
