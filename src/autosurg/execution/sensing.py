@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from autosurg.awareness import RingSighting
+from autosurg.perception import CameraImage
 from autosurg.world import RING_COLOURS
 
 
@@ -70,7 +71,10 @@ class CameraSensor:
         self.frames += 1
         self.last_rgb = frame.rgb
         pts, cols = self.cloud(frame.rgb, frame.depth)
-        res = self.vision.process(pts, cols, t)
+        # the colour image lets perception find a peg the stereo shadow of a near shaft hides
+        # from depth (used on the frame that sets up the scene only)
+        image = CameraImage(frame.rgb, frame.depth, self.camera.intrinsics.matrix(), self.camera.T_world_camera)
+        res = self.vision.process(pts, cols, t, image=image)
         self.last_status = res.status if not res.message else f"{res.status}: {res.message}"
         if res.status != self._ok:
             self.refused += 1
