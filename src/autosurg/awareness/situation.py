@@ -168,10 +168,13 @@ class Situation:
             self.rings[colour] = s
         return lost
 
-    def mark_grasp(self, arm: str, ring: str) -> bool:
+    def mark_grasp(self, arm: str, ring: str, tip_offset: np.ndarray | None = None) -> bool:
         """After a close: True and the hold recorded when the jaw stopped on the tube.
 
         ``T_tip_ring`` comes from the ring's last sighting and the tool pose now.
+        ``tip_offset`` (3,), world frame: where the camera saw the tool relative to where the
+        arm believes it is (a grasp corrected by it was commanded that far off the ring);
+        the tip is taken that far from the measured one for the reach test.
         """
         r = self.arms.get(arm)
         s = self.rings.get(ring)
@@ -180,7 +183,8 @@ class Situation:
         if s is None:
             T_ring = np.eye(4)
             T_ring[:3, 3] = r.tip[:3, 3] - 0.007 * r.tip[:3, 1]
-        elif core_circle_distance(r.tip[:3, 3], s.centre, s.normal) > GRASP_REACH:
+        elif core_circle_distance(r.tip[:3, 3] + (0.0 if tip_offset is None else np.asarray(tip_offset)), s.centre,
+                                  s.normal) > GRASP_REACH:
             return False
         else:
             T_ring = s.transform()

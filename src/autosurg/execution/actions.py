@@ -22,6 +22,9 @@ from autosurg.awareness.situation import HOLD_ANGLE
 from autosurg.world import other_arm
 from autosurg.world.scenario import PEG_HEIGHT
 
+from .corrections import (
+    MIN_ANGLE_CHANGE, MIN_COMMAND_CHANGE, ONLINE_RANGE, GraspAttempt, bounded, choose_grasp, rate_limited, shifted,
+)
 from .executors import JawExecutor, LineExecutor, MotionExecutor, Sequence
 
 #: Lift of a released tool before it returns home (m); with no timing, the durations of the
@@ -112,6 +115,8 @@ class ActionBuilder:
 
     def __init__(self, sup: Any) -> None:
         self.sup = sup
+        #: arm -> the grasp attempt its last approach to a ring prepared (completed by the grasp)
+        self.pending: dict[str, GraspAttempt] = {}
 
     def make(self, act: Any) -> ActionRun | Failure:
         """The run of a planned action, or the Failure that keeps it from starting."""
@@ -150,6 +155,11 @@ class ActionBuilder:
     def _grasp(self, act: Any, arm_name: str, ring: str) -> ActionRun:
         sup, sa = self.sup, self.sup.sa
         giver = sa.holder(ring)
+        attempt = self.pending.pop(arm_name, None)
+        if attempt is not None and attempt.ring != ring:
+            attempt = None
+        if attempt is not None and (giver is None or giver == arm_name):
+            self._log_online(act.atom, attempt)
 
         def finish(final: bool) -> Failure | None:
             sup.measure()
@@ -159,10 +169,38 @@ class ActionBuilder:
                 if held:
                     sa.hand_over(giver, arm_name)
             else:
-                held = sa.mark_grasp(arm_name, ring)
+                held = sa.mark_grasp(arm_name, ring, tip_offset=None if attempt is None else attempt.applied_offset)
+                if attempt is not None:  # the evidence a retry corrects from
+                    r = sa.arms[arm_name]
+                    attempt.measured, attempt.jaw, attempt.held = r.tip.copy(), float(r.jaw), bool(held)
+                    sup.grasps.add(attempt)
             return check_grasp(sa, act.atom, arm_name, ring, held)
 
         return ActionRun(act, [JawExecutor(sup.arms[arm_name], True, act.atom)], finish=finish)
+
+    def _log_online(self, atom: str, attempt: GraspAttempt) -> None:
+        """The online correction of an approach that ended (when the camera saw the tool)."""
+        seen = attempt.seen
+        if seen is None:
+            return
+        self.sup.log.write(
+            "correction", self.sup.clock.time, kind="online", atom=atom, arm=attempt.arm, ring=attempt.ring,
+            measured={**seen.to_json(), "frames": attempt.frames},
+            changed={"goal_shift_mm": [round(-float(v) * 1000, 2) for v in attempt.applied_offset],
+                     "goal_shift_norm_mm": round(float(np.linalg.norm(attempt.applied_offset)) * 1000, 2),
+                     "from_prior_mm": round(float(np.linalg.norm(attempt.prior_offset)) * 1000, 2)},
+            message=f"the camera saw {attempt.arm}'s tool {np.linalg.norm(seen.offset) * 1000:.1f} mm from where its "
+                    f"kinematics put it; the grasp goal was moved {np.linalg.norm(attempt.applied_offset) * 1000:.1f} mm "
+                    f"to make up for it.")
+
+    def after_failed_grasp(self, failure: Failure) -> None:
+        """After a failed grasp and re-sensing: note where the ring is now (the evidence of
+        whether the jaws touched it), for the retry's correction."""
+        ring = failure.action[:-1].split(",")[-1]
+        earlier = self.sup.grasps.earlier(ring)
+        s = self.sup.sa.rings.get(ring)
+        if earlier and s is not None and self.sup.sa.visible(ring):
+            earlier[-1].centre_after = s.centre.copy()
 
     def _move_ring(self, act: Any, arm_name: str, ring: str) -> ActionRun | Failure:
         sup, sa = self.sup, self.sup.sa
@@ -171,13 +209,25 @@ class ActionBuilder:
             return Failure("ring_not_retrieved", act.atom, f"the {ring} ring is not in view.", sup.clock.time)
         s = sa.rings.get(ring)
         reach = sup.reach.get(arm_name)
-        chosen = grasp_target(T_ring[:3, 3], T_ring[:3, 2], sa.pegs, s.points if s is not None else None, reach)
-        if chosen is None:
-            return Failure("ring_unreachable", act.atom, f"no grasp of the {ring} ring is within {arm_name}'s joint limits.",
-                           sup.clock.time)
-        state = {"angle": chosen[1], "centre": T_ring[:3, 3].copy(), "T": chosen[0]}
+        on = ring_on_peg(T_ring[:3, 3], sa.pegs)
+        earlier = sup.grasps.earlier(ring) if sa.holder(ring) is None else []
+        prior = sup.grasps.offset(arm_name)
+        choice = choose_grasp(T_ring[:3, 3], T_ring[:3, 2], sa.pegs, s.points if s is not None else None, reach, prior,
+                              earlier, HOLD_ANGLE, own_peg=on)
+        if choice is None:
+            why = (f"no grasp of the {ring} ring is within {arm_name}'s joint limits" if not earlier else
+                   f"no grasp of the {ring} ring within {arm_name}'s joint limits and clear of the pegs is "
+                   f"{math.degrees(MIN_ANGLE_CHANGE):.0f} deg and {MIN_COMMAND_CHANGE * 1000:.0f} mm from each of the "
+                   f"{len(earlier)} failed attempts")
+            return Failure("ring_unreachable", act.atom, why + ".", sup.clock.time)
+        attempt = GraspAttempt(ring, arm_name, choice.angle, T_ring[:3, 3].copy(), T_ring[:3, 2].copy(), choice.command,
+                               lowering=choice.lowering, prior_offset=prior.copy(), applied_offset=prior.copy())
+        self.pending[arm_name] = attempt
+        if earlier:
+            self._log_retry(act.atom, attempt, earlier, choice.difference)
+        state = {"angle": choice.angle, "centre": T_ring[:3, 3].copy(), "T": choice.target, "seen_t": -math.inf}
 
-        def goal() -> np.ndarray:
+        def target_now() -> np.ndarray:
             # follow the ring online: same grasp angle on the ring's new pose; choose again
             # when that grasp falls out of reach
             Tr = sa.ring_transform(ring)
@@ -185,16 +235,35 @@ class ActionBuilder:
                 return state["T"]
             state["centre"] = Tr[:3, 3].copy()
             T = grasp_transform(Tr[:3, 3], Tr[:3, 2], state["angle"])
-            if reach is not None and not reach(T):
+            if reach is not None and not reach(shifted(T, attempt.applied_offset)):
                 s2 = sa.rings.get(ring)
                 again = grasp_target(Tr[:3, 3], Tr[:3, 2], sa.pegs, s2.points if s2 else None, reach)
                 if again is not None:
                     T, state["angle"] = again
+            T[:3, 3] -= attempt.lowering * Tr[:3, 2]
             state["T"] = T
             return T
 
-        on = ring_on_peg(T_ring[:3, 3], sa.pegs)
-        p = chosen[0][:3, 3]
+        def goal() -> np.ndarray:
+            T = target_now()
+            # the last centimetres: servo the tool offset the camera sees (bounded, rate-limited)
+            now = sup.clock.time
+            cmd = shifted(T, attempt.applied_offset)
+            if np.linalg.norm(sa.arms[arm_name].tip[:3, 3] - cmd[:3, 3]) < ONLINE_RANGE:
+                sup.request_frame(now)
+                if now > state["seen_t"]:
+                    seen = sup.see_tool(arm_name, since=now)
+                    if seen is not None:
+                        state["seen_t"] = now
+                        wanted = bounded(seen.offset)
+                        attempt.applied_offset = rate_limited(attempt.applied_offset, wanted)
+                        attempt.seen, attempt.frames = seen, attempt.frames + 1
+                        sup.grasps.offsets[arm_name] = wanted
+                        cmd = shifted(T, attempt.applied_offset)
+            attempt.command = cmd
+            return cmd
+
+        p = choice.target[:3, 3]
         # pegs beside the grasp point (the one the ring sits on, one it leans on) stay
         # obstacles with a small margin: the usual one would hold the tool off the goal
         beside = {peg for peg, xy in sa.pegs.items()
@@ -202,9 +271,39 @@ class ActionBuilder:
         ex = MotionExecutor(sup.arms[arm_name], sup.dmps[arm_name]["move_ring"], goal,
                             sup.obstacles_except(set(), tight=beside | ({on} if on else set())), act.atom,
                             timing=sup.timing.get(arm_name))
-        sup.log.write("target", sup.clock.time, atom=act.atom, grasp_angle_deg=round(math.degrees(chosen[1]), 1),
-                      grasp_point_mm=[round(float(v) * 1000, 2) for v in chosen[0][:3, 3]])
+        sup.log.write("target", sup.clock.time, atom=act.atom, grasp_angle_deg=round(math.degrees(choice.angle), 1),
+                      grasp_point_mm=[round(float(v) * 1000, 2) for v in choice.target[:3, 3]],
+                      offset_applied_mm=[round(float(v) * 1000, 2) for v in prior], attempt=len(earlier) + 1)
         return ActionRun(act, [ex], check=lambda: check_move_ring(sa, act.atom, arm_name, ring, planned_peg=on))
+
+    def _log_retry(self, atom: str, attempt: GraspAttempt, earlier: list[GraspAttempt], difference: float) -> None:
+        """The correction of a retry: what the failed attempts showed, what changes."""
+        last = earlier[-1]
+        moved = None if last.centre_after is None else float(np.linalg.norm(last.centre_after - last.centre))
+        measured = {
+            "failed_attempts": len(earlier),
+            "jaw_at_close_deg": None if last.jaw is None else round(math.degrees(last.jaw), 1),
+            "closed_on_nothing": bool(last.jaw is not None and last.jaw < HOLD_ANGLE),
+            "tool_at_close_mm": None if last.measured is None else [round(float(v) * 1000, 2) for v in last.measured[:3, 3]],
+            "tool_from_command_mm": None if last.measured is None else round(
+                float(np.linalg.norm(last.measured[:3, 3] - last.command[:3, 3])) * 1000, 2),
+            "ring_moved_mm": None if moved is None else round(moved * 1000, 2),
+            "tool_offset_seen": None if last.seen is None else last.seen.to_json(),
+        }
+        changed = {
+            "grasp_angle_deg": [round(math.degrees(last.angle), 1), round(math.degrees(attempt.angle), 1)],
+            "offset_applied_mm": [round(float(v) * 1000, 2) for v in attempt.applied_offset],
+            "lowered_mm": round(attempt.lowering * 1000, 2),
+            "command_difference_mm": round(difference * 1000, 2),
+            "min_command_difference_mm": MIN_COMMAND_CHANGE * 1000,
+        }
+        self.sup.log.write("correction", self.sup.clock.time, kind="retry", atom=atom, arm=attempt.arm, ring=attempt.ring,
+                           measured=measured, changed=changed,
+                           message=f"retry {len(earlier) + 1} of the {attempt.ring} ring: grasp at "
+                                   f"{math.degrees(attempt.angle):.0f} deg instead of {math.degrees(last.angle):.0f} deg, "
+                                   f"{np.linalg.norm(attempt.applied_offset) * 1000:.1f} mm tool offset made up for, "
+                                   f"{attempt.lowering * 1000:.1f} mm lower; the command is {difference * 1000:.1f} mm from "
+                                   f"every earlier one.")
 
     def _move_center(self, act: Any, main: str) -> ActionRun | Failure:
         sup, sa = self.sup, self.sup.sa

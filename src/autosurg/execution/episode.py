@@ -68,6 +68,24 @@ def peg_obstacles(pegs: dict, exclude: set = frozenset(), tight: set = frozenset
     return pegs_as_obstacles(rest) + pegs_as_obstacles(near, margin=TIGHT_PEG_MARGIN, kind="dynamic")
 
 
+def shaft_axis(kinematics: Any) -> Any:
+    """Where a simulated PSM believes its shaft is for a believed tool pose: (wrist point (3,),
+    unit shaft direction (3,) from the wrist towards the remote centre), world frame, from the
+    nominal inverse and forward kinematics (frame 4's origin lies on the shaft's axis at the
+    wrist-pitch axis, frame 3's z is the insertion axis)."""
+    from autosurg.sim.kinematics import fk_frames
+
+    last: dict[str, Any] = {"q": None}
+
+    def axis(T_world_tip: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        q = kinematics.inverse(T_world_tip, q_seed=last["q"])
+        last["q"] = q
+        F = kinematics.T_world_rcm @ fk_frames(q)
+        return F[3][:3, 3].copy(), -F[2][:3, 2].copy()
+
+    return axis
+
+
 def joint_map(kinematics: Any) -> Any:
     """A :data:`.timing.JointMap` of a simulated PSM: world-frame tool-tip poses (n, 4, 4) ->
     joints (n, 6), each solved by inverse kinematics warm-started from the one before (so
@@ -311,7 +329,8 @@ def prepare_episode(scenario: str | Scenario, mode: str | None = None, optimize:
     sup = Supervisor(dict(world.arms), SimClock(world), sensor, TaskPlanner(timeout=cfg.plan_timeout), library,
                      sc.arm_sides, cfg, log, reach={a: kin[a].reachable for a in ARMS}, layout_pegs=sc.pegs,
                      obstacles=peg_obstacles, observers=(monitor,),
-                     timing={a: arm_timing(kin[a]) for a in ARMS} if timed else None)
+                     timing={a: arm_timing(kin[a]) for a in ARMS} if timed else None,
+                     shaft_axes={a: shaft_axis(kin[a]) for a in ARMS})
     return Episode(sc, mode, seed, tuple(faults), world, sensor, sup, monitor, log, out, report, wall0)
 
 
@@ -349,5 +368,5 @@ def run_episode(scenario: str | Scenario, mode: str | None = None, optimize: boo
 
 __all__ = [
     "Episode", "EpisodeResult", "GroundTruthMonitor", "SimClock", "TIGHT_PEG_MARGIN", "arm_timing", "check_out_dir",
-    "gesture_library", "joint_map", "judge", "peg_obstacles", "prepare_episode", "run_episode", "verdict",
+    "gesture_library", "joint_map", "shaft_axis", "judge", "peg_obstacles", "prepare_episode", "run_episode", "verdict",
 ]

@@ -40,6 +40,9 @@ class CameraSensor:
         self._rays = np.stack([(u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones(u.shape)], axis=-1).reshape(-1, 3)
         self._sl = (slice(0, K.height, self.stride), slice(0, K.width, self.stride))
         self.last_rgb: np.ndarray | None = None
+        #: The last frame's world points (N, 3), colours (N, 3) and time (s): the instrument
+        #: is seen in it (:mod:`.corrections`).
+        self.last_cloud: tuple[np.ndarray, np.ndarray, float] | None = None
         self.last_status = ""
         self.frames = 0
         self.dropped = 0
@@ -70,6 +73,7 @@ class CameraSensor:
         self.frames += 1
         self.last_rgb = frame.rgb
         pts, cols = self.cloud(frame.rgb, frame.depth)
+        self.last_cloud = (pts, cols, t)
         res = self.vision.process(pts, cols, t)
         self.last_status = res.status if not res.message else f"{res.status}: {res.message}"
         if res.status != self._ok:
@@ -115,6 +119,7 @@ class OracleSensor:
     def __init__(self, world: Any, camera: Any | None = None) -> None:
         self.world, self.camera = world, camera
         self.last_rgb: np.ndarray | None = None
+        self.last_cloud = None  # no cloud: the instrument is not seen
         self.last_status = ""
         self.frames = 0
         self.dropped = 0

@@ -40,6 +40,7 @@ from autosurg.awareness.situation import GRASP_REACH, HOLD_ANGLE
 from autosurg.world import ARMS, InconsistentFactsError, InputError
 
 from .actions import ActionBuilder, ActionRun
+from .corrections import GraspMemory, OffsetMeasurement, instrument_offset
 from .scheduler import PlanRun, Retreats
 from .errors import BudgetExceeded, RunFailure
 from .executors import JawExecutor, TrackedArm
@@ -74,6 +75,10 @@ class Supervisor:
     observers : callables ``f(supervisor)`` run every control cycle (safety, fault log)
     timing : optional arm -> :class:`.timing.ArmTiming`; an arm without one runs its gestures
         at the demonstrations' learned durations and its lines at fixed durations
+    shaft_axes : optional arm -> callable(T_world_tip believed) -> (wrist point (3,), shaft
+        direction (3,) away from the wrist), from the arm's nominal kinematics: where the arm
+        believes its shaft is, to compare with the shaft the camera sees
+        (:mod:`.corrections`); without it the tool is not looked for in the cloud
     """
 
     def __init__(self, arms: dict[str, Any], clock: Any, sensor: Any, planner: Any, library: Any,
@@ -81,7 +86,8 @@ class Supervisor:
                  reach: dict[str, Callable[[np.ndarray], bool]] | None = None,
                  layout_pegs: dict[str, tuple[float, float]] | None = None,
                  obstacles: Callable[[dict, set], list] | None = None,
-                 observers: tuple = (), timing: dict[str, Any] | None = None) -> None:
+                 observers: tuple = (), timing: dict[str, Any] | None = None,
+                 shaft_axes: dict[str, Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]] | None = None) -> None:
         self.arms = {a: TrackedArm(arm) for a, arm in arms.items()}
         self.clock, self.sensor, self.planner, self.config, self.log = clock, sensor, planner, config, log
         self.arm_sides = dict(arm_sides)
@@ -90,6 +96,9 @@ class Supervisor:
         self.obstacles = obstacles
         self.observers = tuple(observers)
         self.timing = dict(timing or {})
+        self.shaft_axes = dict(shaft_axes or {})
+        #: Grasp attempts per ring and tool offsets per arm seen by the camera (:mod:`.corrections`).
+        self.grasps = GraspMemory()
         # one primitive per arm and gesture: both arms may run the same gesture at once
         self.dmps = {a: {g: copy.deepcopy(library[g]) for g in library.names()} for a in ARMS}
         self.sa: Situation | None = None
@@ -170,6 +179,8 @@ class Supervisor:
                 return self._finish(False, why, "replans_exhausted")
             opened = self._open_empty_jaws()
             self._sense_until_settled()
+            if failure.kind == "grasp_failed":
+                self._builder.after_failed_grasp(failure)
             did = "stopped the motion, " + (f"opened the empty jaw of {', '.join(opened)}, " if opened else "")
             rec = {"t": round(self.clock.time, 4), "after": failure.kind, "action": failure.action,
                    "did": did + "re-sensed until the scene was at rest, re-planned", "new_plan": self.plan_version + 1}
@@ -236,6 +247,19 @@ class Supervisor:
         pegs = {p: xy for p, xy in self.layout_pegs.items() if p in self.sa.pegs_not_seen}
         pegs.update(self.sa.pegs)
         return self.obstacles(pegs, exclude, tight)
+
+    def see_tool(self, arm: str, since: float) -> OffsetMeasurement | None:
+        """The arm's tool offset seen in the last camera frame, if that frame was taken at or
+        after ``since`` and the shaft was found in it (None otherwise)."""
+        cloud = getattr(self.sensor, "last_cloud", None)
+        axis = self.shaft_axes.get(arm)
+        if cloud is None or axis is None or cloud[2] < since or arm not in self.sa.arms:
+            return None
+        try:
+            wrist, up = axis(self.sa.arms[arm].tip)
+        except InputError:
+            return None
+        return instrument_offset(cloud[0], cloud[1], wrist, up, self.sa.pegs)
 
     def _sense(self) -> bool:
         t = self.clock.time
