@@ -13,6 +13,51 @@ release         (after a placement) the ring is not on the peg once it settled
 =============== ======================================================================
 
 Each check returns a :class:`Failure` with a sentence for the human supervisor, or None.
+
+Thresholds and the noise they must tolerate (issue 12). Noise figures: jaw-angle reading
+sigma 0.5 deg (``dvrk``) / 1 deg (``harsh``) (``kinematics.jaw_noise_deg``); depth RMS at the
+working distance (0.16-0.30 m) 0.19-0.68 mm (``dvrk``) and 0.29-1.0 mm (``harsh``), i.e.
+``rms_factor`` x Intel's z^2 s / (f B) with the D435 of :mod:`autosurg.interfaces.d435`
+(f = 427 px, B = 50 mm, s = 0.08); measured ring-centre jitter between frames of a static
+scene (10 frames, scenario c, per axis, true camera pose): 0.03-0.12 mm (``dvrk``),
+0.05-0.22 mm (``harsh``), the torus fit averaging the depth noise over a few hundred points;
+static tip error 1-3 mm (``dvrk``), 3-5 mm (``harsh``); hand-eye calibration 1.7-2.5 mm
+(``dvrk``), 4.1 mm (``harsh``).
+
+============================ ========== ==================================================
+threshold                    value      derivation (kept unless it says otherwise)
+============================ ========== ==================================================
+``HOLD_ANGLE`` (grasp        8.35 deg   half the jaw angle on the tube at the jaw ends
+failed / in hand)                       (``JAW_CONTACT_ANGLE`` 16.7 deg; a tube deeper in the
+                                        jaws reads more); closed on nothing it reads ~0. The
+                                        margin to both is 8.4 deg = 17 sigma (``dvrk``),
+                                        8 sigma (``harsh``): no change
+``FOLLOW_TOLERANCE`` (ring   6 mm       a held ring is seen where the grasp puts it to within
+fallen from the jaws)                   the change of the tip error over the carry (at most
+                                        the 1.4 mm spread of ``dvrk``'s static error, 1.2 mm
+                                        in ``harsh``) + backlash (0.2 mm) + the jaws hiding
+                                        part of the ring (~1 mm of centre error); a fallen
+                                        ring lies >= 10 mm below: no change
+``GRASP_REACH`` (which ring  4 mm       the measured tip against the seen core circle: tip
+the jaw closed on)                      error and calibration error add up (``dvrk``
+                                        sqrt(3^2 + 2.5^2) = 3.9 mm); corrected grasps take
+                                        the tool offset the camera saw (``mark_grasp``'s
+                                        ``tip_offset``), leaving < 1 mm. Two rings' core
+                                        circles lie >= 5 mm apart, so it cannot grow past
+                                        that; ``harsh`` without a seen offset (6.4 mm) is
+                                        out of its range: kept, a known limit
+``ON_PEG_RADIUS`` (ring      4 mm       R - r - peg radius + 0.5 mm: the slack is 5 sigma of
+moved on/off a peg)                     the ``dvrk`` centre jitter, 2.3 sigma of ``harsh``'s
+                                        worst axis; a calibration error moves rings and pegs
+                                        alike (one camera): no change
+settling (supervisor)        1.0 mm     consecutive frames of a ring at rest differ by the
+                                        jitter times sqrt(2) per axis; 4 sigma of the norm of
+                                        that 3-D difference is 0.6 mm (``dvrk``), 1.0 mm
+                                        (``harsh``; measured up to 0.76 mm): was 0.5 mm,
+                                        which ``harsh`` frames fail, raised to 1.0 mm
+                                        (a ring moving faster than 10 mm/s still differs)
+``LOST_AFTER``               0.6 s      a time, not a noise: a few dropped frames (30 Hz)
+============================ ========== ==================================================
 """
 
 from __future__ import annotations

@@ -10,7 +10,8 @@ facts that cannot all hold), ``sense`` (facts as ASP atoms, ring estimates), ``p
 ``action_start`` (atom, arm, step, why, and the action's own ``enabled_by`` / ``achieves`` /
 ``ends``) / ``action_end`` (stamped when the action ended: done, failed or stopped),
 ``failure`` (kind, action, sentence; runtime failures too), ``recovery`` (what was done, new
-plan version), ``fault`` (a fault the simulator fired: only for the record, the supervisor
+plan version), ``correction`` (:mod:`.corrections`: ``kind`` online or retry, arm, ring,
+``measured`` and ``changed`` in mm and deg, a sentence), ``fault`` (a fault the simulator fired: only for the record, the supervisor
 never reads it), ``supervisor_end`` (success, ``stop``, reason), ``result`` (the verdict of
 the supervisor and of the ground truth).
 """

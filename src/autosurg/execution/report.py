@@ -136,6 +136,33 @@ def _table(rows: list[list[str]], head: list[str]) -> str:
     return f"<table><tr>{h}</tr>{body}</table>"
 
 
+def corrections_section(records: list[dict]) -> str:
+    """The episode's ``correction`` events (:mod:`.corrections`): when, which arm and ring,
+    what was measured and what was changed, in mm and deg."""
+    rows = []
+    for r in records:
+        if r.get("event") != "correction":
+            continue
+        m, c = r.get("measured", {}), r.get("changed", {})
+        if r.get("kind") == "online":
+            measured = f"tool {m.get('offset_norm_mm')} mm off its kinematics ({m.get('frames')} frames, shaft fit RMS {m.get('shaft_rms_mm')} mm)"
+            changed = f"goal moved {c.get('goal_shift_norm_mm')} mm {c.get('goal_shift_mm')}"
+        else:
+            measured = (f"{m.get('failed_attempts')} failed: jaw at {m.get('jaw_at_close_deg')} deg, ring moved "
+                        f"{m.get('ring_moved_mm')} mm, tool offset seen "
+                        f"{(m.get('tool_offset_seen') or {}).get('offset_norm_mm', 'none')} mm")
+            a0, a1 = c.get("grasp_angle_deg", [None, None])
+            changed = (f"grasp angle {a0} -> {a1} deg, offset {c.get('offset_applied_mm')} mm, lowered "
+                       f"{c.get('lowered_mm')} mm; {c.get('command_difference_mm')} mm from every earlier command "
+                       f"(at least {c.get('min_command_difference_mm')})")
+        rows.append([f"{r['t']:.2f}", html.escape(str(r.get("kind"))), html.escape(f"{r.get('arm')} / {r.get('ring')}"),
+                     html.escape(measured), html.escape(changed)])
+    head = "<h2>Corrections</h2>"
+    if not rows:
+        return head + "<p>No correction.</p>"
+    return head + _table(rows, ["t (s)", "kind", "arm / ring", "measured", "changed"])
+
+
 def render_report(result: Any) -> str:
     """The report's HTML text for an :class:`autosurg.execution.episode.EpisodeResult`."""
     o = result.outcome
@@ -189,6 +216,7 @@ def render_report(result: Any) -> str:
                             ["t (s)", "after", "recovery", "new plan version"]))
     else:
         parts.append("<p>No failure.</p>")
+    parts.append(corrections_section(result.records))
     parts.append("<h2>Plan versions</h2>")
     for p in o.plans:
         acts = "<br>".join(f"{a['step']}: <code>{esc(a['atom'])}</code>" for a in p["actions"]) or "(empty: the goal holds)"

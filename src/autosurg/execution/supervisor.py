@@ -51,6 +51,11 @@ from .records import ActionRecord, Outcome, SupervisorConfig, action_why
 RECORD_EVERY = 2
 #: Longest wait for the first usable camera frame (s).
 FIRST_FRAME_WAIT = 5.0
+#: Two consecutive frames agree (the scene is at rest) when every ring's centre moved less
+#: than this (m): 4 sigma of the norm of the 3-D difference of two frames' centres of a ring
+#: at rest in ``harsh`` (per-axis jitter up to 0.22 mm measured; see
+#: :mod:`autosurg.awareness.failures` for the table); was 0.5 mm, which ``harsh`` frames fail.
+SETTLE_AGREEMENT = 0.001
 
 
 class Supervisor:
@@ -315,7 +320,7 @@ class Supervisor:
             raise RunFailure("inconsistent_facts", f"the sensed facts cannot all hold after sensing again: {exc}") from None
 
     def _sense_until_settled(self) -> None:
-        """Sense every 0.1 s until two consecutive frames agree within 0.5 mm for every ring and
+        """Sense every 0.1 s until two consecutive frames agree within :data:`SETTLE_AGREEMENT` for every ring and
         no ring seen before is missing, or ``settle_max`` s."""
         t_end = self.clock.time + self.config.settle_max
         prev: dict[str, np.ndarray] | None = None
@@ -326,7 +331,7 @@ class Supervisor:
                 now = {c: s.centre.copy() for c, s in self.sa.rings.items() if self.sa.visible(c)}
                 missing = [c for c in self.sa.rings if not self.sa.visible(c) and self.sa.holder(c) is None]
                 if prev is not None and frames >= 2 and not missing and set(now) == set(prev) and all(
-                        np.linalg.norm(now[c] - prev[c]) < 5e-4 for c in now):
+                        np.linalg.norm(now[c] - prev[c]) < SETTLE_AGREEMENT for c in now):
                     return
                 prev = now
             if self.clock.time >= t_end:
