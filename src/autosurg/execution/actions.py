@@ -23,7 +23,7 @@ from autosurg.world import other_arm
 from autosurg.world.scenario import PEG_HEIGHT
 
 from .corrections import (
-    MIN_ANGLE_CHANGE, MIN_COMMAND_CHANGE, ONLINE_RANGE, GraspAttempt, bounded, choose_grasp, rate_limited, shifted,
+    MIN_ANGLE_CHANGE, MIN_COMMAND_CHANGE, ONLINE_AGREEMENT, ONLINE_RANGE, GraspAttempt, bounded, choose_grasp, rate_limited, shifted,
 )
 from .executors import JawExecutor, LineExecutor, MotionExecutor, Sequence
 
@@ -225,7 +225,8 @@ class ActionBuilder:
         self.pending[arm_name] = attempt
         if earlier:
             self._log_retry(act.atom, attempt, earlier, choice.difference)
-        state = {"angle": choice.angle, "centre": T_ring[:3, 3].copy(), "T": choice.target, "seen_t": -math.inf}
+        state = {"angle": choice.angle, "centre": T_ring[:3, 3].copy(), "T": choice.target, "seen_t": -math.inf,
+                 "wanted": None, "settled": False}
 
         def target_now() -> np.ndarray:
             # follow the ring online: same grasp angle on the ring's new pose; choose again
@@ -249,13 +250,18 @@ class ActionBuilder:
             # the last centimetres: servo the tool offset the camera sees (bounded, rate-limited)
             now = sup.clock.time
             cmd = shifted(T, attempt.applied_offset)
-            if np.linalg.norm(sa.arms[arm_name].tip[:3, 3] - cmd[:3, 3]) < ONLINE_RANGE:
+            if not state["settled"] and np.linalg.norm(sa.arms[arm_name].tip[:3, 3] - cmd[:3, 3]) < ONLINE_RANGE:
                 sup.request_frame(now)
                 if now > state["seen_t"]:
                     seen = sup.see_tool(arm_name, since=now)
                     if seen is not None:
                         state["seen_t"] = now
                         wanted = bounded(seen.offset)
+                        # settled: two sightings agree and the goal has caught up (frames cost time)
+                        last = state["wanted"]
+                        state["settled"] = bool(last is not None and np.linalg.norm(wanted - last) < ONLINE_AGREEMENT
+                                                and np.linalg.norm(wanted - attempt.applied_offset) <= ONLINE_STEP)
+                        state["wanted"] = wanted
                         attempt.applied_offset = rate_limited(attempt.applied_offset, wanted)
                         attempt.seen, attempt.frames = seen, attempt.frames + 1
                         sup.grasps.offsets[arm_name] = wanted

@@ -72,6 +72,10 @@ ONLINE_RANGE = 0.025
 #: ... and moves the goal by at most this per camera frame (m): a jump of the goal by a few
 #: mm under a 0.12 m/s gesture would be a jerk, and one wrong fit must not throw the tool.
 ONLINE_STEP = 0.001
+#: The online correction stops taking frames once two consecutive sightings of the offset
+#: agree within this (m) and the goal has caught up: 3 sigma of the fit's scatter between
+#: frames (~0.05 mm at 0.2 m in the unit tests, a few times that with the stereo noise).
+ONLINE_AGREEMENT = 0.0003
 #: A retry's grasp angle differs from every earlier attempt on that ring by at least this
 #: (rad): 30 deg moves the grasp point 2 R sin(15 deg) = 3.6 mm along the core circle.
 MIN_ANGLE_CHANGE = math.radians(30.0)
@@ -372,7 +376,7 @@ class GraspMemory:
 
 __all__ = [
     "GraspAttempt", "GraspChoice", "GraspMemory", "MAX_OFFSET", "MIN_ANGLE_CHANGE", "MIN_COMMAND_CHANGE", "OffsetMeasurement",
-    "ONLINE_RANGE", "ONLINE_STEP", "PEG_KEEP_OFF", "SHAFT_RADIUS", "ShaftFit", "VERTICAL_STEP", "believed_wrist", "bounded",
+    "ONLINE_AGREEMENT", "ONLINE_RANGE", "ONLINE_STEP", "PEG_KEEP_OFF", "SHAFT_RADIUS", "ShaftFit", "VERTICAL_STEP", "believed_wrist", "bounded",
     "choose_grasp", "clear_of_pegs", "closed_on_nothing", "command_difference", "fit_shaft", "in_ring_frame",
     "instrument_offset", "lowering_after", "rate_limited", "shifted", "tool_points",
 ]
