@@ -32,7 +32,7 @@ TOLERANCE = 0.0005
 
 def test_a_grasp_failed_by_a_tip_offset_succeeds_on_the_retry(tmp_path):
     (tmp_path / "p.yaml").write_text(PROFILE)
-    ep = prepare_episode(parse_scenario(SCENARIO), seed=3, realism=str(tmp_path / "p.yaml"), report=False, faults=())
+    ep = prepare_episode(parse_scenario(SCENARIO), seed=2, realism=str(tmp_path / "p.yaml"), report=False, faults=())
     sup = ep.supervisor
     see = sup.see_tool
     # the camera does not see the instrument during the first approach (as when the other

@@ -23,7 +23,7 @@ from autosurg.world import other_arm
 from autosurg.world.scenario import PEG_HEIGHT
 
 from .corrections import (
-    MIN_ANGLE_CHANGE, MIN_COMMAND_CHANGE, ONLINE_AGREEMENT, ONLINE_RANGE, GraspAttempt, bounded, choose_grasp, rate_limited, shifted,
+    MIN_ANGLE_CHANGE, MIN_COMMAND_CHANGE, ONLINE_AGREEMENT, ONLINE_FRAMES, ONLINE_RANGE, ONLINE_STEP, GraspAttempt, bounded, choose_grasp, rate_limited, shifted,
 )
 from .executors import JawExecutor, LineExecutor, MotionExecutor, Sequence
 
@@ -226,7 +226,7 @@ class ActionBuilder:
         if earlier:
             self._log_retry(act.atom, attempt, earlier, choice.difference)
         state = {"angle": choice.angle, "centre": T_ring[:3, 3].copy(), "T": choice.target, "seen_t": -math.inf,
-                 "wanted": None, "settled": False}
+                 "wanted": None, "settled": False, "tries": 0}
 
         def target_now() -> np.ndarray:
             # follow the ring online: same grasp angle on the ring's new pose; choose again
@@ -250,12 +250,14 @@ class ActionBuilder:
             # the last centimetres: servo the tool offset the camera sees (bounded, rate-limited)
             now = sup.clock.time
             cmd = shifted(T, attempt.applied_offset)
-            if not state["settled"] and np.linalg.norm(sa.arms[arm_name].tip[:3, 3] - cmd[:3, 3]) < ONLINE_RANGE:
+            if (not state["settled"] and state["tries"] < ONLINE_FRAMES
+                    and np.linalg.norm(sa.arms[arm_name].tip[:3, 3] - cmd[:3, 3]) < ONLINE_RANGE):
                 sup.request_frame(now)
-                if now > state["seen_t"]:
+                if now > state["seen_t"] and sup.sa.frame_time >= now:
+                    state["tries"] += 1
+                    state["seen_t"] = now
                     seen = sup.see_tool(arm_name, since=now)
                     if seen is not None:
-                        state["seen_t"] = now
                         wanted = bounded(seen.offset)
                         # settled: two sightings agree and the goal has caught up (frames cost time)
                         last = state["wanted"]

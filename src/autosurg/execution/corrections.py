@@ -76,6 +76,9 @@ ONLINE_STEP = 0.001
 #: agree within this (m) and the goal has caught up: 3 sigma of the fit's scatter between
 #: frames (~0.05 mm at 0.2 m in the unit tests, a few times that with the stereo noise).
 ONLINE_AGREEMENT = 0.0003
+#: ... and after this many frames in range, seen or not (each costs a capture and the
+#: vision pipeline: ~0.1 s of CPU here).
+ONLINE_FRAMES = 8
 #: A retry's grasp angle differs from every earlier attempt on that ring by at least this
 #: (rad): 30 deg moves the grasp point 2 R sin(15 deg) = 3.6 mm along the core circle.
 MIN_ANGLE_CHANGE = math.radians(30.0)
@@ -376,7 +379,7 @@ class GraspMemory:
 
 __all__ = [
     "GraspAttempt", "GraspChoice", "GraspMemory", "MAX_OFFSET", "MIN_ANGLE_CHANGE", "MIN_COMMAND_CHANGE", "OffsetMeasurement",
-    "ONLINE_AGREEMENT", "ONLINE_RANGE", "ONLINE_STEP", "PEG_KEEP_OFF", "SHAFT_RADIUS", "ShaftFit", "VERTICAL_STEP", "believed_wrist", "bounded",
+    "ONLINE_AGREEMENT", "ONLINE_FRAMES", "ONLINE_RANGE", "ONLINE_STEP", "PEG_KEEP_OFF", "SHAFT_RADIUS", "ShaftFit", "VERTICAL_STEP", "believed_wrist", "bounded",
     "choose_grasp", "clear_of_pegs", "closed_on_nothing", "command_difference", "fit_shaft", "in_ring_frame",
     "instrument_offset", "lowering_after", "rate_limited", "shifted", "tool_points",
 ]
