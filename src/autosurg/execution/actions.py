@@ -23,7 +23,8 @@ from autosurg.world import other_arm
 from autosurg.world.scenario import PEG_HEIGHT
 
 from .corrections import (
-    MIN_ANGLE_CHANGE, MIN_COMMAND_CHANGE, ONLINE_AGREEMENT, ONLINE_FRAMES, ONLINE_RANGE, ONLINE_STEP, GraspAttempt, bounded, choose_grasp, rate_limited, shifted,
+    MIN_ANGLE_CHANGE, MIN_COMMAND_CHANGE, ONLINE_AGREEMENT, ONLINE_FRAMES, ONLINE_RANGE, ONLINE_STEP, GraspAttempt,
+    bounded, choose_grasp, rate_limited, shifted,
 )
 from .executors import JawExecutor, LineExecutor, MotionExecutor, Sequence
 
