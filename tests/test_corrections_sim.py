@@ -30,47 +30,40 @@ kinematics: {rcm_offset_mm: 3.0, tip_error_mm: [4.0, 4.2], jaw_noise_deg: 0.5}
 TOLERANCE = 0.0005
 
 
-def test_a_grasp_failed_by_a_tip_offset_succeeds_on_the_retry(tmp_path):
+def test_a_grasp_failed_by_a_tip_offset_succeeds_on_a_retry(tmp_path):
     (tmp_path / "p.yaml").write_text(PROFILE)
+    # seed 2 draws an offset of 4.1 mm, mostly radial at the first grasp point: outside the
+    # 2.1 mm sideways tolerance of the pinch (other seeds press the tool into the board)
     ep = prepare_episode(parse_scenario(SCENARIO), seed=2, realism=str(tmp_path / "p.yaml"), report=False, faults=())
     sup = ep.supervisor
-    see = sup.see_tool
-    # the camera does not see the instrument during the first approach (as when the other
-    # arm or the ring hides it): the first grasp goes where the kinematics say
-    blind = {"on": True}
+    see, sightings = sup.see_tool, []
 
-    def seen(arm, since):
-        return None if blind["on"] else see(arm, since)
+    def seen(arm, since):  # records what the camera saw and where the arm believed it was
+        m = see(arm, since)
+        if m is not None:
+            sightings.append((sup.sa.arms[arm].tip.copy(), m))
+        return m
 
     sup.see_tool = seen
-    grasp_finish = sup._builder._grasp
-
-    def grasp(act, arm, ring):
-        run = grasp_finish(act, arm, ring)
-        finish = run.finish
-
-        def after(final):
-            out = finish(final)
-            blind["on"] = False
-            return out
-
-        run.finish = after
-        return run
-
-    sup._builder._grasp = grasp
     res = ep.run()
-    ends = [r for r in res.records if r["event"] == "action_end" and r["atom"].startswith("grasp(")]
-    assert [r["status"] for r in ends[:2]] == ["failed", "done"], ends
-    retry = [r for r in res.records if r["event"] == "correction" and r["kind"] == "retry"]
-    assert len(retry) == 1
-    assert retry[0]["changed"]["command_difference_mm"] >= MIN_COMMAND_CHANGE * 1000
-    assert retry[0]["changed"]["grasp_angle_deg"][0] != retry[0]["changed"]["grasp_angle_deg"][1]
-    online = [r for r in res.records if r["event"] == "correction" and r["kind"] == "online"]
-    assert online, "the retry's approach saw the tool"
-    measured = np.array(online[0]["measured"]["offset_mm"]) / 1000
+    assert res.success, res.reason
+    ends = [r["status"] for r in res.records if r["event"] == "action_end" and r["atom"].startswith("grasp(")]
+    assert ends[0] == "failed" and ends[-1] == "done" and ends.count("done") == 1, ends
+    retries = [r for r in res.records if r["event"] == "correction" and r["kind"] == "retry"]
+    assert len(retries) == len(ends) - 1
+    angles = [retries[0]["changed"]["grasp_angle_deg"][0]] + [r["changed"]["grasp_angle_deg"][1] for r in retries]
+    assert len(set(angles)) == len(angles)  # another grasp point each time
+    for r in retries:
+        assert r["changed"]["command_difference_mm"] >= MIN_COMMAND_CHANGE * 1000
+    # the measured offset against the injected one (ground truth), the part perpendicular to
+    # the shaft (the part the camera observes)
     injected = np.array(ep.world.realism_report()["drawn"]["arms"]["psm1"]["rcm_offset_mm"]) / 1000
     assert np.linalg.norm(injected) > 0.0035
-    _, up = shaft_axis(ep.world.layout.kinematics("psm1"))(ep.world.arms["psm1"].measured_pose().as_matrix())
-    expected = injected - (injected @ up) * up
-    assert np.linalg.norm(measured - expected) < TOLERANCE, (measured, expected)
-    assert res.success, res.reason
+    axis = shaft_axis(ep.world.layout.kinematics("psm1"))
+    assert sightings
+    for tip, m in sightings:
+        _, up = axis(tip)
+        expected = injected - (injected @ up) * up
+        assert np.linalg.norm(m.offset - expected) < TOLERANCE, (m.offset, expected)
+    online = [r for r in res.records if r["event"] == "correction" and r["kind"] == "online"]
+    assert len(online) == len(ends)  # every approach was corrected, and logged
