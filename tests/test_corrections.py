@@ -133,6 +133,12 @@ def test_memory_forgets_attempts_once_a_ring_was_held_and_bounds():
     for held in (False, False, True, False):
         mem.add(C.GraspAttempt("red", "psm1", 0.0, c, n, np.eye(4), held=held))
     assert len(mem.earlier("red")) == 1 and mem.earlier("blue") == []
+    mem.add(C.GraspAttempt("blue", "psm2", 0.0, c, n, np.eye(4), lowering=C.VERTICAL_STEP, held=True))
+    assert mem.lowerings == {"psm1": 0.0, "psm2": C.VERTICAL_STEP}
+    # the next ring's first grasp starts at the arm's learned lowering
+    choice = C.choose_grasp(np.array([-0.04, 0, 0.0015]), n, {}, None, None, np.zeros(3), [], HOLD_ANGLE,
+                            base_lowering=mem.lowerings["psm2"])
+    assert choice.lowering == C.VERTICAL_STEP and choice.target[2, 3] == pytest.approx(0.0015 - C.VERTICAL_STEP)
     assert np.linalg.norm(C.bounded(np.array([0.006, 0.008, 0.0]))) == pytest.approx(C.MAX_OFFSET)
     step = C.rate_limited(np.zeros(3), np.array([0.003, 0.0, 0.0]))
     assert np.allclose(step, [C.ONLINE_STEP, 0, 0])

@@ -214,7 +214,7 @@ class ActionBuilder:
         earlier = sup.grasps.earlier(ring) if sa.holder(ring) is None else []
         prior = sup.grasps.offset(arm_name)
         choice = choose_grasp(T_ring[:3, 3], T_ring[:3, 2], sa.pegs, s.points if s is not None else None, reach, prior,
-                              earlier, HOLD_ANGLE, own_peg=on)
+                              earlier, HOLD_ANGLE, own_peg=on, base_lowering=sup.grasps.lowerings.get(arm_name, 0.0))
         if choice is None:
             why = (f"no grasp of the {ring} ring is within {arm_name}'s joint limits" if not earlier else
                    f"no grasp of the {ring} ring within {arm_name}'s joint limits and clear of the pegs is "

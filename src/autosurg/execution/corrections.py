@@ -326,17 +326,20 @@ class GraspChoice:
 
 def choose_grasp(centre: np.ndarray, normal: np.ndarray, pegs: dict[str, tuple[float, float]],
                  points: np.ndarray | None, reach: Reach | None, offset: np.ndarray,
-                 earlier: list[GraspAttempt], hold_angle: float, own_peg: str | None = None) -> GraspChoice | None:
+                 earlier: list[GraspAttempt], hold_angle: float, own_peg: str | None = None,
+                 base_lowering: float = 0.0) -> GraspChoice | None:
     """The next grasp of a ring.
 
     Without earlier attempts: the best reachable grasp by the paper's peg score, shifted by
     the arm's known ``offset`` (3,). With earlier attempts (a retry): a grasp angle at least
     :data:`MIN_ANGLE_CHANGE` from each of theirs, clear of the pegs, shifted and lowered
     (:func:`lowering_after`), whose command differs from each earlier one by at least
-    :data:`MIN_COMMAND_CHANGE`. None when no candidate qualifies.
+    :data:`MIN_COMMAND_CHANGE`. ``base_lowering`` (m): the lowering with which the arm's
+    last grasp held (the error along the shaft, which the camera does not see, varies
+    slowly too), added to every attempt. None when no candidate qualifies.
     """
     offset = np.asarray(offset, float)
-    lower = lowering_after(earlier, hold_angle) if earlier else 0.0
+    lower = min(base_lowering + (lowering_after(earlier, hold_angle) if earlier else 0.0), MAX_LOWERING)
     for a in grasp_candidates(centre, normal, pegs, points):
         if earlier and any(abs(math.remainder(a - e.angle, 2 * math.pi)) < MIN_ANGLE_CHANGE for e in earlier):
             continue
@@ -362,6 +365,8 @@ class GraspMemory:
 
     attempts: dict[str, list[GraspAttempt]] = field(default_factory=dict)
     offsets: dict[str, np.ndarray] = field(default_factory=dict)
+    #: arm -> the lowering (m) of its last grasp that held
+    lowerings: dict[str, float] = field(default_factory=dict)
 
     def earlier(self, ring: str) -> list[GraspAttempt]:
         """Failed attempts on ``ring`` since it was last held."""
@@ -372,6 +377,8 @@ class GraspMemory:
 
     def add(self, attempt: GraspAttempt) -> None:
         self.attempts.setdefault(attempt.ring, []).append(attempt)
+        if attempt.held:
+            self.lowerings[attempt.arm] = attempt.lowering
 
     def offset(self, arm: str) -> np.ndarray:
         return self.offsets.get(arm, np.zeros(3))
