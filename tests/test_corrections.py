@@ -142,3 +142,12 @@ def test_memory_forgets_attempts_once_a_ring_was_held_and_bounds():
     assert np.linalg.norm(C.bounded(np.array([0.006, 0.008, 0.0]))) == pytest.approx(C.MAX_OFFSET)
     step = C.rate_limited(np.zeros(3), np.array([0.003, 0.0, 0.0]))
     assert np.allclose(step, [C.ONLINE_STEP, 0, 0])
+
+
+def test_handover_retries_turn_to_new_points_away_from_the_main_arm():
+    turns = [C.handover_turn(k) for k in range(8)]
+    assert turns[0] == 0.0 and turns[7] is None  # seven points, then none left
+    for i, a in enumerate(turns[:7]):
+        assert abs(a) <= math.pi / 2 + 1e-12
+        for b in turns[:i]:
+            assert abs(a - b) >= C.MIN_ANGLE_CHANGE - 1e-12  # and so 3.6 mm apart on the core circle

@@ -166,14 +166,15 @@ def handover_targets(main_side: str, T_world_tip: np.ndarray, T_tip_ring: np.nda
     return T_main, T_free, T_ring
 
 
-def opposite_grasp(T_world_ring: np.ndarray, T_world_main_tip: np.ndarray) -> np.ndarray:
+def opposite_grasp(T_world_ring: np.ndarray, T_world_main_tip: np.ndarray, turn: float = 0.0) -> np.ndarray:
     """Free-arm grasp of the point of the ring opposite the main arm's grasp point, from the
-    ring's current pose (used to follow the ring online during a hand-over)."""
+    ring's current pose (used to follow the ring online during a hand-over); ``turn`` (rad)
+    moves it along the core circle (a retry's other grasp point)."""
     centre, normal = T_world_ring[:3, 3], T_world_ring[:3, 2]
     e1, e2, _ = ring_basis(normal)
     rel = T_world_main_tip[:3, 3] - centre
     a = math.atan2(float(rel @ e2), float(rel @ e1))
-    return grasp_transform(centre, normal, a + math.pi)
+    return grasp_transform(centre, normal, a + math.pi + turn)
 
 
 __all__ = [

@@ -24,7 +24,7 @@ from autosurg.world.scenario import PEG_HEIGHT
 
 from .corrections import (
     MIN_ANGLE_CHANGE, MIN_COMMAND_CHANGE, ONLINE_AGREEMENT, ONLINE_FRAMES, ONLINE_RANGE, ONLINE_STEP, GraspAttempt,
-    bounded, choose_grasp, rate_limited, shifted,
+    bounded, choose_grasp, closed_on_nothing, command_difference, handover_turn, lowering_after, rate_limited, shifted,
 )
 from .executors import JawExecutor, LineExecutor, MotionExecutor, Sequence
 
@@ -110,6 +110,46 @@ class ActionRun:
         return None if verdict == UNDECIDED else verdict
 
 
+class OnlineCorrection:
+    """The last centimetres of an approach to a ring: servo the tool offset the camera sees.
+
+    Called with the target (where the true tip should go, (4, 4)) every cycle, returns the
+    command: the target shifted by the attempt's applied offset. Within
+    :data:`.corrections.ONLINE_RANGE` of it, frames are requested at the camera's rate; each
+    sighting of the tool (:meth:`Supervisor.see_tool`) moves the applied offset towards the
+    seen one (bounded, rate-limited); it stops after two sightings that agree once the goal
+    caught up, or after :data:`.corrections.ONLINE_FRAMES` frames.
+    """
+
+    def __init__(self, sup: Any, arm: str, attempt: GraspAttempt) -> None:
+        self.sup, self.arm, self.attempt = sup, arm, attempt
+        self.seen_t, self.wanted, self.settled, self.tries = -math.inf, None, False, 0
+
+    def __call__(self, T: np.ndarray) -> np.ndarray:
+        sup, attempt = self.sup, self.attempt
+        now = sup.clock.time
+        cmd = shifted(T, attempt.applied_offset)
+        if (not self.settled and self.tries < ONLINE_FRAMES
+                and np.linalg.norm(sup.sa.arms[self.arm].tip[:3, 3] - cmd[:3, 3]) < ONLINE_RANGE):
+            sup.request_frame(now)
+            if now > self.seen_t and sup.sa.frame_time >= now:
+                self.tries += 1
+                self.seen_t = now
+                seen = sup.see_tool(self.arm, since=now)
+                if seen is not None:
+                    wanted = bounded(seen.offset)
+                    # settled: two sightings agree and the goal has caught up (frames cost time)
+                    self.settled = bool(self.wanted is not None and np.linalg.norm(wanted - self.wanted) < ONLINE_AGREEMENT
+                                        and np.linalg.norm(wanted - attempt.applied_offset) <= ONLINE_STEP)
+                    self.wanted = wanted
+                    attempt.applied_offset = rate_limited(attempt.applied_offset, wanted)
+                    attempt.seen, attempt.frames = seen, attempt.frames + 1
+                    sup.grasps.offsets[self.arm] = wanted
+                    cmd = shifted(T, attempt.applied_offset)
+        attempt.command = cmd
+        return cmd
+
+
 class ActionBuilder:
     """Makes :class:`ActionRun` objects for a supervisor (its situation, arms, primitives,
     reach checks, obstacles, home poses and log)."""
@@ -159,7 +199,7 @@ class ActionBuilder:
         attempt = self.pending.pop(arm_name, None)
         if attempt is not None and attempt.ring != ring:
             attempt = None
-        if attempt is not None and (giver is None or giver == arm_name):
+        if attempt is not None:
             self._log_online(act.atom, attempt)
 
         def finish(final: bool) -> Failure | None:
@@ -169,6 +209,9 @@ class ActionBuilder:
                 held = r.jaw_closed and r.jaw >= HOLD_ANGLE
                 if held:
                     sa.hand_over(giver, arm_name)
+                if attempt is not None and attempt.handover:
+                    attempt.measured, attempt.jaw, attempt.held = r.tip.copy(), float(r.jaw), bool(held)
+                    sup.grasps.add(attempt)
             else:
                 held = sa.mark_grasp(arm_name, ring, tip_offset=None if attempt is None else attempt.applied_offset)
                 if attempt is not None:  # the evidence a retry corrects from
@@ -226,8 +269,7 @@ class ActionBuilder:
         self.pending[arm_name] = attempt
         if earlier:
             self._log_retry(act.atom, attempt, earlier, choice.difference)
-        state = {"angle": choice.angle, "centre": T_ring[:3, 3].copy(), "T": choice.target, "seen_t": -math.inf,
-                 "wanted": None, "settled": False, "tries": 0}
+        state = {"angle": choice.angle, "centre": T_ring[:3, 3].copy(), "T": choice.target}
 
         def target_now() -> np.ndarray:
             # follow the ring online: same grasp angle on the ring's new pose; choose again
@@ -246,31 +288,10 @@ class ActionBuilder:
             state["T"] = T
             return T
 
+        online = OnlineCorrection(sup, arm_name, attempt)
+
         def goal() -> np.ndarray:
-            T = target_now()
-            # the last centimetres: servo the tool offset the camera sees (bounded, rate-limited)
-            now = sup.clock.time
-            cmd = shifted(T, attempt.applied_offset)
-            if (not state["settled"] and state["tries"] < ONLINE_FRAMES
-                    and np.linalg.norm(sa.arms[arm_name].tip[:3, 3] - cmd[:3, 3]) < ONLINE_RANGE):
-                sup.request_frame(now)
-                if now > state["seen_t"] and sup.sa.frame_time >= now:
-                    state["tries"] += 1
-                    state["seen_t"] = now
-                    seen = sup.see_tool(arm_name, since=now)
-                    if seen is not None:
-                        wanted = bounded(seen.offset)
-                        # settled: two sightings agree and the goal has caught up (frames cost time)
-                        last = state["wanted"]
-                        state["settled"] = bool(last is not None and np.linalg.norm(wanted - last) < ONLINE_AGREEMENT
-                                                and np.linalg.norm(wanted - attempt.applied_offset) <= ONLINE_STEP)
-                        state["wanted"] = wanted
-                        attempt.applied_offset = rate_limited(attempt.applied_offset, wanted)
-                        attempt.seen, attempt.frames = seen, attempt.frames + 1
-                        sup.grasps.offsets[arm_name] = wanted
-                        cmd = shifted(T, attempt.applied_offset)
-            attempt.command = cmd
-            return cmd
+            return online(target_now())
 
         p = choice.target[:3, 3]
         # pegs beside the grasp point (the one the ring sits on, one it leans on) stay
@@ -320,10 +341,24 @@ class ActionBuilder:
         if ring is None:
             return Failure("ring_fallen", act.atom, f"{main} holds no ring to bring to the centre.", sup.clock.time)
         free = other_arm(main)
-        T_main, T_free, _ = handover_targets(sup.arm_sides[main], sa.arms[main].tip, sa.T_tip_ring[main])
+        T_main, T_free, T_ring_planned = handover_targets(sup.arm_sides[main], sa.arms[main].tip, sa.T_tip_ring[main])
         ex_main = MotionExecutor(sup.arms[main], sup.dmps[main]["move_center"], lambda: T_main,
                                  sup.obstacles_except(set()), act.atom, timing=sup.timing.get(main))
         state = {"T": T_free, "final": False}
+        # a hand-over grasp that failed before is not repeated: another point of the ring
+        # (turned from the opposite one), lowered after jaws that closed on nothing
+        earlier = [a for a in sup.grasps.earlier(ring) if a.arm == free and a.handover]
+        turn = handover_turn(len(earlier))
+        if turn is None:
+            return Failure("ring_unreachable", act.atom, f"{free} failed {len(earlier)} hand-over grasps of the {ring} ring "
+                                                         f"and has no grasp point left that differs from every one.",
+                           sup.clock.time)
+        lower = lowering_after(earlier, HOLD_ANGLE)
+        attempt = GraspAttempt(ring, free, turn, np.zeros(3), np.array([0.0, 0.0, 1.0]), T_free, lowering=lower,
+                               prior_offset=sup.grasps.offset(free).copy(), applied_offset=sup.grasps.offset(free).copy(),
+                               handover=True)
+        self.pending[free] = attempt
+        online = OnlineCorrection(sup, free, attempt)
 
         def free_goal() -> np.ndarray:
             # once the ring has arrived, grasp where a frame taken since shows it, opposite
@@ -332,14 +367,33 @@ class ActionBuilder:
                 s = sa.rings.get(ring)
                 seen = s is not None and sa.visible(ring) and s.time >= ex_main.done_at
                 if seen or sup.clock.time - ex_main.done_at > HANDOVER_FRAME_WAIT_S:
-                    T = opposite_grasp(s.transform(), sa.arms[main].tip) if seen else state["T"]
+                    T = opposite_grasp(s.transform(), sa.arms[main].tip, turn=turn) if seen else state["T"]
+                    T[:3, 3] += lower * T[:3, 2]  # tool z is the approach: lower along it
                     sup.log.write("target", sup.clock.time, atom=f"{free} to the hand-over ({act.atom})", ring_seen=seen,
                                   correction_mm=round(float(np.linalg.norm(T[:3, 3] - state["T"][:3, 3])) * 1000, 2),
-                                  grasp_point_mm=[round(float(v) * 1000, 2) for v in T[:3, 3]])
+                                  grasp_point_mm=[round(float(v) * 1000, 2) for v in T[:3, 3]],
+                                  turn_deg=round(math.degrees(turn), 1), lowered_mm=round(lower * 1000, 2),
+                                  attempt=len(earlier) + 1)
                     state["T"], state["final"] = T, True
+                    Tr = s.transform() if seen else T_ring_planned
+                    attempt.centre, attempt.normal = Tr[:3, 3].copy(), Tr[:3, 2].copy()
+                    if earlier:
+                        diff = command_difference(shifted(T, attempt.applied_offset), Tr[:3, 3], Tr[:3, 2], earlier)
+                        sup.log.write("correction", sup.clock.time, kind="retry", atom=act.atom, arm=free, ring=ring,
+                                      measured={"failed_attempts": len(earlier), "handover": True,
+                                                "jaw_at_close_deg": round(math.degrees(earlier[-1].jaw or 0.0), 1),
+                                                "closed_on_nothing": closed_on_nothing(earlier[-1], HOLD_ANGLE)},
+                                      changed={"grasp_angle_deg": [round(math.degrees(earlier[-1].angle), 1),
+                                                                   round(math.degrees(turn), 1)],
+                                               "offset_applied_mm": [round(float(v) * 1000, 2) for v in attempt.applied_offset],
+                                               "lowered_mm": round(lower * 1000, 2),
+                                               "command_difference_mm": round(diff * 1000, 2),
+                                               "min_command_difference_mm": MIN_COMMAND_CHANGE * 1000},
+                                      message=f"hand-over retry {len(earlier) + 1}: {free} grasps {math.degrees(turn):.0f} deg "
+                                              f"from the point opposite {main}'s jaws, {lower * 1000:.1f} mm lower.")
                 else:
                     sup.request_frame(sup.clock.time)
-            return state["T"]
+            return online(state["T"])
 
         ex_free = MotionExecutor(sup.arms[free], sup.dmps[free]["move_ring"], free_goal, sup.obstacles_except(set()),
                                  f"{free} to the hand-over", timing=sup.timing.get(free),

@@ -272,6 +272,7 @@ class GraspAttempt:
     jaw: float | None = None
     held: bool | None = None
     centre_after: np.ndarray | None = None
+    handover: bool = False
 
     def command_in_ring(self) -> np.ndarray:
         """The commanded tip position in the ring's frame at the time (3,)."""
@@ -302,6 +303,17 @@ def lowering_after(earlier: list[GraspAttempt], hold_angle: float) -> float:
     """How much lower the next grasp goes (m): :data:`VERTICAL_STEP` per earlier attempt whose
     jaw closed on nothing, at most :data:`MAX_LOWERING`."""
     return min(VERTICAL_STEP * sum(closed_on_nothing(a, hold_angle) for a in earlier), MAX_LOWERING)
+
+
+def handover_turn(failed: int) -> float | None:
+    """Turn (rad) of a hand-over grasp from the point opposite the main arm's after ``failed``
+    failed hand-over grasps: 0, then +-:data:`MIN_ANGLE_CHANGE`, +-2x, +-3x (90 deg, which
+    keeps the free arm's jaws a quarter of the circle, 9.9 mm, from the main arm's); None
+    after those seven (no point left that differs from every earlier one)."""
+    k = (failed + 1) // 2
+    if k * MIN_ANGLE_CHANGE > math.pi / 2 + 1e-9:
+        return None
+    return (1.0 if failed % 2 else -1.0) * k * MIN_ANGLE_CHANGE
 
 
 def clear_of_pegs(point: np.ndarray, pegs: dict[str, tuple[float, float]], own_peg: str | None = None) -> bool:
@@ -387,6 +399,6 @@ class GraspMemory:
 __all__ = [
     "GraspAttempt", "GraspChoice", "GraspMemory", "MAX_OFFSET", "MIN_ANGLE_CHANGE", "MIN_COMMAND_CHANGE", "OffsetMeasurement",
     "ONLINE_AGREEMENT", "ONLINE_FRAMES", "ONLINE_RANGE", "ONLINE_STEP", "PEG_KEEP_OFF", "SHAFT_RADIUS", "ShaftFit", "VERTICAL_STEP", "believed_wrist", "bounded",
-    "choose_grasp", "clear_of_pegs", "closed_on_nothing", "command_difference", "fit_shaft", "in_ring_frame",
+    "choose_grasp", "clear_of_pegs", "closed_on_nothing", "command_difference", "fit_shaft", "handover_turn", "in_ring_frame",
     "instrument_offset", "lowering_after", "rate_limited", "shifted", "tool_points",
 ]
