@@ -23,8 +23,8 @@ from autosurg.world import other_arm
 from autosurg.world.scenario import PEG_HEIGHT
 
 from .corrections import (
-    MIN_ANGLE_CHANGE, MIN_COMMAND_CHANGE, ONLINE_AGREEMENT, ONLINE_FRAMES, ONLINE_RANGE, ONLINE_STEP, GraspAttempt,
-    bounded, choose_grasp, closed_on_nothing, command_difference, handover_turn, lowering_after, rate_limited, shifted,
+    BOARD_LOWERING, MIN_ANGLE_CHANGE, MIN_COMMAND_CHANGE, ON_BOARD_HEIGHT, ONLINE_AGREEMENT, ONLINE_FRAMES, ONLINE_RANGE,
+    ONLINE_STEP, GraspAttempt, bounded, choose_grasp, closed_on_nothing, command_difference, handover_turn, lowering_after, rate_limited, shifted,
 )
 from .executors import JawExecutor, LineExecutor, MotionExecutor, Sequence
 
@@ -256,8 +256,12 @@ class ActionBuilder:
         on = ring_on_peg(T_ring[:3, 3], sa.pegs)
         earlier = sup.grasps.earlier(ring) if sa.holder(ring) is None else []
         prior = sup.grasps.offset(arm_name)
+        # the middle of the pinch's vertical window for a ring on the board, or the lowering
+        # with which this arm's last grasp held
+        on_board = on is None and T_ring[2, 3] < ON_BOARD_HEIGHT
+        base_lowering = sup.grasps.lowerings.get(arm_name, BOARD_LOWERING if on_board else 0.0)
         choice = choose_grasp(T_ring[:3, 3], T_ring[:3, 2], sa.pegs, s.points if s is not None else None, reach, prior,
-                              earlier, HOLD_ANGLE, own_peg=on, base_lowering=sup.grasps.lowerings.get(arm_name, 0.0))
+                              earlier, HOLD_ANGLE, own_peg=on, base_lowering=base_lowering)
         if choice is None:
             why = (f"no grasp of the {ring} ring is within {arm_name}'s joint limits" if not earlier else
                    f"no grasp of the {ring} ring within {arm_name}'s joint limits and clear of the pegs is "

@@ -94,6 +94,12 @@ PEG_KEEP_OFF = PEG_RADIUS + JAW_LENGTH * math.sin(math.radians(20.0)) + 0.0005
 #: 0.7 mm step moves a just-too-high tool into the window without leaving it below.
 VERTICAL_STEP = 0.0007
 MAX_LOWERING = 0.0014
+#: A ring lying on the board is grasped this much below its tube's centre (m): the middle
+#: of the pinch's vertical window (0.77 mm too high to 1.5 mm too low), so that an error
+#: along the shaft, which the camera does not see, has 1.1 mm either way.
+BOARD_LOWERING = (0.0015 - 0.00077) / 2
+#: A ring whose centre is this low lies on the board (m): tube radius plus 1.5 mm.
+ON_BOARD_HEIGHT = 0.003
 
 Reach = Callable[[np.ndarray], bool]
 
@@ -397,7 +403,7 @@ class GraspMemory:
 
 
 __all__ = [
-    "GraspAttempt", "GraspChoice", "GraspMemory", "MAX_OFFSET", "MIN_ANGLE_CHANGE", "MIN_COMMAND_CHANGE", "OffsetMeasurement",
+    "BOARD_LOWERING", "GraspAttempt", "GraspChoice", "ON_BOARD_HEIGHT", "GraspMemory", "MAX_OFFSET", "MIN_ANGLE_CHANGE", "MIN_COMMAND_CHANGE", "OffsetMeasurement",
     "ONLINE_AGREEMENT", "ONLINE_FRAMES", "ONLINE_RANGE", "ONLINE_STEP", "PEG_KEEP_OFF", "SHAFT_RADIUS", "ShaftFit", "VERTICAL_STEP", "believed_wrist", "bounded",
     "choose_grasp", "clear_of_pegs", "closed_on_nothing", "command_difference", "fit_shaft", "handover_turn", "in_ring_frame",
     "instrument_offset", "lowering_after", "rate_limited", "shifted", "tool_points",
