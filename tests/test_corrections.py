@@ -140,8 +140,19 @@ def test_memory_forgets_attempts_once_a_ring_was_held_and_bounds():
                             base_lowering=mem.lowerings["psm2"])
     assert choice.lowering == C.VERTICAL_STEP and choice.target[2, 3] == pytest.approx(0.0015 - C.VERTICAL_STEP)
     assert np.linalg.norm(C.bounded(np.array([0.006, 0.008, 0.0]))) == pytest.approx(C.MAX_OFFSET)
-    step = C.rate_limited(np.zeros(3), np.array([0.003, 0.0, 0.0]))
-    assert np.allclose(step, [C.ONLINE_STEP, 0, 0])
+    step = C.rate_limited(np.zeros(3), np.array([0.003, 0.0, 0.0]), 0.0001)
+    assert np.allclose(step, [0.0001, 0, 0])
+
+
+def test_the_other_instruments_shaft_is_left_out():
+    rng = np.random.default_rng(3)
+    wrist, up = np.array([-0.01, 0.0, 0.02]), np.array([-0.3, 0.0, 1.0])
+    other_w, other_up = np.array([0.006, 0.0, 0.02]), np.array([0.3, 0.0, 1.0])
+    pts = np.vstack([shaft_cloud(wrist + np.array([0.0, 0.0015, 0.0]), up, rng), shaft_cloud(other_w, other_up, rng)])
+    m = C.instrument_offset(pts, None, wrist, up, {}, others=((other_w, other_up),))
+    u = up / np.linalg.norm(up)
+    expected = np.array([0.0, 0.0015, 0.0])
+    assert m is not None and np.linalg.norm(m.offset - (expected - (expected @ u) * u)) < 3e-4
 
 
 def test_handover_retries_turn_to_new_points_away_from_the_main_arm():

@@ -24,7 +24,7 @@ from autosurg.world.scenario import PEG_HEIGHT
 
 from .corrections import (
     BOARD_LOWERING, MIN_ANGLE_CHANGE, MIN_COMMAND_CHANGE, ON_BOARD_HEIGHT, ONLINE_AGREEMENT, ONLINE_FRAMES, ONLINE_RANGE,
-    ONLINE_STEP, GraspAttempt, bounded, choose_grasp, closed_on_nothing, command_difference, handover_turn, lowering_after, rate_limited, shifted,
+    ONLINE_RATE, ONLINE_STEP, GraspAttempt, bounded, choose_grasp, closed_on_nothing, command_difference, handover_turn, lowering_after, rate_limited, shifted,
 )
 from .executors import JawExecutor, LineExecutor, MotionExecutor, Sequence
 
@@ -117,8 +117,9 @@ class OnlineCorrection:
     command: the target shifted by the attempt's applied offset. Within
     :data:`.corrections.ONLINE_RANGE` of it, frames are requested at the camera's rate; each
     sighting of the tool (:meth:`Supervisor.see_tool`) moves the applied offset towards the
-    seen one (bounded, rate-limited); it stops after two sightings that agree once the goal
-    caught up, or after :data:`.corrections.ONLINE_FRAMES` frames.
+    seen one (bounded), at most :data:`.corrections.ONLINE_RATE` fast, every cycle; it stops
+    looking after two sightings that agree once the goal nearly caught up, or after
+    :data:`.corrections.ONLINE_FRAMES` frames.
     """
 
     def __init__(self, sup: Any, arm: str, attempt: GraspAttempt) -> None:
@@ -128,6 +129,8 @@ class OnlineCorrection:
     def __call__(self, T: np.ndarray) -> np.ndarray:
         sup, attempt = self.sup, self.attempt
         now = sup.clock.time
+        if self.wanted is not None:  # one call per control cycle: the goal moves at ONLINE_RATE
+            attempt.applied_offset = rate_limited(attempt.applied_offset, self.wanted, ONLINE_RATE * sup.clock.dt)
         cmd = shifted(T, attempt.applied_offset)
         if (not self.settled and self.tries < ONLINE_FRAMES
                 and np.linalg.norm(sup.sa.arms[self.arm].tip[:3, 3] - cmd[:3, 3]) < ONLINE_RANGE):
@@ -142,10 +145,8 @@ class OnlineCorrection:
                     self.settled = bool(self.wanted is not None and np.linalg.norm(wanted - self.wanted) < ONLINE_AGREEMENT
                                         and np.linalg.norm(wanted - attempt.applied_offset) <= ONLINE_STEP)
                     self.wanted = wanted
-                    attempt.applied_offset = rate_limited(attempt.applied_offset, wanted)
                     attempt.seen, attempt.frames = seen, attempt.frames + 1
                     sup.grasps.offsets[self.arm] = wanted
-                    cmd = shifted(T, attempt.applied_offset)
         attempt.command = cmd
         return cmd
 

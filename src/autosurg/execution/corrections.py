@@ -14,8 +14,8 @@ corrections use evidence instead:
   is the error that decides a grasp. Only the part perpendicular to the shaft is observed
   (the shaft is uniform along its axis); along the axis (insertion) the error is not
   measured here. Used online, in the last :data:`ONLINE_RANGE` of an approach to a ring
-  (the goal is shifted by the filtered offset, bounded by :data:`MAX_OFFSET` and changed by
-  at most :data:`ONLINE_STEP` per frame), and as the evidence of a failed grasp.
+  (the goal is shifted by the offset seen, bounded by :data:`MAX_OFFSET` and moved at most
+  :data:`ONLINE_RATE` fast), and as the evidence of a failed grasp.
 * **Adaptive retries** (:func:`choose_retry`): after a failed grasp the next one takes
   another point of the ring (the core circle's grasp angles, best peg score first, at least
   :data:`MIN_ANGLE_CHANGE` from every earlier attempt, reachable, no other peg within
@@ -69,8 +69,11 @@ MAX_TOOL_SATURATION = 0.25
 MAX_OFFSET = 0.005
 #: The online correction starts when the tool is this close to its goal (m) ...
 ONLINE_RANGE = 0.025
-#: ... and moves the goal by at most this per camera frame (m): a jump of the goal by a few
-#: mm under a 0.12 m/s gesture would be a jerk, and one wrong fit must not throw the tool.
+#: ... and moves the goal towards the offset seen at most this fast (m/s), i.e. 0.1 mm per
+#: 5 ms control cycle: a goal jump would be commanded faster than the joints follow (the
+#: insertion moves 0.5 mm per cycle), and one wrong fit must not throw the tool.
+ONLINE_RATE = 0.02
+#: The offsets of two sightings and the goal agree within this once caught up (m).
 ONLINE_STEP = 0.001
 #: The online correction stops taking frames once two consecutive sightings of the offset
 #: agree within this (m) and the goal has caught up: 3 sigma of the fit's scatter between
@@ -122,11 +125,17 @@ def _saturation(colours: np.ndarray) -> np.ndarray:
 
 
 def tool_points(points: np.ndarray, colours: np.ndarray | None, wrist: np.ndarray,
-                pegs: dict[str, tuple[float, float]]) -> np.ndarray:
+                pegs: dict[str, tuple[float, float]], others: tuple = ()) -> np.ndarray:
     """Cloud points (N, 3) that may belong to the instrument near ``wrist`` (3,): within
     :data:`SEARCH_RADIUS` of it, :data:`ABOVE_BOARD` above the board, grey (not a ring or a
-    coloured peg) and off the pegs' cylinders."""
+    coloured peg), off the pegs' cylinders and off the other instruments' shafts (``others``:
+    (wrist point, direction) of each, points within :data:`SELECT_RADIUS` of those axes
+    above their wrists dropped: at a hand-over the two shafts are 14 mm apart)."""
     p = np.asarray(points, float)
+    for w2, u2 in others:
+        u2 = unit(u2)
+        s2 = (p - w2) @ u2
+        p = p[~((s2 > -0.01) & (_line_distance(p, np.asarray(w2, float), u2) < SELECT_RADIUS))]
     keep = (np.linalg.norm(p - wrist, axis=1) < SEARCH_RADIUS) & (p[:, 2] > ABOVE_BOARD)
     if colours is not None and len(colours) == len(p):
         keep &= _saturation(np.asarray(colours, float)) < MAX_TOOL_SATURATION
@@ -205,7 +214,7 @@ class OffsetMeasurement:
 
 
 def instrument_offset(points: np.ndarray, colours: np.ndarray | None, wrist: np.ndarray, shaft_up: np.ndarray,
-                      pegs: dict[str, tuple[float, float]]) -> OffsetMeasurement | None:
+                      pegs: dict[str, tuple[float, float]], others: tuple = ()) -> OffsetMeasurement | None:
     """Where the camera sees the tool against where the arm believes it is.
 
     Parameters
@@ -215,6 +224,7 @@ def instrument_offset(points: np.ndarray, colours: np.ndarray | None, wrist: np.
         axis), world frame
     shaft_up : (3,) believed shaft direction, away from the wrist (towards the remote centre)
     pegs : peg name -> (x, y), their cylinders are left out
+    others : (wrist point, shaft direction) of the other instruments, their points left out
 
     Returns
     -------
@@ -223,7 +233,10 @@ def instrument_offset(points: np.ndarray, colours: np.ndarray | None, wrist: np.
     wrist's to within 19 mm x sin(1 deg) = 0.3 mm.
     """
     w = np.asarray(wrist, float)
+    # the colours go with the points: filter them together before the others' shafts
     pts = tool_points(points, colours, w, pegs)
+    if others:
+        pts = tool_points(pts, None, w, {}, others)
     fit = fit_shaft(pts, w, shaft_up)
     if fit is None:
         return None
@@ -238,7 +251,7 @@ def bounded(offset: np.ndarray, limit: float = MAX_OFFSET) -> np.ndarray:
     return np.asarray(offset, float) * (1.0 if n <= limit else limit / n)
 
 
-def rate_limited(current: np.ndarray, wanted: np.ndarray, step: float = ONLINE_STEP) -> np.ndarray:
+def rate_limited(current: np.ndarray, wanted: np.ndarray, step: float) -> np.ndarray:
     """Move ``current`` (3,) towards ``wanted`` (3,) by at most ``step``."""
     d = np.asarray(wanted, float) - current
     n = float(np.linalg.norm(d))
@@ -404,7 +417,7 @@ class GraspMemory:
 
 __all__ = [
     "BOARD_LOWERING", "GraspAttempt", "GraspChoice", "ON_BOARD_HEIGHT", "GraspMemory", "MAX_OFFSET", "MIN_ANGLE_CHANGE", "MIN_COMMAND_CHANGE", "OffsetMeasurement",
-    "ONLINE_AGREEMENT", "ONLINE_FRAMES", "ONLINE_RANGE", "ONLINE_STEP", "PEG_KEEP_OFF", "SHAFT_RADIUS", "ShaftFit", "VERTICAL_STEP", "believed_wrist", "bounded",
+    "ONLINE_AGREEMENT", "ONLINE_FRAMES", "ONLINE_RANGE", "ONLINE_RATE", "ONLINE_STEP", "PEG_KEEP_OFF", "SHAFT_RADIUS", "ShaftFit", "VERTICAL_STEP", "believed_wrist", "bounded",
     "choose_grasp", "clear_of_pegs", "closed_on_nothing", "command_difference", "fit_shaft", "handover_turn", "in_ring_frame",
     "instrument_offset", "lowering_after", "rate_limited", "shifted", "tool_points",
 ]

@@ -262,9 +262,11 @@ class Supervisor:
             return None
         try:
             wrist, up = axis(self.sa.arms[arm].tip)
+            others = tuple(self.shaft_axes[a](self.sa.arms[a].tip) for a in self.shaft_axes
+                           if a != arm and a in self.sa.arms)
         except InputError:
             return None
-        return instrument_offset(cloud[0], cloud[1], wrist, up, self.sa.pegs)
+        return instrument_offset(cloud[0], cloud[1], wrist, up, self.sa.pegs, others)
 
     def _sense(self) -> bool:
         t = self.clock.time
