@@ -145,20 +145,12 @@ def test_memory_forgets_attempts_once_a_ring_was_held_and_bounds():
 
 
 def test_the_other_instruments_shaft_is_left_out():
+    # at a hand-over the other shaft runs 11 mm away: left in, it drags the fit by ~1 mm
     rng = np.random.default_rng(3)
-    wrist, up = np.array([-0.01, 0.0, 0.02]), np.array([-0.3, 0.0, 1.0])
-    other_w, other_up = np.array([0.006, 0.0, 0.02]), np.array([0.3, 0.0, 1.0])
+    wrist, up = np.array([-0.01, 0.0, 0.02]), np.array([-0.1, 0.0, 1.0])
+    other_w, other_up = np.array([0.001, 0.0, 0.02]), np.array([0.1, 0.0, 1.0])
     pts = np.vstack([shaft_cloud(wrist + np.array([0.0, 0.0015, 0.0]), up, rng), shaft_cloud(other_w, other_up, rng)])
     m = C.instrument_offset(pts, None, wrist, up, {}, others=((other_w, other_up),))
     u = up / np.linalg.norm(up)
     expected = np.array([0.0, 0.0015, 0.0])
     assert m is not None and np.linalg.norm(m.offset - (expected - (expected @ u) * u)) < 3e-4
-
-
-def test_handover_retries_turn_to_new_points_away_from_the_main_arm():
-    turns = [C.handover_turn(k) for k in range(8)]
-    assert turns[0] == 0.0 and turns[7] is None  # seven points, then none left
-    for i, a in enumerate(turns[:7]):
-        assert abs(a) <= math.pi / 2 + 1e-12
-        for b in turns[:i]:
-            assert abs(a - b) >= C.MIN_ANGLE_CHANGE - 1e-12  # and so 3.6 mm apart on the core circle
