@@ -154,3 +154,12 @@ def test_the_other_instruments_shaft_is_left_out():
     u = up / np.linalg.norm(up)
     expected = np.array([0.0, 0.0015, 0.0])
     assert m is not None and np.linalg.norm(m.offset - (expected - (expected @ u) * u)) < 3e-4
+
+
+def test_handover_retries_turn_to_new_points_away_from_the_main_arm():
+    turns = [C.handover_turn(k) for k in range(8)]
+    assert turns[0] == 0.0 and turns[7] is None  # seven points, then none left
+    for i, a in enumerate(turns[:7]):
+        assert abs(a) <= math.pi / 2 + 1e-12
+        for b in turns[:i]:
+            assert abs(a - b) >= C.MIN_ANGLE_CHANGE - 1e-12  # and so 3.6 mm apart on the core circle
