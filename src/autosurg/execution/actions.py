@@ -45,6 +45,9 @@ HANDOVER_FRAME_WAIT_S = 0.3
 #: A peg whose axis is closer than this to a grasp point (below its top) is beside it (m):
 #: peg radius + the obstacles' 4 mm margin + 4 mm, where that margin's potential still acts.
 BESIDE_PEG = 0.010
+#: Turn a retried hand-over grasp to another point of the ring (:func:`.corrections.handover_turn`);
+#: off: it made the free arm's joints jump (see :meth:`ActionBuilder._move_center`).
+HANDOVER_TURN = False
 #: A verdict that needs more evidence (a frame after the tool moved away).
 UNDECIDED = "undecided"
 
@@ -350,10 +353,12 @@ class ActionBuilder:
         ex_main = MotionExecutor(sup.arms[main], sup.dmps[main]["move_center"], lambda: T_main,
                                  sup.obstacles_except(set()), act.atom, timing=sup.timing.get(main))
         state = {"T": T_free, "final": False}
-        # a hand-over grasp that failed before is not repeated: another point of the ring
-        # (turned from the opposite one), lowered after jaws that closed on nothing
+        # a hand-over grasp that failed before: the free arm's approach is corrected online and
+        # lowered after jaws that closed on nothing; it is not turned to another point of the
+        # ring (HANDOVER_TURN: turning it made the free arm's joints jump, in a-transfer 24
+        # control cycles commanded faster than the joints follow)
         earlier = [a for a in sup.grasps.earlier(ring) if a.arm == free and a.handover]
-        turn = handover_turn(len(earlier))
+        turn = handover_turn(len(earlier)) if HANDOVER_TURN else 0.0
         if turn is None:
             return Failure("ring_unreachable", act.atom, f"{free} failed {len(earlier)} hand-over grasps of the {ring} ring "
                                                          f"and has no grasp point left that differs from every one.",
