@@ -22,6 +22,10 @@ from autosurg.awareness.situation import HOLD_ANGLE
 from autosurg.world import other_arm
 from autosurg.world.scenario import PEG_HEIGHT
 
+from .corrections import (
+    BOARD_LOWERING, MIN_ANGLE_CHANGE, MIN_COMMAND_CHANGE, ON_BOARD_HEIGHT, ONLINE_AGREEMENT, ONLINE_FRAMES, ONLINE_RANGE,
+    ONLINE_RATE, ONLINE_STEP, GraspAttempt, bounded, choose_grasp, closed_on_nothing, command_difference, handover_turn, lowering_after, rate_limited, shifted,
+)
 from .executors import JawExecutor, LineExecutor, MotionExecutor, Sequence
 
 #: Lift of a released tool before it returns home (m); with no timing, the durations of the
@@ -47,6 +51,9 @@ HANDOVER_DESCENT_S = 0.4
 #: A peg whose axis is closer than this to a grasp point (below its top) is beside it (m):
 #: peg radius + the obstacles' 4 mm margin + 4 mm, where that margin's potential still acts.
 BESIDE_PEG = 0.010
+#: Turn a retried hand-over grasp to another point of the ring (:func:`.corrections.handover_turn`);
+#: off: it made the free arm's joints jump (see :meth:`ActionBuilder._move_center`).
+HANDOVER_TURN = False
 #: A verdict that needs more evidence (a frame after the tool moved away).
 UNDECIDED = "undecided"
 
@@ -120,12 +127,55 @@ class ActionRun:
         return None if verdict == UNDECIDED else verdict
 
 
+class OnlineCorrection:
+    """The last centimetres of an approach to a ring: servo the tool offset the camera sees.
+
+    Called with the target (where the true tip should go, (4, 4)) every cycle, returns the
+    command: the target shifted by the attempt's applied offset. Within
+    :data:`.corrections.ONLINE_RANGE` of it, frames are requested at the camera's rate; each
+    sighting of the tool (:meth:`Supervisor.see_tool`) moves the applied offset towards the
+    seen one (bounded), at most :data:`.corrections.ONLINE_RATE` fast, every cycle; it stops
+    looking after two sightings that agree once the goal nearly caught up, or after
+    :data:`.corrections.ONLINE_FRAMES` frames.
+    """
+
+    def __init__(self, sup: Any, arm: str, attempt: GraspAttempt) -> None:
+        self.sup, self.arm, self.attempt = sup, arm, attempt
+        self.seen_t, self.wanted, self.settled, self.tries = -math.inf, None, False, 0
+
+    def __call__(self, T: np.ndarray) -> np.ndarray:
+        sup, attempt = self.sup, self.attempt
+        now = sup.clock.time
+        if self.wanted is not None:  # one call per control cycle: the goal moves at ONLINE_RATE
+            attempt.applied_offset = rate_limited(attempt.applied_offset, self.wanted, ONLINE_RATE * sup.clock.dt)
+        cmd = shifted(T, attempt.applied_offset)
+        if (not self.settled and self.tries < ONLINE_FRAMES
+                and np.linalg.norm(sup.sa.arms[self.arm].tip[:3, 3] - cmd[:3, 3]) < ONLINE_RANGE):
+            sup.request_frame(now)
+            if now > self.seen_t and sup.sa.frame_time >= now:
+                self.tries += 1
+                self.seen_t = now
+                seen = sup.see_tool(self.arm, since=now)
+                if seen is not None:
+                    wanted = bounded(seen.offset)
+                    # settled: two sightings agree and the goal has caught up (frames cost time)
+                    self.settled = bool(self.wanted is not None and np.linalg.norm(wanted - self.wanted) < ONLINE_AGREEMENT
+                                        and np.linalg.norm(wanted - attempt.applied_offset) <= ONLINE_STEP)
+                    self.wanted = wanted
+                    attempt.seen, attempt.frames = seen, attempt.frames + 1
+                    sup.grasps.offsets[self.arm] = wanted
+        attempt.command = cmd
+        return cmd
+
+
 class ActionBuilder:
     """Makes :class:`ActionRun` objects for a supervisor (its situation, arms, primitives,
     reach checks, obstacles, home poses and log)."""
 
     def __init__(self, sup: Any) -> None:
         self.sup = sup
+        #: arm -> the grasp attempt its last approach to a ring prepared (completed by the grasp)
+        self.pending: dict[str, GraspAttempt] = {}
 
     def make(self, act: Any) -> ActionRun | Failure:
         """The run of a planned action, or the Failure that keeps it from starting."""
@@ -164,6 +214,11 @@ class ActionBuilder:
     def _grasp(self, act: Any, arm_name: str, ring: str) -> ActionRun:
         sup, sa = self.sup, self.sup.sa
         giver = sa.holder(ring)
+        attempt = self.pending.pop(arm_name, None)
+        if attempt is not None and attempt.ring != ring:
+            attempt = None
+        if attempt is not None:
+            self._log_online(act.atom, attempt)
 
         def finish(final: bool) -> Failure | None:
             sup.measure()
@@ -172,11 +227,42 @@ class ActionBuilder:
                 held = r.jaw_closed and r.jaw >= HOLD_ANGLE
                 if held:
                     sa.hand_over(giver, arm_name)
+                if attempt is not None and attempt.handover:
+                    attempt.measured, attempt.jaw, attempt.held = r.tip.copy(), float(r.jaw), bool(held)
+                    sup.grasps.add(attempt)
             else:
-                held = sa.mark_grasp(arm_name, ring)
+                held = sa.mark_grasp(arm_name, ring, tip_offset=None if attempt is None else attempt.applied_offset)
+                if attempt is not None:  # the evidence a retry corrects from
+                    r = sa.arms[arm_name]
+                    attempt.measured, attempt.jaw, attempt.held = r.tip.copy(), float(r.jaw), bool(held)
+                    sup.grasps.add(attempt)
             return check_grasp(sa, act.atom, arm_name, ring, held)
 
         return ActionRun(act, [JawExecutor(sup.arms[arm_name], True, act.atom)], finish=finish)
+
+    def _log_online(self, atom: str, attempt: GraspAttempt) -> None:
+        """The online correction of an approach that ended (when the camera saw the tool)."""
+        seen = attempt.seen
+        if seen is None:
+            return
+        self.sup.log.write(
+            "correction", self.sup.clock.time, kind="online", atom=atom, arm=attempt.arm, ring=attempt.ring,
+            measured={**seen.to_json(), "frames": attempt.frames},
+            changed={"goal_shift_mm": [round(-float(v) * 1000, 2) for v in attempt.applied_offset],
+                     "goal_shift_norm_mm": round(float(np.linalg.norm(attempt.applied_offset)) * 1000, 2),
+                     "from_prior_mm": round(float(np.linalg.norm(attempt.prior_offset)) * 1000, 2)},
+            message=f"the camera saw {attempt.arm}'s tool {np.linalg.norm(seen.offset) * 1000:.1f} mm from where its "
+                    f"kinematics put it; the grasp goal was moved {np.linalg.norm(attempt.applied_offset) * 1000:.1f} mm "
+                    f"to make up for it.")
+
+    def after_failed_grasp(self, failure: Failure) -> None:
+        """After a failed grasp and re-sensing: note where the ring is now (the evidence of
+        whether the jaws touched it), for the retry's correction."""
+        ring = failure.action[:-1].split(",")[-1]
+        earlier = self.sup.grasps.earlier(ring)
+        s = self.sup.sa.rings.get(ring)
+        if earlier and s is not None and self.sup.sa.visible(ring):
+            earlier[-1].centre_after = s.centre.copy()
 
     def _move_ring(self, act: Any, arm_name: str, ring: str) -> ActionRun | Failure:
         sup, sa = self.sup, self.sup.sa
@@ -185,19 +271,38 @@ class ActionBuilder:
             return Failure("ring_not_retrieved", act.atom, f"the {ring} ring is not in view.", sup.clock.time)
         s = sa.rings.get(ring)
         reach = sup.reach.get(arm_name)
+        on = ring_on_peg(T_ring[:3, 3], sa.pegs)
+        earlier = sup.grasps.earlier(ring) if sa.holder(ring) is None else []
+        prior = sup.grasps.offset(arm_name)
+        # the middle of the pinch's vertical window for a ring on the board, or the lowering
+        # with which this arm's last grasp held
+        on_board = on is None and T_ring[2, 3] < ON_BOARD_HEIGHT
+        base_lowering = sup.grasps.lowerings.get(arm_name, BOARD_LOWERING if on_board else 0.0)
         points = s.points if s is not None else None
         clear = sup.grasp_clear.get(arm_name)
-        # a grasp at which the instrument's shaft or wrist would brush a peg comes last
-        chosen = None if clear is None else grasp_target(
-            T_ring[:3, 3], T_ring[:3, 2], sa.pegs, points, lambda T: (reach is None or reach(T)) and clear(T, sa.pegs))
-        instrument_clear = chosen is not None
-        chosen = chosen or grasp_target(T_ring[:3, 3], T_ring[:3, 2], sa.pegs, points, reach)
-        if chosen is None:
-            return Failure("ring_unreachable", act.atom, f"no grasp of the {ring} ring is within {arm_name}'s joint limits.",
-                           sup.clock.time)
-        state = {"angle": chosen[1], "centre": T_ring[:3, 3].copy(), "T": chosen[0]}
 
-        def goal() -> np.ndarray:
+        def choose(can_reach: Any) -> Any:
+            return choose_grasp(T_ring[:3, 3], T_ring[:3, 2], sa.pegs, points, can_reach, prior, earlier, HOLD_ANGLE,
+                                own_peg=on, base_lowering=base_lowering)
+
+        # a grasp at which the instrument's shaft or wrist would brush a peg comes last
+        choice = None if clear is None else choose(lambda T: (reach is None or reach(T)) and clear(T, sa.pegs))
+        instrument_clear = choice is not None
+        choice = choice or choose(reach)
+        if choice is None:
+            why = (f"no grasp of the {ring} ring is within {arm_name}'s joint limits" if not earlier else
+                   f"no grasp of the {ring} ring within {arm_name}'s joint limits and clear of the pegs is "
+                   f"{math.degrees(MIN_ANGLE_CHANGE):.0f} deg and {MIN_COMMAND_CHANGE * 1000:.0f} mm from each of the "
+                   f"{len(earlier)} failed attempts")
+            return Failure("ring_unreachable", act.atom, why + ".", sup.clock.time)
+        attempt = GraspAttempt(ring, arm_name, choice.angle, T_ring[:3, 3].copy(), T_ring[:3, 2].copy(), choice.command,
+                               lowering=choice.lowering, prior_offset=prior.copy(), applied_offset=prior.copy())
+        self.pending[arm_name] = attempt
+        if earlier:
+            self._log_retry(act.atom, attempt, earlier, choice.difference)
+        state = {"angle": choice.angle, "centre": T_ring[:3, 3].copy(), "T": choice.target}
+
+        def target_now() -> np.ndarray:
             # follow the ring online: same grasp angle on the ring's new pose; choose again
             # when that grasp falls out of reach
             Tr = sa.ring_transform(ring)
@@ -205,16 +310,21 @@ class ActionBuilder:
                 return state["T"]
             state["centre"] = Tr[:3, 3].copy()
             T = grasp_transform(Tr[:3, 3], Tr[:3, 2], state["angle"])
-            if reach is not None and not reach(T):
+            if reach is not None and not reach(shifted(T, attempt.applied_offset)):
                 s2 = sa.rings.get(ring)
                 again = grasp_target(Tr[:3, 3], Tr[:3, 2], sa.pegs, s2.points if s2 else None, reach)
                 if again is not None:
                     T, state["angle"] = again
+            T[:3, 3] -= attempt.lowering * Tr[:3, 2]
             state["T"] = T
             return T
 
-        on = ring_on_peg(T_ring[:3, 3], sa.pegs)
-        p = chosen[0][:3, 3]
+        online = OnlineCorrection(sup, arm_name, attempt)
+
+        def goal() -> np.ndarray:
+            return online(target_now())
+
+        p = choice.target[:3, 3]
         # pegs beside the grasp point (the one the ring sits on, one it leans on) stay
         # obstacles with a small margin: the usual one would hold the tool off the goal
         beside = {peg for peg, xy in sa.pegs.items()
@@ -222,10 +332,40 @@ class ActionBuilder:
         ex = MotionExecutor(sup.arms[arm_name], sup.dmps[arm_name]["move_ring"], goal,
                             sup.obstacles_except(set(), tight=beside | ({on} if on else set())), act.atom,
                             timing=sup.timing.get(arm_name))
-        sup.log.write("target", sup.clock.time, atom=act.atom, grasp_angle_deg=round(math.degrees(chosen[1]), 1),
-                      grasp_point_mm=[round(float(v) * 1000, 2) for v in chosen[0][:3, 3]],
+        sup.log.write("target", sup.clock.time, atom=act.atom, grasp_angle_deg=round(math.degrees(choice.angle), 1),
+                      grasp_point_mm=[round(float(v) * 1000, 2) for v in choice.target[:3, 3]],
+                      offset_applied_mm=[round(float(v) * 1000, 2) for v in prior], attempt=len(earlier) + 1,
                       instrument_clear_of_pegs=instrument_clear if clear is not None else None)
         return ActionRun(act, [ex], check=lambda: check_move_ring(sa, act.atom, arm_name, ring, planned_peg=on))
+
+    def _log_retry(self, atom: str, attempt: GraspAttempt, earlier: list[GraspAttempt], difference: float) -> None:
+        """The correction of a retry: what the failed attempts showed, what changes."""
+        last = earlier[-1]
+        moved = None if last.centre_after is None else float(np.linalg.norm(last.centre_after - last.centre))
+        measured = {
+            "failed_attempts": len(earlier),
+            "jaw_at_close_deg": None if last.jaw is None else round(math.degrees(last.jaw), 1),
+            "closed_on_nothing": bool(last.jaw is not None and last.jaw < HOLD_ANGLE),
+            "tool_at_close_mm": None if last.measured is None else [round(float(v) * 1000, 2) for v in last.measured[:3, 3]],
+            "tool_from_command_mm": None if last.measured is None else round(
+                float(np.linalg.norm(last.measured[:3, 3] - last.command[:3, 3])) * 1000, 2),
+            "ring_moved_mm": None if moved is None else round(moved * 1000, 2),
+            "tool_offset_seen": None if last.seen is None else last.seen.to_json(),
+        }
+        changed = {
+            "grasp_angle_deg": [round(math.degrees(last.angle), 1), round(math.degrees(attempt.angle), 1)],
+            "offset_applied_mm": [round(float(v) * 1000, 2) for v in attempt.applied_offset],
+            "lowered_mm": round(attempt.lowering * 1000, 2),
+            "command_difference_mm": round(difference * 1000, 2),
+            "min_command_difference_mm": MIN_COMMAND_CHANGE * 1000,
+        }
+        self.sup.log.write("correction", self.sup.clock.time, kind="retry", atom=atom, arm=attempt.arm, ring=attempt.ring,
+                           measured=measured, changed=changed,
+                           message=f"retry {len(earlier) + 1} of the {attempt.ring} ring: grasp at "
+                                   f"{math.degrees(attempt.angle):.0f} deg instead of {math.degrees(last.angle):.0f} deg, "
+                                   f"{np.linalg.norm(attempt.applied_offset) * 1000:.1f} mm tool offset made up for, "
+                                   f"{attempt.lowering * 1000:.1f} mm lower; the command is {difference * 1000:.1f} mm from "
+                                   f"every earlier one.")
 
     def _move_center(self, act: Any, main: str) -> ActionRun | Failure:
         sup, sa = self.sup, self.sup.sa
@@ -233,10 +373,26 @@ class ActionBuilder:
         if ring is None:
             return Failure("ring_fallen", act.atom, f"{main} holds no ring to bring to the centre.", sup.clock.time)
         free = other_arm(main)
-        T_main, T_free, _ = handover_targets(sup.arm_sides[main], sa.arms[main].tip, sa.T_tip_ring[main])
+        T_main, T_free, T_ring_planned = handover_targets(sup.arm_sides[main], sa.arms[main].tip, sa.T_tip_ring[main])
         ex_main = MotionExecutor(sup.arms[main], sup.dmps[main]["move_center"], lambda: T_main,
                                  sup.obstacles_except(set()), act.atom, timing=sup.timing.get(main))
         state = {"T": T_free, "final": False}
+        # a hand-over grasp that failed before: the free arm's approach is corrected online and
+        # lowered after jaws that closed on nothing; it is not turned to another point of the
+        # ring (HANDOVER_TURN: turning it made the free arm's joints jump, in a-transfer 24
+        # control cycles commanded faster than the joints follow)
+        earlier = [a for a in sup.grasps.earlier(ring) if a.arm == free and a.handover]
+        turn = handover_turn(len(earlier)) if HANDOVER_TURN else 0.0
+        if turn is None:
+            return Failure("ring_unreachable", act.atom, f"{free} failed {len(earlier)} hand-over grasps of the {ring} ring "
+                                                         f"and has no grasp point left that differs from every one.",
+                           sup.clock.time)
+        lower = lowering_after(earlier, HOLD_ANGLE)
+        attempt = GraspAttempt(ring, free, turn, np.zeros(3), np.array([0.0, 0.0, 1.0]), T_free, lowering=lower,
+                               prior_offset=sup.grasps.offset(free).copy(), applied_offset=sup.grasps.offset(free).copy(),
+                               handover=True)
+        self.pending[free] = attempt
+        online = OnlineCorrection(sup, free, attempt)
 
         def arrived() -> bool:
             # once the ring has arrived, grasp where a frame taken since shows it, opposite
@@ -245,11 +401,30 @@ class ActionBuilder:
                 s = sa.rings.get(ring)
                 seen = s is not None and sa.visible(ring) and s.time >= ex_main.done_at
                 if seen or sup.clock.time - ex_main.done_at > HANDOVER_FRAME_WAIT_S:
-                    T = opposite_grasp(s.transform(), sa.arms[main].tip) if seen else state["T"]
+                    T = opposite_grasp(s.transform(), sa.arms[main].tip, turn=turn) if seen else state["T"]
+                    T[:3, 3] += lower * T[:3, 2]  # tool z is the approach: lower along it
                     sup.log.write("target", sup.clock.time, atom=f"{free} to the hand-over ({act.atom})", ring_seen=seen,
                                   correction_mm=round(float(np.linalg.norm(T[:3, 3] - state["T"][:3, 3])) * 1000, 2),
-                                  grasp_point_mm=[round(float(v) * 1000, 2) for v in T[:3, 3]])
+                                  grasp_point_mm=[round(float(v) * 1000, 2) for v in T[:3, 3]],
+                                  turn_deg=round(math.degrees(turn), 1), lowered_mm=round(lower * 1000, 2),
+                                  attempt=len(earlier) + 1)
                     state["T"], state["final"] = T, True
+                    Tr = s.transform() if seen else T_ring_planned
+                    attempt.centre, attempt.normal = Tr[:3, 3].copy(), Tr[:3, 2].copy()
+                    if earlier:
+                        diff = command_difference(shifted(T, attempt.applied_offset), Tr[:3, 3], Tr[:3, 2], earlier)
+                        sup.log.write("correction", sup.clock.time, kind="retry", atom=act.atom, arm=free, ring=ring,
+                                      measured={"failed_attempts": len(earlier), "handover": True,
+                                                "jaw_at_close_deg": round(math.degrees(earlier[-1].jaw or 0.0), 1),
+                                                "closed_on_nothing": closed_on_nothing(earlier[-1], HOLD_ANGLE)},
+                                      changed={"grasp_angle_deg": [round(math.degrees(earlier[-1].angle), 1),
+                                                                   round(math.degrees(turn), 1)],
+                                               "offset_applied_mm": [round(float(v) * 1000, 2) for v in attempt.applied_offset],
+                                               "lowered_mm": round(lower * 1000, 2),
+                                               "command_difference_mm": round(diff * 1000, 2),
+                                               "min_command_difference_mm": MIN_COMMAND_CHANGE * 1000},
+                                      message=f"hand-over retry {len(earlier) + 1}: {free} grasps {math.degrees(turn):.0f} deg "
+                                              f"from the point opposite {main}'s jaws, {lower * 1000:.1f} mm lower.")
                 else:
                     sup.request_frame(sup.clock.time)
             return state["final"]
@@ -261,13 +436,14 @@ class ActionBuilder:
             # as bodies, parked at the grasp point stop the arriving ring and tilt it); the
             # descent's line takes up the correction to where the ring is seen, so the
             # waiting pose does not jump with it
-            arrived()
+            if arrived():
+                online(state["T"])  # the tool offset is measured while the free arm waits near the ring
             return wait_at
 
         timing = sup.timing.get(free)
         ex_wait = MotionExecutor(sup.arms[free], sup.dmps[free]["move_ring"], standoff, sup.obstacles_except(set()),
                                  f"{free} to the hand-over", timing=timing, goal_final=arrived)
-        ex_descend = LineExecutor(sup.arms[free], lambda: state["T"], None if timing is not None else HANDOVER_DESCENT_S,
+        ex_descend = LineExecutor(sup.arms[free], lambda: online(state["T"]), None if timing is not None else HANDOVER_DESCENT_S,
                                   f"{free} descends to the ring", timing=timing)
         ex_free = Sequence([ex_wait, ex_descend])
         return ActionRun(act, [ex_main, ex_free], check=lambda: check_carry(sa, act.atom, main, ring), helper=ex_free)

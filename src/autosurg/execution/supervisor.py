@@ -43,6 +43,7 @@ from autosurg.awareness.situation import GRASP_REACH, HOLD_ANGLE
 from autosurg.world import ARMS, InconsistentFactsError, InputError
 
 from .actions import ActionBuilder, ActionRun
+from .corrections import GraspMemory, OffsetMeasurement, instrument_offset
 from .scheduler import PlanRun, Retreats
 from .errors import BudgetExceeded, RunFailure
 from .executors import JawExecutor, TrackedArm
@@ -53,6 +54,11 @@ from .records import ActionRecord, Outcome, SupervisorConfig, action_why
 RECORD_EVERY = 2
 #: Longest wait for the first usable camera frame (s).
 FIRST_FRAME_WAIT = 5.0
+#: Two consecutive frames agree (the scene is at rest) when every ring's centre moved less
+#: than this (m): 4 sigma of the norm of the 3-D difference of two frames' centres of a ring
+#: at rest in ``harsh`` (per-axis jitter up to 0.22 mm measured; see
+#: :mod:`autosurg.awareness.failures` for the table); was 0.5 mm, which ``harsh`` frames fail.
+SETTLE_AGREEMENT = 0.001
 
 
 class Supervisor:
@@ -85,6 +91,10 @@ class Supervisor:
     grasp_clear : optional arm -> ``clear(T_world_tip, pegs) -> bool``: the arm's instrument
         (shaft, wrist) keeps clear of the pegs at that grasp pose; among the grasps of a ring
         the best-scoring clear one is taken, the best reachable one when none is clear
+    shaft_axes : optional arm -> callable(T_world_tip believed) -> (wrist point (3,), shaft
+        direction (3,) away from the wrist), from the arm's nominal kinematics: where the arm
+        believes its shaft is, to compare with the shaft the camera sees
+        (:mod:`.corrections`); without it the tool is not looked for in the cloud
     """
 
     def __init__(self, arms: dict[str, Any], clock: Any, sensor: Any, planner: Any, library: Any,
@@ -94,7 +104,8 @@ class Supervisor:
                  obstacles: Callable[[dict, set], list] | None = None,
                  observers: tuple = (), timing: dict[str, Any] | None = None,
                  startup: Callable[[dict[str, Any], Any], dict[str, Any] | None] | None = None,
-                 grasp_clear: dict[str, Callable[[np.ndarray, dict], bool]] | None = None) -> None:
+                 grasp_clear: dict[str, Callable[[np.ndarray, dict], bool]] | None = None,
+                 shaft_axes: dict[str, Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]] | None = None) -> None:
         self.raw_arms = dict(arms)
         self.arms = {a: TrackedArm(arm) for a, arm in arms.items()}
         self.startup = startup
@@ -107,6 +118,9 @@ class Supervisor:
         self.obstacles = obstacles
         self.observers = tuple(observers)
         self.timing = dict(timing or {})
+        self.shaft_axes = dict(shaft_axes or {})
+        #: Grasp attempts per ring and tool offsets per arm seen by the camera (:mod:`.corrections`).
+        self.grasps = GraspMemory()
         # one primitive per arm and gesture: both arms may run the same gesture at once
         self.dmps = {a: {g: copy.deepcopy(library[g]) for g in library.names()} for a in ARMS}
         self.sa: Situation | None = None
@@ -198,6 +212,8 @@ class Supervisor:
                 return self._finish(False, why, "replans_exhausted")
             opened = self._open_empty_jaws()
             self._sense_until_settled()
+            if failure.kind == "grasp_failed":
+                self._builder.after_failed_grasp(failure)
             did = "stopped the motion, " + (f"opened the empty jaw of {', '.join(opened)}, " if opened else "")
             rec = {"t": round(self.clock.time, 4), "after": failure.kind, "action": failure.action,
                    "did": did + "re-sensed until the scene was at rest, re-planned", "new_plan": self.plan_version + 1}
@@ -265,6 +281,21 @@ class Supervisor:
         pegs.update(self.sa.pegs)
         return self.obstacles(pegs, exclude, tight)
 
+    def see_tool(self, arm: str, since: float) -> OffsetMeasurement | None:
+        """The arm's tool offset seen in the last camera frame, if that frame was taken at or
+        after ``since`` and the shaft was found in it (None otherwise)."""
+        cloud = getattr(self.sensor, "last_cloud", None)
+        axis = self.shaft_axes.get(arm)
+        if cloud is None or axis is None or cloud[2] < since or arm not in self.sa.arms:
+            return None
+        try:
+            wrist, up = axis(self.sa.arms[arm].tip)
+            others = tuple(self.shaft_axes[a](self.sa.arms[a].tip) for a in self.shaft_axes
+                           if a != arm and a in self.sa.arms)
+        except InputError:
+            return None
+        return instrument_offset(cloud[0], cloud[1], wrist, up, self.sa.pegs, others)
+
     def _sense(self) -> bool:
         t = self.clock.time
         sightings = self.sensor.sense(t)
@@ -319,7 +350,7 @@ class Supervisor:
             raise RunFailure("inconsistent_facts", f"the sensed facts cannot all hold after sensing again: {exc}") from None
 
     def _sense_until_settled(self) -> None:
-        """Sense every 0.1 s until two consecutive frames agree within 0.5 mm for every ring and
+        """Sense every 0.1 s until two consecutive frames agree within :data:`SETTLE_AGREEMENT` for every ring and
         no ring seen before is missing, or ``settle_max`` s."""
         t_end = self.clock.time + self.config.settle_max
         prev: dict[str, np.ndarray] | None = None
@@ -330,7 +361,7 @@ class Supervisor:
                 now = {c: s.centre.copy() for c, s in self.sa.rings.items() if self.sa.visible(c)}
                 missing = [c for c in self.sa.rings if not self.sa.visible(c) and self.sa.holder(c) is None]
                 if prev is not None and frames >= 2 and not missing and set(now) == set(prev) and all(
-                        np.linalg.norm(now[c] - prev[c]) < 5e-4 for c in now):
+                        np.linalg.norm(now[c] - prev[c]) < SETTLE_AGREEMENT for c in now):
                     return
                 prev = now
             if self.clock.time >= t_end:
