@@ -60,7 +60,8 @@ def planning(doc: dict) -> list[str]:
         base = times(r["baseline_median_s"], r["speedup_vs_baseline"], r.get("baseline_timed_out", False))
         inc = times(r.get("incmode_median_s"), r.get("speedup_vs_incmode"), r.get("incmode_timed_out", False))
         fd_out = r.get("fast_downward_timed_out", False)
-        search = times(r.get("fast_downward_search_s"), r.get("speedup_vs_fast_downward_search"), fd_out)
+        search = ("out of its budget" if fd_out and r.get("fast_downward_search_s") is None else
+                  times(r.get("fast_downward_search_s"), r.get("speedup_vs_fast_downward_search"), fd_out))
         total = times(r.get("fast_downward_total_s"), r.get("speedup_vs_fast_downward_total"), fd_out)
         out.append(f"| {r['name']} | {r['horizon']} | {ms(r['median_s'])} | {base} | {inc} | {search} | {total} | "
                    f"{ms(r.get('paper_s'))} |")

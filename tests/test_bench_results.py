@@ -46,7 +46,12 @@ def test_planning_rows_compare_the_same_problem():
         for ref in ("baseline", "incmode"):  # a reference out of its budget found no horizon
             assert row[f"{ref}_horizon"] == row["horizon"] or row[f"{ref}_timed_out"], (row["name"], ref)
         fd_keys = [k for k in row if k.startswith(("fast_downward_", "speedup_vs_fast_downward")) and k != "fast_downward_note"]
-        if mode == "sequential" and not optimize:
+        if mode == "sequential" and not optimize and row.get("fast_downward_timed_out"):
+            # out of its budget: no plan, no phases, the ratio a lower bound on the budget
+            assert row["fast_downward_plan_length"] is None and row["fast_downward_search_s"] is None
+            assert row["fast_downward_total_s"] >= 60.0
+            assert row["speedup_vs_fast_downward_total"] == pytest.approx(row["fast_downward_total_s"] / row["median_s"])
+        elif mode == "sequential" and not optimize:
             assert row["fast_downward_plan_length"] == row["horizon"]
             assert row["fast_downward_search_s"] < row["fast_downward_planner_s"] < row["fast_downward_total_s"]
             assert row["fast_downward_translate_s"] < row["fast_downward_planner_s"]
