@@ -14,7 +14,8 @@ import json
 import numpy as np
 import pytest
 
-from autosurg.bench.handeye_sim import SIM_TARGET, WorldClock
+from autosurg.bench.handeye_sim import SIM_TARGET
+from autosurg.sim import SimClock
 from autosurg.execution.arm_correction import ArmCorrection, CorrectedArm, psm_kinematics
 from autosurg.execution.calibration import CalibrationFailed, calibrate_at_start
 from autosurg.execution.calibration_motion import settle
@@ -36,7 +37,7 @@ def calibrated():
     camera = world.camera(seed=1)
     kin = psm_kinematics(world.layout.T_world_rcm)
     start = {a: world.true_joints(a) for a in world.arms}
-    cal = calibrate_at_start(world.arms, camera, WorldClock(world), kin, target=SIM_TARGET, seed=1)
+    cal = calibrate_at_start(world.arms, camera, SimClock(world), kin, target=SIM_TARGET, seed=1)
     camera.close()
     world.remove_calibration_target()
     D = cal.T_world_camera @ np.linalg.inv(world.camera_transform())
@@ -99,7 +100,7 @@ def test_estimates_match_the_hidden_errors(calibrated):
 def test_corrected_arm_lands_its_true_tip_within_the_grasp_tolerance_and_the_uncorrected_does_not(calibrated, arm):
     world, camera, kin, cal, D, start = calibrated
     corrected = cal.wrap(world.arms)
-    clock = WorldClock(world)
+    clock = SimClock(world)
     for T in _task_poses(arm):
         results = {}
         for name, arms in (("corrected", corrected), ("uncorrected", world.arms)):
@@ -147,14 +148,14 @@ def test_an_arm_without_a_target_fails_the_calibration_in_one_sentence():
     camera = world.camera(seed=4)
     kin = psm_kinematics(world.layout.T_world_rcm)
     with pytest.raises(CalibrationFailed, match=r"saw the target of psm1 in \d+ and of psm2 in 0 of the \d+ poses") as exc:
-        calibrate_at_start(world.arms, camera, WorldClock(world), kin, target=SIM_TARGET, seed=4, views_per_arm=10,
+        calibrate_at_start(world.arms, camera, SimClock(world), kin, target=SIM_TARGET, seed=4, views_per_arm=10,
                            time_budget=1.5)
     camera.close()
     assert isinstance(exc.value, RunFailure) and exc.value.kind == "calibration"
     with pytest.raises(InputError, match="at least 10 views"):
-        calibrate_at_start(world.arms, camera, WorldClock(world), kin, target=SIM_TARGET, views_per_arm=3)
+        calibrate_at_start(world.arms, camera, SimClock(world), kin, target=SIM_TARGET, views_per_arm=3)
     with pytest.raises(InputError, match="kinematic model for each arm"):
-        calibrate_at_start({"psm1": world.arms["psm1"]}, camera, WorldClock(world), kin, target=SIM_TARGET)
+        calibrate_at_start({"psm1": world.arms["psm1"]}, camera, SimClock(world), kin, target=SIM_TARGET)
 
 
 def test_targets_on_both_arms_are_rigid_on_their_tools_and_come_off_one_at_a_time():
@@ -186,7 +187,7 @@ def test_with_the_true_parameters_the_correction_lands_the_tip_whichever_way_the
     from autosurg.world import parse_scenario
 
     world = SimWorld(parse_scenario("rings:\n  red: hidden\n", default_name="empty"), seed=2, realism="harsh")
-    clock = WorldClock(world)
+    clock = SimClock(world)
     kin = psm_kinematics(world.layout.T_world_rcm)
     arm = "psm2"
     e = world.errors.arms[arm]

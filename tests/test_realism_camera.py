@@ -200,8 +200,8 @@ def test_same_seed_same_frames():
 
 
 def test_numba_and_numpy_kernels_agree(dvrk_world):
-    if "numba" not in FLAG_FUNCTIONS:
-        pytest.skip("numba is not installed: only the NumPy kernels exist")
+    # numba is a dependency (pyproject.toml): its kernels must load, not fall back silently
+    assert "numba" in FLAG_FUNCTIONS
     cam = dvrk_world.camera(seed=6)
     ideal = cam.render_depth_sensor()
     out = [stereo_depth(ideal, D435, DVRK.camera, np.random.default_rng(9), cam._depth_bank, kernel=k) for k in ("numpy", "numba")]

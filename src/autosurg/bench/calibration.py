@@ -32,7 +32,7 @@ import numpy as np
 
 from autosurg.perception.handeye import pose_error
 
-from .handeye_sim import WorldClock
+from autosurg.sim import SimClock
 from autosurg.world import ARMS, load_scenario
 from autosurg.world.scenario import HANDOVER_POINT, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
 
@@ -139,7 +139,7 @@ def calibration_trial(profile: Any, seed: int, *, scenario: str = "a", eval_pose
     wall0 = time.perf_counter()
     world = SimWorld(load_scenario(scenario), seed=seed, realism=profile, calibration_target="both")
     camera = world.camera(seed=seed)
-    clock = WorldClock(world)
+    clock = SimClock(world)
     try:
         cal = calibrate_at_start(world.arms, camera, clock, psm_kinematics(world.layout.T_world_rcm), target=SIM_TARGET,
                                  seed=seed, prior=prior)

@@ -38,7 +38,7 @@ from autosurg.interfaces import CameraIntrinsics
 from autosurg.perception.handeye import (
     HandEyeResult, SphereTarget, calibrate_from_views, camera_points, pose_error, target_centres, target_pose,
 )
-from autosurg.sim import SimWorld
+from autosurg.sim import SimClock, SimWorld
 from autosurg.sim.model import CALIBRATION_SPHERE_RADIUS, CALIBRATION_TARGET_SPHERES
 from autosurg.world import Scenario, load_scenario
 
@@ -88,21 +88,6 @@ class SimCalibration:
     intrinsics: CameraIntrinsics | None = None
 
 
-class WorldClock:
-    """A :class:`autosurg.interfaces.Clock` on a :class:`SimWorld`: one control step per ``step()``."""
-
-    def __init__(self, world: SimWorld) -> None:
-        self.world = world
-        self.dt = world.control_dt
-
-    @property
-    def time(self) -> float:
-        return self.world.time
-
-    def step(self) -> None:
-        self.world.step(control_steps=1)
-
-
 def calibration_poses(world: SimWorld, count: int, seed: int, candidates: int = 300) -> list[np.ndarray]:
     """``count`` reachable, well-spread tool-tip poses ``T_world_tip`` (4, 4) for the arm
     carrying the target (see the module docstring); seeded by ``seed``
@@ -125,7 +110,7 @@ def move_and_settle(world: SimWorld, arm_name: str, T: np.ndarray, budget: float
     (:func:`autosurg.execution.calibration_motion.settle`). True when settled."""
     from autosurg.execution.calibration_motion import settle
 
-    return settle({arm_name: world.arms[arm_name]}, {arm_name: T}, WorldClock(world), budget)[arm_name]
+    return settle({arm_name: world.arms[arm_name]}, {arm_name: T}, SimClock(world), budget)[arm_name]
 
 
 def averaged_pose(world: SimWorld, arm_name: str, readings: int = SETTLE_WINDOW) -> np.ndarray:
@@ -264,6 +249,6 @@ def calibration_summary(cal: SimCalibration, T_nominal: np.ndarray) -> dict:
 
 
 __all__ = [
-    "SIM_TARGET", "SimCalibration", "WorldClock", "averaged_pose", "calibrate_in_place", "calibration_poses", "calibration_summary",
+    "SIM_TARGET", "SimCalibration", "averaged_pose", "calibrate_in_place", "calibration_poses", "calibration_summary",
     "collect_views", "move_and_settle", "run_sim_calibration", "score",
 ]

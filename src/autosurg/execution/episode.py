@@ -115,21 +115,6 @@ def arm_timing(kinematics: Any, limits: Any = None) -> Any:
     return ArmTiming(limits, joint_map(kinematics))
 
 
-class SimClock:
-    """The simulator's clock for the supervisor: one control cycle per ``step()``."""
-
-    def __init__(self, world: Any) -> None:
-        self.world = world
-        self.dt = world.control_dt
-
-    @property
-    def time(self) -> float:
-        return self.world.time
-
-    def step(self) -> None:
-        self.world.step(control_steps=1)
-
-
 @dataclass
 class EpisodeResult:
     """An episode, judged by the supervisor and by the simulator's ground truth.
@@ -317,7 +302,7 @@ def prepare_episode(scenario: str | Scenario, mode: str | None = None, optimize:
                     calibrate: bool | None = None) -> Episode:
     """Set up one simulated episode (see :func:`run_episode` for the parameters)."""
     from autosurg.reasoning import TaskPlanner
-    from autosurg.sim import SimWorld
+    from autosurg.sim import SimClock, SimWorld
 
     wall0 = time.perf_counter()
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
@@ -406,7 +391,7 @@ def run_episode(scenario: str | Scenario, mode: str | None = None, optimize: boo
 
 
 __all__ = [
-    "Episode", "EpisodeResult", "GroundTruthMonitor", "INSTRUMENT_PEG_CLEARANCE", "SimClock", "TIGHT_PEG_MARGIN", "arm_timing", "check_out_dir",
+    "Episode", "EpisodeResult", "GroundTruthMonitor", "INSTRUMENT_PEG_CLEARANCE", "TIGHT_PEG_MARGIN", "arm_timing", "check_out_dir",
     "gesture_library", "instrument_clear", "joint_map", "judge", "peg_obstacles", "prepare_episode", "run_episode", "shaft_axis",
     "verdict",
 ]

@@ -31,9 +31,11 @@ from .faults import Fault, FaultInjector
 from .model import PhysicsParams, build_mjcf
 from .realism import PROFILES, RealismProfile, load_realism
 from .world import SimWorld
+from .clock import SimClock
 from .arm import SimArm
 
 __all__ = [
+    "SimClock",
     "Fault", "FaultInjector", "IKError", "PROFILES", "PSMKinematics", "PhysicsParams", "RealismProfile", "SceneLayout",
     "SimArm", "SimWorld", "build_mjcf", "forward_kinematics", "inverse_kinematics", "jacobian", "load_realism",
     "realisability_problems", "ring_grasp_pose", "tool_down_pose",
