@@ -43,6 +43,11 @@ def test_fault_spec_forms(tmp_path):
     (["run", "a", "--faults", "wobble@1"], "wobble"),
     (["run", "nosuchscenario"], "nosuchscenario"),
     (["run", "c", "--realism", "nope"], "realism profile 'nope' is neither a built-in"),
+    (["run", "a", "--faults", "push@approach:distance=2cm"], "field 'distance' must be a finite number of metres, got '2cm'"),
+    (["run", "a", "--faults", "slip@grasp:delay=abc"], "field 'delay' must be a finite number of seconds, got 'abc'"),
+    (["run", "a", "--faults", "slip@grasp:count=1.5"], "field 'count' must be a whole number"),
+    (["run", "a", "--faults", "slip@grasp:ring=3"], "field 'ring' must be a name"),
+    (["run", "a", "--faults", "occlude@nan"], "field 'at_time' must be a finite number"),
 ])
 def test_bad_input_exits_2_with_one_sentence(args, needle):
     r = CliRunner().invoke(app, args)

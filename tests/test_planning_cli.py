@@ -53,21 +53,23 @@ def test_plan_human_output_explains():
     assert "Explanation" in res.stdout and "grey" in res.stdout and "Optimisation" in res.stdout
 
 
-def test_unsatisfiable_exits_1(tmp_path):
+def test_a_ring_whose_own_peg_is_removed_is_refused_before_planning(tmp_path):
+    # every peg but red and blue removed: the green ring could never go home
     path = tmp_path / "stuck.yaml"
-    path.write_text("pegs: {red: [-0.06, 0.03], blue: [-0.06, -0.03]}\nrings:\n  green: {base: [-0.04, 0.0]}\n")
+    path.write_text("pegs: {green: null, yellow: null, grey1: null, grey2: null, grey3: null, grey4: null}\n"
+                    "rings:\n  green: {base: [-0.04, 0.0]}\n")
     res = runner.invoke(app, ["plan", str(path), "--json"])
-    doc = json.loads(res.stdout)
-    assert res.exit_code == 1 and doc["status"] == "unsatisfiable" and doc["optimal"] is False
-    assert any("no arm reaches peg green" in line for line in doc["core"])
-    assert doc["core"][0] in doc["explanation"]
+    assert res.exit_code == 2, res.output
+    assert "field 'rings.green' is a ring whose own peg green is not on the board" in res.output
+    assert "Traceback" not in res.output
 
 
 def test_unsatisfiable_json_carries_the_conflict_core(tmp_path):
     # each arm holds the ring only the other can place, and the two rings' pegs are the only
     # ones: parked on the other's peg, each blocks the other's way home
     path = tmp_path / "swap.yaml"
-    path.write_text("pegs: {red: [0.06, 0.03], blue: [-0.06, -0.03]}\nrings:\n  red: {hand: psm1}\n  blue: {hand: psm2}\n")
+    path.write_text("pegs: {green: null, yellow: null, grey1: null, grey2: null, grey3: null, grey4: null,"
+                    " red: [0.06, 0.03], blue: [-0.06, -0.03]}\nrings:\n  red: {hand: psm1}\n  blue: {hand: psm2}\n")
     res = runner.invoke(app, ["plan", str(path), "--json"])
     doc = json.loads(res.stdout)
     assert res.exit_code == 1 and doc["status"] == "unsatisfiable" and doc["optimal"] is False, doc

@@ -144,8 +144,13 @@ def test_nothing_to_do_is_an_empty_plan(planner):
 
 
 def test_unreachable_peg_is_explained(planner):
-    scenario = parse_scenario("pegs: {red: [-0.06, 0.03], blue: [-0.06, -0.03]}\nrings:\n  green: {base: [-0.04, 0.0]}\n")
-    result = planner.plan(facts_from_scenario(scenario))
+    # a peg no arm reaches comes from sensing (the arms' IK), never from a valid scenario file
+    facts = SensedFacts.from_atoms([
+        "reachable(psm1,ring,green)",
+        *[f"reachable(psm1,peg,{p})" for p in ("red", "blue", "grey1", "grey2")],
+        *[f"reachable(psm2,peg,{p})" for p in ("yellow", "grey3", "grey4")],
+    ])
+    result = planner.plan(facts)
     assert result.status == "unsatisfiable"
     assert any("no arm reaches peg green" in line for line in result.explanation)
 
@@ -167,7 +172,8 @@ def test_blocked_peg_is_explained_by_the_core(planner):
 
 def test_two_rings_on_each_others_pegs_are_swapped_through_a_hand_over(planner):
     # Only psm1 reaches both pegs and there is no grey peg: psm2's hand is the buffer.
-    scenario = parse_scenario("pegs: {red: [-0.06, 0.03], blue: [-0.06, -0.03]}\nrings:\n  red: {peg: blue}\n  blue: {peg: red}\n")
+    scenario = parse_scenario("pegs: {green: null, yellow: null, grey1: null, grey2: null, grey3: null, grey4: null,"
+                              " red: [-0.06, 0.03], blue: [-0.06, -0.03]}\nrings:\n  red: {peg: blue}\n  blue: {peg: red}\n")
     facts = facts_from_scenario(scenario)
     result = planner.plan(facts)
     assert result.status == "plan" and any(a.kind == "move_center" for a in result.actions)

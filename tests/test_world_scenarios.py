@@ -6,6 +6,7 @@ import pytest
 
 from autosurg.awareness import facts_from_scenario
 from autosurg.world import ScenarioError, builtin_names, load_scenario, parse_scenario
+from autosurg.world.scenario import DEFAULT_PEGS
 
 
 def test_builtins_are_the_papers():
@@ -49,6 +50,12 @@ def test_ring_in_hand_closes_the_gripper():
     ("rings: {}\npegs: {red: [0, 0], blue: [0.005, 0]}", "closer than 15 mm to peg red"),
     ("rings: {}\ncolour: red", "field 'colour' is not a scenario field"),
     ("pegs: {}", "field 'pegs' must map peg names"),
+    ("rings: {}\npegs: {grey1: [-0.06, 0.035]}", "field 'pegs.grey1' is closer than 15 mm to peg red (a default peg; remove it with 'red: null')"),
+    ("rings: {red: {base: [0, 0]}}\npegs: {red: null}", "field 'rings.red' is a ring whose own peg red is not on the board"),
+    ("rings: {green: hidden}\npegs: {green: null}", "own peg green is not on the board"),
+    ("rings: {}\npegs: {red: null, blue: null, green: null, yellow: null, grey1: null, grey2: null, grey3: null, grey4: null}",
+     "field 'pegs' removes every peg"),
+    ("rings: {red: {peg: grey1}}\npegs: {grey1: null}", "names peg 'grey1', which is not on the board"),
     ("name: x", "field 'rings' is missing"),
     ("rings: {red: {base: [.nan, 0]}}", "must be finite"),
     ("rings: {red: {base: [0, 0, 0]}}", "must be a list of 2 numbers"),
@@ -60,6 +67,22 @@ def test_bad_scenarios_name_the_field(text, needle):
         parse_scenario(text, source="bad.yaml")
     message = str(err.value)
     assert needle in message and message.startswith("bad.yaml: ") and "\n" not in message
+
+
+def test_pegs_change_the_default_layout_one_peg_at_a_time():
+    # the README's example moves red and grey1; the other six pegs keep their default places
+    moved = parse_scenario("pegs: {red: [-0.07, 0.04], grey4: null}\nrings: {blue: {base: [-0.04, 0.0]}}\n")
+    assert moved.pegs["red"] == (-0.07, 0.04)
+    assert "grey4" not in moved.pegs
+    assert {p: moved.pegs[p] for p in DEFAULT_PEGS if p not in ("red", "grey4")} == {
+        p: xy for p, xy in DEFAULT_PEGS.items() if p not in ("red", "grey4")}
+
+
+def test_a_yaml_error_at_the_end_of_a_file_names_a_line_of_the_file():
+    # PyYAML marks the end of input one line past the last: a 3-line file must not say line 4
+    with pytest.raises(ScenarioError) as err:
+        parse_scenario("rings:\n  red: {base: [0, 0],\n  blue: x\n", source="bad.yaml")
+    assert "at line 3 (" in str(err.value) and "from line 2" in str(err.value)
 
 
 def test_missing_file_is_named(tmp_path):

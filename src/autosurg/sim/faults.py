@@ -52,6 +52,11 @@ EVENTS: dict[str, tuple[str, ...]] = {
     "occlude": (),
     "place": (),
 }
+#: Numeric fault fields and the unit their values are read in (SI, as everywhere).
+_NUMBER_FIELDS: dict[str, str] = {
+    "at_time": " of seconds", "delay": " of seconds", "duration": " of seconds",
+    "distance": " of metres", "probability": " (a chance in [0, 1])",
+}
 #: An arm "approaches" a ring when its tool tip is this close to the ring centre (m).
 APPROACH_DISTANCE = 0.025
 
@@ -73,6 +78,9 @@ class Fault:
     count: int = 1
 
     def __post_init__(self) -> None:
+        if not isinstance(self.kind, str):
+            raise InputError(f"fault kind must be a name ({', '.join(KINDS)}), got {self.kind!r}.")
+        self._check_types()
         if self.kind not in KINDS:
             raise InputError(f"fault kind {self.kind!r} is unknown; expected one of {', '.join(KINDS)}.")
         if (self.at_time is None) == (self.on_event is None):
@@ -94,6 +102,21 @@ class Fault:
             raise InputError("fault count must be >= 1, delay >= 0, duration and distance > 0.")
         if self.at_time is not None and self.at_time < 0:
             raise InputError(f"fault at_time must be >= 0 s, got {self.at_time}.")
+
+    def _check_types(self) -> None:
+        """Each field has its type before any comparison, so a value like '2cm' gets a sentence."""
+        for name, unit in _NUMBER_FIELDS.items():
+            value = getattr(self, name)
+            if value is None and name == "at_time":
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+                raise InputError(f"fault {self.kind!r} field {name!r} must be a finite number{unit}, got {value!r}.")
+        if isinstance(self.count, bool) or not isinstance(self.count, int):
+            raise InputError(f"fault {self.kind!r} field 'count' must be a whole number, got {self.count!r}.")
+        for name in ("on_event", "ring", "arm", "peg"):
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, str):
+                raise InputError(f"fault {self.kind!r} field {name!r} must be a name, got {value!r}.")
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> "Fault":

@@ -5,7 +5,8 @@ A scenario is a YAML mapping (the README documents it with an example)::
     name: a                          # optional, defaults to the file stem
     description: free text           # optional
     arms: {psm1: left, psm2: right}  # side of the board each arm serves (left: x < 0)
-    pegs: {red: [-0.06, 0.035], ...} # optional; peg name -> [x, y] in metres, world frame
+    pegs: {red: [-0.06, 0.035], ...} # optional; changes to the default layout: peg name ->
+                                     #   [x, y] in metres (world frame) moves or adds it, null removes it
     homes: {psm1: [x, y, z], ...}    # optional; tool-tip start positions in metres
     rings:                           # ring colour -> where it is
       red: {peg: grey1}              #   sitting on a peg
@@ -141,9 +142,7 @@ def parse_scenario(text: str, source: str = "<string>", default_name: str = "sce
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise ScenarioError(f"{source}: is not valid YAML{where}.") from None
+        raise ScenarioError(f"{source}: is not valid YAML{_yaml_problem(exc, text)}.") from None
     return _Validator(source).scenario(data, default_name)
 
 
@@ -171,7 +170,7 @@ class _Validator:
         if not isinstance(description, str):
             raise self.fail("description", "must be a string")
         sides = self.arms(data.get("arms", {"psm1": "left", "psm2": "right"}))
-        pegs = self.pegs(data.get("pegs", DEFAULT_PEGS))
+        pegs = self.pegs(data.get("pegs"))
         homes = self.homes(data.get("homes", DEFAULT_HOMES))
         if "rings" not in data:
             raise self.fail("rings", "is missing")
@@ -211,21 +210,34 @@ class _Validator:
             )
 
     def pegs(self, value: Any) -> dict[str, tuple[float, float]]:
+        """The default layout with the file's changes: a position moves a peg, null removes it."""
+        pegs: dict[str, tuple[float, float]] = dict(DEFAULT_PEGS)
+        if value is None:
+            return pegs
         if not isinstance(value, dict) or not value:
-            raise self.fail("pegs", "must map peg names to [x, y] positions")
-        pegs: dict[str, tuple[float, float]] = {}
+            raise self.fail("pegs", "must map peg names to [x, y] positions (or to null to remove a default peg)")
+        given: set[str] = set()
         for peg, xy in value.items():
             if peg not in PEG_NAMES:
                 raise self.fail(f"pegs.{peg}", f"is not a peg name (allowed: {', '.join(PEG_NAMES)})")
+            if xy is None:
+                pegs.pop(peg, None)
+                continue
             pt = self.point(f"pegs.{peg}", xy, 2)
             self.on_board(f"pegs.{peg}", pt, PEG_RADIUS)
             pegs[peg] = (pt[0], pt[1])
-        names = list(pegs)
+            given.add(peg)
+        if not pegs:
+            raise self.fail("pegs", "removes every peg from the board")
+        names = [p for p in PEG_NAMES if p in pegs]
         for i, a in enumerate(names):
             for b in names[i + 1 :]:
                 if _dist(pegs[a], pegs[b]) < _MIN_PEG_SPACING:
-                    raise self.fail(f"pegs.{b}", f"is closer than {_MIN_PEG_SPACING * 1000:.0f} mm to peg {a}")
-        return pegs
+                    # name the peg the file placed; a clash between two defaults cannot happen
+                    moved, other = (b, a) if b in given else (a, b)
+                    hint = "" if other in given else f" (a default peg; remove it with '{other}: null')"
+                    raise self.fail(f"pegs.{moved}", f"is closer than {_MIN_PEG_SPACING * 1000:.0f} mm to peg {other}{hint}")
+        return {p: pegs[p] for p in names}
 
     def homes(self, value: Any) -> dict[str, tuple[float, float, float]]:
         if not isinstance(value, dict) or set(value) != set(ARMS):
@@ -246,6 +258,8 @@ class _Validator:
             key = f"rings.{colour}"
             if colour not in RING_COLOURS:
                 raise self.fail(key, f"is not a ring colour (allowed: {', '.join(RING_COLOURS)})")
+            if colour not in pegs:
+                raise self.fail(key, f"is a ring whose own peg {colour} is not on the board, so the task could never be completed")
             rings[colour] = self.ring(key, colour, where, pegs)
         self.ring_conflicts(rings, pegs)
         return {c: rings[c] for c in RING_COLOURS if c in rings}
@@ -305,6 +319,27 @@ class _Validator:
         if not isinstance(optimize, bool):
             raise self.fail("planning.optimize", f"must be true or false, got {optimize!r}")
         return mode, optimize
+
+
+def _yaml_problem(exc: yaml.YAMLError, text: str) -> str:
+    """Where and what the YAML parser objects to, with lines clamped to the file's own.
+
+    PyYAML marks an error found at the end of the input one line past the last one (after the
+    final newline); a reader of a three-line file must not be sent to line 4.
+    """
+    last = max(1, len(text.splitlines()))
+    mark = getattr(exc, "problem_mark", None)
+    if mark is None:
+        return ""
+    out = f" at line {min(mark.line + 1, last)}"
+    problem = getattr(exc, "problem", None)
+    context, context_mark = getattr(exc, "context", None), getattr(exc, "context_mark", None)
+    if problem:
+        out += f" ({problem}"
+        if context and context_mark is not None:
+            out += f", {context} from line {min(context_mark.line + 1, last)}"
+        out += ")"
+    return out
 
 
 def _dist(a: tuple[float, ...], b: tuple[float, ...]) -> float:

@@ -1,0 +1,67 @@
+"""The README's examples run as written and give what the README says they give.
+
+Covered here: the scenario file example (it loads and can be planned), the task planner
+snippet (its commented results are parsed from the README, not repeated here) and the
+realism profile example. Left to other tests, because each runs a whole episode or
+calibration (minutes): the command-line block of "Running", run by the paper-set and CLI
+tests; the simulator and hand-eye snippets; the DMP snippet, which is a pattern with
+placeholders (``other_pegs``, ``start_pose``), not a program.
+"""
+
+from __future__ import annotations
+
+import ast
+import re
+from pathlib import Path
+
+import pytest
+
+from autosurg.awareness import facts_from_scenario
+from autosurg.reasoning import TaskPlanner
+from autosurg.world import parse_scenario
+
+README = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+
+
+def _block(after_heading: str, lang: str) -> str:
+    """The first ``lang`` code block after the heading line ``after_heading``."""
+    start = README.index(after_heading)
+    match = re.compile(rf"```{lang}\n(.*?)```", re.S).search(README, start)
+    assert match, f"no {lang} block after {after_heading!r}"
+    return match.group(1)
+
+
+def test_the_scenario_example_loads_and_is_planned():
+    scenario = parse_scenario(_block("## Scenario files", "yaml"), source="README")
+    assert scenario.pegs["red"] == (-0.07, 0.04) and "grey4" not in scenario.pegs
+    assert {"blue", "green", "yellow", "grey1", "grey2", "grey3"} <= set(scenario.pegs)
+    result = TaskPlanner(timeout=20).plan(facts_from_scenario(scenario), mode=scenario.mode)
+    assert result.status == "plan" and result.actions
+
+
+def test_the_planner_snippet_gives_the_results_its_comments_state():
+    code = _block("## Task planner", "python")
+    claimed = {}
+    for line in code.splitlines():
+        stmt, _, comment = line.partition("#")
+        if stmt.strip().startswith("result.") and comment.strip():
+            names = [n.strip() for n in stmt.split(",")]
+            values = comment.split(":")[0].strip()
+            claimed.update(zip(names, ast.literal_eval(f"({values},)")))
+    assert set(claimed) == {"result.status", "result.horizon", "result.optimal", "result.lower_bound"}
+    scope: dict = {}
+    exec(compile(code.replace("print(", "(lambda *a: None)("), "README", "exec"), scope)
+    for expr, value in claimed.items():
+        assert eval(expr, scope) == value, expr
+
+
+def test_the_realism_profile_example_loads_over_its_base(tmp_path):
+    from autosurg.sim.realism import load_realism
+
+    path = tmp_path / "our-lab.yaml"
+    path.write_text(_block("A YAML profile has the same fields", "yaml"))
+    profile, base = load_realism(path), load_realism("dvrk")
+    assert profile.name == "our-lab"
+    assert profile.kinematics.tip_error_mm == (0.5, 2.0) and profile.kinematics.backlash_outer_deg == 0.05
+    assert profile.camera.rms_factor == 2.5 and profile.camera.disparity_shift_px == 40
+    assert profile.calibration == base.calibration and profile.contact == base.contact  # the rest from dvrk
