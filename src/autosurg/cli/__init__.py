@@ -16,6 +16,9 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    # Plain help, as click writes it: Rich's panels cut the options' help at 80 columns
+    # (the faults example ended in "…") and showed <bool> beside flags that take no value.
+    rich_markup_mode=None,
 )
 
 # Subcommand modules, registered in this order (their help lists them so).

@@ -26,15 +26,15 @@ def register(app: typer.Typer) -> None:
     @app.command("bench")
     @user_errors
     def bench(
-        name: str = typer.Argument(..., help=f"Benchmark to run: {', '.join(BENCHMARKS)}."),
-        json_file: Optional[Path] = typer.Option(None, "--json", help="Write the results as JSON to this file."),
-        repeat: Optional[int] = typer.Option(None, "--repeat", help="Timed runs per row (default per benchmark, at least 10 where a run is short)."),
-        episodes: Optional[int] = typer.Option(None, "--episodes", help="realism: random scenarios per profile and sweep level (default 10)."),
-        workers: Optional[int] = typer.Option(None, "--workers", help="realism: worker processes (default 2)."),
-        profiles: Optional[str] = typer.Option(None, "--profiles", help="realism: comma-separated profiles (default ideal,dvrk,harsh)."),
-        seed: Optional[int] = typer.Option(None, "--seed", help="realism: seed of the scenario and episode seeds (default 0)."),
+        name: str = typer.Argument(..., metavar="NAME", help=f"Benchmark to run: {', '.join(BENCHMARKS)}."),
+        json_file: Optional[Path] = typer.Option(None, "--json", metavar="None", help="Write the results as JSON to this file."),
+        repeat: Optional[int] = typer.Option(None, "--repeat", metavar="N", help="Timed runs per row (default per benchmark, at least 10 where a run is short)."),
+        episodes: Optional[int] = typer.Option(None, "--episodes", metavar="EPISODES", help="realism: random scenarios per profile and sweep level (default 10)."),
+        workers: Optional[int] = typer.Option(None, "--workers", metavar="WORKERS", help="realism: worker processes (default 2)."),
+        profiles: Optional[str] = typer.Option(None, "--profiles", metavar="PROFILES", help="realism: comma-separated profiles (default ideal,dvrk,harsh)."),
+        seed: Optional[int] = typer.Option(None, "--seed", metavar="N", help="realism: seed of the scenario and episode seeds (default 0)."),
         sweep: Optional[bool] = typer.Option(None, "--sweep/--no-sweep", help="realism: run the dvrk tip-error sweep 0-5 mm (default on)."),
-        plot: Optional[Path] = typer.Option(None, "--plot", help="realism: draw success against tip error to this PNG."),
+        plot: Optional[Path] = typer.Option(None, "--plot", metavar="FIG.png", help="realism: draw success against tip error to this PNG."),
     ) -> None:
         """Run a benchmark, print its table and optionally write JSON (format of DESIGN.md)."""
         if name not in BENCHMARKS:

@@ -19,14 +19,14 @@ def register(app: typer.Typer) -> None:
     @check.command("planner")
     @user_errors
     def planner(
-        cases: int = typer.Option(200, "--cases", help="Random cases to generate (each planned in every mode)."),
-        seed: int = typer.Option(0, "--seed", help="Seed of the case generator."),
-        mode: str = typer.Option("both", "--mode", help="sequential, parallel or both."),
-        rings: int = typer.Option(3, "--rings", help="At most this many rings per case (1-4; 4 makes the search slow)."),
-        optimize: str = typer.Option("both", "--optimize", help="both (at random per case), on or off."),
-        timeout: float = typer.Option(20.0, "--timeout", help="Time budget of each planner call, seconds."),
+        cases: int = typer.Option(200, "--cases", metavar="N", help="Random cases to generate (each planned in every mode)."),
+        seed: int = typer.Option(0, "--seed", metavar="N", help="Seed of the case generator."),
+        mode: str = typer.Option("both", "--mode", metavar="MODE", help="sequential, parallel or both."),
+        rings: int = typer.Option(3, "--rings", metavar="K", help="At most this many rings per case (1-4; 4 makes the search slow)."),
+        optimize: str = typer.Option("both", "--optimize", metavar="OPTIMIZE", help="both (at random per case), on or off."),
+        timeout: float = typer.Option(20.0, "--timeout", metavar="SECONDS", help="Time budget of each planner call, seconds."),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON object and nothing else."),
-        max_states: int = typer.Option(300_000, "--max-states", help="States the independent search may visit per case."),
+        max_states: int = typer.Option(300_000, "--max-states", metavar="MAX_STATES", help="States the independent search may visit per case."),
     ) -> None:
         """Compare the task planner with breadth-first search over the reference model on random
         sensed facts; print every disagreement as facts to paste into a test; exit 1 if any."""

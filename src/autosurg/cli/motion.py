@@ -18,9 +18,9 @@ def register(app: typer.Typer) -> None:
     @demos_app.command("generate")
     @user_errors
     def generate(
-        out: Path = typer.Option(..., "--out", help="Directory to write one file per execution into."),
-        seed: int = typer.Option(0, "--seed", min=0, help="Seed of the generator (recorded in every file)."),
-        fmt: str = typer.Option("npz", "--format", help="npz or csv."),
+        out: Path = typer.Option(..., "--out", metavar="DIR", help="Directory to write one file per execution into."),
+        seed: int = typer.Option(0, "--seed", metavar="N", min=0, help="Seed of the generator (recorded in every file)."),
+        fmt: str = typer.Option("npz", "--format", metavar="FORMAT", help="npz or csv."),
     ) -> None:
         """Generate 3 users x 5 trials: 120 move_ring, 60 move_peg, 60 move_center executions."""
         from autosurg.motion import generate_demonstrations
@@ -39,11 +39,11 @@ def register(app: typer.Typer) -> None:
     @app.command("learn")
     @user_errors
     def learn(
-        folder: Path = typer.Argument(..., help="Directory of demonstrations (as written by 'demos generate')."),
-        out: Path = typer.Option(..., "--out", help="Gesture library file to write (.npz)."),
-        plot: Optional[Path] = typer.Option(None, "--plot", help="Also draw raw, roto-dilated and learned trajectories (PNG)."),
-        basis: str = typer.Option("mollifier", "--basis", help="mollifier or gaussian."),
-        rotation: str = typer.Option("upright", "--rotation", help="upright (keeps world z up) or minimal (the paper's)."),
+        folder: Path = typer.Argument(..., metavar="FOLDER", help="Directory of demonstrations (as written by 'demos generate')."),
+        out: Path = typer.Option(..., "--out", metavar="DIR", help="Gesture library file to write (.npz)."),
+        plot: Optional[Path] = typer.Option(None, "--plot", metavar="FIG.png", help="Also draw raw, roto-dilated and learned trajectories (PNG)."),
+        basis: str = typer.Option("mollifier", "--basis", metavar="BASIS", help="mollifier or gaussian."),
+        rotation: str = typer.Option("upright", "--rotation", metavar="ROTATION", help="upright (keeps world z up) or minimal (the paper's)."),
     ) -> None:
         """Learn one Cartesian DMP per gesture and save the library; print reproduction errors."""
         from autosurg.motion import DMPConfig, GestureLibrary, load_demonstrations

@@ -31,11 +31,11 @@ def register(app: typer.Typer) -> None:
     @app.command("perceive")
     @user_errors
     def perceive(
-        scenario: str = typer.Argument(..., help="Built-in scenario name or path to a scenario YAML file."),
+        scenario: str = typer.Argument(..., metavar="SCENARIO", help="Built-in scenario name or path to a scenario YAML file."),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout and nothing else."),
-        seed: int = typer.Option(0, "--seed", help="Seed of the camera noise and of the pipeline's RANSAC."),
-        renderer: str = typer.Option("auto", "--renderer", help="sim (MuJoCo camera), analytic (ray-cast renderer) or auto (sim when available)."),
-        realism: Optional[str] = typer.Option(None, "--realism", help="Simulator error model: ideal, ideal-contact, dvrk (default), harsh or a YAML file."),
+        seed: int = typer.Option(0, "--seed", metavar="N", help="Seed of the camera noise and of the pipeline's RANSAC."),
+        renderer: str = typer.Option("auto", "--renderer", metavar="RENDERER", help="sim (MuJoCo camera), analytic (ray-cast renderer) or auto (sim when available)."),
+        realism: Optional[str] = typer.Option(None, "--realism", metavar="PROFILE", help="Simulator error model: ideal, ideal-contact, dvrk (default), harsh or a YAML file."),
     ) -> None:
         """Render a frame of SCENARIO, find rings and pegs, compare with ground truth."""
         if renderer not in RENDERERS:

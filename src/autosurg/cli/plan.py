@@ -21,10 +21,10 @@ def register(app: typer.Typer) -> None:
     @app.command("plan")
     @user_errors
     def plan(
-        scenario: str = typer.Argument(..., help="Built-in scenario name (a, a-transfer, b, c, complete) or a YAML file."),
-        mode: Optional[str] = typer.Option(None, "--mode", help="sequential (one action per step) or parallel (one per arm); default: the scenario's."),
+        scenario: str = typer.Argument(..., metavar="SCENARIO", help="Built-in scenario name (a, a-transfer, b, c, complete) or a YAML file."),
+        mode: Optional[str] = typer.Option(None, "--mode", metavar="MODE", help="sequential (one action per step) or parallel (one per arm); default: the scenario's."),
         optimize: Optional[bool] = typer.Option(None, "--optimize/--no-optimize", help="Among shortest plans, approach the closest ring first; default: the scenario's."),
-        timeout: float = typer.Option(10.0, "--timeout", help="Time budget in seconds."),
+        timeout: float = typer.Option(10.0, "--timeout", metavar="SECONDS", help="Time budget in seconds."),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON object and nothing else."),
     ) -> None:
         """Plan a scenario with the ASP task planner and explain the plan."""

@@ -35,14 +35,14 @@ def register(app: typer.Typer) -> None:
     @app.command("run")
     @user_errors
     def run(
-        scenario: str = typer.Argument(..., help="Built-in scenario name (a, a-transfer, b, c, complete) or a YAML file."),
-        mode: Optional[str] = typer.Option(None, "--mode", help="sequential or parallel (default: the scenario's)."),
+        scenario: str = typer.Argument(..., metavar="SCENARIO", help="Built-in scenario name (a, a-transfer, b, c, complete) or a YAML file."),
+        mode: Optional[str] = typer.Option(None, "--mode", metavar="MODE", help="sequential or parallel (default: the scenario's)."),
         optimize: Optional[bool] = typer.Option(None, "--optimize/--no-optimize", help="Among shortest plans, approach the closest ring first; default: the scenario's."),
-        faults: str = typer.Option("default", "--faults", help="none, default (the built-in run's faults), a YAML/JSON file, or KIND@WHEN[:FIELD=VALUE,...];... e.g. 'slip@grasp:ring=yellow,delay=0.5;drop_frames@3:duration=1'."),
-        seed: int = typer.Option(0, "--seed", min=0, help="Seed of faults, camera noise, perception and demonstrations."),
-        time_budget: float = typer.Option(400.0, "--time-budget", help="Simulated seconds for the whole episode (calibration, sensing, plans, recoveries)."),
-        realism: str = typer.Option("dvrk", "--realism", help="Simulator error model: ideal, ideal-contact, dvrk, harsh or a YAML file; with errors the episode calibrates at start."),
-        out: Optional[Path] = typer.Option(None, "--out", help="Directory for episode.jsonl and report.html (default out/run-SCENARIO)."),
+        faults: str = typer.Option("default", "--faults", metavar="SPEC", help="none, default (the built-in run's faults), a YAML or JSON file, or faults KIND@WHEN[:FIELD=VALUE,...] joined by ';', e.g. slip@grasp:delay=0.5;drop_frames@3:duration=1"),
+        seed: int = typer.Option(0, "--seed", metavar="N", min=0, help="Seed of faults, camera noise, perception and demonstrations."),
+        time_budget: float = typer.Option(400.0, "--time-budget", metavar="SECONDS", help="Simulated seconds for the whole episode (calibration, sensing, plans, recoveries)."),
+        realism: str = typer.Option("dvrk", "--realism", metavar="PROFILE", help="Simulator error model: ideal, ideal-contact, dvrk, harsh or a YAML file; with errors the episode calibrates at start."),
+        out: Optional[Path] = typer.Option(None, "--out", metavar="DIR", help="Directory for episode.jsonl and report.html (default out/run-SCENARIO)."),
         oracle: bool = typer.Option(False, "--oracle", help="Use the simulator's ground truth instead of the camera (debugging aid)."),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout and nothing else."),
     ) -> None:

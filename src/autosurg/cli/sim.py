@@ -31,11 +31,11 @@ def register(app: typer.Typer) -> None:
     @app.command("sim")
     @user_errors
     def sim(
-        scenario: str = typer.Argument(..., help="Built-in scenario name (a, b, c, complete, ...) or a YAML file."),
-        snapshot: Optional[Path] = typer.Option(None, "--snapshot", help="Write the camera view (RGB | depth) to this PNG."),
-        steps: Optional[int] = typer.Option(None, "--steps", min=0, help="Run this many 1 ms physics steps and report whether everything stays at rest."),
-        seed: int = typer.Option(0, "--seed", help="Seed of the error model's draws and of the camera noise."),
-        realism: str = typer.Option("dvrk", "--realism", help="Error model: ideal, ideal-contact, dvrk, harsh or a YAML file."),
+        scenario: str = typer.Argument(..., metavar="SCENARIO", help="Built-in scenario name (a, b, c, complete, ...) or a YAML file."),
+        snapshot: Optional[Path] = typer.Option(None, "--snapshot", metavar="OUT.png", help="Write the camera view (RGB | depth) to this PNG."),
+        steps: Optional[int] = typer.Option(None, "--steps", metavar="N", min=0, help="Run this many 1 ms physics steps and report whether everything stays at rest."),
+        seed: int = typer.Option(0, "--seed", metavar="N", help="Seed of the error model's draws and of the camera noise."),
+        realism: str = typer.Option("dvrk", "--realism", metavar="PROFILE", help="Error model: ideal, ideal-contact, dvrk, harsh or a YAML file."),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout and nothing else."),
     ) -> None:
         """Build the MuJoCo scene of a scenario: render the camera view and/or run physics."""
