@@ -114,6 +114,11 @@ def test_a_reproduces_the_paper_fig5_from_the_episode_log(ep_a):
     assert recovery["new_plan"] == 2
     plans = [r for r in recs if r["event"] == "plan"]
     assert [p["status"] for p in plans] == ["plan", "plan", "plan"] and plans[-1]["actions"] == []
+    # each plan says why it was made: the first from the scene, the second after the fall
+    # (naming the failure the log recorded), the third because plan 2 ran to its end
+    assert plans[0]["reason"].startswith("the first plan")
+    assert plans[1]["reason"].startswith(f"re-plan after ring_fallen in move(psm1,center): {failure['message'].rstrip('.')}")
+    assert plans[2]["reason"].startswith("plan 2 ran to its end")
     assert "on(ring,red,peg,red)" in next(r for r in recs if r["event"] == "sense" and r["t"] >= recovery["t"])["facts"]
     end = next(r for r in recs if r["event"] == "supervisor_end")
     assert end["success"] is True and end["stop"] == "goal"

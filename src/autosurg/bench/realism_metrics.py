@@ -32,8 +32,10 @@ from typing import Any
 
 import numpy as np
 
+from autosurg.execution.monitor import UNSAFE_TIP_DISTANCE
+
 #: Tool tips closer than this are unsafe (issue 12), mm.
-UNSAFE_TIP_DISTANCE_MM = 5.0
+UNSAFE_TIP_DISTANCE_MM = UNSAFE_TIP_DISTANCE * 1000
 #: Two-sided 95 % normal quantile.
 Z95 = 1.959963984540054
 

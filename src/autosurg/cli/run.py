@@ -87,7 +87,13 @@ def _print(result, doc: dict) -> None:
     con.print(f"scenario {doc['scenario']} ({doc['mode']}), seed {doc['seed']}, sensor "
               f"{'oracle (ground truth)' if result.records and result.records[0].get('sensor') == 'oracle' else 'camera + perception'}")
     for p in o.plans:
-        con.print(f"plan {p['version']} at {p['t']:.2f} s: {p['status']}, {len(p['actions'])} actions (horizon {p['horizon']})")
+        if p["status"] == "plan" and not p["actions"]:
+            what = "goal reached, nothing left to do"
+        elif p["status"] == "plan":
+            what = f"{len(p['actions'])} actions (horizon {p['horizon']})"
+        else:
+            what = f"no plan ({p['status']})"
+        con.print(f"plan {p['version']} at {p['t']:.2f} s: {what}; {p.get('reason', '')}", highlight=False)
     for a in o.actions:
         if not a.helper:
             con.print(f"  {a.t0:7.2f}-{a.t1:7.2f} s  [{a.plan}:{a.step:>2}] {a.atom:<26} {a.status}", highlight=False)

@@ -205,7 +205,7 @@ def judge(world: Any) -> tuple[bool, str, dict]:
             wrong.append(f"the {c} ring is {where}")
     if wrong:
         return False, "; ".join(wrong) + ".", rings
-    return True, "every ring in play is on the peg of its colour (simulator ground truth).", rings
+    return True, "every ring in play is on the peg of its colour and released.", rings
 
 
 def verdict(supervisor_ok: bool, supervisor_reason: str, truth_ok: bool, truth_reason: str) -> tuple[bool, str]:

@@ -23,6 +23,8 @@ from .log import EpisodeLog
 #: (m): MuJoCo's soft contacts let touching bodies sit a few micrometres apart or inside
 #: each other.
 PEG_CONTACT = 1e-4
+#: Tool tips closer than this (m) are an unsafe event (issue 12's safety target).
+UNSAFE_TIP_DISTANCE = 0.005
 #: Distances are measured up to this far (m); the clearance is reported up to it.
 CLEARANCE_RANGE = 0.01
 

@@ -21,6 +21,9 @@ import numpy as np
 
 from autosurg.world import ARMS
 
+from .instrument import INSTRUMENT_PEG_CLEARANCE
+from .monitor import CLEARANCE_RANGE, PEG_CONTACT, UNSAFE_TIP_DISTANCE
+
 KIND_COLOURS = {
     "move_ring": "#4e79a7", "move_peg": "#59a14f", "move_center": "#b07aa1", "grasp": "#f28e2b",
     "release": "#edc948", "extract": "#76b7b2", "helper": "#bab0ac", "retreat": "#d7d2cc",
@@ -59,7 +62,7 @@ def timeline_svg(actions: list, failures: list, t_end: float, width: int = 1000)
     lane_h, left, top = 34, 60, 10
     t_end = max(t_end, 1e-3)
     sx = (width - left - 10) / t_end
-    h = top + lane_h * len(ARMS) + 30
+    h = top + lane_h * len(ARMS) + 44
     out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{h}" font-family="sans-serif" font-size="11">']
     for i, arm in enumerate(ARMS):
         y = top + i * lane_h
@@ -73,9 +76,9 @@ def timeline_svg(actions: list, failures: list, t_end: float, width: int = 1000)
         stroke = ' stroke="#d62728" stroke-width="2"' if a.status == "failed" else (' stroke="#555" stroke-dasharray="3,2"' if a.status == "stopped" else "")
         tip = html.escape(f"{a.atom} [plan {a.plan}, step {a.step}] {a.t0:.2f}-{t1:.2f} s, {a.status}" + (f" — {a.why}" if a.why else ""))
         out.append(f'<rect x="{x:.1f}" y="{y}" width="{w:.1f}" height="{lane_h - 10}" fill="{colour}"{stroke}><title>{tip}</title></rect>')
-        if w > 40:
-            label = html.escape(a.atom.split("(")[0] + ("" if a.helper else "(" + a.atom.split("(", 1)[1].split(",", 1)[-1]))
-            out.append(f'<text x="{x + 2:.1f}" y="{y + 15}" font-size="9" fill="#fff">{label[:int(w / 5)]}</text>')
+        label = _bar_label(a.atom, w)
+        if label:
+            out.append(f'<text x="{x + 2:.1f}" y="{y + 15}" font-size="9" fill="#fff">{html.escape(label)}</text>')
     for f in failures:
         x = left + f["time"] * sx
         out.append(f'<line x1="{x:.1f}" y1="{top}" x2="{x:.1f}" y2="{top + lane_h * len(ARMS)}" stroke="#d62728" stroke-width="2"><title>{html.escape(f["message"])}</title></line>')
@@ -84,8 +87,23 @@ def timeline_svg(actions: list, failures: list, t_end: float, width: int = 1000)
     for k in range(0, int(t_end) + 1, step):
         x = left + k * sx
         out.append(f'<line x1="{x:.1f}" y1="{y_axis - 8}" x2="{x:.1f}" y2="{y_axis - 4}" stroke="#333"/><text x="{x - 4:.1f}" y="{y_axis + 6}">{k}</text>')
-    out.append(f'<text x="{width - 60}" y="{y_axis + 6}">time (s)</text></svg>')
+    out.append(f'<text x="{left}" y="{y_axis + 24}">time (s), simulated</text></svg>')
     return "".join(out)
+
+
+#: Width (px) of one character of the timeline's 9 px bar labels, with a margin.
+_LABEL_CHAR_PX = 5.2
+
+
+def _bar_label(atom: str, width_px: float) -> str:
+    """The longest of "move ring red", "move red", "move" that fits a bar, or nothing:
+    a label is never cut (the bar's tooltip has the whole action)."""
+    name, _, rest = atom.partition("(")
+    args = [x for x in rest.rstrip(")").split(",") if x and not x.startswith("psm")]
+    for label in (" ".join([name, *args]), " ".join([name, *args[-1:]]), name):
+        if len(label) * _LABEL_CHAR_PX + 4 <= width_px:
+            return label
+    return ""
 
 
 def trajectory_figure(traj: dict, pegs: dict, failures: list) -> Any:
@@ -117,15 +135,25 @@ def trajectory_figure(traj: dict, pegs: dict, failures: list) -> Any:
         axk = fig.add_subplot(3, 2, 2 * (k + 1))
         for a in ARMS:
             m, c = traj.get(f"{a}_measured"), traj.get(f"{a}_commanded")
+            # measured wide and pale underneath, commanded thin, dark and dashed on top, so
+            # the commanded line shows even where tracking is close
             if m is not None and len(m):
-                axk.plot(t, m[:, k], color=styles[a], lw=1)
+                axk.plot(t, m[:, k], color=styles[a], lw=2.5, alpha=0.45)
             if c is not None and len(c):
-                axk.plot(t, c[:, k], color=styles[a], lw=0.8, ls="--")
+                axk.plot(t, c[:, k], color="black" if a == ARMS[0] else "saddlebrown", lw=0.8, ls=(0, (4, 2)))
         for f in failures:
             axk.axvline(f["time"], color="#d62728", lw=1)
         axk.set_ylabel(f"{name} (m)")
         if k == 2:
-            axk.set_xlabel("time (s); dashed: commanded, solid: measured, red: failures")
+            axk.set_xlabel("time (s), simulated")
+            from matplotlib.lines import Line2D
+
+            axk.legend(handles=[Line2D([], [], color=styles[ARMS[0]], lw=2.5, alpha=0.45, label=f"{ARMS[0]} measured"),
+                                Line2D([], [], color="black", lw=0.8, ls=(0, (4, 2)), label=f"{ARMS[0]} commanded"),
+                                Line2D([], [], color=styles[ARMS[1]], lw=2.5, alpha=0.45, label=f"{ARMS[1]} measured"),
+                                Line2D([], [], color="saddlebrown", lw=0.8, ls=(0, (4, 2)), label=f"{ARMS[1]} commanded"),
+                                Line2D([], [], color="#d62728", lw=1, label="failure")],
+                       fontsize=6, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.55))
     fig.tight_layout()
     return fig
 
@@ -174,7 +202,7 @@ def render_report(result: Any) -> str:
         "<style>body{font-family:sans-serif;margin:20px;max-width:1100px}table{border-collapse:collapse;margin:6px 0}"
         "td,th{border:1px solid #ccc;padding:3px 6px;font-size:12px;vertical-align:top}th{background:#f3f3f3}"
         ".ok{color:#2a7d2a}.bad{color:#c62828}code{font-size:11px}img{max-width:100%}"
-        ".frames{display:flex;flex-wrap:wrap;gap:8px}.frames figure{margin:0;width:330px}figcaption{font-size:11px}</style>",
+        ".frames{display:flex;flex-wrap:wrap;gap:8px}.frames figure{margin:0;width:540px}figcaption{font-size:11px}</style>",
         "</head><body>",
         f"<h1>Episode: scenario {esc(result.scenario)}, {esc(result.mode)} mode</h1>",
         f"<p id='verdict' class='{'ok' if result.success else 'bad'}'><b>{verdict}</b>: {esc(result.reason)}</p>",
@@ -189,7 +217,13 @@ def render_report(result: Any) -> str:
     s = result.safety
     parts.append("<h2>Safety (measured over the run)</h2>" + _table([[
         f"{s['min_tip_distance_mm']:.1f} mm", str(s["joint_limit_violations"]), str(len(s["peg_contacts"])),
-        f"{s['min_peg_clearance_mm']} mm"]], ["closest tool tips", "commands outside joint limits", "tool-peg contacts while moving", "closest tool-peg clearance"]))
+        f"{s['min_peg_clearance_mm']} mm"]], ["closest tool tips", "commands outside joint limits", "tool-peg contacts while moving", "closest tool-peg clearance"])
+        + "<p style='font-size:11px'>Closest tool tips: the smallest distance between the two tool tips (unsafe below "
+        f"{UNSAFE_TIP_DISTANCE * 1000:.0f} mm). Tool-peg contacts: times the moving instrument (shaft, wrist, jaws) touched a peg "
+        f"(closer than {PEG_CONTACT * 1000:.1f} mm; the safe value is 0). Closest tool-peg clearance: the smallest gap "
+        f"between the moving instrument and any peg, measured up to {CLEARANCE_RANGE * 1000:.0f} mm (blank when never "
+        f"closer); the supervisor's grasp and placement poses keep at least {INSTRUMENT_PEG_CLEARANCE * 1000:.1f} mm, "
+        "and the DMPs' peg potentials keep the paths away.</p>")
     if result.faults:
         parts.append("<h2>Injected faults</h2>" + _table([[esc(str(f))] for f in result.faults], ["fault (schedule)"])
                      + _table([[f"{r['time']:.2f}", esc(r["kind"]), esc(r["detail"]), "yes" if r["fired"] else "no"] for r in result.fault_log],
@@ -223,11 +257,13 @@ def render_report(result: Any) -> str:
         acts = "<br>".join(f"{a['step']}: <code>{esc(a['atom'])}</code>" for a in p["actions"]) or "(empty: the goal holds)"
         expl = "<br>".join(esc(x) for x in p["explanation"])
         facts = " ".join(f"<code>{esc(x)}</code>" for x in p["facts"])
-        parts.append(f"<h3>Plan {p['version']} at t = {p['t']:.2f} s: {esc(p['status'])}, horizon {p['horizon']}, "
-                     f"planned in {p['planning_s']} s</h3>"
+        what = ("goal reached, nothing left to do" if p["status"] == "plan" and not p["actions"]
+                else f"{esc(p['status'])}, horizon {p['horizon']}")
+        parts.append(f"<h3>Plan {p['version']} at t = {p['t']:.2f} s: {what}, planned in {p['planning_s']} s</h3>"
+                     + (f"<p>Why this plan: {esc(p['reason'])}.</p>" if p.get("reason") else "")
                      + _table([[facts, acts, expl]], ["sensed facts", "actions", "explanation"]))
     if o.snapshots:
-        figs = "".join(f"<figure><img alt='camera frame at {t:.2f} s' src='{_png(rgb, 0.5)}'><figcaption>t = {t:.2f} s: {esc(label)}</figcaption></figure>"
+        figs = "".join(f"<figure><img alt='camera frame at {t:.2f} s' src='{_png(rgb)}'><figcaption>t = {t:.2f} s: {esc(label)}</figcaption></figure>"
                        for t, label, rgb in o.snapshots[:12])
         parts.append(f"<h2>Camera frames at key moments</h2><div class='frames'>{figs}</div>")
     if len(o.trajectory.get("t", [])):

@@ -48,6 +48,7 @@ from .scheduler import PlanRun, Retreats
 from .errors import BudgetExceeded, RunFailure
 from .executors import JawExecutor, TrackedArm
 from .log import EpisodeLog
+from .frames import annotate_frame
 from .records import ActionRecord, Outcome, SupervisorConfig, action_why
 
 #: Downsampling of the recorded trajectories (control cycles).
@@ -170,6 +171,7 @@ class Supervisor:
         self._initial_sense()
         self._snapshot("initial scene")
         replans, plans = 0, 0
+        why_plan = "the first plan, from the initial scene"
         while True:
             plans += 1
             facts = self._facts()
@@ -180,7 +182,8 @@ class Supervisor:
             plan_doc = {"version": self.plan_version, "t": round(self.clock.time, 4), "status": result.status,
                         "horizon": result.horizon, "optimal": result.optimal,
                         "actions": [a.to_json() for a in result.actions], "explanation": list(result.explanation),
-                        "facts": facts.to_atoms(), "planning_s": round(result.times.get("total_s", math.nan), 4)}
+                        "facts": facts.to_atoms(), "planning_s": round(result.times.get("total_s", math.nan), 4),
+                        "reason": why_plan}
             self.out.plans.append(plan_doc)
             self.log.write("plan", self.clock.time, **{k: v for k, v in plan_doc.items() if k != "t"})
             self._check_budget()  # planning takes the clock's time on a real robot
@@ -201,6 +204,7 @@ class Supervisor:
             failure = PlanRun(self, result, facts.to_atoms()).run()
             if failure is None:
                 self._sense_until_settled()
+                why_plan = f"plan {self.plan_version} ran to its end; the scene re-sensed at rest is planned again"
                 continue
             replans += 1
             self._record_failure(failure.to_json())
@@ -210,6 +214,7 @@ class Supervisor:
                 n = cfg.max_replans
                 why = f"stopped after {n} re-plan{'' if n == 1 else 's'}; last failure: {failure.message}"
                 return self._finish(False, why, "replans_exhausted")
+            why_plan = f"re-plan after {failure.kind} in {failure.action}: {failure.message.rstrip('.')}"
             opened = self._open_empty_jaws()
             self._sense_until_settled()
             if failure.kind == "grasp_failed":
@@ -379,8 +384,14 @@ class Supervisor:
 
     def _snapshot(self, label: str) -> None:
         rgb = self.sensor.snapshot()
-        if rgb is not None:
-            self.out.snapshots.append((round(self.clock.time, 3), label, rgb.copy()))
+        if rgb is None:
+            return
+        t = round(self.clock.time, 3)
+        camera = getattr(self.sensor, "camera", None)
+        if camera is not None and self.sa is not None:
+            # what the supervisor believed at this moment, drawn where perception put it
+            rgb = annotate_frame(rgb, camera.intrinsics.matrix(), camera.T_world_camera, self.sa.rings, t, label)
+        self.out.snapshots.append((t, label, rgb.copy()))
 
     def _record(self) -> None:
         self.out.cycles += 1

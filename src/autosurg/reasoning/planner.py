@@ -323,6 +323,8 @@ class TaskPlanner:
 
     def _horizon_sentence(self, lb: int, horizon: int, mode: str) -> str:
         per = "one action per step" if mode == "sequential" else "one action per arm per step"
+        if horizon == 0:
+            return "The goal holds already: every ring in the task is on the peg of its colour and released; nothing to do."
         if horizon == lb:
             return f"Horizon {horizon} ({per}) is the shortest: it equals the admissible lower bound from per-ring action counts."
         return (f"Horizon {horizon} ({per}) is the shortest: the lower bound is {lb} and the solver refuted "
