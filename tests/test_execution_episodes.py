@@ -120,6 +120,14 @@ def test_a_reproduces_the_paper_fig5_from_the_episode_log(ep_a):
     assert plans[1]["reason"].startswith(f"re-plan after ring_fallen in move(psm1,center): {failure['message'].rstrip('.')}")
     assert plans[2]["reason"].startswith("plan 2 ran to its end")
     assert "on(ring,red,peg,red)" in next(r for r in recs if r["event"] == "sense" and r["t"] >= recovery["t"])["facts"]
+    # the slip's fate: paired with the fall the supervisor noticed and the re-plan; a frame
+    # was rendered when it fired, and the report lists it
+    fate = ep_a.summary()["fault_outcomes"]
+    assert [(f["kind"], f["outcome"], f["plan"]) for f in fate] == [("slip", "replanned", 2)]
+    assert [(round(t, 3), k) for t, k, _, _ in ep_a.fault_frames] == [(round(slip["t"], 3), "slip")]
+    assert ep_a.fault_frames[0][3].ndim == 3
+    html_text = ep_a.report_path.read_text()
+    assert "caused a re-plan (plan 2)" in html_text and "render at the firing" in html_text
     end = next(r for r in recs if r["event"] == "supervisor_end")
     assert end["success"] is True and end["stop"] == "goal"
     assert recs[-1]["event"] == "result" and recs[-1]["success"] and recs[-1]["ground_truth_success"]

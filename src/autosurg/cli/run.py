@@ -99,6 +99,12 @@ def _print(result, doc: dict) -> None:
             con.print(f"  {a.t0:7.2f}-{a.t1:7.2f} s  [{a.plan}:{a.step:>2}] {a.atom:<26} {a.status}", highlight=False)
     for f, r in zip(o.failures, o.recoveries + [None] * len(o.failures)):
         con.print(f"failure at {f['time']:.2f} s in {f['action']}: {f['message']}" + (" -> re-planned" if r else ""))
+    from autosurg.execution.fault_summary import fault_fates
+
+    for fate in fault_fates(result.fault_log, o.failures, o.recoveries, result.records):
+        con.print(fate.sentence(), highlight=False)
+    if result.faults and not result.fault_log:
+        con.print(f"{len(result.faults)} fault(s) scheduled, none triggered", highlight=False)
     s = doc["safety"]
     con.print(f"safety: closest tool tips {s['min_tip_distance_mm']:.1f} mm, {s['joint_limit_violations']} joint-limit violations, "
               f"{len(s['peg_contacts'])} tool-peg contacts")

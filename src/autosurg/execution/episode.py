@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import tempfile
 import time
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -141,6 +141,7 @@ class EpisodeResult:
     report_path: Path | None = None
     records: list = field(default_factory=list)
     pegs: dict = field(default_factory=dict)
+    fault_frames: list = field(default_factory=list)
 
     @property
     def task_time(self) -> float:
@@ -149,6 +150,7 @@ class EpisodeResult:
     def summary(self) -> dict:
         """The result as one JSON-ready mapping (``autosurg run --json``); ``task_time_s`` is
         simulated time, ``task_time_per_ring_s`` divides it by the rings moved (grasped)."""
+        from .fault_summary import fault_fates
         from .profile import rings_moved, time_profile
 
         o = self.outcome
@@ -163,6 +165,7 @@ class EpisodeResult:
             "failures": o.failures, "recoveries": o.recoveries, "actions": len([a for a in o.actions if not a.helper]),
             "frames": o.frames, "dropped_frames": o.dropped_frames, "safety": self.safety, "final_rings": self.final_rings,
             "faults": self.faults, "fault_log": self.fault_log,
+            "fault_outcomes": [asdict(f) for f in fault_fates(self.fault_log, o.failures, o.recoveries, self.records)],
             "control_cycle_median_ms": round(float(np.median(o.cycle_s)) * 1000, 4) if o.cycle_s else None,
             "calibration": self.calibration_summary(),
             "log": str(self.log_path) if self.log_path else None, "report": str(self.report_path) if self.report_path else None,
@@ -265,6 +268,16 @@ class Episode:
     out: Path | None
     report: bool
     wall0: float
+    #: (simulated time, fault kind, what it did, RGB (H, W, 3)) at each firing, for the report
+    fault_frames: list = field(default_factory=list)
+
+    def take_fault_frame(self, camera: Any) -> Callable[[Any], None]:
+        """The injector's ``on_fire`` hook: a noise-free render at the moment a fault fires
+        (the camera's :meth:`render` draws no random numbers, so the episode is unchanged)."""
+        def on_fire(record: Any) -> None:
+            rgb, _ = camera.render()
+            self.fault_frames.append((record.time, record.kind, record.detail, rgb.copy()))
+        return on_fire
 
     def run(self) -> EpisodeResult:
         """Run the supervisor (a runtime failure ends it with a reason), let the scene settle,
@@ -288,6 +301,7 @@ class Episode:
         self.log.close()
         result.records = self.log.records
         result.pegs = dict(sup.sa.pegs) if sup.sa is not None else {}
+        result.fault_frames = self.fault_frames
         if self.out is not None and self.report:
             from .report import write_report
 
@@ -348,7 +362,10 @@ def prepare_episode(scenario: str | Scenario, mode: str | None = None, optimize:
                      grasp_clear={a: instrument_clear(kin[a]) for a in ARMS},
                      shaft_axes={a: shaft_axis(kin[a]) for a in ARMS},
                      startup=calibration_startup(world, camera, seed, log) if calibrate else None)
-    return Episode(sc, mode, seed, tuple(faults), world, sensor, sup, monitor, log, out, report, wall0)
+    episode = Episode(sc, mode, seed, tuple(faults), world, sensor, sup, monitor, log, out, report, wall0)
+    if out is not None and report:
+        world.faults.on_fire = episode.take_fault_frame(camera)
+    return episode
 
 
 def run_episode(scenario: str | Scenario, mode: str | None = None, optimize: bool | None = None,

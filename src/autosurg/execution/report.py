@@ -191,6 +191,32 @@ def corrections_section(records: list[dict]) -> str:
     return head + _table(rows, ["t (s)", "kind", "arm / ring", "measured", "changed"])
 
 
+_FATE_WORDS = {"replanned": "caused a re-plan", "ended_episode": "ended the episode", "absorbed_online": "absorbed online",
+               "unnoticed": "absorbed (no failure noticed)", "not_fired": "did not fire"}
+
+
+def faults_section(result: Any) -> str:
+    """The schedule, then every fault log entry (fired or not) with what the supervisor noticed
+    next and whether it was absorbed or caused a re-plan, and a frame at each firing."""
+    from .fault_summary import fault_fates
+
+    esc = html.escape
+    o = result.outcome
+    fates = fault_fates(result.fault_log, o.failures, o.recoveries, result.records)
+    rows = [[f"{f.time:.2f}", esc(f.kind), esc(f.detail), "yes" if f.fired else "no", esc(f.noticed) or "-",
+             esc(_FATE_WORDS[f.outcome] + (f" (plan {f.plan})" if f.plan else ""))] for f in fates]
+    out = ("<h2>Injected faults</h2>" + _table([[esc(str(f))] for f in result.faults], ["fault (schedule)"])
+           + _table(rows, ["t (s)", "kind", "what the simulator did", "fired", "what the supervisor noticed next", "outcome"]))
+    if not fates:
+        out += "<p>No fault was triggered.</p>"
+    frames = getattr(result, "fault_frames", [])
+    if frames:
+        figs = "".join(f"<figure><img alt='fault {esc(k)} at {t:.2f} s' src='{_png(rgb)}'><figcaption>t = {t:.2f} s: "
+                       f"{esc(k)}: {esc(d)} (simulator's render at the firing)</figcaption></figure>" for t, k, d, rgb in frames[:12])
+        out += f"<div class='frames'>{figs}</div>"
+    return out
+
+
 def render_report(result: Any) -> str:
     """The report's HTML text for an :class:`autosurg.execution.episode.EpisodeResult`."""
     o = result.outcome
@@ -225,9 +251,7 @@ def render_report(result: Any) -> str:
         f"closer); the supervisor's grasp and placement poses keep at least {INSTRUMENT_PEG_CLEARANCE * 1000:.1f} mm, "
         "and the DMPs' peg potentials keep the paths away.</p>")
     if result.faults:
-        parts.append("<h2>Injected faults</h2>" + _table([[esc(str(f))] for f in result.faults], ["fault (schedule)"])
-                     + _table([[f"{r['time']:.2f}", esc(r["kind"]), esc(r["detail"]), "yes" if r["fired"] else "no"] for r in result.fault_log],
-                              ["t (s)", "kind", "what the simulator did", "fired"]))
+        parts.append(faults_section(result))
     from .profile import rings_moved, time_profile
 
     prof, moved = time_profile(o), rings_moved(o)

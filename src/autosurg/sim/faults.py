@@ -37,7 +37,7 @@ The injector acts only through the world's public methods: ``slip``, ``push_ring
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -161,6 +161,8 @@ class FaultInjector:
         self.rng = np.random.default_rng(self.seed)
         self._pending = [_Pending(f) for f in faults]
         self.log: list[FaultRecord] = []
+        #: Called with each record of a fault that fired (the episode takes a report frame).
+        self.on_fire: Callable[[FaultRecord], None] | None = None
 
     # ---------------------------------------------------------------- helpers
     def _draw(self, fault: Fault) -> bool:
@@ -168,7 +170,10 @@ class FaultInjector:
         return bool(self.rng.random() < fault.probability)
 
     def _note(self, t: float, kind: str, detail: str, fired: bool = True) -> None:
-        self.log.append(FaultRecord(round(t, 6), kind, detail, fired))
+        record = FaultRecord(round(t, 6), kind, detail, fired)
+        self.log.append(record)
+        if fired and self.on_fire is not None:
+            self.on_fire(record)
 
     def _matches(self, fault: Fault, arm: str | None, ring: str | None) -> bool:
         return (fault.arm is None or fault.arm == arm) and (fault.ring is None or fault.ring == ring)
