@@ -66,3 +66,44 @@ def test_run_succeeds_with_json_log_and_report(tmp_path):
     assert (out / "episode.jsonl").is_file() and (out / "report.html").is_file()
     first = json.loads((out / "episode.jsonl").read_text().splitlines()[0])
     assert first["sensor"] == "oracle" and first["seed"] == 3
+
+
+@pytest.fixture(scope="module")
+def learned_library(tmp_path_factory):
+    """A gesture library written by the CLI's own pipeline: demos generate, then learn."""
+    d = tmp_path_factory.mktemp("gestures")
+    assert CliRunner().invoke(app, ["demos", "generate", "--out", str(d / "demos"), "--seed", "4"]).exit_code == 0
+    r = CliRunner().invoke(app, ["learn", str(d / "demos"), "--out", str(d / "lib.npz")])
+    assert r.exit_code == 0, r.output
+    return d / "lib.npz"
+
+
+def test_run_executes_the_library_learn_wrote(tmp_path, learned_library):
+    from autosurg.execution import read_log
+    from autosurg.motion import GestureLibrary
+
+    sc = tmp_path / "one.yaml"
+    sc.write_text(ONE_RING)
+    r = CliRunner().invoke(app, ["run", str(sc), "--oracle", "--realism", "ideal", "--out", str(tmp_path / "o"),
+                                 "--gestures", str(learned_library), "--json"])
+    assert r.exit_code == 0, r.output
+    head = read_log(tmp_path / "o" / "episode.jsonl")[0]
+    lib = GestureLibrary.load(learned_library)
+    assert head["gesture_source"] == str(learned_library)
+    assert head["gestures"] == {g: round(lib[g].duration, 3) for g in lib.names()}
+
+
+def test_a_bad_or_incomplete_gesture_library_is_refused(tmp_path, learned_library):
+    from autosurg.motion import GestureLibrary
+
+    partial = GestureLibrary()
+    full = GestureLibrary.load(learned_library)
+    for g in ("move_ring", "move_peg"):
+        partial.add(g, full[g])
+    partial.save(tmp_path / "partial.npz")
+    (tmp_path / "junk.npz").write_bytes(b"not a zip")
+    for path, needle in [(tmp_path / "partial.npz", "has no move_center gesture"),
+                         (tmp_path / "junk.npz", "cannot be read as a gesture library"),
+                         (tmp_path / "none.npz", "no such gesture library file")]:
+        r = CliRunner().invoke(app, ["run", "a", "--gestures", str(path)])
+        assert r.exit_code == 2 and needle in r.output and "Traceback" not in r.output, r.output

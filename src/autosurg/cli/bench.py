@@ -27,7 +27,7 @@ def register(app: typer.Typer) -> None:
     @user_errors
     def bench(
         name: str = typer.Argument(..., metavar="NAME", help=f"Benchmark to run: {', '.join(BENCHMARKS)}."),
-        json_file: Optional[Path] = typer.Option(None, "--json", metavar="None", help="Write the results as JSON to this file."),
+        json_file: Optional[Path] = typer.Option(None, "--json", metavar="FILE", help="Write the results as JSON to this file."),
         repeat: Optional[int] = typer.Option(None, "--repeat", metavar="N", help="Timed runs per row (default per benchmark, at least 10 where a run is short)."),
         episodes: Optional[int] = typer.Option(None, "--episodes", metavar="EPISODES", help="realism: random scenarios per profile and sweep level (default 10)."),
         workers: Optional[int] = typer.Option(None, "--workers", metavar="WORKERS", help="realism: worker processes (default 2)."),

@@ -40,7 +40,7 @@ def register(app: typer.Typer) -> None:
     @user_errors
     def learn(
         folder: Path = typer.Argument(..., metavar="FOLDER", help="Directory of demonstrations (as written by 'demos generate')."),
-        out: Path = typer.Option(..., "--out", metavar="DIR", help="Gesture library file to write (.npz)."),
+        out: Path = typer.Option(..., "--out", metavar="FILE.npz", help="Gesture library file to write (.npz)."),
         plot: Optional[Path] = typer.Option(None, "--plot", metavar="FIG.png", help="Also draw raw, roto-dilated and learned trajectories (PNG)."),
         basis: str = typer.Option("mollifier", "--basis", metavar="BASIS", help="mollifier or gaussian."),
         rotation: str = typer.Option("upright", "--rotation", metavar="ROTATION", help="upright (keeps world z up) or minimal (the paper's)."),

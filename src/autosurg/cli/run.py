@@ -44,6 +44,7 @@ def register(app: typer.Typer) -> None:
         realism: str = typer.Option("dvrk", "--realism", metavar="PROFILE", help="Simulator error model: ideal, ideal-contact, dvrk, harsh or a YAML file; with errors the episode calibrates at start."),
         out: Optional[Path] = typer.Option(None, "--out", metavar="DIR", help="Directory for episode.jsonl and report.html (default out/run-SCENARIO)."),
         oracle: bool = typer.Option(False, "--oracle", help="Use the simulator's ground truth instead of the camera (debugging aid)."),
+        gestures: Optional[Path] = typer.Option(None, "--gestures", metavar="FILE", help="Gesture library (.npz, from 'autosurg learn') to execute; default: learned from the seeded synthetic demonstrations."),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout and nothing else."),
     ) -> None:
         """Run SCENARIO end to end in simulation and write its episode log and report."""
@@ -61,13 +62,20 @@ def register(app: typer.Typer) -> None:
         from autosurg.sim.realism import load_realism
 
         profile = load_realism(realism)
+        if gestures is not None:
+            from autosurg.execution.episode import load_gestures
+
+            try:
+                load_gestures(gestures)  # refused before any simulation starts
+            except InputError as exc:
+                raise fail(f"--gestures: {exc}") from None
         out_dir = out if out is not None else Path("out") / f"run-{sc.name}"
         try:
             check_out_dir(out_dir)
         except InputError as exc:
             raise fail(f"--out: {exc}") from None
         result = run_episode(sc, mode=mode, optimize=optimize, faults=schedule, seed=seed, out_dir=out_dir, oracle=oracle,
-                             config=SupervisorConfig(time_budget=time_budget), realism=profile)
+                             config=SupervisorConfig(time_budget=time_budget), realism=profile, gestures=gestures)
         doc = result.summary()
         if as_json:
             print(json.dumps(doc, default=str))

@@ -58,6 +58,23 @@ def gesture_library(seed: int = 0, cache_dir: Path | None = None) -> Any:
     return lib
 
 
+def load_gestures(gestures: Any) -> Any:
+    """A gesture library from a ``.npz`` path (``autosurg learn``'s output) or a
+    :class:`autosurg.motion.GestureLibrary`, checked to have every gesture a run executes.
+
+    Raises
+    ------
+    InputError
+        one sentence: no such file, not a library, damaged, or a gesture missing or unusable.
+    """
+    from autosurg.motion import GestureLibrary
+
+    if isinstance(gestures, GestureLibrary):
+        return gestures.check_complete()
+    path = Path(gestures)
+    return GestureLibrary.load(path).check_complete(str(path))
+
+
 def peg_obstacles(pegs: dict, exclude: set = frozenset(), tight: set = frozenset()) -> list:
     """The DMPs' obstacles (:func:`autosurg.motion.pegs_as_obstacles`): one per peg
     ``{name: (x, y)}``, ``exclude`` left out (the target peg of a placement), ``tight`` with
@@ -313,7 +330,7 @@ def prepare_episode(scenario: str | Scenario, mode: str | None = None, optimize:
                     faults: tuple = (), seed: int = 0, out_dir: str | Path | None = None, oracle: bool = False,
                     config: SupervisorConfig | None = None, report: bool = True, camera_backend: str = "auto",
                     layout: Any = None, timed: bool = True, realism: Any = None,
-                    calibrate: bool | None = None) -> Episode:
+                    calibrate: bool | None = None, gestures: Any = None) -> Episode:
     """Set up one simulated episode (see :func:`run_episode` for the parameters)."""
     from autosurg.reasoning import TaskPlanner
     from autosurg.sim import SimClock, SimWorld
@@ -346,10 +363,12 @@ def prepare_episode(scenario: str | Scenario, mode: str | None = None, optimize:
 
         vision = Vision(seed=seed, viewpoint=camera.T_world_camera[:3, 3], expected_pegs=sc.pegs)
         sensor = CameraSensor(camera, vision)
-    library = gesture_library(seed, out)
+    library = load_gestures(gestures) if gestures is not None else gesture_library(seed, out)
     log.write("episode", world.time, scenario=sc.name, description=sc.description, mode=mode, optimize=optimize,
               seed=seed, sensor=sensor.name, faults=describe_faults(tuple(faults)),
-              gestures={g: round(library[g].duration, 3) for g in library.names()}, control_dt=world.control_dt,
+              gestures={g: round(library[g].duration, 3) for g in library.names()},
+              gesture_source=str(gestures) if isinstance(gestures, (str, Path)) else ("given" if gestures is not None else f"learned, seed {seed}"),
+              control_dt=world.control_dt,
               time_budget_s=cfg.time_budget, max_replans=cfg.max_replans, realism=world.realism_report(),
               calibration_at_start=calibrate)
     kin = {a: world.layout.kinematics(a) for a in ARMS}
@@ -372,7 +391,7 @@ def run_episode(scenario: str | Scenario, mode: str | None = None, optimize: boo
                 faults: tuple = (), seed: int = 0, out_dir: str | Path | None = None, oracle: bool = False,
                 config: SupervisorConfig | None = None, report: bool = True, camera_backend: str = "auto",
                 layout: Any = None, timed: bool = True, realism: Any = None,
-                calibrate: bool | None = None) -> EpisodeResult:
+                calibrate: bool | None = None, gestures: Any = None) -> EpisodeResult:
     """Run one episode in simulation and judge it by the supervisor and the ground truth.
 
     Parameters
@@ -396,6 +415,9 @@ def run_episode(scenario: str | Scenario, mode: str | None = None, optimize: boo
         pose and the supervisor commands the corrected arms); None (default) calibrates
         whenever the profile has an error (not ``ideal``/``ideal-contact``). The calibration's
         simulated time counts in the time budget, not in ``task_time_s`` (``calibration_s``)
+    gestures : the gesture library to execute: a ``.npz`` path (``autosurg learn``) or a
+        GestureLibrary, checked complete (InputError otherwise); None learns one from the
+        seeded synthetic demonstrations
 
     Returns
     -------
@@ -404,7 +426,7 @@ def run_episode(scenario: str | Scenario, mode: str | None = None, optimize: boo
     so is a calibration at start that fails or is rejected (failure kind ``calibration``).
     """
     return prepare_episode(scenario, mode, optimize, faults, seed, out_dir, oracle, config, report, camera_backend,
-                           layout, timed, realism, calibrate).run()
+                           layout, timed, realism, calibrate, gestures).run()
 
 
 __all__ = [

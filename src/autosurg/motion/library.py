@@ -133,11 +133,37 @@ class GestureLibrary:
         if meta.get("format") != "autosurg-gestures" or meta.get("version") != FORMAT_VERSION:
             raise InputError(f"{path}: expected an autosurg-gestures file of version {FORMAT_VERSION}.")
         lib = cls()
-        for name, g in meta["gestures"].items():
-            dmp = CartesianDMP(DMPConfig(**g["config"]), backend=backend)
-            dmp.load_arrays({k: data[f"{name}/{k}"] for k in ("weights_position", "weights_orientation", "duration", "n_demos")})
-            lib.add(name, dmp, g.get("info", {}))
+        try:
+            for name, g in meta["gestures"].items():
+                dmp = CartesianDMP(DMPConfig(**g["config"]), backend=backend)
+                dmp.load_arrays({k: data[f"{name}/{k}"] for k in ("weights_position", "weights_orientation", "duration", "n_demos")})
+                lib.add(name, dmp, g.get("info", {}))
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            if isinstance(exc, InputError):
+                raise
+            raise InputError(f"{path}: is a damaged gesture library ({exc.__class__.__name__}: {exc}).") from None
         return lib
+
+    def check_complete(self, source: str = "gesture library") -> "GestureLibrary":
+        """Self, when it has every gesture the supervisor executes (:data:`GESTURES`), each with
+        a finite positive duration and finite weights; otherwise one sentence naming what is wrong.
+
+        Raises
+        ------
+        InputError
+        """
+        missing = [g for g in GESTURES if g not in self.gestures]
+        if missing:
+            raise InputError(f"{source}: has no {', '.join(missing)} gesture (a run needs {', '.join(GESTURES)}; "
+                             f"it has {', '.join(self.gestures) or 'none'}).")
+        for g in GESTURES:
+            dmp = self.gestures[g]
+            arrays = dmp.to_arrays()
+            if not (np.isfinite(dmp.duration) and dmp.duration > 0):
+                raise InputError(f"{source}: gesture {g} has duration {dmp.duration!r} s; expected a positive number.")
+            if not all(np.isfinite(np.asarray(v, float)).all() for v in arrays.values()):
+                raise InputError(f"{source}: gesture {g} has weights that are not finite numbers.")
+        return self
 
 
 def _json_default(o: Any) -> Any:
