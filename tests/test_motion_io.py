@@ -154,3 +154,24 @@ def test_cli_generate_and_learn(tmp_path):
     assert r.exit_code == 2 and "Traceback" not in r.output
     r = runner.invoke(app, ["learn", str(out), "--out", str(tmp_path / "g.txt")])
     assert r.exit_code == 2
+
+
+def test_the_learning_figure_labels_every_axis_and_shows_orientation_and_timing():
+    import matplotlib.pyplot as plt
+
+    from autosurg.cli.motion import learning_figure
+    from autosurg.motion import GestureLibrary, generate_demonstrations
+
+    demos = generate_demonstrations(seed=2)[::6]  # every gesture, fewer demonstrations
+    lib = GestureLibrary.from_demonstrations(demos)
+    fig = learning_figure(lib, demos)
+    try:
+        assert len(fig.axes) == 5 * len(lib.names())  # 4 panels and the jaw's twin axis per gesture
+        twins = [a for a in fig.axes if a.get_ylabel().startswith("jaw angle")]
+        assert len(twins) == len(lib.names())
+        assert all(a.get_xlabel() and a.get_ylabel() for a in fig.axes if a not in twins)
+        titles = [a.get_title() for a in fig.axes]
+        assert sum("orientation" in t for t in titles) == len(lib.names())
+        assert sum(t.startswith("timing") for t in titles) == len(lib.names())
+    finally:
+        plt.close(fig)
