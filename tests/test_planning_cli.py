@@ -20,7 +20,9 @@ def test_plan_json_contract():
     res = runner.invoke(app, ["plan", "a", "--json"])
     assert res.exit_code == 0
     doc = json.loads(res.stdout)
-    assert set(doc) == {"status", "horizon", "optimal", "actions", "lower_bound", "cost", "core", "explanation", "times"}
+    assert set(doc) == {"scenario", "mode", "optimize", "facts", "notes",
+                        "status", "horizon", "optimal", "actions", "lower_bound", "cost", "core", "explanation", "times"}
+    assert (doc["scenario"], doc["mode"], doc["optimize"], doc["notes"]) == ("a", "sequential", True, [])
     assert doc["status"] == "plan" and doc["horizon"] == 12 and doc["optimal"] is True and doc["lower_bound"] == 12
     # scenario a optimises (Fig. 5): some shortest plan approaches every ring closest first
     assert doc["core"] == [] and doc["cost"] == 0
@@ -95,3 +97,19 @@ def test_bad_input_exits_2_with_one_sentence(tmp_path):
         assert res.returncode == 2, args
         assert "Traceback" not in res.stderr and res.stderr.strip().count("\n") == 0, res.stderr
     assert "rings.red.peg" in _run("plan", str(bad)).stderr
+
+
+def test_plan_json_carries_scenario_mode_facts_and_hidden_rings(tmp_path):
+    path = tmp_path / "h.yaml"
+    path.write_text("rings:\n  red: {base: [-0.04, 0.0]}\n  green: hidden\n")
+    res = runner.invoke(app, ["plan", str(path), "--json", "--mode", "parallel"])
+    doc = json.loads(res.stdout)
+    assert res.exit_code == 0 and doc["scenario"] == "h" and doc["mode"] == "parallel" and doc["optimize"] is False
+    assert "reachable(psm1,ring,red)" in doc["facts"] and not any("ring,green" in f for f in doc["facts"])
+    assert doc["notes"] == ["ring green is hidden: it is not part of the plan until it is seen"]
+
+
+def test_plan_table_gives_every_action_an_effect():
+    res = runner.invoke(app, ["plan", "b"], env={"COLUMNS": "200"})
+    rows = [line for line in res.stdout.splitlines() if "release(psm" in line or "extract(psm" in line]
+    assert rows and all("no longer" in line for line in rows)

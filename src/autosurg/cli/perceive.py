@@ -130,9 +130,11 @@ def _print(doc: dict[str, Any]) -> None:
                       f"{r.get('normal_error_deg', float('nan')):.2f}", f"{r['rms_mm']:.3f}", str(r["n_points"]))
             if not r["in_view"]:
                 notes.append(f"{colour}: found although the ground truth has it out of view")
+        elif r["in_view"]:
+            t.add_row(colour, "MISSED", "", "", "", "", "")
+            notes.append(f"{colour}: in view by the ground truth but not retrieved ({r['reason']})")
         else:
-            t.add_row(colour, "not found", "", "", "", "", "")
-            notes.append(f"{colour}: not retrieved ({r['reason']}); ground truth: {'in view' if r['in_view'] else 'not in view'}")
+            t.add_row(colour, "absent (correct)", "", "", "", "", "")  # not in the scene, or hidden
     console.print(t)
     for note in notes:
         console.print(note)

@@ -37,24 +37,32 @@ def register(app: typer.Typer) -> None:
         result = TaskPlanner(timeout=timeout).plan(
             facts, mode or spec.mode, spec.optimize if optimize is None else optimize
         )
+        hidden = [c for c, r in spec.rings.items() if r.hidden]
+        notes = [f"ring {c} is hidden: it is not part of the plan until it is seen" for c in hidden]
         if as_json:
-            print(json.dumps(result.to_json()))
+            print(json.dumps({"scenario": spec.name, "mode": mode or spec.mode,
+                              "optimize": spec.optimize if optimize is None else optimize,
+                              "facts": facts.to_atoms(), "notes": notes, **result.to_json()}))
         else:
-            _print_plan(spec.name, facts.to_atoms(), result, mode or spec.mode)
+            _print_plan(spec.name, facts.to_atoms(), result, mode or spec.mode, notes)
         if result.status != "plan":
             raise typer.Exit(EXIT_FAILED)
 
 
-def _print_plan(name: str, atoms: list[str], result, mode: str) -> None:
+def _print_plan(name: str, atoms: list[str], result, mode: str, notes: list[str]) -> None:
     console = Console()
     console.print(f"[bold]Scenario {name}[/bold] ({mode}); sensed facts:")
     console.print("  " + ", ".join(atoms))
+    for note in notes:
+        console.print(f"  note: {note}", highlight=False)
     if result.actions:
         table = Table(title=f"Plan: {len(result.actions)} actions in {result.horizon} steps")
-        for col in ("step", "arm", "action", "achieves"):
+        for col in ("step", "arm", "action", "effects"):
             table.add_column(col)
         for a in result.actions:
-            table.add_row(str(a.step), a.arm, a.atom, ", ".join(a.achieves))
+            # a release or an extraction only ends facts: "no longer" says which
+            effects = [*a.achieves, *(f"no longer {x}" for x in a.ends)]
+            table.add_row(str(a.step), a.arm, a.atom, ", ".join(effects))
         console.print(table)
     console.print(f"[bold]Status:[/bold] {result.status}; horizon {result.horizon}; "
                   f"proven shortest: {'yes' if result.optimal else 'no'}")
