@@ -2,6 +2,8 @@
 
 import json
 
+import numpy as np
+
 from typer.testing import CliRunner
 
 from autosurg.cli import app
@@ -33,7 +35,17 @@ def test_sim_snapshot(tmp_path):
     res = runner.invoke(app, ["sim", "a", "--snapshot", str(out)])
     assert res.exit_code == 0, res.output
     img = cv2.imread(str(out))
-    assert img.shape == (480, 1280, 3)
+    from autosurg.cli.sim import SCALE_WIDTH
+
+    assert img.shape == (480, 1280 + SCALE_WIDTH, 3)
+    # the colour scale runs from the colour map's near end (top) to its far end (bottom)
+    import matplotlib
+
+    cmap = matplotlib.colormaps["viridis"]
+    rgb = img[..., ::-1].astype(int)
+    near, far = rgb[30, 1280 + 14], rgb[460, 1280 + 14]
+    assert np.abs(near - np.array(cmap(0.0)[:3]) * 255).max() < 12
+    assert np.abs(far - np.array(cmap(1.0)[:3]) * 255).max() < 12
 
 
 def test_sim_bad_input():

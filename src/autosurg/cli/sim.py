@@ -14,17 +14,39 @@ from autosurg.world import load_scenario
 from ._common import EXIT_FAILED, fail, user_errors
 
 
+#: Width (px) of the depth colour scale beside the depth image, ticks and labels included.
+SCALE_WIDTH = 90
+
+
 def snapshot_image(rgb: np.ndarray, depth: np.ndarray) -> np.ndarray:
-    """RGB and depth side by side, shape (H, 2W, 3) uint8 RGB; depth in a colour map over
-    its valid range (black where there is no return)."""
+    """RGB, depth and the depth's colour scale side by side, shape (H, 2W + SCALE_WIDTH, 3)
+    uint8 RGB; depth in a colour map over its valid range (black where there is no return),
+    the scale ticked in millimetres along the optical axis."""
+    import cv2
     import matplotlib
 
     valid = depth > 0
     lo, hi = (float(depth[valid].min()), float(depth[valid].max())) if valid.any() else (0.0, 1.0)
     norm = np.clip((depth - lo) / max(hi - lo, 1e-6), 0, 1)
-    cmap = matplotlib.colormaps["viridis"](norm)[..., :3]
-    dimg = np.where(valid[..., None], cmap * 255, 0).astype(np.uint8)
-    return np.concatenate([rgb, dimg], axis=1)
+    cmap = matplotlib.colormaps["viridis"]
+    dimg = np.where(valid[..., None], cmap(norm)[..., :3] * 255, 0).astype(np.uint8)
+    h = rgb.shape[0]
+    scale = np.full((h, SCALE_WIDTH, 3), 255, np.uint8)
+    top, bottom = 24, h - 12
+    ramp = cmap(np.linspace(0.0, 1.0, bottom - top))[:, :3] * 255  # near (low) at the top
+    scale[top:bottom, 6:22] = ramp[:, None, :].astype(np.uint8)
+    font = cv2.FONT_HERSHEY_SIMPLEX
+    for k in range(5):
+        y = top + int(round(k / 4 * (bottom - top - 1)))
+        cv2.line(scale, (22, y), (27, y), (0, 0, 0), 1)
+        cv2.putText(scale, f"{(lo + k / 4 * (hi - lo)) * 1000:.0f}", (30, y + 4), font, 0.38, (0, 0, 0), 1, cv2.LINE_AA)
+    cv2.putText(scale, "depth mm", (4, 14), font, 0.38, (0, 0, 0), 1, cv2.LINE_AA)
+    out = np.concatenate([rgb, dimg, scale], axis=1)
+    w = rgb.shape[1]
+    for x, text in ((4, "colour"), (w + 4, "depth (black: no return)")):
+        cv2.putText(out, text, (x, 14), font, 0.42, (0, 0, 0), 3, cv2.LINE_AA)
+        cv2.putText(out, text, (x, 14), font, 0.42, (255, 255, 255), 1, cv2.LINE_AA)
+    return out
 
 
 def register(app: typer.Typer) -> None:
