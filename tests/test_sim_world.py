@@ -125,3 +125,29 @@ def test_ground_truth_facts_of_scenario_b():
     assert ("psm1", "red") in facts.reachable_rings and ("psm2", "red") not in facts.reachable_rings
     assert ("psm2", "green") in facts.reachable_rings
     assert facts.closed_grippers == frozenset() and facts.in_hand == ()
+
+
+def test_the_drawn_clevis_joins_the_wrist_pitch_and_yaw_axes_in_any_pose():
+    # without it the jaws float apart from the shaft's end in every image
+    import mujoco
+
+    from autosurg.sim.model import CLEVIS_RADIUS
+
+    world = SimWorld(load_scenario("a"), seed=0)
+    m, d = world.model, world.data
+    rng = np.random.default_rng(3)
+    for arm in ("psm1", "psm2"):
+        link5, link6 = m.body(f"{arm}_link5").id, m.body(f"{arm}_link6").id
+        clevis = [g for g in range(m.ngeom) if m.geom_bodyid[g] == link5 and m.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE
+                  and abs(m.geom_size[g][0] - CLEVIS_RADIUS) < 1e-9]
+        assert len(clevis) == 1
+        g = clevis[0]
+        for _ in range(3):
+            for j in ("j5", "j6"):
+                d.qpos[m.jnt_qposadr[m.joint(f"{arm}_{j}").id]] = rng.uniform(-1.0, 1.0)
+            mujoco.mj_kinematics(m, d)
+            axis = d.geom_xmat[g].reshape(3, 3)[:, 2] * m.geom_size[g][1]
+            ends = [d.geom_xpos[g] - axis, d.geom_xpos[g] + axis]
+            pitch_axis, yaw_axis = d.xpos[link5], d.xpos[link6]
+            assert min(np.linalg.norm(e - pitch_axis) for e in ends) < 1e-6
+            assert min(np.linalg.norm(e - yaw_axis) for e in ends) < 1e-6

@@ -78,6 +78,9 @@ CALIBRATION_TARGET_SPHERES: dict[str, tuple[float, float, float]] = {
 }
 #: Radius of the calibration spheres (m).
 CALIBRATION_SPHERE_RADIUS = 0.003
+#: Radius (m) of the drawn clevis between the wrist axes (visual only: the wrist sphere and the
+#: jaws are the bodies that collide).
+CLEVIS_RADIUS = 0.0022
 #: Collision bits: rings, board, instruments (shaft, wrist), pusher, jaws (jaw-ring contacts
 #: are explicit pairs instead, so that they can be switched off per arm and ring).
 BIT_RING, BIT_BOARD, BIT_TOOL, BIT_PUSHER, BIT_JAW = 1, 2, 4, 8, 16
@@ -184,6 +187,10 @@ def _psm_chain(arm: str, T_world_rcm: np.ndarray, p: PhysicsParams, calibration_
             out.append(f'{ind}  <geom name="{arm}_shaft" class="tool" type="capsule" fromto="0 0 {mid:.6f} 0 0 {end:.6f}" size="{SHAFT_RADIUS}" rgba="0.75 0.75 0.78 1"/>')
         if i == 4:
             out.append(f'{ind}  <geom name="{arm}_wrist" class="tool" type="sphere" size="{WRIST_RADIUS}" rgba="0.35 0.35 0.38 1"/>')
+            # the clevis from the wrist-pitch to the wrist-yaw axis (link6's origin, a6 along
+            # link5's x), drawn only: without it the jaws float 9 mm off the shaft's end
+            a6 = PSM_DH[5][2]
+            out.append(f'{ind}  <geom class="arm" type="capsule" fromto="0 0 0 {a6:.6f} 0 0" size="{CLEVIS_RADIUS}" rgba="0.35 0.35 0.38 1"/>')
         depth += 1
     ind = " " * (2 * depth)
     tip = TOOL_ROTATION[:, 2] * JAW_LENGTH
