@@ -14,7 +14,7 @@ from html.parser import HTMLParser
 import numpy as np
 import pytest
 
-from autosurg.execution import parse_faults, read_log, run_episode
+from autosurg.execution import SupervisorConfig, parse_faults, read_log, run_episode
 
 FAULT_SCENARIO = """\
 name: faults2
@@ -242,3 +242,32 @@ def check_report(ep_a) -> None:
     for needle in ("Plan versions", "ring_fallen", "move(psm1,center)", "Camera frames", "Executed trajectories"):
         assert needle in text
     json.dumps(ep_a.summary(), default=str)
+
+
+def test_a_ring_put_down_by_someone_else_mid_plan_is_noticed_at_the_next_frames():
+    # the paper's SA watches while acting: the green ring appears on grey3 while psm1 works on
+    # red; the supervisor notices it within two frames, finishes the running action, says
+    # why, and re-plans at once instead of when plan 1 would have ended
+    from autosurg.execution.scene_watch import CONFIRM_FRAMES
+    from autosurg.sim.faults import Fault
+    from autosurg.world import parse_scenario
+
+    sc = parse_scenario("name: appear\nrings:\n  red: {peg: grey1}\n  yellow: {base: [0.045, -0.01]}\n  green: hidden\n")
+    res = run_episode(sc, faults=(Fault("place", at_time=15.0, ring="green", peg="grey3"),), seed=1,
+                      realism="dvrk", report=False)
+    check_success_and_safety(res)
+    recs = res.records
+    placed = next(r for r in recs if r["event"] == "fault" and r["fired"])
+    change = next(r for r in recs if r["event"] == "scene_change")
+    plans = [r for r in recs if r["event"] == "plan"]
+    period = SupervisorConfig().sense_period
+    assert (change["kind"], change["ring"]) == ("ring_appeared", "green")
+    assert placed["t"] < change["t"] <= placed["t"] + (CONFIRM_FRAMES + 2) * period + 0.5
+    assert change["running"] and all("green" not in a for a in change["running"])
+    replan = next(p for p in plans if p["t"] >= change["t"])
+    assert replan["reason"].startswith("re-plan while acting: the green ring appeared on the grey3 peg")
+    # plan 1 was cut short: some of its actions never started
+    started = {r["atom"] for r in recs if r["event"] == "action_start" and r["plan"] == 1}
+    assert started < {a["atom"] for a in plans[0]["actions"]}
+    assert any("ring,green" in a["atom"] for a in replan["actions"])
+    assert res.final_rings["green"]["peg"] == "green"

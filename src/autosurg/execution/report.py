@@ -274,7 +274,9 @@ def render_report(result: Any) -> str:
         parts.append(_table([[f"{r['t']:.2f}", esc(r["after"]), esc(r["did"]), str(r["new_plan"])] for r in o.recoveries],
                             ["t (s)", "after", "recovery", "new plan version"]))
     else:
-        parts.append("<p>No failure.</p>")
+        fired = sum(1 for r in result.fault_log if r["fired"])
+        parts.append("<p>No failure." + (f" {fired} injected fault(s) fired and were absorbed without one: see "
+                                         "Injected faults.</p>" if fired else "</p>"))
     parts.append(corrections_section(result.records))
     parts.append("<h2>Plan versions</h2>")
     for p in o.plans:

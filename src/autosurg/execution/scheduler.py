@@ -36,10 +36,11 @@ from typing import Any, Callable
 import numpy as np
 
 from autosurg.awareness import Failure
-from autosurg.world import ARMS
+from autosurg.world import ARMS, RING_COLOURS
 
 from .actions import ActionRun
 from .records import ActionRecord
+from .scene_watch import SceneChange, SceneWatch
 from .schedule import dependencies
 
 #: Control cycles between two clearance checks of a waiting motion.
@@ -178,19 +179,43 @@ class PlanRun:
     facts: list[str]
     slots: list[_Slot] = field(default_factory=list)
     cycle: int = 0
+    #: a confirmed scene change: no new action starts, and the plan ends once none runs
+    change: SceneChange | None = None
 
     def __post_init__(self) -> None:
         acts = list(self.result.actions)
         deps = dependencies(acts, self.sup.config.mode, self.facts)
         self.slots = [_Slot(i, a, d) for i, (a, d) in enumerate(zip(acts, deps))]
+        self.watch = SceneWatch.of(self.sup.sa) if self.sup.sa is not None else None
+
+    def _touched_rings(self) -> set[str]:
+        """Rings named by this plan's actions that have started."""
+        out = set()
+        for s in self.slots:
+            if s.state != "pending":
+                out |= {c for c in RING_COLOURS if f"ring,{c}" in s.action.atom}
+        return out
+
+    def _watch_scene(self, t: float) -> None:
+        if self.watch is None or self.change is not None:
+            return
+        change = self.watch.update(self.sup.sa, t, self._touched_rings())
+        if change is not None:
+            self.change = change
+            running = [s.action.atom for s in self.slots if s.state == "running"]
+            self.sup.log.write("scene_change", t, **change.to_json(), running=running)
 
     # ------------------------------------------------------------------ the loop
-    def run(self) -> Failure | None:
+    def run(self) -> Failure | SceneChange | None:
+        """None when every action is done, the first failure, or a confirmed scene change
+        (:mod:`.scene_watch`) once the actions under way have finished."""
         sup = self.sup
         dt = sup.clock.dt
         while True:
             if all(s.state == "done" for s in self.slots):
                 return None  # retreats still under way go on while the supervisor senses
+            if self.change is not None and not any(s.state == "running" for s in self.slots):
+                return self.change
             sup._advance()
             self.cycle += 1
             c0 = time.perf_counter()
@@ -198,10 +223,10 @@ class PlanRun:
             sensor0 = sup.sensor.time_s  # capture + perception, excluded from the cycle cost
             sup.measure()
             t = sup.clock.time
-            if t >= sup._next_sense:
-                sup._sense()
+            if t >= sup._next_sense and sup._sense():
+                self._watch_scene(t)
             failure = self._tick_running(t, dt)
-            if failure is None:
+            if failure is None and self.change is None:
                 failure = self._start_ready(t, dt)
             if failure is None:
                 sup.retreats.tick(t, dt, lambda arm: self._remaining(arm, None, retreats=False))

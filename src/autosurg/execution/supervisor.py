@@ -44,6 +44,7 @@ from autosurg.world import ARMS, InconsistentFactsError, InputError
 
 from .actions import ActionBuilder, ActionRun
 from .corrections import GraspMemory, OffsetMeasurement, instrument_offset
+from .scene_watch import SceneChange
 from .scheduler import PlanRun, Retreats
 from .errors import BudgetExceeded, RunFailure
 from .executors import JawExecutor, TrackedArm
@@ -202,6 +203,11 @@ class Supervisor:
             if plans > cfg.max_replans + 4:
                 return self._finish(False, f"gave up after {plans - 1} plans without reaching the goal", "plan_limit")
             failure = PlanRun(self, result, facts.to_atoms()).run()
+            if isinstance(failure, SceneChange):
+                self._snapshot(f"scene change: {failure.message}")
+                self._sense_until_settled()
+                why_plan = f"re-plan while acting: {failure.message}; {failure.decision}"
+                continue
             if failure is None:
                 self._sense_until_settled()
                 why_plan = f"plan {self.plan_version} ran to its end; the scene re-sensed at rest is planned again"
