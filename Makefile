@@ -7,7 +7,7 @@ STAMP   := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 
-.PHONY: demo test setup sysdeps clean
+.PHONY: demo test setup sysdeps ros clean
 
 demo: setup
 	$(BIN)/autosurg plan a && $(BIN)/autosurg run a --out out/demo
@@ -15,7 +15,7 @@ demo: setup
 test: setup
 	$(BIN)/python -m pytest -q -n 2
 
-setup: sysdeps $(STAMP)
+setup: sysdeps ros $(STAMP)
 
 # Open3D's wheel links libusb; MuJoCo's offscreen renderer needs EGL and OpenGL; the tests
 # open the episode report in Debian's headless Chromium.
@@ -26,6 +26,21 @@ sysdeps:
 	  echo "installing system libraries:$$missing"; \
 	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing; \
 	fi
+
+# ROS 1 (Noetic-era) from Debian's own packages, for `autosurg sim-node` and `run --ros`: roscore,
+# rospy, the message packages and the bag API. crtk_msgs is not packaged: autosurg.ros generates
+# it from its shipped .msg files. autosurg.ros.install links the ROS modules into the venv
+# (appended to sys.path, so Debian's numpy etc. never shadow the venv's). Without apt (not
+# root, no network) the ROS tests skip and say why.
+ROSPKGS := ros-core python3-rospy python3-geometry-msgs python3-sensor-msgs python3-std-msgs python3-rosbag python3-genpy
+ros: $(BIN)/python
+	@missing=""; for p in $(ROSPKGS); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	if [ -n "$$missing" ]; then \
+	  echo "installing ROS 1 packages:$$missing"; \
+	  { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $$missing; } \
+	    || echo "warning: could not install$$missing; the ROS tests will skip"; \
+	fi
+	@if dpkg -s python3-rospy >/dev/null 2>&1; then PYTHONPATH=src $(BIN)/python -m autosurg.ros.install; fi
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)

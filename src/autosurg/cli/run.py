@@ -45,6 +45,11 @@ def register(app: typer.Typer) -> None:
         out: Optional[Path] = typer.Option(None, "--out", help="Directory for episode.jsonl and report.html (default out/run-SCENARIO)."),
         oracle: bool = typer.Option(False, "--oracle", help="Use the simulator's ground truth instead of the camera (debugging aid)."),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout and nothing else."),
+        ros: bool = typer.Option(False, "--ros", help="Drive whatever answers on the ROS 1 topics (a dVRK, or `autosurg sim-node`) at ROS_MASTER_URI instead of the in-process simulator."),
+        camera_topics: Optional[str] = typer.Option(None, "--camera-topics", help="With --ros: color=/TOPIC,depth=/TOPIC,info=/TOPIC (default realsense-ros's)."),
+        record: Optional[Path] = typer.Option(None, "--record", help="With --ros: write the run's topics to this bag file."),
+        stale_cycles: int = typer.Option(3, "--stale-cycles", min=1, help="With --ros: readings older than this many 10 ms cycles stop the arms."),
+        realtime: bool = typer.Option(False, "--realtime", help="With --ros: run the control loop at SCHED_FIFO priority 9 (perception stays at normal priority in its own process; needs CAP_SYS_NICE)."),
     ) -> None:
         """Run SCENARIO end to end in simulation and write its episode log and report."""
         from autosurg.world import load_scenario
@@ -66,9 +71,15 @@ def register(app: typer.Typer) -> None:
             check_out_dir(out_dir)
         except InputError as exc:
             raise fail(f"--out: {exc}") from None
-        result = run_episode(sc, mode=mode, optimize=optimize, faults=schedule, seed=seed, out_dir=out_dir, oracle=oracle,
-                             config=SupervisorConfig(time_budget=time_budget), realism=profile)
-        doc = result.summary()
+        if ros:
+            result, doc = _run_ros(sc, mode, optimize, seed, out_dir, time_budget, oracle, faults, camera_topics, record,
+                                   stale_cycles, realtime)
+        else:
+            if camera_topics is not None or record is not None:
+                raise fail("--camera-topics and --record need --ros.")
+            result = run_episode(sc, mode=mode, optimize=optimize, faults=schedule, seed=seed, out_dir=out_dir, oracle=oracle,
+                                 config=SupervisorConfig(time_budget=time_budget), realism=profile)
+            doc = result.summary()
         if as_json:
             print(json.dumps(doc, default=str))
         else:
@@ -77,6 +88,37 @@ def register(app: typer.Typer) -> None:
             if as_json:
                 print(f"autosurg: {result.reason}", file=sys.stderr)
             raise typer.Exit(EXIT_FAILED)
+
+
+def _run_ros(sc, mode, optimize, seed, out_dir, time_budget, oracle, faults, camera_topics, record, stale_cycles,
+             realtime=False):
+    """``--ros``: the ROS composition root (:func:`autosurg.execution.ros_episode.run_ros_episode`)."""
+    from autosurg.execution import SupervisorConfig
+    from autosurg.execution.ros_episode import run_ros_episode
+
+    from .ros import master_or_fail, parse_camera_topics, ros_or_fail
+
+    if oracle:
+        raise fail("--oracle needs the in-process simulator, not --ros.")
+    if faults not in ("default", "none"):
+        raise fail("--faults with --ros: faults belong to the robot side (autosurg sim-node --faults, or its /sim/fault topic).")
+    topics = parse_camera_topics(camera_topics)
+    if record is not None and (record.is_dir() or not record.parent.is_dir()):
+        raise fail(f"--record: {record} is not a file in an existing directory.")
+    ros_or_fail()
+    master_or_fail()
+    priority = "normal priority"
+    if realtime:
+        from autosurg.ros.clock import raise_priority
+
+        priority = raise_priority(True, 9)
+    result, timing = run_ros_episode(sc, mode=mode, optimize=optimize, seed=seed, out_dir=out_dir,
+                                     config=SupervisorConfig(time_budget=time_budget), camera_topics=topics, record=record,
+                                     stale_cycles=stale_cycles)
+    doc = result.summary()
+    doc["transport"] = "ros1"
+    doc["link_timing"] = timing | {"priority": priority}
+    return result, doc
 
 
 def _print(result, doc: dict) -> None:
@@ -94,8 +136,19 @@ def _print(result, doc: dict) -> None:
     for f, r in zip(o.failures, o.recoveries + [None] * len(o.failures)):
         con.print(f"failure at {f['time']:.2f} s in {f['action']}: {f['message']}" + (" -> re-planned" if r else ""))
     s = doc["safety"]
-    con.print(f"safety: closest tool tips {s['min_tip_distance_mm']:.1f} mm, {s['joint_limit_violations']} joint-limit violations, "
-              f"{len(s['peg_contacts'])} tool-peg contacts")
+    if "source" in s:  # over ROS: what the readings show
+        con.print(f"safety ({s['source']}): closest tool tips {s['min_tip_distance_mm']} mm, "
+                  f"{s['joint_limit_violations']} readings outside the joint limits")
+    else:
+        con.print(f"safety: closest tool tips {s['min_tip_distance_mm']:.1f} mm, {s['joint_limit_violations']} joint-limit violations, "
+                  f"{len(s['peg_contacts'])} tool-peg contacts")
+    lt = doc.get("link_timing")
+    if lt:
+        fmt = lambda d: "n/a" if d is None else f"median {d['median_ms']:.2f} ms, p99 {d['p99_ms']:.2f} ms, max {d['max_ms']:.1f} ms"  # noqa: E731
+        con.print(f"ROS link: control loop period {fmt(lt['loop_period'])}; command period {fmt(lt['command_period'])}; "
+                  f"reading->command {fmt(lt['reading_to_command'])}; reading transport {fmt(lt['reading_transport'])}")
+        if lt["stale_stop"]:
+            con.print(f"stale-data stop: {lt['stale_stop']['reason']} ({lt['stale_stop']['stop_after_limit_ms']} ms after the limit)")
     c = doc.get("calibration")
     if c is not None and c["accepted"]:
         cam = c.get("truth_camera_board_point_error_mm")

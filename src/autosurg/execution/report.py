@@ -188,7 +188,7 @@ def render_report(result: Any) -> str:
     parts.extend(calibration_section(getattr(result, "calibration", None)))
     s = result.safety
     parts.append("<h2>Safety (measured over the run)</h2>" + _table([[
-        f"{s['min_tip_distance_mm']:.1f} mm", str(s["joint_limit_violations"]), str(len(s["peg_contacts"])),
+        "n/a" if s["min_tip_distance_mm"] is None else f"{s['min_tip_distance_mm']:.1f} mm", str(s["joint_limit_violations"]), str(len(s["peg_contacts"])),
         f"{s['min_peg_clearance_mm']} mm"]], ["closest tool tips", "commands outside joint limits", "tool-peg contacts while moving", "closest tool-peg clearance"]))
     if result.faults:
         parts.append("<h2>Injected faults</h2>" + _table([[esc(str(f))] for f in result.faults], ["fault (schedule)"])

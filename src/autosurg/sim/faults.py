@@ -139,6 +139,11 @@ class FaultInjector:
         self._pending = [_Pending(f) for f in faults]
         self.log: list[FaultRecord] = []
 
+    def add(self, fault: Fault) -> None:
+        """Schedule one more fault while the world runs (its ``at_time`` is simulated time;
+        the ROS node's fault topic adds faults this way)."""
+        self._pending.append(_Pending(fault))
+
     # ---------------------------------------------------------------- helpers
     def _draw(self, fault: Fault) -> bool:
         # always draw, so the random stream does not depend on the probability value

@@ -1,0 +1,297 @@
+"""The composition root for a robot over ROS: CRTK arms and a RealSense camera on ROS 1
+topics (:mod:`autosurg.ros`) handed to the same supervisor, perception, planner and
+gestures as :mod:`.episode` hands the simulator's.
+
+What differs from a simulated episode, and why:
+
+* time is the wall clock (:class:`autosurg.ros.WallClock`, 100 Hz), so perception and
+  planning take robot time (in the simulator they take none);
+* no calibration at start: it needs a target fitted to each tool and removed afterwards,
+  which is the lab's procedure on a real robot; ``T_world_camera`` is the nominal pose of the
+  scene layout (what a hand-eye calibration would give) and the arms' registration
+  ``T_world_base`` is identity (``measured_cp`` in the board's frame, as the sim node does);
+* the arms are enabled and homed through ``state_command``/``operating_state`` first
+  (:class:`autosurg.ros.RobotNotReady` otherwise, a runtime failure);
+* a :class:`autosurg.ros.Watchdog` thread stops the arms (``hold``) when their readings are
+  stale (no reading for 3 cycles); the next control cycle ends the episode with that reason;
+* ground truth comes from the sim node's ``/sim/ground_truth`` when it is there; on a real
+  robot there is none and the supervisor's verdict stands alone (said so in the reason);
+* safety figures are those the readings allow (closest measured tool tips, measured joints
+  outside the limits); contacts are not observable over ROS.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from autosurg.world import ARMS, InputError, Scenario, load_scenario
+
+from .episode import EpisodeResult, arm_timing, check_out_dir, gesture_library, instrument_clear, peg_obstacles, shaft_axis, verdict
+from .errors import RunFailure
+from .log import EpisodeLog
+from .supervisor import Supervisor, SupervisorConfig
+
+
+def _as_run_failure(fn):
+    from autosurg.ros import RosError
+
+    def call(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except RosError as exc:
+            raise RunFailure(exc.kind, exc.message) from None
+
+    return call
+
+
+class LinkArm:
+    """A :class:`autosurg.ros.CrtkArm` as the supervisor needs it: robot-link failures become
+    :class:`.errors.RunFailure`, and a goal the arm's nominal kinematics cannot reach raises
+    the kinematics' ``IKError`` (an InputError) before anything is sent, as the simulator does."""
+
+    def __init__(self, arm: Any, kinematics: Any) -> None:
+        self._arm, self._kin = arm, kinematics
+        self.name = arm.name
+        self._q: np.ndarray | None = None
+        self.measured_pose = _as_run_failure(arm.measured_pose)
+        self.jaw_angle = _as_run_failure(arm.jaw_angle)
+        self.open_jaw = _as_run_failure(arm.open_jaw)
+        self.close_jaw = _as_run_failure(arm.close_jaw)
+        self.measured_joints = _as_run_failure(arm.measured_joints)
+        self.servo_joints = _as_run_failure(arm.servo_joints)
+        self._servo = _as_run_failure(arm.servo_pose)
+
+    def servo_pose(self, pose: Any) -> None:
+        self._q = self._kin.inverse_pose(pose, q_seed=self._q)
+        self._servo(pose)
+
+
+class LinkMonitor:
+    """Safety from the readings, every control cycle: closest measured tool tips, measured
+    joints outside the joint limits."""
+
+    def __init__(self, arms: dict[str, Any]) -> None:
+        from autosurg.sim.kinematics import JOINT_LIMITS
+
+        self.arms, self.limits = arms, JOINT_LIMITS
+        self.min_tip_distance = math.inf
+        self.joint_violations = 0
+
+    def __call__(self, sup: Any) -> None:
+        try:
+            p = [self.arms[a].measured_pose().position for a in ARMS]
+            self.min_tip_distance = min(self.min_tip_distance, float(np.linalg.norm(p[0] - p[1])))
+            for a in ARMS:
+                q = self.arms[a].measured_joints()
+                if np.any(q < self.limits[:, 0] - 1e-3) or np.any(q > self.limits[:, 1] + 1e-3):
+                    self.joint_violations += 1
+        except RunFailure:
+            pass
+
+    def summary(self) -> dict:
+        return {"min_tip_distance_mm": round(self.min_tip_distance * 1000, 2) if math.isfinite(self.min_tip_distance) else None,
+                "joint_limit_violations": self.joint_violations, "peg_contacts": [], "min_peg_clearance_mm": None,
+                "source": "measured readings over ROS (contacts are not observable)"}
+
+
+def _percentiles(x: list[float] | np.ndarray) -> dict | None:
+    x = np.asarray(x, float) * 1000.0
+    if x.size == 0:
+        return None
+    return {"n": int(x.size), "median_ms": round(float(np.median(x)), 3), "p99_ms": round(float(np.percentile(x, 99)), 3),
+            "max_ms": round(float(np.max(x)), 3)}
+
+
+def link_timing(clock: Any, arms: dict[str, Any], watchdog: Any, sensor_time: float) -> dict:
+    """The link's timing figures: control-loop period (between ``step()`` returns, without and
+    with the perception pauses), command period per arm (between consecutive ``servo_*``
+    goals while streaming: an interval over 0.1 s, the arm idle, or holding a perception pause
+    is not a period), reading->command latency, reading transport delay, the watchdog's stop."""
+    paused = sum(b - a for a, b in clock.pauses)
+    out: dict[str, Any] = {"loop_period": _percentiles(clock.periods(exclude_pauses=True)),
+                           "loop_period_with_pauses": _percentiles(clock.periods(exclude_pauses=False)),
+                           "overruns": clock.overruns, "perception_wall_s": round(sensor_time, 3),
+                           "paused_for_perception": {"count": len(clock.pauses), "total_s": round(paused, 3)}}
+    periods, latency, delay, gaps = [], [], [], 0
+    for a in arms.values():
+        ct = np.asarray(a.stats.command_times)
+        d = np.diff(ct)
+        # an interval holding a perception pause is a stop, not a command period
+        in_pause = np.zeros(len(d), bool)
+        for p0, p1 in clock.pauses:
+            in_pause |= (ct[:-1] < p1) & (ct[1:] > p0)
+        gaps += int(np.sum((d > 0.1) & ~in_pause))
+        periods.extend(d[(d <= 0.1) & ~in_pause])
+        latency.extend(a.stats.command_latency)
+        delay.extend(a.stats.reading_delay)
+    out.update(command_period=_percentiles(periods), command_stream_gaps=gaps, reading_to_command=_percentiles(latency),
+               reading_transport=_percentiles(delay), watchdog_max_reading_age_ms=round(watchdog.max_gap * 1000, 2),
+               watchdog_self_stalls=watchdog.self_stalls, watchdog_max_self_stall_ms=round(watchdog.max_self_stall * 1000, 2))
+    lat = watchdog.stop_latency()
+    out["stale_stop"] = None if watchdog.tripped_at is None else {
+        "reason": watchdog.reason, "stop_after_limit_ms": round(lat * 1000, 2) if lat is not None else None}
+    return out
+
+
+class GroundTruthListener:
+    """The sim node's ``/sim/ground_truth`` (JSON), when one is served."""
+
+    def __init__(self, transport: Any) -> None:
+        self.last: dict | None = None
+        self._event = threading.Event()
+        transport.subscribe("/sim/ground_truth", "crtk_msgs/StringStamped", self._on, queue_size=2)
+
+    def _on(self, msg: Any) -> None:
+        try:
+            self.last = json.loads(msg.string)
+            self._event.set()
+        except ValueError:
+            pass
+
+    def fresh(self, after: float, timeout: float = 2.0) -> dict | None:
+        """A ground truth published at or after wall time ``after`` (None: none came)."""
+        t_end = time.time() + timeout
+        while time.time() < t_end:
+            if self.last is not None and self.last.get("wall", 0) >= after:
+                return self.last
+            time.sleep(0.02)
+        return self.last
+
+
+def run_ros_episode(scenario: str | Scenario, mode: str | None = None, optimize: bool | None = None, seed: int = 0,
+                    out_dir: str | Path | None = None, config: SupervisorConfig | None = None, report: bool = True,
+                    camera_topics: dict[str, str] | None = None, record: str | Path | None = None,
+                    stale_cycles: int = 3, ready_timeout: float = 10.0) -> tuple[EpisodeResult, dict]:
+    """Run one episode on whatever robot answers on the ROS master of ``ROS_MASTER_URI``.
+
+    Parameters are those of :func:`.episode.run_episode` where they apply, and
+    camera_topics : ``{"color", "depth", "info"}`` topic names (default realsense-ros's)
+    record : a bag file to write the run's arm topics and camera_info to
+    stale_cycles : readings older than this many 10 ms cycles stop the arms
+    ready_timeout : s to wait for the readings, the enable and the homing
+
+    Returns
+    -------
+    (EpisodeResult, link timing :func:`link_timing`); robot-link failures (no readings, not
+    enabled/homed, stale readings) end the episode unsuccessful with their reason.
+    """
+    from autosurg.reasoning import TaskPlanner
+    from autosurg.ros import NAMESPACES, READING_PERIOD, CrtkArm, RosDepthCamera, RosError, WallClock, Watchdog, ros1_transport
+    from autosurg.sim.layout import SceneLayout
+
+    from .process_sensor import ProcessSensor
+
+    wall0 = time.perf_counter()
+    # the subscriber threads must get the interpreter within a fraction of a cycle while the
+    # control thread computes (the default 5 ms switch interval, paid for every message of 8
+    # topics a cycle, delayed readings past the 30 ms stale limit)
+    sys.setswitchinterval(0.0005)
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    mode = mode or sc.mode
+    optimize = sc.optimize if optimize is None else bool(optimize)
+    cfg = config or SupervisorConfig()
+    cfg = SupervisorConfig(**{**cfg.__dict__, "mode": mode, "optimize": optimize})
+    out = check_out_dir(out_dir) if out_dir is not None else None
+    if stale_cycles < 1:
+        raise InputError(f"stale cycles must be at least 1, got {stale_cycles}.")
+    layout = SceneLayout()  # nominal: what the robot believes
+    kin = {a: layout.kinematics(a) for a in ARMS}
+    tr = ros1_transport("autosurg_supervisor")
+    raw = {a: CrtkArm(tr, a, NAMESPACES[a]) for a in ARMS}
+    truth = GroundTruthListener(tr)
+    recorder = None
+    if record is not None:
+        from autosurg.ros.record import Recorder
+
+        recorder = Recorder(tr, record, [ns for ns in NAMESPACES.values()], camera_topics)
+    log = EpisodeLog(out / "episode.jsonl" if out else None)
+    watchdog = Watchdog({raw[a].ns: raw[a].last_arrival for a in ARMS}, limit=stale_cycles * READING_PERIOD,
+                        on_trip=tuple(raw[a].hold for a in ARMS))
+    check = _as_run_failure(watchdog.check)
+    clock = WallClock(READING_PERIOD, check=check)
+    camera = RosDepthCamera(tr, layout.T_world_camera, camera_topics, abort=lambda: watchdog.tripped_at is not None)
+    startup_failure: RosError | None = None
+    try:
+        for a in ARMS:
+            raw[a].wait_for_readings(ready_timeout)
+        for a in ARMS:
+            raw[a].enable(ready_timeout)
+            raw[a].home(ready_timeout)
+        camera.wait_for_info(ready_timeout)
+    except (RosError, ValueError) as exc:
+        startup_failure = exc if isinstance(exc, RosError) else RosError("no_camera", str(exc))
+    arms = {a: LinkArm(raw[a], kin[a]) for a in ARMS}
+    sensor = None
+    if startup_failure is None:
+        sensor = ProcessSensor(camera, seed, sc.pegs, clock)
+        if not sensor.wait_ready():
+            startup_failure = RosError("no_perception", "the perception process did not start within 60 s.")
+    library = gesture_library(seed, out)
+    log.write("episode", clock.time, scenario=sc.name, description=sc.description, mode=mode, optimize=optimize, seed=seed,
+              sensor="camera", faults=[], gestures={g: round(library[g].duration, 3) for g in library.names()},
+              control_dt=clock.dt, time_budget_s=cfg.time_budget, max_replans=cfg.max_replans, realism=None,
+              calibration_at_start=False, transport="ros1", stale_limit_s=watchdog.limit)
+    monitor = LinkMonitor(arms)
+    try:
+        if startup_failure is not None:
+            from .records import Outcome
+
+            outcome = Outcome(False, startup_failure.message.rstrip("."), 0.0)
+            outcome.stop = "runtime_failure"
+            outcome.failures.append({"kind": startup_failure.kind, "action": "", "message": startup_failure.message, "time": 0.0})
+            log.write("failure", clock.time, plan=0, kind=startup_failure.kind, action="", message=startup_failure.message)
+        else:
+            sup = Supervisor(arms, clock, sensor, TaskPlanner(timeout=cfg.plan_timeout), library, sc.arm_sides, cfg, log,
+                             reach={a: kin[a].reachable for a in ARMS}, layout_pegs=sc.pegs, obstacles=peg_obstacles,
+                             observers=(monitor,), timing={a: arm_timing(kin[a]) for a in ARMS},
+                             grasp_clear={a: instrument_clear(kin[a]) for a in ARMS},
+                             shaft_axes={a: shaft_axis(kin[a]) for a in ARMS})
+            watchdog.start()  # from the first goal on (nothing is commanded before)
+            outcome = sup.run()
+        end_wall = time.time()
+        timing = link_timing(clock, raw, watchdog, sensor.time_s if sensor is not None else 0.0)
+        gt = truth.fresh(end_wall, timeout=1.5 if watchdog.tripped_at is None and startup_failure is None else 0.0)
+    finally:
+        watchdog.close()
+        if sensor is not None:
+            sensor.close()
+        if recorder is not None:
+            recorder.close()
+    if gt is not None and gt.get("wall", 0) >= end_wall:
+        truth_ok = bool(gt["task_done"])
+        wrong = [f"the {c} ring is " + (f"held by {', '.join(r['held_by'])}" if r["held_by"] else
+                                          f"on the {r['peg']} peg" if r["peg"] else "off the pegs")
+                 for c, r in gt["rings"].items() if r["peg"] != c or r["held_by"]]
+        truth_reason = ("every ring in play is on the peg of its colour (simulator ground truth over ROS)." if truth_ok
+                        else "; ".join(wrong) + ".")
+        ok, reason = verdict(outcome.success, outcome.reason, truth_ok, truth_reason)
+        rings, fault_log = gt["rings"], gt["fault_log"]
+    else:
+        truth_ok, rings, fault_log = False, {}, []
+        truth_reason = "no simulator ground truth after the run on this ROS master (a real robot, or the node stopped)."
+        ok = outcome.success
+        reason = f"the supervisor {'reported success' if ok else 'stopped'} ({outcome.reason}); {truth_reason}"
+    result = EpisodeResult(sc.name, mode, seed, ok, reason, outcome, monitor.summary(), rings, [], fault_log,
+                           time.perf_counter() - wall0, ground_truth_success=truth_ok, ground_truth_reason=truth_reason,
+                           log_path=log.path)
+    log.write("result", clock.time, success=ok, reason=reason, supervisor_success=outcome.success, stop=outcome.stop,
+              ground_truth_success=truth_ok, ground_truth_reason=truth_reason, safety=result.safety, final_rings=rings,
+              wall_s=round(result.wall_s, 3), link_timing=timing)
+    log.close()
+    result.records = log.records
+    if out is not None and report:
+        from .report import write_report
+
+        result.report_path = write_report(result, out / "report.html")
+    return result, timing
+
+
+__all__ = ["LinkArm", "LinkMonitor", "link_timing", "run_ros_episode"]

@@ -1,0 +1,123 @@
+"""Conversions between autosurg's types and ROS messages (ROS 1 field names; stamps and
+the CameraInfo matrix go through the :class:`~.transport.Transport`).
+
+Quaternions: autosurg is (w, x, y, z), ROS is (x, y, z, w): converted here and only here.
+Depth images: ``32FC1`` metres or ``16UC1`` millimetres (REP 118, what realsense-ros
+publishes for aligned depth); 0 means no return in both.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from autosurg.interfaces import CameraIntrinsics
+from autosurg.world import Pose
+
+
+def pose_msg(tr: Any, T: np.ndarray, t: float, frame_id: str) -> Any:
+    """A ``geometry_msgs/PoseStamped`` of transform ``T`` (4, 4) in ``frame_id`` at ``t`` (s)."""
+    msg = tr.message("geometry_msgs/PoseStamped")()
+    msg.header.stamp, msg.header.frame_id = tr.stamp(t), frame_id
+    p = Pose.from_matrix(T)
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in p.position)
+    w, x, y, z = (float(v) for v in p.quaternion)
+    o = msg.pose.orientation
+    o.x, o.y, o.z, o.w = x, y, z, w
+    return msg
+
+
+def msg_pose(msg: Any) -> Pose:
+    """The :class:`Pose` of a ``PoseStamped`` (its frame is ``msg.header.frame_id``).
+
+    Raises
+    ------
+    ValueError
+        for a non-finite position or a quaternion far from unit norm.
+    """
+    p, o = msg.pose.position, msg.pose.orientation
+    q = np.array([o.w, o.x, o.y, o.z], float)
+    n = np.linalg.norm(q)
+    if not np.isfinite(n) or abs(n - 1.0) > 1e-3:
+        raise ValueError(f"Expected a unit quaternion in the pose message, got norm {n:.6g}.")
+    return Pose(np.array([p.x, p.y, p.z], float), q / n)
+
+
+def joint_msg(tr: Any, position: np.ndarray, t: float, names: tuple[str, ...] = ()) -> Any:
+    """A ``sensor_msgs/JointState`` with ``position`` (n,) at ``t``."""
+    msg = tr.message("sensor_msgs/JointState")()
+    msg.header.stamp = tr.stamp(t)
+    msg.name = list(names)
+    msg.position = [float(v) for v in np.ravel(position)]
+    return msg
+
+
+def image_msg(tr: Any, array: np.ndarray, t: float, frame_id: str, encoding: str) -> Any:
+    """A ``sensor_msgs/Image``: ``rgb8`` (H, W, 3) uint8, ``32FC1`` (H, W) float32 m or
+    ``16UC1`` (H, W) uint16 mm."""
+    msg = tr.message("sensor_msgs/Image")()
+    msg.header.stamp, msg.header.frame_id = tr.stamp(t), frame_id
+    a = np.ascontiguousarray(array)
+    msg.height, msg.width, msg.encoding, msg.is_bigendian = a.shape[0], a.shape[1], encoding, 0
+    msg.step = a.strides[0]
+    msg.data = a.tobytes()
+    return msg
+
+
+_DTYPES = {"rgb8": (np.uint8, 3), "bgr8": (np.uint8, 3), "32FC1": (np.float32, 1), "16UC1": (np.uint16, 1)}
+
+
+def msg_image(msg: Any) -> np.ndarray:
+    """The array of an ``Image`` message: (H, W, 3) uint8 RGB for ``rgb8``/``bgr8``, (H, W)
+    float32 metres for ``32FC1`` and ``16UC1`` (millimetres converted).
+
+    Raises
+    ------
+    ValueError
+        for another encoding or a data size that does not match the header.
+    """
+    if msg.encoding not in _DTYPES:
+        raise ValueError(f"Expected an image encoding of {tuple(_DTYPES)}, got {msg.encoding!r}.")
+    dtype, ch = _DTYPES[msg.encoding]
+    dt = np.dtype(dtype).newbyteorder(">" if msg.is_bigendian else "<")
+    row = msg.width * ch * dt.itemsize
+    if msg.step < row or len(msg.data) < msg.step * msg.height:
+        raise ValueError(f"Expected {msg.height} rows of {row} bytes in the {msg.encoding} image, got {len(msg.data)} bytes.")
+    buf = np.frombuffer(msg.data, dtype=np.uint8, count=msg.step * msg.height).reshape(msg.height, msg.step)[:, :row]
+    a = np.ascontiguousarray(buf).view(dt).reshape((msg.height, msg.width, ch) if ch > 1 else (msg.height, msg.width))
+    if msg.encoding == "bgr8":
+        return a[..., ::-1].copy()
+    if msg.encoding == "16UC1":
+        return a.astype(np.float32) * np.float32(0.001)
+    return a.astype(dtype, copy=True)
+
+
+def camera_info_msg(tr: Any, K: CameraIntrinsics, t: float, frame_id: str) -> Any:
+    """A ``sensor_msgs/CameraInfo`` of pinhole intrinsics (no distortion, plumb_bob)."""
+    msg = tr.message("sensor_msgs/CameraInfo")()
+    msg.header.stamp, msg.header.frame_id = tr.stamp(t), frame_id
+    msg.width, msg.height, msg.distortion_model = K.width, K.height, "plumb_bob"
+    msg.D = [0.0] * 5
+    tr.set_camera_matrix(msg, [K.fx, 0.0, K.cx, 0.0, K.fy, K.cy, 0.0, 0.0, 1.0])
+    msg.R = [1.0, 0, 0, 0, 1.0, 0, 0, 0, 1.0]
+    msg.P = [K.fx, 0.0, K.cx, 0.0, 0.0, K.fy, K.cy, 0.0, 0.0, 0.0, 1.0, 0.0]
+    return msg
+
+
+def msg_intrinsics(tr: Any, msg: Any) -> CameraIntrinsics:
+    """The pinhole intrinsics of a ``CameraInfo`` (distortion is ignored: the D435's colour
+    stream is rectified).
+
+    Raises
+    ------
+    ValueError
+        for a zero focal length or image size.
+    """
+    k = tr.camera_matrix(msg)
+    if msg.width <= 0 or msg.height <= 0 or k[0] <= 0 or k[4] <= 0:
+        raise ValueError(f"Expected a camera_info with a positive size and focal lengths, got {msg.width}x{msg.height}, K={k}.")
+    return CameraIntrinsics(int(msg.width), int(msg.height), float(k[0]), float(k[4]), float(k[2]), float(k[5]))
+
+
+__all__ = ["camera_info_msg", "image_msg", "joint_msg", "msg_image", "msg_intrinsics", "msg_pose", "pose_msg"]

@@ -1,0 +1,82 @@
+"""The :class:`~.transport.Transport` on ``rospy`` (ROS 1; Debian's ``python3-rospy``).
+
+One ROS 1 node per process (``rospy.init_node`` may run once): :func:`ros1_transport`
+creates it on first use, anonymous unless a name is given, with signal handlers off (the
+caller owns the process's signals). ``ROS_MASTER_URI`` (and ``ROS_IP``/``ROS_HOSTNAME``)
+come from the environment as for any ROS 1 program.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any, Callable
+
+from .messages import message_class
+
+_NODE: "Ros1Transport | None" = None
+
+
+class Ros1Transport:
+    """ROS 1 topics through rospy (see :class:`~.transport.Transport`)."""
+
+    def __init__(self, node_name: str, anonymous: bool = True) -> None:
+        import rospy
+
+        self._rospy = rospy
+        rospy.init_node(node_name, anonymous=anonymous, disable_signals=True, disable_rosout=False)
+        self._pubs: list[Any] = []
+        self._subs: list[Any] = []
+
+    def publisher(self, topic: str, msg_type: str, latch: bool = False, queue_size: int = 1) -> Callable[[Any], None]:
+        pub = self._rospy.Publisher(topic, message_class(msg_type), queue_size=queue_size, latch=latch, tcp_nodelay=True)
+        self._pubs.append(pub)
+        return pub.publish
+
+    def subscribe(self, topic: str, msg_type: str, callback: Callable[[Any], None], queue_size: int = 1) -> Any:
+        # tcp_nodelay: readings and goals are small and periodic; Nagle's delay would add latency
+        sub = self._rospy.Subscriber(topic, message_class(msg_type), callback, queue_size=queue_size, tcp_nodelay=True,
+                                     buff_size=2 ** 24)
+        self._subs.append(sub)
+        return sub
+
+    def message(self, msg_type: str) -> type:
+        return message_class(msg_type)
+
+    def stamp(self, t: float) -> Any:
+        return self._rospy.Time.from_sec(t)
+
+    def seconds(self, stamp: Any) -> float:
+        return stamp.to_sec()
+
+    def camera_matrix(self, info: Any) -> list[float]:
+        return list(info.K)
+
+    def set_camera_matrix(self, info: Any, K: list[float]) -> None:
+        info.K = list(K)
+
+    def now(self) -> float:
+        return time.time()
+
+    def wait_for_subscribers(self, timeout: float) -> None:
+        """Wait until each publisher has a subscriber or ``timeout`` s (for the first goals)."""
+        t_end = time.time() + timeout
+        while time.time() < t_end and any(p.get_num_connections() == 0 for p in self._pubs):
+            time.sleep(0.01)
+
+    def shutdown(self) -> None:
+        for s in self._subs:
+            s.unregister()
+        for p in self._pubs:
+            p.unregister()
+        self._subs, self._pubs = [], []
+
+
+def ros1_transport(node_name: str = "autosurg", anonymous: bool = True) -> Ros1Transport:
+    """This process's ROS 1 node (created on the first call)."""
+    global _NODE
+    if _NODE is None:
+        _NODE = Ros1Transport(node_name, anonymous)
+    return _NODE
+
+
+__all__ = ["Ros1Transport", "ros1_transport"]
