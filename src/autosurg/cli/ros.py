@@ -98,7 +98,11 @@ def register(app: typer.Typer) -> None:
             from autosurg.ros.clock import raise_priority
 
             priority = raise_priority(True)
-        world = SimWorld(sc, faults=list(schedule), seed=seed, realism=profile)
+        from autosurg.execution.start_calibration import needs_calibration
+
+        # with an error model the tools carry the calibration targets, as in-process
+        world = SimWorld(sc, faults=list(schedule), seed=seed, realism=profile,
+                         calibration_target="both" if needs_calibration(profile) else False)
         node = SimNode(world, ros1_transport("autosurg_sim", anonymous=False), camera_period=camera_period,
                        parse_faults=lambda spec: parse_faults(spec, sc.name), camera_topics=topics)
         for sig in (signal.SIGINT, signal.SIGTERM):

@@ -49,6 +49,7 @@ def register(app: typer.Typer) -> None:
         camera_topics: Optional[str] = typer.Option(None, "--camera-topics", help="With --ros: color=/TOPIC,depth=/TOPIC,info=/TOPIC (default realsense-ros's)."),
         record: Optional[Path] = typer.Option(None, "--record", help="With --ros: write the run's topics to this bag file."),
         stale_cycles: int = typer.Option(3, "--stale-cycles", min=1, help="With --ros: readings older than this many 10 ms cycles stop the arms."),
+        calibrate: bool = typer.Option(True, "--calibrate/--no-calibrate", help="With --ros: calibrate the camera and the arms at start (the sim node's tools carry the targets when its profile has errors)."),
         realtime: bool = typer.Option(False, "--realtime", help="With --ros: run the control loop at SCHED_FIFO priority 9 (perception stays at normal priority in its own process; needs CAP_SYS_NICE)."),
     ) -> None:
         """Run SCENARIO end to end in simulation and write its episode log and report."""
@@ -73,7 +74,7 @@ def register(app: typer.Typer) -> None:
             raise fail(f"--out: {exc}") from None
         if ros:
             result, doc = _run_ros(sc, mode, optimize, seed, out_dir, time_budget, oracle, faults, camera_topics, record,
-                                   stale_cycles, realtime)
+                                   stale_cycles, realtime, calibrate)
         else:
             if camera_topics is not None or record is not None:
                 raise fail("--camera-topics and --record need --ros.")
@@ -91,7 +92,7 @@ def register(app: typer.Typer) -> None:
 
 
 def _run_ros(sc, mode, optimize, seed, out_dir, time_budget, oracle, faults, camera_topics, record, stale_cycles,
-             realtime=False):
+             realtime=False, calibrate=True):
     """``--ros``: the ROS composition root (:func:`autosurg.execution.ros_episode.run_ros_episode`)."""
     from autosurg.execution import SupervisorConfig
     from autosurg.execution.ros_episode import run_ros_episode
@@ -114,7 +115,7 @@ def _run_ros(sc, mode, optimize, seed, out_dir, time_budget, oracle, faults, cam
         priority = raise_priority(True, 9)
     result, timing = run_ros_episode(sc, mode=mode, optimize=optimize, seed=seed, out_dir=out_dir,
                                      config=SupervisorConfig(time_budget=time_budget), camera_topics=topics, record=record,
-                                     stale_cycles=stale_cycles)
+                                     stale_cycles=stale_cycles, calibrate=calibrate)
     doc = result.summary()
     doc["transport"] = "ros1"
     doc["link_timing"] = timing | {"priority": priority}

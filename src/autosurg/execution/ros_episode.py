@@ -6,10 +6,11 @@ What differs from a simulated episode, and why:
 
 * time is the wall clock (:class:`autosurg.ros.WallClock`, 100 Hz), so perception and
   planning take robot time (in the simulator they take none);
-* no calibration at start: it needs a target fitted to each tool and removed afterwards,
-  which is the lab's procedure on a real robot; ``T_world_camera`` is the nominal pose of the
-  scene layout (what a hand-eye calibration would give) and the arms' registration
-  ``T_world_base`` is identity (``measured_cp`` in the board's frame, as the sim node does);
+* the calibration at start (:mod:`.start_calibration`) runs through the same interfaces;
+  the targets come off through the sim node's ``/sim/remove_calibration_target`` (a person
+  on a real robot); there is no ground truth to score it; ``T_world_camera`` starts at the
+  layout's nominal pose and the arms' registration ``T_world_base`` is identity
+  (``measured_cp`` in the board's frame, as the sim node does);
 * the arms are enabled and homed through ``state_command``/``operating_state`` first
   (:class:`autosurg.ros.RobotNotReady` otherwise, a runtime failure);
 * a :class:`autosurg.ros.Watchdog` thread stops the arms (``hold``) when their readings are
@@ -70,7 +71,14 @@ class LinkArm:
         self._servo = _as_run_failure(arm.servo_pose)
 
     def servo_pose(self, pose: Any) -> None:
-        self._q = self._kin.inverse_pose(pose, q_seed=self._q)
+        # seeded like the simulator's arm, from the configuration the arm is in or goes to,
+        # so that the check stays on the arm's branch of the inverse kinematics
+        if self._q is None:
+            self._q = self.measured_joints()
+        try:
+            self._q = self._kin.inverse_pose(pose, q_seed=self._q)
+        except InputError:
+            self._q = self._kin.inverse_pose(pose, q_seed=self.measured_joints())
         self._servo(pose)
 
 
@@ -141,6 +149,21 @@ def link_timing(clock: Any, arms: dict[str, Any], watchdog: Any, sensor_time: fl
     return out
 
 
+class RemoteTargets:
+    """The calibration at start's view of a robot over ROS (:func:`.start_calibration.calibration_startup`):
+    the nominal layout, and the targets taken off the tools through the sim node's
+    ``/sim/remove_calibration_target`` (on a real robot a person takes them off; the topic
+    then has no subscriber and nothing happens)."""
+
+    def __init__(self, transport: Any, layout: Any) -> None:
+        self.layout = layout
+        self._pub = transport.publisher("/sim/remove_calibration_target", "std_msgs/Empty", latch=True)
+        self._tr = transport
+
+    def remove_calibration_target(self) -> None:
+        self._pub(self._tr.message("std_msgs/Empty")())
+
+
 class GroundTruthListener:
     """The sim node's ``/sim/ground_truth`` (JSON), when one is served."""
 
@@ -169,7 +192,7 @@ class GroundTruthListener:
 def run_ros_episode(scenario: str | Scenario, mode: str | None = None, optimize: bool | None = None, seed: int = 0,
                     out_dir: str | Path | None = None, config: SupervisorConfig | None = None, report: bool = True,
                     camera_topics: dict[str, str] | None = None, record: str | Path | None = None,
-                    stale_cycles: int = 3, ready_timeout: float = 10.0) -> tuple[EpisodeResult, dict]:
+                    stale_cycles: int = 3, ready_timeout: float = 10.0, calibrate: bool = True) -> tuple[EpisodeResult, dict]:
     """Run one episode on whatever robot answers on the ROS master of ``ROS_MASTER_URI``.
 
     Parameters are those of :func:`.episode.run_episode` where they apply, and
@@ -177,6 +200,9 @@ def run_ros_episode(scenario: str | Scenario, mode: str | None = None, optimize:
     record : a bag file to write the run's arm topics and camera_info to
     stale_cycles : readings older than this many 10 ms cycles stop the arms
     ready_timeout : s to wait for the readings, the enable and the homing
+    calibrate : calibrate the camera and the arms at start with the target on each tool
+        (:mod:`.start_calibration`; the sim node carries the targets unless its profile is
+        ideal), as the in-process episode does
 
     Returns
     -------
@@ -188,6 +214,7 @@ def run_ros_episode(scenario: str | Scenario, mode: str | None = None, optimize:
     from autosurg.sim.layout import SceneLayout
 
     from .process_sensor import ProcessSensor
+    from .start_calibration import calibration_startup
 
     wall0 = time.perf_counter()
     # the subscriber threads must get the interpreter within a fraction of a cycle while the
@@ -238,7 +265,7 @@ def run_ros_episode(scenario: str | Scenario, mode: str | None = None, optimize:
     log.write("episode", clock.time, scenario=sc.name, description=sc.description, mode=mode, optimize=optimize, seed=seed,
               sensor="camera", faults=[], gestures={g: round(library[g].duration, 3) for g in library.names()},
               control_dt=clock.dt, time_budget_s=cfg.time_budget, max_replans=cfg.max_replans, realism=None,
-              calibration_at_start=False, transport="ros1", stale_limit_s=watchdog.limit)
+              calibration_at_start=calibrate, transport="ros1", stale_limit_s=watchdog.limit)
     monitor = LinkMonitor(arms)
     try:
         if startup_failure is not None:
@@ -253,7 +280,8 @@ def run_ros_episode(scenario: str | Scenario, mode: str | None = None, optimize:
                              reach={a: kin[a].reachable for a in ARMS}, layout_pegs=sc.pegs, obstacles=peg_obstacles,
                              observers=(monitor,), timing={a: arm_timing(kin[a]) for a in ARMS},
                              grasp_clear={a: instrument_clear(kin[a]) for a in ARMS},
-                             shaft_axes={a: shaft_axis(kin[a]) for a in ARMS})
+                             shaft_axes={a: shaft_axis(kin[a]) for a in ARMS},
+                             startup=calibration_startup(RemoteTargets(tr, layout), camera, seed, log) if calibrate else None)
             watchdog.start()  # from the first goal on (nothing is commanded before)
             outcome = sup.run()
         end_wall = time.time()

@@ -97,7 +97,8 @@ def calibration_truth(world: Any, T_nominal: np.ndarray, cal: Any = None) -> dic
 def calibration_startup(world: Any, camera: Any, seed: int, log: Any,
                         calibrate: Callable[..., Any] | None = None) -> Callable[[dict, Any], dict]:
     """The supervisor's ``startup`` for a world built with a target on each arm (module
-    docstring). ``calibrate`` defaults to :func:`calibrate_at_start` (looked up when called,
+    docstring). ``world`` needs ``layout.T_world_rcm`` and ``remove_calibration_target()``;
+    without ``errors`` (a robot over ROS, :mod:`.ros_episode`) the log's ``truth`` is empty. ``calibrate`` defaults to :func:`calibrate_at_start` (looked up when called,
     so a test may replace it)."""
 
     def startup(arms: dict[str, Any], clock: Any) -> dict[str, Any]:
@@ -113,7 +114,7 @@ def calibration_startup(world: Any, camera: Any, seed: int, log: Any,
             world.remove_calibration_target()
             camera.T_world_camera = T_nominal  # nothing calibrated: the nominal pose, as before
             log.write("calibration", clock.time, accepted=False, reason=exc.message, sim_time_s=round(clock.time - t0, 3),
-                      truth=calibration_truth(world, T_nominal))
+                      truth=calibration_truth(world, T_nominal) if hasattr(world, "errors") else {})
             raise
         world.remove_calibration_target()
         corrected = cal.wrap(arms)
@@ -127,7 +128,9 @@ def calibration_startup(world: Any, camera: Any, seed: int, log: Any,
         doc["changed"]["parked"] = {a: {"tip_mm": [round(float(v) * 1e3, 2) for v in park[a][:3, 3]], "settled": bool(ok)}
                                     for a, ok in parked.items()}
         log.write("calibration", clock.time, accepted=True, measured=doc["measured"], changed=doc["changed"],
-                  sim_time_s=round(clock.time - t0, 3), truth=calibration_truth(world, T_nominal, cal))
+                  sim_time_s=round(clock.time - t0, 3),
+                  # a robot over ROS has no ground truth to score the calibration against
+                  truth=calibration_truth(world, T_nominal, cal) if hasattr(world, "errors") else {})
         return corrected
 
     return startup

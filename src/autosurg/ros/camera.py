@@ -35,14 +35,13 @@ class RosDepthCamera:
     transport : :class:`~.transport.Transport`
     T_world_camera : array (4, 4), the camera's pose (hand-eye calibration), OpenCV optical frame
     topics : ``{"color", "depth", "info"}`` topic names (default :data:`DEFAULT_TOPICS`)
-    max_age : s, :meth:`capture` takes the newest frame if it is at most this old, else waits
-        for the next one until ``wait`` s
-    wait : s, longest wait for a frame in :meth:`capture` (then None: a dropped frame)
+    max_age : s, :meth:`capture` takes a frame stamped at most this long before the call
+    wait : s, longest wait for such a frame in :meth:`capture` (then None: a dropped frame)
     abort : called while waiting: True ends the wait at once (the arms' watchdog tripped)
     """
 
     def __init__(self, transport: Any, T_world_camera: np.ndarray, topics: dict[str, str] | None = None,
-                 max_age: float = 0.25, wait: float = 0.35, abort: Callable[[], bool] | None = None) -> None:
+                 max_age: float = 0.01, wait: float = 1.0, abort: Callable[[], bool] | None = None) -> None:
         self._tr = transport
         self.topics = {**DEFAULT_TOPICS, **(topics or {})}
         self.T_world_camera = np.asarray(T_world_camera, float).copy()
@@ -104,13 +103,19 @@ class RosDepthCamera:
         return self._info if self._info is not None else self.wait_for_info()
 
     def capture(self) -> RGBDFrame | None:
-        """The newest colour+depth pair not returned before, if at most ``max_age`` s old;
-        else the next one within ``wait`` s; None when none comes (a dropped frame)."""
-        t_end = time.time() + self.wait
+        """The first colour+depth pair taken at or after this call (its header stamp at
+        most ``max_age`` s before the call: the same instant, give or take the camera's
+        clock), waiting up to ``wait`` s; None when none comes (a dropped frame).
+
+        A frame taken before the call would show the tool where it was, not where its
+        readings say it is now: the situation would pair a new tool pose with an old ring
+        pose (a ring in the jaws seen "away from the jaws")."""
+        t_call = time.time()
+        t_end = t_call + self.wait
         with self._lock:
             while True:
                 f = self._frame
-                if f is not None and f.timestamp > self._given and time.time() - f.timestamp <= self.max_age:
+                if f is not None and f.timestamp > self._given and f.timestamp >= t_call - self.max_age:
                     self._given = f.timestamp
                     return f
                 left = t_end - time.time()

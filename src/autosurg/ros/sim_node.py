@@ -17,7 +17,9 @@ dVRK 2.x console and the RealSense ROS driver speak (see :mod:`.arm` and :mod:`.
 * camera (``/camera``): ``color/image_raw`` (rgb8), ``aligned_depth_to_color/image_raw``
   (32FC1 m), ``color/camera_info``, every ``camera_period`` s, rendered in a thread from a
   copy of the physics state taken at the frame's stamp (the physics never waits for it);
-* simulator (``/sim``): ``fault`` (crtk_msgs/StringStamped, a fault SPEC as for
+* simulator (``/sim``): ``remove_calibration_target`` (std_msgs/Empty: the targets on the
+  tools, built when the profile has errors, come off after the calibration at start),
+  ``fault`` (crtk_msgs/StringStamped, a fault SPEC as for
   ``autosurg run --faults``, times relative to now) and ``ground_truth`` (StringStamped,
   JSON of where every ring is and who holds it, latched, once a second and at the end).
 
@@ -101,7 +103,7 @@ def camera_process(spec: dict, conn: Any) -> None:
 
     from .ros1 import ros1_transport
 
-    world = SimWorld(spec["scenario"], seed=spec["seed"], realism=spec["realism"])
+    world = SimWorld(spec["scenario"], seed=spec["seed"], realism=spec["realism"], calibration_target=spec["targets"] or False)
     view = _CameraView(world)
     cam = SimCamera(view, seed=spec["seed"])
     tr = ros1_transport("autosurg_sim_camera", anonymous=False)
@@ -115,7 +117,9 @@ def camera_process(spec: dict, conn: Any) -> None:
             msg = conn.recv()
             if msg is None:
                 break
-            t, wall, qpos, mocap_pos, mocap_quat, occluded, dropped = msg
+            t, wall, qpos, mocap_pos, mocap_quat, occluded, dropped, removed = msg
+            if removed and world.calibration_arms:
+                world.remove_calibration_target()
             view.set_state(t, qpos, mocap_pos, mocap_quat)
             view.occluded, view.dropped = set(occluded), bool(dropped)
             frame = cam.capture()
@@ -206,6 +210,8 @@ class SimNode:
             transport.subscribe(f"{ns}/set_base_frame", "geometry_msgs/PoseStamped", self._queue(self._set_base, p),
                                 queue_size=10)
         pub("/sim/ground_truth", "crtk_msgs/StringStamped", latch=True)
+        self.targets_removed = False
+        transport.subscribe("/sim/remove_calibration_target", "std_msgs/Empty", self._queue(self._remove_targets, None))
         transport.subscribe("/sim/fault", "crtk_msgs/StringStamped", self._queue(self._fault, None), queue_size=10)
 
     # ------------------------------------------------------------------ commands (applied in the physics thread)
@@ -273,6 +279,10 @@ class SimNode:
         elif c == "unhome":
             port.homed = False
 
+    def _remove_targets(self, port: Any, msg: Any) -> None:
+        self.world.remove_calibration_target()
+        self.targets_removed = True
+
     def _fault(self, port: Any, msg: Any) -> None:
         if self.parse_faults is None:
             return
@@ -335,7 +345,8 @@ class SimNode:
         ctx = mp.get_context("spawn")  # no fork of rospy's threads or a GL context
         self._cam_conn, child = ctx.Pipe()
         w = self.world
-        spec = {"scenario": w.scenario, "realism": w.realism, "seed": w.seed, "topics": self.topics}
+        spec = {"scenario": w.scenario, "realism": w.realism, "seed": w.seed, "topics": self.topics,
+                "targets": w.calibration_arms}
         self._cam_proc = ctx.Process(target=camera_process, args=(spec, child), name="sim-camera", daemon=True)
         self._cam_proc.start()
         self._cam_ready = False
@@ -353,7 +364,7 @@ class SimNode:
         w = self.world
         d = w.data
         conn.send((w.time, now, d.qpos.copy(), d.mocap_pos.copy(), d.mocap_quat.copy(), sorted(w.occluded_rings()),
-                   w.frame_dropped()))
+                   w.frame_dropped(), self.targets_removed))
         self._cam_ready = False
         self._cam_next = max(self._cam_next + self.camera_period, now)
 

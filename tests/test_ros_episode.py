@@ -1,0 +1,111 @@
+"""Scenario a over real ROS 1 topics: a roscore on 127.0.0.1 (free port), `autosurg sim-node`
+and `autosurg run --ros` as separate processes, as a lab would run them.
+
+Timing figures (100 Hz loop, latency, stop after the stale limit) are measured and reported
+by the run (``link_timing``), never asserted here: the host is shared.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from ros_support import ROOT, require_ros
+
+require_ros(master=True)
+
+from autosurg.ros.master import LocalMaster  # noqa: E402
+
+#: Plan 1 of scenario a as the in-process episode makes it (`autosurg run a`, dvrk, seed 0,
+#: episode.jsonl of that run): the ROS run must plan the same from what it senses over ROS.
+IN_PROCESS_PLAN_A = [
+    "move(psm1,ring,yellow)", "grasp(psm1,ring,yellow)", "move(psm1,center)", "grasp(psm2,ring,yellow)", "release(psm1)",
+    "move(psm1,ring,red)", "move(psm2,peg,yellow)", "release(psm2)", "grasp(psm1,ring,red)", "extract(psm1,ring,red)",
+    "move(psm1,peg,red)", "release(psm1)",
+]
+
+
+def _cli(*args: str) -> list[str]:
+    return [sys.executable, "-m", "autosurg.cli", *args]
+
+
+@pytest.fixture()
+def master():
+    with LocalMaster() as m:
+        env = dict(m.env, PYTHONPATH=str(ROOT / "src"), MUJOCO_GL="egl", PYOPENGL_PLATFORM="egl")
+        yield env
+
+
+def _node(env: dict, *args: str) -> subprocess.Popen:
+    return subprocess.Popen(_cli("sim-node", "a", "--realtime", *args), env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+
+
+def _records(path: Path) -> list[dict]:
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()] if path.is_file() else []
+
+
+def test_scenario_a_over_ros_succeeds_with_the_in_process_plan_and_recovers_the_slip(master, tmp_path):
+    node = _node(master)
+    try:
+        bag = tmp_path / "run.bag"
+        run = subprocess.run(_cli("run", "a", "--ros", "--realtime", "--json", "--out", str(tmp_path / "out"), "--record", str(bag)),
+                             env=master, capture_output=True, text=True, timeout=420)
+    finally:
+        node.send_signal(signal.SIGINT)
+        node_out, node_err = node.communicate(timeout=30)
+    assert run.returncode == 0, run.stderr[-2000:]
+    doc = json.loads(run.stdout)
+    print("link timing:", json.dumps(doc["link_timing"]))
+    assert doc["success"] and doc["ground_truth_success"] and doc["transport"] == "ros1"
+    records = _records(tmp_path / "out" / "episode.jsonl")
+    plans = [r for r in records if r["event"] == "plan"]
+    assert [a["atom"] for a in plans[0]["actions"]] == IN_PROCESS_PLAN_A
+    assert [r for r in records if r["event"] == "calibration"][0]["accepted"]
+    # the paper's slip: the yellow ring falls during the move to the centre, and is recovered
+    fell = [f for f in doc["failures"] if f["kind"] == "ring_fallen"]
+    assert fell and fell[0]["action"] == "move(psm1,center)" and doc["recoveries"]
+    # the node's own ground truth agrees (printed on its stdout at the end)
+    assert "yellow: on the yellow peg" in node_out and "red: on the red peg" in node_out
+    # the bag holds the commands and readings of the run
+    import rosbag
+
+    with rosbag.Bag(str(bag)) as b:
+        counts = b.get_type_and_topic_info().topics
+    assert counts["/PSM1/servo_cp"].message_count > 100 and counts["/PSM2/measured_cp"].message_count > 100
+    assert counts["/PSM1/state_command"].message_count >= 2  # enable, home
+
+
+def test_killing_the_sim_node_stops_the_supervisor_with_a_report(master, tmp_path):
+    node = _node(master, "--realism", "ideal")  # isolates the link: no calibration needed
+    out = tmp_path / "out"
+    run = subprocess.Popen(_cli("run", "a", "--ros", "--realtime", "--no-calibrate", "--json", "--out", str(out)),
+                           env=master, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        t_end = time.time() + 240
+        while time.time() < t_end and not any(r["event"] == "action_start" for r in _records(out / "episode.jsonl")):
+            assert run.poll() is None, run.stderr.read()[-2000:]
+            time.sleep(0.2)
+        time.sleep(0.5)  # mid-motion
+        os.killpg(node.pid, signal.SIGKILL)
+        stdout, stderr = run.communicate(timeout=60)
+    finally:
+        if node.poll() is None:
+            os.killpg(node.pid, signal.SIGKILL)
+        node.wait(10)
+        if run.poll() is None:
+            run.kill()
+    assert run.returncode == 1, stderr[-2000:]
+    doc = json.loads(stdout)
+    print("link timing:", json.dumps(doc["link_timing"]))
+    assert not doc["success"] and doc["stop"] == "runtime_failure"
+    assert doc["failures"][-1]["kind"] == "stale_readings" and "readings stopped" in doc["reason"]
+    assert doc["link_timing"]["stale_stop"] is not None
+    assert (out / "report.html").is_file() and "readings stopped" in (out / "report.html").read_text()
