@@ -145,7 +145,8 @@ def link_timing(clock: Any, arms: dict[str, Any], watchdog: Any, sensor_time: fl
                watchdog_self_stalls=watchdog.self_stalls, watchdog_max_self_stall_ms=round(watchdog.max_self_stall * 1000, 2))
     lat = watchdog.stop_latency()
     out["stale_stop"] = None if watchdog.tripped_at is None else {
-        "reason": watchdog.reason, "stop_after_limit_ms": round(lat * 1000, 2) if lat is not None else None}
+        "reason": watchdog.reason, "stop_after_limit_ms": round(lat * 1000, 2) if lat is not None else None,
+        "last_reading_wall_s": watchdog.last_arrival_at, "stop_wall_s": watchdog.tripped_at, "limit_ms": round(watchdog.limit * 1000, 1)}
     return out
 
 

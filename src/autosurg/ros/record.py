@@ -2,13 +2,11 @@
 
 Recorded: every arm topic the supervisor reads or sends (readings, goals, jaw, state
 commands, operating_state, hold), the camera's ``camera_info`` and the sim node's ground
-truth; the images only with ``images=True`` (about 2 MB a frame). Each message is written
-with its arrival time.
+truth; the images only with ``images=True`` (about 2 MB a frame).
 """
 
 from __future__ import annotations
 
-import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -25,49 +23,53 @@ ARM_TOPICS = {
 
 
 class Recorder:
-    """Subscribe to the run's topics and write them to ``path`` (closed by :meth:`close`).
+    """``rosbag record`` of the run's topics into ``path``, in its own process (the C++
+    recorder of Debian's ``rosbag``: recording some 1600 messages a second from the
+    supervisor's interpreter would starve its own subscribers); :meth:`close` stops it
+    (SIGINT, so it closes the bag properly).
 
     Raises
     ------
     autosurg.world.InputError
-        when the bag file cannot be created.
+        when ``rosbag`` is not installed or the recorder exits at once.
     """
 
     def __init__(self, transport: Any, path: str | Path, namespaces: list[str], camera_topics: dict[str, str] | None = None,
                  images: bool = False) -> None:
-        import rosbag
+        import shutil
+        import subprocess
 
         from autosurg.world import InputError
 
-        try:
-            self._bag = rosbag.Bag(str(path), "w")
-        except (OSError, ValueError) as exc:
-            raise InputError(f"--record: cannot write the bag file {path} ({exc}).") from None
-        self._tr, self._lock, self.count = transport, threading.Lock(), 0
-        self._open = True
+        exe = shutil.which("rosbag")
+        if exe is None:
+            raise InputError("--record needs Debian's rosbag (run `make ros`).")
         cam = {**DEFAULT_TOPICS, **(camera_topics or {})}
-        topics = {f"{ns}/{t}": kind for ns in namespaces for t, kind in ARM_TOPICS.items()}
-        topics[cam["info"]] = "sensor_msgs/CameraInfo"
-        topics["/sim/ground_truth"] = "crtk_msgs/StringStamped"
+        topics = [f"{ns}/{t}" for ns in namespaces for t in ARM_TOPICS] + [cam["info"], "/sim/ground_truth"]
         if images:
-            topics[cam["color"]] = topics[cam["depth"]] = "sensor_msgs/Image"
-        for topic, kind in topics.items():
-            transport.subscribe(topic, kind, self._writer(topic), queue_size=100)
-
-    def _writer(self, topic: str):
-        def write(msg: Any) -> None:
-            with self._lock:
-                if self._open:
-                    self._bag.write(topic, msg, self._tr.stamp(time.time()))
-                    self.count += 1
-
-        return write
+            topics += [cam["color"], cam["depth"]]
+        self.path = Path(path)
+        # its own process group: the SIGINT of close() must reach the recorder that the
+        # rosbag script starts, not only the script
+        self._proc = subprocess.Popen([exe, "record", "--tcpnodelay", "-O", str(self.path), *topics],
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
+        time.sleep(0.5)
+        if self._proc.poll() is not None:
+            raise InputError(f"--record: rosbag record exited at once ({self._proc.stderr.read().strip()[-300:]}).")
+        time.sleep(1.0)  # let it subscribe before the run starts
 
     def close(self) -> None:
-        with self._lock:
-            if self._open:
-                self._open = False
-                self._bag.close()
+        import os
+        import signal
+        import subprocess
+
+        if self._proc.poll() is None:
+            os.killpg(self._proc.pid, signal.SIGINT)
+            try:
+                self._proc.wait(15)
+            except subprocess.TimeoutExpired:
+                os.killpg(self._proc.pid, signal.SIGKILL)
+                self._proc.wait(5)
 
 
 __all__ = ["ARM_TOPICS", "Recorder"]
