@@ -52,24 +52,51 @@ def _records(path: Path) -> list[dict]:
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()] if path.is_file() else []
 
 
-#: The paper's slip of scenario a (the default schedule) with its delay in robot time: over
-#: ROS each camera frame is a stop-and-look that takes robot time (about 0.8 s on the shared
-#: test host), so the default 0.5 s after the grasp falls inside the grasp's verification
-#: frame (recovered as a failed grasp); 2 s puts it in move(psm1,center), as in the paper.
-PAPER_SLIP = "slip@grasp:ring=yellow,arm=psm1,delay=2"
+#: The paper's slip of scenario a, sent through the node's /sim/fault topic once the move to
+#: the centre has started (times from now). The default schedule (slip 0.5 s after the grasp)
+#: cannot be used over ROS: each camera frame is a stop-and-look that takes robot time (the
+#: grasp's verification took 2.7 s of it on the shared test host), so the slip fell before
+#: the move, and was recovered as a failed grasp.
+PAPER_SLIP = "slip@0.2:ring=yellow,arm=psm1"
+
+#: Connects first (prints "ready"), then publishes the fault SPEC it reads on stdin.
+PUBLISH_FAULT = """
+import sys, time
+from autosurg.ros import message_class, ros1_transport
+tr = ros1_transport("fault_injector")
+pub = tr.publisher("/sim/fault", "crtk_msgs/StringStamped")
+tr.wait_for_subscribers(10.0)
+print("ready", flush=True)
+msg = message_class("crtk_msgs/StringStamped")()
+msg.string = sys.stdin.readline().strip()
+pub(msg)
+time.sleep(0.5)
+"""
 
 
 def test_scenario_a_over_ros_succeeds_with_the_in_process_plan_and_recovers_the_slip(master, tmp_path):
-    node = _node(master, "--faults", PAPER_SLIP)
+    node = _node(master, "--faults", "none")
+    out = tmp_path / "out"
     try:
         bag = tmp_path / "run.bag"
         # 10 cycles, not 3: on the shared 2-core test host (load about 10) Python processes
         # cannot promise 30 ms delivery over two minutes; the 3-cycle rule is the default and
         # is exercised by the kill test below and the watchdog's unit tests
-        run = subprocess.run(_cli("run", "a", "--ros", "--realtime", "--stale-cycles", "10", "--json", "--out", str(tmp_path / "out"),
-                                  "--record", str(bag)),
-                             env=master, capture_output=True, text=True, timeout=420)
+        proc = subprocess.Popen(_cli("run", "a", "--ros", "--realtime", "--stale-cycles", "10", "--json", "--out", str(out),
+                                     "--record", str(bag)), env=master, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        injector = subprocess.Popen([sys.executable, "-c", PUBLISH_FAULT], env=master, stdin=subprocess.PIPE,
+                                    stdout=subprocess.PIPE, text=True)
+        assert injector.stdout.readline().strip() == "ready"
+        t_end = time.time() + 420
+        while time.time() < t_end and proc.poll() is None and not any(
+                r["event"] == "action_start" and r["atom"] == "move(psm1,center)" for r in _records(out / "episode.jsonl")):
+            time.sleep(0.05)
+        injector.communicate(PAPER_SLIP + "\n", timeout=30)
+        stdout, stderr = proc.communicate(timeout=max(1.0, t_end - time.time()))
+        run = subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr)
     finally:
+        if proc.poll() is None:
+            proc.kill()
         node.send_signal(signal.SIGINT)
         node_out, node_err = node.communicate(timeout=30)
     assert run.returncode == 0, run.stderr[-2000:]
@@ -83,6 +110,7 @@ def test_scenario_a_over_ros_succeeds_with_the_in_process_plan_and_recovers_the_
     # the paper's slip: the yellow ring falls during the move to the centre, and is recovered
     fell = [f for f in doc["failures"] if f["kind"] == "ring_fallen"]
     assert fell and fell[0]["action"] == "move(psm1,center)" and doc["recoveries"]
+    assert any(f["kind"] == "slip" and f["fired"] for f in doc["fault_log"])
     # the node's own ground truth agrees (printed on its stdout at the end)
     assert "yellow: on the yellow peg" in node_out and "red: on the red peg" in node_out
     # the bag holds the commands and readings of the run

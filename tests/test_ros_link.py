@@ -196,9 +196,11 @@ def test_sim_node_serves_a_dvrk_that_follows_servo_cp():
     from autosurg.sim import SimWorld
     from autosurg.world import load_scenario
 
+    from autosurg.execution import parse_faults
+
     world = SimWorld(load_scenario("a"), seed=0, realism="ideal")
     tr = Loopback()
-    node = SimNode(world, tr, camera_period=0.0)
+    node = SimNode(world, tr, camera_period=0.0, parse_faults=lambda spec: parse_faults(spec, "a"))
     arm = CrtkArm(tr, "psm1", "/PSM1")
     th = threading.Thread(target=node.run, kwargs={"duration": 5.0}, daemon=True)
     th.start()
@@ -227,6 +229,22 @@ def test_sim_node_serves_a_dvrk_that_follows_servo_cp():
         # measured_cp = base x local/measured_cp, the base being the arm's remote centre
         T_rcm = world.layout.T_world_rcm["psm1"]
         assert np.allclose(T_rcm @ msg_pose(local).as_matrix(), arm.measured_pose().as_matrix(), atol=1e-9)
+        # a fault through /sim/fault, its time counted from now: frames dropped from 0.1 s on
+        msg = message_class("crtk_msgs/StringStamped")()
+        msg.string = "drop_frames@0.1:duration=5"
+        t_sent = world.time
+        tr.publisher("/sim/fault", "crtk_msgs/StringStamped")(msg)
+        t_end = time.time() + 2.0
+        while not world.frame_dropped() and time.time() < t_end:
+            time.sleep(0.01)
+        assert world.frame_dropped() and world.faults.log[-1].kind == "drop_frames"
+        assert world.faults.log[-1].time >= t_sent + 0.1 - 1e-9
+        msg.string = "wobble@1"
+        tr.publisher("/sim/fault", "crtk_msgs/StringStamped")(msg)
+        t_end = time.time() + 1.0
+        while not any("refused" in m for m in node.fault_messages) and time.time() < t_end:
+            time.sleep(0.01)
+        assert any("refused fault 'wobble@1'" in m for m in node.fault_messages)
     finally:
         node.stop()
         th.join(3.0)
