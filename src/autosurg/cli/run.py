@@ -85,9 +85,17 @@ def register(app: typer.Typer) -> None:
             print(json.dumps(doc, default=str))
         else:
             _print(result, doc)
+        if not result.success and as_json:
+            print(f"autosurg: {result.reason}", file=sys.stderr)
+        if ros:
+            # rospy's threads can keep a finished process alive (seen here: minutes after the
+            # report was written); everything is written and flushed, so leave at once
+            sys.stdout.flush()
+            sys.stderr.flush()
+            import os
+
+            os._exit(0 if result.success else EXIT_FAILED)
         if not result.success:
-            if as_json:
-                print(f"autosurg: {result.reason}", file=sys.stderr)
             raise typer.Exit(EXIT_FAILED)
 
 

@@ -24,7 +24,7 @@ ARM_TOPICS = {
 
 class Recorder:
     """``rosbag record`` of the run's topics into ``path``, in its own process (the C++
-    recorder of Debian's ``rosbag``: recording some 1600 messages a second from the
+    recorder of Debian's ``rosbag``, ``/usr/lib/rosbag/record``: recording some 1600 messages a second from the
     supervisor's interpreter would starve its own subscribers); :meth:`close` stops it
     (SIGINT, so it closes the bag properly).
 
@@ -36,14 +36,15 @@ class Recorder:
 
     def __init__(self, transport: Any, path: str | Path, namespaces: list[str], camera_topics: dict[str, str] | None = None,
                  images: bool = False) -> None:
-        import shutil
         import subprocess
 
         from autosurg.world import InputError
 
-        exe = shutil.which("rosbag")
+        # the recorder itself (the rosbag script starts it in a process group of its own, so a
+        # signal to the script leaves it recording)
+        exe = "/usr/lib/rosbag/record" if Path("/usr/lib/rosbag/record").is_file() else None
         if exe is None:
-            raise InputError("--record needs Debian's rosbag (run `make ros`).")
+            raise InputError("--record needs Debian's rosbag recorder /usr/lib/rosbag/record (run `make ros`).")
         cam = {**DEFAULT_TOPICS, **(camera_topics or {})}
         topics = [f"{ns}/{t}" for ns in namespaces for t in ARM_TOPICS] + [cam["info"], "/sim/ground_truth"]
         if images:
@@ -51,7 +52,7 @@ class Recorder:
         self.path = Path(path)
         # its own process group: the SIGINT of close() must reach the recorder that the
         # rosbag script starts, not only the script
-        self._proc = subprocess.Popen([exe, "record", "--tcpnodelay", "-O", str(self.path), *topics],
+        self._proc = subprocess.Popen([exe, "--tcpnodelay", "-O", str(self.path), *topics],
                                       stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
         time.sleep(0.5)
         if self._proc.poll() is not None:
@@ -66,10 +67,18 @@ class Recorder:
         if self._proc.poll() is None:
             os.killpg(self._proc.pid, signal.SIGINT)
             try:
-                self._proc.wait(15)
+                self._proc.wait(60)  # it writes its last chunk and the index first
             except subprocess.TimeoutExpired:
                 os.killpg(self._proc.pid, signal.SIGKILL)
                 self._proc.wait(5)
+        active = self.path.with_name(self.path.name + ".active")
+        if active.is_file() and not self.path.is_file():  # killed before it closed the bag
+            import shutil
+
+            subprocess.run([shutil.which("rosbag") or "rosbag", "reindex", str(active)], capture_output=True, timeout=120)
+            for backup in self.path.parent.glob(active.stem + ".orig.active"):
+                backup.unlink()
+            active.rename(self.path)
 
 
 __all__ = ["ARM_TOPICS", "Recorder"]
