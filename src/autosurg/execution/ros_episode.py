@@ -245,7 +245,8 @@ def run_ros_episode(scenario: str | Scenario, mode: str | None = None, optimize:
                         on_trip=tuple(raw[a].hold for a in ARMS))
     check = _as_run_failure(watchdog.check)
     clock = WallClock(READING_PERIOD, check=check)
-    camera = RosDepthCamera(tr, layout.T_world_camera, camera_topics, abort=lambda: watchdog.tripped_at is not None)
+    camera = RosDepthCamera(tr, layout.T_world_camera, camera_topics, abort=lambda: watchdog.tripped_at is not None,
+                            pause=clock.paused)
     startup_failure: RosError | None = None
     try:
         for a in ARMS:

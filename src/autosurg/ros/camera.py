@@ -38,14 +38,17 @@ class RosDepthCamera:
     max_age : s, :meth:`capture` takes a frame stamped at most this long before the call
     wait : s, longest wait for such a frame in :meth:`capture` (then None: a dropped frame)
     abort : called while waiting: True ends the wait at once (the arms' watchdog tripped)
+    pause : a context manager factory (:meth:`autosurg.ros.WallClock.paused`) the wait for a
+        frame runs in: the control loop's time stands still while it waits ("stop and look")
     """
 
     def __init__(self, transport: Any, T_world_camera: np.ndarray, topics: dict[str, str] | None = None,
-                 max_age: float = 0.01, wait: float = 1.0, abort: Callable[[], bool] | None = None) -> None:
+                 max_age: float = 0.01, wait: float = 1.0, abort: Callable[[], bool] | None = None,
+                 pause: Callable[[], Any] | None = None) -> None:
         self._tr = transport
         self.topics = {**DEFAULT_TOPICS, **(topics or {})}
         self.T_world_camera = np.asarray(T_world_camera, float).copy()
-        self.max_age, self.wait, self.abort = float(max_age), float(wait), abort
+        self.max_age, self.wait, self.abort, self.pause = float(max_age), float(wait), abort, pause
         self._lock = threading.Condition()
         self._colour: dict[float, np.ndarray] = {}
         self._depth: dict[float, np.ndarray] = {}
@@ -110,6 +113,12 @@ class RosDepthCamera:
         A frame taken before the call would show the tool where it was, not where its
         readings say it is now: the situation would pair a new tool pose with an old ring
         pose (a ring in the jaws seen "away from the jaws")."""
+        if self.pause is not None:
+            with self.pause():
+                return self._capture()
+        return self._capture()
+
+    def _capture(self) -> RGBDFrame | None:
         t_call = time.time()
         t_end = t_call + self.wait
         with self._lock:
