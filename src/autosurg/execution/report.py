@@ -242,7 +242,7 @@ def render_report(result: Any) -> str:
     parts.extend(calibration_section(getattr(result, "calibration", None)))
     s = result.safety
     parts.append("<h2>Safety (measured over the run)</h2>" + _table([[
-        f"{s['min_tip_distance_mm']:.1f} mm", str(s["joint_limit_violations"]), str(len(s["peg_contacts"])),
+        "n/a" if s["min_tip_distance_mm"] is None else f"{s['min_tip_distance_mm']:.1f} mm", str(s["joint_limit_violations"]), str(len(s["peg_contacts"])),
         f"{s['min_peg_clearance_mm']} mm"]], ["closest tool tips", "commands outside joint limits", "tool-peg contacts while moving", "closest tool-peg clearance"])
         + "<p style='font-size:11px'>Closest tool tips: the smallest distance between the two tool tips (unsafe below "
         f"{UNSAFE_TIP_DISTANCE * 1000:.0f} mm). Tool-peg contacts: times the moving instrument (shaft, wrist, jaws) touched a peg "
