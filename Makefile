@@ -12,8 +12,11 @@ export PYOPENGL_PLATFORM ?= egl
 demo: setup
 	$(BIN)/autosurg plan a && $(BIN)/autosurg run a --out out/demo
 
+# The ROS episode tests run a real-time sim node and control loop as separate processes: they
+# run after the rest, alone, so the other tests' load does not make their readings late.
 test: setup
-	$(BIN)/python -m pytest -q -n 2
+	$(BIN)/python -m pytest -q -n 2 --ignore=tests/test_ros_episode.py
+	$(BIN)/python -m pytest -q tests/test_ros_episode.py
 
 setup: sysdeps ros $(STAMP)
 
