@@ -10,32 +10,25 @@ errors. With the sweep, the same scenarios run again on ``dvrk`` with its tip er
 0, 1, 2, 3, 4 and 5 mm (:func:`autosurg.sim.realism.with_tip_error`).
 
 Seeds: episode ``i`` draws its scenario seed and episode seed from
-``numpy.random.SeedSequence([seed, i])`` (:func:`episode_seeds`); the episode seed seeds the
-fault mix, the world's hidden errors and readings, the camera noise, the RANSAC and the
-demonstrations. Every record carries both, so any episode can be run again alone with
+``numpy.random.SeedSequence([seed, i])`` (:func:`autosurg.campaign.episode_seeds`, the
+campaign's); the episode seed seeds the fault mix, the world's hidden errors and readings,
+the camera noise, the RANSAC and the demonstrations. Every record carries both, so any episode can be run again alone with
 ``run_episode(random_scenario(scenario_seed), seed=episode_seed, realism=..., faults=...)``.
 
-Episodes run in ``K`` worker processes started with ``forkserver`` (``spawn`` where that is
-missing): MuJoCo and EGL state is never shared across a fork. Each episode has a simulated
-time budget (:func:`sim_budget_s`, the supervisor's) and a wall-clock budget (the parent
-ends a worker that overruns it and starts another); a crashed or hung episode is recorded as
-a failed episode with its reason. The rows are built by :mod:`.realism_metrics`.
+Episodes run in ``K`` worker processes of the campaign's pool (:mod:`autosurg.campaign.pool`).
+Each episode has a simulated time budget (:func:`sim_budget_s`, the supervisor's) and a
+wall-clock budget (the pool ends a worker that overruns it and starts another); a crashed or
+hung episode is recorded as a failed episode with its reason. The per-episode records are
+the campaign's (:mod:`autosurg.campaign.metrics`); the rows are built by :mod:`.realism_metrics`.
 """
 
 from __future__ import annotations
 
-import math
-import multiprocessing as mp
-import os
-import queue
-import sys
-import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
+from autosurg.campaign.faultmix import DISTURBANCES, episode_seeds, random_fault_mix, sim_budget_s
 from autosurg.world import InputError
 
 from .realism_metrics import episode_record, failed_record, profile_row, sweep_row
@@ -50,57 +43,6 @@ WALL_BUDGET_S = 400.0
 TABLE_COLUMNS = ["name", "runs", "successes", "success_rate", "success_rate_ci95", "first_grasp_success_rate",
                  "replans_per_episode", "task_time_per_ring_s", "centre_error_mm", "centre_error_p95_mm",
                  "normal_error_deg", "detection_rate", "unsafe_events", "errors", "targets_met", "median_s"]
-
-#: Fault kinds the random mix draws its disturbances from (all of the simulator's but
-#: ``place``, which the mix uses to bring hidden rings into play).
-DISTURBANCES: tuple[str, ...] = ("slip", "grasp_miss", "push", "drop_frames", "occlude")
-
-
-def episode_seeds(seed: int, index: int) -> tuple[int, int]:
-    """(scenario seed, episode seed) of episode ``index`` of a run with ``seed``, each in
-    [0, 2**31) (some of the seeded libraries take a 32-bit signed seed)."""
-    a, b = np.random.SeedSequence([int(seed), int(index)]).generate_state(2) >> 1
-    return int(a), int(b)
-
-
-def sim_budget_s(rings: int) -> float:
-    """Simulated-time budget (s) of an episode with ``rings`` rings in its file: 40 s and 20 s
-    per ring (our choice: about 2.5x the ideal world's time per ring, so a budget ends only an
-    episode that is going nowhere)."""
-    return 40.0 + 20.0 * rings
-
-
-def random_fault_mix(seed: int, scenario: Any) -> tuple:
-    """A seeded fault schedule for a random scenario (our choice, recorded per episode):
-
-    * every hidden ring is put on a free peg by someone else at a time drawn in [2, 10] s
-      (``place``), so the task grows while the robot works;
-    * one or two disturbances, kinds drawn uniformly from :data:`DISTURBANCES`: ``slip``
-      0.3-1.0 s after a grasp, ``grasp_miss`` at a grasp, ``push`` of 10-25 mm as an arm
-      approaches a ring, ``drop_frames`` for 0.3-1.5 s or ``occlude`` of a ring for 0.5-2 s
-      at a time drawn in [1, 12] s; each fires at most once and may find nothing to act on
-      (the fault log says so).
-    """
-    from autosurg.sim.faults import Fault
-
-    rng = np.random.default_rng([int(seed), 0xFA17])
-    faults = [Fault("place", at_time=round(float(rng.uniform(2, 10)), 3), ring=c)
-              for c, r in sorted(scenario.rings.items()) if r.hidden]
-    for _ in range(int(rng.integers(1, 3))):
-        kind = str(rng.choice(DISTURBANCES))
-        at = round(float(rng.uniform(1, 12)), 3)
-        if kind == "slip":
-            faults.append(Fault("slip", on_event="grasp", delay=round(float(rng.uniform(0.3, 1.0)), 3)))
-        elif kind == "grasp_miss":
-            faults.append(Fault("grasp_miss", on_event="grasp"))
-        elif kind == "push":
-            faults.append(Fault("push", on_event="approach", distance=round(float(rng.uniform(0.01, 0.025)), 4)))
-        elif kind == "drop_frames":
-            faults.append(Fault("drop_frames", at_time=at, duration=round(float(rng.uniform(0.3, 1.5)), 3)))
-        else:
-            faults.append(Fault("occlude", at_time=at, duration=round(float(rng.uniform(0.5, 2.0)), 3)))
-    return tuple(faults)
-
 
 @dataclass(frozen=True)
 class EpisodeTask:
@@ -162,104 +104,18 @@ def _task_fields(task: EpisodeTask) -> dict:
             "scenario_seed": task.scenario_seed, "episode_seed": task.episode_seed}
 
 
-def _worker(tasks: Any, results: Any) -> None:
-    os.environ.setdefault("MUJOCO_GL", "egl")
-    os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
-    while True:
-        task = tasks.get()
-        if task is None:
-            return
-        t0 = time.perf_counter()
-        try:
-            rec = run_task(task)
-        except Exception as exc:  # noqa: BLE001 - a crashed episode is a failed one, with its reason
-            first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
-            rec = {**_task_fields(task), **failed_record(f"the episode crashed: {type(exc).__name__}: {first}",
-                                                         time.perf_counter() - t0)}
-        results.put((task.key, rec))
-
-
-def _context() -> Any:
-    return mp.get_context("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
-
-
-@dataclass
-class _Slot:
-    """One worker process, its own task queue and the task it was handed (key, start)."""
-
-    process: Any
-    tasks: Any
-    key: int | None = None
-    t0: float = 0.0
+def _failed(task: EpisodeTask, reason: str, wall_s: float) -> dict:
+    return {**_task_fields(task), **failed_record(reason, wall_s)}
 
 
 def run_tasks(tasks: list[EpisodeTask], workers: int, progress: Any = None) -> list[dict]:
-    """Run ``tasks`` in ``workers`` processes, one task handed to each at a time; a worker
-    that overruns its task's wall budget is ended and replaced, one that dies is replaced;
-    either task gets a failed record with the reason."""
-    ctx = _context()
-    results = ctx.Queue()
-    pending = list(tasks)
-    by_key = {t.key: t for t in tasks}
-    records: dict[int, dict] = {}
-    slots: list[_Slot] = []
+    """Run ``tasks`` in ``workers`` processes (the campaign's pool,
+    :func:`autosurg.campaign.pool.run_all`): a worker that overruns its task's wall budget is
+    ended and replaced, one that dies is replaced; either task gets a failed record with the
+    reason."""
+    from autosurg.campaign.pool import run_all
 
-    def new_slot() -> _Slot:
-        q = ctx.Queue()
-        p = ctx.Process(target=_worker, args=(q, results), daemon=True)
-        p.start()
-        return _Slot(p, q)
-
-    def finish(key: int, rec: dict) -> None:
-        records[key] = rec
-        if progress:
-            progress(rec, len(records), len(tasks))
-
-    slots = [new_slot() for _ in range(min(workers, len(tasks)))]
-    try:
-        while len(records) < len(tasks):
-            for i, slot in enumerate(slots):
-                if slot.key is None and pending and not slot.process.is_alive():
-                    slots[i] = slot = new_slot()  # died while idle: no task lost
-                if slot.key is None and pending:
-                    task = pending.pop(0)
-                    slot.key, slot.t0 = task.key, time.perf_counter()
-                    slot.tasks.put(task)
-            try:
-                key, rec = results.get(timeout=0.5)
-            except queue.Empty:
-                pass
-            else:
-                if key not in records:
-                    finish(key, rec)
-                for slot in slots:
-                    if slot.key == key:
-                        slot.key = None
-            now = time.perf_counter()
-            for i, slot in enumerate(slots):
-                if slot.key is None:
-                    continue
-                budget = by_key[slot.key].wall_budget_s
-                overrun = now - slot.t0 > budget
-                if slot.process.is_alive() and not overrun:
-                    continue
-                if slot.process.is_alive():
-                    slot.process.kill()
-                slot.process.join(timeout=5)
-                if slot.key not in records:
-                    why = (f"the episode overran its wall-clock budget of {budget:g} s and was ended" if overrun
-                           else f"the worker process died (exit code {slot.process.exitcode})")
-                    finish(slot.key, {**_task_fields(by_key[slot.key]), **failed_record(why, now - slot.t0)})
-                slots[i] = new_slot() if pending else _Slot(None, None, None)
-            slots = [s for s in slots if s.process is not None]
-    finally:
-        for slot in slots:
-            slot.tasks.put(None)
-        for slot in slots:
-            slot.process.join(timeout=10)
-            if slot.process.is_alive():
-                slot.process.kill()
-    return [records[t.key] for t in tasks]
+    return run_all(tasks, workers, run_task, _failed, progress)
 
 
 def build_rows(records: list[dict], profiles: tuple[str, ...]) -> list[dict]:

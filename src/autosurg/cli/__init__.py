@@ -27,6 +27,7 @@ _COMMAND_MODULES = [
     "autosurg.cli.perceive",
     "autosurg.cli.motion",
     "autosurg.cli.run",
+    "autosurg.cli.campaign",
 ]
 
 for _name in _COMMAND_MODULES:

@@ -35,7 +35,7 @@ def register(app: typer.Typer) -> None:
     @app.command("run")
     @user_errors
     def run(
-        scenario: str = typer.Argument(..., help="Built-in scenario name (a, a-transfer, b, c, complete) or a YAML file."),
+        scenario: Optional[str] = typer.Argument(None, help="Built-in scenario name (a, a-transfer, b, c, complete) or a YAML file."),
         mode: Optional[str] = typer.Option(None, "--mode", help="sequential or parallel (default: the scenario's)."),
         optimize: Optional[bool] = typer.Option(None, "--optimize/--no-optimize", help="Among shortest plans, approach the closest ring first; default: the scenario's."),
         faults: str = typer.Option("default", "--faults", help="none, default (the built-in run's faults), a YAML/JSON file, or KIND@WHEN[:FIELD=VALUE,...];... e.g. 'slip@grasp:ring=yellow,delay=0.5;drop_frames@3:duration=1'."),
@@ -45,8 +45,18 @@ def register(app: typer.Typer) -> None:
         out: Optional[Path] = typer.Option(None, "--out", help="Directory for episode.jsonl and report.html (default out/run-SCENARIO)."),
         oracle: bool = typer.Option(False, "--oracle", help="Use the simulator's ground truth instead of the camera (debugging aid)."),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout and nothing else."),
+        replay: Optional[Path] = typer.Option(None, "--replay", help="Run a campaign's episode again from its directory DIR/episodes/N (its episode.yaml); no SCENARIO or episode options then."),
     ) -> None:
         """Run SCENARIO end to end in simulation and write its episode log and report."""
+        if replay is not None:
+            given = [n for n, v in (("SCENARIO", scenario), ("--mode", mode), ("--optimize", optimize), ("--oracle", oracle or None))
+                     if v is not None]
+            if given:
+                raise fail(f"--replay takes the episode from its episode.yaml; drop {given[0]}.")
+            _replay(replay, out, as_json)
+            return
+        if scenario is None:
+            raise fail("run needs a SCENARIO (a built-in name or a YAML file), or --replay DIR/episodes/N.")
         from autosurg.world import load_scenario
         from autosurg.world.scenario import MODES
 
@@ -77,6 +87,49 @@ def register(app: typer.Typer) -> None:
             if as_json:
                 print(f"autosurg: {result.reason}", file=sys.stderr)
             raise typer.Exit(EXIT_FAILED)
+
+
+def _replay(episode_dir: Path, out: Path | None, as_json: bool) -> None:
+    """``--replay DIR/episodes/N``: run the episode of its ``episode.yaml`` again and compare
+    its trace with the campaign's record (DIR/results.jsonl), when there is one."""
+    from autosurg.campaign.episodes import PLAN_FILE, EpisodePlan, run_plan
+    from autosurg.campaign.store import RESULTS_FILE, ResultsStore
+    from autosurg.execution import check_out_dir
+
+    plan_file = episode_dir / PLAN_FILE
+    if not plan_file.is_file():
+        raise fail(f"--replay {episode_dir}: no {PLAN_FILE} there (expected a campaign's DIR/episodes/N).")
+    try:
+        text = plan_file.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise fail(f"--replay {plan_file}: cannot be read ({type(exc).__name__}).") from None
+    plan = EpisodePlan.from_yaml(text, str(plan_file))
+    out_dir = out if out is not None else episode_dir / "replay"
+    try:
+        check_out_dir(out_dir)
+    except InputError as exc:
+        raise fail(f"--out: {exc}") from None
+    rec = {k: v for k, v in run_plan(plan, out_dir).items() if k != "_samples"}
+    recorded = None
+    results = episode_dir.parent.parent / RESULTS_FILE
+    if results.is_file():
+        try:
+            recorded = ResultsStore(results).load().get(plan.index)
+        except InputError:
+            recorded = None
+    same = None if recorded is None else recorded.get("trace_sha256") == rec["trace_sha256"]
+    rec["replay_of"] = {"campaign": plan.campaign, "index": plan.index, "recorded": recorded is not None, "same_trace": same}
+    if as_json:
+        print(json.dumps(rec, default=str))
+    else:
+        print(f"replay of campaign {plan.campaign} episode {plan.index} ({plan.scenario_name}, {plan.profile}, seed "
+              f"{plan.episode_seed}): {'success' if rec['success'] else 'failed'}, task time {rec['task_time_s']} s; "
+              + ("no recorded result to compare" if same is None else
+                 "same trace as recorded" if same else "DIFFERENT trace from the recorded run")
+              + f"; report {out_dir / 'report.html'}")
+    if not rec["success"]:
+        print(f"autosurg: {rec['reason']}", file=sys.stderr)
+        raise typer.Exit(EXIT_FAILED)
 
 
 def _print(result, doc: dict) -> None:
