@@ -155,7 +155,10 @@ def _files(where: str, v: Any, base: Path | None) -> tuple[str, ...]:
     for f in v:
         if f not in builtin_names() and base is not None and not Path(f).is_absolute():
             f = str((base / f).resolve())
-        load_scenario(f)  # raises one sentence naming the file and the field
+        try:
+            load_scenario(f)
+        except InputError as exc:
+            raise SpecError(f"{where}: scenarios.files: {exc}") from None
         out.append(f)
     return tuple(out)
 

@@ -36,6 +36,7 @@ The injector acts only through the world's public methods: ``slip``, ``push_ring
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -104,6 +105,19 @@ class Fault:
         unknown = sorted(set(map(str, data)) - allowed)
         if unknown:
             raise InputError(f"fault field {unknown[0]!r} is unknown; allowed: {', '.join(sorted(allowed))}.")
+        if "kind" not in data:
+            raise InputError(f"a fault needs a kind ({', '.join(KINDS)}).")
+        # types first: the checks in __post_init__ compare values (a file may hold anything)
+        for name in ("kind", "on_event", "ring", "arm", "peg"):
+            v = data.get(name)
+            if v is not None and not isinstance(v, str):
+                raise InputError(f"fault field {name} must be a name, got {v!r}.")
+        for name in ("at_time", "delay", "duration", "distance", "probability"):
+            v = data.get(name)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)):
+                raise InputError(f"fault field {name} must be a finite number, got {v!r}.")
+        if "count" in data and (isinstance(data["count"], bool) or not isinstance(data["count"], int)):
+            raise InputError(f"fault field count must be an integer, got {data['count']!r}.")
         return cls(**data)
 
 
