@@ -32,7 +32,7 @@ $(BIN)/python:
 	$(BIN)/pip install -q --upgrade pip
 
 $(STAMP): $(BIN)/python pyproject.toml
-	$(BIN)/pip install -q -e '.[bench,dev]'
+	$(BIN)/pip install -q -e '.[bench,dev,campaign]'
 	touch $(STAMP)
 
 clean:

@@ -16,4 +16,5 @@ BENCHMARKS: dict[str, str] = {
     "vision": "autosurg.bench.vision",
     "run": "autosurg.bench.run",
     "realism": "autosurg.bench.realism",
+    "campaign": "autosurg.bench.campaign",
 }

@@ -60,6 +60,21 @@ class CameraSensor:
         cols = rgb[self._sl].reshape(-1, 3)[ok].astype(np.float64) / 255.0
         return pts, cols
 
+    def frame_problem(self, frame: Any) -> str:
+        """Why a captured frame cannot be used ('' when it can): the colour image must be a
+        numeric (H, W, 3) array and the depth a numeric (H, W) array (m), H x W the intrinsics'."""
+        K = self.camera.intrinsics
+        shape = (int(K.height), int(K.width))
+        rgb, depth = getattr(frame, "rgb", None), getattr(frame, "depth", None)
+        for name, a, want in (("colour image", rgb, shape + (3,)), ("depth image", depth, shape)):
+            if not isinstance(a, np.ndarray):
+                return f"the frame's {name} is a {type(a).__name__}, expected an array of shape {want}."
+            if a.shape != want:
+                return f"the frame's {name} has shape {a.shape}, expected {want}."
+            if a.dtype.kind not in "uif":
+                return f"the frame's {name} has dtype {a.dtype}, expected numbers."
+        return ""
+
     def sense(self, t: float) -> dict[str, RingSighting | None] | None:
         """Sightings of every ring colour (None: not retrieved), or None for a dropped frame
         or one perception refused (``last_status`` says why): such a frame says nothing about
@@ -72,6 +87,13 @@ class CameraSensor:
             self.time_s += time.perf_counter() - t0
             return None
         self.frames += 1
+        problem = self.frame_problem(frame)
+        if problem:
+            # a camera bridge may hand over anything: such a frame says nothing, like a dropped one
+            self.refused += 1
+            self.last_status = f"bad_frame: {problem}"
+            self.time_s += time.perf_counter() - t0
+            return None
         self.last_rgb = frame.rgb
         pts, cols = self.cloud(frame.rgb, frame.depth)
         self.last_cloud = (pts, cols, t)

@@ -115,8 +115,8 @@ class Vision:
         VisionResult; its status says why a frame was refused (then no ring is retrieved).
         """
         cfg = self.config
-        n_in = int(np.shape(points)[0]) if np.ndim(points) >= 1 else 0
         check = check_cloud(points, colours)
+        n_in = _length(points)
         if check.status != STATUS_OK:
             return self._refused(check.status, check.message, timestamp, n_in, check.dropped_non_finite)
         pts, cols = check.points, check.colours
@@ -236,3 +236,12 @@ class Vision:
         if fit.coverage < cfg.min_coverage:
             return f"arc coverage {fit.coverage:.2f}"
         return ""
+
+
+def _length(points: object) -> int:
+    """Points handed in (0 for anything without a length: a ragged list, None, a scalar)."""
+    try:
+        return int(len(points))  # type: ignore[arg-type]
+    except TypeError:
+        return 0
+
