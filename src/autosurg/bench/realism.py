@@ -72,31 +72,31 @@ def plan_tasks(seed: int, episodes: int, profiles: tuple[str, ...], sweep: bool,
     return tasks
 
 
-def run_task(task: EpisodeTask) -> dict:
-    """Run one episode in this process and return its record (:func:`episode_record`) with
-    the task's seeds, scenario and faults."""
-    from autosurg.campaign import random_scenario, ring_patterns
-    from autosurg.execution import SupervisorConfig, prepare_episode
+def episode_plan(task: EpisodeTask) -> Any:
+    """The campaign's :class:`autosurg.campaign.EpisodePlan` of a task: the generator's
+    default scenario for the scenario seed, its own mode and optimisation, the default fault
+    mix for the episode seed, camera perception, the task's profile and tip error."""
+    import yaml
+
+    from autosurg.campaign import EpisodePlan, random_scenario_data
     from autosurg.execution.faultspec import describe_faults
-    from autosurg.sim.realism import load_realism, with_tip_error
+    from autosurg.world import parse_scenario
 
-    from .realism_metrics import TruthRecordingSensor
+    data = random_scenario_data(task.scenario_seed)
+    text = yaml.safe_dump(data, sort_keys=False)
+    sc = parse_scenario(text, source=f"random scenario {task.scenario_seed}", default_name=data["name"])
+    return EpisodePlan("bench-realism", task.index, task.scenario_seed, task.episode_seed, sc.name,
+                       f"generator, scenario seed {task.scenario_seed}", text, task.profile, sc.mode, sc.optimize,
+                       describe_faults(random_fault_mix(task.episode_seed, sc)), "camera", None,
+                       sim_budget_s(len(sc.rings)), task.wall_budget_s, task.tip_error_mm)
 
-    sc = random_scenario(task.scenario_seed)
-    faults = random_fault_mix(task.episode_seed, sc)
-    profile = load_realism(task.profile)
-    if task.tip_error_mm is not None:
-        profile = with_tip_error(profile, task.tip_error_mm)
-    cfg = SupervisorConfig(time_budget=sim_budget_s(len(sc.rings)))
-    # prepare_episode + run is run_episode; the sensor is wrapped in between to compare
-    # perception's estimates with the ground truth at each frame
-    ep = prepare_episode(sc, faults=faults, seed=task.episode_seed, config=cfg, report=False, realism=profile)
-    truth = TruthRecordingSensor(ep.supervisor.sensor, ep.world)
-    ep.supervisor.sensor = truth
-    result = ep.run()
-    return {**_task_fields(task), "scenario": sc.name, "patterns": ring_patterns(sc), "rings": len(sc.rings),
-            "mode": result.mode, "optimize": sc.optimize, "realism": profile.name,
-            "sim_budget_s": cfg.time_budget, "faults": describe_faults(faults), **episode_record(result, truth)}
+
+def run_task(task: EpisodeTask) -> dict:
+    """Run one episode in this process (the campaign's :func:`autosurg.campaign.run_plan`,
+    no files) and return its record with the task's group and seeds."""
+    from autosurg.campaign import run_plan
+
+    return {**run_plan(episode_plan(task), None, report=False), **_task_fields(task)}
 
 
 def _task_fields(task: EpisodeTask) -> dict:
