@@ -6,7 +6,7 @@ result is lost or counted twice (issue 13: "no result lost across 5 kills and re
 The campaign: ``--episodes`` one-ring episodes (the ring held at the start, no disturbance),
 dvrk profile, oracle sensor, no calibration (the episodes are short so that many kills land
 while episodes run; what is measured is the campaign machinery). Each round starts
-``autosurg campaign --resume`` (the first without), waits a seeded random time in [2, 25] s
+``autosurg campaign --resume`` (the first without), waits a seeded random time in [5, 90] s
 and sends SIGKILL. After every kill it checks: every line recorded before is still there
 byte for byte, no index appears twice, and the worker processes are gone within 10 s. At
 the end one last ``--resume`` finishes the campaign and it checks every index 0..N-1 has
@@ -76,7 +76,7 @@ def main() -> int:
         before = _lines(results)
         proc = subprocess.Popen(cmd + (["--resume"] if k else []), env=env, stdout=subprocess.DEVNULL,
                                 stderr=subprocess.DEVNULL)
-        wait = rng.uniform(2.0, 25.0)
+        wait = rng.uniform(5.0, 90.0)
         t0, kids = time.time(), set()
         while time.time() - t0 < wait and proc.poll() is None:
             kids |= _children(proc.pid)

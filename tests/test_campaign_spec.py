@@ -201,13 +201,20 @@ def test_bad_campaign_arguments_exit_2(args, words, tmp_path):
     assert res.exit_code == 2 and words in res.output and "Traceback" not in res.output, res.output
 
 
-def test_bad_yaml_and_a_resume_without_a_campaign_exit_2(tmp_path):
+def test_bad_yaml_and_a_resume_of_another_campaign_exit_2(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("episodes: [1,\n")
     res = CliRunner().invoke(app, ["campaign", str(bad), "--out", str(tmp_path / "o")])
     assert res.exit_code == 2 and "not valid YAML at line" in res.output
-    res = CliRunner().invoke(app, ["campaign", "smoke", "--out", str(tmp_path / "o2"), "--resume"])
-    assert res.exit_code == 2 and "holds no campaign" in res.output
+    from autosurg.campaign.runner import prepare_dir
+
+    prepare_dir(load_spec("smoke"), tmp_path / "o2", resume=False)
+    res = CliRunner().invoke(app, ["campaign", "paper", "--out", str(tmp_path / "o2"), "--resume"])
+    assert res.exit_code == 2 and "different spec" in res.output
+    (tmp_path / "o3").mkdir()
+    (tmp_path / "o3" / "results.jsonl").write_text("")
+    res = CliRunner().invoke(app, ["campaign", "smoke", "--out", str(tmp_path / "o3"), "--resume"])
+    assert res.exit_code == 2 and "not written by autosurg campaign" in res.output
 
 
 @pytest.mark.parametrize("text, words", [

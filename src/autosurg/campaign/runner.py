@@ -71,20 +71,23 @@ def episode_dir(out: Path, index: int) -> Path:
 def prepare_dir(spec: CampaignSpec, out: Path, resume: bool, argv: list[str] | None = None) -> ResultsStore:
     """Check/create ``out`` for ``spec`` and load its results.
 
+    ``--resume`` into a directory with no campaign yet (killed before it wrote
+    ``campaign.json``) starts it.
+
     Raises
     ------
     InputError
-        a fresh campaign into a directory that holds one, or ``--resume`` with no campaign
-        there or with a different spec.
+        a fresh campaign into a directory that holds one, or ``--resume`` with a different
+        spec or with results but no ``campaign.json``.
     """
     from autosurg.execution import check_out_dir
 
     check_out_dir(out)
     meta = out / CAMPAIGN_FILE
     store = ResultsStore(out / RESULTS_FILE)
-    if resume:
-        if not meta.is_file():
-            raise InputError(f"--resume: {out} holds no campaign ({CAMPAIGN_FILE} is missing).")
+    if resume and not meta.is_file() and (out / RESULTS_FILE).exists():
+        raise InputError(f"--resume: {out} has results but no {CAMPAIGN_FILE}; it was not written by autosurg campaign.")
+    if resume and meta.is_file():
         try:
             old = json.loads(meta.read_text())
         except (json.JSONDecodeError, UnicodeDecodeError, OSError):
