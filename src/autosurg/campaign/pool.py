@@ -4,7 +4,8 @@ Workers are started with ``forkserver`` (``spawn`` where that is missing): MuJoC
 state is never shared across a fork. Each worker is handed one task at a time on its own
 queue, so the parent always knows which task a worker holds: a worker that overruns its
 task's wall-clock budget is ended and replaced, one that dies is replaced, and either task
-gets a failed record with the reason (never lost, never a hang). A worker whose parent
+gets a failed record with the reason (never lost, never a hang). Workers run their numeric
+libraries single-threaded (:data:`THREAD_VARIABLES`). A worker whose parent
 died (a campaign killed with SIGKILL) ends itself within a second, so no orphan keeps
 burning a core.
 
@@ -15,6 +16,7 @@ functions (they are pickled by reference).
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
 import os
 import queue
@@ -68,6 +70,25 @@ def crash_reason(exc: BaseException) -> str:
     return f"the episode crashed: {type(exc).__name__}: {first}"
 
 
+#: Thread pools of the numeric libraries, one thread per worker: a worker is one episode on
+#: one core (as Ray does for a task with num_cpus=1); more would only oversubscribe the cores.
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
+
+
+@contextlib.contextmanager
+def _single_threaded() -> Iterator[None]:
+    """The environment a worker starts with (the forkserver, or a spawned interpreter, reads
+    it when it starts; this process keeps its own)."""
+    old = {k: os.environ.get(k) for k in THREAD_VARIABLES}
+    os.environ.update({k: "1" for k in THREAD_VARIABLES if old[k] is None})
+    try:
+        yield
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+
+
 def _context() -> Any:
     return mp.get_context("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
 
@@ -107,7 +128,8 @@ def stream(tasks: Iterable, workers: int, run: Run, failed: Failed) -> Iterator[
     def new_slot() -> _Slot:
         q = ctx.Queue()
         p = ctx.Process(target=_worker, args=(q, results, run, failed, me), daemon=True)
-        p.start()
+        with _single_threaded():
+            p.start()
         return _Slot(p, q)
 
     slots = [new_slot() for _ in range(max(1, workers))] if more() else []
