@@ -74,7 +74,8 @@ def run(repeat: int | None, console: Any) -> list[dict]:
          "realtime_factor": round(sims / walls, 4) if walls else None, "sim_time_s": round(sims, 3),
          "wall_time_s": round(walls, 3), "successes": ok},
         {"name": "workers/2", "median_s": round(w2 / n, 4), "runs": n, "1_worker_median_s": round(w1 / n, 4),
-         "speedup_vs_1_worker": round(w1 / w2, 4), "successes": sum(r["success"] for r in r2), "same_traces": same},
+         "speedup_vs_1_worker": round(w1 / n, 4) / round(w2 / n, 4), "successes": sum(r["success"] for r in r2),
+         "same_traces": same},
         {"name": "ray/2", "median_s": round(wr / n, 4), "runs": n, "local_median_s": round(w2 / n, 4),
          "overhead_vs_local": round(wr / w2 - 1.0, 4), "successes": sum(r["success"] for r in rr), "same_traces": same},
     ]
