@@ -196,3 +196,11 @@ def test_a_real_local_ray_cluster_runs_the_same_episodes(ray_cluster, local_run,
         assert (out / "episodes" / str(i) / "episode.jsonl").stat().st_size > 0
         assert (out / "episodes" / str(i) / "report.html").is_file()
     assert json.loads(res.stdout.strip().splitlines()[-1])["episodes"] == 2
+
+
+def test_an_unreachable_ray_cluster_is_bad_input_and_writes_nothing(tmp_path):
+    spec = _spec_file(tmp_path / "t.yaml")
+    res = subprocess.run([sys.executable, "-m", "autosurg.cli", "campaign", str(spec), "--out", str(tmp_path / "o"),
+                          "--ray", f"127.0.0.1:{_free_port()}"], env=_env(), capture_output=True, text=True, timeout=300)
+    assert res.returncode == 2 and "no Ray cluster could be reached" in res.stderr, res.stderr[-2000:]
+    assert "Traceback" not in res.stderr and not (tmp_path / "o").exists()

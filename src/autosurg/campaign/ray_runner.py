@@ -77,7 +77,7 @@ def stream(plans: Iterable, address: str, workers: int | None, failed: Any, repo
     docstring); ``on_files(plan, {name: bytes})`` receives each episode's files."""
     import ray
 
-    resources = connect(address)
+    resources = dict(ray.cluster_resources()) if ray.is_initialized() else connect(address)
     limit = max(1, int(workers or resources.get("CPU", 1)))
     task = ray.remote(num_cpus=1, max_retries=0)(_remote_episode)
     source = iter(plans)

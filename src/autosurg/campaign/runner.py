@@ -133,6 +133,10 @@ def run_campaign(spec: CampaignSpec, out: str | Path, workers: int | None = None
     report = {"failed": "failed", "all": True, "none": False}[spec.reports]
     if workers is not None and workers < 1:
         raise InputError(f"--workers must be at least 1, got {workers}.")
+    if ray_address is not None:
+        from .ray_runner import connect
+
+        connect(ray_address)  # before anything is written: an unreachable cluster is bad input
     store = prepare_dir(spec, out, resume, argv)
     todo = [i for i in range(spec.episodes) if i not in store.records]
 
