@@ -80,6 +80,8 @@ def test_failure_mode_of_a_disagreement_names_the_ground_truth():
     r = {"supervisor_reason": "every ring in view is on the peg of its colour", "ground_truth_reason": "the red ring is on the blue peg.",
          "reason": "the supervisor reported success (...), but by the simulator's ground truth ...", "error": None}
     assert failure_mode(r).startswith("the supervisor reported success but the ground truth disagrees: the red ring")
+    assert failure_mode({"supervisor_reason": "psm2 missed the ring (jaw at 0.1 deg) after 3 re-plans", "reason": "x"}) == \
+        "psm2 missed the ring (jaw at # deg) after # re-plans"
 
 
 def test_report_links_failed_and_unsafe_episodes():

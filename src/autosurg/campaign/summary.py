@@ -16,7 +16,7 @@ Definitions (ours, stated once):
 * planning time: wall time of every planner call (``planning_s`` of the plan records);
 * unsafe events: the ground-truth monitor's (:mod:`.metrics`), listed per episode;
 * failure modes: failed episodes grouped by the supervisor's stated reason, with numbers
-  replaced by ``#`` so the same failure at different times or distances groups together
+  replaced by ``#`` (not the digits of names such as ``psm1``) so the same failure at different times or distances groups together
   (crashes and overruns by their own reason).
 """
 
@@ -65,7 +65,8 @@ def failure_mode(record: dict) -> str:
     reason = record.get("error") or record.get("supervisor_reason") or record.get("reason") or "no reason given"
     if record.get("supervisor_reason") and "reported success" in str(record.get("reason", "")):
         reason = "the supervisor reported success but the ground truth disagrees: " + str(record.get("ground_truth_reason", ""))
-    return re.sub(r"-?\d+(\.\d+)?", "#", str(reason)).strip()
+    # numbers, not the digits of names (psm1, grey2)
+    return re.sub(r"(?<![A-Za-z_\d])-?\d+(\.\d+)?", "#", str(reason)).strip()
 
 
 def _link(r: dict) -> str | None:
