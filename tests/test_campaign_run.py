@@ -150,33 +150,45 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+def _stop_group(pgid: int) -> None:
+    """End every process a ``ray start`` started: they are all in its process group."""
+    for sig, wait in ((signal.SIGTERM, 5.0), (signal.SIGKILL, 2.0)):
+        try:
+            os.killpg(pgid, sig)
+        except ProcessLookupError:
+            return
+        time.sleep(wait)
+
+
 @pytest.fixture
 def ray_cluster(tmp_path):
     ray_bin = Path(sys.executable).parent / "ray"
     if not ray_bin.is_file():
         pytest.fail("the ray CLI is missing: pip install 'autosurg[campaign]' (make setup installs it)")
-    port = _free_port()
     # Ray resolves 127.0.0.1 to the host's address and its servers listen on every interface,
     # so the test cluster takes a fresh random token (Ray's token authentication)
     env = {**_env(), "RAY_USAGE_STATS_ENABLED": "0", "RAY_AUTH_MODE": "token", "RAY_AUTH_TOKEN": secrets.token_hex(16)}
     temp = Path("/tmp") / f"ray-test-{secrets.token_hex(4)}"  # a short path: Ray's socket names must fit
-    starter = subprocess.Popen([str(ray_bin), "start", "--head", "--node-ip-address=127.0.0.1", f"--port={port}",
-                                "--num-cpus=2", "--include-dashboard=false", "--disable-usage-stats",
-                                f"--temp-dir={temp}"], env=env, start_new_session=True,
-                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    pgid = starter.pid
+    pgids, log = [], ""
     try:
-        out, _ = starter.communicate(timeout=120)
-        assert starter.returncode == 0, out[-2000:]
+        # a head node must register within Ray's fixed 30 s; on a loaded host it may not: try again
+        for _ in range(3):
+            port = _free_port()
+            starter = subprocess.Popen([str(ray_bin), "start", "--head", "--node-ip-address=127.0.0.1", f"--port={port}",
+                                        "--num-cpus=2", "--include-dashboard=false", "--disable-usage-stats",
+                                        f"--temp-dir={temp}"], env=env, start_new_session=True,
+                                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            pgids.append(starter.pid)
+            log, _ = starter.communicate(timeout=180)
+            if starter.returncode == 0:
+                break
+            _stop_group(starter.pid)
+        else:
+            pytest.fail(f"ray start failed three times: {log[-1500:]}")
         yield f"127.0.0.1:{port}", env
     finally:
-        # every process the cluster started is in the starter's process group
-        for sig, wait in ((signal.SIGTERM, 5.0), (signal.SIGKILL, 2.0)):
-            try:
-                os.killpg(pgid, sig)
-            except ProcessLookupError:
-                break
-            time.sleep(wait)
+        for pgid in pgids:
+            _stop_group(pgid)
         shutil.rmtree(temp, ignore_errors=True)
 
 
