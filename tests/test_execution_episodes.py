@@ -14,7 +14,7 @@ from html.parser import HTMLParser
 import numpy as np
 import pytest
 
-from autosurg.execution import parse_faults, read_log, run_episode
+from autosurg.execution import SupervisorConfig, parse_faults, read_log, run_episode
 
 FAULT_SCENARIO = """\
 name: faults2
@@ -114,7 +114,20 @@ def test_a_reproduces_the_paper_fig5_from_the_episode_log(ep_a):
     assert recovery["new_plan"] == 2
     plans = [r for r in recs if r["event"] == "plan"]
     assert [p["status"] for p in plans] == ["plan", "plan", "plan"] and plans[-1]["actions"] == []
+    # each plan says why it was made: the first from the scene, the second after the fall
+    # (naming the failure the log recorded), the third because plan 2 ran to its end
+    assert plans[0]["reason"].startswith("the first plan")
+    assert plans[1]["reason"].startswith(f"re-plan after ring_fallen in move(psm1,center): {failure['message'].rstrip('.')}")
+    assert plans[2]["reason"].startswith("plan 2 ran to its end")
     assert "on(ring,red,peg,red)" in next(r for r in recs if r["event"] == "sense" and r["t"] >= recovery["t"])["facts"]
+    # the slip's fate: paired with the fall the supervisor noticed and the re-plan; a frame
+    # was rendered when it fired, and the report lists it
+    fate = ep_a.summary()["fault_outcomes"]
+    assert [(f["kind"], f["outcome"], f["plan"]) for f in fate] == [("slip", "replanned", 2)]
+    assert [(round(t, 3), k) for t, k, _, _ in ep_a.fault_frames] == [(round(slip["t"], 3), "slip")]
+    assert ep_a.fault_frames[0][3].ndim == 3
+    html_text = ep_a.report_path.read_text()
+    assert "caused a re-plan (plan 2)" in html_text and "render at the firing" in html_text
     end = next(r for r in recs if r["event"] == "supervisor_end")
     assert end["success"] is True and end["stop"] == "goal"
     assert recs[-1]["event"] == "result" and recs[-1]["success"] and recs[-1]["ground_truth_success"]
@@ -229,3 +242,32 @@ def check_report(ep_a) -> None:
     for needle in ("Plan versions", "ring_fallen", "move(psm1,center)", "Camera frames", "Executed trajectories"):
         assert needle in text
     json.dumps(ep_a.summary(), default=str)
+
+
+def test_a_ring_put_down_by_someone_else_mid_plan_is_noticed_at_the_next_frames():
+    # the paper's SA watches while acting: the green ring appears on grey3 while psm1 works on
+    # red; the supervisor notices it within two frames, finishes the running action, says
+    # why, and re-plans at once instead of when plan 1 would have ended
+    from autosurg.execution.scene_watch import CONFIRM_FRAMES
+    from autosurg.sim.faults import Fault
+    from autosurg.world import parse_scenario
+
+    sc = parse_scenario("name: appear\nrings:\n  red: {peg: grey1}\n  yellow: {base: [0.045, -0.01]}\n  green: hidden\n")
+    res = run_episode(sc, faults=(Fault("place", at_time=15.0, ring="green", peg="grey3"),), seed=1,
+                      realism="dvrk", report=False)
+    check_success_and_safety(res)
+    recs = res.records
+    placed = next(r for r in recs if r["event"] == "fault" and r["fired"])
+    change = next(r for r in recs if r["event"] == "scene_change")
+    plans = [r for r in recs if r["event"] == "plan"]
+    period = SupervisorConfig().sense_period
+    assert (change["kind"], change["ring"]) == ("ring_appeared", "green")
+    assert placed["t"] < change["t"] <= placed["t"] + (CONFIRM_FRAMES + 2) * period + 0.5
+    assert change["running"] and all("green" not in a for a in change["running"])
+    replan = next(p for p in plans if p["t"] >= change["t"])
+    assert replan["reason"].startswith("re-plan while acting: the green ring appeared on the grey3 peg")
+    # plan 1 was cut short: some of its actions never started
+    started = {r["atom"] for r in recs if r["event"] == "action_start" and r["plan"] == 1}
+    assert started < {a["atom"] for a in plans[0]["actions"]}
+    assert any("ring,green" in a["atom"] for a in replan["actions"])
+    assert res.final_rings["green"]["peg"] == "green"

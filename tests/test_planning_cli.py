@@ -20,7 +20,9 @@ def test_plan_json_contract():
     res = runner.invoke(app, ["plan", "a", "--json"])
     assert res.exit_code == 0
     doc = json.loads(res.stdout)
-    assert set(doc) == {"status", "horizon", "optimal", "actions", "lower_bound", "cost", "core", "explanation", "times"}
+    assert set(doc) == {"scenario", "mode", "optimize", "facts", "notes",
+                        "status", "horizon", "optimal", "actions", "lower_bound", "cost", "core", "explanation", "times"}
+    assert (doc["scenario"], doc["mode"], doc["optimize"], doc["notes"]) == ("a", "sequential", True, [])
     assert doc["status"] == "plan" and doc["horizon"] == 12 and doc["optimal"] is True and doc["lower_bound"] == 12
     # scenario a optimises (Fig. 5): some shortest plan approaches every ring closest first
     assert doc["core"] == [] and doc["cost"] == 0
@@ -53,21 +55,23 @@ def test_plan_human_output_explains():
     assert "Explanation" in res.stdout and "grey" in res.stdout and "Optimisation" in res.stdout
 
 
-def test_unsatisfiable_exits_1(tmp_path):
+def test_a_ring_whose_own_peg_is_removed_is_refused_before_planning(tmp_path):
+    # every peg but red and blue removed: the green ring could never go home
     path = tmp_path / "stuck.yaml"
-    path.write_text("pegs: {red: [-0.06, 0.03], blue: [-0.06, -0.03]}\nrings:\n  green: {base: [-0.04, 0.0]}\n")
+    path.write_text("pegs: {green: null, yellow: null, grey1: null, grey2: null, grey3: null, grey4: null}\n"
+                    "rings:\n  green: {base: [-0.04, 0.0]}\n")
     res = runner.invoke(app, ["plan", str(path), "--json"])
-    doc = json.loads(res.stdout)
-    assert res.exit_code == 1 and doc["status"] == "unsatisfiable" and doc["optimal"] is False
-    assert any("no arm reaches peg green" in line for line in doc["core"])
-    assert doc["core"][0] in doc["explanation"]
+    assert res.exit_code == 2, res.output
+    assert "field 'rings.green' is a ring whose own peg green is not on the board" in res.output
+    assert "Traceback" not in res.output
 
 
 def test_unsatisfiable_json_carries_the_conflict_core(tmp_path):
     # each arm holds the ring only the other can place, and the two rings' pegs are the only
     # ones: parked on the other's peg, each blocks the other's way home
     path = tmp_path / "swap.yaml"
-    path.write_text("pegs: {red: [0.06, 0.03], blue: [-0.06, -0.03]}\nrings:\n  red: {hand: psm1}\n  blue: {hand: psm2}\n")
+    path.write_text("pegs: {green: null, yellow: null, grey1: null, grey2: null, grey3: null, grey4: null,"
+                    " red: [0.06, 0.03], blue: [-0.06, -0.03]}\nrings:\n  red: {hand: psm1}\n  blue: {hand: psm2}\n")
     res = runner.invoke(app, ["plan", str(path), "--json"])
     doc = json.loads(res.stdout)
     assert res.exit_code == 1 and doc["status"] == "unsatisfiable" and doc["optimal"] is False, doc
@@ -93,3 +97,19 @@ def test_bad_input_exits_2_with_one_sentence(tmp_path):
         assert res.returncode == 2, args
         assert "Traceback" not in res.stderr and res.stderr.strip().count("\n") == 0, res.stderr
     assert "rings.red.peg" in _run("plan", str(bad)).stderr
+
+
+def test_plan_json_carries_scenario_mode_facts_and_hidden_rings(tmp_path):
+    path = tmp_path / "h.yaml"
+    path.write_text("rings:\n  red: {base: [-0.04, 0.0]}\n  green: hidden\n")
+    res = runner.invoke(app, ["plan", str(path), "--json", "--mode", "parallel"])
+    doc = json.loads(res.stdout)
+    assert res.exit_code == 0 and doc["scenario"] == "h" and doc["mode"] == "parallel" and doc["optimize"] is False
+    assert "reachable(psm1,ring,red)" in doc["facts"] and not any("ring,green" in f for f in doc["facts"])
+    assert doc["notes"] == ["ring green is hidden: it is not part of the plan until it is seen"]
+
+
+def test_plan_table_gives_every_action_an_effect():
+    res = runner.invoke(app, ["plan", "b"], env={"COLUMNS": "200"})
+    rows = [line for line in res.stdout.splitlines() if "release(psm" in line or "extract(psm" in line]
+    assert rows and all("no longer" in line for line in rows)

@@ -31,11 +31,11 @@ def register(app: typer.Typer) -> None:
     @app.command("perceive")
     @user_errors
     def perceive(
-        scenario: str = typer.Argument(..., help="Built-in scenario name or path to a scenario YAML file."),
+        scenario: str = typer.Argument(..., metavar="SCENARIO", help="Built-in scenario name or path to a scenario YAML file."),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout and nothing else."),
-        seed: int = typer.Option(0, "--seed", help="Seed of the camera noise and of the pipeline's RANSAC."),
-        renderer: str = typer.Option("auto", "--renderer", help="sim (MuJoCo camera), analytic (ray-cast renderer) or auto (sim when available)."),
-        realism: Optional[str] = typer.Option(None, "--realism", help="Simulator error model: ideal, ideal-contact, dvrk (default), harsh or a YAML file."),
+        seed: int = typer.Option(0, "--seed", metavar="N", help="Seed of the camera noise and of the pipeline's RANSAC."),
+        renderer: str = typer.Option("auto", "--renderer", metavar="RENDERER", help="sim (MuJoCo camera), analytic (ray-cast renderer) or auto (sim when available)."),
+        realism: Optional[str] = typer.Option(None, "--realism", metavar="PROFILE", help="Simulator error model: ideal, ideal-contact, dvrk (default), harsh or a YAML file."),
     ) -> None:
         """Render a frame of SCENARIO, find rings and pegs, compare with ground truth."""
         if renderer not in RENDERERS:
@@ -130,9 +130,11 @@ def _print(doc: dict[str, Any]) -> None:
                       f"{r.get('normal_error_deg', float('nan')):.2f}", f"{r['rms_mm']:.3f}", str(r["n_points"]))
             if not r["in_view"]:
                 notes.append(f"{colour}: found although the ground truth has it out of view")
+        elif r["in_view"]:
+            t.add_row(colour, "MISSED", "", "", "", "", "")
+            notes.append(f"{colour}: in view by the ground truth but not retrieved ({r['reason']})")
         else:
-            t.add_row(colour, "not found", "", "", "", "", "")
-            notes.append(f"{colour}: not retrieved ({r['reason']}); ground truth: {'in view' if r['in_view'] else 'not in view'}")
+            t.add_row(colour, "absent (correct)", "", "", "", "", "")  # not in the scene, or hidden
     console.print(t)
     for note in notes:
         console.print(note)

@@ -35,21 +35,23 @@ def register(app: typer.Typer) -> None:
     @app.command("run")
     @user_errors
     def run(
-        scenario: Optional[str] = typer.Argument(None, help="Built-in scenario name (a, a-transfer, b, c, complete) or a YAML file."),
-        mode: Optional[str] = typer.Option(None, "--mode", help="sequential or parallel (default: the scenario's)."),
+        scenario: Optional[str] = typer.Argument(None, metavar="[SCENARIO]", help="Built-in scenario name (a, a-transfer, b, c, complete) or a YAML file; not with --replay."),
+        mode: Optional[str] = typer.Option(None, "--mode", metavar="MODE", help="sequential or parallel (default: the scenario's)."),
         optimize: Optional[bool] = typer.Option(None, "--optimize/--no-optimize", help="Among shortest plans, approach the closest ring first; default: the scenario's."),
-        faults: str = typer.Option("default", "--faults", help="none, default (the built-in run's faults), a YAML/JSON file, or KIND@WHEN[:FIELD=VALUE,...];... e.g. 'slip@grasp:ring=yellow,delay=0.5;drop_frames@3:duration=1'."),
-        seed: int = typer.Option(0, "--seed", min=0, help="Seed of faults, camera noise, perception and demonstrations."),
-        time_budget: float = typer.Option(400.0, "--time-budget", help="Simulated seconds for the whole episode (calibration, sensing, plans, recoveries)."),
-        realism: str = typer.Option("dvrk", "--realism", help="Simulator error model: ideal, ideal-contact, dvrk, harsh or a YAML file; with errors the episode calibrates at start."),
-        out: Optional[Path] = typer.Option(None, "--out", help="Directory for episode.jsonl and report.html (default out/run-SCENARIO)."),
+        faults: str = typer.Option("default", "--faults", metavar="SPEC", help="none, default (the built-in run's faults), a YAML or JSON file, or faults KIND@WHEN[:FIELD=VALUE,...] joined by ';', e.g. slip@grasp:delay=0.5;drop_frames@3:duration=1"),
+        seed: int = typer.Option(0, "--seed", metavar="N", min=0, help="Seed of faults, camera noise, perception and demonstrations."),
+        time_budget: float = typer.Option(400.0, "--time-budget", metavar="SECONDS", help="Simulated seconds for the whole episode (calibration, sensing, plans, recoveries)."),
+        realism: str = typer.Option("dvrk", "--realism", metavar="PROFILE", help="Simulator error model: ideal, ideal-contact, dvrk, harsh or a YAML file; with errors the episode calibrates at start."),
+        out: Optional[Path] = typer.Option(None, "--out", metavar="DIR", help="Directory for episode.jsonl and report.html (default out/run-SCENARIO)."),
         oracle: bool = typer.Option(False, "--oracle", help="Use the simulator's ground truth instead of the camera (debugging aid)."),
+        gestures: Optional[Path] = typer.Option(None, "--gestures", metavar="FILE", help="Gesture library (.npz, from 'autosurg learn') to execute; default: learned from the seeded synthetic demonstrations."),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout and nothing else."),
-        replay: Optional[Path] = typer.Option(None, "--replay", help="Run a campaign's episode again from its directory DIR/episodes/N (its episode.yaml); no SCENARIO or episode options then."),
+        replay: Optional[Path] = typer.Option(None, "--replay", metavar="DIR", help="Run a campaign's episode again from its directory DIR/episodes/N (its episode.yaml); no SCENARIO or episode options then."),
     ) -> None:
         """Run SCENARIO end to end in simulation and write its episode log and report."""
         if replay is not None:
-            given = [n for n, v in (("SCENARIO", scenario), ("--mode", mode), ("--optimize", optimize), ("--oracle", oracle or None))
+            given = [n for n, v in (("SCENARIO", scenario), ("--mode", mode), ("--optimize", optimize), ("--oracle", oracle or None),
+                                              ("--gestures", gestures))
                      if v is not None]
             if given:
                 raise fail(f"--replay takes the episode from its episode.yaml; drop {given[0]}.")
@@ -71,13 +73,20 @@ def register(app: typer.Typer) -> None:
         from autosurg.sim.realism import load_realism
 
         profile = load_realism(realism)
+        if gestures is not None:
+            from autosurg.execution.episode import load_gestures
+
+            try:
+                load_gestures(gestures)  # refused before any simulation starts
+            except InputError as exc:
+                raise fail(f"--gestures: {exc}") from None
         out_dir = out if out is not None else Path("out") / f"run-{sc.name}"
         try:
             check_out_dir(out_dir)
         except InputError as exc:
             raise fail(f"--out: {exc}") from None
         result = run_episode(sc, mode=mode, optimize=optimize, faults=schedule, seed=seed, out_dir=out_dir, oracle=oracle,
-                             config=SupervisorConfig(time_budget=time_budget), realism=profile)
+                             config=SupervisorConfig(time_budget=time_budget), realism=profile, gestures=gestures)
         doc = result.summary()
         if as_json:
             print(json.dumps(doc, default=str))
@@ -140,12 +149,24 @@ def _print(result, doc: dict) -> None:
     con.print(f"scenario {doc['scenario']} ({doc['mode']}), seed {doc['seed']}, sensor "
               f"{'oracle (ground truth)' if result.records and result.records[0].get('sensor') == 'oracle' else 'camera + perception'}")
     for p in o.plans:
-        con.print(f"plan {p['version']} at {p['t']:.2f} s: {p['status']}, {len(p['actions'])} actions (horizon {p['horizon']})")
+        if p["status"] == "plan" and not p["actions"]:
+            what = "goal reached, nothing left to do"
+        elif p["status"] == "plan":
+            what = f"{len(p['actions'])} actions (horizon {p['horizon']})"
+        else:
+            what = f"no plan ({p['status']})"
+        con.print(f"plan {p['version']} at {p['t']:.2f} s: {what}; {p.get('reason', '')}", highlight=False)
     for a in o.actions:
         if not a.helper:
             con.print(f"  {a.t0:7.2f}-{a.t1:7.2f} s  [{a.plan}:{a.step:>2}] {a.atom:<26} {a.status}", highlight=False)
     for f, r in zip(o.failures, o.recoveries + [None] * len(o.failures)):
         con.print(f"failure at {f['time']:.2f} s in {f['action']}: {f['message']}" + (" -> re-planned" if r else ""))
+    from autosurg.execution.fault_summary import fault_fates
+
+    for fate in fault_fates(result.fault_log, o.failures, o.recoveries, result.records):
+        con.print(fate.sentence(), highlight=False)
+    if result.faults and not result.fault_log:
+        con.print(f"{len(result.faults)} fault(s) scheduled, none triggered", highlight=False)
     s = doc["safety"]
     con.print(f"safety: closest tool tips {s['min_tip_distance_mm']:.1f} mm, {s['joint_limit_violations']} joint-limit violations, "
               f"{len(s['peg_contacts'])} tool-peg contacts")

@@ -14,28 +14,50 @@ from autosurg.world import load_scenario
 from ._common import EXIT_FAILED, fail, user_errors
 
 
+#: Width (px) of the depth colour scale beside the depth image, ticks and labels included.
+SCALE_WIDTH = 90
+
+
 def snapshot_image(rgb: np.ndarray, depth: np.ndarray) -> np.ndarray:
-    """RGB and depth side by side, shape (H, 2W, 3) uint8 RGB; depth in a colour map over
-    its valid range (black where there is no return)."""
+    """RGB, depth and the depth's colour scale side by side, shape (H, 2W + SCALE_WIDTH, 3)
+    uint8 RGB; depth in a colour map over its valid range (black where there is no return),
+    the scale ticked in millimetres along the optical axis."""
+    import cv2
     import matplotlib
 
     valid = depth > 0
     lo, hi = (float(depth[valid].min()), float(depth[valid].max())) if valid.any() else (0.0, 1.0)
     norm = np.clip((depth - lo) / max(hi - lo, 1e-6), 0, 1)
-    cmap = matplotlib.colormaps["viridis"](norm)[..., :3]
-    dimg = np.where(valid[..., None], cmap * 255, 0).astype(np.uint8)
-    return np.concatenate([rgb, dimg], axis=1)
+    cmap = matplotlib.colormaps["viridis"]
+    dimg = np.where(valid[..., None], cmap(norm)[..., :3] * 255, 0).astype(np.uint8)
+    h = rgb.shape[0]
+    scale = np.full((h, SCALE_WIDTH, 3), 255, np.uint8)
+    top, bottom = 24, h - 12
+    ramp = cmap(np.linspace(0.0, 1.0, bottom - top))[:, :3] * 255  # near (low) at the top
+    scale[top:bottom, 6:22] = ramp[:, None, :].astype(np.uint8)
+    font = cv2.FONT_HERSHEY_SIMPLEX
+    for k in range(5):
+        y = top + int(round(k / 4 * (bottom - top - 1)))
+        cv2.line(scale, (22, y), (27, y), (0, 0, 0), 1)
+        cv2.putText(scale, f"{(lo + k / 4 * (hi - lo)) * 1000:.0f}", (30, y + 4), font, 0.38, (0, 0, 0), 1, cv2.LINE_AA)
+    cv2.putText(scale, "depth mm", (4, 14), font, 0.38, (0, 0, 0), 1, cv2.LINE_AA)
+    out = np.concatenate([rgb, dimg, scale], axis=1)
+    w = rgb.shape[1]
+    for x, text in ((4, "colour"), (w + 4, "depth (black: no return)")):
+        cv2.putText(out, text, (x, 14), font, 0.42, (0, 0, 0), 3, cv2.LINE_AA)
+        cv2.putText(out, text, (x, 14), font, 0.42, (255, 255, 255), 1, cv2.LINE_AA)
+    return out
 
 
 def register(app: typer.Typer) -> None:
     @app.command("sim")
     @user_errors
     def sim(
-        scenario: str = typer.Argument(..., help="Built-in scenario name (a, b, c, complete, ...) or a YAML file."),
-        snapshot: Optional[Path] = typer.Option(None, "--snapshot", help="Write the camera view (RGB | depth) to this PNG."),
-        steps: Optional[int] = typer.Option(None, "--steps", min=0, help="Run this many 1 ms physics steps and report whether everything stays at rest."),
-        seed: int = typer.Option(0, "--seed", help="Seed of the error model's draws and of the camera noise."),
-        realism: str = typer.Option("dvrk", "--realism", help="Error model: ideal, ideal-contact, dvrk, harsh or a YAML file."),
+        scenario: str = typer.Argument(..., metavar="SCENARIO", help="Built-in scenario name (a, b, c, complete, ...) or a YAML file."),
+        snapshot: Optional[Path] = typer.Option(None, "--snapshot", metavar="OUT.png", help="Write the camera view (RGB | depth) to this PNG."),
+        steps: Optional[int] = typer.Option(None, "--steps", metavar="N", min=0, help="Run this many 1 ms physics steps and report whether everything stays at rest."),
+        seed: int = typer.Option(0, "--seed", metavar="N", help="Seed of the error model's draws and of the camera noise."),
+        realism: str = typer.Option("dvrk", "--realism", metavar="PROFILE", help="Error model: ideal, ideal-contact, dvrk, harsh or a YAML file."),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout and nothing else."),
     ) -> None:
         """Build the MuJoCo scene of a scenario: render the camera view and/or run physics."""

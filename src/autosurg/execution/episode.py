@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import tempfile
 import time
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -56,6 +56,23 @@ def gesture_library(seed: int = 0, cache_dir: Path | None = None) -> Any:
             lib.save(path)
     _LIBRARIES[seed] = lib
     return lib
+
+
+def load_gestures(gestures: Any) -> Any:
+    """A gesture library from a ``.npz`` path (``autosurg learn``'s output) or a
+    :class:`autosurg.motion.GestureLibrary`, checked to have every gesture a run executes.
+
+    Raises
+    ------
+    InputError
+        one sentence: no such file, not a library, damaged, or a gesture missing or unusable.
+    """
+    from autosurg.motion import GestureLibrary
+
+    if isinstance(gestures, GestureLibrary):
+        return gestures.check_complete()
+    path = Path(gestures)
+    return GestureLibrary.load(path).check_complete(str(path))
 
 
 def peg_obstacles(pegs: dict, exclude: set = frozenset(), tight: set = frozenset()) -> list:
@@ -141,6 +158,7 @@ class EpisodeResult:
     report_path: Path | None = None
     records: list = field(default_factory=list)
     pegs: dict = field(default_factory=dict)
+    fault_frames: list = field(default_factory=list)
 
     @property
     def task_time(self) -> float:
@@ -149,6 +167,7 @@ class EpisodeResult:
     def summary(self) -> dict:
         """The result as one JSON-ready mapping (``autosurg run --json``); ``task_time_s`` is
         simulated time, ``task_time_per_ring_s`` divides it by the rings moved (grasped)."""
+        from .fault_summary import fault_fates
         from .profile import rings_moved, time_profile
 
         o = self.outcome
@@ -163,6 +182,7 @@ class EpisodeResult:
             "failures": o.failures, "recoveries": o.recoveries, "actions": len([a for a in o.actions if not a.helper]),
             "frames": o.frames, "dropped_frames": o.dropped_frames, "safety": self.safety, "final_rings": self.final_rings,
             "faults": self.faults, "fault_log": self.fault_log,
+            "fault_outcomes": [asdict(f) for f in fault_fates(self.fault_log, o.failures, o.recoveries, self.records)],
             "control_cycle_median_ms": round(float(np.median(o.cycle_s)) * 1000, 4) if o.cycle_s else None,
             "calibration": self.calibration_summary(),
             "log": str(self.log_path) if self.log_path else None, "report": str(self.report_path) if self.report_path else None,
@@ -205,7 +225,7 @@ def judge(world: Any) -> tuple[bool, str, dict]:
             wrong.append(f"the {c} ring is {where}")
     if wrong:
         return False, "; ".join(wrong) + ".", rings
-    return True, "every ring in play is on the peg of its colour (simulator ground truth).", rings
+    return True, "every ring in play is on the peg of its colour and released.", rings
 
 
 def verdict(supervisor_ok: bool, supervisor_reason: str, truth_ok: bool, truth_reason: str) -> tuple[bool, str]:
@@ -265,6 +285,16 @@ class Episode:
     out: Path | None
     report: bool
     wall0: float
+    #: (simulated time, fault kind, what it did, RGB (H, W, 3)) at each firing, for the report
+    fault_frames: list = field(default_factory=list)
+
+    def take_fault_frame(self, camera: Any) -> Callable[[Any], None]:
+        """The injector's ``on_fire`` hook: a noise-free render at the moment a fault fires
+        (the camera's :meth:`render` draws no random numbers, so the episode is unchanged)."""
+        def on_fire(record: Any) -> None:
+            rgb, _ = camera.render()
+            self.fault_frames.append((record.time, record.kind, record.detail, rgb.copy()))
+        return on_fire
 
     def run(self) -> EpisodeResult:
         """Run the supervisor (a runtime failure ends it with a reason), let the scene settle,
@@ -288,6 +318,7 @@ class Episode:
         self.log.close()
         result.records = self.log.records
         result.pegs = dict(sup.sa.pegs) if sup.sa is not None else {}
+        result.fault_frames = self.fault_frames
         if self.out is not None and self.report:
             from .report import write_report
 
@@ -299,7 +330,7 @@ def prepare_episode(scenario: str | Scenario, mode: str | None = None, optimize:
                     faults: tuple = (), seed: int = 0, out_dir: str | Path | None = None, oracle: bool = False,
                     config: SupervisorConfig | None = None, report: bool = True, camera_backend: str = "auto",
                     layout: Any = None, timed: bool = True, realism: Any = None,
-                    calibrate: bool | None = None) -> Episode:
+                    calibrate: bool | None = None, gestures: Any = None) -> Episode:
     """Set up one simulated episode (see :func:`run_episode` for the parameters)."""
     from autosurg.reasoning import TaskPlanner
     from autosurg.sim import SimClock, SimWorld
@@ -332,10 +363,12 @@ def prepare_episode(scenario: str | Scenario, mode: str | None = None, optimize:
 
         vision = Vision(seed=seed, viewpoint=camera.T_world_camera[:3, 3], expected_pegs=sc.pegs)
         sensor = CameraSensor(camera, vision)
-    library = gesture_library(seed, out)
+    library = load_gestures(gestures) if gestures is not None else gesture_library(seed, out)
     log.write("episode", world.time, scenario=sc.name, description=sc.description, mode=mode, optimize=optimize,
               seed=seed, sensor=sensor.name, faults=describe_faults(tuple(faults)),
-              gestures={g: round(library[g].duration, 3) for g in library.names()}, control_dt=world.control_dt,
+              gestures={g: round(library[g].duration, 3) for g in library.names()},
+              gesture_source=str(gestures) if isinstance(gestures, (str, Path)) else ("given" if gestures is not None else f"learned, seed {seed}"),
+              control_dt=world.control_dt,
               time_budget_s=cfg.time_budget, max_replans=cfg.max_replans, realism=world.realism_report(),
               calibration_at_start=calibrate)
     kin = {a: world.layout.kinematics(a) for a in ARMS}
@@ -348,14 +381,17 @@ def prepare_episode(scenario: str | Scenario, mode: str | None = None, optimize:
                      grasp_clear={a: instrument_clear(kin[a]) for a in ARMS},
                      shaft_axes={a: shaft_axis(kin[a]) for a in ARMS},
                      startup=calibration_startup(world, camera, seed, log) if calibrate else None)
-    return Episode(sc, mode, seed, tuple(faults), world, sensor, sup, monitor, log, out, report, wall0)
+    episode = Episode(sc, mode, seed, tuple(faults), world, sensor, sup, monitor, log, out, report, wall0)
+    if out is not None and report:
+        world.faults.on_fire = episode.take_fault_frame(camera)
+    return episode
 
 
 def run_episode(scenario: str | Scenario, mode: str | None = None, optimize: bool | None = None,
                 faults: tuple = (), seed: int = 0, out_dir: str | Path | None = None, oracle: bool = False,
                 config: SupervisorConfig | None = None, report: bool = True, camera_backend: str = "auto",
                 layout: Any = None, timed: bool = True, realism: Any = None,
-                calibrate: bool | None = None) -> EpisodeResult:
+                calibrate: bool | None = None, gestures: Any = None) -> EpisodeResult:
     """Run one episode in simulation and judge it by the supervisor and the ground truth.
 
     Parameters
@@ -379,6 +415,9 @@ def run_episode(scenario: str | Scenario, mode: str | None = None, optimize: boo
         pose and the supervisor commands the corrected arms); None (default) calibrates
         whenever the profile has an error (not ``ideal``/``ideal-contact``). The calibration's
         simulated time counts in the time budget, not in ``task_time_s`` (``calibration_s``)
+    gestures : the gesture library to execute: a ``.npz`` path (``autosurg learn``) or a
+        GestureLibrary, checked complete (InputError otherwise); None learns one from the
+        seeded synthetic demonstrations
 
     Returns
     -------
@@ -387,7 +426,7 @@ def run_episode(scenario: str | Scenario, mode: str | None = None, optimize: boo
     so is a calibration at start that fails or is rejected (failure kind ``calibration``).
     """
     return prepare_episode(scenario, mode, optimize, faults, seed, out_dir, oracle, config, report, camera_backend,
-                           layout, timed, realism, calibrate).run()
+                           layout, timed, realism, calibrate, gestures).run()
 
 
 __all__ = [

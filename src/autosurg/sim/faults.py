@@ -36,9 +36,8 @@ The injector acts only through the world's public methods: ``slip``, ``push_ring
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -52,6 +51,11 @@ EVENTS: dict[str, tuple[str, ...]] = {
     "drop_frames": (),
     "occlude": (),
     "place": (),
+}
+#: Numeric fault fields and the unit their values are read in (SI, as everywhere).
+_NUMBER_FIELDS: dict[str, str] = {
+    "at_time": " of seconds", "delay": " of seconds", "duration": " of seconds",
+    "distance": " of metres", "probability": " (a chance in [0, 1])",
 }
 #: An arm "approaches" a ring when its tool tip is this close to the ring centre (m).
 APPROACH_DISTANCE = 0.025
@@ -74,6 +78,9 @@ class Fault:
     count: int = 1
 
     def __post_init__(self) -> None:
+        if not isinstance(self.kind, str):
+            raise InputError(f"fault kind must be a name ({', '.join(KINDS)}), got {self.kind!r}.")
+        self._check_types()
         if self.kind not in KINDS:
             raise InputError(f"fault kind {self.kind!r} is unknown; expected one of {', '.join(KINDS)}.")
         if (self.at_time is None) == (self.on_event is None):
@@ -96,6 +103,21 @@ class Fault:
         if self.at_time is not None and self.at_time < 0:
             raise InputError(f"fault at_time must be >= 0 s, got {self.at_time}.")
 
+    def _check_types(self) -> None:
+        """Each field has its type before any comparison, so a value like '2cm' gets a sentence."""
+        for name, unit in _NUMBER_FIELDS.items():
+            value = getattr(self, name)
+            if value is None and name == "at_time":
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+                raise InputError(f"fault {self.kind!r} field {name!r} must be a finite number{unit}, got {value!r}.")
+        if isinstance(self.count, bool) or not isinstance(self.count, int):
+            raise InputError(f"fault {self.kind!r} field 'count' must be a whole number, got {self.count!r}.")
+        for name in ("on_event", "ring", "arm", "peg"):
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, str):
+                raise InputError(f"fault {self.kind!r} field {name!r} must be a name, got {value!r}.")
+
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> "Fault":
         """A fault from a mapping of its field names (e.g. parsed YAML)."""
@@ -107,17 +129,6 @@ class Fault:
             raise InputError(f"fault field {unknown[0]!r} is unknown; allowed: {', '.join(sorted(allowed))}.")
         if "kind" not in data:
             raise InputError(f"a fault needs a kind ({', '.join(KINDS)}).")
-        # types first: the checks in __post_init__ compare values (a file may hold anything)
-        for name in ("kind", "on_event", "ring", "arm", "peg"):
-            v = data.get(name)
-            if v is not None and not isinstance(v, str):
-                raise InputError(f"fault field {name} must be a name, got {v!r}.")
-        for name in ("at_time", "delay", "duration", "distance", "probability"):
-            v = data.get(name)
-            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)):
-                raise InputError(f"fault field {name} must be a finite number, got {v!r}.")
-        if "count" in data and (isinstance(data["count"], bool) or not isinstance(data["count"], int)):
-            raise InputError(f"fault field count must be an integer, got {data['count']!r}.")
         return cls(**data)
 
 
@@ -152,6 +163,8 @@ class FaultInjector:
         self.rng = np.random.default_rng(self.seed)
         self._pending = [_Pending(f) for f in faults]
         self.log: list[FaultRecord] = []
+        #: Called with each record of a fault that fired (the episode takes a report frame).
+        self.on_fire: Callable[[FaultRecord], None] | None = None
 
     # ---------------------------------------------------------------- helpers
     def _draw(self, fault: Fault) -> bool:
@@ -159,7 +172,10 @@ class FaultInjector:
         return bool(self.rng.random() < fault.probability)
 
     def _note(self, t: float, kind: str, detail: str, fired: bool = True) -> None:
-        self.log.append(FaultRecord(round(t, 6), kind, detail, fired))
+        record = FaultRecord(round(t, 6), kind, detail, fired)
+        self.log.append(record)
+        if fired and self.on_fire is not None:
+            self.on_fire(record)
 
     def _matches(self, fault: Fault, arm: str | None, ring: str | None) -> bool:
         return (fault.arm is None or fault.arm == arm) and (fault.ring is None or fault.ring == ring)
