@@ -31,6 +31,7 @@ _COMMAND_MODULES = [
     "autosurg.cli.motion",
     "autosurg.cli.run",
     "autosurg.cli.ros",
+    "autosurg.cli.campaign",
 ]
 
 for _name in _COMMAND_MODULES:

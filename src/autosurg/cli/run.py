@@ -35,7 +35,7 @@ def register(app: typer.Typer) -> None:
     @app.command("run")
     @user_errors
     def run(
-        scenario: str = typer.Argument(..., metavar="SCENARIO", help="Built-in scenario name (a, a-transfer, b, c, complete) or a YAML file."),
+        scenario: Optional[str] = typer.Argument(None, metavar="[SCENARIO]", help="Built-in scenario name (a, a-transfer, b, c, complete) or a YAML file; not with --replay."),
         mode: Optional[str] = typer.Option(None, "--mode", metavar="MODE", help="sequential or parallel (default: the scenario's)."),
         optimize: Optional[bool] = typer.Option(None, "--optimize/--no-optimize", help="Among shortest plans, approach the closest ring first; default: the scenario's."),
         faults: str = typer.Option("default", "--faults", metavar="SPEC", help="none, default (the built-in run's faults), a YAML or JSON file, or faults KIND@WHEN[:FIELD=VALUE,...] joined by ';', e.g. slip@grasp:delay=0.5;drop_frames@3:duration=1"),
@@ -52,8 +52,19 @@ def register(app: typer.Typer) -> None:
         stale_cycles: int = typer.Option(3, "--stale-cycles", metavar="N", min=1, help="With --ros: readings older than this many 10 ms cycles stop the arms."),
         calibrate: bool = typer.Option(True, "--calibrate/--no-calibrate", help="With --ros: calibrate the camera and the arms at start (the sim node's tools carry the targets when its profile has errors)."),
         realtime: bool = typer.Option(False, "--realtime", help="With --ros: run the control loop at SCHED_FIFO priority 9 (perception stays at normal priority in its own process; needs CAP_SYS_NICE)."),
+        replay: Optional[Path] = typer.Option(None, "--replay", metavar="DIR", help="Run a campaign's episode again from its directory DIR/episodes/N (its episode.yaml); no SCENARIO or episode options then."),
     ) -> None:
         """Run SCENARIO end to end in simulation and write its episode log and report."""
+        if replay is not None:
+            given = [n for n, v in (("SCENARIO", scenario), ("--mode", mode), ("--optimize", optimize), ("--oracle", oracle or None),
+                                              ("--gestures", gestures), ("--ros", ros or None))
+                     if v is not None]
+            if given:
+                raise fail(f"--replay takes the episode from its episode.yaml; drop {given[0]}.")
+            _replay(replay, out, as_json)
+            return
+        if scenario is None:
+            raise fail("run needs a SCENARIO (a built-in name or a YAML file), or --replay DIR/episodes/N.")
         from autosurg.world import load_scenario
         from autosurg.world.scenario import MODES
 
@@ -136,6 +147,47 @@ def _run_ros(sc, mode, optimize, seed, out_dir, time_budget, oracle, faults, cam
     doc["transport"] = "ros1"
     doc["link_timing"] = timing | {"priority": priority}
     return result, doc
+def _replay(episode_dir: Path, out: Path | None, as_json: bool) -> None:
+    """``--replay DIR/episodes/N``: run the episode of its ``episode.yaml`` again and compare
+    its trace with the campaign's record (DIR/results.jsonl), when there is one."""
+    from autosurg.campaign.episodes import PLAN_FILE, EpisodePlan, run_plan
+    from autosurg.campaign.store import RESULTS_FILE, ResultsStore
+    from autosurg.execution import check_out_dir
+
+    plan_file = episode_dir / PLAN_FILE
+    if not plan_file.is_file():
+        raise fail(f"--replay {episode_dir}: no {PLAN_FILE} there (expected a campaign's DIR/episodes/N).")
+    try:
+        text = plan_file.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise fail(f"--replay {plan_file}: cannot be read ({type(exc).__name__}).") from None
+    plan = EpisodePlan.from_yaml(text, str(plan_file))
+    out_dir = out if out is not None else episode_dir / "replay"
+    try:
+        check_out_dir(out_dir)
+    except InputError as exc:
+        raise fail(f"--out: {exc}") from None
+    rec = {k: v for k, v in run_plan(plan, out_dir).items() if k != "_samples"}
+    recorded = None
+    results = episode_dir.parent.parent / RESULTS_FILE
+    if results.is_file():
+        try:
+            recorded = ResultsStore(results).load().get(plan.index)
+        except InputError:
+            recorded = None
+    same = None if recorded is None else recorded.get("trace_sha256") == rec["trace_sha256"]
+    rec["replay_of"] = {"campaign": plan.campaign, "index": plan.index, "recorded": recorded is not None, "same_trace": same}
+    if as_json:
+        print(json.dumps(rec, default=str))
+    else:
+        print(f"replay of campaign {plan.campaign} episode {plan.index} ({plan.scenario_name}, {plan.profile}, seed "
+              f"{plan.episode_seed}): {'success' if rec['success'] else 'failed'}, task time {rec['task_time_s']} s; "
+              + ("no recorded result to compare" if same is None else
+                 "same trace as recorded" if same else "DIFFERENT trace from the recorded run")
+              + f"; report {out_dir / 'report.html'}")
+    if not rec["success"]:
+        print(f"autosurg: {rec['reason']}", file=sys.stderr)
+        raise typer.Exit(EXIT_FAILED)
 
 
 def _print(result, doc: dict) -> None:

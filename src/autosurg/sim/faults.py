@@ -127,6 +127,8 @@ class Fault:
         unknown = sorted(set(map(str, data)) - allowed)
         if unknown:
             raise InputError(f"fault field {unknown[0]!r} is unknown; allowed: {', '.join(sorted(allowed))}.")
+        if "kind" not in data:
+            raise InputError(f"a fault needs a kind ({', '.join(KINDS)}).")
         return cls(**data)
 
 
