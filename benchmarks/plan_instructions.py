@@ -6,7 +6,9 @@
 Wall-clock medians on a shared host drift by up to a factor of two over minutes; the number of
 instructions a plan executes does not (it repeats to the million). Each row runs callgrind
 twice, with 1 and with 3 plans from scratch (a new ``TaskPlanner`` each, freed afterwards),
-and reports the difference divided by 2, so imports and start-up cancel out. Needs
+and reports the difference divided by 2, so imports and start-up cancel out. The plans get an
+hour's budget: under callgrind a plan runs about 50 times slower, and on a loaded host the
+planner's default 10 s budget could end one early, which would count fewer instructions. Needs
 ``valgrind`` on the PATH (not installed by ``make``); takes about 30 s per row.
 """
 
@@ -28,7 +30,7 @@ from autosurg.reasoning import TaskPlanner
 from autosurg.world import load_scenario
 facts = facts_from_scenario(load_scenario(sys.argv[1]))
 for _ in range(int(sys.argv[4])):
-    planner = TaskPlanner()
+    planner = TaskPlanner(timeout=3600.0)
     planner.plan(facts, sys.argv[2], sys.argv[3] == "1")
     del planner
 """

@@ -144,19 +144,32 @@ def build_actions(symbols: Sequence[clingo.Symbol], horizon: int, table: Mapping
     fluents: dict[int, set[Fact]] = defaultdict(set)
     steps: dict[int, list[tuple[str, Key]]] = defaultdict(list)
     grasped: dict[str, int] = {}
+    # the arguments are a few constants and time steps, repeated over hundreds of atoms: a
+    # symbol's name or number is read through clingo's C API once, then looked up by the symbol
+    names_of: dict[clingo.Symbol, str] = {}
+    steps_of: dict[clingo.Symbol, int] = {}
+
+    def name(arg: clingo.Symbol) -> str:
+        if arg not in names_of:
+            names_of[arg] = arg.name
+        return names_of[arg]
+
     for sym in symbols:
         *args, time = sym.arguments
-        t = time.number
-        names = tuple(a.name for a in args)
-        if sym.name in _ACTIONS:
-            key = (sym.name, names[0], names[1] if len(names) > 1 else None)
+        if time not in steps_of:
+            steps_of[time] = time.number
+        t = steps_of[time]
+        names = tuple(name(a) for a in args)
+        kind = sym.name
+        if kind in _ACTIONS:
+            key = (kind, names[0], names[1] if len(names) > 1 else None)
             if t <= horizon:
                 steps[t].append((names[0], key))
-            if sym.name == "grasp":
+            if kind == "grasp":
                 grasped[names[1]] = min(grasped.get(names[1], t), t)
-        elif sym.name in _SPELLING:
-            fluents[t].add((sym.name, names))
-            if sym.name == "hand" and t == 0:
+        elif kind in _SPELLING:
+            fluents[t].add((kind, names))
+            if kind == "hand" and t == 0:
                 grasped[names[1]] = 0
     line = _Timeline(fluents, grasped)
     actions = []

@@ -121,3 +121,19 @@ turn(t,0) :- giver(A,t), not turn(t,2).
 :- query(t), parallel, checkpoint(T), T <= t, span(C,T,S), S > t - T.
 :- query(t), parallel, not shared_peg, checkpoint(T), T <= t, first(T,F), turn(T,X),
    #sum { W+2,C : window(C,T,A,W) } > t - T - F - X.
+
+% Every step of the horizon queried has an action. TaskPlanner queries horizons upward from the
+% admissible lower bound and queries H only when no plan of the domain is shorter: every horizon
+% below the bound has none, and every horizon from the bound to H - 1 was refuted by a program
+% whose rules keep a plan whenever the domain has one of that horizon (pruning.lp's least-plan
+% argument; shortest.lp's program is queried at the bound only). Deleting an empty step from a
+% plan of horizon H gives a plan of horizon H - 1 (every state the same, each later action one
+% step earlier; the goal, the bound and pruning.lp's checks hold in it, as they hold at H), so
+% no plan of horizon H has an empty step: these two rules remove no plan at all, they only let
+% the solver see at once that a step without an action is a dead end. In shortest.lp's program
+% too, where pruning.lp (which had the first rule) is not loaded.
+#program step(t).
+stepped(t) :- acted(A,t).
+:- stepped(t), not stepped(t-1), t > 1.
+#program check(t).
+:- query(t), t > 0, not stepped(t).

@@ -85,9 +85,8 @@ carrying(A,t) :- carrying(A,t-1), not acted(A,t).
 #program step(t).
 % No empty step before an action: deleting the empty step gives a plan one step shorter (every
 % state is the same, each later action one step earlier, the order of the pick-ups unchanged):
-% a shortest plan has none.
-busy_step(t) :- acted(A,t).
-:- busy_step(t), not busy_step(t-1), t > 1.
+% a shortest plan has none. The rule lives in bound.lp (with its companion, an action at the
+% last step), so that shortest.lp's program has it too.
 
 % Symmetry breaking: two rings that nothing tells apart (same arms reach them and their pegs,
 % both free on the base, their pegs free, no distance preference between them) can swap roles
