@@ -144,3 +144,52 @@ def test_a_rejected_calibration_ends_the_run_with_exit_1_a_log_and_a_report(tmp_
     assert not any(x["event"] == "plan" for x in recs)  # nothing ran on an uncalibrated robot
     assert recs[-1]["event"] == "result" and not recs[-1]["success"]
     assert "calibration rejected" in (out / "report.html").read_text()
+
+
+# ---------------------------------------------------------------------- a hold the camera does not see
+HELD_AT_START = """\
+name: held-at-start
+description: PSM2 starts with the yellow ring in its jaws
+arms: {psm1: left, psm2: right}
+rings:
+  yellow: {hand: psm2}
+planning: {mode: parallel, optimize: false}
+"""
+
+
+def _judged(res) -> tuple[bool, dict]:
+    """The simulator's ground truth of the finished episode (the judge's, not the supervisor's)."""
+    return res.ground_truth_success, res.final_rings
+
+
+def test_a_ring_held_out_of_sight_is_not_taken_for_an_empty_hand():
+    # the yellow ring in PSM2's jaws is hidden from the camera for the first second (the
+    # parked pose after the calibration at start hides it the same way, out of the view):
+    # the supervisor used to plan from the rings it saw (none), find the goal empty and
+    # report success while PSM2 still held the ring; its verdict must agree with ground truth
+    from autosurg.execution import prepare_episode
+    from autosurg.sim.faults import Fault
+    from autosurg.world import parse_scenario
+
+    ep = prepare_episode(parse_scenario(HELD_AT_START, source="held-at-start"), seed=0, report=False, realism="ideal",
+                         faults=(Fault("occlude", at_time=0.0, ring="yellow", duration=1.0),))
+    res = ep.run()
+    truth_ok, rings = _judged(res)
+    # never a success the ground truth denies
+    assert not (res.outcome.success and not truth_ok), res.reason
+    assert truth_ok, (res.reason, rings)
+    assert rings["yellow"]["peg"] == "yellow" and rings["yellow"]["held_by"] == []
+    assert any(r["event"] == "observation" and r.get("arm") == "psm2" for r in res.records)
+
+
+def test_a_dvrk_episode_with_a_ring_in_hand_at_start_places_it():
+    # at dvrk the calibration at start parks the arms out of the camera's view: the ring
+    # in PSM2's jaws was never seen, and the episode reported success with it still held
+    from autosurg.execution import prepare_episode
+    from autosurg.world import parse_scenario
+
+    ep = prepare_episode(parse_scenario(HELD_AT_START, source="held-at-start"), seed=1, report=False, realism="dvrk")
+    res = ep.run()
+    truth_ok, rings = _judged(res)
+    assert not (res.outcome.success and not truth_ok), res.reason
+    assert truth_ok and res.success, (res.reason, rings)

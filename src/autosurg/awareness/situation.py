@@ -192,6 +192,14 @@ class Situation:
         self.T_tip_ring[arm] = np.linalg.inv(r.tip) @ T_ring
         return True
 
+    def mark_hold(self, arm: str, ring: str) -> None:
+        """Record that ``arm`` holds ``ring`` (its closed jaw at the hold angle and the ring
+        seen at it), ``T_tip_ring`` from the ring's last sighting and the tool pose now:
+        for a ring found in hand rather than grasped (no core-circle test)."""
+        r, s = self.arms[arm], self.rings[ring]
+        self.held[arm] = ring
+        self.T_tip_ring[arm] = np.linalg.inv(r.tip) @ s.transform()
+
     def hand_over(self, giver: str, taker: str) -> None:
         """The taker's grasp of the giver's ring: the ring frame is where the giver holds it."""
         ring = self.held.get(giver)

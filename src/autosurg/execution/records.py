@@ -13,7 +13,7 @@ from autosurg.world import InputError
 from autosurg.world.scenario import MODES
 
 #: How an episode can end (``Outcome.stop``).
-STOPS = ("goal", "unreachable_rings", "no_plan", "replans_exhausted", "plan_limit", "time_budget", "runtime_failure")
+STOPS = ("goal", "unreachable_rings", "unverified_goal", "no_plan", "replans_exhausted", "plan_limit", "time_budget", "runtime_failure")
 
 
 @dataclass(frozen=True)

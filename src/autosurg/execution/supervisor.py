@@ -38,9 +38,10 @@ from typing import Any, Callable
 
 import numpy as np
 
-from autosurg.awareness import ArmReading, Situation, core_circle_distance
-from autosurg.awareness.situation import GRASP_REACH, HOLD_ANGLE
+from autosurg.awareness import ArmReading, Situation, core_circle_distance, ring_on_peg
+from autosurg.awareness.situation import FOLLOW_TOLERANCE, GRASP_REACH, HOLD_ANGLE
 from autosurg.world import ARMS, InconsistentFactsError, InputError
+from autosurg.world.scenario import PEG_HEIGHT, RING_MAJOR_RADIUS
 
 from .actions import ActionBuilder, ActionRun
 from .corrections import GraspMemory, OffsetMeasurement, instrument_offset
@@ -59,6 +60,22 @@ FIRST_FRAME_WAIT = 5.0
 #: at rest in ``harsh`` (per-axis jitter up to 0.22 mm measured; see
 #: :mod:`autosurg.awareness.failures` for the table); was 0.5 mm, which ``harsh`` frames fail.
 SETTLE_AGREEMENT = 0.001
+#: A jaw commanded closed and measured at the hold angle holds something. A ring seen off
+#: the pegs with its centre within this of the tool tip is taken to be it (m): a held ring's
+#: centre lies R from the tip, and the jaws hide part of it, which biases the torus fit's
+#: centre by a few mm (7 mm measured at ``dvrk`` before the calibration at start), hence R +
+#: FOLLOW_TOLERANCE rather than the core-circle test of a grasp (GRASP_REACH).
+HELD_MATCH = RING_MAJOR_RADIUS + FOLLOW_TOLERANCE
+#: Where an arm shows the camera what its jaw holds (m, x by the arm's side): above its half
+#: of the board on the line between the pegs (35 mm from the nearest), in the camera's view
+#: (the parked pose after the calibration at start is not), a hanging ring (<= 2R + 2r =
+#: 17 mm below the tip) above the peg tops.
+SHOW_POINT = (0.045, 0.0, PEG_HEIGHT + 0.02)
+#: Tool-tip height (m) at which an arm lets go of what it holds and perception cannot name:
+#: a ring hanging below the tip is then a few mm above the board.
+DROP_HEIGHT = 0.02
+#: Rounds of showing (then dropping) an unidentified hold before the goal is refused.
+REVEAL_ROUNDS = 2
 
 
 class Supervisor:
@@ -169,7 +186,9 @@ class Supervisor:
         self.measure()
         self._initial_sense()
         self._snapshot("initial scene")
-        replans, plans = 0, 0
+        replans, plans, reveals = 0, 0, 0
+        if self.unidentified_holds():
+            self.reveal_holds(self.unidentified_holds())
         while True:
             plans += 1
             facts = self._facts()
@@ -188,6 +207,16 @@ class Supervisor:
                 why = " ".join(result.explanation[-2:]) or result.status
                 return self._finish(False, f"no plan from the sensed facts ({result.status}): {why}", "no_plan")
             if not result.actions:
+                # the goal is verified against what the jaws sense: a jaw that holds
+                # something the situation cannot name is not an empty hand
+                unnamed = self.unidentified_holds()
+                if unnamed and reveals < REVEAL_ROUNDS:
+                    reveals += 1
+                    self.reveal_holds(unnamed)
+                    continue
+                if unnamed:
+                    return self._finish(False, f"the jaw of {', '.join(unnamed)} holds something perception does not "
+                                               f"see, after showing it to the camera and releasing it", "unverified_goal")
                 # the planner's goal covers the rings an arm reaches (the paper's); one in view
                 # that no arm reaches and is not on its peg is still not done
                 stray = [c for c in self.sa.known_rings() if self.sa.ring_peg(c) != c]
@@ -328,13 +357,113 @@ class Supervisor:
                                              f"{s.last_status or 'none'}).")
             self._cycle_idle(int(round(0.05 / self.clock.dt)))
         self._sense_until_settled()
-        for a, arm in self.arms.items():  # a scenario may start with a ring in hand
-            r = self.sa.arms[a]
-            if arm.jaw_closed and r.jaw >= HOLD_ANGLE:
-                best = min(self.sa.rings.values(), default=None,
-                           key=lambda s: core_circle_distance(r.tip[:3, 3], s.centre, s.normal))
-                if best is not None and core_circle_distance(r.tip[:3, 3], best.centre, best.normal) < GRASP_REACH:
-                    self.sa.mark_grasp(a, best.colour)
+        for a in self.unidentified_holds():  # a scenario may start with a ring in hand
+            self._identify_hold(a)
+
+    # ================================================================== holds not seen
+    def unidentified_holds(self) -> list[str]:
+        """Arms whose jaw, commanded closed, is measured at the hold angle (something is
+        between the jaws) while the situation names no ring they hold."""
+        out = []
+        for a, arm in self.arms.items():
+            r = self.sa.arms.get(a)
+            if r is not None and arm.jaw_closed and r.jaw >= HOLD_ANGLE and a not in self.sa.held:
+                out.append(a)
+        return out
+
+    def _identify_hold(self, a: str) -> str | None:
+        """The ring ``a``'s closed jaw holds, from the last frame: the one whose core circle
+        passes within GRASP_REACH of the tip, else the nearest seen off the pegs with its
+        centre within :data:`HELD_MATCH` of the tip; recorded as held (None: none fits)."""
+        tip = self.sa.arms[a].tip[:3, 3]
+        taken = set(self.sa.held.values())
+        seen = [s for c, s in self.sa.rings.items() if self.sa.visible(c) and c not in taken]
+        best = min(seen, default=None, key=lambda s: core_circle_distance(tip, s.centre, s.normal))
+        if best is not None and core_circle_distance(tip, best.centre, best.normal) < GRASP_REACH:
+            self.sa.mark_grasp(a, best.colour)
+            return best.colour
+        off = [s for s in seen if ring_on_peg(s.centre, self.sa.pegs) is None]
+        best = min(off, default=None, key=lambda s: float(np.linalg.norm(s.centre - tip)))
+        if best is None or np.linalg.norm(best.centre - tip) > HELD_MATCH:
+            return None
+        self.sa.mark_hold(a, best.colour)
+        return best.colour
+
+    def _run_executor(self, ex: Any) -> bool:
+        """Tick one executor to its end, every cycle a control cycle; True when done."""
+        while ex.tick(self.clock.time, self.clock.dt) == "running":
+            self._cycle_idle(1)
+        self.measure()
+        return ex.status == "done"
+
+    def _line(self, a: str, T: np.ndarray, label: str) -> bool:
+        """Move ``a``'s tool on a line to ``T`` (4, 4) when its kinematics reach it."""
+        from .executors import LineExecutor
+
+        check = self.reach.get(a)
+        if check is not None and not check(T):
+            return False
+        timing = self.timing.get(a)
+        return self._run_executor(LineExecutor(self.arms[a], T, None if timing is not None else 1.0, label, timing=timing))
+
+    def reveal_holds(self, arms: list[str]) -> list[str]:
+        """Make what each of ``arms``' closed jaws holds known (the goal is never declared
+        while a jaw holds something unnamed): show it to the camera at :data:`SHOW_POINT`
+        and look; if no ring fits, lower it over a clear spot of the board, open the jaw
+        (the ring falls the last few mm and is seen where it lies) and go back home.
+        Returns the arms still holding something unnamed; every step is logged."""
+        left = []
+        for a in arms:
+            if a not in self.unidentified_holds():
+                continue
+            sign = -1.0 if self.arm_sides.get(a) == "left" else 1.0
+            T = self.sa.arms[a].tip.copy()
+            T[:3, 3] = (sign * SHOW_POINT[0], SHOW_POINT[1], SHOW_POINT[2])
+            jaw_deg = round(math.degrees(self.sa.arms[a].jaw), 1)
+            shown = self._line(a, T, f"{a} shows its jaw to the camera")
+            self._sense_until_settled()
+            ring = self._identify_hold(a)
+            if ring is not None:
+                self.log.write("observation", self.clock.time, arm=a, ring=ring, jaw_deg=jaw_deg,
+                               message=f"{a}'s closed jaw ({jaw_deg} deg) held something no ring seen matched; "
+                                       f"{'shown to the camera, ' if shown else ''}it is the {ring} ring.")
+                continue
+            T[:3, 3] = self._drop_point(sign, T[:3, 3]) if shown else T[:3, 3]
+            T[2, 3] = DROP_HEIGHT
+            lowered = self._line(a, T, f"{a} lowers what it holds to the board")
+            from .executors import JawExecutor
+
+            self._run_executor(JawExecutor(self.arms[a], False, f"open {a}"))
+            self.sa.mark_release(a)
+            if a in self.homes:
+                up = T.copy()
+                up[2, 3] += 0.02
+                self._line(a, up, f"{a} lifts")
+                self._line(a, self.homes[a], f"{a} returns home")
+            self._sense_until_settled()
+            still = a in self.unidentified_holds()
+            self.log.write("observation", self.clock.time, arm=a, jaw_deg=jaw_deg, lowered=lowered,
+                           message=f"{a}'s closed jaw ({jaw_deg} deg) held something perception could not name "
+                                   f"{'even when shown to the camera' if shown else '(it could not be shown)'}; "
+                                   f"it was {'lowered to the board and ' if lowered else ''}released, to be seen "
+                                   f"where it lies.")
+            if still:
+                left.append(a)
+        return left
+
+    def _drop_point(self, sign: float, near: np.ndarray) -> np.ndarray:
+        """A board point (3,) on the arm's side, near ``near`` (3,), farthest from the pegs
+        and the rings seen (a released ring lands clear of them)."""
+        others = [np.array(xy, float) for xy in self.sa.pegs.values()]
+        others += [s.centre[:2] for c, s in self.sa.rings.items() if self.sa.visible(c)]
+        best, best_d = np.asarray(near, float), -1.0
+        for dx in (-0.015, 0.0, 0.015):
+            for dy in (-0.015, 0.0, 0.015):
+                p = np.array([near[0] + dx, near[1] + dy])
+                d = min((float(np.linalg.norm(p - o)) for o in others), default=1.0)
+                if d > best_d:
+                    best, best_d = np.array([p[0], p[1], near[2]]), d
+        return best
 
     def _facts(self) -> Any:
         """The situation's facts; facts that cannot all hold (two rings seen on one peg) are
