@@ -15,6 +15,7 @@ from autosurg.awareness.geometry import grasp_transform
 from autosurg.awareness.targets import grasp_target, peg_target
 from autosurg.execution import SupervisorConfig, read_log, run_episode
 from autosurg.execution.episode import GroundTruthMonitor, arm_timing, gesture_library, instrument_clear, peg_obstacles
+from autosurg.execution.actions import approach_beside_peg
 from autosurg.execution.executors import (
     ANGLE_TOLERANCE, POSITION_TOLERANCE, LineExecutor, MotionExecutor, TrackedArm, pose_error,
 )
@@ -39,13 +40,15 @@ class _NoLog:
         pass
 
 
-def _run_motion(world, arm, gesture, goal, exclude, timed, tight=()):
+def _run_motion(world, arm, gesture, goal, exclude, timed, tight=(), beside_peg=False):
     """Drive one gesture to ``goal`` (4, 4) among the scenario's pegs (the episodes' obstacle
-    rule); returns (seconds, executor, monitor, worst set-point clipping in joint steps,
-    worst tracking error m)."""
-    ex = MotionExecutor(TrackedArm(world.arms[arm]), copy.deepcopy(gesture_library(0)[gesture]), lambda: goal,
-                        peg_obstacles(world.scenario.pegs, set(exclude), set(tight)), gesture,
-                        timing=arm_timing(world.arms_state[arm].kin) if timed else None)
+    rule; with ``beside_peg`` the episodes' approach to a grasp beside a peg: the gesture to
+    above it, then down); returns (seconds, executor, monitor, worst set-point clipping in
+    joint steps, worst tracking error m)."""
+    args = (TrackedArm(world.arms[arm]), copy.deepcopy(gesture_library(0)[gesture]), lambda: goal,
+            peg_obstacles(world.scenario.pegs, set(exclude), set(tight)), gesture)
+    timing = arm_timing(world.arms_state[arm].kin) if timed else None
+    ex = approach_beside_peg(*args, timing=timing) if beside_peg else MotionExecutor(*args, timing=timing)
     monitor = GroundTruthMonitor(world, _NoLog())
     st, t0, clipped, track = world.arms_state[arm], world.time, 0.0, 0.0
     while ex.tick(world.time, world.control_dt) == "running":
@@ -54,7 +57,9 @@ def _run_motion(world, arm, gesture, goal, exclude, timed, tight=()):
         # after a control step the rate-limited set-point has caught up with the command
         # unless the command moved faster than the joints' speed limits
         clipped = max(clipped, float(np.max(np.abs(st.q_goal - st.q_set) / (JOINT_SPEED * world.control_dt))))
-        track = max(track, float(np.linalg.norm(world.arms[arm].measured_pose().position - ex.commanded[:3, 3])))
+        cmd = (ex.current if beside_peg else ex).commanded
+        if cmd is not None:
+            track = max(track, float(np.linalg.norm(world.arms[arm].measured_pose().position - cmd[:3, 3])))
         assert world.time - t0 < 10.0
     return world.time - t0, ex, monitor, clipped, track
 
@@ -151,8 +156,11 @@ planning: {mode: sequential, optimize: false}
 def test_the_approach_to_a_ring_on_a_peg_keeps_off_the_peg(rule):
     # PSM2 heads for the ring from the hand-over point (where it released the ring before),
     # so the grasp point lies beyond the peg. The peg stays an obstacle, with a small margin
-    # and a dynamic potential (the grasp point is 5 mm from its surface): the tool keeps off
-    # the peg and reaches its goal. Leaving the peg out (the rule before) touched its top.
+    # and a dynamic potential (the grasp point is 5 mm from its surface), and the gesture
+    # ends above the grasp point, clear of the peg's top, from where the tool comes straight
+    # down (the episodes' approach beside a peg): the whole instrument keeps off the peg and
+    # reaches its goal. Leaving the peg out (the rule before) touched its top; the gesture
+    # straight to the grasp point clipped the top's edge with the open inner jaw.
     sc = parse_scenario(RING_ON_A_PEG, source="ring-on-peg")
     # the instrument's bodies (40 deg jaws, as a grasp beside a peg needs; the ghost's open
     # 60 deg would reach into the peg however the approach runs)
@@ -166,20 +174,16 @@ def test_the_approach_to_a_ring_on_a_peg_keeps_off_the_peg(rule):
     goal, _ = grasp_target(peg, np.array([0.0, 0.0, 1.0]), sc.pegs, reach=lambda T: kin.reachable(T) and clear(T, sc.pegs))
     assert goal[0, 3] > peg[0] + 0.004  # beyond the peg, seen from the start
     tight, exclude = ({"green"}, ()) if rule == "tight" else ((), {"green"})
-    _, ex, monitor, clipped, _ = _run_motion(world, "psm2", "move_ring", goal, exclude, True, tight)
+    _, ex, monitor, clipped, _ = _run_motion(world, "psm2", "move_ring", goal, exclude, True, tight,
+                                             beside_peg=rule == "tight")
     if rule == "excluded":
         assert monitor.peg_contacts, "the test's approach should cross the peg when the peg is left out"
         return
     dp, da = pose_error(world.arms["psm2"].measured_pose().as_matrix(), goal)
     assert ex.status == "done" and dp < POSITION_TOLERANCE and da < ANGLE_TOLERANCE
-    # the instrument (shaft, wrist, jaws as modelled) never pushes into the peg
-    assert monitor.min_peg_clearance > -1e-4 and clipped <= 1.0 + 1e-6
-    if monitor.peg_contacts:
-        # known defect, seen since the monitor measures the instrument's true geometry: the
-        # open inner jaw reaches 3.9 mm from the tip towards the peg, the approach keeps the
-        # tip 1.5 mm (TIGHT_PEG_MARGIN) off, and coming down beside the peg the jaw clips its
-        # top edge (at the grasp pose itself it is 0.76 mm clear)
-        pytest.xfail(f"the open jaw clips the peg's top on the way down: {monitor.peg_contacts}")
+    # the instrument (shaft, wrist, jaws as modelled) never touches the peg
+    assert monitor.peg_contacts == [] and monitor.min_peg_clearance > 0.0, monitor.peg_contacts
+    assert clipped <= 1.0 + 1e-6
 
 
 def test_a_gesture_held_off_its_goal_closes_the_gap_within_the_joint_limits():

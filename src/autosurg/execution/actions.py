@@ -48,14 +48,44 @@ HANDOVER_FRAME_WAIT_S = 0.3
 #: are then 13.5 mm above the tube's top, out of the path of the arriving ring.
 HANDOVER_STANDOFF = 0.015
 HANDOVER_DESCENT_S = 0.4
+#: Duration of the descent beside a peg without timing (s).
+DESCENT_S = 0.5
 #: A peg whose axis is closer than this to a grasp point (below its top) is beside it (m):
 #: peg radius + the obstacles' 4 mm margin + 4 mm, where that margin's potential still acts.
 BESIDE_PEG = 0.010
+#: A grasp beside a peg (a ring on it, or one it leans on) is approached from above: the
+#: gesture ends this far above the peg's top, right over the grasp point, and the tool comes
+#: down on a vertical line (m). The open jaws reach 3.9 mm sideways from the tip and lie
+#: above it; coming down beside the peg on the gesture's curve, the inner jaw clipped the
+#: peg's top edge. Straight down, the instrument keeps its clearance at the grasp pose
+#: (0.8 mm) all the way; 6 mm covers the tracking and calibration errors (2 mm) and the
+#: gesture's approach over the top.
+ABOVE_PEG_CLEAR = 0.006
 #: Turn a retried hand-over grasp to another point of the ring (:func:`.corrections.handover_turn`);
 #: off: it made the free arm's joints jump (see :meth:`ActionBuilder._move_center`).
 HANDOVER_TURN = False
 #: A verdict that needs more evidence (a frame after the tool moved away).
 UNDECIDED = "undecided"
+
+
+def above_peg(T_grasp: np.ndarray, clear: float = ABOVE_PEG_CLEAR) -> np.ndarray:
+    """The tool pose (4, 4) right above the grasp pose ``T_grasp`` (4, 4), same orientation,
+    the tip ``clear`` (m) above the pegs' top (``T_grasp`` itself when that is lower)."""
+    T = np.array(T_grasp, float)
+    T[2, 3] = max(T[2, 3], PEG_HEIGHT + clear)
+    return T
+
+
+def approach_beside_peg(arm: Any, dmp: Any, goal: Callable[[], np.ndarray], obstacles: list, label: str,
+                        timing: Any = None) -> Sequence:
+    """The approach to a grasp beside a peg: the gesture to :func:`above_peg` of the goal,
+    then straight down to the goal (a line following the goal's position, which an online
+    correction may move). ``goal`` () -> (4, 4) tool pose; ``timing`` an ArmTiming or None
+    (then the line lasts :data:`DESCENT_S`)."""
+    ex_over = MotionExecutor(arm, dmp, lambda: above_peg(goal()), obstacles, label, timing=timing)
+    ex_down = LineExecutor(arm, goal, None if timing is not None else DESCENT_S, f"{label}: down beside the peg",
+                           timing=timing, follow=True)
+    return Sequence([ex_over, ex_down])
 
 
 def handover_standoff(T_grasp: np.ndarray, distance: float = HANDOVER_STANDOFF) -> np.ndarray:
@@ -329,9 +359,13 @@ class ActionBuilder:
         # obstacles with a small margin: the usual one would hold the tool off the goal
         beside = {peg for peg, xy in sa.pegs.items()
                   if math.hypot(p[0] - xy[0], p[1] - xy[1]) < BESIDE_PEG and p[2] < PEG_HEIGHT}
-        ex = MotionExecutor(sup.arms[arm_name], sup.dmps[arm_name]["move_ring"], goal,
-                            sup.obstacles_except(set(), tight=beside | ({on} if on else set())), act.atom,
-                            timing=sup.timing.get(arm_name))
+        tight = beside | ({on} if on else set())
+        if tight and p[2] < PEG_HEIGHT:
+            ex = approach_beside_peg(sup.arms[arm_name], sup.dmps[arm_name]["move_ring"], goal,
+                                     sup.obstacles_except(set(), tight=tight), act.atom, timing=sup.timing.get(arm_name))
+        else:
+            ex = MotionExecutor(sup.arms[arm_name], sup.dmps[arm_name]["move_ring"], goal,
+                                sup.obstacles_except(set(), tight=tight), act.atom, timing=sup.timing.get(arm_name))
         sup.log.write("target", sup.clock.time, atom=act.atom, grasp_angle_deg=round(math.degrees(choice.angle), 1),
                       grasp_point_mm=[round(float(v) * 1000, 2) for v in choice.target[:3, 3]],
                       offset_applied_mm=[round(float(v) * 1000, 2) for v in prior], attempt=len(earlier) + 1,
@@ -490,6 +524,6 @@ class ActionBuilder:
 
 
 __all__ = [
-    "ActionBuilder", "ActionRun", "EXTRACT_S", "HANDOVER_DESCENT_S", "HANDOVER_FRAME_WAIT_S", "HANDOVER_STANDOFF", "RELEASE_CLEAR_ANGLE", "RETREAT_HOME_S",
+    "ABOVE_PEG_CLEAR", "ActionBuilder", "DESCENT_S", "above_peg", "approach_beside_peg", "ActionRun", "EXTRACT_S", "HANDOVER_DESCENT_S", "HANDOVER_FRAME_WAIT_S", "HANDOVER_STANDOFF", "RELEASE_CLEAR_ANGLE", "RETREAT_HOME_S",
     "RETREAT_LIFT", "RETREAT_LIFT_S", "UNDECIDED", "handover_standoff",
 ]

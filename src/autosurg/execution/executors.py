@@ -216,11 +216,14 @@ class LineExecutor(_Base):
     with ``duration=None``, what the ``timing`` (ArmTiming) allows for that line."""
 
     def __init__(self, arm: Any, goal: np.ndarray | Callable[[], np.ndarray], duration: float | None, label: str,
-                 timing: Any = None) -> None:
+                 timing: Any = None, follow: bool = False) -> None:
         super().__init__(arm, label)
         if duration is None and timing is None:
             raise InputError(f"{label}: a line needs a duration or a timing to choose one.")
         self.goal, self.duration, self.timing = goal, None if duration is None else float(duration), timing
+        #: with ``follow``, a callable goal's position is read again every cycle (an online
+        #: correction moves it slowly, rate-limited); the orientation stays the first one's
+        self.follow = bool(follow) and callable(goal)
         self.T1: np.ndarray | None = None
 
     def _goal(self) -> np.ndarray:
@@ -253,6 +256,9 @@ class LineExecutor(_Base):
             q0 = Pose.from_matrix(self.T0).quaternion
             q1 = pose_of(self.T1, q0).quaternion
             self.q0, self.q1 = q0, q1
+        elif self.follow:
+            self.T1 = np.array(self.T1, float)
+            self.T1[:3, 3] = self._goal()[:3, 3]
         s = min_jerk((t - self.t0 + dt) / self.duration)
         p = (1 - s) * self.T0[:3, 3] + s * self.T1[:3, 3]
         q = slerp(self.q0, self.q1, s)
