@@ -210,3 +210,28 @@ def test_with_the_true_parameters_the_correction_lands_the_tip_whichever_way_the
         errors[name] = (max(errs), max(beliefs))
     assert errors["with play"][0] < 0.03e-3 and errors["with play"][1] < 0.05e-3, errors
     assert errors["without"][0] > 0.08e-3, errors
+
+
+def test_a_corrected_arm_reaches_what_its_commands_reach_and_not_what_the_nominal_model_does():
+    """Near a joint limit the calibrated offset decides: a pose whose nominal solution has the
+    wrist pitch 0.5 deg inside its limit needs a reading 0.5 deg outside it once a 1 deg
+    offset is taken off; the corrected arm's reach check says so, as its command does (the
+    episodes chose grasps by the nominal check, and the calibrated arm refused them)."""
+    from autosurg.sim.kinematics import JOINT_LIMITS
+    from autosurg.world import parse_scenario
+
+    world = SimWorld(parse_scenario("rings:\n  red: hidden\n", default_name="empty"), seed=0, realism="ideal")
+    kin = psm_kinematics(world.layout.T_world_rcm)["psm1"]
+    q = np.array([0.1, 0.05, 0.13, 0.2, 0.0, 0.1])
+    q[4] = JOINT_LIMITS[4][1] - np.radians(0.5)
+    T_edge = kin.nominal_tip(q)
+    q[4] = 0.2
+    T_inside = kin.nominal_tip(q)
+    dq = np.zeros(6)
+    dq[4] = -np.radians(1.0)  # q_true = reading + dq: the reading must be 1 deg larger
+    arm = CorrectedArm(world.arms["psm1"], ArmCorrection("psm1", dq, kin.T_world_rcm), kin)
+    assert kin.reachable(T_edge) and kin.reachable(T_inside)
+    assert arm.reachable(T_inside) and not arm.reachable(T_edge)
+    arm.command_for(T_inside)  # no error: the check and the command agree
+    with pytest.raises(IKError):
+        arm.command_for(T_edge)

@@ -185,6 +185,19 @@ class CorrectedArm:
         self._c, self._p = q, np.clip(self._p, q - self._h, q + self._h)
         return q
 
+    def reachable(self, T_world_tip: np.ndarray) -> bool:
+        """Whether :meth:`command_for` can put the true tip at ``T_world_tip`` (4, 4): the
+        corrected model's inverse kinematics within the joint limits, and the readings that
+        command needs (the calibrated offsets taken off, the play either way) within them too.
+        The nominal model's reach check misses the poses the offsets push out of a limit (a
+        grasp chosen reachable was refused by the calibrated arm). No state changes."""
+        try:
+            q_true = self.kinematics.inverse(self._T_rcm_inv @ np.asarray(T_world_tip, float), None)
+        except InputError:
+            return False
+        q = q_true - self._dq
+        return bool(np.all(q - self._h >= self._lo - 1e-9) and np.all(q + self._h <= self._hi + 1e-9))
+
     def servo_pose(self, pose: Pose) -> None:
         """Command the pose the *true* tip should reach (calibrated world frame)."""
         q = self.command_for(pose.as_matrix())

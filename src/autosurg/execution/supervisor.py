@@ -130,7 +130,7 @@ class Supervisor:
         self.starting_up = False  # during the start-up phase (observers may tell it apart)
         self.clock, self.sensor, self.planner, self.config, self.log = clock, sensor, planner, config, log
         self.arm_sides = dict(arm_sides)
-        self.reach = reach or {}
+        self.reach = dict(reach or {})
         self.layout_pegs = dict(layout_pegs or {})
         self.obstacles = obstacles
         self.observers = tuple(observers)
@@ -172,6 +172,11 @@ class Supervisor:
                     self.starting_up = False
                 if arms is not None:
                     self.arms = {a: TrackedArm(arm) for a, arm in arms.items()}
+                    # reachability is the commanded arm's: a corrected arm's offsets move
+                    # poses near a joint limit out of reach of its commands
+                    for a, arm in arms.items():
+                        if a in self.reach and callable(getattr(arm, "reachable", None)):
+                            self.reach[a] = arm.reachable
                 # the task starts now; the budget still counts from the start
                 self.out.startup_s = self.clock.time - self._t_start
                 self._t_start = self.out.t_start = self.clock.time
