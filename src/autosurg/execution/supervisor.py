@@ -6,6 +6,11 @@ One episode (:meth:`Supervisor.run`):
    raw arms, under the time budget and the observers, and command the arms it returns (the
    corrected ones) from then on; the task time starts after it;
 1. sense until the scene is at rest (camera frames through perception, arm kinematics);
+   a jaw commanded closed and measured at the hold angle holds something: the ring seen
+   at its tip, or, when none fits (the parked pose after the calibration at start is out
+   of the camera's view), the arm shows its jaw to the camera and looks again, and failing
+   that lowers it to the board and lets go, so the ring is seen where it lies
+   (:meth:`Supervisor.reveal_holds`);
 2. plan with the ASP task planner from the sensed facts (one :class:`TaskPlanner` per episode,
    so re-plans reuse its grounding);
 3. execute the plan (:mod:`.scheduler`): each action starts when the actions it depends on
@@ -17,7 +22,11 @@ One episode (:meth:`Supervisor.run`):
    stamped when it ends;
 4. on a failure: stop every motion (hold the measured pose), re-sense until at rest, re-plan
    (at most ``max_replans`` times); when no plan exists, stop safely and say why;
-5. when a plan is done, re-sense and plan again: an empty plan means the goal holds.
+5. when a plan is done, re-sense and plan again: an empty plan means the goal holds for
+   the rings in view, and it is verified against what the arms sense: while a jaw holds
+   something the situation cannot name, the goal is not declared (the hold is revealed as
+   in 1, then the supervisor plans again; still unnamed, the episode ends unsuccessful,
+   ``unverified_goal``).
 
 Whatever happens, :meth:`Supervisor.run` returns an :class:`Outcome` with a reason: a
 runtime failure (:class:`.errors.RunFailure`: no usable camera frame, inconsistent sensed
