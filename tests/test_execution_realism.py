@@ -193,3 +193,32 @@ def test_a_dvrk_episode_with_a_ring_in_hand_at_start_places_it():
     truth_ok, rings = _judged(res)
     assert not (res.outcome.success and not truth_ok), res.reason
     assert truth_ok and res.success, (res.reason, rings)
+
+
+RING_ON_BASE = """\
+name: one-ring
+description: the red ring on PSM1's half of the board
+arms: {psm1: left, psm2: right}
+rings:
+  red: {base: [-0.04, 0.0]}
+planning: {mode: parallel, optimize: false}
+"""
+
+
+def test_a_ring_seen_once_and_then_out_of_view_is_not_taken_for_done():
+    # the red ring is seen, then hidden from the camera for the rest of the episode (as a
+    # ring knocked under a parked instrument was), and the grasp of it misses: the
+    # supervisor used to leave it out of its goal ("every ring in view") and report success
+    # with it still on the board
+    from autosurg.execution import prepare_episode
+    from autosurg.sim.faults import Fault
+    from autosurg.world import parse_scenario
+
+    ep = prepare_episode(parse_scenario(RING_ON_BASE, source="one-ring"), seed=0, report=False, realism="ideal",
+                         faults=(Fault("occlude", at_time=0.3, ring="red", duration=200.0),
+                                 Fault("grasp_miss", on_event="grasp", count=20)))
+    res = ep.run()
+    truth_ok, rings = _judged(res)
+    assert not truth_ok and rings["red"]["peg"] is None  # the ground truth: not done
+    assert not res.outcome.success and res.outcome.stop == "unverified_goal", res.outcome.reason
+    assert "red ring" in res.outcome.reason

@@ -83,8 +83,13 @@ SHOW_POINT = (0.045, 0.0, PEG_HEIGHT + 0.02)
 #: Tool-tip height (m) at which an arm lets go of what it holds and perception cannot name:
 #: a ring hanging below the tip is then a few mm above the board.
 DROP_HEIGHT = 0.02
-#: Rounds of showing (then dropping) an unidentified hold before the goal is refused.
+#: Rounds of showing (then dropping) an unidentified hold, or of looking for a ring seen
+#: before, before the goal is refused.
 REVEAL_ROUNDS = 2
+#: An arm whose tool stands this close (horizontally, m) to where a missing ring was last
+#: seen may hide it (the parked shaft is vertical over its tip; its stereo shadow is a few
+#: cm wide at the board): it moves clear before the supervisor looks again.
+LOOK_CLEAR = 0.04
 
 
 class Supervisor:
@@ -200,7 +205,7 @@ class Supervisor:
         self.measure()
         self._initial_sense()
         self._snapshot("initial scene")
-        replans, plans, reveals = 0, 0, 0
+        replans, plans, reveals, looks = 0, 0, 0, 0
         if self.unidentified_holds():
             self.reveal_holds(self.unidentified_holds())
         while True:
@@ -231,6 +236,18 @@ class Supervisor:
                 if unnamed:
                     return self._finish(False, f"the jaw of {', '.join(unnamed)} holds something perception does not "
                                                f"see, after showing it to the camera and releasing it", "unverified_goal")
+                # a ring seen before and not in view now has not been seen on its peg: it may
+                # lie under a parked instrument (its shaft and the stereo shadow hide it)
+                missing = self.missing_rings()
+                if missing and looks < REVEAL_ROUNDS:
+                    looks += 1
+                    self.look_for(missing)
+                    continue
+                if missing:
+                    where = "; ".join(f"the {c} ring, last seen at {np.round(self.sa.rings[c].centre[:2] * 1000, 1).tolist()} mm "
+                                      f"{self.sa.unseen_for(c):.1f} s ago" for c in missing)
+                    return self._finish(False, f"the goal cannot be verified: {where}, is not in view, even with the "
+                                               f"arms moved clear of where it was", "unverified_goal")
                 # the planner's goal covers the rings an arm reaches (the paper's); one in view
                 # that no arm reaches and is not on its peg is still not done
                 stray = [c for c in self.sa.known_rings() if self.sa.ring_peg(c) != c]
@@ -464,6 +481,31 @@ class Supervisor:
             if still:
                 left.append(a)
         return left
+
+    def missing_rings(self) -> list[str]:
+        """Rings seen before that nobody holds and the last frame did not retrieve."""
+        return [c for c in self.sa.rings if not self.sa.visible(c) and self.sa.holder(c) is None]
+
+    def look_for(self, rings: list[str]) -> None:
+        """Move every arm whose tool stands within :data:`LOOK_CLEAR` (horizontally) of where
+        one of ``rings`` was last seen to its :data:`SHOW_POINT`, clear of it, and sense
+        until the scene is at rest; logged."""
+        moved = []
+        for a in self.arms:
+            tip = self.sa.arms[a].tip[:3, 3]
+            if a in self.sa.held or not any(np.hypot(*(tip[:2] - self.sa.rings[c].centre[:2])) < LOOK_CLEAR for c in rings):
+                continue
+            sign = -1.0 if self.arm_sides.get(a) == "left" else 1.0
+            T = self.sa.arms[a].tip.copy()
+            T[:3, 3] = (sign * SHOW_POINT[0], SHOW_POINT[1], SHOW_POINT[2])
+            if self._line(a, T, f"{a} moves clear of where the {', '.join(rings)} ring was seen"):
+                moved.append(a)
+        self._sense_until_settled()
+        found = [c for c in rings if self.sa.visible(c)]
+        self.log.write("observation", self.clock.time, rings=list(rings), moved=moved, found=found,
+                       message=f"before declaring the goal: the {', '.join(rings)} ring(s) seen before were not in view; "
+                               f"{'moved ' + ', '.join(moved) + ' clear and ' if moved else ''}looked again: "
+                               f"{'found ' + ', '.join(found) if found else 'not found'}.")
 
     def _drop_point(self, sign: float, near: np.ndarray) -> np.ndarray:
         """A board point (3,) on the arm's side, near ``near`` (3,), farthest from the pegs
