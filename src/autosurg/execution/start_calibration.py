@@ -44,8 +44,13 @@ from .calibration_motion import settle
 
 #: The simulated tool's calibration target (four spheres in the tool-tip frame).
 SIM_TARGET = SphereTarget(dict(CALIBRATION_TARGET_SPHERES), CALIBRATION_SPHERE_RADIUS)
-#: Tip of the parked tool below its remote centre (m): clear of the peg tops (25 mm) by 20 mm.
-PARK_DEPTH = 0.045
+#: Tip of the parked tool below its remote centre (m): the tip 45 mm above the board, 20 mm
+#: over the peg tops (the parked tools stand at x = +-90 mm, outside the pegs' ring). Was
+#: 45 mm: a gesture from the park rises up to 26 mm first (the demonstrations' lift), which
+#: took the tip to 19-22 mm under the remote centre, where the wrist cannot hold the tool's
+#: orientation (poses refused at the outer pitch and wrist limits, the same command refused
+#: on every re-plan); 65 mm leaves the rise 39 mm under it.
+PARK_DEPTH = 0.065
 #: Board points (world, m) at which the camera pose's error is scored for the ``truth`` key:
 #: an 11 x 8 grid over the 0.20 x 0.14 m board.
 TRUTH_BOARD_POINTS = np.stack(np.meshgrid(np.linspace(-0.1, 0.1, 11), np.linspace(-0.07, 0.07, 8), [0.0]), -1).reshape(-1, 3)
