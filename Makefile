@@ -18,7 +18,7 @@ test: setup
 	$(BIN)/python -m pytest -q -n 2 --ignore=tests/test_ros_episode.py
 	$(BIN)/python -m pytest -q tests/test_ros_episode.py
 
-setup: sysdeps ros $(STAMP)
+setup: sysdeps $(STAMP) ros
 
 # Open3D's wheel links libusb; MuJoCo's offscreen renderer needs EGL and OpenGL; the tests
 # open the episode report in Debian's headless Chromium.
@@ -36,7 +36,7 @@ sysdeps:
 # (appended to sys.path, so Debian's numpy etc. never shadow the venv's). Without apt (not
 # root, no network) the ROS tests skip and say why.
 ROSPKGS := ros-core python3-rospy python3-geometry-msgs python3-sensor-msgs python3-std-msgs python3-rosbag python3-genpy
-ros: $(BIN)/python
+ros: $(STAMP)
 	@missing=""; for p in $(ROSPKGS); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
 	if [ -n "$$missing" ]; then \
 	  echo "installing ROS 1 packages:$$missing"; \
