@@ -30,6 +30,7 @@ _COMMAND_MODULES = [
     "autosurg.cli.perceive",
     "autosurg.cli.motion",
     "autosurg.cli.run",
+    "autosurg.cli.console",
 ]
 
 for _name in _COMMAND_MODULES:

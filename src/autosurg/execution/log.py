@@ -13,7 +13,8 @@ facts that cannot all hold), ``sense`` (facts as ASP atoms, ring estimates), ``p
 plan version), ``correction`` (:mod:`.corrections`: ``kind`` online or retry, arm, ring,
 ``measured`` and ``changed`` in mm and deg, a sentence), ``fault`` (a fault the simulator fired: only for the record, the supervisor
 never reads it), ``supervisor_end`` (success, ``stop``, reason), ``result`` (the verdict of
-the supervisor and of the ground truth).
+the supervisor and of the ground truth), ``control`` (a person's request from the
+console, :mod:`.control`: action, who, at_utc, detail).
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from __future__ import annotations
 import json
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -47,6 +48,8 @@ class EpisodeLog:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._fh = self.path.open("w")
         self._wall0 = time.perf_counter()
+        #: ``f(record)`` called after each record is written (the live console's event stream)
+        self.listeners: list[Callable[[dict[str, Any]], None]] = []
 
     def write(self, event: str, t: float, **fields: Any) -> dict[str, Any]:
         rec = {"t": round(float(t), 4), "wall": round(time.perf_counter() - self._wall0, 4), "event": event}
@@ -55,6 +58,8 @@ class EpisodeLog:
         if self._fh is not None:
             self._fh.write(json.dumps(rec, default=_default) + "\n")
             self._fh.flush()
+        for f in self.listeners:
+            f(rec)
         return rec
 
     def events(self, kind: str) -> list[dict[str, Any]]:

@@ -121,6 +121,9 @@ class Supervisor:
         self.observers = tuple(observers)
         self.timing = dict(timing or {})
         self.shaft_axes = dict(shaft_axes or {})
+        #: Optional :class:`.control.SupervisorControl` (a person's pause, abort, approval,
+        #: step, fault injection), checked every cycle, at each plan and before each action.
+        self.control: Any = None
         #: Grasp attempts per ring and tool offsets per arm seen by the camera (:mod:`.corrections`).
         self.grasps = GraspMemory()
         # one primitive per arm and gesture: both arms may run the same gesture at once
@@ -188,6 +191,8 @@ class Supervisor:
             self.out.plans.append(plan_doc)
             self.log.write("plan", self.clock.time, **{k: v for k, v in plan_doc.items() if k != "t"})
             self._check_budget()  # planning takes the clock's time on a real robot
+            if self.control is not None:
+                self.control.review_plan(self, plan_doc)
             if result.status != "plan":
                 why = " ".join(result.explanation[-2:]) or result.status
                 return self._finish(False, f"no plan from the sensed facts ({result.status}): {why}", "no_plan")
@@ -242,7 +247,8 @@ class Supervisor:
         for rec in list(self._open):
             self._close(rec, "stopped")
         self._record_failure({"kind": exc.kind, "action": action, "message": exc.message, "time": round(t, 4)})
-        return self._finish(False, exc.message.rstrip("."), "time_budget" if isinstance(exc, BudgetExceeded) else "runtime_failure")
+        stop = getattr(exc, "stop", "time_budget" if isinstance(exc, BudgetExceeded) else "runtime_failure")
+        return self._finish(False, exc.message.rstrip("."), stop)
 
     def _finish(self, success: bool, reason: str, stop: str) -> Outcome:
         self._stop_motion("the episode ended")
@@ -262,6 +268,8 @@ class Supervisor:
 
     def _advance(self) -> None:
         """One control cycle of the clock; every loop that waits goes through here."""
+        if self.control is not None:
+            self.control.cycle(self)
         self.clock.step()
         self._check_budget()
 
@@ -442,6 +450,8 @@ class Supervisor:
         return rec
 
     def _start(self, run: ActionRun, step: int) -> None:
+        if self.control is not None:
+            self.control.action_starting(self, run)
         act, t = run.action, self.clock.time
         run.record = self._open_action(act, step)
         if run.helper is not None:

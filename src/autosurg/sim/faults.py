@@ -164,6 +164,11 @@ class FaultInjector:
         #: Called with each record of a fault that fired (the episode takes a report frame).
         self.on_fire: Callable[[FaultRecord], None] | None = None
 
+    def add(self, fault: Fault) -> None:
+        """Schedule one more fault while the world runs (a person injecting one for
+        training): it fires like the scheduled ones, at its time or on its event."""
+        self._pending.append(_Pending(fault))
+
     # ---------------------------------------------------------------- helpers
     def _draw(self, fault: Fault) -> bool:
         # always draw, so the random stream does not depend on the probability value

@@ -1,0 +1,190 @@
+"""Wires a prepared episode (:func:`autosurg.execution.episode.prepare_episode`) to the
+console: the event stream, the camera frames and 3-D data, the controls.
+
+:class:`LiveConsole` adds, before ``episode.run()``:
+
+* a listener on the episode log: each record becomes a message (:mod:`.schema`);
+* an observer (run by the supervisor every control cycle): when the sensor took a new
+  frame, its RGB image, the rings the supervisor now believes in, the tool tips and a
+  subsample of the cloud go to the server, which annotates and encodes them in a worker
+  thread (so the control loop only copies references);
+* a :class:`autosurg.execution.control.SupervisorControl` and a
+  :class:`~autosurg.execution.control.PausableClock` on the supervisor; a fault injected
+  from the page is added to the simulator's :class:`autosurg.sim.faults.FaultInjector`, to
+  fire now.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from autosurg.execution.control import ACTIONS, PausableClock, SupervisorControl
+
+from .schema import INJECTABLE, from_record, message, now_ms
+from .server import ConsoleServer, jpeg_base64
+
+#: Cloud points sent per frame to the 3-D view (a seeded subsample: the same every frame size).
+CLOUD_POINTS = 3000
+
+
+class LiveConsole:
+    """The console of one live episode.
+
+    Parameters
+    ----------
+    episode : a prepared, not yet run, :class:`autosurg.execution.episode.Episode`
+    port : 0 for a free port
+    approve_plans : start in approve-each-plan mode
+    """
+
+    def __init__(self, episode: Any, port: int = 0, approve_plans: bool = False) -> None:
+        self.episode = episode
+        sup = episode.supervisor
+        self.control = SupervisorControl(approve_plans=approve_plans, inject=self._inject)
+        sup.control = self.control
+        sup.clock = PausableClock(sup.clock)
+        sup.observers = tuple(sup.observers) + (self._observe,)
+        self.control.listeners.append(self._on_state)
+        self.control.action_listeners.append(self._on_action)
+        self.server = ConsoleServer(port, on_control=self._on_control, encode_frame=encode_frame,
+                                    on_frame=self._record_frame)
+        episode.log.listeners.append(self._on_record)
+        self._last_rgb_id: int | None = None
+        self._rng = np.random.default_rng(0)
+        self.ended = False
+        self._frames_fh = None
+        self._frames_lock = threading.Lock()
+        if episode.out is not None:
+            self._frames_fh = (Path(episode.out) / "frames.jsonl").open("w")
+
+    # ------------------------------------------------------------ lifecycle
+    def start(self) -> str:
+        """Start the server; returns the page's URL (with its token)."""
+        self.server.start()
+        self.server.publish(message("state", self._state()))
+        return self.server.url
+
+    def run(self) -> Any:
+        """Run the episode (in this thread) and return its EpisodeResult."""
+        try:
+            result = self.episode.run()
+        finally:
+            self.ended = True
+            self.server.publish(message("state", self._state()))
+        return result
+
+    def close(self) -> None:
+        self.server.stop()
+        with self._frames_lock:
+            if self._frames_fh is not None:
+                self._frames_fh.close()
+                self._frames_fh = None
+
+    # ------------------------------------------------------------ hooks
+    def _state(self) -> dict:
+        return self.control.state() | {"ended": self.ended, "replay": False, "injectable": list(INJECTABLE)}
+
+    def _on_state(self, st: dict) -> None:
+        self.server.publish(message("state", self._state(), self.episode.supervisor.clock.time))
+
+    def _on_record(self, rec: dict) -> None:
+        self.server.publish(from_record(rec))
+
+    def _on_control(self, action: str, args: dict, who: str) -> None:
+        if action not in ACTIONS:
+            raise ValueError(f"unknown control {action!r}")
+        if action == "inject" and args.get("kind") not in INJECTABLE:
+            raise ValueError(f"fault kind must be one of {', '.join(INJECTABLE)}")
+        import getpass
+
+        self.control.request(action, f"{getpass.getuser()} at {who}", **args)
+
+    def _on_action(self, run: Any) -> None:
+        paths = []
+        for ex in getattr(run, "executors", ()):
+            try:
+                p = np.asarray(ex.predicted_path(), float)
+            except (AttributeError, TypeError, ValueError):
+                continue
+            if p.ndim == 2 and len(p) > 1 and getattr(ex, "moves", True):
+                step = max(1, len(p) // 100)
+                paths.append(np.round(p[::step], 5).tolist())
+        if paths:
+            sup = self.episode.supervisor
+            self.server.publish(message("path", {"atom": run.action.atom, "arm": run.action.arm, "paths": paths},
+                                        sup.clock.time))
+
+    def _inject(self, kind: str) -> str:
+        """Runs in the supervisor's thread: the fault fires at the world's next cycle."""
+        from autosurg.sim.faults import Fault
+
+        world = self.episode.world
+        fields: dict = {"kind": kind, "at_time": world.time}
+        if kind == "occlude":
+            fields["duration"] = 1.0
+        world.faults.add(Fault(**fields))
+        return f"{kind} injected at simulated time {world.time:.3f} s (fires at the next cycle; the fault log says what it did)."
+
+    def _observe(self, sup: Any) -> None:
+        rgb = getattr(sup.sensor, "last_rgb", None)
+        if rgb is None or id(rgb) == self._last_rgb_id:
+            return
+        self._last_rgb_id = id(rgb)
+        cam = getattr(sup.sensor, "camera", None)
+        cloud = getattr(sup.sensor, "last_cloud", None)
+        pts = cols = None
+        if cloud is not None and len(cloud[0]):
+            n = len(cloud[0])
+            idx = self._rng.integers(0, n, CLOUD_POINTS) if n > CLOUD_POINTS else slice(None)
+            pts, cols = cloud[0][idx], cloud[1][idx]
+        sa = sup.sa
+        rings = {c: (np.array(s.centre, float), np.array(s.normal, float)) for c, s in sa.rings.items()
+                 if sa.visible(c)} if sa is not None else {}
+        tips = {a: r.tip[:3, 3].copy() for a, r in sa.arms.items()} if sa is not None else {}
+        payload = {"rgb": rgb, "K": cam.intrinsics.matrix() if cam is not None else None,
+                   "T": np.array(cam.T_world_camera) if cam is not None else None, "rings": rings, "tips": tips,
+                   "pegs": dict(sa.pegs) if sa is not None else {}, "cloud": pts, "cloud_rgb": cols,
+                   "wall": round(time.perf_counter() - self.episode.log._wall0, 4), "t": sup.clock.time, "label": "live" if not sup.starting_up else "calibration at start"}
+        self.server.publish_frame(payload, sup.clock.time)
+
+    def _record_frame(self, msg: dict) -> None:
+        with self._frames_lock:
+            if self._frames_fh is not None:
+                self._frames_fh.write(json.dumps(msg, separators=(",", ":")) + "\n")
+
+
+class _Sighting:
+    def __init__(self, centre: np.ndarray, normal: np.ndarray) -> None:
+        self.centre, self.normal = centre, normal
+
+
+def encode_frame(p: dict) -> dict:
+    """A frame payload (from the control loop) to a ``frame`` message's data (worker thread)."""
+    from autosurg.execution.frames import annotate_frame
+
+    rgb = p["rgb"]
+    if p["K"] is not None:
+        rgb = annotate_frame(rgb, p["K"], p["T"], {c: _Sighting(*v) for c, v in p["rings"].items()}, p["t"], p["label"])
+    data = {"jpeg": jpeg_base64(rgb), "width": int(rgb.shape[1]), "height": int(rgb.shape[0]),
+            "rings": {c: {"centre": np.round(v[0], 5).tolist(), "normal": np.round(v[1], 4).tolist()}
+                      for c, v in p["rings"].items()},
+            "tips": {a: np.round(v, 5).tolist() for a, v in p["tips"].items()},
+            "pegs": {k: [round(float(x), 5), round(float(y), 5)] for k, (x, y) in p["pegs"].items()}}
+    if p["cloud"] is not None:
+        data["cloud"] = np.round(np.asarray(p["cloud"], float).ravel(), 4).tolist()
+        cols = np.asarray(p["cloud_rgb"], float)
+        if cols.size and cols.max() <= 1.0:
+            cols = cols * 255
+        data["cloud_rgb"] = np.asarray(cols, np.uint8).ravel().tolist()
+    data["wall"] = p["wall"]
+    data["encoded_ms"] = round(now_ms(), 2)
+    return data
+
+
+__all__ = ["CLOUD_POINTS", "LiveConsole", "encode_frame"]

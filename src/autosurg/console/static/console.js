@@ -1,0 +1,213 @@
+// The console page: one WebSocket, messages of schema autosurg.console/1 (see schema.py).
+// Every message is rendered at once; its event-to-screen latency (the next animation frame
+// after rendering, minus the message's "emitted" time) is kept in window.consoleStats.
+const SCHEMA = "autosurg.console/1";
+const base = location.pathname.endsWith("/") ? location.pathname : location.pathname + "/";
+const stats = window.consoleStats = { latencies: [], byKind: {}, frames: 0, frameTimes: [], three: "loading",
+                                      messages: 0, lastSeq: 0, gaps: 0, plansShown: [], failuresShown: 0 };
+const $ = (id) => document.getElementById(id);
+const plans = {};
+let current = 0, state = {}, ws = null, controlsOn = false, live = false;
+const running = new Map(); // "plan:step:atom" -> state
+
+function esc(s) { return String(s).replace(/[&<>"]/g, c => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" }[c])); }
+
+function feed(cls, text, t) {
+  const li = document.createElement("li");
+  li.className = cls;
+  li.innerHTML = (t != null ? `<span class="small">${Number(t).toFixed(2)} s</span> ` : "") + esc(text);
+  $("feed").prepend(li);
+}
+
+// ---------------------------------------------------------------- plan timeline
+function renderPlan(v) {
+  const p = plans[v]; if (!p) return;
+  $("plan-title").textContent = `${v} (${p.actions.length} actions, ${p.status}${p.optimal ? ", optimal" : ""})`;
+  $("plan-reason").textContent = p.reason || "";
+  const arms = ["psm1", "psm2"], maxStep = Math.max(0, ...p.actions.map(a => a.step));
+  const tl = $("timeline"); tl.innerHTML = "";
+  for (const arm of arms) {
+    const lane = document.createElement("div"); lane.className = "lane"; lane.dataset.arm = arm;
+    lane.innerHTML = `<span class="arm">${arm}</span>`;
+    for (let s = 1; s <= maxStep; s++) {
+      const acts = p.actions.filter(a => a.step === s && a.arm === arm);
+      if (!acts.length) { const g = document.createElement("span"); g.className = "act gap"; g.textContent = `${s}`; lane.appendChild(g); continue; }
+      for (const a of acts) {
+        const el = document.createElement("span");
+        const key = `${v}:${a.step}:${a.atom}`;
+        el.className = "act " + (running.get(key) || "pending"); el.dataset.key = key; el.title = (a.enabled_by || []).join(", ");
+        el.textContent = `${a.step}. ${a.atom}`; lane.appendChild(el);
+      }
+    }
+    tl.appendChild(lane);
+  }
+  if (!p.actions.length) tl.textContent = p.status === "plan" ? "goal reached: nothing left to do" : `no plan (${p.status})`;
+}
+function markAction(rec, st) {
+  const key = `${rec.plan}:${rec.step}:${rec.atom}`; running.set(key, st);
+  const el = document.querySelector(`.act[data-key="${CSS.escape(key)}"]`);
+  if (el) el.className = "act " + st;
+}
+
+// ---------------------------------------------------------------- status and controls
+function renderState() {
+  const st = $("status");
+  let text = "running", cls = "running";
+  if (state.replay) { text = state.ended ? "replay ended" : "replay"; cls = state.ended ? "ended" : "running"; }
+  else if (state.ended) { text = state.aborted ? "aborted, ended" : "ended"; cls = state.aborted ? "aborted" : "ended"; }
+  else if (state.waiting_for) { text = `holding: waiting for ${state.waiting_for}`; cls = "waiting"; }
+  else if (state.paused) { text = "paused"; cls = "paused"; }
+  st.textContent = text; st.className = "status " + cls; st.dataset.state = cls;
+  const live = controlsOn && !state.ended && !state.replay;
+  document.querySelectorAll("#controls button").forEach(b => { b.disabled = !live; });
+  $("approve").disabled = !(live && String(state.waiting_for || "").startsWith("approval"));
+  $("approve-mode").disabled = !live; $("approve-mode").checked = !!state.approve_plans;
+  $("resume").disabled = !(live && (state.paused || state.step_mode));
+}
+function send(obj) { if (ws && ws.readyState === 1) ws.send(JSON.stringify(obj)); }
+document.querySelectorAll("[data-control]").forEach(b => b.addEventListener("click", () => {
+  const c = b.dataset.control;
+  if (c === "approve") {
+    const m = /approval of plan (\d+)/.exec(state.waiting_for || "");
+    send({ control: "approve", plan: m ? Number(m[1]) : current });
+  } else send({ control: c });
+}));
+document.querySelectorAll("[data-inject]").forEach(b => b.addEventListener("click", () => send({ control: "inject", kind: b.dataset.inject })));
+$("approve-mode").addEventListener("change", e => send({ control: e.target.checked ? "approve_mode_on" : "approve_mode_off" }));
+
+// ---------------------------------------------------------------- 3D view (three.js, vendored)
+let view = null;
+const pending3d = {};
+import("three").then(async (THREE) => {
+  const { OrbitControls } = await import("three/addons/controls/OrbitControls.js");
+  const host = $("scene3d");
+  let renderer;
+  try { renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true }); }
+  catch (e) { stats.three = "no-webgl"; $("scene-info").textContent = "3D view unavailable: this browser has no WebGL (" + e.message + ")"; return; }
+  renderer.setSize(host.clientWidth, host.clientHeight); host.appendChild(renderer.domElement);
+  const scene = new THREE.Scene(); scene.background = new THREE.Color(0x20242c);
+  const cam = new THREE.PerspectiveCamera(40, host.clientWidth / host.clientHeight, 0.005, 5);
+  cam.up.set(0, 0, 1); cam.position.set(0.0, -0.28, 0.22);
+  const controls = new OrbitControls(cam, renderer.domElement); controls.target.set(0, 0, 0.01);
+  scene.add(new THREE.AmbientLight(0xffffff, 1.2)); const dl = new THREE.DirectionalLight(0xffffff, 1.5); dl.position.set(0.1, -0.2, 0.5); scene.add(dl);
+  const board = new THREE.Mesh(new THREE.PlaneGeometry(0.20, 0.14), new THREE.MeshStandardMaterial({ color: 0x8a8f99, transparent: true, opacity: 0.35 }));
+  scene.add(board); scene.add(new THREE.AxesHelper(0.03));
+  const groups = {}; for (const g of ["cloud", "rings", "tips", "pegs", "targets", "paths"]) { groups[g] = new THREE.Group(); scene.add(groups[g]); }
+  const ringColour = { red: 0xe53935, green: 0x2e9e3a, blue: 0x2f5bff, yellow: 0xf2c200 };
+  const armColour = { psm1: 0xff7ad9, psm2: 0x6ee7ff };
+  const clear = g => { while (g.children.length) { const c = g.children.pop(); c.geometry && c.geometry.dispose(); } };
+  const render = () => renderer.render(scene, cam);
+  controls.addEventListener("change", render);
+  view = {
+    frame(d) {
+      if (d.cloud) {
+        clear(groups.cloud);
+        const geo = new THREE.BufferGeometry();
+        geo.setAttribute("position", new THREE.Float32BufferAttribute(d.cloud, 3));
+        if (d.cloud_rgb) geo.setAttribute("color", new THREE.Float32BufferAttribute(d.cloud_rgb.map(v => v / 255), 3));
+        groups.cloud.add(new THREE.Points(geo, new THREE.PointsMaterial({ size: 0.0012, vertexColors: !!d.cloud_rgb })));
+      }
+      clear(groups.rings);
+      for (const [c, r] of Object.entries(d.rings || {})) {
+        const m = new THREE.Mesh(new THREE.TorusGeometry(0.007, 0.0015, 10, 40), new THREE.MeshStandardMaterial({ color: ringColour[c] || 0xffffff }));
+        const n = new THREE.Vector3(...r.normal).normalize();
+        m.position.set(...r.centre); m.quaternion.setFromUnitVectors(new THREE.Vector3(0, 0, 1), n); groups.rings.add(m);
+        groups.rings.add(new THREE.ArrowHelper(n, new THREE.Vector3(...r.centre), 0.018, ringColour[c] || 0xffffff));
+      }
+      clear(groups.tips);
+      for (const [a, p] of Object.entries(d.tips || {})) {
+        const s = new THREE.Mesh(new THREE.SphereGeometry(0.0022, 12, 8), new THREE.MeshStandardMaterial({ color: armColour[a] || 0xffffff }));
+        s.position.set(...p); groups.tips.add(s);
+      }
+      if (d.pegs && !groups.pegs.children.length) {
+        for (const [k, xy] of Object.entries(d.pegs)) {
+          const colour = ringColour[k] || 0x9e9e9e;
+          const m = new THREE.Mesh(new THREE.CylinderGeometry(0.002, 0.002, 0.025, 12), new THREE.MeshStandardMaterial({ color: colour }));
+          m.rotation.x = Math.PI / 2; m.position.set(xy[0], xy[1], 0.0125); groups.pegs.add(m);
+        }
+      }
+      render();
+      $("scene-info").textContent = `cloud ${d.cloud ? d.cloud.length / 3 : 0} points; rings ${Object.keys(d.rings || {}).join(", ") || "none"}; tips ${Object.keys(d.tips || {}).join(", ")}; grey dots pegs, arrows ring normals, spheres tool tips, lines planned paths, diamonds targets`;
+    },
+    path(d) {
+      for (const pts of d.paths) {
+        const geo = new THREE.BufferGeometry().setFromPoints(pts.map(p => new THREE.Vector3(...p)));
+        const line = new THREE.Line(geo, new THREE.LineBasicMaterial({ color: armColour[d.arm] || 0xffffff }));
+        line.userData.atom = d.atom; groups.paths.add(line);
+        while (groups.paths.children.length > 6) { const old = groups.paths.children.shift(); old.geometry.dispose(); }
+      }
+      render();
+    },
+    target(rec) {
+      if (!rec.grasp_point_mm) return;
+      const m = new THREE.Mesh(new THREE.OctahedronGeometry(0.002), new THREE.MeshBasicMaterial({ color: 0xffffff }));
+      m.position.set(...rec.grasp_point_mm.map(v => v / 1000)); groups.targets.add(m);
+      while (groups.targets.children.length > 4) groups.targets.children.shift();
+      render();
+    },
+    objects() { return Object.fromEntries(Object.entries(groups).map(([k, g]) => [k, g.children.length])); },
+  };
+  stats.three = "ok"; $("scene-info").textContent = `three.js r${THREE.REVISION}, waiting for a frame`;
+  for (const k of ["frame", "path"]) if (pending3d[k]) view[k](pending3d[k]);
+  render();
+}).catch(e => { stats.three = "error: " + e.message; $("scene-info").textContent = "3D view unavailable: three.js did not load (run make setup to vendor it): " + e.message; });
+
+// ---------------------------------------------------------------- messages
+const handlers = {
+  hello(d) { live = true; controlsOn = !!d.controls; if (d.schema !== SCHEMA) feed("failure", `server speaks ${d.schema}, this page ${SCHEMA}`); renderState(); },
+  state(d) { state = d; renderState(); if (d.error) feed("failure", d.error); },
+  episode(d) { feed("", `episode: scenario ${d.scenario}, ${d.mode}, seed ${d.seed}, sensor ${d.sensor}`, d.t); },
+  calibration(d) { feed("", `calibration at start ${d.accepted ? "accepted" : "rejected"}${d.reason ? ": " + d.reason : ""}`, d.t); },
+  sense(d) {
+    $("facts").innerHTML = (d.facts || []).map(f => `<li>${esc(f)}</li>`).join("") || "<li>(no facts)</li>";
+    $("facts-t").textContent = `at ${Number(d.t).toFixed(2)} s` + (d.sensor ? `, sensor: ${d.sensor}` : "");
+  },
+  plan(d) {
+    plans[d.version] = d; current = d.version; stats.plansShown.push(d.version); renderPlan(d.version);
+    feed("plan", `plan ${d.version} (${d.actions.length} actions): ${d.reason || ""}` + (d.explanation && d.explanation.length ? " — " + d.explanation[0] : ""), d.t);
+  },
+  action_start(d) { markAction(d, "running"); feed("", d.why || d.atom, d.t); },
+  action_end(d) { if (!d.helper) markAction(d, d.status); if (d.status !== "done" && !d.helper) feed("failure", `${d.atom} ${d.status}`, d.t); },
+  target(d) { if (view) view.target(d); },
+  failure(d) { stats.failuresShown++; feed("failure", `failure (${d.kind}) in ${d.action || "-"}: ${d.message}`, d.t); },
+  recovery(d) { feed("", `recovery after ${d.after}: ${d.did}; new plan ${d.new_plan}`, d.t); },
+  scene_change(d) { feed("failure", `scene change: ${d.message || ""} ${d.decision || ""}`, d.t); },
+  observation(d) { if (d.message) feed("", "observed: " + d.message, d.t); },
+  correction(d) { const li = document.createElement("li"); li.textContent = `${Number(d.t).toFixed(2)} s ${d.kind}: ${d.message}`; $("corrections").prepend(li); feed("", "correction: " + d.message, d.t); },
+  control(d) { const li = document.createElement("li"); li.textContent = `${d.at_utc} ${d.who}: ${d.action} — ${d.detail}`; $("control-log").prepend(li); feed("control", `control: ${d.action} by ${d.who}: ${d.detail}`, d.t); },
+  supervisor_end(d) { feed(d.success ? "plan" : "failure", `supervisor ${d.success ? "succeeded" : "stopped"} (${d.stop}): ${d.reason}`, d.t); },
+  result(d) { feed(d.success ? "plan" : "failure", `result: ${d.reason}`, d.t); },
+  frame(d, m) {
+    $("camera").src = "data:image/jpeg;base64," + d.jpeg;
+    stats.frames++; stats.frameTimes.push(performance.timeOrigin + performance.now());
+    $("camera-info").textContent = `frame at ${Number(m.t).toFixed(2)} s, ${d.width}×${d.height}; rings seen: ${Object.keys(d.rings || {}).join(", ") || "none"}`;
+    if (view) view.frame(d); else pending3d.frame = d;
+  },
+  path(d) { if (view) view.path(d); else pending3d.path = d; },
+};
+
+function onMessage(ev) {
+  const m = JSON.parse(ev.data);
+  stats.messages++;
+  if (live && m.seq > stats.lastSeq + 1 && m.kind !== "hello") stats.gaps++;
+  if (m.kind !== "hello") stats.lastSeq = Math.max(stats.lastSeq, m.seq);
+  const h = handlers[m.kind];
+  if (h) h(m.data, m);
+  if (m.t != null) $("clock").textContent = `t = ${Number(m.t).toFixed(2)} s`;
+  if (!live) return;  // the history sent on connecting (before the hello): rendered, not timed
+  if (m.emitted && m.kind !== "hello") {
+    requestAnimationFrame(() => {
+      const lat = performance.timeOrigin + performance.now() - m.emitted;
+      stats.latencies.push(lat); (stats.byKind[m.kind] = stats.byKind[m.kind] || []).push(lat);
+    });
+  }
+}
+
+function connect() {
+  ws = new WebSocket(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}${base}ws`);
+  ws.onmessage = onMessage;
+  ws.onopen = () => { stats.connected = true; };
+  ws.onclose = () => { stats.connected = false; controlsOn = false; $("status").textContent = state.ended ? "ended (server closed)" : "disconnected"; renderState(); };
+}
+renderState();
+connect();
