@@ -191,6 +191,18 @@ def corrections_section(records: list[dict]) -> str:
     return head + _table(rows, ["t (s)", "kind", "arm / ring", "measured", "changed"])
 
 
+def controls_section(records: list[dict]) -> str:
+    """A person's requests from the live console (``control`` records, :mod:`.control`):
+    who, when (wall clock and simulated time), what and what it did. Empty without any."""
+    rows = [[html.escape(str(r.get("at_utc", ""))), f"{r['t']:.2f}", html.escape(str(r.get("who", ""))),
+             html.escape(str(r.get("action", "")) + (f" {r['args']}" if r.get("args") else "")),
+             html.escape(str(r.get("detail", "")))]
+            for r in records if r.get("event") == "control"]
+    if not rows:
+        return ""
+    return "<h2>Console controls</h2>" + _table(rows, ["when (UTC)", "t (s)", "who", "action", "what it did"])
+
+
 _FATE_WORDS = {"replanned": "caused a re-plan", "ended_episode": "ended the episode", "absorbed_online": "absorbed online",
                "unnoticed": "absorbed (no failure noticed)", "not_fired": "did not fire"}
 
@@ -278,6 +290,7 @@ def render_report(result: Any) -> str:
         parts.append("<p>No failure." + (f" {fired} injected fault(s) fired and were absorbed without one: see "
                                          "Injected faults.</p>" if fired else "</p>"))
     parts.append(corrections_section(result.records))
+    parts.append(controls_section(result.records))
     parts.append("<h2>Plan versions</h2>")
     for p in o.plans:
         acts = "<br>".join(f"{a['step']}: <code>{esc(a['atom'])}</code>" for a in p["actions"]) or "(empty: the goal holds)"

@@ -55,8 +55,8 @@ function renderState() {
   let text = "running", cls = "running";
   if (state.replay) { text = state.ended ? "replay ended" : "replay"; cls = state.ended ? "ended" : "running"; }
   else if (state.ended) { text = state.aborted ? "aborted, ended" : "ended"; cls = state.aborted ? "aborted" : "ended"; }
+  else if (state.paused) { text = "paused: the arms hold"; cls = "paused"; }
   else if (state.waiting_for) { text = `holding: waiting for ${state.waiting_for}`; cls = "waiting"; }
-  else if (state.paused) { text = "paused"; cls = "paused"; }
   st.textContent = text; st.className = "status " + cls; st.dataset.state = cls;
   const live = controlsOn && !state.ended && !state.replay;
   document.querySelectorAll("#controls button").forEach(b => { b.disabled = !live; });
