@@ -1,0 +1,112 @@
+"""What the live console adds to an episode's wall time, and the camera rate a page sees.
+
+    PYTHONPATH=src python benchmarks/console_overhead.py [--repeat N] [--scenario one.yaml] [--json FILE]
+
+Runs the same episode (one ring, realism dvrk, calibration at start, seed 0) ``--repeat``
+times without and with the console, alternating, each in a fresh thread (MuJoCo's EGL
+context belongs to the thread that made it). With the console, headless Chromium (Debian's,
+through Playwright) has the page open for the whole episode, so the stream, the frame
+encoding and the page's rendering all run on the same host. Reports each run's wall time
+(``EpisodeResult.wall_s``), the median ratio with/without, the page's event-to-screen
+latency (p95 over every live message) and the camera rate the page saw (frames per wall
+second, median interval). The episodes are identical (seeded; the console changes no
+decision): the script checks that their simulated task times agree.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import tempfile
+import threading
+from pathlib import Path
+
+import numpy as np
+
+ONE_RING = "rings:\n  blue: {base: [-0.045, -0.02]}\n"
+ARGS = ["--no-sandbox", "--enable-unsafe-swiftshader", "--use-angle=swiftshader"]
+
+
+def _episode(scenario: Path, out: Path, console: bool) -> dict:
+    from autosurg.execution.episode import prepare_episode
+
+    box: dict = {}
+    ready = threading.Event()
+    go = threading.Event()
+
+    def work() -> None:
+        ep = prepare_episode(scenario, out_dir=out, realism="dvrk", seed=0)
+        live = None
+        if console:
+            from autosurg.console import LiveConsole
+
+            live = LiveConsole(ep)
+            box["url"] = live.start()
+        ready.set()
+        go.wait(120)
+        r = live.run() if live else ep.run()
+        box["result"] = r
+        if live:
+            box["server"] = (live.server.frames_sent, live.server.frames_dropped)
+            live.close()
+
+    th = threading.Thread(target=work)
+    th.start()
+    ready.wait(300)
+    stats = None
+    if console:
+        from playwright.sync_api import sync_playwright
+
+        with sync_playwright() as p:
+            b = p.chromium.launch(executable_path="/usr/bin/chromium", args=ARGS)
+            page = b.new_page()
+            page.goto(box["url"])
+            page.wait_for_function("window.consoleStats && consoleStats.connected", timeout=60000)
+            go.set()
+            th.join()
+            stats = page.evaluate("JSON.parse(JSON.stringify(window.consoleStats))")
+            b.close()
+    else:
+        go.set()
+        th.join()
+    r = box["result"]
+    row = {"console": console, "wall_s": round(r.wall_s, 2), "task_time_s": round(r.outcome.task_time, 3), "success": r.success}
+    if stats:
+        lat = stats["latencies"]
+        ft = stats["frameTimes"]
+        row |= {"event_to_screen_p95_ms": round(float(np.percentile(lat, 95)), 1), "events": len(lat),
+                "camera_hz": round(1000 / float(np.median(np.diff(ft))), 2) if len(ft) > 2 else None,
+                "frames_shown": stats["frames"], "frames_sent_dropped": box["server"]}
+    return row
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--scenario", type=Path)
+    ap.add_argument("--json", type=Path)
+    a = ap.parse_args()
+    tmp = Path(tempfile.mkdtemp(prefix="console-bench-"))
+    scenario = a.scenario
+    if scenario is None:
+        scenario = tmp / "one.yaml"
+        scenario.write_text(ONE_RING)
+    rows = []
+    for i in range(a.repeat):
+        for console in (False, True):
+            row = _episode(scenario, tmp / f"run{i}-{int(console)}", console)
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+    off = [r["wall_s"] for r in rows if not r["console"]]
+    on = [r["wall_s"] for r in rows if r["console"]]
+    summary = {"runs": a.repeat, "median_wall_s_without": statistics.median(off), "median_wall_s_with": statistics.median(on),
+               "overhead_ratio": round(statistics.median(on) / statistics.median(off), 3),
+               "same_task_times": len({r["task_time_s"] for r in rows}) == 1, "rows": rows}
+    print(json.dumps({k: v for k, v in summary.items() if k != "rows"}))
+    if a.json:
+        a.json.write_text(json.dumps(summary, indent=1))
+
+
+if __name__ == "__main__":
+    main()
