@@ -81,12 +81,43 @@ def _episode(scenario: Path, out: Path, console: bool) -> dict:
     return row
 
 
+def encode_rate(n: int = 40) -> dict:
+    """Frames per second one worker thread encodes (annotate, JPEG, 3-D data): the most camera
+    updates the console can deliver, apart from how fast the episode makes frames."""
+    import time
+
+    from autosurg.console.session import CLOUD_POINTS, encode_frame
+    from autosurg.sim import SimWorld
+    from autosurg.world import load_scenario
+
+    sc = load_scenario("a")
+    world = SimWorld(sc, seed=0)
+    cam = world.camera()
+    frame = cam.capture()
+    rng = np.random.default_rng(0)
+    payload = {"rgb": frame.rgb, "K": cam.intrinsics.matrix(), "T": cam.T_world_camera,
+               "rings": {"red": (np.array([0.0, 0.0, 0.002]), np.array([0.0, 0.0, 1.0]))}, "tips": {"psm1": np.zeros(3)},
+               "pegs": {"red": (0.0, 0.03)}, "cloud": rng.random((CLOUD_POINTS, 3)) * 0.1,
+               "cloud_rgb": rng.random((CLOUD_POINTS, 3)), "t": 0.0, "wall": 0.0, "label": "bench"}
+    times = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        encode_frame(payload)
+        times.append(time.perf_counter() - t0)
+    med = statistics.median(times)
+    return {"encode_median_ms": round(med * 1000, 2), "encode_max_hz": round(1 / med, 1)}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--scenario", type=Path)
     ap.add_argument("--json", type=Path)
+    ap.add_argument("--encode-only", action="store_true", help="only the frame-encoding rate")
     a = ap.parse_args()
+    if a.encode_only:
+        print(json.dumps(encode_rate()))
+        return
     tmp = Path(tempfile.mkdtemp(prefix="console-bench-"))
     scenario = a.scenario
     if scenario is None:
