@@ -7,10 +7,13 @@ times without and with the console, alternating, each in a fresh thread (MuJoCo'
 context belongs to the thread that made it). With the console, headless Chromium (Debian's,
 through Playwright) has the page open for the whole episode, so the stream, the frame
 encoding and the page's rendering all run on the same host. Reports each run's wall time
-(``EpisodeResult.wall_s``), the median ratio with/without, the page's event-to-screen
+(``Episode.run`` alone: not the set-up, nor the browser's start), the median ratio with/without, the page's event-to-screen
 latency (p95 over every live message) and the camera rate the page saw (frames per wall
 second, median interval). The episodes are identical (seeded; the console changes no
-decision): the script checks that their simulated task times agree.
+decision): the script says whether their simulated task times agree. ``hooks_s`` is the
+wall time the console's hooks took in the supervisor's own thread (the control checks every
+cycle, the frame observer, the log listener), ``hooks_share`` that over the run's wall time:
+the part of the overhead that does not depend on how busy the host's cores are.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import json
 import statistics
 import tempfile
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -45,10 +49,13 @@ def _episode(scenario: Path, out: Path, console: bool) -> dict:
             box["url"] = live.start()
         ready.set()
         go.wait(120)
+        t0 = time.perf_counter()  # the run only: not the set-up, nor the wait for the browser
         r = live.run() if live else ep.run()
+        box["run_s"] = time.perf_counter() - t0
         box["result"] = r
         if live:
             box["server"] = (live.server.frames_sent, live.server.frames_dropped)
+            box["hooks_s"] = live.hook_s + live.control.cost_s
             live.close()
 
     th = threading.Thread(target=work)
@@ -71,13 +78,14 @@ def _episode(scenario: Path, out: Path, console: bool) -> dict:
         go.set()
         th.join()
     r = box["result"]
-    row = {"console": console, "wall_s": round(r.wall_s, 2), "task_time_s": round(r.outcome.task_time, 3), "success": r.success}
+    row = {"console": console, "wall_s": round(box["run_s"], 2), "task_time_s": round(r.outcome.task_time, 3), "success": r.success}
     if stats:
         lat = stats["latencies"]
         ft = stats["frameTimes"]
         row |= {"event_to_screen_p95_ms": round(float(np.percentile(lat, 95)), 1), "events": len(lat),
                 "camera_hz": round(1000 / float(np.median(np.diff(ft))), 2) if len(ft) > 2 else None,
-                "frames_shown": stats["frames"], "frames_sent_dropped": box["server"]}
+                "frames_shown": stats["frames"], "frames_sent_dropped": box["server"],
+                "hooks_s": round(box["hooks_s"], 3), "hooks_share": round(box["hooks_s"] / box["run_s"], 4)}
     return row
 
 

@@ -26,7 +26,7 @@ import numpy as np
 
 from autosurg.execution.control import ACTIONS, PausableClock, SupervisorControl
 
-from .schema import INJECTABLE, from_record, message, now_ms
+from .schema import INJECTABLE, dumps, from_record, message, now_ms
 from .server import ConsoleServer, jpeg_base64
 
 #: Cloud points sent per frame to the 3-D view (a seeded subsample: the same every frame size).
@@ -58,6 +58,9 @@ class LiveConsole:
         self._last_rgb_id: int | None = None
         self._rng = np.random.default_rng(0)
         self.ended = False
+        #: wall seconds the console's hooks took in the supervisor's thread (observer, log
+        #: listener, path of each action; the control checks count in ``control.cost_s``)
+        self.hook_s = 0.0
         self._frames_fh = None
         self._frames_lock = threading.Lock()
         if episode.out is not None:
@@ -94,7 +97,10 @@ class LiveConsole:
         self.server.publish(message("state", self._state(), self.episode.supervisor.clock.time))
 
     def _on_record(self, rec: dict) -> None:
-        self.server.publish(from_record(rec))
+        t0 = time.perf_counter()
+        # a copy made now: the record may hold arrays the supervisor goes on changing
+        self.server.publish(from_record(json.loads(dumps(rec))))
+        self.hook_s += time.perf_counter() - t0
 
     def _on_control(self, action: str, args: dict, who: str) -> None:
         if action not in ACTIONS:
@@ -106,6 +112,11 @@ class LiveConsole:
         self.control.request(action, f"{getpass.getuser()} at {who}", **args)
 
     def _on_action(self, run: Any) -> None:
+        t0 = time.perf_counter()
+        self._publish_path(run)
+        self.hook_s += time.perf_counter() - t0
+
+    def _publish_path(self, run: Any) -> None:
         paths = []
         for ex in getattr(run, "executors", ()):
             try:
@@ -132,6 +143,11 @@ class LiveConsole:
         return f"{kind} injected at simulated time {world.time:.3f} s (fires at the next cycle; the fault log says what it did)."
 
     def _observe(self, sup: Any) -> None:
+        t0 = time.perf_counter()
+        self._take_frame(sup)
+        self.hook_s += time.perf_counter() - t0
+
+    def _take_frame(self, sup: Any) -> None:
         rgb = getattr(sup.sensor, "last_rgb", None)
         if rgb is None or id(rgb) == self._last_rgb_id:
             return

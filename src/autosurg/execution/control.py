@@ -99,6 +99,8 @@ class SupervisorControl:
         self._approved: set[int] = set()
         self.waiting_for: str = ""  # what a hold waits for: "", "resume", "approval of plan N", "step"
         self._abort_by: str | None = None
+        #: wall seconds the checks cost the supervisor's thread when they did not hold
+        self.cost_s = 0.0
         self._raised = False
         #: ``f(state dict)`` called (in the supervisor's thread) whenever the state changes
         self.listeners: list[Callable[[dict], None]] = []
@@ -176,9 +178,11 @@ class SupervisorControl:
 
     def _hold(self, sup: Any, until: Callable[[], bool], what: str) -> None:
         """Hold (clock held, arms on their last command) until ``until()`` or an abort."""
+        t0 = time.perf_counter()
         self._drain(sup)
         self._check_abort()
         if until():
+            self.cost_s += time.perf_counter() - t0
             return
         self.waiting_for = what
         self._changed()
