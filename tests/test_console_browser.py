@@ -116,7 +116,8 @@ def test_live_console(tmp_path):
             tips0, t_world0, t_sup0 = _tips(world), world.time, sup.clock.time
             time.sleep(1.5)
             assert world.time > t_world0 + 0.1, "the world goes on while the supervisor waits"
-            assert sup.clock.time == pytest.approx(t_sup0), "the supervisor's time is held"
+            # read from this thread while MuJoCo steps: within one control cycle
+            assert abs(sup.clock.time - t_sup0) <= sup.clock.dt + 1e-9, "the supervisor's time is held"
             assert np.linalg.norm(_tips(world) - tips0, axis=1).max() < 5e-4
             assert not live.episode.log.events("action_start"), "no action starts before the approval"
             page.click("#approve")
