@@ -32,6 +32,7 @@ _COMMAND_MODULES = [
     "autosurg.cli.run",
     "autosurg.cli.ros",
     "autosurg.cli.campaign",
+    "autosurg.cli.console",
 ]
 
 for _name in _COMMAND_MODULES:

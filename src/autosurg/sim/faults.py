@@ -167,8 +167,9 @@ class FaultInjector:
         self.on_fire: Callable[[FaultRecord], None] | None = None
 
     def add(self, fault: Fault) -> None:
-        """Schedule one more fault while the world runs (its ``at_time`` is simulated time;
-        the ROS node's fault topic adds faults this way)."""
+        """Schedule one more fault while the world runs (its ``at_time`` is simulated time): a
+        person injecting one for training from the console, or the ROS node's fault topic; it
+        fires like the scheduled ones, at its time or on its event."""
         self._pending.append(_Pending(fault))
 
     # ---------------------------------------------------------------- helpers

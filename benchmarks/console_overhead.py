@@ -1,0 +1,151 @@
+"""What the live console adds to an episode's wall time, and the camera rate a page sees.
+
+    PYTHONPATH=src python benchmarks/console_overhead.py [--repeat N] [--scenario one.yaml] [--json FILE]
+
+Runs the same episode (one ring, realism dvrk, calibration at start, seed 0) ``--repeat``
+times without and with the console, alternating, each in a fresh thread (MuJoCo's EGL
+context belongs to the thread that made it). With the console, headless Chromium (Debian's,
+through Playwright) has the page open for the whole episode, so the stream, the frame
+encoding and the page's rendering all run on the same host. Reports each run's wall time
+(``Episode.run`` alone: not the set-up, nor the browser's start), the median ratio with/without, the page's event-to-screen
+latency (p95 over every live message) and the camera rate the page saw (frames per wall
+second, median interval). The episodes are identical (seeded; the console changes no
+decision): the script says whether their simulated task times agree. ``hooks_s`` is the
+wall time the console's hooks took in the supervisor's own thread (the control checks every
+cycle, the frame observer, the log listener), ``hooks_share`` that over the run's wall time:
+the part of the overhead that does not depend on how busy the host's cores are.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+ONE_RING = "rings:\n  blue: {base: [-0.045, -0.02]}\n"
+ARGS = ["--no-sandbox", "--enable-unsafe-swiftshader", "--use-angle=swiftshader"]
+
+
+def _episode(scenario: Path, out: Path, console: bool) -> dict:
+    from autosurg.execution.episode import prepare_episode
+
+    box: dict = {}
+    ready = threading.Event()
+    go = threading.Event()
+
+    def work() -> None:
+        ep = prepare_episode(scenario, out_dir=out, realism="dvrk", seed=0)
+        live = None
+        if console:
+            from autosurg.console import LiveConsole
+
+            live = LiveConsole(ep)
+            box["url"] = live.start()
+        ready.set()
+        go.wait(120)
+        t0 = time.perf_counter()  # the run only: not the set-up, nor the wait for the browser
+        r = live.run() if live else ep.run()
+        box["run_s"] = time.perf_counter() - t0
+        box["result"] = r
+        if live:
+            box["server"] = (live.server.frames_sent, live.server.frames_dropped)
+            box["hooks_s"] = live.hook_s + live.control.cost_s
+            live.close()
+
+    th = threading.Thread(target=work)
+    th.start()
+    ready.wait(300)
+    stats = None
+    if console:
+        from playwright.sync_api import sync_playwright
+
+        with sync_playwright() as p:
+            b = p.chromium.launch(executable_path="/usr/bin/chromium", args=ARGS)
+            page = b.new_page()
+            page.goto(box["url"])
+            page.wait_for_function("window.consoleStats && consoleStats.connected", timeout=60000)
+            go.set()
+            th.join()
+            stats = page.evaluate("JSON.parse(JSON.stringify(window.consoleStats))")
+            b.close()
+    else:
+        go.set()
+        th.join()
+    r = box["result"]
+    row = {"console": console, "wall_s": round(box["run_s"], 2), "task_time_s": round(r.outcome.task_time, 3), "success": r.success}
+    if stats:
+        lat = stats["latencies"]
+        ft = stats["frameTimes"]
+        row |= {"event_to_screen_p95_ms": round(float(np.percentile(lat, 95)), 1), "events": len(lat),
+                "camera_hz": round(1000 / float(np.median(np.diff(ft))), 2) if len(ft) > 2 else None,
+                "frames_shown": stats["frames"], "frames_sent_dropped": box["server"],
+                "hooks_s": round(box["hooks_s"], 3), "hooks_share": round(box["hooks_s"] / box["run_s"], 4)}
+    return row
+
+
+def encode_rate(n: int = 40) -> dict:
+    """Frames per second one worker thread encodes (annotate, JPEG, 3-D data): the most camera
+    updates the console can deliver, apart from how fast the episode makes frames."""
+    import time
+
+    from autosurg.console.session import CLOUD_POINTS, encode_frame
+    from autosurg.sim import SimWorld
+    from autosurg.world import load_scenario
+
+    sc = load_scenario("a")
+    world = SimWorld(sc, seed=0)
+    cam = world.camera()
+    frame = cam.capture()
+    rng = np.random.default_rng(0)
+    payload = {"rgb": frame.rgb, "K": cam.intrinsics.matrix(), "T": cam.T_world_camera,
+               "rings": {"red": (np.array([0.0, 0.0, 0.002]), np.array([0.0, 0.0, 1.0]))}, "tips": {"psm1": np.zeros(3)},
+               "pegs": {"red": (0.0, 0.03)}, "cloud": rng.random((CLOUD_POINTS, 3)) * 0.1,
+               "cloud_rgb": rng.random((CLOUD_POINTS, 3)), "t": 0.0, "wall": 0.0, "label": "bench"}
+    times = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        encode_frame(payload)
+        times.append(time.perf_counter() - t0)
+    med = statistics.median(times)
+    return {"encode_median_ms": round(med * 1000, 2), "encode_max_hz": round(1 / med, 1)}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--scenario", type=Path)
+    ap.add_argument("--json", type=Path)
+    ap.add_argument("--encode-only", action="store_true", help="only the frame-encoding rate")
+    a = ap.parse_args()
+    if a.encode_only:
+        print(json.dumps(encode_rate()))
+        return
+    tmp = Path(tempfile.mkdtemp(prefix="console-bench-"))
+    scenario = a.scenario
+    if scenario is None:
+        scenario = tmp / "one.yaml"
+        scenario.write_text(ONE_RING)
+    rows = []
+    for i in range(a.repeat):
+        for console in (False, True):
+            row = _episode(scenario, tmp / f"run{i}-{int(console)}", console)
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+    off = [r["wall_s"] for r in rows if not r["console"]]
+    on = [r["wall_s"] for r in rows if r["console"]]
+    summary = {"runs": a.repeat, "median_wall_s_without": statistics.median(off), "median_wall_s_with": statistics.median(on),
+               "overhead_ratio": round(statistics.median(on) / statistics.median(off), 3),
+               "same_task_times": len({r["task_time_s"] for r in rows}) == 1, "rows": rows}
+    print(json.dumps({k: v for k, v in summary.items() if k != "rows"}))
+    if a.json:
+        a.json.write_text(json.dumps(summary, indent=1))
+
+
+if __name__ == "__main__":
+    main()
