@@ -105,7 +105,13 @@ def test_scenario_a_over_ros_succeeds_with_the_in_process_plan_and_recovers_the_
     assert doc["success"] and doc["ground_truth_success"] and doc["transport"] == "ros1"
     records = _records(tmp_path / "out" / "episode.jsonl")
     plans = [r for r in records if r["event"] == "plan"]
-    assert [a["atom"] for a in plans[0]["actions"]] == IN_PROCESS_PLAN_A
+    # the same plan: the same actions in the same order for each arm, over the same horizon
+    # (which of two independent steps of different arms comes first follows the sensed
+    # distances of the optimisation, which differ by a millimetre between runs)
+    got = [a["atom"] for a in plans[0]["actions"]]
+    assert len(got) == len(IN_PROCESS_PLAN_A) == plans[0]["horizon"]
+    for arm in ("psm1", "psm2"):
+        assert [a for a in got if f"({arm}" in a] == [a for a in IN_PROCESS_PLAN_A if f"({arm}" in a], arm
     assert [r for r in records if r["event"] == "calibration"][0]["accepted"]
     # the paper's slip: the yellow ring falls during the move to the centre, and is recovered
     fell = [f for f in doc["failures"] if f["kind"] == "ring_fallen"]
