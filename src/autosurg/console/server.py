@@ -133,7 +133,9 @@ class ConsoleServer:
         return web.FileResponse(STATIC / "index.html", headers={"Cache-Control": "no-store"})
 
     async def _ws(self, request: web.Request) -> web.StreamResponse:
-        ws = web.WebSocketResponse(heartbeat=20, max_msg_size=1 << 20)
+        # no per-message deflate: aiohttp compresses a large message (a frame) in an executor,
+        # so a small message sent after it could overtake it and the page would see a gap
+        ws = web.WebSocketResponse(heartbeat=20, max_msg_size=1 << 20, compress=False)
         await ws.prepare(request)
         who = f"{request.remote or 'local'} (console page)"
         # the history first (the page renders it but does not time it), then the hello, then live
