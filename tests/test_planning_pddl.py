@@ -86,9 +86,7 @@ def test_pddl_steps_like_the_reference_model(seed):
     read = _Fluents(pddl, [r for r in RING_COLOURS if r in model.rings])
     with SequentialSimulator(pddl) as sim:
         state, s = sim.get_initial_state(), model.initial
-        # 15 steps per walk: unified-planning's simulator takes about 2 s a step, and the deep
-        # states the short walks miss are the ones the dedicated walks below take
-        for _ in range(15):
+        for _ in range(30):
             assert read.read(state) == fluents(s), facts.to_atoms()
             applicable: dict[str, list] = {}
             for action, params in sim.get_applicable_actions(state):
