@@ -4,6 +4,9 @@ PY      ?= python3
 VENV    := .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
+# three.js for the console, vendored at set-up (defined before the rules that name it: make
+# expands a rule's prerequisites when it reads the rule)
+THREE   := src/autosurg/console/static/vendor/VERSION
 export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 
@@ -57,7 +60,6 @@ $(STAMP): $(BIN)/python pyproject.toml
 	touch $(STAMP)
 
 # three.js for the console's 3D view, fetched once with npm (autosurg.console.vendor)
-THREE   := src/autosurg/console/static/vendor/VERSION
 $(THREE): $(STAMP)
 	$(BIN)/python -m autosurg.console.vendor
 
