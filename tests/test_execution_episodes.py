@@ -67,8 +67,10 @@ def check_success_and_safety(res) -> None:
     assert s["joint_limit_violations"] == 0
     assert s["peg_contacts"] == []
     # the arms could follow every command (the timed motions stay within the joints' speed
-    # limits); holding the measured pose when a failure stops the motion may take a cycle
-    assert s["rate_limited_cycles"] <= 2 * len(res.outcome.failures)
+    # limits); holding the measured pose when a failure or a scene change ends a plan may
+    # take a cycle
+    replans = len(res.outcome.failures) + sum(1 for r in res.records if r.get("event") == "scene_change")
+    assert s["rate_limited_cycles"] <= 2 * replans
     assert s["max_tracking_error_mm"] < 3.0  # within the pegs' 4 mm obstacle margin
     assert not [f for f in res.outcome.failures if f["kind"] == "motion_refused"]
 
