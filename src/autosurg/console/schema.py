@@ -44,7 +44,7 @@ import json
 import time
 from typing import Any
 
-import numpy as np
+from autosurg.execution.log import json_default  # the log and the stream encode values alike
 
 SCHEMA = "autosurg.console/1"
 #: Fault kinds the page can inject (:mod:`autosurg.sim.faults`).
@@ -56,16 +56,6 @@ OWN_KINDS: tuple[str, ...] = ("frame", "path", "state", "hello")
 def now_ms() -> float:
     """Unix time in milliseconds (the clock page and server share)."""
     return time.time() * 1000.0
-
-
-def _default(o: Any) -> Any:
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, (set, frozenset)):
-        return sorted(o)
-    return str(o)
 
 
 def message(kind: str, data: dict, t: float | None = None, emitted: float | None = None) -> dict:
@@ -80,7 +70,7 @@ def from_record(rec: dict, emitted: float | None = None) -> dict:
 
 
 def dumps(msg: dict) -> str:
-    return json.dumps(msg, default=_default, separators=(",", ":"))
+    return json.dumps(msg, default=json_default, separators=(",", ":"))
 
 
 __all__ = ["INJECTABLE", "OWN_KINDS", "SCHEMA", "dumps", "from_record", "message", "now_ms"]

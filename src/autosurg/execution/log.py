@@ -27,7 +27,8 @@ from typing import Any, Callable
 import numpy as np
 
 
-def _default(o: Any) -> Any:
+def json_default(o: Any) -> Any:
+    """JSON for the log's values: numpy scalars and arrays, sets (sorted), else their text."""
     if isinstance(o, np.generic):
         return o.item()
     if isinstance(o, np.ndarray):
@@ -56,7 +57,7 @@ class EpisodeLog:
         rec.update(fields)
         self.records.append(rec)
         if self._fh is not None:
-            self._fh.write(json.dumps(rec, default=_default) + "\n")
+            self._fh.write(json.dumps(rec, default=json_default) + "\n")
             self._fh.flush()
         for f in self.listeners:
             f(rec)
