@@ -41,7 +41,9 @@ def main() -> None:
         t2 = time.perf_counter()
         ground, solve = ground + t1 - t0, solve + t2 - t1
         conflicts = int(ctl.statistics["solving"]["solvers"]["conflicts"])
-        print(f"{t:7d}  {'SAT' if result.satisfiable else 'UNSAT':6s}  {(t1 - t0) * 1e3:11.1f}  {(t2 - t1) * 1e3:10.1f}  {conflicts:9d}")
+        print(
+            f"{t:7d}  {'SAT' if result.satisfiable else 'UNSAT':6s}  {(t1 - t0) * 1e3:11.1f}  {(t2 - t1) * 1e3:10.1f}  {conflicts:9d}"
+        )
         if result.satisfiable:
             break
     print(f"total {time.perf_counter() - start:.2f} s: grounding {ground:.2f} s, solving {solve:.2f} s")

@@ -25,13 +25,20 @@ import sys
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 COLUMNS = [
-    ("sim_time_s", "sim s (median)"), ("sim_time_max_s", "sim s (max)"), ("median_s", "wall s"),
-    ("camera_board_point_error_mm", "camera board-point mm"), ("hand_eye_board_point_error_mm", "hand-eye alone mm"),
+    ("sim_time_s", "sim s (median)"),
+    ("sim_time_max_s", "sim s (max)"),
+    ("median_s", "wall s"),
+    ("camera_board_point_error_mm", "camera board-point mm"),
+    ("hand_eye_board_point_error_mm", "hand-eye alone mm"),
 ]
 ARM_COLUMNS = [
-    ("tip_error_median_mm", "tip median"), ("tip_error_p95_mm", "tip p95"), ("tip_error_max_mm", "tip max"),
-    ("tip_error_vertical_p95_mm", "vertical p95"), ("tip_error_vertical_max_mm", "vertical max"),
-    ("before_tip_error_median_mm", "before median"), ("before_tip_error_vertical_p95_mm", "before vertical p95"),
+    ("tip_error_median_mm", "tip median"),
+    ("tip_error_p95_mm", "tip p95"),
+    ("tip_error_max_mm", "tip max"),
+    ("tip_error_vertical_p95_mm", "vertical p95"),
+    ("tip_error_vertical_max_mm", "vertical max"),
+    ("before_tip_error_median_mm", "before median"),
+    ("before_tip_error_vertical_p95_mm", "before vertical p95"),
 ]
 
 
@@ -57,7 +64,9 @@ def main() -> int:
 
     rows = calibration_rows(("ideal", "dvrk", "harsh"), args.seeds)
     if not args.quick:
-        rows += calibration_rows(("dvrk", "harsh"), args.seeds, prior=OffsetPrior(play=False), suffix="/play-not-modelled")
+        rows += calibration_rows(
+            ("dvrk", "harsh"), args.seeds, prior=OffsetPrior(play=False), suffix="/play-not-modelled"
+        )
         rows += calibration_rows(tuple(_no_backlash(p) for p in ("dvrk", "harsh")), args.seeds)
     doc = {"benchmark": "calibration_accuracy", "seeds": args.seeds, "rows": rows}
     text = json.dumps(doc, indent=1)
@@ -65,11 +74,19 @@ def main() -> int:
     if args.json:
         with open(args.json, "w") as fh:
             fh.write(text + "\n")
-    head = "| row | " + " | ".join(c for _, c in COLUMNS) + " | " + " | ".join(f"{a} {c}" for a in ("psm1", "psm2") for _, c in ARM_COLUMNS) + " |"
+    head = (
+        "| row | "
+        + " | ".join(c for _, c in COLUMNS)
+        + " | "
+        + " | ".join(f"{a} {c}" for a in ("psm1", "psm2") for _, c in ARM_COLUMNS)
+        + " |"
+    )
     print(head, file=sys.stderr)
     print("|" + "---|" * (1 + len(COLUMNS) + 2 * len(ARM_COLUMNS)), file=sys.stderr)
     for r in rows:
-        cells = [f"{r[k]:.3f}" for k, _ in COLUMNS] + [f"{r[f'{a}_{k}']:.3f}" for a in ("psm1", "psm2") for k, _ in ARM_COLUMNS]
+        cells = [f"{r[k]:.3f}" for k, _ in COLUMNS] + [
+            f"{r[f'{a}_{k}']:.3f}" for a in ("psm1", "psm2") for k, _ in ARM_COLUMNS
+        ]
         print(f"| {r['name']} | " + " | ".join(cells) + " |", file=sys.stderr)
     return 0
 

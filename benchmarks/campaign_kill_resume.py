@@ -62,10 +62,21 @@ def main() -> int:
     a = ap.parse_args()
     a.out.mkdir(parents=True, exist_ok=True)
     spec = a.out / "spec.yaml"
-    spec.write_text(json.dumps({
-        "name": "kill-resume", "episodes": a.episodes, "seed": a.seed,
-        "scenarios": {"random": {"min_rings": 1, "max_rings": 1, "weights": {"hand": 1.0}}}, "profiles": ["dvrk"],
-        "faults": {"mix": "random", "per_episode": [0, 0]}, "sensor": "oracle", "calibrate": False, "reports": "none"}))
+    spec.write_text(
+        json.dumps(
+            {
+                "name": "kill-resume",
+                "episodes": a.episodes,
+                "seed": a.seed,
+                "scenarios": {"random": {"min_rings": 1, "max_rings": 1, "weights": {"hand": 1.0}}},
+                "profiles": ["dvrk"],
+                "faults": {"mix": "random", "per_episode": [0, 0]},
+                "sensor": "oracle",
+                "calibrate": False,
+                "reports": "none",
+            }
+        )
+    )
     camp = a.out / "campaign"
     results = camp / "results.jsonl"
     cmd = [sys.executable, "-m", "autosurg.cli", "campaign", str(spec), "--out", str(camp), "--workers", "2"]
@@ -74,8 +85,9 @@ def main() -> int:
     rounds, problems = [], []
     for k in range(a.kills):
         before = _lines(results)
-        proc = subprocess.Popen(cmd + (["--resume"] if k else []), env=env, stdout=subprocess.DEVNULL,
-                                stderr=subprocess.DEVNULL)
+        proc = subprocess.Popen(
+            cmd + (["--resume"] if k else []), env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+        )
         wait = rng.uniform(5.0, 90.0)
         t0, kids = time.time(), set()
         while time.time() - t0 < wait and proc.poll() is None:
@@ -98,16 +110,38 @@ def main() -> int:
             problems.append(f"round {k}: an episode is recorded twice")
         if orphans:
             problems.append(f"round {k}: worker processes {orphans} outlived the kill")
-        rounds.append({"round": k, "killed_after_s": round(wait, 2), "finished_before_kill": finished,
-                       "recorded_before": len(before), "recorded_after": len(after), "orphans": len(orphans)})
+        rounds.append(
+            {
+                "round": k,
+                "killed_after_s": round(wait, 2),
+                "finished_before_kill": finished,
+                "recorded_before": len(before),
+                "recorded_after": len(after),
+                "orphans": len(orphans),
+            }
+        )
     res = subprocess.run(cmd + ["--resume"], env=env, capture_output=True, text=True)
     final = [json.loads(line)["index"] for line in _lines(results)]
     if sorted(final) != list(range(a.episodes)):
-        problems.append(f"after the last resume the indices are {sorted(final)}, expected 0..{a.episodes - 1} once each")
+        problems.append(
+            f"after the last resume the indices are {sorted(final)}, expected 0..{a.episodes - 1} once each"
+        )
     summary = json.loads((camp / "summary.json").read_text()) if (camp / "summary.json").is_file() else {}
-    print(json.dumps({"kills": a.kills, "episodes": a.episodes, "rounds": rounds, "final_exit_code": res.returncode,
-                      "final_records": len(final), "summary_episodes": summary.get("episodes"),
-                      "succeeded": summary.get("succeeded"), "problems": problems}, indent=1))
+    print(
+        json.dumps(
+            {
+                "kills": a.kills,
+                "episodes": a.episodes,
+                "rounds": rounds,
+                "final_exit_code": res.returncode,
+                "final_records": len(final),
+                "summary_episodes": summary.get("episodes"),
+                "succeeded": summary.get("succeeded"),
+                "problems": problems,
+            },
+            indent=1,
+        )
+    )
     return 1 if problems else 0
 
 

@@ -78,14 +78,24 @@ def _episode(scenario: Path, out: Path, console: bool) -> dict:
         go.set()
         th.join()
     r = box["result"]
-    row = {"console": console, "wall_s": round(box["run_s"], 2), "task_time_s": round(r.outcome.task_time, 3), "success": r.success}
+    row = {
+        "console": console,
+        "wall_s": round(box["run_s"], 2),
+        "task_time_s": round(r.outcome.task_time, 3),
+        "success": r.success,
+    }
     if stats:
         lat = stats["latencies"]
         ft = stats["frameTimes"]
-        row |= {"event_to_screen_p95_ms": round(float(np.percentile(lat, 95)), 1), "events": len(lat),
-                "camera_hz": round(1000 / float(np.median(np.diff(ft))), 2) if len(ft) > 2 else None,
-                "frames_shown": stats["frames"], "frames_sent_dropped": box["server"],
-                "hooks_s": round(box["hooks_s"], 3), "hooks_share": round(box["hooks_s"] / box["run_s"], 4)}
+        row |= {
+            "event_to_screen_p95_ms": round(float(np.percentile(lat, 95)), 1),
+            "events": len(lat),
+            "camera_hz": round(1000 / float(np.median(np.diff(ft))), 2) if len(ft) > 2 else None,
+            "frames_shown": stats["frames"],
+            "frames_sent_dropped": box["server"],
+            "hooks_s": round(box["hooks_s"], 3),
+            "hooks_share": round(box["hooks_s"] / box["run_s"], 4),
+        }
     return row
 
 
@@ -103,10 +113,19 @@ def encode_rate(n: int = 40) -> dict:
     cam = world.camera()
     frame = cam.capture()
     rng = np.random.default_rng(0)
-    payload = {"rgb": frame.rgb, "K": cam.intrinsics.matrix(), "T": cam.T_world_camera,
-               "rings": {"red": (np.array([0.0, 0.0, 0.002]), np.array([0.0, 0.0, 1.0]))}, "tips": {"psm1": np.zeros(3)},
-               "pegs": {"red": (0.0, 0.03)}, "cloud": rng.random((CLOUD_POINTS, 3)) * 0.1,
-               "cloud_rgb": rng.random((CLOUD_POINTS, 3)), "t": 0.0, "wall": 0.0, "label": "bench"}
+    payload = {
+        "rgb": frame.rgb,
+        "K": cam.intrinsics.matrix(),
+        "T": cam.T_world_camera,
+        "rings": {"red": (np.array([0.0, 0.0, 0.002]), np.array([0.0, 0.0, 1.0]))},
+        "tips": {"psm1": np.zeros(3)},
+        "pegs": {"red": (0.0, 0.03)},
+        "cloud": rng.random((CLOUD_POINTS, 3)) * 0.1,
+        "cloud_rgb": rng.random((CLOUD_POINTS, 3)),
+        "t": 0.0,
+        "wall": 0.0,
+        "label": "bench",
+    }
     times = []
     for _ in range(n):
         t0 = time.perf_counter()
@@ -139,9 +158,14 @@ def main() -> None:
             print(json.dumps(row), flush=True)
     off = [r["wall_s"] for r in rows if not r["console"]]
     on = [r["wall_s"] for r in rows if r["console"]]
-    summary = {"runs": a.repeat, "median_wall_s_without": statistics.median(off), "median_wall_s_with": statistics.median(on),
-               "overhead_ratio": round(statistics.median(on) / statistics.median(off), 3),
-               "same_task_times": len({r["task_time_s"] for r in rows}) == 1, "rows": rows}
+    summary = {
+        "runs": a.repeat,
+        "median_wall_s_without": statistics.median(off),
+        "median_wall_s_with": statistics.median(on),
+        "overhead_ratio": round(statistics.median(on) / statistics.median(off), 3),
+        "same_task_times": len({r["task_time_s"] for r in rows}) == 1,
+        "rows": rows,
+    }
     print(json.dumps({k: v for k, v in summary.items() if k != "rows"}))
     if a.json:
         a.json.write_text(json.dumps(summary, indent=1))

@@ -20,11 +20,17 @@ from __future__ import annotations
 import importlib.util
 import json
 import statistics
-import sys
 import traceback
 
-BUILT_INS = (("a", "sequential"), ("a-transfer", "sequential"), ("b", "sequential"), ("c", "sequential"),
-             ("c", "parallel"), ("complete", "sequential"), ("complete", "parallel"))
+BUILT_INS = (
+    ("a", "sequential"),
+    ("a-transfer", "sequential"),
+    ("b", "sequential"),
+    ("c", "sequential"),
+    ("c", "parallel"),
+    ("complete", "sequential"),
+    ("complete", "parallel"),
+)
 SEEDS = range(5)
 RANDOM_SEEDS = range(10)
 
@@ -34,8 +40,11 @@ def _kind(atom: str) -> str:
 
 
 def _rings_moved(outcome, scenario) -> list[str]:
-    moved = {a.atom[:-1].split(",")[2] for a in outcome.actions
-             if a.atom.startswith("grasp(") and a.status == "done" and not a.helper}
+    moved = {
+        a.atom[:-1].split(",")[2]
+        for a in outcome.actions
+        if a.atom.startswith("grasp(") and a.status == "done" and not a.helper
+    }
     moved |= {c for c, r in scenario.rings.items() if r.hand is not None}
     return sorted(moved)
 
@@ -47,11 +56,22 @@ def _row(res, scenario, label: str) -> dict:
         if not a.helper:
             by[_kind(a.atom)] = by.get(_kind(a.atom), 0.0) + (a.t1 - a.t0)
     moved = _rings_moved(o, scenario)
-    return {"label": label, "scenario": res.scenario, "mode": res.mode, "seed": res.seed, "success": res.success,
-            "task_time_s": round(o.task_time, 3), "rings_moved": len(moved),
-            "per_ring_s": round(o.task_time / max(len(moved), 1), 3), "failures": [f["kind"] for f in o.failures],
-            "plans": len(o.plans), "safety": res.safety, "by_kind_s": {k: round(v, 3) for k, v in sorted(by.items())},
-            "reason": "" if res.success else res.reason, "wall_s": round(res.wall_s, 1)}
+    return {
+        "label": label,
+        "scenario": res.scenario,
+        "mode": res.mode,
+        "seed": res.seed,
+        "success": res.success,
+        "task_time_s": round(o.task_time, 3),
+        "rings_moved": len(moved),
+        "per_ring_s": round(o.task_time / max(len(moved), 1), 3),
+        "failures": [f["kind"] for f in o.failures],
+        "plans": len(o.plans),
+        "safety": res.safety,
+        "by_kind_s": {k: round(v, 3) for k, v in sorted(by.items())},
+        "reason": "" if res.success else res.reason,
+        "wall_s": round(res.wall_s, 1),
+    }
 
 
 def _measure_tracking() -> None:
@@ -105,7 +125,13 @@ def run(path: str, seeds: int = len(SEEDS), randoms: int = len(RANDOM_SEEDS)) ->
                     res = run_episode(sc, seed=seed, report=False)
                 line = _row(res, sc, label)
             except Exception:  # noqa: BLE001 - a crash is a result too, recorded with its traceback
-                line = {"label": label, "scenario": name, "mode": mode, "seed": seed, "error": traceback.format_exc()[-2000:]}
+                line = {
+                    "label": label,
+                    "scenario": name,
+                    "mode": mode,
+                    "seed": seed,
+                    "error": traceback.format_exc()[-2000:],
+                }
             out.write(json.dumps(line) + "\n")
             out.flush()
             print(json.dumps({k: line.get(k) for k in ("scenario", "mode", "seed", "success", "task_time_s", "error")}))
@@ -128,9 +154,11 @@ def compare(old_path: str, new_path: str) -> None:
     def safety(rows) -> str:
         ok = [r for r in rows if "error" not in r]
         s = [r["safety"] for r in ok]
-        return (f"{min(x['min_tip_distance_mm'] for x in s):.1f} mm, {sum(x['joint_limit_violations'] for x in s)}, "
-                f"{sum(len(x['peg_contacts']) for x in s)}, {max(x.get('max_tracking_error_mm', float('nan')) for x in s):.1f} mm, "
-                f"{sum(x.get('rate_limited_cycles', 0) for x in s)}")
+        return (
+            f"{min(x['min_tip_distance_mm'] for x in s):.1f} mm, {sum(x['joint_limit_violations'] for x in s)}, "
+            f"{sum(len(x['peg_contacts']) for x in s)}, {max(x.get('max_tracking_error_mm', float('nan')) for x in s):.1f} mm, "
+            f"{sum(x.get('rate_limited_cycles', 0) for x in s)}"
+        )
 
     def cell(rows) -> str:
         ok = [r for r in rows if "error" not in r]
@@ -139,24 +167,38 @@ def compare(old_path: str, new_path: str) -> None:
         pr = [r["per_ring_s"] for r in ok]
         return f"{succ}/{len(rows)} | {t:.2f} | {statistics.median(pr):.2f} (max {max(pr):.2f})"
 
-    print("| scenario | mode | before: successes | task s (median) | s per ring (median, max) | after: successes | task s "
-          "| s per ring | before: closest tips, joint-limit violations, peg contacts, tracking error, rate-limited cycles "
-          "| after |")
+    print(
+        "| scenario | mode | before: successes | task s (median) | s per ring (median, max) | after: successes | task s "
+        "| s per ring | before: closest tips, joint-limit violations, peg contacts, tracking error, rate-limited cycles "
+        "| after |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|")
     go = group([r for r in old if r["label"] == "builtin"], lambda r: (r["scenario"], r["mode"]))
     gn = group([r for r in new if r["label"] == "builtin"], lambda r: (r["scenario"], r["mode"]))
     for key in go:
-        print(f"| {key[0]} | {key[1]} | {cell(go[key])} | {cell(gn.get(key, []))} | {safety(go[key])} | {safety(gn.get(key, []))} |")
+        print(
+            f"| {key[0]} | {key[1]} | {cell(go[key])} | {cell(gn.get(key, []))} | {safety(go[key])} | {safety(gn.get(key, []))} |"
+        )
     ro = {r["seed"]: r for r in old if r["label"] == "random"}
     rn = {r["seed"]: r for r in new if r["label"] == "random"}
     print()
-    print("| random seed | mode | rings moved | before: success, task s | after: success, task s | before / after: closest tips mm, peg contacts |")
+    print(
+        "| random seed | mode | rings moved | before: success, task s | after: success, task s | before / after: closest tips mm, peg contacts |"
+    )
     print("|---|---|---|---|---|---|")
     for seed in sorted(ro):
         a, b = ro[seed], rn.get(seed, {})
-        fmt = lambda r: "error" if "error" in r or not r else f"{'yes' if r['success'] else 'NO'}, {r['task_time_s']:.2f}"  # noqa: E731
-        tips = lambda r: "" if "error" in r or not r else f"{r['safety']['min_tip_distance_mm']:.1f}, {len(r['safety']['peg_contacts'])}"  # noqa: E731
-        print(f"| {seed} | {a.get('mode', '')} | {a.get('rings_moved', '')} | {fmt(a)} | {fmt(b)} | {tips(a)} / {tips(b)} |")
+        fmt = lambda r: (
+            "error" if "error" in r or not r else f"{'yes' if r['success'] else 'NO'}, {r['task_time_s']:.2f}"
+        )  # noqa: E731
+        tips = lambda r: (
+            ""
+            if "error" in r or not r
+            else f"{r['safety']['min_tip_distance_mm']:.1f}, {len(r['safety']['peg_contacts'])}"
+        )  # noqa: E731
+        print(
+            f"| {seed} | {a.get('mode', '')} | {a.get('rings_moved', '')} | {fmt(a)} | {fmt(b)} | {tips(a)} / {tips(b)} |"
+        )
 
 
 if __name__ == "__main__":

@@ -39,9 +39,16 @@ def grasp_attempts(records: list[dict]) -> list[dict]:
             atom = r["atom"]
             if atom.startswith("grasp("):
                 arm, _, ring = atom[6:-1].split(",")
-                handover = prev_atom.get(r["plan"], "").startswith("move(") and prev_atom[r["plan"]].endswith(",center)")
-                last_start[(r["plan"], r["step"], atom)] = {"ring": ring, "arm": arm, "handover": bool(handover),
-                                                            "t": r["t"], "status": None}
+                handover = prev_atom.get(r["plan"], "").startswith("move(") and prev_atom[r["plan"]].endswith(
+                    ",center)"
+                )
+                last_start[(r["plan"], r["step"], atom)] = {
+                    "ring": ring,
+                    "arm": arm,
+                    "handover": bool(handover),
+                    "t": r["t"],
+                    "status": None,
+                }
                 out.append(last_start[(r["plan"], r["step"], atom)])
             prev_atom[r["plan"]] = atom
         elif r["event"] == "action_end" and (r["plan"], r["step"], r["atom"]) in last_start:
@@ -79,13 +86,27 @@ def run(path: str, realism: str, true_camera: bool) -> None:
                         ep.sensor.camera.T_world_camera = ep.world.camera_transform().copy()
                     res = ep.run()
                     att = grasp_attempts(res.records)
-                    row = {"scenario": sc, "seed": seed, "success": res.success, "reason": "" if res.success else res.reason,
-                           "grasps": att, "failures": [f["kind"] for f in res.outcome.failures],
-                           "corrections": len([r for r in res.records if r["event"] == "correction"]),
-                           "task_time_s": round(res.outcome.task_time, 2), "wall_s": round(res.wall_s, 1)}
+                    row = {
+                        "scenario": sc,
+                        "seed": seed,
+                        "success": res.success,
+                        "reason": "" if res.success else res.reason,
+                        "grasps": att,
+                        "failures": [f["kind"] for f in res.outcome.failures],
+                        "corrections": len([r for r in res.records if r["event"] == "correction"]),
+                        "task_time_s": round(res.outcome.task_time, 2),
+                        "wall_s": round(res.wall_s, 1),
+                    }
                 except Exception:  # a crash is a result too
-                    row = {"scenario": sc, "seed": seed, "success": False, "reason": traceback.format_exc(limit=3),
-                           "grasps": [], "failures": [], "corrections": 0}
+                    row = {
+                        "scenario": sc,
+                        "seed": seed,
+                        "success": False,
+                        "reason": traceback.format_exc(limit=3),
+                        "grasps": [],
+                        "failures": [],
+                        "corrections": 0,
+                    }
                 fh.write(json.dumps(row) + "\n")
                 fh.flush()
                 print(sc, seed, row["success"], len(row["grasps"]), row["failures"], file=sys.stderr)
@@ -95,12 +116,17 @@ def summary(path: str) -> dict:
     rows = [json.loads(line) for line in open(path) if line.strip()]
     ps = [p for r in rows for p in picks(r["grasps"])]
     hand = [a for r in rows for a in r["grasps"] if a["handover"]]
-    return {"episodes": len(rows), "successes": sum(r["success"] for r in rows), "picks": len(ps),
-            "first_grasp_success_rate": round(sum(p[0]["status"] == "done" for p in ps) / max(len(ps), 1), 3),
-            "attempts_per_pick": round(statistics.mean(len(p) for p in ps), 2) if ps else None,
-            "picks_never_held": sum(p[-1]["status"] != "done" for p in ps),
-            "handover_grasps": len(hand), "handover_grasps_held": sum(a["status"] == "done" for a in hand),
-            "corrections": sum(r.get("corrections", 0) for r in rows)}
+    return {
+        "episodes": len(rows),
+        "successes": sum(r["success"] for r in rows),
+        "picks": len(ps),
+        "first_grasp_success_rate": round(sum(p[0]["status"] == "done" for p in ps) / max(len(ps), 1), 3),
+        "attempts_per_pick": round(statistics.mean(len(p) for p in ps), 2) if ps else None,
+        "picks_never_held": sum(p[-1]["status"] != "done" for p in ps),
+        "handover_grasps": len(hand),
+        "handover_grasps_held": sum(a["status"] == "done" for a in hand),
+        "corrections": sum(r.get("corrections", 0) for r in rows),
+    }
 
 
 def main() -> None:

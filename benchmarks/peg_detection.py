@@ -40,7 +40,11 @@ def frame(scenario, seed: int, profile: str) -> dict:
             break
     pts, cols = cam.point_cloud(fr)
     vision = Vision(seed=seed, viewpoint=cam.T_world_camera[:3, 3], expected_pegs=scenario.pegs)
-    kw = {} if CameraImage is None else {"image": CameraImage(fr.rgb, fr.depth, cam.intrinsics.matrix(), cam.T_world_camera)}
+    kw = (
+        {}
+        if CameraImage is None
+        else {"image": CameraImage(fr.rgb, fr.depth, cam.intrinsics.matrix(), cam.T_world_camera)}
+    )
     res = vision.process(pts, cols, **kw)
     out = {"pegs": 0, "pegs_found": 0, "peg_err": [], "missing": [], "rings": 0, "rings_found": 0, "ring_err": []}
     m, d = world.model, world.data
@@ -74,8 +78,10 @@ def main() -> None:
     ap.add_argument("--scenes", type=int, default=10)
     ap.add_argument("--profiles", nargs="+", default=["ideal", "dvrk", "harsh"])
     args = ap.parse_args()
-    doc = {"command": f"benchmarks/peg_detection.py --scenes {args.scenes} --profiles {' '.join(args.profiles)}",
-           "colour_image": CameraImage is not None}
+    doc = {
+        "command": f"benchmarks/peg_detection.py --scenes {args.scenes} --profiles {' '.join(args.profiles)}",
+        "colour_image": CameraImage is not None,
+    }
     for profile in args.profiles:
         agg = {"pegs": 0, "pegs_found": 0, "peg_err": [], "missing": {}, "rings": 0, "rings_found": 0, "ring_err": []}
         for i in range(args.scenes):
@@ -88,10 +94,16 @@ def main() -> None:
                 agg["ring_err"] += f["ring_err"]
                 for name in f["missing"]:
                     agg["missing"][name] = agg["missing"].get(name, 0) + 1
-        doc[profile] = {"frames": 2 * args.scenes, "peg_detection": agg["pegs_found"] / max(agg["pegs"], 1),
-                        "pegs": agg["pegs"], "missing_pegs": agg["missing"], "peg_error_mm": stats(agg["peg_err"]),
-                        "ring_detection": agg["rings_found"] / max(agg["rings"], 1), "rings_in_view": agg["rings"],
-                        "ring_centre_error_mm": stats(agg["ring_err"])}
+        doc[profile] = {
+            "frames": 2 * args.scenes,
+            "peg_detection": agg["pegs_found"] / max(agg["pegs"], 1),
+            "pegs": agg["pegs"],
+            "missing_pegs": agg["missing"],
+            "peg_error_mm": stats(agg["peg_err"]),
+            "ring_detection": agg["rings_found"] / max(agg["rings"], 1),
+            "rings_in_view": agg["rings"],
+            "ring_centre_error_mm": stats(agg["ring_err"]),
+        }
     print(json.dumps(doc))
 
 

@@ -38,8 +38,24 @@ for _ in range(int(sys.argv[4])):
 
 def _collected(scenario: str, mode: str, optimize: bool, plans: int) -> int:
     env = dict(os.environ, PYTHONHASHSEED="0", OPENBLAS_NUM_THREADS="1")
-    run = subprocess.run(["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", sys.executable, "-c", _CHILD,
-                          scenario, mode, "1" if optimize else "0", str(plans)], capture_output=True, text=True, env=env, timeout=600)
+    run = subprocess.run(
+        [
+            "valgrind",
+            "--tool=callgrind",
+            "--callgrind-out-file=/dev/null",
+            sys.executable,
+            "-c",
+            _CHILD,
+            scenario,
+            mode,
+            "1" if optimize else "0",
+            str(plans),
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=600,
+    )
     found = re.search(r"Collected : (\d+)", run.stderr)
     if run.returncode != 0 or found is None:
         said = [line for line in run.stderr.splitlines() if line.strip() and not line.startswith("==")]

@@ -43,28 +43,59 @@ def run(out_path: str, realism: str, seeds: list[int]) -> None:
         for seed in seeds:
             for name, mode in SCENARIOS:
                 try:
-                    r = run_episode(name, mode=mode, faults=parse_faults("default", name), seed=seed, realism=realism,
-                                    report=False)
+                    r = run_episode(
+                        name, mode=mode, faults=parse_faults("default", name), seed=seed, realism=realism, report=False
+                    )
                     s = r.summary()
                     g_ok, g_n = first_grasps(r.records)
-                    doc = {k: s[k] for k in ("scenario", "mode", "seed", "success", "stop", "task_time_s", "calibration_s",
-                                             "task_time_per_ring_s", "rings_moved", "safety", "calibration")}
-                    doc |= {"realism": realism, "replans": len(s["recoveries"]), "first_grasps_ok": g_ok, "first_grasps": g_n,
-                            "failures": [(f["kind"], f["action"]) for f in s["failures"]], "reason": s["reason"]}
+                    doc = {
+                        k: s[k]
+                        for k in (
+                            "scenario",
+                            "mode",
+                            "seed",
+                            "success",
+                            "stop",
+                            "task_time_s",
+                            "calibration_s",
+                            "task_time_per_ring_s",
+                            "rings_moved",
+                            "safety",
+                            "calibration",
+                        )
+                    }
+                    doc |= {
+                        "realism": realism,
+                        "replans": len(s["recoveries"]),
+                        "first_grasps_ok": g_ok,
+                        "first_grasps": g_n,
+                        "failures": [(f["kind"], f["action"]) for f in s["failures"]],
+                        "reason": s["reason"],
+                    }
                 except Exception:  # one broken episode must not hide the others' figures
-                    doc = {"scenario": name, "mode": mode, "seed": seed, "realism": realism, "error": traceback.format_exc()}
+                    doc = {
+                        "scenario": name,
+                        "mode": mode,
+                        "seed": seed,
+                        "realism": realism,
+                        "error": traceback.format_exc(),
+                    }
                 out.write(json.dumps(doc, default=str) + "\n")
                 out.flush()
-                print(f"{name} seed {seed}: {'error' if 'error' in doc else ('success' if doc['success'] else 'FAILED')}",
-                      file=sys.stderr)
+                print(
+                    f"{name} seed {seed}: {'error' if 'error' in doc else ('success' if doc['success'] else 'FAILED')}",
+                    file=sys.stderr,
+                )
 
 
 def table(path: str) -> str:
     rows = [json.loads(line) for line in open(path)]
-    lines = ["| scenario | mode | seeds | success | first grasps held | re-plans (total) | task s per ring: median (max) "
-             "| calibration s: median | tool-peg contacts | closest tool-peg clearance mm | closest tips mm | joint-limit violations "
-             "| max tracking error mm | rate-limited cycles | failures |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| scenario | mode | seeds | success | first grasps held | re-plans (total) | task s per ring: median (max) "
+        "| calibration s: median | tool-peg contacts | closest tool-peg clearance mm | closest tips mm | joint-limit violations "
+        "| max tracking error mm | rate-limited cycles | failures |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for name, _ in SCENARIOS:
         rs = [r for r in rows if r["scenario"] == name]
         if not rs:
@@ -83,10 +114,13 @@ def table(path: str) -> str:
             f"| {min(r['safety']['min_tip_distance_mm'] for r in good):.1f} "
             f"| {sum(r['safety']['joint_limit_violations'] for r in good)} "
             f"| {max(r['safety']['max_tracking_error_mm'] for r in good):.2f} "
-            f"| {sum(r['safety']['rate_limited_cycles'] for r in good)} | {'; '.join(fails) or 'none'} |")
+            f"| {sum(r['safety']['rate_limited_cycles'] for r in good)} | {'; '.join(fails) or 'none'} |"
+        )
         for r in rs:
             if "error" in r or not r["success"]:
-                lines.append(f"|  | seed {r['seed']} | | {'error: ' + r['error'].splitlines()[-1] if 'error' in r else r['reason']} |")
+                lines.append(
+                    f"|  | seed {r['seed']} | | {'error: ' + r['error'].splitlines()[-1] if 'error' in r else r['reason']} |"
+                )
     return "\n".join(lines)
 
 

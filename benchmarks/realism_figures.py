@@ -28,8 +28,13 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 def _stats(values) -> dict:
     v = np.asarray(values, float)
-    return {"min": round(float(v.min()), 3), "median": round(float(np.median(v)), 3),
-            "p95": round(float(np.percentile(v, 95)), 3), "max": round(float(v.max()), 3), "n": int(v.size)}
+    return {
+        "min": round(float(v.min()), 3),
+        "median": round(float(np.median(v)), 3),
+        "p95": round(float(np.percentile(v, 95)), 3),
+        "max": round(float(v.max()), 3),
+        "n": int(v.size),
+    }
 
 
 def _poses(kin, side, pegs, rng, n, clear=0.0):
@@ -64,7 +69,10 @@ def tip_errors(profile, seeds: int) -> dict:
             pq = _poses(layout.kinematics(arm), side, pegs, rng, 60)
             T = np.array([p for p, _ in pq])
             q = np.array([x for _, x in pq])
-            errs.extend(static_tip_errors(layout.T_world_rcm[arm], T, q, e.arms[arm].joint_offsets, e.arms[arm].rcm_offset) * 1e3)
+            errs.extend(
+                static_tip_errors(layout.T_world_rcm[arm], T, q, e.arms[arm].joint_offsets, e.arms[arm].rcm_offset)
+                * 1e3
+            )
     return _stats(errs)
 
 
@@ -106,14 +114,18 @@ def depth_rms(profile) -> dict:
     for z in (0.16, 0.22, 0.30):
         res = []
         for _ in range(4):
-            d = stereo_depth(np.full(shape, z, np.float32), D435, profile.camera, rng, bank)[140:340, 300:548].astype(float)
+            d = stereo_depth(np.full(shape, z, np.float32), D435, profile.camera, rng, bank)[140:340, 300:548].astype(
+                float
+            )
             ok = d > 0
             A = np.column_stack([u[ok], v[ok], np.ones(ok.sum())])
             coef, *_ = np.linalg.lstsq(A, d[ok], rcond=None)
             res.append(d[ok] - A @ coef)
         formula = profile.camera.rms_factor * D435.depth_rms(z, profile.camera.subpixel)
-        out[f"{z:.2f}m"] = {"measured_mm": round(float(np.sqrt(np.mean(np.concatenate(res) ** 2))) * 1e3, 4),
-                            "formula_x_factor_mm": round(float(formula) * 1e3, 4)}
+        out[f"{z:.2f}m"] = {
+            "measured_mm": round(float(np.sqrt(np.mean(np.concatenate(res) ** 2))) * 1e3, 4),
+            "formula_x_factor_mm": round(float(formula) * 1e3, 4),
+        }
     return out
 
 
@@ -127,7 +139,9 @@ def calibration(profile) -> dict:
         world = SimWorld(load_scenario("a"), seed=seed, calibration_target=True, realism=profile)
         rows.append(calibration_summary(run_sim_calibration(16, seed, world=world), world.layout.T_world_camera))
     keys = ("board_point_error_mm", "translation_error_mm", "rotation_error_deg", "nominal_board_point_error_mm")
-    return {k: [r[k] for r in rows] for k in keys} | {"median_board_point_error_mm": statistics.median(r["board_point_error_mm"] for r in rows)}
+    return {k: [r[k] for r in rows] for k in keys} | {
+        "median_board_point_error_mm": statistics.median(r["board_point_error_mm"] for r in rows)
+    }
 
 
 def main() -> None:
@@ -139,8 +153,12 @@ def main() -> None:
     out = {}
     for name in ("ideal", "dvrk", "harsh"):
         p = PROFILES[name]
-        out[name] = {"tip_error_mm": tip_errors(p, args.seeds), "tip_error_physics_mm": tip_errors_physics(p),
-                     "depth_rms_mm": depth_rms(p), "calibration": calibration(p)}
+        out[name] = {
+            "tip_error_mm": tip_errors(p, args.seeds),
+            "tip_error_physics_mm": tip_errors_physics(p),
+            "depth_rms_mm": depth_rms(p),
+            "calibration": calibration(p),
+        }
     print(json.dumps({"benchmark": "realism_figures", "seeds": args.seeds, "results": out}, indent=1))
 
 

@@ -46,10 +46,14 @@ def measure(realism: str | None, frames: int, physics_runs: int) -> dict:
         world.step(1.0)
         rtf_cpu.append(1.0 / (time.process_time() - c0))
         rtf.append(1.0 / (time.perf_counter() - t0))
-    return {"capture_cpu_ms": 1e3 * statistics.median(cpu), "capture_wall_ms": 1e3 * statistics.median(wall),
-            "physics_realtime_factor": statistics.median(rtf), "physics_cpu_realtime_factor": statistics.median(rtf_cpu),
-            "backend": cam.backend,
-            "pipeline": getattr(cam, "pipeline", "direct")}
+    return {
+        "capture_cpu_ms": 1e3 * statistics.median(cpu),
+        "capture_wall_ms": 1e3 * statistics.median(wall),
+        "physics_realtime_factor": statistics.median(rtf),
+        "physics_cpu_realtime_factor": statistics.median(rtf_cpu),
+        "backend": cam.backend,
+        "pipeline": getattr(cam, "pipeline", "direct"),
+    }
 
 
 def main() -> None:
@@ -71,8 +75,22 @@ def main() -> None:
         for name, realism in configs:
             src = os.path.join(args.base, "src") if name == "base" else here
             env = dict(os.environ, PYTHONPATH=src)
-            out = subprocess.run([sys.executable, os.path.abspath(__file__), "--one", realism, "--frames", str(args.frames),
-                                  "--physics-runs", str(args.physics_runs)], env=env, capture_output=True, text=True, check=True)
+            out = subprocess.run(
+                [
+                    sys.executable,
+                    os.path.abspath(__file__),
+                    "--one",
+                    realism,
+                    "--frames",
+                    str(args.frames),
+                    "--physics-runs",
+                    str(args.physics_runs),
+                ],
+                env=env,
+                capture_output=True,
+                text=True,
+                check=True,
+            )
             results[name].append(json.loads(out.stdout.strip().splitlines()[-1]))
     summary = {}
     for name, rows in results.items():
@@ -82,9 +100,14 @@ def main() -> None:
     if "base" in summary:
         for name in summary:
             summary[name]["capture_cpu_vs_base"] = summary[name]["capture_cpu_ms"] / summary["base"]["capture_cpu_ms"]
-            summary[name]["physics_cpu_vs_base"] = (summary[name]["physics_cpu_realtime_factor"]
-                                                    / summary["base"]["physics_cpu_realtime_factor"])
-    print(json.dumps({"benchmark": "realism_speed", "rounds": args.rounds, "frames": args.frames, "results": summary}, indent=1))
+            summary[name]["physics_cpu_vs_base"] = (
+                summary[name]["physics_cpu_realtime_factor"] / summary["base"]["physics_cpu_realtime_factor"]
+            )
+    print(
+        json.dumps(
+            {"benchmark": "realism_speed", "rounds": args.rounds, "frames": args.frames, "results": summary}, indent=1
+        )
+    )
 
 
 if __name__ == "__main__":

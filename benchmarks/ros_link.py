@@ -37,11 +37,32 @@ def main() -> int:
     with LocalMaster() as m:
         env = dict(m.env, MUJOCO_GL="egl", PYOPENGL_PLATFORM="egl")
         cli = [sys.executable, "-m", "autosurg.cli"]
-        node = subprocess.Popen(cli + ["sim-node", "a", "--realtime", *shlex.split(a.node_args)], env=env,
-                                stdout=subprocess.PIPE, text=True, start_new_session=True)
-        run = subprocess.Popen(cli + ["run", "a", "--ros", "--realtime", "--json", "--stale-cycles", str(a.stale_cycles),
-                                      "--out", str(out), *shlex.split(a.run_args)],
-                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        node = subprocess.Popen(
+            cli + ["sim-node", "a", "--realtime", *shlex.split(a.node_args)],
+            env=env,
+            stdout=subprocess.PIPE,
+            text=True,
+            start_new_session=True,
+        )
+        run = subprocess.Popen(
+            cli
+            + [
+                "run",
+                "a",
+                "--ros",
+                "--realtime",
+                "--json",
+                "--stale-cycles",
+                str(a.stale_cycles),
+                "--out",
+                str(out),
+                *shlex.split(a.run_args),
+            ],
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         t_kill = None
         if a.kill_after_first_action:
             log = out / "episode.jsonl"
@@ -60,8 +81,17 @@ def main() -> int:
     timing = doc.get("link_timing", {})
     if t_kill is not None and timing.get("stale_stop"):
         timing["stale_stop"]["kill_to_stop_ms"] = round((timing["stale_stop"]["stop_wall_s"] - t_kill) * 1000, 2)
-    print(json.dumps({"task_time_s": doc.get("task_time_s"), "plans": doc.get("plans"), "failures": doc.get("failures"),
-                      "link_timing": timing}, indent=1))
+    print(
+        json.dumps(
+            {
+                "task_time_s": doc.get("task_time_s"),
+                "plans": doc.get("plans"),
+                "failures": doc.get("failures"),
+                "link_timing": timing,
+            },
+            indent=1,
+        )
+    )
     return run.returncode
 
 

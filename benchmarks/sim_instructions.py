@@ -58,8 +58,23 @@ else:
 
 def _collected(src: str, what: str, profile: str, units: int) -> int:
     env = dict(os.environ, PYTHONPATH=src, PYTHONHASHSEED="0", OPENBLAS_NUM_THREADS="1", MUJOCO_GL="egl")
-    run = subprocess.run(["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", sys.executable, "-c", _CHILD,
-                          what, profile, str(units)], capture_output=True, text=True, env=env, timeout=3600)
+    run = subprocess.run(
+        [
+            "valgrind",
+            "--tool=callgrind",
+            "--callgrind-out-file=/dev/null",
+            sys.executable,
+            "-c",
+            _CHILD,
+            what,
+            profile,
+            str(units),
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=3600,
+    )
     found = re.search(r"Collected : (\d+)", run.stderr)
     if run.returncode != 0 or found is None:
         said = [line for line in run.stderr.splitlines() if line.strip() and not line.startswith("==")]
@@ -90,8 +105,16 @@ def main() -> None:
             out[row][p] = per_unit(here, row, p)
             if args.base:
                 out[row][f"{p}_vs_base"] = out[row][p] / out[row]["base"]
-    print(json.dumps({"benchmark": "sim_instructions", "unit": "million instructions per simulated s (physics) or per frame",
-                      "rows": out}, indent=1))
+    print(
+        json.dumps(
+            {
+                "benchmark": "sim_instructions",
+                "unit": "million instructions per simulated s (physics) or per frame",
+                "rows": out,
+            },
+            indent=1,
+        )
+    )
 
 
 if __name__ == "__main__":

@@ -24,8 +24,15 @@ import subprocess
 import sys
 
 CONFIGS = ("full", "no-law", "no-bg-retreat", "step-sync", "jaw-full", "no-handover-frame")
-RUNS = (("complete", "sequential"), ("complete", "parallel"), ("c", "sequential"), ("c", "parallel"),
-        ("a", "sequential"), ("a-transfer", "sequential"), ("b", "sequential"))
+RUNS = (
+    ("complete", "sequential"),
+    ("complete", "parallel"),
+    ("c", "sequential"),
+    ("c", "parallel"),
+    ("a", "sequential"),
+    ("a-transfer", "sequential"),
+    ("b", "sequential"),
+)
 
 
 def _apply(config: str) -> None:
@@ -33,7 +40,8 @@ def _apply(config: str) -> None:
 
     if config == "step-sync":
         scheduler.dependencies = lambda acts, mode, facts=(): [
-            {j for j in range(i) if acts[j].step < a.step} for i, a in enumerate(acts)]
+            {j for j in range(i) if acts[j].step < a.step} for i, a in enumerate(acts)
+        ]
     elif config == "jaw-full":
         actions.RELEASE_CLEAR_ANGLE = None
     elif config == "no-handover-frame":
@@ -58,12 +66,20 @@ def run(config: str, path: str) -> None:
     _apply(config)
     with open(path, "a") as out:
         for scenario, mode in RUNS:
-            res = run_episode(scenario, mode=mode, faults=default_faults(scenario), seed=0, report=False,
-                              timed=config != "no-law")
+            res = run_episode(
+                scenario, mode=mode, faults=default_faults(scenario), seed=0, report=False, timed=config != "no-law"
+            )
             moved = rings_moved(res.outcome)
-            line = {"config": config, "scenario": scenario, "mode": mode, "success": res.success,
-                    "task_time_s": round(res.task_time, 3), "per_ring_s": round(res.task_time / max(len(moved), 1), 3),
-                    "profile": time_profile(res.outcome), "safety": res.safety}
+            line = {
+                "config": config,
+                "scenario": scenario,
+                "mode": mode,
+                "success": res.success,
+                "task_time_s": round(res.task_time, 3),
+                "per_ring_s": round(res.task_time / max(len(moved), 1), 3),
+                "profile": time_profile(res.outcome),
+                "safety": res.safety,
+            }
             out.write(json.dumps(line) + "\n")
             out.flush()
             print(json.dumps({k: line[k] for k in ("config", "scenario", "mode", "success", "task_time_s")}))

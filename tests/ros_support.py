@@ -17,8 +17,12 @@ def _try_install() -> None:
     # `make ros` links Debian's modules into the venv; with the packages present but not
     # linked (a fresh venv), link them now
     if Path("/usr/lib/python3/dist-packages/rospy").is_dir():
-        subprocess.run([sys.executable, "-m", "autosurg.ros.install"], cwd=ROOT, capture_output=True,
-                       env={"PYTHONPATH": str(ROOT / "src"), "PATH": "/usr/bin:/bin"})
+        subprocess.run(
+            [sys.executable, "-m", "autosurg.ros.install"],
+            cwd=ROOT,
+            capture_output=True,
+            env={"PYTHONPATH": str(ROOT / "src"), "PATH": "/usr/bin:/bin"},
+        )
 
 
 def require_ros(master: bool = False) -> None:

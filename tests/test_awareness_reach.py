@@ -22,7 +22,12 @@ from autosurg.sim import IKError, SceneLayout
 from autosurg.sim.layout import ring_grasp_pose, tool_down_pose, translation
 from autosurg.world import builtin_names, load_scenario
 from autosurg.world.scenario import (
-    CENTRE_LINE_MARGIN, DEFAULT_HOMES, DEFAULT_PEGS, PEG_HEIGHT, RING_MAJOR_RADIUS, RING_TUBE_RADIUS,
+    CENTRE_LINE_MARGIN,
+    DEFAULT_HOMES,
+    DEFAULT_PEGS,
+    PEG_HEIGHT,
+    RING_MAJOR_RADIUS,
+    RING_TUBE_RADIUS,
 )
 
 SIDES = {"psm1": "left", "psm2": "right"}
@@ -51,8 +56,13 @@ def situation(layout: SceneLayout, rings: dict, pegs=DEFAULT_PEGS, expected=()) 
     sa = Situation(pegs, SIDES, reach={a: kin[a].reachable for a in SIDES}, expected_pegs=expected)
     for a in SIDES:
         sa.update_arm(ArmReading(a, tool_down_pose(np.array(DEFAULT_HOMES[a])), math.radians(60), False), 0.0)
-    sa.update_rings({c: RingSighting(c, np.array([x, y, RING_TUBE_RADIUS]), np.array([0.0, 0.0, 1.0])) for c, (x, y) in
-                     rings.items()}, 0.0)
+    sa.update_rings(
+        {
+            c: RingSighting(c, np.array([x, y, RING_TUBE_RADIUS]), np.array([0.0, 0.0, 1.0]))
+            for c, (x, y) in rings.items()
+        },
+        0.0,
+    )
     return sa
 
 
@@ -63,7 +73,9 @@ def test_peg_reachability_comes_from_the_arms_kinematics():
     for arm in SIDES:
         for peg, (x, y) in DEFAULT_PEGS.items():
             hold = np.array([x, y, PEG_HEIGHT + PLACE_CLEARANCE])
-            if side_serves(arm, x) and any(ik_reaches(kin[arm], ring_grasp_pose(hold, 2 * math.pi * k / 8)) for k in range(8)):
+            if side_serves(arm, x) and any(
+                ik_reaches(kin[arm], ring_grasp_pose(hold, 2 * math.pi * k / 8)) for k in range(8)
+            ):
                 expected.add((arm, peg))
     assert f.reachable_pegs == expected
     # the kinematics decided something the side of the board alone would not have
@@ -104,8 +116,13 @@ def test_a_ring_on_a_peg_needs_its_extraction_lift_reachable_too():
     # lift out of the peg is not
     low = {a: (lambda T: T[2, 3] < 0.02) for a in SIDES}
     sa = Situation(DEFAULT_PEGS, SIDES, reach=low)
-    sa.update_rings({"red": RingSighting("red", np.array([*DEFAULT_PEGS["grey1"], RING_TUBE_RADIUS]), np.array([0, 0, 1.0])),
-                     "blue": RingSighting("blue", np.array([-0.045, -0.02, RING_TUBE_RADIUS]), np.array([0, 0, 1.0]))}, 0.0)
+    sa.update_rings(
+        {
+            "red": RingSighting("red", np.array([*DEFAULT_PEGS["grey1"], RING_TUBE_RADIUS]), np.array([0, 0, 1.0])),
+            "blue": RingSighting("blue", np.array([-0.045, -0.02, RING_TUBE_RADIUS]), np.array([0, 0, 1.0])),
+        },
+        0.0,
+    )
     assert sa.ring_reachable("psm1", "blue") and not sa.ring_reachable("psm1", "red")
     T_ring = sa.ring_transform("red")
     G = grasp_transform(T_ring[:3, 3], T_ring[:3, 2], 0.0)
@@ -125,7 +142,9 @@ def test_the_scenario_file_rule_agrees_with_the_kinematics_on_the_builtins(name)
 
 def torus_min_z(T_ring: np.ndarray, n: int = 180) -> float:
     """Lowest point of a ring's surface, sampled (u around the ring, v around the tube)."""
-    u, v = np.meshgrid(np.linspace(0, 2 * math.pi, n, endpoint=False), np.linspace(0, 2 * math.pi, n // 3, endpoint=False))
+    u, v = np.meshgrid(
+        np.linspace(0, 2 * math.pi, n, endpoint=False), np.linspace(0, 2 * math.pi, n // 3, endpoint=False)
+    )
     rho = RING_MAJOR_RADIUS + RING_TUBE_RADIUS * np.cos(v)
     local = np.stack([rho * np.cos(u), rho * np.sin(u), RING_TUBE_RADIUS * np.sin(v)], axis=-1).reshape(-1, 3)
     return float((local @ T_ring[:3, :3].T + T_ring[:3, 3])[:, 2].min())
@@ -172,7 +191,9 @@ def test_a_replan_between_grasp_and_extraction_still_extracts():
 
 def test_pegs_perception_did_not_find_are_named_and_left_out_of_the_facts():
     seen = {p: xy for p, xy in DEFAULT_PEGS.items() if p not in ("blue", "grey3")}
-    sa = situation(SceneLayout(), {"blue": (-0.045, -0.02), "red": DEFAULT_PEGS["grey3"]}, pegs=seen, expected=DEFAULT_PEGS)
+    sa = situation(
+        SceneLayout(), {"blue": (-0.045, -0.02), "red": DEFAULT_PEGS["grey3"]}, pegs=seen, expected=DEFAULT_PEGS
+    )
     assert sa.pegs_not_seen == ["blue", "grey3"] and sa.describe()["pegs_not_seen"] == ["blue", "grey3"]
     atoms = sa.facts().to_atoms()
     assert not [a for a in atoms if "peg,blue" in a or "grey3" in a]

@@ -11,8 +11,20 @@ import numpy as np
 import pytest
 
 from autosurg.awareness import (
-    ArmReading, RingSighting, Situation, check_carry, check_grasp, check_move_peg, check_move_ring, core_circle_distance,
-    grasp_candidates, grasp_transform, handover_targets, opposite_grasp, peg_target, ring_on_peg,
+    ArmReading,
+    RingSighting,
+    Situation,
+    check_carry,
+    check_grasp,
+    check_move_peg,
+    check_move_ring,
+    core_circle_distance,
+    grasp_candidates,
+    grasp_transform,
+    handover_targets,
+    opposite_grasp,
+    peg_target,
+    ring_on_peg,
 )
 from autosurg.awareness.geometry import JAW_CONTACT_ANGLE, segment_distance
 from autosurg.awareness.targets import extraction_target, peg_score
@@ -84,7 +96,10 @@ def test_grasp_point_maximises_the_distance_to_the_pegs():
     best = grasp_candidates(c, n, DEFAULT_PEGS)[0]
     ang = np.linspace(-math.pi, math.pi, 3600, endpoint=False)
     pegs = np.array(list(DEFAULT_PEGS.values()))
-    scores = [math.sqrt(sum(np.sum((c[:2] + 0.007 * np.array([math.cos(a), math.sin(a)]) - p) ** 2) for p in pegs)) for a in ang]
+    scores = [
+        math.sqrt(sum(np.sum((c[:2] + 0.007 * np.array([math.cos(a), math.sin(a)]) - p) ** 2) for p in pegs))
+        for a in ang
+    ]
     a_star = ang[int(np.argmax(scores))]
     assert abs(math.remainder(best - a_star, 2 * math.pi)) < math.radians(5.1)
 

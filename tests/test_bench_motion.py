@@ -20,13 +20,16 @@ from autosurg.world.scenario import PEG_HEIGHT, PEG_RADIUS
 PEG = {"only": (0.01, -0.02)}
 
 
-@pytest.mark.parametrize("point,expected", [
-    ((0.01 + PEG_RADIUS + 0.001, -0.02, 0.01), 0.001),                 # 1 mm beside the side
-    ((0.01, -0.02, PEG_HEIGHT + 0.003), 0.003),                         # 3 mm above the top
-    ((0.01 + PEG_RADIUS + 0.003, -0.02, PEG_HEIGHT + 0.004), 0.005),    # off the rim: 3-4-5
-    ((0.01, -0.02, 0.01), -PEG_RADIUS),                                 # on the axis: a radius deep
-    ((0.01 + 0.5 * PEG_RADIUS, -0.02, PEG_HEIGHT - 0.0002), -0.0002),   # just under the top
-])
+@pytest.mark.parametrize(
+    "point,expected",
+    [
+        ((0.01 + PEG_RADIUS + 0.001, -0.02, 0.01), 0.001),  # 1 mm beside the side
+        ((0.01, -0.02, PEG_HEIGHT + 0.003), 0.003),  # 3 mm above the top
+        ((0.01 + PEG_RADIUS + 0.003, -0.02, PEG_HEIGHT + 0.004), 0.005),  # off the rim: 3-4-5
+        ((0.01, -0.02, 0.01), -PEG_RADIUS),  # on the axis: a radius deep
+        ((0.01 + 0.5 * PEG_RADIUS, -0.02, PEG_HEIGHT - 0.0002), -0.0002),  # just under the top
+    ],
+)
 def test_peg_clearance_is_the_distance_to_the_cylinder(point, expected):
     assert peg_clearance(np.array([point]), PEG) == pytest.approx(expected, abs=1e-12)
 
@@ -48,7 +51,10 @@ def test_rollout_rows_compare_the_same_motion():
     for row in (free, avoiding):
         assert row["steps"] == row["movement_primitives_steps"] == 1000
         assert row["n_weights_per_dim"] == 51 and row["tau_s"] == 1.0 and row["dt_s"] == 1e-3
-        assert "semi-implicit Euler" in row["integrator"] and "semi-implicit Euler" in row["movement_primitives_integrator"]
+        assert (
+            "semi-implicit Euler" in row["integrator"]
+            and "semi-implicit Euler" in row["movement_primitives_integrator"]
+        )
         assert row["speedup_vs_movement_primitives"] == row["movement_primitives_median_s"] / row["median_s"]
     # the reference does our motion: its path stays within a millimetre of ours
     assert free["movement_primitives_path_deviation_mm"] < 1.0

@@ -28,8 +28,12 @@ runner = CliRunner()
 def test_incmode_finds_our_horizon_and_optimum():
     ref = IncmodeReference()
     try:
-        for name, mode, optimize in (("a", "sequential", False), ("a", "sequential", True), ("a", "parallel", True),
-                                     ("c", "parallel", False)):
+        for name, mode, optimize in (
+            ("a", "sequential", False),
+            ("a", "sequential", True),
+            ("a", "parallel", True),
+            ("c", "parallel", False),
+        ):
             facts = facts_from_scenario(load_scenario(name))
             ours = TaskPlanner().plan(facts, mode, optimize)
             run = ref.solve(facts, mode, optimize, timeout=60)
@@ -63,7 +67,7 @@ def test_incmode_program_is_the_domain_with_incmode_part_names():
         renamed = {"state": "check", "optimize_step": "step"}
         domain = [(renamed.get(part, part), stmt) for part, stmt in _statements(encoding_text(names))]
         program = _statements(incmode_program(optimize))
-        assert program[-len(domain):] == domain
+        assert program[-len(domain) :] == domain
         assert not {part for part, _ in program} & {"state", "optimize_step"}
     assert "#include <incmode>." in incmode_program(False)
 
@@ -96,13 +100,22 @@ def test_bench_planning_json_rows_compare_the_same_problem(tmp_path, monkeypatch
     # Three small rows of Table I (the full table takes minutes) and the re-plan rows.
     import autosurg.bench.planning as planning
 
-    monkeypatch.setattr(planning, "ROWS", [("a", "sequential", False), ("a", "sequential", True), ("c", "parallel", False)])
+    monkeypatch.setattr(
+        planning, "ROWS", [("a", "sequential", False), ("a", "sequential", True), ("c", "parallel", False)]
+    )
     out = tmp_path / "planning.json"
     res = runner.invoke(app, ["bench", "planning", "--repeat", "2", "--json", str(out)])
     assert res.exit_code == 0, res.stdout
     rows = {r["name"]: r for r in json.loads(out.read_text())["rows"]}
-    assert set(rows) == {"a/sequential", "a/sequential/optimize", "c/parallel",
-                         "replan/a", "replan/b", "replan/c", "replan/complete"}
+    assert set(rows) == {
+        "a/sequential",
+        "a/sequential/optimize",
+        "c/parallel",
+        "replan/a",
+        "replan/b",
+        "replan/c",
+        "replan/complete",
+    }
     for name in ("a/sequential", "a/sequential/optimize", "c/parallel"):
         row = rows[name]
         assert row["horizon"] == row["baseline_horizon"] == row["incmode_horizon"] and row["runs"] == 2
@@ -114,8 +127,11 @@ def test_bench_planning_json_rows_compare_the_same_problem(tmp_path, monkeypatch
     assert seq["speedup_vs_fast_downward_search"] == seq["fast_downward_search_s"] / seq["median_s"]
     assert seq["speedup_vs_fast_downward_total"] == seq["fast_downward_total_s"] / seq["median_s"]
     for name in ("a/sequential/optimize", "c/parallel"):
-        assert not any(key.startswith(("fast_downward_", "speedup_vs_fast_downward")) for key in rows[name]
-                       if key != "fast_downward_note"), name
+        assert not any(
+            key.startswith(("fast_downward_", "speedup_vs_fast_downward"))
+            for key in rows[name]
+            if key != "fast_downward_note"
+        ), name
         assert rows[name]["fast_downward_note"].startswith("not compared")
     assert rows["a/sequential/optimize"]["incmode_cost"] == rows["a/sequential/optimize"]["cost"]
     # the paper's scenario C ran in parallel mode

@@ -13,7 +13,11 @@ from typer.testing import CliRunner
 
 from autosurg.bench import realism
 from autosurg.bench.realism_metrics import (
-    TruthRecordingSensor, grasp_figures, profile_row, sweep_row, wilson_interval,
+    TruthRecordingSensor,
+    grasp_figures,
+    profile_row,
+    sweep_row,
+    wilson_interval,
 )
 from autosurg.campaign import random_scenario
 from autosurg.cli import app
@@ -23,8 +27,10 @@ from autosurg.world import InputError
 
 # Newcombe (1998), "Two-sided confidence intervals for the single proportion", Table I,
 # method 3 (score interval without continuity correction)
-@pytest.mark.parametrize("k, n, lo, hi", [(81, 263, 0.2553, 0.3662), (15, 148, 0.0624, 0.1605),
-                                          (0, 20, 0.0, 0.1611), (1, 29, 0.0061, 0.1718)])
+@pytest.mark.parametrize(
+    "k, n, lo, hi",
+    [(81, 263, 0.2553, 0.3662), (15, 148, 0.0624, 0.1605), (0, 20, 0.0, 0.1611), (1, 29, 0.0061, 0.1718)],
+)
 def test_wilson_interval_matches_published_values(k, n, lo, hi):
     got = wilson_interval(k, n)
     assert got == pytest.approx((lo, hi), abs=1e-4)
@@ -39,46 +45,83 @@ def test_wilson_interval_edges():
 
 
 def _action(atom, status, t0, t1, helper=False):
-    return {"plan": 1, "step": 1, "arm": atom[atom.index("(") + 1:].split(",")[0], "atom": atom, "t0": t0, "t1": t1,
-            "status": status, "why": "", "helper": helper}
+    return {
+        "plan": 1,
+        "step": 1,
+        "arm": atom[atom.index("(") + 1 :].split(",")[0],
+        "atom": atom,
+        "t0": t0,
+        "t1": t1,
+        "status": status,
+        "why": "",
+        "helper": helper,
+    }
 
 
 def test_first_grasp_per_ring_leaves_out_injected_misses():
-    actions = [_action("move(psm1,ring,red)", "done", 0, 1), _action("grasp(psm1,ring,red)", "failed", 1, 2),
-               _action("grasp(psm1,ring,red)", "done", 3, 4), _action("grasp(psm2,ring,red)", "done", 6, 7),
-               _action("grasp(psm2,ring,blue)", "failed", 8, 9), _action("grasp(psm1,ring,green)", "stopped", 9, 9.5),
-               _action("grasp(psm1,ring,green)", "done", 10, 11),
-               _action("approach ring at hand-over (move(psm1,center))", "done", 5, 6, helper=True)]
-    log = [{"time": 8.5, "kind": "grasp_miss", "detail": "psm2 closed on ring blue but missed it", "fired": True},
-           {"time": 1.5, "kind": "slip", "detail": "ring red slipped from psm1", "fired": True}]
+    actions = [
+        _action("move(psm1,ring,red)", "done", 0, 1),
+        _action("grasp(psm1,ring,red)", "failed", 1, 2),
+        _action("grasp(psm1,ring,red)", "done", 3, 4),
+        _action("grasp(psm2,ring,red)", "done", 6, 7),
+        _action("grasp(psm2,ring,blue)", "failed", 8, 9),
+        _action("grasp(psm1,ring,green)", "stopped", 9, 9.5),
+        _action("grasp(psm1,ring,green)", "done", 10, 11),
+        _action("approach ring at hand-over (move(psm1,center))", "done", 5, 6, helper=True),
+    ]
+    log = [
+        {"time": 8.5, "kind": "grasp_miss", "detail": "psm2 closed on ring blue but missed it", "fired": True},
+        {"time": 1.5, "kind": "slip", "detail": "ring red slipped from psm1", "fired": True},
+    ]
     g = grasp_figures(actions, log)
-    assert g["first_grasps"] == {"red": {"arm": "psm1", "success": False, "injected_miss": False},
-                                 "blue": {"arm": "psm2", "success": False, "injected_miss": True},
-                                 "green": {"arm": "psm1", "success": True, "injected_miss": False}}
+    assert g["first_grasps"] == {
+        "red": {"arm": "psm1", "success": False, "injected_miss": False},
+        "blue": {"arm": "psm2", "success": False, "injected_miss": True},
+        "green": {"arm": "psm1", "success": True, "injected_miss": False},
+    }
     # attempts: red x3, green x1 (the stopped one is no attempt; blue's was the fault's)
     assert (g["grasp_attempts"], g["grasp_successes"]) == (4, 3)
 
 
-def _record(success, per_ring, firsts, detections=(10, 10), unsafe=0, centre=(0.1, 0.2), wall=5.0, group="dvrk",
-            tip=None):
-    return {"group": group, "index": 0, "profile": "dvrk", "tip_error_mm": tip, "success": success,
-            "stop": "goal" if success else "no_plan", "error": None, "task_time_per_ring_s": per_ring,
-            "first_grasps": firsts, "grasp_attempts": len(firsts), "grasp_successes": sum(f["success"] for f in firsts.values()),
-            "replans": 0 if success else 2, "detection_trials": detections[0], "detections": detections[1],
-            "false_detections": 0, "unsafe": {"peg_contacts": unsafe}, "unsafe_events": unsafe,
-            "safety": {"min_tip_distance_mm": 40.0}, "wall_s": wall,
-            "centre_error_mm": {"median": float(np.median(centre))}, "normal_error_deg": {"median": 1.0},
-            "_samples": {"centre_error_mm": list(centre), "normal_error_deg": [1.0] * len(centre)}}
+def _record(
+    success, per_ring, firsts, detections=(10, 10), unsafe=0, centre=(0.1, 0.2), wall=5.0, group="dvrk", tip=None
+):
+    return {
+        "group": group,
+        "index": 0,
+        "profile": "dvrk",
+        "tip_error_mm": tip,
+        "success": success,
+        "stop": "goal" if success else "no_plan",
+        "error": None,
+        "task_time_per_ring_s": per_ring,
+        "first_grasps": firsts,
+        "grasp_attempts": len(firsts),
+        "grasp_successes": sum(f["success"] for f in firsts.values()),
+        "replans": 0 if success else 2,
+        "detection_trials": detections[0],
+        "detections": detections[1],
+        "false_detections": 0,
+        "unsafe": {"peg_contacts": unsafe},
+        "unsafe_events": unsafe,
+        "safety": {"min_tip_distance_mm": 40.0},
+        "wall_s": wall,
+        "centre_error_mm": {"median": float(np.median(centre))},
+        "normal_error_deg": {"median": 1.0},
+        "_samples": {"centre_error_mm": list(centre), "normal_error_deg": [1.0] * len(centre)},
+    }
 
 
 def test_profile_row_from_synthetic_records():
     ok = {"success": True, "injected_miss": False}
     bad = {"success": False, "injected_miss": False}
     miss = {"success": False, "injected_miss": True}
-    recs = [_record(True, 6.0, {"red": ok, "blue": ok}, centre=(0.1, 0.3)),
-            _record(True, 9.0, {"red": ok}, detections=(10, 9), centre=(0.5,)),
-            _record(True, 7.0, {"green": miss}, wall=7.0),
-            _record(False, 30.0, {"red": bad}, unsafe=2, centre=(4.0, 5.0), wall=9.0)]
+    recs = [
+        _record(True, 6.0, {"red": ok, "blue": ok}, centre=(0.1, 0.3)),
+        _record(True, 9.0, {"red": ok}, detections=(10, 9), centre=(0.5,)),
+        _record(True, 7.0, {"green": miss}, wall=7.0),
+        _record(False, 30.0, {"red": bad}, unsafe=2, centre=(4.0, 5.0), wall=9.0),
+    ]
     row = profile_row("dvrk", recs)
     assert row["name"] == "realism/dvrk" and row["runs"] == row["episodes"] == 4 and row["successes"] == 3
     assert row["success_rate"] == 0.75 and row["success_rate_ci95"] == pytest.approx(wilson_interval(3, 4), abs=1e-4)
@@ -102,12 +145,19 @@ def test_profile_row_from_synthetic_records():
 def test_sweep_row_reports_each_level():
     ok = {"success": True, "injected_miss": False}
     bad = {"success": False, "injected_miss": False}
-    levels = {0.0: [_record(True, 6.0, {"red": ok}, group="sweep", tip=0.0)] * 2,
-              5.0: [_record(False, None, {"red": bad}, group="sweep", tip=5.0), _record(True, 8.0, {"red": ok}, group="sweep", tip=5.0)]}
+    levels = {
+        0.0: [_record(True, 6.0, {"red": ok}, group="sweep", tip=0.0)] * 2,
+        5.0: [
+            _record(False, None, {"red": bad}, group="sweep", tip=5.0),
+            _record(True, 8.0, {"red": ok}, group="sweep", tip=5.0),
+        ],
+    }
     row = sweep_row("dvrk", levels)
     assert row["name"] == "realism/tip-error-sweep" and row["runs"] == 4
     assert [(lv["tip_error_mm"], lv["success_rate"], lv["first_grasp_success_rate"]) for lv in row["levels"]] == [
-        (0.0, 1.0, 1.0), (5.0, 0.5, 0.5)]
+        (0.0, 1.0, 1.0),
+        (5.0, 0.5, 0.5),
+    ]
 
 
 class _Sighting:
@@ -145,8 +195,12 @@ class _Sensor:
 
 def test_truth_recording_sensor_compares_with_ground_truth():
     tilt = np.radians(3.0)
-    sightings = {"red": _Sighting([0.011, 0.02, 0.0], [0, -np.sin(tilt), -np.cos(tilt)]),  # flipped normal
-                 "green": _Sighting([0, 0, 0.002], [0, 0, 1]), "blue": _Sighting([0, 0, 0], [0, 0, 1]), "yellow": None}
+    sightings = {
+        "red": _Sighting([0.011, 0.02, 0.0], [0, -np.sin(tilt), -np.cos(tilt)]),  # flipped normal
+        "green": _Sighting([0, 0, 0.002], [0, 0, 1]),
+        "blue": _Sighting([0, 0, 0], [0, 0, 1]),
+        "yellow": None,
+    }
     s = TruthRecordingSensor(_Sensor(sightings), _World())
     assert s.sense(0.0) is sightings and s.frames == 7  # passes through
     assert s.centre_errors_mm == pytest.approx([1.0, 2.0, 0.0])
@@ -172,8 +226,10 @@ def test_fault_mix_is_seeded_and_brings_hidden_rings_in():
 
     # the mix reads only which rings are hidden; the generator's hidden pattern is covered
     # in test_campaign_generator
-    scenarios = [parse_scenario(TWO_HIDDEN, source="two hidden"), parse_scenario(TWO_HIDDEN.replace(
-        "  blue: hidden\n  yellow: hidden\n", ""), source="none hidden")]
+    scenarios = [
+        parse_scenario(TWO_HIDDEN, source="two hidden"),
+        parse_scenario(TWO_HIDDEN.replace("  blue: hidden\n  yellow: hidden\n", ""), source="none hidden"),
+    ]
     kinds = set()
     for sc in scenarios:
         hidden = sorted(c for c, r in sc.rings.items() if r.hidden)
@@ -230,13 +286,21 @@ def test_a_crashed_and_a_hung_episode_are_failed_episodes():
     assert [r["index"] for r in recs] == [0, 1]
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--episodes", "0"], "--episodes"), (["--workers", "0"], "--workers"),
-    (["--profiles", "ideal,wobbly"], "wobbly"), (["--profiles", ","], "--profiles"),
-    (["--json", "/proc/no/such/realism.json"], "--json"), (["--json", "afile/r.json"], "--json"),
-    (["--json", "."], "directory"), (["--plot", "x.svg"], ".png"),
-    (["--no-sweep", "--plot", "s.png"], "--plot"), (["--repeat", "3"], "--episodes"),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--episodes", "0"], "--episodes"),
+        (["--workers", "0"], "--workers"),
+        (["--profiles", "ideal,wobbly"], "wobbly"),
+        (["--profiles", ","], "--profiles"),
+        (["--json", "/proc/no/such/realism.json"], "--json"),
+        (["--json", "afile/r.json"], "--json"),
+        (["--json", "."], "directory"),
+        (["--plot", "x.svg"], ".png"),
+        (["--no-sweep", "--plot", "s.png"], "--plot"),
+        (["--repeat", "3"], "--episodes"),
+    ],
+)
 def test_bad_arguments_exit_2_with_one_sentence(args, words, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "afile").write_text("")
@@ -270,8 +334,24 @@ def _one_ring_seed() -> int:
 def test_one_real_episode_writes_the_json_document(tmp_path):
     seed = _one_ring_seed()
     out = tmp_path / "r.json"
-    res = CliRunner().invoke(app, ["bench", "realism", "--episodes", "1", "--profiles", "ideal", "--no-sweep",
-                                   "--workers", "1", "--seed", str(seed), "--json", str(out)])
+    res = CliRunner().invoke(
+        app,
+        [
+            "bench",
+            "realism",
+            "--episodes",
+            "1",
+            "--profiles",
+            "ideal",
+            "--no-sweep",
+            "--workers",
+            "1",
+            "--seed",
+            str(seed),
+            "--json",
+            str(out),
+        ],
+    )
     assert res.exit_code == 0, res.output
     doc = json.loads(out.read_text())
     assert doc["benchmark"] == "realism" and set(doc["machine"]) == {"cpu", "cores", "python"}

@@ -45,12 +45,16 @@ def test_planning_rows_compare_the_same_problem():
         mode, optimize = row["name"].split("/")[1], row["name"].endswith("/optimize")
         for ref in ("baseline", "incmode"):  # a reference out of its budget found no horizon
             assert row[f"{ref}_horizon"] == row["horizon"] or row[f"{ref}_timed_out"], (row["name"], ref)
-        fd_keys = [k for k in row if k.startswith(("fast_downward_", "speedup_vs_fast_downward")) and k != "fast_downward_note"]
+        fd_keys = [
+            k for k in row if k.startswith(("fast_downward_", "speedup_vs_fast_downward")) and k != "fast_downward_note"
+        ]
         if mode == "sequential" and not optimize and row.get("fast_downward_timed_out"):
             # out of its budget: no plan, no phases, the ratio a lower bound on the budget
             assert row["fast_downward_plan_length"] is None and row["fast_downward_search_s"] is None
             assert row["fast_downward_total_s"] >= 60.0
-            assert row["speedup_vs_fast_downward_total"] == pytest.approx(row["fast_downward_total_s"] / row["median_s"])
+            assert row["speedup_vs_fast_downward_total"] == pytest.approx(
+                row["fast_downward_total_s"] / row["median_s"]
+            )
         elif mode == "sequential" and not optimize:
             assert row["fast_downward_plan_length"] == row["horizon"]
             assert row["fast_downward_search_s"] < row["fast_downward_planner_s"] < row["fast_downward_total_s"]
@@ -60,15 +64,24 @@ def test_planning_rows_compare_the_same_problem():
         if optimize:
             assert "incmode_cost" in row and "cost" in row
     paper = {r["name"]: r["paper_s"] for r in rows if "paper_s" in r}
-    assert paper == {"a/sequential": 0.108, "a/sequential/optimize": 0.424, "b/sequential": 0.133, "c/parallel": 0.113,
-                     "complete/sequential": 1.780, "complete/sequential/optimize": 8.636}
+    assert paper == {
+        "a/sequential": 0.108,
+        "a/sequential/optimize": 0.424,
+        "b/sequential": 0.133,
+        "c/parallel": 0.113,
+        "complete/sequential": 1.780,
+        "complete/sequential/optimize": 8.636,
+    }
 
 
 def test_motion_rows_compare_the_same_motion():
     rows = {r["name"]: r for r in _doc("motion")["rows"]}
     free, avoiding = rows["rollout_1khz_pose"], rows["rollout_1khz_pose_8obstacles"]
     for row in (free, avoiding):
-        assert "semi-implicit Euler" in row["integrator"] and "semi-implicit Euler" in row["movement_primitives_integrator"]
+        assert (
+            "semi-implicit Euler" in row["integrator"]
+            and "semi-implicit Euler" in row["movement_primitives_integrator"]
+        )
         assert row["steps"] == row["movement_primitives_steps"] == 1000
     assert free["min_peg_clearance_mm"] < 0 < avoiding["min_peg_clearance_mm"]
     assert free["movement_primitives_path_deviation_mm"] < 1.0
@@ -76,8 +89,8 @@ def test_motion_rows_compare_the_same_motion():
 
 def test_readme_reports_every_row():
     readme = (ROOT / "README.md").read_text()
-    section = readme[readme.index("## Benchmarks"):]
-    motion_table = readme[readme.index("## Motion"):readme.index("## Running a task end to end")]
+    section = readme[readme.index("## Benchmarks") :]
+    motion_table = readme[readme.index("## Motion") : readme.index("## Running a task end to end")]
     for path in RESULTS:
         for row in json.loads(path.read_text())["rows"]:
             shown = re.search(rf"\|\s*`?{re.escape(row['name'])}`?[\s|(:]", section)

@@ -15,12 +15,11 @@ import numpy as np
 import pytest
 
 from autosurg.bench.handeye_sim import SIM_TARGET
-from autosurg.sim import SimClock
 from autosurg.execution.arm_correction import ArmCorrection, CorrectedArm, psm_kinematics
 from autosurg.execution.calibration import CalibrationFailed, calibrate_at_start
 from autosurg.execution.calibration_motion import settle
 from autosurg.execution.errors import RunFailure
-from autosurg.sim import SimWorld
+from autosurg.sim import SimClock, SimWorld
 from autosurg.sim.kinematics import IKError
 from autosurg.sim.layout import ring_grasp_pose, tool_down_pose
 from autosurg.sim.model import CALIBRATION_TARGET_SPHERES
@@ -48,8 +47,10 @@ def _task_poses(arm: str) -> list[np.ndarray]:
     """Grasp poses of a flat ring on the arm's half, at least 29 mm from scenario a's pegs and
     rings, and the hand-over holds of ``arm``."""
     side = -1.0 if arm == "psm1" else 1.0
-    poses = [tool_down_pose(np.array([side * x, y, RING_TUBE_RADIUS]), h)
-             for x, y, h in ((0.045, 0.0, 0.3), (0.085, -0.005, 2.0), (0.015, -0.02, -1.2))]
+    poses = [
+        tool_down_pose(np.array([side * x, y, RING_TUBE_RADIUS]), h)
+        for x, y, h in ((0.045, 0.0, 0.3), (0.085, -0.005, 2.0), (0.015, -0.02, -1.2))
+    ]
     c = np.asarray(HANDOVER_POINT, float)
     poses += [ring_grasp_pose(c, 0.0 if side > 0 else np.pi), ring_grasp_pose(c, np.pi / 2)]
     return poses
@@ -140,16 +141,21 @@ def test_out_of_reach_poses_raise_ik_errors_naming_the_arm(calibrated):
     with pytest.raises(IKError, match=r"psm2 \(calibrated\).*out of reach"):
         arm.servo_pose(Pose.from_matrix(tool_down_pose(np.array([0.09, 0.0, -0.2]))))
     with pytest.raises(InputError, match="does not report its joints"):
-        CorrectedArm(object.__new__(type("Bare", (), {"name": "x"})), ArmCorrection("x", np.zeros(6), np.eye(4)), kin["psm1"])
+        CorrectedArm(
+            object.__new__(type("Bare", (), {"name": "x"})), ArmCorrection("x", np.zeros(6), np.eye(4)), kin["psm1"]
+        )
 
 
 def test_an_arm_without_a_target_fails_the_calibration_in_one_sentence():
     world = SimWorld(load_scenario("a"), seed=4, realism="dvrk", calibration_target="psm1")
     camera = world.camera(seed=4)
     kin = psm_kinematics(world.layout.T_world_rcm)
-    with pytest.raises(CalibrationFailed, match=r"saw the target of psm1 in \d+ and of psm2 in 0 of the \d+ poses") as exc:
-        calibrate_at_start(world.arms, camera, SimClock(world), kin, target=SIM_TARGET, seed=4, views_per_arm=10,
-                           time_budget=1.5)
+    with pytest.raises(
+        CalibrationFailed, match=r"saw the target of psm1 in \d+ and of psm2 in 0 of the \d+ poses"
+    ) as exc:
+        calibrate_at_start(
+            world.arms, camera, SimClock(world), kin, target=SIM_TARGET, seed=4, views_per_arm=10, time_budget=1.5
+        )
     camera.close()
     assert isinstance(exc.value, RunFailure) and exc.value.kind == "calibration"
     with pytest.raises(InputError, match="at least 10 views"):
@@ -166,12 +172,15 @@ def test_targets_on_both_arms_are_rigid_on_their_tools_and_come_off_one_at_a_tim
     for a in world.calibration_arms:
         tip = world.tool_tip(a)
         for colour, offset in CALIBRATION_TARGET_SPHERES.items():
-            np.testing.assert_allclose(world.calibration_sphere_centres(a)[colour], tip[:3, :3] @ offset + tip[:3, 3], atol=1e-6)
+            np.testing.assert_allclose(
+                world.calibration_sphere_centres(a)[colour], tip[:3, :3] @ offset + tip[:3, 3], atol=1e-6
+            )
     hidden = world.model.geom_group.copy()
     world.remove_calibration_target("psm2")
     changed = np.flatnonzero(world.model.geom_group != hidden)
-    assert len(changed) == 8 and all(world.model.geom(int(g)).name in ("", *(f"psm2_calib_{c}" for c in CALIBRATION_TARGET_SPHERES))
-                                     for g in changed)
+    assert len(changed) == 8 and all(
+        world.model.geom(int(g)).name in ("", *(f"psm2_calib_{c}" for c in CALIBRATION_TARGET_SPHERES)) for g in changed
+    )
     assert all(world.model.body_parentid[world.model.geom_bodyid[g]] >= 0 for g in changed)
     world.remove_calibration_target()
     assert len(np.flatnonzero(world.model.geom_group != hidden)) == 16
@@ -197,8 +206,12 @@ def test_with_the_true_parameters_the_correction_lands_the_tip_whichever_way_the
     for name, play in (("with play", e.backlash / 2), ("without", np.zeros(6))):
         corrected = {arm: CorrectedArm(world.arms[arm], ArmCorrection(arm, e.joint_offsets, T_rcm, play), kin[arm])}
         errs, beliefs = [], []
-        for p, start in (((0.05, 0.0, 0.01), (0.0, 0.0, 0.02)), ((0.05, 0.0, 0.01), (0.02, 0.02, -0.008)),
-                         ((0.03, -0.02, 0.02), (-0.02, -0.01, 0.015)), ((0.03, -0.02, 0.02), (0.015, 0.02, -0.01))):
+        for p, start in (
+            ((0.05, 0.0, 0.01), (0.0, 0.0, 0.02)),
+            ((0.05, 0.0, 0.01), (0.02, 0.02, -0.008)),
+            ((0.03, -0.02, 0.02), (-0.02, -0.01, 0.015)),
+            ((0.03, -0.02, 0.02), (0.015, 0.02, -0.01)),
+        ):
             T = tool_down_pose(np.array(p), np.pi / 2)
             S = T.copy()
             S[:3, 3] += start  # approach from this side

@@ -21,7 +21,12 @@ from autosurg.bench.handeye_sim import SIM_TARGET
 from autosurg.execution.arm_correction import psm_kinematics
 from autosurg.execution.calibration_motion import calibration_poses, task_check_joints
 from autosurg.perception.arm_calibration import (
-    ArmView, BoardPlane, CalibrationRejected, OffsetPrior, corrected_tip, plausibility_problems,
+    ArmView,
+    BoardPlane,
+    CalibrationRejected,
+    OffsetPrior,
+    corrected_tip,
+    plausibility_problems,
     solve_joint_calibration,
 )
 from autosurg.sim.layout import SceneLayout
@@ -50,7 +55,12 @@ def _pose_joints() -> dict[str, np.ndarray]:
     """Per arm, the joints of 12 well-spread calibration poses (the driver's own poses)."""
     out = {}
     for a, kin in KIN.items():
-        out[a] = np.array([kin.inverse(np.linalg.inv(kin.T_world_rcm) @ T, None) for T in calibration_poses(kin, 12, seed=11, candidates=80)])
+        out[a] = np.array(
+            [
+                kin.inverse(np.linalg.inv(kin.T_world_rcm) @ T, None)
+                for T in calibration_poses(kin, 12, seed=11, candidates=80)
+            ]
+        )
     return out
 
 
@@ -101,8 +111,9 @@ CHECKS = {a: task_check_joints(k) for a, k in KIN.items()}
 def test_noise_free_views_give_back_the_truth_exactly():
     rng = np.random.default_rng(1)
     truth, X = _truth(rng)
-    cal = solve_joint_calibration(_views(truth, X, rng, noise=0.0), MODELS, SIM_TARGET, _start(X, rng), plane=_plane(X),
-                                  check_joints=CHECKS)
+    cal = solve_joint_calibration(
+        _views(truth, X, rng, noise=0.0), MODELS, SIM_TARGET, _start(X, rng), plane=_plane(X), check_joints=CHECKS
+    )
     # exact but for the weak prior's pull (sub-micrometre)
     assert cal.rms < 1e-6 and cal.plane_used
     for a, c in cal.arms.items():
@@ -112,8 +123,11 @@ def test_noise_free_views_give_back_the_truth_exactly():
         np.testing.assert_allclose(c.joint_offsets, dq, atol=1e-4)
         assert abs(c.rcm_offset[2] - rcm[2]) < 2e-6
         # the tip as the camera sees it does not depend on that shift
-        np.testing.assert_allclose(_tips_in_camera(cal.T_world_camera, a, c.joint_offsets, c.rcm_offset, CHECKS[a]),
-                                   _tips_in_camera(X, a, dq, rcm, CHECKS[a]), atol=2e-6)
+        np.testing.assert_allclose(
+            _tips_in_camera(cal.T_world_camera, a, c.joint_offsets, c.rcm_offset, CHECKS[a]),
+            _tips_in_camera(X, a, dq, rcm, CHECKS[a]),
+            atol=2e-6,
+        )
     # the shared horizontal shift: what the RCMs moved by together, the camera too
     shift = [cal.arms[a].rcm_offset - truth[a][1] for a in KIN]
     np.testing.assert_allclose(shift[0][:2], shift[1][:2], atol=2e-6)
@@ -126,8 +140,9 @@ def test_noise_free_views_give_back_the_truth_exactly():
 def test_noisy_views_recover_the_offsets_within_their_reported_uncertainty(seed):
     rng = np.random.default_rng(seed)
     truth, X = _truth(rng)
-    cal = solve_joint_calibration(_views(truth, X, rng), MODELS, SIM_TARGET, _start(X, rng), plane=_plane(X),
-                                  check_joints=CHECKS)
+    cal = solve_joint_calibration(
+        _views(truth, X, rng), MODELS, SIM_TARGET, _start(X, rng), plane=_plane(X), check_joints=CHECKS
+    )
     assert 0.7e-4 < cal.rms < 1.3e-4  # the residuals are the 0.1 mm noise put in
     assert not plausibility_problems(cal)
     for a, c in cal.arms.items():
@@ -135,8 +150,11 @@ def test_noisy_views_recover_the_offsets_within_their_reported_uncertainty(seed)
         z = np.abs(c.joint_offsets - dq) / c.joint_offsets_sd
         assert np.all(z < 4.0), (a, z)
         assert abs(c.rcm_offset[2] - rcm[2]) < 4 * c.rcm_offset_sd[2]
-        err = np.linalg.norm(_tips_in_camera(cal.T_world_camera, a, c.joint_offsets, c.rcm_offset, CHECKS[a])
-                             - _tips_in_camera(X, a, dq, rcm, CHECKS[a]), axis=1)
+        err = np.linalg.norm(
+            _tips_in_camera(cal.T_world_camera, a, c.joint_offsets, c.rcm_offset, CHECKS[a])
+            - _tips_in_camera(X, a, dq, rcm, CHECKS[a]),
+            axis=1,
+        )
         assert err.max() < 0.25e-3  # grasp-like poses, 25-60 mm below the calibration poses
         assert err.max() < 4 * c.tip_sd[1]
         assert c.tip_sd_vertical[1] < 0.1e-3
@@ -145,8 +163,10 @@ def test_noisy_views_recover_the_offsets_within_their_reported_uncertainty(seed)
 def test_the_cables_play_is_recovered_from_views_that_record_the_last_motion():
     rng = np.random.default_rng(10)
     truth, X = _truth(rng)
-    play = {a: np.array([rng.uniform(0.02, 0.1) * DEG, rng.uniform(0.02, 0.1) * DEG, rng.uniform(2e-5, 1.5e-4), 0, 0, 0])
-            for a in KIN}
+    play = {
+        a: np.array([rng.uniform(0.02, 0.1) * DEG, rng.uniform(0.02, 0.1) * DEG, rng.uniform(2e-5, 1.5e-4), 0, 0, 0])
+        for a in KIN
+    }
     views = _views(truth, X, rng, noise=0.0, play=play)
     cal = solve_joint_calibration(views, MODELS, SIM_TARGET, _start(X, rng), plane=_plane(X), check_joints=CHECKS)
     for a, c in cal.arms.items():
@@ -162,11 +182,16 @@ def test_the_cables_play_is_recovered_from_views_that_record_the_last_motion():
 def test_without_the_board_plane_the_tip_as_the_camera_sees_it_is_still_recovered():
     rng = np.random.default_rng(5)
     truth, X = _truth(rng)
-    cal = solve_joint_calibration(_views(truth, X, rng, noise=0.0), MODELS, SIM_TARGET, _start(X, rng), check_joints=CHECKS)
+    cal = solve_joint_calibration(
+        _views(truth, X, rng, noise=0.0), MODELS, SIM_TARGET, _start(X, rng), check_joints=CHECKS
+    )
     assert not cal.plane_used
     for a, c in cal.arms.items():
-        np.testing.assert_allclose(_tips_in_camera(cal.T_world_camera, a, c.joint_offsets, c.rcm_offset, CHECKS[a]),
-                                   _tips_in_camera(X, a, *truth[a], CHECKS[a]), atol=2e-6)
+        np.testing.assert_allclose(
+            _tips_in_camera(cal.T_world_camera, a, c.joint_offsets, c.rcm_offset, CHECKS[a]),
+            _tips_in_camera(X, a, *truth[a], CHECKS[a]),
+            atol=2e-6,
+        )
         # the outer pitch is fixed by the views alone (its axis is not the gauge's)
         assert abs(c.joint_offsets[1] - truth[a][0][1]) < 1e-4
 
@@ -188,14 +213,17 @@ def test_views_the_model_cannot_explain_are_rejected():
     # a target built wrong: its yellow sphere 2 mm off the layout, so every view is off
     # by a pose-dependent amount that no offset explains
     model = {**SIM_TARGET.model(), "yellow": SIM_TARGET.model()["yellow"] + np.array([0.0, 0.002, 0.0])}
-    cal = solve_joint_calibration(_views(truth, X, rng, layout=model), MODELS, SIM_TARGET, _start(X, rng),
-                                  plane=_plane(X), drop_outliers=False)
+    cal = solve_joint_calibration(
+        _views(truth, X, rng, layout=model), MODELS, SIM_TARGET, _start(X, rng), plane=_plane(X), drop_outliers=False
+    )
     problems = plausibility_problems(cal)
     assert problems and "off the calibrated model" in problems[0]
     # many outliers: too few views are left to calibrate an arm
     views = _views(truth, X, rng)
-    views = [ArmView(v.arm, v.joints, {**v.centres, "red": v.centres["red"] + 0.003}) if i % 2 else v
-             for i, v in enumerate(views)]
+    views = [
+        ArmView(v.arm, v.joints, {**v.centres, "red": v.centres["red"] + 0.003}) if i % 2 else v
+        for i, v in enumerate(views)
+    ]
     with pytest.raises(CalibrationRejected, match="disagree with the kinematic model"):
         solve_joint_calibration(views, MODELS, SIM_TARGET, _start(X, rng), plane=_plane(X))
 
@@ -204,8 +232,9 @@ def test_views_from_one_pose_do_not_fix_the_tip_and_are_rejected():
     rng = np.random.default_rng(8)
     truth, X = _truth(rng)
     joints = {a: q[0] for a, q in _pose_joints().items()}
-    cal = solve_joint_calibration(_views(truth, X, rng, joints=joints), MODELS, SIM_TARGET, _start(X, rng),
-                                  plane=_plane(X), check_joints=CHECKS)
+    cal = solve_joint_calibration(
+        _views(truth, X, rng, joints=joints), MODELS, SIM_TARGET, _start(X, rng), plane=_plane(X), check_joints=CHECKS
+    )
     assert any("fix the tip height only" in p for p in plausibility_problems(cal))
 
 
@@ -233,6 +262,8 @@ def test_perception_solver_does_not_import_the_simulator():
     import subprocess
     import sys
 
-    code = "import sys, autosurg.perception.arm_calibration; print(any(m.startswith('autosurg.sim') for m in sys.modules))"
+    code = (
+        "import sys, autosurg.perception.arm_calibration; print(any(m.startswith('autosurg.sim') for m in sys.modules))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"

@@ -21,16 +21,21 @@ from autosurg.reasoning.plan import STATUSES
 from autosurg.world import RING_COLOURS, InconsistentFactsError
 from autosurg.world.scenario import DEFAULT_PEGS
 
-FUZZ = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow,
-                                                                       HealthCheck.function_scoped_fixture])
+FUZZ = settings(
+    max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture]
+)
 
 _floats = st.floats(allow_nan=True, allow_infinity=True, width=32)
 _clouds = st.one_of(
     hnp.arrays(np.float64, hnp.array_shapes(min_dims=1, max_dims=3, min_side=0, max_side=40), elements=_floats),
-    hnp.arrays(np.float32, st.tuples(st.integers(0, 300), st.just(3)),
-               elements=st.floats(-0.25, 0.25, width=32) | _floats),
+    hnp.arrays(
+        np.float32, st.tuples(st.integers(0, 300), st.just(3)), elements=st.floats(-0.25, 0.25, width=32) | _floats
+    ),
     st.lists(st.lists(_floats, max_size=4), max_size=10),
-    st.just(None), st.just("cloud"), st.just(np.zeros((5, 3), dtype=object)), st.just(np.zeros((4, 3), dtype=bool)),
+    st.just(None),
+    st.just("cloud"),
+    st.just(np.zeros((5, 3), dtype=object)),
+    st.just(np.zeros((4, 3), dtype=bool)),
 )
 
 
@@ -54,8 +59,15 @@ class _Camera:
     """A DepthCamera stand-in whose frames are whatever the test hands it."""
 
     def __init__(self, frame):
-        self.intrinsics = SimpleNamespace(width=64, height=48, fx=50.0, fy=50.0, cx=32.0, cy=24.0,
-                                          matrix=lambda: np.array([[50.0, 0, 32], [0, 50.0, 24], [0, 0, 1]]))
+        self.intrinsics = SimpleNamespace(
+            width=64,
+            height=48,
+            fx=50.0,
+            fy=50.0,
+            cx=32.0,
+            cy=24.0,
+            matrix=lambda: np.array([[50.0, 0, 32], [0, 50.0, 24], [0, 0, 1]]),
+        )
         self.T_world_camera = np.eye(4)
         self.T_world_camera[2, 3] = 0.2
         self.frame = frame
@@ -66,12 +78,19 @@ class _Camera:
 
 _frames = st.builds(
     lambda rgb, depth: SimpleNamespace(rgb=rgb, depth=depth),
-    st.one_of(hnp.arrays(np.uint8, st.sampled_from([(48, 64, 3), (48, 64), (47, 64, 3), (48, 64, 4), (0, 0, 3), (3,)])),
-              hnp.arrays(np.float64, st.sampled_from([(48, 64, 3), (10, 10, 3)]), elements=_floats),
-              st.just(None), st.just("rgb")),
-    st.one_of(hnp.arrays(np.float32, st.sampled_from([(48, 64), (48, 63), (24, 32), (48, 64, 1), (0,), ()]),
-                         elements=_floats),
-              st.just(None), st.just([[0.2] * 64] * 48)),
+    st.one_of(
+        hnp.arrays(np.uint8, st.sampled_from([(48, 64, 3), (48, 64), (47, 64, 3), (48, 64, 4), (0, 0, 3), (3,)])),
+        hnp.arrays(np.float64, st.sampled_from([(48, 64, 3), (10, 10, 3)]), elements=_floats),
+        st.just(None),
+        st.just("rgb"),
+    ),
+    st.one_of(
+        hnp.arrays(
+            np.float32, st.sampled_from([(48, 64), (48, 63), (24, 32), (48, 64, 1), (0,), ()]), elements=_floats
+        ),
+        st.just(None),
+        st.just([[0.2] * 64] * 48),
+    ),
 )
 
 

@@ -44,7 +44,11 @@ def test_every_pattern_side_and_count_is_drawn(drawn):
     seen = {p for sc in drawn.values() for p in ring_patterns(sc).values()}
     counts = {len(sc.rings) for sc in drawn.values()}
     sides = {sc.ring_position(c)[0] < 0 for sc in drawn.values() for c in sc.rings if sc.ring_position(c) is not None}
-    more = {p for s in range(40, 70) for p in ring_patterns(random_scenario(s)).values()} if seen != set(PATTERNS) else set()
+    more = (
+        {p for s in range(40, 70) for p in ring_patterns(random_scenario(s)).values()}
+        if seen != set(PATTERNS)
+        else set()
+    )
     assert seen | more == set(PATTERNS)
     assert counts >= {1, 2, 3} and sides == {True, False}
 

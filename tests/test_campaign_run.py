@@ -26,10 +26,17 @@ from autosurg.campaign import ResultsStore, load_spec, plan_episode
 from autosurg.cli import app
 
 SRC = Path(__file__).resolve().parents[1] / "src"
-SPEC = {"name": "tiny", "episodes": 2, "seed": 1,
-        "scenarios": {"random": {"min_rings": 1, "max_rings": 1, "weights": {"hand": 1.0}}},
-        "profiles": ["dvrk"], "faults": {"mix": "random", "per_episode": [1, 1]}, "sensor": "oracle",
-        "calibrate": False, "reports": "all"}
+SPEC = {
+    "name": "tiny",
+    "episodes": 2,
+    "seed": 1,
+    "scenarios": {"random": {"min_rings": 1, "max_rings": 1, "weights": {"hand": 1.0}}},
+    "profiles": ["dvrk"],
+    "faults": {"mix": "random", "per_episode": [1, 1]},
+    "sensor": "oracle",
+    "calibrate": False,
+    "reports": "all",
+}
 
 
 def _spec_file(path: Path, **kw) -> Path:
@@ -80,7 +87,9 @@ def test_replay_gives_the_same_episode(local_run):
     d, _ = local_run
     out = d / "out"
     rec = _records(out)[1]
-    res = CliRunner().invoke(app, ["run", "--replay", str(out / "episodes" / "1"), "--out", str(d / "replay"), "--json"])
+    res = CliRunner().invoke(
+        app, ["run", "--replay", str(out / "episodes" / "1"), "--out", str(d / "replay"), "--json"]
+    )
     assert res.exit_code == (0 if rec["success"] else 1), res.output
     got = json.loads(res.output.strip().splitlines()[0])
     assert got["replay_of"] == {"campaign": "tiny", "index": 1, "recorded": True, "same_trace": True}
@@ -104,8 +113,9 @@ def _children(pid: int) -> set[int]:
 
 
 def test_a_campaign_killed_with_sigkill_resumes_without_losing_or_doubling(tmp_path):
-    spec = _spec_file(tmp_path / "k.yaml", episodes=3, seed=2, reports="none",
-                      faults={"mix": "random", "per_episode": [0, 0]})
+    spec = _spec_file(
+        tmp_path / "k.yaml", episodes=3, seed=2, reports="none", faults={"mix": "random", "per_episode": [0, 0]}
+    )
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "autosurg.cli", "campaign", str(spec), "--out", str(out), "--workers", "2"]
     proc = subprocess.Popen(cmd, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -123,8 +133,9 @@ def test_a_campaign_killed_with_sigkill_resumes_without_losing_or_doubling(tmp_p
     assert 1 <= len(first) < 3
     # the workers notice their campaign is gone and end (no orphan keeps running an episode)
     t1 = time.time()
-    while time.time() - t1 < 10 and any(Path(f"/proc/{k}").exists() and "Z" not in Path(f"/proc/{k}/stat").read_text().split()[2]
-                                        for k in kids):
+    while time.time() - t1 < 10 and any(
+        Path(f"/proc/{k}").exists() and "Z" not in Path(f"/proc/{k}/stat").read_text().split()[2] for k in kids
+    ):
         time.sleep(0.2)
     alive = [k for k in kids if Path(f"/proc/{k}").exists() and Path(f"/proc/{k}/stat").read_text().split()[2] != "Z"]
     assert not alive, f"worker processes {alive} outlived the killed campaign"
@@ -174,10 +185,24 @@ def ray_cluster(tmp_path):
         # a head node must register within Ray's fixed 30 s; on a loaded host it may not: try again
         for _ in range(3):
             port = _free_port()
-            starter = subprocess.Popen([str(ray_bin), "start", "--head", "--node-ip-address=127.0.0.1", f"--port={port}",
-                                        "--num-cpus=2", "--include-dashboard=false", "--disable-usage-stats",
-                                        f"--temp-dir={temp}"], env=env, start_new_session=True,
-                                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            starter = subprocess.Popen(
+                [
+                    str(ray_bin),
+                    "start",
+                    "--head",
+                    "--node-ip-address=127.0.0.1",
+                    f"--port={port}",
+                    "--num-cpus=2",
+                    "--include-dashboard=false",
+                    "--disable-usage-stats",
+                    f"--temp-dir={temp}",
+                ],
+                env=env,
+                start_new_session=True,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT,
+                text=True,
+            )
             pgids.append(starter.pid)
             log, _ = starter.communicate(timeout=180)
             if starter.returncode == 0:
@@ -196,8 +221,24 @@ def test_a_real_local_ray_cluster_runs_the_same_episodes(ray_cluster, local_run,
     address, env = ray_cluster
     d, _ = local_run
     out = tmp_path / "ray-out"
-    res = subprocess.run([sys.executable, "-m", "autosurg.cli", "campaign", str(d / "tiny.yaml"), "--out", str(out),
-                          "--ray", address, "--json"], env=env, capture_output=True, text=True, timeout=600)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "autosurg.cli",
+            "campaign",
+            str(d / "tiny.yaml"),
+            "--out",
+            str(out),
+            "--ray",
+            address,
+            "--json",
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert res.returncode in (0, 1), res.stderr[-3000:]
     local, ray = _records(d / "out"), _records(out)
     assert sorted(ray) == [0, 1]
@@ -212,7 +253,22 @@ def test_a_real_local_ray_cluster_runs_the_same_episodes(ray_cluster, local_run,
 
 def test_an_unreachable_ray_cluster_is_bad_input_and_writes_nothing(tmp_path):
     spec = _spec_file(tmp_path / "t.yaml")
-    res = subprocess.run([sys.executable, "-m", "autosurg.cli", "campaign", str(spec), "--out", str(tmp_path / "o"),
-                          "--ray", f"127.0.0.1:{_free_port()}"], env=_env(), capture_output=True, text=True, timeout=300)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "autosurg.cli",
+            "campaign",
+            str(spec),
+            "--out",
+            str(tmp_path / "o"),
+            "--ray",
+            f"127.0.0.1:{_free_port()}",
+        ],
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert res.returncode == 2 and "no Ray cluster could be reached" in res.stderr, res.stderr[-2000:]
     assert "Traceback" not in res.stderr and not (tmp_path / "o").exists()

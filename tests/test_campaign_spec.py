@@ -14,7 +14,14 @@ from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from autosurg.campaign import (
-    BUILTIN_SPECS, FaultMix, SpecError, episode_seeds, load_spec, parse_spec, plan_episode, random_fault_mix,
+    BUILTIN_SPECS,
+    FaultMix,
+    SpecError,
+    episode_seeds,
+    load_spec,
+    parse_spec,
+    plan_episode,
+    random_fault_mix,
 )
 from autosurg.campaign.episodes import EpisodePlan
 from autosurg.campaign.faultmix import DISTURBANCES
@@ -37,8 +44,15 @@ def test_builtin_specs_load_with_their_documented_sizes():
 
 
 def _spec(**kw):
-    base = {"name": "t", "episodes": 12, "seed": 3, "scenarios": {"random": {"max_rings": 2}},
-            "profiles": ["dvrk", "harsh"], "modes": ["sequential", "parallel"], "optimize": 0.5}
+    base = {
+        "name": "t",
+        "episodes": 12,
+        "seed": 3,
+        "scenarios": {"random": {"max_rings": 2}},
+        "profiles": ["dvrk", "harsh"],
+        "modes": ["sequential", "parallel"],
+        "optimize": 0.5,
+    }
     return parse_spec({**base, **kw}, "test spec")
 
 
@@ -64,7 +78,9 @@ def test_each_episode_is_derived_from_the_master_seed_alone():
 
 
 def test_scenario_files_cycle_with_their_default_faults():
-    spec = parse_spec({"name": "p", "episodes": 4, "scenarios": {"files": ["a", "b"]}, "faults": {"mix": "default"}}, "x")
+    spec = parse_spec(
+        {"name": "p", "episodes": 4, "scenarios": {"files": ["a", "b"]}, "faults": {"mix": "default"}}, "x"
+    )
     plans = [plan_episode(spec, i) for i in range(4)]
     assert [p.scenario_name for p in plans] == ["a", "b", "a", "b"]
     assert plans[0].faults == [{"kind": "slip", "on_event": "grasp", "ring": "yellow", "arm": "psm1", "delay": 0.5}]
@@ -81,14 +97,25 @@ def test_fault_mix_rates_are_respected():
     assert all(f.kind == "place" for s in range(10) for f in none.draw(s, sc))
 
 
-@pytest.mark.parametrize("data, words", [
-    ([], "mapping"), ({"episodes": 0}, "episodes"), ({"episodes": True}, "episodes"), ({"wobble": 1}, "wobble"),
-    ({"profiles": ["dvrk", "nope"]}, "profiles"), ({"scenarios": {"files": ["no/such.yaml"]}}, "no/such.yaml"),
-    ({"scenarios": {"random": {"max_rings": 9}}}, "max_rings"), ({"faults": {"mix": "some"}}, "faults"),
-    ({"faults": [{"kind": "explode", "at_time": 1}]}, "explode"), ({"modes": ["scenario", "parallel"]}, "scenario"),
-    ({"optimize": 2}, "optimize"), ({"wall_budget_s": float("nan")}, "wall_budget_s"),
-    ({"targets": {"speed": 1}}, "targets"), ({"faults": {"mix": "random", "per_episode": [3, 1]}}, "per_episode"),
-])
+@pytest.mark.parametrize(
+    "data, words",
+    [
+        ([], "mapping"),
+        ({"episodes": 0}, "episodes"),
+        ({"episodes": True}, "episodes"),
+        ({"wobble": 1}, "wobble"),
+        ({"profiles": ["dvrk", "nope"]}, "profiles"),
+        ({"scenarios": {"files": ["no/such.yaml"]}}, "no/such.yaml"),
+        ({"scenarios": {"random": {"max_rings": 9}}}, "max_rings"),
+        ({"faults": {"mix": "some"}}, "faults"),
+        ({"faults": [{"kind": "explode", "at_time": 1}]}, "explode"),
+        ({"modes": ["scenario", "parallel"]}, "scenario"),
+        ({"optimize": 2}, "optimize"),
+        ({"wall_budget_s": float("nan")}, "wall_budget_s"),
+        ({"targets": {"speed": 1}}, "targets"),
+        ({"faults": {"mix": "random", "per_episode": [3, 1]}}, "per_episode"),
+    ],
+)
 def test_bad_specs_name_the_field(data, words):
     with pytest.raises(SpecError, match=None) as exc:
         parse_spec(data, "spec x")
@@ -96,14 +123,66 @@ def test_bad_specs_name_the_field(data, words):
     assert words in msg and msg.startswith("spec x") and msg.endswith(".") and "\n" not in msg
 
 
-_keys = st.sampled_from(["name", "episodes", "seed", "scenarios", "profiles", "faults", "modes", "optimize", "sensor",
-                         "calibrate", "time_budget_s", "wall_budget_s", "targets", "reports", "random", "files", "mix",
-                         "kinds", "per_episode", "window_s", "min_rings", "max_rings", "weights", "slip", "base", "dvrk"])
-_scalars = st.one_of(st.none(), st.booleans(), st.integers(-5, 2000), st.floats(allow_nan=True, allow_infinity=True),
-                     st.sampled_from(["dvrk", "ideal", "random", "default", "none", "a", "sequential", "scenario", "camera",
-                                      "oracle", "auto", "slip", "push", "", "x" * 300]))
-_values = st.recursive(_scalars, lambda inner: st.one_of(st.lists(inner, max_size=4),
-                                                         st.dictionaries(_keys, inner, max_size=4)), max_leaves=12)
+_keys = st.sampled_from(
+    [
+        "name",
+        "episodes",
+        "seed",
+        "scenarios",
+        "profiles",
+        "faults",
+        "modes",
+        "optimize",
+        "sensor",
+        "calibrate",
+        "time_budget_s",
+        "wall_budget_s",
+        "targets",
+        "reports",
+        "random",
+        "files",
+        "mix",
+        "kinds",
+        "per_episode",
+        "window_s",
+        "min_rings",
+        "max_rings",
+        "weights",
+        "slip",
+        "base",
+        "dvrk",
+    ]
+)
+_scalars = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.integers(-5, 2000),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.sampled_from(
+        [
+            "dvrk",
+            "ideal",
+            "random",
+            "default",
+            "none",
+            "a",
+            "sequential",
+            "scenario",
+            "camera",
+            "oracle",
+            "auto",
+            "slip",
+            "push",
+            "",
+            "x" * 300,
+        ]
+    ),
+)
+_values = st.recursive(
+    _scalars,
+    lambda inner: st.one_of(st.lists(inner, max_size=4), st.dictionaries(_keys, inner, max_size=4)),
+    max_leaves=12,
+)
 
 
 @FUZZ
@@ -135,10 +214,17 @@ _fault_text = st.text(alphabet=string.ascii_letters + string.digits + "@:;=,.-_ 
 
 
 @FUZZ
-@given(st.one_of(_fault_text, st.builds(lambda k, w, t: f"{k}@{w}{t}",
-                                         st.sampled_from(["slip", "push", "occlude", "place", "grasp_miss", "boom"]),
-                                         st.sampled_from(["grasp", "approach", "3", "-1", "nan", "1e9", "x"]),
-                                         _fault_text)))
+@given(
+    st.one_of(
+        _fault_text,
+        st.builds(
+            lambda k, w, t: f"{k}@{w}{t}",
+            st.sampled_from(["slip", "push", "occlude", "place", "grasp_miss", "boom"]),
+            st.sampled_from(["grasp", "approach", "3", "-1", "nan", "1e9", "x"]),
+            _fault_text,
+        ),
+    )
+)
 def test_fuzzed_inline_fault_specs_are_accepted_or_refused(text):
     try:
         faults = parse_faults(text, "a")
@@ -148,8 +234,26 @@ def test_fuzzed_inline_fault_specs_are_accepted_or_refused(text):
     assert all(isinstance(f, Fault) for f in faults)
 
 
-_fault_dicts = st.dictionaries(st.sampled_from(["kind", "at_time", "on_event", "ring", "arm", "peg", "delay", "duration",
-                                                "distance", "probability", "count", "colour"]), _values, max_size=6)
+_fault_dicts = st.dictionaries(
+    st.sampled_from(
+        [
+            "kind",
+            "at_time",
+            "on_event",
+            "ring",
+            "arm",
+            "peg",
+            "delay",
+            "duration",
+            "distance",
+            "probability",
+            "count",
+            "colour",
+        ]
+    ),
+    _values,
+    max_size=6,
+)
 
 
 @FUZZ
@@ -161,19 +265,47 @@ def test_fuzzed_fault_mappings_are_accepted_or_refused(data):
         assert str(exc).strip()
 
 
-_scenario_keys = st.sampled_from(["name", "description", "arms", "pegs", "rings", "planning", "mode", "optimize", "red",
-                                  "blue", "green", "yellow", "grey1", "psm1", "psm2", "base", "peg", "hand", "left",
-                                  "right", "hidden"])
+_scenario_keys = st.sampled_from(
+    [
+        "name",
+        "description",
+        "arms",
+        "pegs",
+        "rings",
+        "planning",
+        "mode",
+        "optimize",
+        "red",
+        "blue",
+        "green",
+        "yellow",
+        "grey1",
+        "psm1",
+        "psm2",
+        "base",
+        "peg",
+        "hand",
+        "left",
+        "right",
+        "hidden",
+    ]
+)
 _scenario_values = st.recursive(
-    st.one_of(st.none(), st.booleans(), st.integers(-3, 3), st.floats(-0.2, 0.2), st.floats(allow_nan=True),
-              st.sampled_from(["left", "right", "hidden", "red", "grey1", "psm1", "sequential", "parallel", ""])),
+    st.one_of(
+        st.none(),
+        st.booleans(),
+        st.integers(-3, 3),
+        st.floats(-0.2, 0.2),
+        st.floats(allow_nan=True),
+        st.sampled_from(["left", "right", "hidden", "red", "grey1", "psm1", "sequential", "parallel", ""]),
+    ),
     lambda inner: st.one_of(st.lists(inner, max_size=3), st.dictionaries(_scenario_keys, inner, max_size=4)),
-    max_leaves=14)
+    max_leaves=14,
+)
 
 
 @FUZZ
-@given(st.one_of(st.dictionaries(_scenario_keys, _scenario_values, max_size=6),
-                 st.text(max_size=80)))
+@given(st.one_of(st.dictionaries(_scenario_keys, _scenario_values, max_size=6), st.text(max_size=80)))
 def test_fuzzed_scenario_files_are_accepted_or_refused(data):
     text = data if isinstance(data, str) else yaml.safe_dump(data)
     try:
@@ -193,9 +325,14 @@ def test_fuzzed_spec_files_exit_2_at_the_cli(tmp_path_factory, data):
     assert not (path.parent / "out" / "results.jsonl").exists()
 
 
-@pytest.mark.parametrize("args, words", [
-    (["nope"], "neither a built-in"), (["smoke", "--workers", "0"], "--workers"), (["smoke", "--ray", " "], "--ray"),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["nope"], "neither a built-in"),
+        (["smoke", "--workers", "0"], "--workers"),
+        (["smoke", "--ray", " "], "--ray"),
+    ],
+)
 def test_bad_campaign_arguments_exit_2(args, words, tmp_path):
     res = CliRunner().invoke(app, ["campaign", *args, "--out", str(tmp_path / "o")])
     assert res.exit_code == 2 and words in res.output and "Traceback" not in res.output, res.output
@@ -217,9 +354,14 @@ def test_bad_yaml_and_a_resume_of_another_campaign_exit_2(tmp_path):
     assert res.exit_code == 2 and "not written by autosurg campaign" in res.output
 
 
-@pytest.mark.parametrize("text, words", [
-    ("", "mapping"), ("index: 1\n", "missing"), ("[1, 2]", "mapping"),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("", "mapping"),
+        ("index: 1\n", "missing"),
+        ("[1, 2]", "mapping"),
+    ],
+)
 def test_bad_replay_files_exit_2(text, words, tmp_path):
     d = tmp_path / "episodes" / "0"
     d.mkdir(parents=True)

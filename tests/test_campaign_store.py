@@ -40,22 +40,46 @@ def test_a_changed_results_file_is_refused(tmp_path):
 
 
 def _rec(i, ok, profile="dvrk", faults=(), fired=(), replans=0, reason="", unsafe=0, per_ring=6.0, planning=(0.01,)):
-    return {"index": i, "success": ok, "profile": profile, "faults": [{"kind": k} for k in faults],
-            "fault_log": [{"kind": k, "fired": True, "time": 1.0, "detail": ""} for k in fired], "replans": replans,
-            "reason": "ok" if ok else f"the supervisor stopped ({reason})", "supervisor_reason": reason or "goal",
-            "stop": "goal" if ok else "runtime_failure", "error": None, "unsafe_events": unsafe,
-            "unsafe": {"tip_distance": unsafe}, "safety": {"min_tip_distance_mm": 3.0 if unsafe else 20.0},
-            "task_time_per_ring_s": per_ring if ok else None, "planning_s": list(planning), "wall_s": 10.0,
-            "sim_time_s": 20.0, "report": None if ok else f"episodes/{i}/report.html", "scenario": f"s{i}"}
+    return {
+        "index": i,
+        "success": ok,
+        "profile": profile,
+        "faults": [{"kind": k} for k in faults],
+        "fault_log": [{"kind": k, "fired": True, "time": 1.0, "detail": ""} for k in fired],
+        "replans": replans,
+        "reason": "ok" if ok else f"the supervisor stopped ({reason})",
+        "supervisor_reason": reason or "goal",
+        "stop": "goal" if ok else "runtime_failure",
+        "error": None,
+        "unsafe_events": unsafe,
+        "unsafe": {"tip_distance": unsafe},
+        "safety": {"min_tip_distance_mm": 3.0 if unsafe else 20.0},
+        "task_time_per_ring_s": per_ring if ok else None,
+        "planning_s": list(planning),
+        "wall_s": 10.0,
+        "sim_time_s": 20.0,
+        "report": None if ok else f"episodes/{i}/report.html",
+        "scenario": f"s{i}",
+    }
 
 
 def test_summary_figures_from_records():
-    recs = [_rec(0, True, faults=["slip"], fired=["slip"], replans=1),
-            _rec(1, False, faults=["slip"], fired=[], replans=0, reason="no usable frame for 2.5 s"),
-            _rec(2, False, profile="harsh", faults=["push"], fired=["push"], replans=2, reason="no usable frame for 7.1 s",
-                 unsafe=1),
-            _rec(3, True, profile="harsh", faults=["push", "slip"], fired=["push"], replans=1, per_ring=9.0),
-            _rec(4, True, planning=(0.02, 0.03))]
+    recs = [
+        _rec(0, True, faults=["slip"], fired=["slip"], replans=1),
+        _rec(1, False, faults=["slip"], fired=[], replans=0, reason="no usable frame for 2.5 s"),
+        _rec(
+            2,
+            False,
+            profile="harsh",
+            faults=["push"],
+            fired=["push"],
+            replans=2,
+            reason="no usable frame for 7.1 s",
+            unsafe=1,
+        ),
+        _rec(3, True, profile="harsh", faults=["push", "slip"], fired=["push"], replans=1, per_ring=9.0),
+        _rec(4, True, planning=(0.02, 0.03)),
+    ]
     s = summarise(None, recs)
     assert (s["episodes"], s["succeeded"], s["success_rate"]) == (5, 3, 0.6)
     assert s["success_interval"] == pytest.approx(list(wilson_interval(3, 5)), abs=1e-4)
@@ -77,11 +101,17 @@ def test_summary_figures_from_records():
 
 
 def test_failure_mode_of_a_disagreement_names_the_ground_truth():
-    r = {"supervisor_reason": "every ring in view is on the peg of its colour", "ground_truth_reason": "the red ring is on the blue peg.",
-         "reason": "the supervisor reported success (...), but by the simulator's ground truth ...", "error": None}
+    r = {
+        "supervisor_reason": "every ring in view is on the peg of its colour",
+        "ground_truth_reason": "the red ring is on the blue peg.",
+        "reason": "the supervisor reported success (...), but by the simulator's ground truth ...",
+        "error": None,
+    }
     assert failure_mode(r).startswith("the supervisor reported success but the ground truth disagrees: the red ring")
-    assert failure_mode({"supervisor_reason": "psm2 missed the ring (jaw at 0.1 deg) after 3 re-plans", "reason": "x"}) == \
-        "psm2 missed the ring (jaw at # deg) after # re-plans"
+    assert (
+        failure_mode({"supervisor_reason": "psm2 missed the ring (jaw at 0.1 deg) after 3 re-plans", "reason": "x"})
+        == "psm2 missed the ring (jaw at # deg) after # re-plans"
+    )
 
 
 def test_report_links_failed_and_unsafe_episodes():

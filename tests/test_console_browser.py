@@ -141,10 +141,14 @@ def test_live_console(tmp_path):
             page.wait_for_selector("#status[data-state=running]", timeout=WAIT_MS)
             page.click("#approve-mode")  # off: the re-plan runs at once
             # ---- slip from the page once the ring is held: failure and new plan shown
-            page.wait_for_function("[...document.querySelectorAll('.act.done')].some(e => e.textContent.includes('grasp'))",
-                                   timeout=WAIT_MS)
+            page.wait_for_function(
+                "[...document.querySelectorAll('.act.done')].some(e => e.textContent.includes('grasp'))",
+                timeout=WAIT_MS,
+            )
             page.click("#inject-slip")
-            page.wait_for_function("consoleStats.failuresShown > 0 && consoleStats.plansShown.includes(2)", timeout=WAIT_MS)
+            page.wait_for_function(
+                "consoleStats.failuresShown > 0 && consoleStats.plansShown.includes(2)", timeout=WAIT_MS
+            )
             failures = [r for r in live.episode.log.events("failure")]
             assert failures and "blue" in failures[0]["message"]
             assert any(f["kind"] == "slip" and f["fired"] for f in map(vars, world.faults.log))
@@ -171,11 +175,22 @@ def test_live_console(tmp_path):
     assert "Console controls" in report and "inject" in report and "abort" in report
     lat = st["latencies"]
     by = st["byKind"]
-    doc = {"event_to_screen_p95_ms": _p95(lat), "event_to_screen_median_ms": round(float(np.median(lat)), 1),
-           "events_timed": len(lat), "failure_ms": by.get("failure"), "plan_ms": by.get("plan"),
-           "frame_p95_ms": _p95(by.get("frame", [])), "camera_hz_median": _rate_hz(st["frameTimes"]),
-           "frames_shown": st_end["frames"], "frames_sent": live.server.frames_sent, "frames_dropped": live.server.frames_dropped,
-           "three": st["three"], "seq_gaps": st_end["gaps"], "wall_s": round(r.wall_s, 1), "sim_s": round(world.time, 2)}
+    doc = {
+        "event_to_screen_p95_ms": _p95(lat),
+        "event_to_screen_median_ms": round(float(np.median(lat)), 1),
+        "events_timed": len(lat),
+        "failure_ms": by.get("failure"),
+        "plan_ms": by.get("plan"),
+        "frame_p95_ms": _p95(by.get("frame", [])),
+        "camera_hz_median": _rate_hz(st["frameTimes"]),
+        "frames_shown": st_end["frames"],
+        "frames_sent": live.server.frames_sent,
+        "frames_dropped": live.server.frames_dropped,
+        "three": st["three"],
+        "seq_gaps": st_end["gaps"],
+        "wall_s": round(r.wall_s, 1),
+        "sim_s": round(world.time, 2),
+    }
     _save("live", doc)
     assert st["three"] == "ok" and st_end["frames"] > 3 and st_end["gaps"] == 0
 
@@ -203,10 +218,32 @@ def test_cli_console_abort(tmp_path):
     scenario = tmp_path / "one.yaml"
     scenario.write_text(ONE_RING)
     out = tmp_path / "out"
-    env = os.environ | {"PYTHONPATH": str(Path(__file__).parents[1] / "src"), "MUJOCO_GL": "egl", "PYOPENGL_PLATFORM": "egl"}
+    env = os.environ | {
+        "PYTHONPATH": str(Path(__file__).parents[1] / "src"),
+        "MUJOCO_GL": "egl",
+        "PYOPENGL_PLATFORM": "egl",
+    }
     env.pop("DISPLAY", None)
-    proc = subprocess.Popen([sys.executable, "-m", "autosurg.cli", "console", str(scenario), "--no-open", "--linger", "0",
-                             "--out", str(out), "--seed", "1"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "autosurg.cli",
+            "console",
+            str(scenario),
+            "--no-open",
+            "--linger",
+            "0",
+            "--out",
+            str(out),
+            "--seed",
+            "1",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
     try:
         line = proc.stdout.readline()
         m = re.match(r"console: (http://127\.0\.0\.1:\d+/[\w-]+/)$", line.strip())

@@ -14,8 +14,13 @@ from autosurg.awareness.situation import HOLD_ANGLE
 from autosurg.execution import corrections as C
 
 
-def shaft_cloud(wrist: np.ndarray, up: np.ndarray, rng: np.random.Generator, noise: float = 0.0004,
-                viewer: np.ndarray = np.array([0.0, -0.07, 0.19])) -> np.ndarray:
+def shaft_cloud(
+    wrist: np.ndarray,
+    up: np.ndarray,
+    rng: np.random.Generator,
+    noise: float = 0.0004,
+    viewer: np.ndarray = np.array([0.0, -0.07, 0.19]),
+) -> np.ndarray:
     """Points on the half of a shaft cylinder (radius 4.2 mm, 60 mm from the wrist up) facing
     ``viewer``, with Gaussian depth noise along the viewing rays, plus board points."""
     up = up / np.linalg.norm(up)
@@ -60,27 +65,45 @@ def test_instrument_offset_ignores_ring_coloured_points_and_needs_the_shaft():
     up = np.array([0.0, 0.0, 1.0])
     pts = shaft_cloud(wrist + np.array([0.002, -0.001, 0.0]), up, rng)
     colours = np.full((len(pts), 3), 0.6)
-    red = np.column_stack([rng.uniform(-0.046, -0.034, 600), rng.uniform(0.004, 0.016, 600), rng.uniform(0.03, 0.05, 600)])
-    m = C.instrument_offset(np.vstack([pts, red]), np.vstack([colours, np.tile([0.9, 0.1, 0.1], (600, 1))]), wrist, up, {})
+    red = np.column_stack(
+        [rng.uniform(-0.046, -0.034, 600), rng.uniform(0.004, 0.016, 600), rng.uniform(0.03, 0.05, 600)]
+    )
+    m = C.instrument_offset(
+        np.vstack([pts, red]), np.vstack([colours, np.tile([0.9, 0.1, 0.1], (600, 1))]), wrist, up, {}
+    )
     assert m is not None and np.linalg.norm(m.offset[:2] - [0.002, -0.001]) < 3e-4
     board_only = pts[pts[:, 2] < 0.003]
     assert C.instrument_offset(board_only, None, wrist, up, {}) is None
 
 
 def _failed(ring: str, choice: C.GraspChoice, centre, normal, jaw: float) -> C.GraspAttempt:
-    return C.GraspAttempt(ring, "psm1", choice.angle, np.asarray(centre, float), np.asarray(normal, float), choice.command,
-                          lowering=choice.lowering, jaw=jaw, held=False)
+    return C.GraspAttempt(
+        ring,
+        "psm1",
+        choice.angle,
+        np.asarray(centre, float),
+        np.asarray(normal, float),
+        choice.command,
+        lowering=choice.lowering,
+        jaw=jaw,
+        held=False,
+    )
 
 
 @pytest.mark.parametrize("seed", range(6))
 def test_retries_never_repeat_a_command_and_keep_clear_of_pegs(seed):
     rng = np.random.default_rng(seed)
     centre = np.array([rng.uniform(-0.06, -0.02), rng.uniform(-0.03, 0.03), 0.0015])
-    normal = np.array([0.0, 0.0, 1.0]) if seed % 2 == 0 else np.array([0.1, -0.05, 1.0]) / np.linalg.norm([0.1, -0.05, 1.0])
+    normal = (
+        np.array([0.0, 0.0, 1.0]) if seed % 2 == 0 else np.array([0.1, -0.05, 1.0]) / np.linalg.norm([0.1, -0.05, 1.0])
+    )
     # pegs around the ring, one 9 mm from its centre (inside the keep-off of some grasp points)
     ang = rng.uniform(0, 2 * math.pi)
-    pegs = {"grey1": (centre[0] + 0.009 * math.cos(ang), centre[1] + 0.009 * math.sin(ang)),
-            "red": (centre[0] + 0.03, centre[1] - 0.02), "green": (centre[0] - 0.025, centre[1] + 0.03)}
+    pegs = {
+        "grey1": (centre[0] + 0.009 * math.cos(ang), centre[1] + 0.009 * math.sin(ang)),
+        "red": (centre[0] + 0.03, centre[1] - 0.02),
+        "green": (centre[0] - 0.025, centre[1] + 0.03),
+    }
     offset = rng.uniform(-0.003, 0.003, 3)
     earlier: list[C.GraspAttempt] = []
     # moving ring: each retry sees the ring a little elsewhere (the failed close nudged it)
@@ -122,8 +145,10 @@ def test_first_grasp_is_the_papers_choice_shifted_by_the_known_offset():
 
 def test_no_retry_when_every_point_was_tried():
     centre, normal = np.array([-0.04, 0.0, 0.0015]), np.array([0.0, 0.0, 1.0])
-    earlier = [C.GraspAttempt("red", "psm1", a, centre, normal, grasp_transform(centre, normal, a), held=False, jaw=0.3)
-               for a in np.arange(0, 2 * math.pi, math.radians(25))]
+    earlier = [
+        C.GraspAttempt("red", "psm1", a, centre, normal, grasp_transform(centre, normal, a), held=False, jaw=0.3)
+        for a in np.arange(0, 2 * math.pi, math.radians(25))
+    ]
     assert C.choose_grasp(centre, normal, {}, None, None, np.zeros(3), earlier, HOLD_ANGLE) is None
 
 
@@ -136,8 +161,17 @@ def test_memory_forgets_attempts_once_a_ring_was_held_and_bounds():
     mem.add(C.GraspAttempt("blue", "psm2", 0.0, c, n, np.eye(4), lowering=C.VERTICAL_STEP, held=True))
     assert mem.lowerings == {"psm1": 0.0, "psm2": C.VERTICAL_STEP}
     # the next ring's first grasp starts at the arm's learned lowering
-    choice = C.choose_grasp(np.array([-0.04, 0, 0.0015]), n, {}, None, None, np.zeros(3), [], HOLD_ANGLE,
-                            base_lowering=mem.lowerings["psm2"])
+    choice = C.choose_grasp(
+        np.array([-0.04, 0, 0.0015]),
+        n,
+        {},
+        None,
+        None,
+        np.zeros(3),
+        [],
+        HOLD_ANGLE,
+        base_lowering=mem.lowerings["psm2"],
+    )
     assert choice.lowering == C.VERTICAL_STEP and choice.target[2, 3] == pytest.approx(0.0015 - C.VERTICAL_STEP)
     assert np.linalg.norm(C.bounded(np.array([0.006, 0.008, 0.0]))) == pytest.approx(C.MAX_OFFSET)
     step = C.rate_limited(np.zeros(3), np.array([0.003, 0.0, 0.0]), 0.0001)

@@ -36,8 +36,9 @@ def test_a_grasp_failed_by_a_tip_offset_succeeds_on_a_retry(tmp_path):
     # 2.1 mm sideways tolerance of the pinch (other seeds press the tool into the board)
     # no calibration at start: it would measure and correct this offset before the first grasp
     # (the retry is what is tested here)
-    ep = prepare_episode(parse_scenario(SCENARIO), seed=2, realism=str(tmp_path / "p.yaml"), report=False, faults=(),
-                         calibrate=False)
+    ep = prepare_episode(
+        parse_scenario(SCENARIO), seed=2, realism=str(tmp_path / "p.yaml"), report=False, faults=(), calibrate=False
+    )
     sup = ep.supervisor
     see, sightings = sup.see_tool, []
 

@@ -81,12 +81,23 @@ def check_success_and_safety(res) -> None:
 #: takes the closest ring, red, first; the yellow ring falls during move(psm1,center); the
 #: re-plan hands yellow over.
 FIG5_BEFORE_THE_FALL = [
-    "move(psm1,ring,red)", "grasp(psm1,ring,red)", "extract(psm1,ring,red)", "move(psm1,peg,red)", "release(psm1)",
-    "move(psm1,ring,yellow)", "grasp(psm1,ring,yellow)", "move(psm1,center)",
+    "move(psm1,ring,red)",
+    "grasp(psm1,ring,red)",
+    "extract(psm1,ring,red)",
+    "move(psm1,peg,red)",
+    "release(psm1)",
+    "move(psm1,ring,yellow)",
+    "grasp(psm1,ring,yellow)",
+    "move(psm1,center)",
 ]
 FIG5_AFTER_THE_FALL = [
-    "move(psm1,ring,yellow)", "grasp(psm1,ring,yellow)", "move(psm1,center)", "grasp(psm2,ring,yellow)", "release(psm1)",
-    "move(psm2,peg,yellow)", "release(psm2)",
+    "move(psm1,ring,yellow)",
+    "grasp(psm1,ring,yellow)",
+    "move(psm1,center)",
+    "grasp(psm2,ring,yellow)",
+    "release(psm1)",
+    "move(psm2,peg,yellow)",
+    "release(psm2)",
 ]
 
 
@@ -101,8 +112,9 @@ def test_a_reproduces_the_paper_fig5_from_the_episode_log(ep_a):
     by_plan = {v: [r["atom"] for r in starts if r["plan"] == v] for v in (1, 2, 3)}
     assert by_plan == {1: FIG5_BEFORE_THE_FALL, 2: FIG5_AFTER_THE_FALL, 3: []}
     # every action ended as executed, except the hand-over move during which the ring fell
-    assert [(r["atom"], r["status"]) for r in ends if r["plan"] == 1] == \
-        [(a, "done") for a in FIG5_BEFORE_THE_FALL[:-1]] + [("move(psm1,center)", "failed")]
+    assert [(r["atom"], r["status"]) for r in ends if r["plan"] == 1] == [
+        (a, "done") for a in FIG5_BEFORE_THE_FALL[:-1]
+    ] + [("move(psm1,center)", "failed")]
     assert all(r["status"] == "done" for r in ends if r["plan"] == 2)
     # the ring fell during move(psm1,center): the slip fired after it started, SA saw it
     # before it ended, and the supervisor re-planned from the new facts
@@ -119,7 +131,9 @@ def test_a_reproduces_the_paper_fig5_from_the_episode_log(ep_a):
     # each plan says why it was made: the first from the scene, the second after the fall
     # (naming the failure the log recorded), the third because plan 2 ran to its end
     assert plans[0]["reason"].startswith("the first plan")
-    assert plans[1]["reason"].startswith(f"re-plan after ring_fallen in move(psm1,center): {failure['message'].rstrip('.')}")
+    assert plans[1]["reason"].startswith(
+        f"re-plan after ring_fallen in move(psm1,center): {failure['message'].rstrip('.')}"
+    )
     assert plans[2]["reason"].startswith("plan 2 ran to its end")
     assert "on(ring,red,peg,red)" in next(r for r in recs if r["event"] == "sense" and r["t"] >= recovery["t"])["facts"]
     # the slip's fate: paired with the fall the supervisor noticed and the re-plan; a frame
@@ -145,7 +159,9 @@ def test_a_explains_each_release_by_the_ring_it_lets_go(ep_a):
     releases = [(i, r) for i, r in enumerate(starts) if r["atom"] == "release(psm1)"]
     assert len(releases) == 2
     for i, rel in releases:
-        held = next(r["atom"].split(",")[2].rstrip(")") for r in reversed(starts[:i]) if r["atom"].startswith("grasp(psm1,"))
+        held = next(
+            r["atom"].split(",")[2].rstrip(")") for r in reversed(starts[:i]) if r["atom"].startswith("grasp(psm1,")
+        )
         assert rel["why"].startswith(f"step {rel['step']}: release(psm1)")
         assert f"in_hand(psm1,ring,{held})" in rel["ends"]
         assert f"in_hand(psm1,ring,{held})" in rel["why"]
@@ -254,9 +270,12 @@ def test_a_ring_put_down_by_someone_else_mid_plan_is_noticed_at_the_next_frames(
     from autosurg.sim.faults import Fault
     from autosurg.world import parse_scenario
 
-    sc = parse_scenario("name: appear\nrings:\n  red: {peg: grey1}\n  yellow: {base: [0.045, -0.01]}\n  green: hidden\n")
-    res = run_episode(sc, faults=(Fault("place", at_time=15.0, ring="green", peg="grey3"),), seed=1,
-                      realism="dvrk", report=False)
+    sc = parse_scenario(
+        "name: appear\nrings:\n  red: {peg: grey1}\n  yellow: {base: [0.045, -0.01]}\n  green: hidden\n"
+    )
+    res = run_episode(
+        sc, faults=(Fault("place", at_time=15.0, ring="green", peg="grey3"),), seed=1, realism="dvrk", report=False
+    )
     check_success_and_safety(res)
     recs = res.records
     placed = next(r for r in recs if r["event"] == "fault" and r["fired"])

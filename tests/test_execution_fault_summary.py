@@ -11,8 +11,10 @@ LOG = [
     {"time": 15.0, "kind": "occlude", "detail": "ring blue occluded for 0.5 s", "fired": True},
     {"time": 20.0, "kind": "grasp_miss", "detail": "grasp of green by psm2 missed", "fired": True},
 ]
-FAILURES = [{"time": 9.4, "message": "the yellow ring fell from psm1.", "action": "move(psm1,center)", "plan": 1},
-            {"time": 20.5, "message": "psm2 closed on nothing.", "action": "grasp(psm2,ring,green)", "plan": 2}]
+FAILURES = [
+    {"time": 9.4, "message": "the yellow ring fell from psm1.", "action": "move(psm1,center)", "plan": 1},
+    {"time": 20.5, "message": "psm2 closed on nothing.", "action": "grasp(psm2,ring,green)", "plan": 2},
+]
 RECOVERIES = [{"t": 9.8, "new_plan": 2}]
 RECORDS = [{"event": "correction", "t": 3.5, "kind": "online", "arm": "psm1"}]
 
@@ -27,6 +29,10 @@ def test_each_fault_is_paired_with_what_followed_it():
 
 
 def test_a_failure_before_a_fault_is_not_blamed_on_it():
-    fates = fault_fates([{"time": 10.0, "kind": "slip", "detail": "x", "fired": True}],
-                        [{"time": 9.0, "message": "earlier", "action": "a"}], [{"t": 9.5, "new_plan": 2}], [])
+    fates = fault_fates(
+        [{"time": 10.0, "kind": "slip", "detail": "x", "fired": True}],
+        [{"time": 9.0, "message": "earlier", "action": "a"}],
+        [{"t": 9.5, "new_plan": 2}],
+        [],
+    )
     assert fates[0].outcome == "unnoticed"

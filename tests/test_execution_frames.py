@@ -23,7 +23,7 @@ def test_a_ring_drawn_from_its_true_pose_lies_on_the_rendered_ring():
         # the renderer's own projection is the independent reference: red pixels on the rim
         img = rgb.astype(int)
         red = (img[..., 0] > 120) & (img[..., 1] < 80) & (img[..., 2] < 80)
-        near = [red[max(v - 2, 0):v + 3, max(u - 2, 0):u + 3].any() for u, v in uv]
+        near = [red[max(v - 2, 0) : v + 3, max(u - 2, 0) : u + 3].any() for u, v in uv]
         assert np.mean(near) > 0.8
         sighting = SimpleNamespace(centre=centre, normal=normal)
         out = annotate_frame(rgb, K, cam.T_world_camera, {"red": sighting}, 1.5, "initial scene")

@@ -17,11 +17,10 @@ import pytest
 from typer.testing import CliRunner
 
 from autosurg.cli import app
-from autosurg.interfaces import RGBDFrame
 from autosurg.execution import SupervisorConfig, parse_faults, prepare_episode, read_log, run_episode
+from autosurg.interfaces import RGBDFrame
 from autosurg.sim import SceneLayout
 from autosurg.sim.layout import translation
-
 from test_execution_cli import ONE_RING
 
 DT = 0.005  # the simulator's control cycle
@@ -51,8 +50,14 @@ def check_written(res) -> None:
 
 # ---------------------------------------------------------------------- the supervisor gives up
 def test_replans_exhausted_when_every_grasp_misses(one_ring, tmp_path):
-    res = run_episode(one_ring, faults=parse_faults("grasp_miss@grasp:ring=blue,count=50", "one"), seed=0, oracle=True,
-                      out_dir=tmp_path / "out", config=SupervisorConfig(max_replans=1))
+    res = run_episode(
+        one_ring,
+        faults=parse_faults("grasp_miss@grasp:ring=blue,count=50", "one"),
+        seed=0,
+        oracle=True,
+        out_dir=tmp_path / "out",
+        config=SupervisorConfig(max_replans=1),
+    )
     o = res.outcome
     assert not res.success and o.stop == "replans_exhausted" and "after 1 re-plan;" in o.reason
     assert [f["kind"] for f in o.failures] == ["grasp_failed"] * 2 and len(o.recoveries) == 1
@@ -67,8 +72,15 @@ def test_an_action_that_cannot_start_is_logged_started_and_failed(one_ring, tmp_
     # both logged, at the same time, failed, before the failure
     from autosurg.awareness import Failure
 
-    ep = prepare_episode(one_ring, faults=(), seed=0, oracle=True, out_dir=tmp_path / "out", report=False,
-                         config=SupervisorConfig(max_replans=0))
+    ep = prepare_episode(
+        one_ring,
+        faults=(),
+        seed=0,
+        oracle=True,
+        out_dir=tmp_path / "out",
+        report=False,
+        config=SupervisorConfig(max_replans=0),
+    )
     make = ep.supervisor._builder.make
 
     def refuse_the_placing(act):
@@ -80,8 +92,11 @@ def test_an_action_that_cannot_start_is_logged_started_and_failed(one_ring, tmp_
     res = ep.run()
     assert res.outcome.stop == "replans_exhausted" and [f["kind"] for f in res.outcome.failures] == ["ring_fallen"]
     recs = [r for r in read_log(res.log_path) if r.get("atom") == "move(psm1,peg,blue)" or r["event"] == "failure"]
-    assert [(r["event"], r.get("status")) for r in recs] == [("action_start", None), ("action_end", "failed"),
-                                                            ("failure", None)]
+    assert [(r["event"], r.get("status")) for r in recs] == [
+        ("action_start", None),
+        ("action_end", "failed"),
+        ("failure", None),
+    ]
     assert recs[0]["t"] == recs[1]["t"] == recs[2]["t"] and recs[0]["why"].startswith(f"step {recs[0]['step']}: ")
     (rec,) = [a for a in res.outcome.actions if a.atom == "move(psm1,peg,blue)"]
     assert rec.status == "failed" and rec.t0 == rec.t1
@@ -90,7 +105,9 @@ def test_an_action_that_cannot_start_is_logged_started_and_failed(one_ring, tmp_
 def test_no_plan_when_no_arm_reaches_the_rings_peg(tmp_path):
     # PSM2's RCM moved to (0.10, -0.07, 0.10): by its inverse kinematics it reaches its home,
     # the green ring and the hand-over point but none of the placing holds above the green peg
-    layout = SceneLayout(T_world_rcm={"psm1": translation([-0.09, 0.0, 0.11]), "psm2": translation([0.10, -0.07, 0.10])})
+    layout = SceneLayout(
+        T_world_rcm={"psm1": translation([-0.09, 0.0, 0.11]), "psm2": translation([0.10, -0.07, 0.10])}
+    )
     path = tmp_path / "green.yaml"
     path.write_text("rings:\n  green: {base: [0.045, 0.012]}\n")
     res = run_episode(str(path), faults=(), seed=0, oracle=True, out_dir=tmp_path / "out", layout=layout)
@@ -106,8 +123,14 @@ def test_time_budget_counts_from_the_start_of_the_episode(one_ring, tmp_path):
     # the first grasp misses (at ~1.3 s), the second plan needs ~1.6 s: each plan fits in
     # 2.5 s, the episode does not
     budget = 2.5
-    res = run_episode(one_ring, faults=parse_faults("grasp_miss@grasp:ring=blue", "one"), seed=0, oracle=True,
-                      out_dir=tmp_path / "out", config=SupervisorConfig(time_budget=budget))
+    res = run_episode(
+        one_ring,
+        faults=parse_faults("grasp_miss@grasp:ring=blue", "one"),
+        seed=0,
+        oracle=True,
+        out_dir=tmp_path / "out",
+        config=SupervisorConfig(time_budget=budget),
+    )
     o = res.outcome
     assert len(o.plans) == 2 and o.stop == "time_budget" and not res.success
     assert budget <= o.task_time <= budget + 2 * DT
@@ -118,8 +141,14 @@ def test_time_budget_counts_from_the_start_of_the_episode(one_ring, tmp_path):
 
 
 def test_time_budget_also_bounds_the_wait_for_a_first_frame(one_ring, tmp_path):
-    res = run_episode(one_ring, faults=parse_faults("drop_frames@0:duration=10", "one"), seed=0, oracle=True,
-                      out_dir=tmp_path / "out", config=SupervisorConfig(time_budget=1.0))
+    res = run_episode(
+        one_ring,
+        faults=parse_faults("drop_frames@0:duration=10", "one"),
+        seed=0,
+        oracle=True,
+        out_dir=tmp_path / "out",
+        config=SupervisorConfig(time_budget=1.0),
+    )
     assert res.outcome.stop == "time_budget" and res.outcome.task_time <= 1.0 + 2 * DT
     check_written(res)
 
@@ -130,8 +159,15 @@ def test_motion_refused_by_the_arms_kinematics(tmp_path):
     layout = SceneLayout(T_world_rcm={"psm1": translation([-0.09, 0.0, 0.11]), "psm2": translation([0.24, 0.0, 0.11])})
     path = tmp_path / "yellow.yaml"
     path.write_text("rings:\n  yellow: {base: [-0.045, -0.02]}\n")
-    res = run_episode(str(path), faults=(), seed=0, oracle=True, out_dir=tmp_path / "out", layout=layout,
-                      config=SupervisorConfig(max_replans=0))
+    res = run_episode(
+        str(path),
+        faults=(),
+        seed=0,
+        oracle=True,
+        out_dir=tmp_path / "out",
+        layout=layout,
+        config=SupervisorConfig(max_replans=0),
+    )
     o = res.outcome
     assert o.stop == "replans_exhausted" and not res.success
     (failure,) = o.failures
@@ -146,7 +182,10 @@ def test_motion_refused_by_the_arms_kinematics(tmp_path):
 # ---------------------------------------------------------------------- runtime failures
 def test_no_usable_frame_is_a_runtime_failure_with_log_and_report(one_ring, tmp_path):
     out = tmp_path / "out"
-    r = CliRunner().invoke(app, ["run", one_ring, "--oracle", "--realism", "ideal", "--out", str(out), "--faults", "drop_frames@0:duration=10"])
+    r = CliRunner().invoke(
+        app,
+        ["run", one_ring, "--oracle", "--realism", "ideal", "--out", str(out), "--faults", "drop_frames@0:duration=10"],
+    )
     assert r.exit_code == 1, r.output
     assert "no usable frame in 5 s" in r.stderr and "Traceback" not in r.output
     recs = [json.loads(line) for line in (out / "episode.jsonl").read_text().splitlines()]
@@ -193,7 +232,9 @@ class _SeesBlueOnTheGrey1Peg:
         seen = self._sensor.sense(t)
         if seen and seen.get("blue") is not None:
             s = seen["blue"]
-            seen["blue"] = type(s)(s.colour, np.array([self._xy[0] + 0.001, self._xy[1], s.centre[2]]), s.normal, s.points, s.time)
+            seen["blue"] = type(s)(
+                s.colour, np.array([self._xy[0] + 0.001, self._xy[1], s.centre[2]]), s.normal, s.points, s.time
+            )
         return seen
 
 
@@ -243,8 +284,21 @@ def test_exit_0_needs_the_supervisor_and_the_ground_truth_to_agree(one_ring, tmp
     # has the ring on its peg, the supervisor did not confirm it
     budget = release.t1 + 0.05
     assert budget < ok.task_time
-    r = CliRunner().invoke(app, ["run", one_ring, "--oracle", "--realism", "ideal", "--out", str(tmp_path / "o"), "--time-budget", str(budget),
-                                 "--json"])
+    r = CliRunner().invoke(
+        app,
+        [
+            "run",
+            one_ring,
+            "--oracle",
+            "--realism",
+            "ideal",
+            "--out",
+            str(tmp_path / "o"),
+            "--time-budget",
+            str(budget),
+            "--json",
+        ],
+    )
     assert r.exit_code == 1, r.output
     doc = json.loads(r.stdout)
     assert doc["ground_truth_success"] and not doc["supervisor_success"] and not doc["success"]
@@ -255,8 +309,20 @@ def test_exit_0_needs_the_supervisor_and_the_ground_truth_to_agree(one_ring, tmp
 def test_exit_1_when_the_ground_truth_disagrees_with_the_supervisor(one_ring, tmp_path):
     # the ring stays hidden from the camera: the supervisor sees nothing to do, the
     # simulator's ground truth says the blue ring is not on its peg
-    r = CliRunner().invoke(app, ["run", one_ring, "--oracle", "--realism", "ideal", "--out", str(tmp_path / "o"), "--faults",
-                                 "occlude@0:ring=blue,duration=100"])
+    r = CliRunner().invoke(
+        app,
+        [
+            "run",
+            one_ring,
+            "--oracle",
+            "--realism",
+            "ideal",
+            "--out",
+            str(tmp_path / "o"),
+            "--faults",
+            "occlude@0:ring=blue,duration=100",
+        ],
+    )
     assert r.exit_code == 1
     assert "the supervisor reported success" in r.stderr and "blue ring is off the pegs" in r.stderr
 
@@ -275,8 +341,12 @@ def _read_only_dir(tmp_path):
 def test_bad_out_exits_2_with_one_sentence_before_any_work(one_ring, tmp_path, monkeypatch, case):
     a_file = tmp_path / "a_file"
     a_file.write_text("x")
-    out = {"file": str(a_file), "under_a_file": str(a_file / "sub" / "dir"), "read_only": _read_only_dir(tmp_path),
-           "under_read_only": os.path.join(_read_only_dir(tmp_path), "autosurg-out")}[case]
+    out = {
+        "file": str(a_file),
+        "under_a_file": str(a_file / "sub" / "dir"),
+        "read_only": _read_only_dir(tmp_path),
+        "under_read_only": os.path.join(_read_only_dir(tmp_path), "autosurg-out"),
+    }[case]
     started = []
     monkeypatch.setattr("autosurg.execution.run_episode", lambda *a, **k: started.append(a))
     r = CliRunner().invoke(app, ["run", one_ring, "--oracle", "--realism", "ideal", "--out", out])

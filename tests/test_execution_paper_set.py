@@ -7,7 +7,6 @@ import numpy as np
 
 from autosurg.execution import parse_faults, read_log, run_episode
 from autosurg.execution.executors import JawExecutor
-
 from test_execution_episodes import check_success_and_safety
 
 #: PSM1 extracts the red ring from a grey peg while PSM2 transfers the green ring: in
@@ -63,8 +62,14 @@ def test_parallel_actions_are_stamped_when_they_end(tmp_path):
     path = tmp_path / "asym.yaml"
     path.write_text(ASYMMETRIC)
     # the red ring slips during its extraction, after PSM2's grasp of the same step ended
-    res = run_episode(str(path), faults=parse_faults("slip@grasp:ring=red,delay=0.3", "asym"), seed=0, oracle=True,
-                      out_dir=tmp_path / "out", report=False)
+    res = run_episode(
+        str(path),
+        faults=parse_faults("slip@grasp:ring=red,delay=0.3", "asym"),
+        seed=0,
+        oracle=True,
+        out_dir=tmp_path / "out",
+        report=False,
+    )
     assert res.success, res.reason
     o = res.outcome
     assert [f["kind"] for f in o.failures] == ["ring_fallen"] and o.failures[0]["action"] == "extract(psm1,ring,red)"
@@ -100,8 +105,12 @@ def test_complete_hands_every_ring_over():
     handed = []
     for i, atom in enumerate(executed):
         if atom.endswith(",center)"):
-            arm = atom[len("move("):-len(",center)")]
-            handed.append(next(g.split(",")[2].rstrip(")") for g in reversed(executed[:i]) if g.startswith(f"grasp({arm},")))
+            arm = atom[len("move(") : -len(",center)")]
+            handed.append(
+                next(g.split(",")[2].rstrip(")") for g in reversed(executed[:i]) if g.startswith(f"grasp({arm},"))
+            )
     assert sorted(handed) == sorted(res.final_rings)
     helpers = [a for a in o.actions if a.helper]
-    assert [h.atom for h in helpers] == [f"approach ring at hand-over ({a})" for a in executed if a.endswith(",center)")]
+    assert [h.atom for h in helpers] == [
+        f"approach ring at hand-over ({a})" for a in executed if a.endswith(",center)")
+    ]

@@ -33,7 +33,10 @@ def test_monitor_counts_the_instruments_real_peg_contacts(lateral_mm, touches):
     world = SimWorld(load_scenario("c"), seed=0, realism="ideal-contact")
     monitor = GroundTruthMonitor(world, EpisodeLog(None))
     x, y = world.scenario.pegs["grey1"]
-    start, end = np.array([x - 0.012, y - lateral_mm / 1000, 0.003]), np.array([x + 0.012, y - lateral_mm / 1000, 0.003])
+    start, end = (
+        np.array([x - 0.012, y - lateral_mm / 1000, 0.003]),
+        np.array([x + 0.012, y - lateral_mm / 1000, 0.003]),
+    )
     arm = world.arms["psm1"]
     arm.servo_pose(Pose.from_matrix(tool_down_pose(start, 0.0)))
     world.step(1.5)
@@ -57,11 +60,11 @@ def test_the_handover_under_jaw_bodies_keeps_the_ring_upright():
     # arriving ring hit its jaws and tilted 45 deg, and the grasp opposite it was out of reach
     from autosurg.execution import prepare_episode
     from autosurg.world import parse_scenario
-
     from test_execution_speed import HANDOVER_ONE
 
-    ep = prepare_episode(parse_scenario(HANDOVER_ONE, source="handover-one"), seed=0, oracle=True, report=False,
-                         realism="ideal-contact")
+    ep = prepare_episode(
+        parse_scenario(HANDOVER_ONE, source="handover-one"), seed=0, oracle=True, report=False, realism="ideal-contact"
+    )
     tilt = []  # ground truth: the ring normal's angle from the vertical while PSM2 alone holds it
 
     def watch(sup) -> None:
@@ -84,8 +87,9 @@ def test_a_dvrk_episode_calibrates_and_perception_uses_the_calibrated_camera(tmp
     from autosurg.execution import parse_faults, prepare_episode
     from autosurg.perception.handeye import pose_error
 
-    ep = prepare_episode("c", mode="parallel", faults=parse_faults("default", "c"), seed=0, out_dir=tmp_path,
-                         realism="dvrk")
+    ep = prepare_episode(
+        "c", mode="parallel", faults=parse_faults("default", "c"), seed=0, out_dir=tmp_path, realism="dvrk"
+    )
     used = []  # the camera pose each frame was turned into a cloud with
     sense = ep.supervisor.sensor.sense
 
@@ -111,7 +115,9 @@ def test_a_dvrk_episode_calibrates_and_perception_uses_the_calibrated_camera(tmp
     assert err_cal < 0.5 * err_nominal, (err_cal, err_nominal)
     # the supervisor commanded the corrected arms
     assert all(type(a._arm).__name__ == "CorrectedArm" for a in ep.supervisor.arms.values())
-    assert res.summary()["calibration_s"] == pytest.approx(res.outcome.startup_s, abs=1e-3) and res.outcome.startup_s > 1.0
+    assert (
+        res.summary()["calibration_s"] == pytest.approx(res.outcome.startup_s, abs=1e-3) and res.outcome.startup_s > 1.0
+    )
     html = (tmp_path / "report.html").read_text()
     assert "Calibration at start" in html
 
@@ -171,8 +177,13 @@ def test_a_ring_held_out_of_sight_is_not_taken_for_an_empty_hand():
     from autosurg.sim.faults import Fault
     from autosurg.world import parse_scenario
 
-    ep = prepare_episode(parse_scenario(HELD_AT_START, source="held-at-start"), seed=0, report=False, realism="ideal",
-                         faults=(Fault("occlude", at_time=0.0, ring="yellow", duration=1.0),))
+    ep = prepare_episode(
+        parse_scenario(HELD_AT_START, source="held-at-start"),
+        seed=0,
+        report=False,
+        realism="ideal",
+        faults=(Fault("occlude", at_time=0.0, ring="yellow", duration=1.0),),
+    )
     res = ep.run()
     truth_ok, rings = _judged(res)
     # never a success the ground truth denies
@@ -214,9 +225,16 @@ def test_a_ring_seen_once_and_then_out_of_view_is_not_taken_for_done():
     from autosurg.sim.faults import Fault
     from autosurg.world import parse_scenario
 
-    ep = prepare_episode(parse_scenario(RING_ON_BASE, source="one-ring"), seed=0, report=False, realism="ideal",
-                         faults=(Fault("occlude", at_time=0.3, ring="red", duration=200.0),
-                                 Fault("grasp_miss", on_event="grasp", count=20)))
+    ep = prepare_episode(
+        parse_scenario(RING_ON_BASE, source="one-ring"),
+        seed=0,
+        report=False,
+        realism="ideal",
+        faults=(
+            Fault("occlude", at_time=0.3, ring="red", duration=200.0),
+            Fault("grasp_miss", on_event="grasp", count=20),
+        ),
+    )
     res = ep.run()
     truth_ok, rings = _judged(res)
     assert not truth_ok and rings["red"]["peg"] is None  # the ground truth: not done

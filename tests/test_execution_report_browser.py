@@ -26,8 +26,16 @@ PROBE = """<script>window.addEventListener('load', () => {
 def _chromium(*args: str, timeout: float = 90) -> subprocess.CompletedProcess:
     exe = shutil.which("chromium") or shutil.which("chromium-browser")
     assert exe, "Chromium is missing: `make test` installs Debian's chromium package"
-    flags = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-             "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+    flags = [
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+    ]
     return subprocess.run([exe, *flags, *args], capture_output=True, text=True, timeout=timeout)
 
 
@@ -35,7 +43,9 @@ def test_report_loads_in_headless_chromium(tmp_path):
     scenario = tmp_path / "one.yaml"
     scenario.write_text(ONE_RING)
     out = tmp_path / "out"
-    res = CliRunner().invoke(app, ["run", str(scenario), "--oracle", "--realism", "ideal", "--out", str(out), "--seed", "1"])
+    res = CliRunner().invoke(
+        app, ["run", str(scenario), "--oracle", "--realism", "ideal", "--out", str(out), "--seed", "1"]
+    )
     assert res.exit_code == 0, res.output
     probe = tmp_path / "probe.html"
     probe.write_text((out / "report.html").read_text().replace("</body>", PROBE + "</body>"))
@@ -48,7 +58,9 @@ def test_report_loads_in_headless_chromium(tmp_path):
     decoded, images, rects = map(int, m.groups())
     assert images >= 2 and decoded == images and rects >= 4
     shot = tmp_path / "shot.png"
-    _chromium(f"--user-data-dir={profile}", "--window-size=1200,1600", f"--screenshot={shot}", (out / "report.html").as_uri())
+    _chromium(
+        f"--user-data-dir={profile}", "--window-size=1200,1600", f"--screenshot={shot}", (out / "report.html").as_uri()
+    )
     import cv2
 
     img = cv2.imread(str(shot))

@@ -54,7 +54,7 @@ def test_a_ring_moved_by_someone_else_changes_its_goal_but_the_plans_own_rings_d
     sa = FakeSA({"red": "grey1", "blue": None})
     watch = SceneWatch.of(sa)
     sa.visible_rings["blue"] = "blue"  # someone put blue on its peg
-    sa.visible_rings["red"] = None     # the plan took red off grey1
+    sa.visible_rings["red"] = None  # the plan took red off grey1
     for k in range(CONFIRM_FRAMES - 1):
         assert watch.update(sa, 2.0 + k, touched={"red"}) is None
     change = watch.update(sa, 9.0, touched={"red"})
@@ -66,12 +66,12 @@ def test_held_rings_and_rings_hidden_by_the_arms_are_not_changes():
     sa = FakeSA({"red": "grey1", "yellow": None})
     watch = SceneWatch.of(sa)
     del sa.visible_rings["yellow"]  # occluded by an arm: not a change
-    sa.held["green"] = "psm2"       # a ring seen only in a hand is the plan's business
+    sa.held["green"] = "psm2"  # a ring seen only in a hand is the plan's business
     for k in range(3):
         assert watch.update(sa, float(k), ()) is None
     sa.visible_rings["yellow"] = None  # seen again where it was
     del sa.held["green"]
-    sa.visible_rings["green"] = None   # released: it was known, held
+    sa.visible_rings["green"] = None  # released: it was known, held
     for k in range(3):
         assert watch.update(sa, 3.0 + k, ()) is None
 

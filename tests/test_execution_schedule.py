@@ -11,9 +11,8 @@ from autosurg.awareness.scenario_facts import facts_from_scenario
 from autosurg.campaign import random_scenario
 from autosurg.execution.schedule import dependencies
 from autosurg.reasoning import TaskPlanner
-from autosurg.world import load_scenario
-
 from autosurg.reasoning.model import Problem, apply, parse_atom
+from autosurg.world import load_scenario
 
 BUILT_INS = ("a", "a-transfer", "b", "c", "complete")
 #: Random scenarios whose parallel plans have work for both arms (rings on wrong pegs, held
@@ -81,8 +80,9 @@ def test_an_arm_goes_on_without_waiting_for_the_others_unrelated_work():
     facts = facts_from_scenario(load_scenario("complete"))
     acts = TaskPlanner().plan(facts, "parallel", False, 60).actions
     deps = dependencies(acts, "parallel", facts.to_atoms())
-    assert any(i not in deps[j] for j, b in enumerate(acts) for i, a in enumerate(acts)
-               if a.step < b.step and a.arm != b.arm)
+    assert any(
+        i not in deps[j] for j, b in enumerate(acts) for i, a in enumerate(acts) if a.step < b.step and a.arm != b.arm
+    )
     handovers = [h for h, a in enumerate(acts) if a.atom.endswith(",center)")]
     assert len(handovers) >= 2
     for h in handovers:
@@ -117,20 +117,26 @@ planning: {mode: parallel, optimize: false}
 #: A valid (not shortest) parallel plan in which PSM2 parks the green ring on grey1 once
 #: PSM1 has extracted red from it; only the peg links PSM2's move to PSM1's extraction.
 SHARED_PEG_PLAN = [
-    (1, "psm1", "move(psm1,ring,red)"), (1, "psm2", "move(psm2,ring,green)"),
-    (2, "psm1", "grasp(psm1,ring,red)"), (2, "psm2", "grasp(psm2,ring,green)"),
+    (1, "psm1", "move(psm1,ring,red)"),
+    (1, "psm2", "move(psm2,ring,green)"),
+    (2, "psm1", "grasp(psm1,ring,red)"),
+    (2, "psm2", "grasp(psm2,ring,green)"),
     (3, "psm1", "extract(psm1,ring,red)"),
-    (4, "psm1", "move(psm1,peg,red)"), (4, "psm2", "move(psm2,peg,grey1)"),
-    (5, "psm1", "release(psm1)"), (5, "psm2", "release(psm2)"),
-    (6, "psm2", "move(psm2,ring,green)"), (7, "psm2", "grasp(psm2,ring,green)"), (8, "psm2", "extract(psm2,ring,green)"),
-    (9, "psm2", "move(psm2,peg,green)"), (10, "psm2", "release(psm2)"),
+    (4, "psm1", "move(psm1,peg,red)"),
+    (4, "psm2", "move(psm2,peg,grey1)"),
+    (5, "psm1", "release(psm1)"),
+    (5, "psm2", "release(psm2)"),
+    (6, "psm2", "move(psm2,ring,green)"),
+    (7, "psm2", "grasp(psm2,ring,green)"),
+    (8, "psm2", "extract(psm2,ring,green)"),
+    (9, "psm2", "move(psm2,peg,green)"),
+    (10, "psm2", "release(psm2)"),
 ]
 
 
 def test_a_peg_is_freed_before_the_other_arm_puts_a_ring_on_it():
     from autosurg.reasoning.plan import Action
     from autosurg.world import parse_scenario
-
     from plan_model import check_plan
 
     facts = facts_from_scenario(parse_scenario(SHARED_PEG, source="shared-peg"))

@@ -8,7 +8,6 @@ import numpy as np
 from autosurg.execution.sensing import OracleSensor
 from autosurg.sim import SimWorld
 from autosurg.world import parse_scenario
-
 from test_execution_cli import ONE_RING
 
 
@@ -18,7 +17,7 @@ def test_the_oracle_gives_a_flipped_ring_an_upward_normal():
     # finds the ring out of every arm's reach (seen when the yellow ring of scenario a fell)
     world = SimWorld(parse_scenario(ONE_RING, source="one"))
     qadr = world._ring_qadr["blue"]
-    world.data.qpos[qadr + 3:qadr + 7] = [0.0, 1.0, 0.0, 0.0]  # half a turn about x
+    world.data.qpos[qadr + 3 : qadr + 7] = [0.0, 1.0, 0.0, 0.0]  # half a turn about x
     mujoco.mj_forward(world.model, world.data)
     assert world.ring_transform("blue")[2, 2] < -0.99
     sighting = OracleSensor(world).sense(world.time)["blue"]

@@ -14,15 +14,19 @@ import pytest
 from autosurg.awareness.geometry import grasp_transform
 from autosurg.awareness.targets import grasp_target, peg_target
 from autosurg.execution import SupervisorConfig, read_log, run_episode
-from autosurg.execution.episode import GroundTruthMonitor, arm_timing, gesture_library, instrument_clear, peg_obstacles
 from autosurg.execution.actions import approach_beside_peg
+from autosurg.execution.episode import GroundTruthMonitor, arm_timing, gesture_library, instrument_clear, peg_obstacles
 from autosurg.execution.executors import (
-    ANGLE_TOLERANCE, POSITION_TOLERANCE, LineExecutor, MotionExecutor, TrackedArm, pose_error,
+    ANGLE_TOLERANCE,
+    POSITION_TOLERANCE,
+    LineExecutor,
+    MotionExecutor,
+    TrackedArm,
+    pose_error,
 )
 from autosurg.sim import SimWorld
 from autosurg.sim.world import JOINT_SPEED
 from autosurg.world import Pose, load_scenario, parse_scenario
-
 from test_execution_paper_set import ASYMMETRIC
 
 HANDOVER_ONE = """\
@@ -45,8 +49,13 @@ def _run_motion(world, arm, gesture, goal, exclude, timed, tight=(), beside_peg=
     rule; with ``beside_peg`` the episodes' approach to a grasp beside a peg: the gesture to
     above it, then down); returns (seconds, executor, monitor, worst set-point clipping in
     joint steps, worst tracking error m)."""
-    args = (TrackedArm(world.arms[arm]), copy.deepcopy(gesture_library(0)[gesture]), lambda: goal,
-            peg_obstacles(world.scenario.pegs, set(exclude), set(tight)), gesture)
+    args = (
+        TrackedArm(world.arms[arm]),
+        copy.deepcopy(gesture_library(0)[gesture]),
+        lambda: goal,
+        peg_obstacles(world.scenario.pegs, set(exclude), set(tight)),
+        gesture,
+    )
     timing = arm_timing(world.arms_state[arm].kin) if timed else None
     ex = approach_beside_peg(*args, timing=timing) if beside_peg else MotionExecutor(*args, timing=timing)
     monitor = GroundTruthMonitor(world, _NoLog())
@@ -95,8 +104,14 @@ def test_a_timed_gesture_reaches_its_goal_clear_of_the_pegs_within_the_joint_lim
 
 @pytest.mark.parametrize("clearance", [0.010, 0.030])
 def test_the_retreat_overlaps_the_other_arms_next_action_keeping_the_clearance(clearance, tmp_path):
-    res = run_episode(parse_scenario(HANDOVER_ONE, source="handover-one"), seed=0, oracle=True, out_dir=tmp_path,
-                      report=False, config=SupervisorConfig(arm_clearance=clearance))
+    res = run_episode(
+        parse_scenario(HANDOVER_ONE, source="handover-one"),
+        seed=0,
+        oracle=True,
+        out_dir=tmp_path,
+        report=False,
+        config=SupervisorConfig(arm_clearance=clearance),
+    )
     assert res.success, res.reason
     s = res.safety
     assert s["min_tip_distance_mm"] >= 5.0 and s["joint_limit_violations"] == 0 and s["peg_contacts"] == []
@@ -105,8 +120,12 @@ def test_the_retreat_overlaps_the_other_arms_next_action_keeping_the_clearance(c
     # the plan's meaning is kept: the hand-over grasp after the ring reached the centre, the
     # release after the grasp, the placement after the release
     assert acts["move(psm2,center)"].t1 <= acts["grasp(psm1,ring,red)"].t0
-    assert acts["grasp(psm1,ring,red)"].t1 <= acts["release(psm2)"].t0 <= acts["release(psm2)"].t1 <= \
-        acts["move(psm1,peg,red)"].t0
+    assert (
+        acts["grasp(psm1,ring,red)"].t1
+        <= acts["release(psm2)"].t0
+        <= acts["release(psm2)"].t1
+        <= acts["move(psm1,peg,red)"].t0
+    )
     retreat = next(r for r in o.retreats if r.arm == "psm2")
     place = acts["move(psm1,peg,red)"]
     t0, t1 = max(retreat.t0, place.t0), min(retreat.t1, place.t1)
@@ -131,8 +150,12 @@ def test_parallel_actions_do_not_wait_for_an_unrelated_slower_arm():
     res = run_episode(parse_scenario(ASYMMETRIC, source="asym"), seed=0, oracle=True, report=False)
     assert res.success, res.reason
     acts = [a for a in res.outcome.actions if not a.helper]
-    ahead = [(y.atom, x.atom) for x in acts for y in acts
-             if x.arm == "psm1" and y.arm == "psm2" and x.step < y.step and y.t0 < x.t1 - 0.05]
+    ahead = [
+        (y.atom, x.atom)
+        for x in acts
+        for y in acts
+        if x.arm == "psm1" and y.arm == "psm2" and x.step < y.step and y.t0 < x.t1 - 0.05
+    ]
     assert ahead, [(a.step, a.atom, a.t0, a.t1) for a in acts]
     # each arm still did its own actions in the plan's order
     for arm in ("psm1", "psm2"):
@@ -171,11 +194,14 @@ def test_the_approach_to_a_ring_on_a_peg_keeps_off_the_peg(rule):
     peg = np.array([*sc.pegs["green"], 0.0015])
     kin = world.arms_state["psm2"].kin
     clear = instrument_clear(kin)  # the episodes' choice: the shaft and wrist clear of the pegs
-    goal, _ = grasp_target(peg, np.array([0.0, 0.0, 1.0]), sc.pegs, reach=lambda T: kin.reachable(T) and clear(T, sc.pegs))
+    goal, _ = grasp_target(
+        peg, np.array([0.0, 0.0, 1.0]), sc.pegs, reach=lambda T: kin.reachable(T) and clear(T, sc.pegs)
+    )
     assert goal[0, 3] > peg[0] + 0.004  # beyond the peg, seen from the start
     tight, exclude = ({"green"}, ()) if rule == "tight" else ((), {"green"})
-    _, ex, monitor, clipped, _ = _run_motion(world, "psm2", "move_ring", goal, exclude, True, tight,
-                                             beside_peg=rule == "tight")
+    _, ex, monitor, clipped, _ = _run_motion(
+        world, "psm2", "move_ring", goal, exclude, True, tight, beside_peg=rule == "tight"
+    )
     if rule == "excluded":
         assert monitor.peg_contacts, "the test's approach should cross the peg when the peg is left out"
         return
@@ -222,8 +248,9 @@ def test_a_gesture_taking_over_a_retreat_under_way_stays_within_the_joint_limits
         retreat.tick(world.time, world.control_dt)
         world.step(control_steps=1)
     goal = grasp_transform(np.array([0.006, 0.0, 0.04]), np.array([1.0, 0.0, 0.0]), 0.0)
-    ex = MotionExecutor(arm, copy.deepcopy(gesture_library(0)["move_ring"]), lambda: goal, [], "to the centre",
-                        timing=timing)
+    ex = MotionExecutor(
+        arm, copy.deepcopy(gesture_library(0)["move_ring"]), lambda: goal, [], "to the centre", timing=timing
+    )
     if take_over:
         ex.start_from(retreat.commanded)
     clipped = 0.0  # the command's lead over the set-point, in joint steps, before the set-point moves

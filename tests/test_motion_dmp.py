@@ -139,9 +139,13 @@ def test_numba_and_numpy_paths_agree():
     runs = []
     for backend in ("numpy", "numba"):
         dmp = CartesianDMP(DMPConfig(basis="gaussian"), backend=backend).learn((t, pos, q))
-        runs.append(dmp.open_loop(Pose(pos[0], q[0]), Pose(pos[-1], q[-1]), tau=1.0, duration=1.0, obstacles=ObstacleSet(obs)))
+        runs.append(
+            dmp.open_loop(Pose(pos[0], q[0]), Pose(pos[-1], q[-1]), tau=1.0, duration=1.0, obstacles=ObstacleSet(obs))
+        )
         dmp = CartesianDMP(DMPConfig(rotation="upright"), backend=backend).learn((t, pos, q))
-        runs.append(dmp.open_loop(Pose(pos[0], q[0]), Pose(pos[-1] + 0.01, q[-1]), tau=1.0, duration=1.0, obstacles=obs))
+        runs.append(
+            dmp.open_loop(Pose(pos[0], q[0]), Pose(pos[-1] + 0.01, q[-1]), tau=1.0, duration=1.0, obstacles=obs)
+        )
     assert np.allclose(runs[0].position, runs[2].position, atol=1e-10)
     assert np.allclose(runs[0].quaternion, runs[2].quaternion, atol=1e-10)
     assert np.allclose(runs[1].position, runs[3].position, atol=1e-10)

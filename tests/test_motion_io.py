@@ -11,8 +11,8 @@ from autosurg.motion import (
     CartesianDMP,
     Demonstration,
     GestureLibrary,
-    gesture_of_action,
     generate_demonstrations,
+    gesture_of_action,
     load_demonstration,
     load_demonstrations,
     load_jigsaws_kinematics,
@@ -134,8 +134,12 @@ def test_library_round_trip_and_reproduction(tmp_path, demos):
         gesture_of_action("grasp(psm1,ring,red)")
     d = next(x for x in demos if x.gesture == "move_peg")
     own = CartesianDMP().learn(d)
-    tr = own.open_loop(Pose(d.position[0], d.quaternion[0]), Pose(d.position[-1], d.quaternion[-1]), tau=d.duration,
-                       duration=d.duration)
+    tr = own.open_loop(
+        Pose(d.position[0], d.quaternion[0]),
+        Pose(d.position[-1], d.quaternion[-1]),
+        tau=d.duration,
+        duration=d.duration,
+    )
     p = np.stack([np.interp(d.timestamps - d.timestamps[0], tr.t, tr.position[:, k]) for k in range(3)], 1)
     assert np.mean(np.linalg.norm(p - d.position, axis=1)) < 1e-3
 

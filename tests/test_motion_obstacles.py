@@ -22,7 +22,14 @@ def _fd_grad(fun, x, h=1e-7):
 def test_coupling_is_minus_the_gradient(kind, eta):
     rng = np.random.default_rng(7)
     obstacles = [
-        Superquadric(np.array([0.01, -0.02, 0.01]), np.array([0.01, 0.02, 0.015]), np.array([1, 2, 3]), kind=kind, eta=eta, beta=2.5),
+        Superquadric(
+            np.array([0.01, -0.02, 0.01]),
+            np.array([0.01, 0.02, 0.015]),
+            np.array([1, 2, 3]),
+            kind=kind,
+            eta=eta,
+            beta=2.5,
+        ),
         peg_obstacle((0.0, 0.0), kind=kind, eta=eta),
         Superquadric(np.array([0.0, 0.0]), np.array([0.02, 0.01]), np.array([2, 1]), kind=kind, eta=eta),
     ]

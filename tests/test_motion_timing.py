@@ -11,7 +11,6 @@ from scipy.interpolate import CubicSpline
 
 from autosurg.motion import CartesianDMP, SpeedLimits, line_duration, pegs_as_obstacles, time_law
 from autosurg.world import InputError, Pose
-
 from test_motion_dmp import _demo
 
 E = np.array([0.6, -0.48, 0.64])  # a unit direction, not along an axis
@@ -54,12 +53,14 @@ def test_every_bound_holds_when_the_law_is_run_in_time():
     # differences in time stay within the limits, and the law is tight (some bound active)
     t, pos, q = _demo()
     dmp = CartesianDMP().learn((t, pos, q))
-    dmp.reset(Pose(pos[0], q[0]), Pose(pos[-1] + [0.01, 0.01, 0.0], q[-1]),
-              obstacles=pegs_as_obstacles({"p": (0.0, -0.01)}))
+    dmp.reset(
+        Pose(pos[0], q[0]), Pose(pos[-1] + [0.01, 0.01, 0.0], q[-1]), obstacles=pegs_as_obstacles({"p": (0.0, -0.01)})
+    )
     tr = dmp.predict(du=0.002)
     joints = _joints_of(tr.position)
-    lim = SpeedLimits(tip_speed=0.1, tip_accel=1.0, tool_rate=2.0, joint_speed=(1.0, 1.0, 0.08), joint_fraction=0.8,
-                      min_duration=0.2)
+    lim = SpeedLimits(
+        tip_speed=0.1, tip_accel=1.0, tool_rate=2.0, joint_speed=(1.0, 1.0, 0.08), joint_fraction=0.8, min_duration=0.2
+    )
     law = time_law(tr.t, tr.position, tr.quaternion, lim, joints)
     h, uu, ts = 2e-4, [tr.t[0]], [0.0]
     while uu[-1] < tr.t[-1]:
@@ -85,12 +86,14 @@ def test_line_duration_is_set_by_the_tightest_bound():
     x = np.linspace(0, 1, 21)[:, None] * L * E
     speed_bound = SpeedLimits(tip_speed=0.05, tip_accel=100.0, min_duration=0.01)
     T = line_duration(x, None, speed_bound)
-    assert T == pytest.approx(1.875 * L / 0.05, rel=1e-6)  # the minimum-jerk law's peak speed
+    assert pytest.approx(1.875 * L / 0.05, rel=1e-6) == T  # the minimum-jerk law's peak speed
     w = np.linspace(0, 1, 10001)
     assert np.max(L * minjerk_speed(w) / T) == pytest.approx(0.05, rel=1e-4)
     accel_bound = SpeedLimits(tip_speed=10.0, tip_accel=0.2, min_duration=0.01)
     assert line_duration(x, None, accel_bound) == pytest.approx(math.sqrt(10 / math.sqrt(3) * L / 0.2), rel=1e-6)
-    joint_bound = SpeedLimits(tip_speed=10.0, tip_accel=100.0, joint_speed=(0.02,), joint_fraction=0.5, min_duration=0.01)
+    joint_bound = SpeedLimits(
+        tip_speed=10.0, tip_accel=100.0, joint_speed=(0.02,), joint_fraction=0.5, min_duration=0.01
+    )
     assert line_duration(x, None, joint_bound, joints=x[:, :1]) == pytest.approx(1.875 * L * 0.6 / 0.01, rel=1e-6)
     assert line_duration(x[:2] * 0, None, speed_bound) == 0.01  # no motion: the shortest duration
 

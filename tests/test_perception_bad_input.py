@@ -6,8 +6,15 @@ import numpy as np
 import pytest
 
 from autosurg.perception import (
-    STATUS_BAD_SHAPE, STATUS_EMPTY, STATUS_NO_BOARD, STATUS_NON_FINITE, STATUS_OK, STATUS_OUT_OF_RANGE,
-    STATUS_TOO_LARGE, Vision, check_cloud,
+    STATUS_BAD_SHAPE,
+    STATUS_EMPTY,
+    STATUS_NO_BOARD,
+    STATUS_NON_FINITE,
+    STATUS_OK,
+    STATUS_OUT_OF_RANGE,
+    STATUS_TOO_LARGE,
+    Vision,
+    check_cloud,
 )
 from autosurg.perception.cloud import MAX_POINTS
 from autosurg.perception.synthetic import SyntheticCamera, SyntheticScene

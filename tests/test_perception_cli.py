@@ -45,8 +45,11 @@ def test_perceive_calls_a_ring_the_scene_lacks_absent_not_missed():
     result = runner.invoke(app, ["perceive", "a", "--renderer", "analytic"], env={"COLUMNS": "120"})
     assert result.exit_code == 0, result.output
     rings_table = result.stdout.split("pegs")[0]  # the ring table comes first
-    rows = {line.split()[1]: line for line in rings_table.splitlines() if line.startswith("│")
-            and line.split()[1] in ("red", "yellow", "blue", "green")}
+    rows = {
+        line.split()[1]: line
+        for line in rings_table.splitlines()
+        if line.startswith("│") and line.split()[1] in ("red", "yellow", "blue", "green")
+    }
     assert "found" in rows["red"] and "found" in rows["yellow"]
     assert "absent (correct)" in rows["blue"] and "absent (correct)" in rows["green"]
     assert "not retrieved" not in result.stdout and "MISSED" not in result.stdout

@@ -7,7 +7,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from autosurg.perception.handeye import SphereTarget, calibrate_hand_eye, fit_sphere, kabsch, pose_error
-from autosurg.perception.synthetic import D435_640x480, DEFAULT_T_WORLD_CAMERA, random_tool_poses, simulate_hand_eye
+from autosurg.perception.synthetic import DEFAULT_T_WORLD_CAMERA, D435_640x480, random_tool_poses, simulate_hand_eye
 from autosurg.world import InputError
 
 Y_TRUE = np.eye(4)

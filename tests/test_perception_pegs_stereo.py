@@ -53,7 +53,9 @@ def _pegs(scenario, seed: int, realism: str):
     assert frame is not None
     pts, cols = cam.point_cloud(frame)
     vision = Vision(seed=seed, viewpoint=cam.T_world_camera[:3, 3], expected_pegs=scenario.pegs)
-    res = vision.process(pts, cols, image=CameraImage(frame.rgb, frame.depth, cam.intrinsics.matrix(), cam.T_world_camera))
+    res = vision.process(
+        pts, cols, image=CameraImage(frame.rgb, frame.depth, cam.intrinsics.matrix(), cam.T_world_camera)
+    )
     truth = _peg_truth(world)
     cam.close()
     return res, truth

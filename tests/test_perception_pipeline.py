@@ -15,7 +15,9 @@ from autosurg.perception.colour import ColourThresholds, class_name
 from autosurg.perception.synthetic import Ring, SyntheticCamera, SyntheticScene
 from autosurg.perception.torus import orthonormal_pair
 from autosurg.world import COLOUR_RGB, RING_COLOURS, load_scenario
-from autosurg.world.scenario import DEFAULT_PEGS, PEG_HEIGHT, PEG_RADIUS, RING_MAJOR_RADIUS as R, RING_TUBE_RADIUS as r
+from autosurg.world.scenario import DEFAULT_PEGS, PEG_HEIGHT, PEG_RADIUS
+from autosurg.world.scenario import RING_MAJOR_RADIUS as R
+from autosurg.world.scenario import RING_TUBE_RADIUS as r
 
 EYE = np.array([0.0, -0.08, 0.19])
 BOARD_RGB = np.array([0.78, 0.74, 0.68])
@@ -35,19 +37,19 @@ def facing(points, normals):
 def board_cloud(rng, holes=()):
     xs, ys = np.meshgrid(np.arange(-0.1, 0.1, SPACING), np.arange(-0.07, 0.07, SPACING))
     p = np.stack([xs.ravel(), ys.ravel(), np.zeros(xs.size)], axis=1)
-    for (x, y, rad) in holes:  # what objects hide from the camera (roughly: their footprint)
+    for x, y, rad in holes:  # what objects hide from the camera (roughly: their footprint)
         p = p[np.hypot(p[:, 0] - x, p[:, 1] - y) > rad]
     n = np.tile([0.0, 0.0, 1.0], (len(p), 1))
     return p, shade(BOARD_RGB, n, p)
 
 
 def peg_cloud(rng, x, y, rgb):
-    m = int(2 * np.pi * PEG_RADIUS * PEG_HEIGHT / SPACING ** 2)
+    m = int(2 * np.pi * PEG_RADIUS * PEG_HEIGHT / SPACING**2)
     a, z = rng.uniform(0, 2 * np.pi, m), rng.uniform(0, PEG_HEIGHT, m)
     n = np.stack([np.cos(a), np.sin(a), np.zeros(m)], axis=1)
     side = np.stack([x + PEG_RADIUS * np.cos(a), y + PEG_RADIUS * np.sin(a), z], axis=1)
     keep = facing(side, n)
-    k = int(np.pi * PEG_RADIUS ** 2 / SPACING ** 2)
+    k = int(np.pi * PEG_RADIUS**2 / SPACING**2)
     rr, aa = PEG_RADIUS * np.sqrt(rng.uniform(0, 1, k)), rng.uniform(0, 2 * np.pi, k)
     cap = np.stack([x + rr * np.cos(aa), y + rr * np.sin(aa), np.full(k, PEG_HEIGHT)], axis=1)
     p = np.vstack([side[keep], cap])
@@ -56,7 +58,7 @@ def peg_cloud(rng, x, y, rgb):
 
 
 def ring_cloud(rng, centre, normal, rgb):
-    m = int(4 * np.pi ** 2 * R * r / SPACING ** 2)
+    m = int(4 * np.pi**2 * R * r / SPACING**2)
     t1, t2 = orthonormal_pair(normal)
     u, v = rng.uniform(0, 2 * np.pi, m), rng.uniform(0, 2 * np.pi, m)
     radial = np.cos(u)[:, None] * t1 + np.sin(u)[:, None] * t2
@@ -71,7 +73,11 @@ def analytic_scene(rng, rings, pegs=DEFAULT_PEGS, noise=0.0002, outliers=0.002):
     for name, (x, y) in pegs.items():
         parts.append(peg_cloud(rng, x, y, COLOUR_RGB["grey" if name.startswith("grey") else name]))
     for colour, centre, normal in rings:
-        parts.append(ring_cloud(rng, np.asarray(centre, float), np.asarray(normal, float) / np.linalg.norm(normal), COLOUR_RGB[colour]))
+        parts.append(
+            ring_cloud(
+                rng, np.asarray(centre, float), np.asarray(normal, float) / np.linalg.norm(normal), COLOUR_RGB[colour]
+            )
+        )
     p = np.vstack([q for q, _ in parts])
     c = np.vstack([q for _, q in parts])
     view = EYE - p
@@ -120,7 +126,11 @@ def test_pegs_and_rings_from_an_analytic_cloud():
         ("red", (0.045, 0.012, r), (0, 0, 1)),  # on the base
         ("green", (0.065 + 0.003, 0.035, r), (0, 0, 1)),  # around its own peg, touching it
         ("blue", (-0.03, -0.045 + 0.002, r), (0, 0, 1)),  # on a grey peg
-        ("yellow", (-0.045, -0.0, R * np.sin(np.radians(25)) + r), (np.sin(np.radians(25)), 0, np.cos(np.radians(25)))),  # tilted
+        (
+            "yellow",
+            (-0.045, -0.0, R * np.sin(np.radians(25)) + r),
+            (np.sin(np.radians(25)), 0, np.cos(np.radians(25))),
+        ),  # tilted
     ]
     p, c = analytic_scene(rng, rings)
     res = Vision(seed=3, viewpoint=EYE).process(p, c)

@@ -42,8 +42,12 @@ def _assert_matches(world, res, colour, centre_mm=1.0, normal_deg=3.0):
 
 
 def test_rings_on_the_base_and_on_pegs_and_a_hidden_one():
-    world = SimWorld(_scenario({"red": {"peg": "red"}, "blue": {"peg": "grey3"}, "green": {"base": [-0.02, 0.0]},
-                                "yellow": "hidden"}), seed=1)
+    world = SimWorld(
+        _scenario(
+            {"red": {"peg": "red"}, "blue": {"peg": "grey3"}, "green": {"base": [-0.02, 0.0]}, "yellow": "hidden"}
+        ),
+        seed=1,
+    )
     world.settle()
     res = _observe(world, 1)
     assert res.ok, res.message

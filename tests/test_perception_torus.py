@@ -6,13 +6,20 @@ import numpy as np
 import pytest
 
 from autosurg.perception.torus import (
-    circles_through, orthonormal_pair, ransac_torus, refine_torus, torus_distance, torus_jacobian,
+    circles_through,
+    orthonormal_pair,
+    ransac_torus,
+    refine_torus,
+    torus_distance,
+    torus_jacobian,
 )
 
 R, r = 0.007, 0.0015
 
 
-def visible_torus(rng, centre, normal, n=400, noise=0.0001, outliers=0.0, view=np.array([0.0, 0.0, 1.0]), major=R, tube=r):
+def visible_torus(
+    rng, centre, normal, n=400, noise=0.0001, outliers=0.0, view=np.array([0.0, 0.0, 1.0]), major=R, tube=r
+):
     """Points on the half of a torus surface facing ``view`` (the camera side), with noise and uniform outliers."""
     t1, t2 = orthonormal_pair(normal)
     u = rng.uniform(0, 2 * np.pi, 6 * n)
@@ -113,7 +120,9 @@ def test_refine_converges_from_a_perturbed_start():
     c, n = np.array([0.02, 0.0, 0.0]), random_axis(rng, 45)
     pts = visible_torus(rng, c, n, n=300, noise=0.0)
     n0 = n + np.array([0.1, -0.05, 0.0])
-    c1, n1, _, _ = refine_torus(pts, c + np.array([0.0008, -0.0005, 0.0007]), n0 / np.linalg.norm(n0), R, r, iterations=30)
+    c1, n1, _, _ = refine_torus(
+        pts, c + np.array([0.0008, -0.0005, 0.0007]), n0 / np.linalg.norm(n0), R, r, iterations=30
+    )
     assert np.linalg.norm(c1 - c) < 1e-6 and angle_deg(n1, n) < 1e-3
 
 

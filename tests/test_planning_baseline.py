@@ -12,7 +12,9 @@ from autosurg.reasoning.planner import encoding_text, objects_program, sensed_ex
 from autosurg.world import PEG_NAMES, RING_COLOURS, load_scenario
 
 
-@pytest.mark.parametrize("name,mode,optimize", [("a", "sequential", False), ("a", "sequential", True), ("c", "parallel", False)])
+@pytest.mark.parametrize(
+    "name,mode,optimize", [("a", "sequential", False), ("a", "sequential", True), ("c", "parallel", False)]
+)
 def test_baseline_finds_our_shortest_horizon(name, mode, optimize):
     facts = facts_from_scenario(load_scenario(name))
     horizon, elapsed = baseline_plan(facts, mode, optimize, timeout=60)
@@ -25,7 +27,11 @@ def test_baseline_preference_is_grounded():
     # the distance externals they read.
     facts = facts_from_scenario(load_scenario("complete"))
     ctl = clingo.Control(["--warn=none"])
-    ctl.add("base", [], encoding_text(BASELINE_OPTIMIZE_ENCODING) + "\n#program base.\n" + objects_program(RING_COLOURS, PEG_NAMES))
+    ctl.add(
+        "base",
+        [],
+        encoding_text(BASELINE_OPTIMIZE_ENCODING) + "\n#program base.\n" + objects_program(RING_COLOURS, PEG_NAMES),
+    )
     parts = [("base", []), ("state", [clingo.Number(0)])]
     for t in (1, 2, 3):
         parts += [("step", [clingo.Number(t)]), ("state", [clingo.Number(t)]), ("optimize_step", [clingo.Number(t)])]

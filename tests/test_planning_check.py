@@ -17,10 +17,18 @@ from autosurg.world import SensedFacts
 
 # psm1 holds red on grey1, both arms reach grey1, only psm2 reaches peg red, psm1 alone reaches
 # blue and peg blue (issue 11)
-HELD_ON_A_SHARED_PEG = SensedFacts.from_atoms([
-    "in_hand(psm1,ring,red)", "closed_gripper(psm1)", "on(ring,red,peg,grey1)", "reachable(psm1,peg,grey1)",
-    "reachable(psm2,peg,grey1)", "reachable(psm2,peg,red)", "reachable(psm1,ring,blue)", "reachable(psm1,peg,blue)",
-])
+HELD_ON_A_SHARED_PEG = SensedFacts.from_atoms(
+    [
+        "in_hand(psm1,ring,red)",
+        "closed_gripper(psm1)",
+        "on(ring,red,peg,grey1)",
+        "reachable(psm1,peg,grey1)",
+        "reachable(psm2,peg,grey1)",
+        "reachable(psm2,peg,red)",
+        "reachable(psm1,ring,blue)",
+        "reachable(psm1,peg,blue)",
+    ]
+)
 
 
 def test_the_planner_agrees_with_search_on_random_cases():
@@ -29,12 +37,30 @@ def test_the_planner_agrees_with_search_on_random_cases():
     assert report.disagreements == [], [d.pasteable() + " " + d.detail for d in report.disagreements[:3]]
     assert report.checked >= 290 and report.skipped <= 10
     # every pattern of the generator occurs (patterns_of names them)
-    wanted = {"ring on base", "ring on own peg", "ring on grey peg", "ring on colour peg", "held, on base",
-              "held, on own peg", "held, on grey peg", "held, on colour peg", "closed gripper, nothing held",
-              "hidden ring", "ring reached by no arm", "ring reached by one arm", "ring reached by both arms",
-              "peg reached by no arm", "peg reached by one arm", "peg reached by both arms",
-              "ring on a peg reached otherwise than its peg", "ring outside the goal", "sequential", "parallel",
-              "optimize", "no optimize"}
+    wanted = {
+        "ring on base",
+        "ring on own peg",
+        "ring on grey peg",
+        "ring on colour peg",
+        "held, on base",
+        "held, on own peg",
+        "held, on grey peg",
+        "held, on colour peg",
+        "closed gripper, nothing held",
+        "hidden ring",
+        "ring reached by no arm",
+        "ring reached by one arm",
+        "ring reached by both arms",
+        "peg reached by no arm",
+        "peg reached by one arm",
+        "peg reached by both arms",
+        "ring on a peg reached otherwise than its peg",
+        "ring outside the goal",
+        "sequential",
+        "parallel",
+        "optimize",
+        "no optimize",
+    }
     assert wanted <= set(report.patterns), wanted - set(report.patterns)
     assert report.outcomes["unsatisfiable"] > 0 and report.outcomes["plan, fewest inversions searched"] > 0
 
@@ -43,16 +69,23 @@ def _wrong(result: PlanResult, **change) -> PlanResult:
     return dataclasses.replace(result, **change)
 
 
-@pytest.mark.parametrize("lie,kind", [
-    (lambda r: _wrong(r, horizon=r.horizon + 1), "horizon"),
-    (lambda r: _wrong(r, optimal=False), "optimal"),
-    (lambda r: _wrong(r, lower_bound=r.horizon + 1), "lower_bound"),
-    (lambda r: _wrong(r, actions=r.actions[1:]), "plan"),
-    (lambda r: _wrong(r, status="unsatisfiable"), "status"),
-    (lambda r: _wrong(r, status="timeout"), "timeout"),
-    (lambda r: _wrong(r, actions=[dataclasses.replace(a, enabled_by=("in_hand(psm2,ring,green)",)) for a in r.actions]),
-     "explanation"),
-])
+@pytest.mark.parametrize(
+    "lie,kind",
+    [
+        (lambda r: _wrong(r, horizon=r.horizon + 1), "horizon"),
+        (lambda r: _wrong(r, optimal=False), "optimal"),
+        (lambda r: _wrong(r, lower_bound=r.horizon + 1), "lower_bound"),
+        (lambda r: _wrong(r, actions=r.actions[1:]), "plan"),
+        (lambda r: _wrong(r, status="unsatisfiable"), "status"),
+        (lambda r: _wrong(r, status="timeout"), "timeout"),
+        (
+            lambda r: _wrong(
+                r, actions=[dataclasses.replace(a, enabled_by=("in_hand(psm2,ring,green)",)) for a in r.actions]
+            ),
+            "explanation",
+        ),
+    ],
+)
 def test_the_checker_flags_a_stubbed_wrong_result(lie, kind):
     planner = TaskPlanner()
     outcome, found = check_case(lambda *a: lie(planner.plan(*a)), HELD_ON_A_SHARED_PEG, "parallel", False, 10)
@@ -97,7 +130,9 @@ def test_check_planner_command(monkeypatch):
     res = runner.invoke(app, ["check", "planner", "--cases", "4", "--seed", "3", "--json"])
     assert res.exit_code == 0, res.stdout
     doc = json.loads(res.stdout)
-    assert doc["cases"] == 4 and doc["seed"] == 3 and doc["disagreements"] == [] and doc["checked"] + doc["skipped"] == 8
+    assert (
+        doc["cases"] == 4 and doc["seed"] == 3 and doc["disagreements"] == [] and doc["checked"] + doc["skipped"] == 8
+    )
     # a planner that claims one step more than the shortest: every case is printed, exit 1
     real = TaskPlanner.plan
 
@@ -110,8 +145,17 @@ def test_check_planner_command(monkeypatch):
     assert res.exit_code == 1 and "SensedFacts.from_atoms([" in res.stdout and "horizon" in res.stdout
 
 
-@pytest.mark.parametrize("args", [["--cases", "0"], ["--mode", "all"], ["--rings", "5"], ["--optimize", "maybe"],
-                                  ["--timeout", "0"], ["--max-states", "0"]])
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--cases", "0"],
+        ["--mode", "all"],
+        ["--rings", "5"],
+        ["--optimize", "maybe"],
+        ["--timeout", "0"],
+        ["--max-states", "0"],
+    ],
+)
 def test_check_planner_refuses_bad_arguments(args):
     res = runner.invoke(app, ["check", "planner", *args])
     assert res.exit_code == 2 and "Traceback" not in res.output

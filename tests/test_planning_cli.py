@@ -10,7 +10,6 @@ from typer.testing import CliRunner
 
 from autosurg.cli import app
 from autosurg.world import SensedFacts
-
 from plan_model import check_plan
 
 runner = CliRunner()
@@ -20,8 +19,22 @@ def test_plan_json_contract():
     res = runner.invoke(app, ["plan", "a", "--json"])
     assert res.exit_code == 0
     doc = json.loads(res.stdout)
-    assert set(doc) == {"scenario", "mode", "optimize", "facts", "notes",
-                        "status", "horizon", "optimal", "actions", "lower_bound", "cost", "core", "explanation", "times"}
+    assert set(doc) == {
+        "scenario",
+        "mode",
+        "optimize",
+        "facts",
+        "notes",
+        "status",
+        "horizon",
+        "optimal",
+        "actions",
+        "lower_bound",
+        "cost",
+        "core",
+        "explanation",
+        "times",
+    }
     assert (doc["scenario"], doc["mode"], doc["optimize"], doc["notes"]) == ("a", "sequential", True, [])
     assert doc["status"] == "plan" and doc["horizon"] == 12 and doc["optimal"] is True and doc["lower_bound"] == 12
     # scenario a optimises (Fig. 5): some shortest plan approaches every ring closest first
@@ -41,11 +54,14 @@ def test_plan_json_actions_replay(tmp_path):
     path.write_text("rings:\n  green: {base: [-0.04, 0.0]}\n  blue: {base: [0.04, 0.0]}\nplanning: {mode: parallel}\n")
     res = runner.invoke(app, ["plan", str(path), "--json"])
     doc = json.loads(res.stdout)
-    facts = SensedFacts.from_atoms([
-        "reachable(psm1,ring,green)", "reachable(psm2,ring,blue)",
-        *[f"reachable(psm1,peg,{p})" for p in ("red", "blue", "grey1", "grey2")],
-        *[f"reachable(psm2,peg,{p})" for p in ("green", "yellow", "grey3", "grey4")],
-    ])
+    facts = SensedFacts.from_atoms(
+        [
+            "reachable(psm1,ring,green)",
+            "reachable(psm2,ring,blue)",
+            *[f"reachable(psm1,peg,{p})" for p in ("red", "blue", "grey1", "grey2")],
+            *[f"reachable(psm2,peg,{p})" for p in ("green", "yellow", "grey3", "grey4")],
+        ]
+    )
     assert check_plan(facts, doc["actions"], doc["horizon"], parallel=True) == []
 
 
@@ -58,8 +74,10 @@ def test_plan_human_output_explains():
 def test_a_ring_whose_own_peg_is_removed_is_refused_before_planning(tmp_path):
     # every peg but red and blue removed: the green ring could never go home
     path = tmp_path / "stuck.yaml"
-    path.write_text("pegs: {green: null, yellow: null, grey1: null, grey2: null, grey3: null, grey4: null}\n"
-                    "rings:\n  green: {base: [-0.04, 0.0]}\n")
+    path.write_text(
+        "pegs: {green: null, yellow: null, grey1: null, grey2: null, grey3: null, grey4: null}\n"
+        "rings:\n  green: {base: [-0.04, 0.0]}\n"
+    )
     res = runner.invoke(app, ["plan", str(path), "--json"])
     assert res.exit_code == 2, res.output
     assert "field 'rings.green' is a ring whose own peg green is not on the board" in res.output
@@ -70,12 +88,17 @@ def test_unsatisfiable_json_carries_the_conflict_core(tmp_path):
     # each arm holds the ring only the other can place, and the two rings' pegs are the only
     # ones: parked on the other's peg, each blocks the other's way home
     path = tmp_path / "swap.yaml"
-    path.write_text("pegs: {green: null, yellow: null, grey1: null, grey2: null, grey3: null, grey4: null,"
-                    " red: [0.06, 0.03], blue: [-0.06, -0.03]}\nrings:\n  red: {hand: psm1}\n  blue: {hand: psm2}\n")
+    path.write_text(
+        "pegs: {green: null, yellow: null, grey1: null, grey2: null, grey3: null, grey4: null,"
+        " red: [0.06, 0.03], blue: [-0.06, -0.03]}\nrings:\n  red: {hand: psm1}\n  blue: {hand: psm2}\n"
+    )
     res = runner.invoke(app, ["plan", str(path), "--json"])
     doc = json.loads(res.stdout)
     assert res.exit_code == 1 and doc["status"] == "unsatisfiable" and doc["optimal"] is False, doc
-    assert doc["core"][0] == "Placing ring red on its peg is impossible because a ring cannot be placed on an occupied peg."
+    assert (
+        doc["core"][0]
+        == "Placing ring red on its peg is impossible because a ring cannot be placed on an occupied peg."
+    )
     assert all(line in doc["explanation"] for line in doc["core"])
 
 
@@ -91,8 +114,13 @@ def _run(*args: str) -> subprocess.CompletedProcess:
 def test_bad_input_exits_2_with_one_sentence(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("rings:\n  red: {peg: nowhere}\n")
-    for args in (["plan", str(bad)], ["plan", "no-such-scenario"], ["plan", "a", "--mode", "both"],
-                 ["plan", "a", "--timeout", "-1"], ["bench", "nope"]):
+    for args in (
+        ["plan", str(bad)],
+        ["plan", "no-such-scenario"],
+        ["plan", "a", "--mode", "both"],
+        ["plan", "a", "--timeout", "-1"],
+        ["bench", "nope"],
+    ):
         res = _run(*args)
         assert res.returncode == 2, args
         assert "Traceback" not in res.stderr and res.stderr.strip().count("\n") == 0, res.stderr

@@ -26,7 +26,14 @@ from autosurg.reasoning.planner import encoding_text, objects_program, sensed_ex
 from autosurg.reasoning.search import SearchLimit, distances_to_goal, successors
 from autosurg.world import ARMS, PEG_NAMES, RING_COLOURS
 
-ACTION_SIGNATURES = (("move_ring", 3), ("move_peg", 3), ("move_center", 2), ("grasp", 3), ("extract", 3), ("release", 2))
+ACTION_SIGNATURES = (
+    ("move_ring", 3),
+    ("move_peg", 3),
+    ("move_center", 2),
+    ("grasp", 3),
+    ("extract", 3),
+    ("release", 2),
+)
 
 
 def _walk(problem: Problem, rng: random.Random, parallel: bool, length: int) -> list[tuple]:
@@ -64,8 +71,14 @@ class _AspReplay:
         rings, pegs = sensed_objects(facts)
         rings, pegs = tuple(r for r in RING_COLOURS if r in rings), tuple(p for p in PEG_NAMES if p in pegs)
         self.ctl = clingo.Control(["--warn=none"])
-        self.ctl.add("base", [], encoding_text(("domain.lp", "bound.lp")) + "\n#program base.\n" + objects_program(rings, pegs)
-                     + "\n#show need/3. #show span/3. #show window/4. #show first/2. #show turn/2. #show shared_peg/0.")
+        self.ctl.add(
+            "base",
+            [],
+            encoding_text(("domain.lp", "bound.lp"))
+            + "\n#program base.\n"
+            + objects_program(rings, pegs)
+            + "\n#show need/3. #show span/3. #show window/4. #show first/2. #show turn/2. #show shared_peg/0.",
+        )
         parts = [("base", [])]
         for t in range(0, horizon + 1):
             parts += [("step", [clingo.Number(t)])] if t else []
@@ -77,7 +90,9 @@ class _AspReplay:
         for atom in self.ctl.symbolic_atoms:
             if atom.is_external:
                 self.ctl.assign_external(atom.symbol, atom.symbol in true)
-        self.actions = [a.symbol for name, arity in ACTION_SIGNATURES for a in self.ctl.symbolic_atoms.by_signature(name, arity)]
+        self.actions = [
+            a.symbol for name, arity in ACTION_SIGNATURES for a in self.ctl.symbolic_atoms.by_signature(name, arity)
+        ]
 
     def solve(self, steps: list[tuple]) -> list[clingo.Symbol] | None:
         chosen = set()
@@ -104,10 +119,19 @@ def _asp_chain(symbols, t: int, shared_peg: bool) -> int:
 
 
 def _spelled(symbols, t: int) -> set[str]:
-    spell = {"at_ring": "at({},ring,{})", "at_peg": "at({},peg,{})", "at_center": "at({},center)",
-             "hand": "in_hand({},ring,{})", "closed": "closed_gripper({})", "on": "on(ring,{},peg,{})"}
-    return {spell[s.name].format(*(a.name for a in s.arguments[:-1])) for s in symbols
-            if s.name in spell and s.arguments[-1].number == t}
+    spell = {
+        "at_ring": "at({},ring,{})",
+        "at_peg": "at({},peg,{})",
+        "at_center": "at({},center)",
+        "hand": "in_hand({},ring,{})",
+        "closed": "closed_gripper({})",
+        "on": "on(ring,{},peg,{})",
+    }
+    return {
+        spell[s.name].format(*(a.name for a in s.arguments[:-1]))
+        for s in symbols
+        if s.name in spell and s.arguments[-1].number == t
+    }
 
 
 @pytest.mark.parametrize("seed", range(6))
@@ -122,8 +146,11 @@ def test_domain_lp_and_bound_lp_follow_the_model_on_random_walks(seed):
         symbols = asp.solve(steps)
         assert symbols is not None, f"domain.lp refuses the model's steps {steps} from {facts.to_atoms()}"
         s = problem.initial
-        values = {(x.name, x.arguments[0].name, x.arguments[1].number): x.arguments[2].number
-                  for x in symbols if x.name in ("need", "span")}
+        values = {
+            (x.name, x.arguments[0].name, x.arguments[1].number): x.arguments[2].number
+            for x in symbols
+            if x.name in ("need", "span")
+        }
         shared_peg = any(x.name == "shared_peg" for x in symbols)
         for t in range(len(steps) + 1):
             if t:
@@ -131,7 +158,11 @@ def test_domain_lp_and_bound_lp_follow_the_model_on_random_walks(seed):
             assert _spelled(symbols, t) == fluents(s), (facts.to_atoms(), steps[:t])
             for ring in problem.goal:
                 n = need(problem, s, ring)
-                assert values[("need", ring, t)] == (99 if n is None else n.actions), (facts.to_atoms(), steps[:t], ring)
+                assert values[("need", ring, t)] == (99 if n is None else n.actions), (
+                    facts.to_atoms(),
+                    steps[:t],
+                    ring,
+                )
                 assert values[("span", ring, t)] == (99 if n is None else n.steps), (facts.to_atoms(), steps[:t], ring)
             assert _asp_chain(symbols, t, shared_peg) == handover_chain(problem, s), (facts.to_atoms(), steps[:t])
         # a step the model refuses, after the walk, is refused by domain.lp too
@@ -139,7 +170,11 @@ def test_domain_lp_and_bound_lp_follow_the_model_on_random_walks(seed):
         refused = [c for c in candidates if problem.step_errors(s, c, parallel)]
         if refused:
             bad = rng.choice(refused)
-            assert _AspReplay(facts, len(steps) + 1, parallel).solve(steps + [bad]) is None, (facts.to_atoms(), steps, bad)
+            assert _AspReplay(facts, len(steps) + 1, parallel).solve(steps + [bad]) is None, (
+                facts.to_atoms(),
+                steps,
+                bad,
+            )
 
 
 @pytest.mark.parametrize("seed", range(4))

@@ -20,7 +20,9 @@ class _Symbol:
 
     def __init__(self, name: str, *args) -> None:
         self.name = name
-        self.arguments = [a if isinstance(a, _Symbol) else _Number(a) if isinstance(a, int) else _Symbol(a) for a in args]
+        self.arguments = [
+            a if isinstance(a, _Symbol) else _Number(a) if isinstance(a, int) else _Symbol(a) for a in args
+        ]
 
     def __str__(self) -> str:
         raise AssertionError("the explanation parsed a symbol's text")
@@ -36,13 +38,26 @@ class _Number(_Symbol):
 def test_actions_are_read_from_symbol_arguments():
     # grasp of a ring on a peg, then its extraction: psm1 at red, red on grey1 (the table of a's objects)
     table = preconditions_for(("red", "yellow"), ("red", "blue", "yellow", "green", "grey1"))
-    symbols = [_Symbol("at_ring", "psm1", "red", 0), _Symbol("on", "red", "grey1", 0),
-               _Symbol("grasp", "psm1", "red", 1), _Symbol("at_ring", "psm1", "red", 1), _Symbol("on", "red", "grey1", 1),
-               _Symbol("hand", "psm1", "red", 1), _Symbol("closed", "psm1", 1),
-               _Symbol("extract", "psm1", "red", 2), _Symbol("at_ring", "psm1", "red", 2), _Symbol("hand", "psm1", "red", 2),
-               _Symbol("closed", "psm1", 2)]
+    symbols = [
+        _Symbol("at_ring", "psm1", "red", 0),
+        _Symbol("on", "red", "grey1", 0),
+        _Symbol("grasp", "psm1", "red", 1),
+        _Symbol("at_ring", "psm1", "red", 1),
+        _Symbol("on", "red", "grey1", 1),
+        _Symbol("hand", "psm1", "red", 1),
+        _Symbol("closed", "psm1", 1),
+        _Symbol("extract", "psm1", "red", 2),
+        _Symbol("at_ring", "psm1", "red", 2),
+        _Symbol("hand", "psm1", "red", 2),
+        _Symbol("closed", "psm1", 2),
+    ]
     grasp, extract = build_actions(symbols, 2, table)
-    assert (grasp.step, grasp.atom, grasp.kind, grasp.args) == (1, "grasp(psm1,ring,red)", "grasp", ("psm1", "ring", "red"))
+    assert (grasp.step, grasp.atom, grasp.kind, grasp.args) == (
+        1,
+        "grasp(psm1,ring,red)",
+        "grasp",
+        ("psm1", "ring", "red"),
+    )
     assert set(grasp.enabled_by) == {"at(psm1,ring,red)", "not closed_gripper(psm1)"}
     assert set(grasp.achieves) == {"in_hand(psm1,ring,red)", "closed_gripper(psm1)"} and grasp.ends == ()
     assert set(extract.enabled_by) == {"in_hand(psm1,ring,red)", "on(ring,red,peg,grey1)"}
@@ -63,7 +78,9 @@ def test_every_action_is_explained_by_its_own_step(name, mode):
     facts = facts_from_scenario(load_scenario(name))
     result = TaskPlanner().plan(facts, mode)
     problem = Problem.from_facts(facts)
-    errors, states = replay(problem, [(a.step, a.arm, a.atom) for a in result.actions], result.horizon, mode == "parallel")
+    errors, states = replay(
+        problem, [(a.step, a.arm, a.atom) for a in result.actions], result.horizon, mode == "parallel"
+    )
     assert errors == []
     sensed = {a for a in facts.to_atoms() if a.startswith("reachable(")}
     for action in result.actions:

@@ -105,8 +105,16 @@ def test_pddl_steps_like_the_reference_model(seed):
 def test_pddl_and_model_agree_when_a_ring_is_carried_away_from_the_arm_waiting_at_it():
     # the walk the random ones rarely take: after the hand-over's move(psm2,center) psm1 waits at
     # blue; psm2 carries blue off to its peg, which leaves psm1 at no place (it may not grasp blue)
-    facts = SensedFacts.from_atoms(["in_hand(psm2,ring,blue)", "closed_gripper(psm2)", "reachable(psm2,peg,blue)",
-                                    "reachable(psm1,peg,blue)", "reachable(psm2,ring,red)", "reachable(psm1,peg,red)"])
+    facts = SensedFacts.from_atoms(
+        [
+            "in_hand(psm2,ring,blue)",
+            "closed_gripper(psm2)",
+            "reachable(psm2,peg,blue)",
+            "reachable(psm1,peg,blue)",
+            "reachable(psm2,ring,red)",
+            "reachable(psm1,peg,red)",
+        ]
+    )
     model = Problem.from_facts(facts)
     pddl = _parse(facts)
     read = _Fluents(pddl, [r for r in RING_COLOURS if r in model.rings])
@@ -120,4 +128,6 @@ def test_pddl_and_model_agree_when_a_ring_is_carried_away_from_the_arm_waiting_a
             assert read.read(state) == fluents(s), chosen
             if chosen == "move(psm2,peg,blue)":
                 assert "at(psm1,ring,blue)" not in fluents(s)
-                assert "grasp(psm1,ring,blue)" not in {atom(step[0]) for step, _ in successors(model, s, parallel=False)}
+                assert "grasp(psm1,ring,blue)" not in {
+                    atom(step[0]) for step, _ in successors(model, s, parallel=False)
+                }

@@ -7,7 +7,6 @@ import pytest
 from autosurg.awareness import facts_from_scenario
 from autosurg.reasoning import TaskPlanner, lower_bound
 from autosurg.world import GREY_PEGS, InconsistentFactsError, SensedFacts, load_scenario, parse_scenario
-
 from plan_model import bfs_horizon, check_plan
 
 # Horizons worked out by hand from the paper's domain (DESIGN.md): a hand-over costs 7
@@ -67,8 +66,14 @@ def test_optimisation_takes_the_closest_ring_first(planner):
     assert first.atom == "move(psm1,ring,red)" and result.cost == 0
     assert any(line.startswith("Optimisation") and "(optimal)" in line for line in result.explanation)
     # Swap the distances: now yellow must come first, with the same horizon.
-    swapped = SensedFacts(facts.reachable_rings, facts.reachable_pegs, facts.on, facts.in_hand,
-                          facts.closed_grippers, (("psm1", "red", 90), ("psm1", "yellow", 40)))
+    swapped = SensedFacts(
+        facts.reachable_rings,
+        facts.reachable_pegs,
+        facts.on,
+        facts.in_hand,
+        facts.closed_grippers,
+        (("psm1", "red", 90), ("psm1", "yellow", 40)),
+    )
     result = planner.plan(swapped, optimize=True)
     assert next(a for a in result.actions if a.kind == "move_ring").atom == "move(psm1,ring,yellow)"
     assert result.horizon == 12
@@ -77,11 +82,18 @@ def test_optimisation_takes_the_closest_ring_first(planner):
 def test_paper_figure_5_sequence_after_the_yellow_ring_fell(planner):
     # Re-plan of the paper's Fig. 5e: red is home, the yellow ring fell back on PSM1's side.
     facts = facts_from_scenario(load_scenario("a"))
-    fallen = SensedFacts(facts.reachable_rings | {("psm1", "red")}, facts.reachable_pegs, (("red", "red"),), (), frozenset(), ())
+    fallen = SensedFacts(
+        facts.reachable_rings | {("psm1", "red")}, facts.reachable_pegs, (("red", "red"),), (), frozenset(), ()
+    )
     result = planner.plan(fallen)
     assert [a.atom for a in result.actions] == [
-        "move(psm1,ring,yellow)", "grasp(psm1,ring,yellow)", "move(psm1,center)", "grasp(psm2,ring,yellow)",
-        "release(psm1)", "move(psm2,peg,yellow)", "release(psm2)",
+        "move(psm1,ring,yellow)",
+        "grasp(psm1,ring,yellow)",
+        "move(psm1,center)",
+        "grasp(psm2,ring,yellow)",
+        "release(psm1)",
+        "move(psm2,peg,yellow)",
+        "release(psm2)",
     ]
 
 
@@ -119,10 +131,18 @@ def test_a_plan_of_lower_bound_length_comes_from_the_program_without_free_pegs()
 def test_when_a_free_peg_is_needed_the_full_program_finds_the_shortest_plan():
     # Each arm holds the ring only the other arm can place, both grippers closed: no hand-over
     # can start until one ring is parked on a grey peg, so the lower bound (10) is not reached.
-    facts = SensedFacts.from_atoms([
-        "in_hand(psm1,ring,green)", "in_hand(psm2,ring,red)", "closed_gripper(psm1)", "closed_gripper(psm2)",
-        "reachable(psm1,peg,red)", "reachable(psm1,peg,grey1)", "reachable(psm2,peg,green)", "reachable(psm2,peg,grey3)",
-    ])
+    facts = SensedFacts.from_atoms(
+        [
+            "in_hand(psm1,ring,green)",
+            "in_hand(psm2,ring,red)",
+            "closed_gripper(psm1)",
+            "closed_gripper(psm2)",
+            "reachable(psm1,peg,red)",
+            "reachable(psm1,peg,grey1)",
+            "reachable(psm2,peg,green)",
+            "reachable(psm2,peg,grey3)",
+        ]
+    )
     planner = TaskPlanner()
     result = planner.plan(facts)
     assert result.lower_bound == 10 and result.horizon == bfs_horizon(facts, parallel=False) == 15
@@ -145,11 +165,13 @@ def test_nothing_to_do_is_an_empty_plan(planner):
 
 def test_unreachable_peg_is_explained(planner):
     # a peg no arm reaches comes from sensing (the arms' IK), never from a valid scenario file
-    facts = SensedFacts.from_atoms([
-        "reachable(psm1,ring,green)",
-        *[f"reachable(psm1,peg,{p})" for p in ("red", "blue", "grey1", "grey2")],
-        *[f"reachable(psm2,peg,{p})" for p in ("yellow", "grey3", "grey4")],
-    ])
+    facts = SensedFacts.from_atoms(
+        [
+            "reachable(psm1,ring,green)",
+            *[f"reachable(psm1,peg,{p})" for p in ("red", "blue", "grey1", "grey2")],
+            *[f"reachable(psm2,peg,{p})" for p in ("yellow", "grey3", "grey4")],
+        ]
+    )
     result = planner.plan(facts)
     assert result.status == "unsatisfiable"
     assert any("no arm reaches peg green" in line for line in result.explanation)
@@ -158,22 +180,30 @@ def test_unreachable_peg_is_explained(planner):
 def test_blocked_peg_is_explained_by_the_core(planner):
     # The blue ring sits on the red peg where no arm can take it (not reachable): the red ring
     # can never go home, and the core names the goal and the occupied-peg constraint.
-    facts = SensedFacts.from_atoms([
-        "reachable(psm1,ring,red)", "on(ring,blue,peg,red)",
-        *[f"reachable(psm1,peg,{p})" for p in ("red", "blue", "grey1", "grey2")],
-        *[f"reachable(psm2,peg,{p})" for p in ("green", "yellow", "grey3", "grey4")],
-    ])
+    facts = SensedFacts.from_atoms(
+        [
+            "reachable(psm1,ring,red)",
+            "on(ring,blue,peg,red)",
+            *[f"reachable(psm1,peg,{p})" for p in ("red", "blue", "grey1", "grey2")],
+            *[f"reachable(psm2,peg,{p})" for p in ("green", "yellow", "grey3", "grey4")],
+        ]
+    )
     result = planner.plan(facts)
     assert result.status == "unsatisfiable" and not result.optimal
     assert bfs_horizon(facts, parallel=False) is None
-    assert result.core[0] == "Placing ring red on its peg is impossible because a ring cannot be placed on an occupied peg."
+    assert (
+        result.core[0]
+        == "Placing ring red on its peg is impossible because a ring cannot be placed on an occupied peg."
+    )
     assert any("peg red holds ring blue" in line for line in result.explanation)
 
 
 def test_two_rings_on_each_others_pegs_are_swapped_through_a_hand_over(planner):
     # Only psm1 reaches both pegs and there is no grey peg: psm2's hand is the buffer.
-    scenario = parse_scenario("pegs: {green: null, yellow: null, grey1: null, grey2: null, grey3: null, grey4: null,"
-                              " red: [-0.06, 0.03], blue: [-0.06, -0.03]}\nrings:\n  red: {peg: blue}\n  blue: {peg: red}\n")
+    scenario = parse_scenario(
+        "pegs: {green: null, yellow: null, grey1: null, grey2: null, grey3: null, grey4: null,"
+        " red: [-0.06, 0.03], blue: [-0.06, -0.03]}\nrings:\n  red: {peg: blue}\n  blue: {peg: red}\n"
+    )
     facts = facts_from_scenario(scenario)
     result = planner.plan(facts)
     assert result.status == "plan" and any(a.kind == "move_center" for a in result.actions)
@@ -187,15 +217,21 @@ def test_timeout_is_reported_not_hung():
     assert any(line.startswith("timeout") for line in result.explanation)
 
 
-@pytest.mark.parametrize("atoms,needle", [
-    (["in_hand(psm1,ring,red)", "in_hand(psm2,ring,red)", "closed_gripper(psm1)", "closed_gripper(psm2)"], "two hands"),
-    (["on(ring,red,peg,grey1)", "on(ring,red,peg,blue)"], "two pegs"),
-    (["on(ring,red,peg,grey1)", "on(ring,blue,peg,grey1)"], "holds two rings"),
-    (["reachable(psm1,ring,purple)"], "unknown ring colour"),
-    (["reachable(psm3,peg,red)"], "unknown arm"),
-    (["in_hand(psm1,ring,red)"], r"needs closed_gripper\(psm1\)"),
-    (["distance(psm1,ring,red,3)", "distance(psm1,ring,red,4)"], "twice"),
-])
+@pytest.mark.parametrize(
+    "atoms,needle",
+    [
+        (
+            ["in_hand(psm1,ring,red)", "in_hand(psm2,ring,red)", "closed_gripper(psm1)", "closed_gripper(psm2)"],
+            "two hands",
+        ),
+        (["on(ring,red,peg,grey1)", "on(ring,red,peg,blue)"], "two pegs"),
+        (["on(ring,red,peg,grey1)", "on(ring,blue,peg,grey1)"], "holds two rings"),
+        (["reachable(psm1,ring,purple)"], "unknown ring colour"),
+        (["reachable(psm3,peg,red)"], "unknown arm"),
+        (["in_hand(psm1,ring,red)"], r"needs closed_gripper\(psm1\)"),
+        (["distance(psm1,ring,red,3)", "distance(psm1,ring,red,4)"], "twice"),
+    ],
+)
 def test_inconsistent_facts_are_refused_before_solving(planner, atoms, needle):
     with pytest.raises(InconsistentFactsError, match=needle):
         planner.plan(SensedFacts.from_atoms(atoms))
@@ -230,10 +266,18 @@ def test_switching_to_parallel_adds_the_parallel_checkpoints():
 # psm1 holds red on grey1; both arms reach grey1; only psm2 reaches peg red; psm1 alone reaches
 # blue and peg blue. psm1 lets go of red in place at step 1 while psm2 approaches it, then each
 # arm takes its ring home: 5 steps in parallel (the planner said 8, "optimal"), 10 in sequence.
-HELD_ON_A_SHARED_PEG = SensedFacts.from_atoms([
-    "in_hand(psm1,ring,red)", "closed_gripper(psm1)", "on(ring,red,peg,grey1)", "reachable(psm1,peg,grey1)",
-    "reachable(psm2,peg,grey1)", "reachable(psm2,peg,red)", "reachable(psm1,ring,blue)", "reachable(psm1,peg,blue)",
-])
+HELD_ON_A_SHARED_PEG = SensedFacts.from_atoms(
+    [
+        "in_hand(psm1,ring,red)",
+        "closed_gripper(psm1)",
+        "on(ring,red,peg,grey1)",
+        "reachable(psm1,peg,grey1)",
+        "reachable(psm2,peg,grey1)",
+        "reachable(psm2,peg,red)",
+        "reachable(psm1,ring,blue)",
+        "reachable(psm1,peg,blue)",
+    ]
+)
 
 
 @pytest.mark.parametrize("mode,shortest", [("parallel", 5), ("sequential", 10)])
@@ -250,16 +294,27 @@ def test_a_ring_held_on_a_peg_the_other_arm_reaches_plans_at_its_shortest(mode, 
 @pytest.mark.parametrize("peg_reached", [True, False])
 def test_a_ring_held_on_its_own_peg_needs_only_its_release(mode, peg_reached):
     # the goal counts a ring home once it is on its peg and released (the planner said 3 steps)
-    facts = SensedFacts.from_atoms(["in_hand(psm1,ring,red)", "closed_gripper(psm1)", "on(ring,red,peg,red)"]
-                                   + (["reachable(psm1,peg,red)"] if peg_reached else []))
+    facts = SensedFacts.from_atoms(
+        ["in_hand(psm1,ring,red)", "closed_gripper(psm1)", "on(ring,red,peg,red)"]
+        + (["reachable(psm1,peg,red)"] if peg_reached else [])
+    )
     result = TaskPlanner().plan(facts, mode)
-    assert [a.atom for a in result.actions] == ["release(psm1)"] and result.horizon == 1 == bfs_horizon(facts, mode == "parallel")
+    assert [a.atom for a in result.actions] == ["release(psm1)"] and result.horizon == 1 == bfs_horizon(
+        facts, mode == "parallel"
+    )
     assert result.optimal and result.lower_bound == 1
 
 
 def test_a_ring_on_its_own_peg_in_no_hand_needs_nothing(planner):
-    facts = SensedFacts.from_atoms(["reachable(psm1,ring,red)", "on(ring,red,peg,red)", "in_hand(psm2,ring,blue)",
-                                    "closed_gripper(psm2)", "on(ring,blue,peg,blue)"])
+    facts = SensedFacts.from_atoms(
+        [
+            "reachable(psm1,ring,red)",
+            "on(ring,red,peg,red)",
+            "in_hand(psm2,ring,blue)",
+            "closed_gripper(psm2)",
+            "on(ring,blue,peg,blue)",
+        ]
+    )
     result = planner.plan(facts)
     assert [a.atom for a in result.actions] == ["release(psm2)"] and result.lower_bound == 1
 
@@ -267,11 +322,24 @@ def test_a_ring_on_its_own_peg_in_no_hand_needs_nothing(planner):
 def test_no_plan_when_the_rings_block_each_other_is_proven_by_exhaustive_search():
     # psm1 holds green, psm2 holds yellow, blue sits on the green peg: no free peg to park a
     # ring, so no hand-over can ever start; the ASP horizons alone would never prove it
-    facts = SensedFacts.from_atoms([
-        "reachable(psm1,ring,green)", "reachable(psm1,ring,yellow)", "reachable(psm2,ring,blue)", "reachable(psm2,ring,green)",
-        "reachable(psm2,ring,yellow)", "reachable(psm1,peg,blue)", "reachable(psm2,peg,green)", "reachable(psm2,peg,yellow)",
-        "on(ring,blue,peg,green)", "on(ring,yellow,peg,grey2)", "in_hand(psm1,ring,green)", "in_hand(psm2,ring,yellow)",
-        "closed_gripper(psm1)", "closed_gripper(psm2)"])
+    facts = SensedFacts.from_atoms(
+        [
+            "reachable(psm1,ring,green)",
+            "reachable(psm1,ring,yellow)",
+            "reachable(psm2,ring,blue)",
+            "reachable(psm2,ring,green)",
+            "reachable(psm2,ring,yellow)",
+            "reachable(psm1,peg,blue)",
+            "reachable(psm2,peg,green)",
+            "reachable(psm2,peg,yellow)",
+            "on(ring,blue,peg,green)",
+            "on(ring,yellow,peg,grey2)",
+            "in_hand(psm1,ring,green)",
+            "in_hand(psm2,ring,yellow)",
+            "closed_gripper(psm1)",
+            "closed_gripper(psm2)",
+        ]
+    )
     for mode in ("sequential", "parallel"):
         assert bfs_horizon(facts, mode == "parallel") is None
         result = TaskPlanner(timeout=10).plan(facts, mode)
@@ -279,13 +347,14 @@ def test_no_plan_when_the_rings_block_each_other_is_proven_by_exhaustive_search(
         assert any("search of every state" in line for line in result.explanation)
 
 
-
 def test_a_receiver_is_left_at_no_place_when_the_ring_is_carried_off():
     # seen in `complete` (sequential, before the rule): after move(psm2,center) psm2 went on to
     # ring red holding blue, and psm1 then grasped blue at the centre, where blue no longer was
     from autosurg.reasoning.model import Problem, apply
-    facts = SensedFacts.from_atoms(["in_hand(psm2,ring,blue)", "closed_gripper(psm2)", "reachable(psm2,ring,red)",
-                                    "reachable(psm1,peg,blue)"])
+
+    facts = SensedFacts.from_atoms(
+        ["in_hand(psm2,ring,blue)", "closed_gripper(psm2)", "reachable(psm2,ring,red)", "reachable(psm1,peg,blue)"]
+    )
     model = Problem.from_facts(facts)
     s = apply(model.initial, (("move_center", "psm2", None),))
     assert s.loc[0] == ("ring", "blue") and not list(model.action_errors(s, ("grasp", "psm1", "blue")))

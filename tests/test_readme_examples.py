@@ -14,8 +14,6 @@ import ast
 import re
 from pathlib import Path
 
-import pytest
-
 from autosurg.awareness import facts_from_scenario
 from autosurg.reasoning import TaskPlanner
 from autosurg.world import parse_scenario

@@ -17,8 +17,18 @@ from autosurg.sim.stereo import NoiseBank, Registration, colour_errors, stereo_d
 from autosurg.world import load_scenario
 
 #: dvrk's camera with no noise and no holes but the physical ones (occlusion band, range)
-CLEAN = dataclasses.replace(DVRK.camera, subpixel=0.0, dropout=0.0, edge_hole_prob=0.0, flying_pixel_prob=0.0,
-                            thin_hole_prob=0.0, rgb_noise=0.0, white_balance=0.0, brightness=0.0, brightness_drift=0.0)
+CLEAN = dataclasses.replace(
+    DVRK.camera,
+    subpixel=0.0,
+    dropout=0.0,
+    edge_hole_prob=0.0,
+    flying_pixel_prob=0.0,
+    thin_hole_prob=0.0,
+    rgb_noise=0.0,
+    white_balance=0.0,
+    brightness=0.0,
+    brightness_drift=0.0,
+)
 
 
 @pytest.fixture(scope="module")
@@ -52,10 +62,14 @@ def test_one_camera_specification_everywhere(dvrk_world):
     assert cam.intrinsics == D435.colour and synthetic.D435_640x480 == D435.colour
     assert synthetic.look_at is look_at and layout.look_at is look_at
     m = dvrk_world.model
-    fovy = np.degrees(2 * np.arctan(np.array([D435.colour.height, D435.depth.height]) / 2 / np.array([D435.colour.fy, D435.depth.fy])))
+    fovy = np.degrees(
+        2 * np.arctan(np.array([D435.colour.height, D435.depth.height]) / 2 / np.array([D435.colour.fy, D435.depth.fy]))
+    )
     np.testing.assert_allclose(m.cam_fovy[[m.camera("endoscope").id, m.camera("endoscope_depth").id]], fovy, atol=1e-5)
     # the depth sensor sits where the specification's extrinsic puts it
-    np.testing.assert_allclose(cam.T_world_depth_sensor(), dvrk_world.camera_transform() @ D435.T_colour_depth, atol=1e-9)
+    np.testing.assert_allclose(
+        cam.T_world_depth_sensor(), dvrk_world.camera_transform() @ D435.T_colour_depth, atol=1e-9
+    )
     cam.close()
 
 
@@ -63,7 +77,9 @@ def test_one_camera_specification_everywhere(dvrk_world):
 def test_depth_rms_follows_intels_formula_times_the_real_unit_factor(z):
     rng = np.random.default_rng(1)
     bank = NoiseBank(_plane(z).shape, rng, DVRK.camera.correlation_px)
-    res = np.concatenate([_fit_residual(stereo_depth(_plane(z), D435, DVRK.camera, rng, bank)).ravel() for _ in range(4)])
+    res = np.concatenate(
+        [_fit_residual(stereo_depth(_plane(z), D435, DVRK.camera, rng, bank)).ravel() for _ in range(4)]
+    )
     rms = np.sqrt(np.nanmean(res**2))
     f, B = 427.0, 0.050  # the depth stream's focal length and the baseline
     expected = DVRK.camera.rms_factor * 0.08 * z**2 / (f * B)
@@ -75,8 +91,12 @@ def test_depth_rms_on_the_simulated_board(dvrk_world):
     ideal = cam.render_depth_sensor()
     window = (slice(215, 265), slice(390, 460))  # the board, in front of the depth sensor
     assert np.nanmax(np.abs(_fit_residual(ideal, window))) < 1e-4  # a plane there: no peg, no ring
-    res = np.concatenate([_fit_residual(stereo_depth(ideal, D435, DVRK.camera, cam.rng, cam._depth_bank), window).ravel()
-                          for _ in range(6)])
+    res = np.concatenate(
+        [
+            _fit_residual(stereo_depth(ideal, D435, DVRK.camera, cam.rng, cam._depth_bank), window).ravel()
+            for _ in range(6)
+        ]
+    )
     z = float(np.median(ideal[window]))
     expected = DVRK.camera.rms_factor * 0.08 * z**2 / (427.0 * 0.050)
     assert np.sqrt(np.nanmean(res**2)) == pytest.approx(expected, rel=0.15)
@@ -98,7 +118,9 @@ def test_noise_is_correlated_over_the_matching_window():
         assert autocorr(lag) == pytest.approx(1 - lag / w, abs=0.07)
     assert abs(autocorr(w + 1)) < 0.07
     white = NoiseBank(_plane(0.2).shape, rng, 1)
-    res1 = np.nan_to_num(_fit_residual(stereo_depth(_plane(0.2), D435, dataclasses.replace(DVRK.camera, correlation_px=1), rng, white)))
+    res1 = np.nan_to_num(
+        _fit_residual(stereo_depth(_plane(0.2), D435, dataclasses.replace(DVRK.camera, correlation_px=1), rng, white))
+    )
     assert abs(float(np.sum(res1[:, 1:] * res1[:, :-1]) / np.sum(res1[:, 1:] ** 2))) < 0.05
 
 
@@ -204,14 +226,19 @@ def test_numba_and_numpy_kernels_agree(dvrk_world):
     assert "numba" in FLAG_FUNCTIONS
     cam = dvrk_world.camera(seed=6)
     ideal = cam.render_depth_sensor()
-    out = [stereo_depth(ideal, D435, DVRK.camera, np.random.default_rng(9), cam._depth_bank, kernel=k) for k in ("numpy", "numba")]
+    out = [
+        stereo_depth(ideal, D435, DVRK.camera, np.random.default_rng(9), cam._depth_bank, kernel=k)
+        for k in ("numpy", "numba")
+    ]
     np.testing.assert_array_equal(out[0], out[1])
     reg = Registration(D435.depth, D435.colour, D435.T_colour_depth)
     np.testing.assert_array_equal(reg(out[0], "numpy"), reg(out[0], "numba"))
     rgb = cam.render()[0]
     noise = NoiseBank(rgb.shape, np.random.default_rng(1)).draw(np.random.default_rng(2))
-    np.testing.assert_array_equal(colour_errors(rgb, [1.1, 0.9, 1.0], noise, 3.0, "numpy"),
-                                  colour_errors(rgb, [1.1, 0.9, 1.0], noise, 3.0, "numba"))
+    np.testing.assert_array_equal(
+        colour_errors(rgb, [1.1, 0.9, 1.0], noise, 3.0, "numpy"),
+        colour_errors(rgb, [1.1, 0.9, 1.0], noise, 3.0, "numba"),
+    )
     assert set(SPLAT_FUNCTIONS) == set(NOISE_FUNCTIONS) == set(COLOUR_FUNCTIONS) == {"numpy", "numba"}
     cam.close()
 

@@ -66,22 +66,24 @@ def test_derived_tolerances():
     assert tol["above_m"] == pytest.approx(r * 0.6 / math.sqrt(1 + 0.36))
     assert tol["below_m"] == r
     half = math.radians(20.0)
-    assert tol["lateral_m"] == pytest.approx(JAW_LENGTH * math.sin(half) - math.sqrt(r**2 - (JAW_LENGTH * (1 - math.cos(half))) ** 2))
+    assert tol["lateral_m"] == pytest.approx(
+        JAW_LENGTH * math.sin(half) - math.sqrt(r**2 - (JAW_LENGTH * (1 - math.cos(half))) ** 2)
+    )
 
 
 @pytest.mark.parametrize(
     "yaw_deg, up_mm, lateral_mm, holds",
     [
-        (0, 0.0, 0.0, True),     # hinge along the tube, tip on the core circle
-        (20, 0.0, 0.0, True),    # turned within the friction cone (31 deg)
-        (45, 0.0, 0.0, True),    # beyond it, but the free ring turns into the closing jaws
-        (60, 0.0, 0.0, False),   # too far for that
-        (90, 0.0, 0.0, False),   # the tube along the closing direction
-        (0, 0.4, 0.0, True),     # 0.4 mm high: below r sin(atan mu) = 0.77 mm
-        (0, 1.2, 0.0, False),    # 1.2 mm high: the jaw ends close over the tube's top
-        (0, -1.0, 0.0, True),    # 1 mm deeper: the tube further up the jaws
-        (0, 0.0, 1.5, True),     # 1.5 mm sideways: within 2.1 mm, the first jaw slides the ring over
-        (0, 0.0, 3.0, False),    # 3 mm sideways: an open jaw lands on the tube
+        (0, 0.0, 0.0, True),  # hinge along the tube, tip on the core circle
+        (20, 0.0, 0.0, True),  # turned within the friction cone (31 deg)
+        (45, 0.0, 0.0, True),  # beyond it, but the free ring turns into the closing jaws
+        (60, 0.0, 0.0, False),  # too far for that
+        (90, 0.0, 0.0, False),  # the tube along the closing direction
+        (0, 0.4, 0.0, True),  # 0.4 mm high: below r sin(atan mu) = 0.77 mm
+        (0, 1.2, 0.0, False),  # 1.2 mm high: the jaw ends close over the tube's top
+        (0, -1.0, 0.0, True),  # 1 mm deeper: the tube further up the jaws
+        (0, 0.0, 1.5, True),  # 1.5 mm sideways: within 2.1 mm, the first jaw slides the ring over
+        (0, 0.0, 3.0, False),  # 3 mm sideways: an open jaw lands on the tube
     ],
 )
 def test_a_grasp_holds_only_within_the_geometric_tolerance(yaw_deg, up_mm, lateral_mm, holds):
@@ -135,8 +137,14 @@ def test_grasp_of_a_ring_on_a_peg_clears_the_peg():
     a.servo_pose(Pose.from_matrix(G))
     for _ in range(80):  # coming down beside the peg, the tool must not touch it
         world.step(control_steps=1)
-        touched += [i for i in range(world.data.ncon) if peg in world.data.contact.geom[i] and
-                    mujoco.mj_id2name(world.model, mujoco.mjtObj.mjOBJ_GEOM, int(sum(world.data.contact.geom[i]) - peg)).startswith("psm")]
+        touched += [
+            i
+            for i in range(world.data.ncon)
+            if peg in world.data.contact.geom[i]
+            and mujoco.mj_id2name(
+                world.model, mujoco.mjtObj.mjOBJ_GEOM, int(sum(world.data.contact.geom[i]) - peg)
+            ).startswith("psm")
+        ]
     a.close_jaw()
     world.step(0.4)
     assert world.ring_holders("red") == ("psm1",) and not touched
@@ -145,7 +153,9 @@ def test_grasp_of_a_ring_on_a_peg_clears_the_peg():
 def _tool_peg_gap(world, arm, peg_geom):
     """Smallest signed distance (m) between the arm's colliding tool geoms and a peg."""
     names = [f"{arm}_jaw_a", f"{arm}_jaw_b", f"{arm}_wrist", f"{arm}_shaft"]
-    return min(mujoco.mj_geomDistance(world.model, world.data, world.model.geom(n).id, peg_geom, 0.05, None) for n in names)
+    return min(
+        mujoco.mj_geomDistance(world.model, world.data, world.model.geom(n).id, peg_geom, 0.05, None) for n in names
+    )
 
 
 @pytest.mark.parametrize("profile, blocked", [("ideal-contact", True), ("ideal", False)])
@@ -177,7 +187,9 @@ def test_a_peg_stops_the_tool(profile, blocked):
 
 
 def test_a_push_happens_by_contact():
-    world = SimWorld(ONE_RING, realism="ideal-contact", faults=[Fault("push", at_time=0.05, ring="red", distance=0.015)], seed=3)
+    world = SimWorld(
+        ONE_RING, realism="ideal-contact", faults=[Fault("push", at_time=0.05, ring="red", distance=0.015)], seed=3
+    )
     pusher = world.model.geom("pusher").id
     ring_geoms = set(world.ring_geom_ids("red"))
     start = world.ring_transform("red")[:3, 3].copy()
@@ -212,8 +224,16 @@ def test_slip_and_missed_grasp_with_jaw_bodies():
 
 def test_the_fault_injector_uses_only_public_world_methods():
     tree = ast.parse(inspect.getsource(faults))
-    private = sorted({n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute) and isinstance(n.value, ast.Name)
-                      and n.value.id == "world" and n.attr.startswith("_")})
+    private = sorted(
+        {
+            n.attr
+            for n in ast.walk(tree)
+            if isinstance(n, ast.Attribute)
+            and isinstance(n.value, ast.Name)
+            and n.value.id == "world"
+            and n.attr.startswith("_")
+        }
+    )
     assert private == []
 
 

@@ -113,7 +113,9 @@ def test_backlash_makes_the_true_joint_depend_on_the_direction_of_approach():
         world.step(0.6)
         true.append(world.true_joints("psm1"))
         tips.append(world.tool_tip("psm1")[:3, 3])
-        np.testing.assert_allclose(arm.measured_joints()[0], q[0], atol=5 * np.radians(HARSH.kinematics.encoder_noise_deg))
+        np.testing.assert_allclose(
+            arm.measured_joints()[0], q[0], atol=5 * np.radians(HARSH.kinematics.encoder_noise_deg)
+        )
     width = np.radians(HARSH.kinematics.backlash_outer_deg)
     # coming down from above the joint stops half the play high, from below half the play low
     assert true[0][0] - true[1][0] == pytest.approx(width, rel=0.05)

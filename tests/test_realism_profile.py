@@ -41,25 +41,30 @@ def test_yaml_profile_inherits_from_its_base(tmp_path):
 
     again.write_text(yaml.safe_dump(DVRK.to_dict()))
     q = load_realism(again)
-    assert (q.kinematics, q.camera, q.calibration, q.contact) == (DVRK.kinematics, DVRK.camera, DVRK.calibration, DVRK.contact)
+    assert (q.kinematics, q.camera, q.calibration, q.contact) == (
+        DVRK.kinematics,
+        DVRK.camera,
+        DVRK.calibration,
+        DVRK.contact,
+    )
 
 
 @pytest.mark.parametrize(
     "text, field",
     [
-        ("kinematics:\n  tip_eror_mm: [1, 2]\n", "kinematics.tip_eror_mm"),   # unknown field
-        ("wobble: 3\n", "'wobble'"),                                        # unknown section
-        ("camera:\n  rms_factor: lots\n", "camera.rms_factor"),             # wrong type
-        ("camera:\n  rms_factor: true\n", "camera.rms_factor"),             # a bool is not a number
-        ("camera:\n  dropout: 1.5\n", "camera.dropout"),                    # out of range
-        ("camera:\n  correlation_px: 2.5\n", "camera.correlation_px"),      # not whole
-        ("camera:\n  model: sonar\n", "camera.model"),                      # not a choice
+        ("kinematics:\n  tip_eror_mm: [1, 2]\n", "kinematics.tip_eror_mm"),  # unknown field
+        ("wobble: 3\n", "'wobble'"),  # unknown section
+        ("camera:\n  rms_factor: lots\n", "camera.rms_factor"),  # wrong type
+        ("camera:\n  rms_factor: true\n", "camera.rms_factor"),  # a bool is not a number
+        ("camera:\n  dropout: 1.5\n", "camera.dropout"),  # out of range
+        ("camera:\n  correlation_px: 2.5\n", "camera.correlation_px"),  # not whole
+        ("camera:\n  model: sonar\n", "camera.model"),  # not a choice
         ("kinematics:\n  tip_error_mm: [3, 1]\n", "kinematics.tip_error_mm"),  # low > high
-        ("kinematics:\n  tip_error_mm: 2\n", "kinematics.tip_error_mm"),    # not a pair
-        ("kinematics: [1, 2]\n", "kinematics"),                             # section not a mapping
-        ("base: perfect\n", "base"),                                        # no such built-in
-        ("- 1\n- 2\n", "mapping"),                                          # not a mapping at all
-        ("camera: {rms_factor: [\n", "valid YAML"),                         # broken YAML
+        ("kinematics:\n  tip_error_mm: 2\n", "kinematics.tip_error_mm"),  # not a pair
+        ("kinematics: [1, 2]\n", "kinematics"),  # section not a mapping
+        ("base: perfect\n", "base"),  # no such built-in
+        ("- 1\n- 2\n", "mapping"),  # not a mapping at all
+        ("camera: {rms_factor: [\n", "valid YAML"),  # broken YAML
     ],
 )
 def test_bad_yaml_gives_one_sentence_naming_file_and_field(tmp_path, text, field):
@@ -105,7 +110,9 @@ def test_realism_report_describes_profile_and_drawn_values():
     assert rep["profile"] == "dvrk" and rep["seed"] == 3 and rep["fields"] == DVRK.to_dict()
     drawn = rep["drawn"]
     e = world.errors.arms["psm1"]
-    assert drawn["arms"]["psm1"]["joint_offsets"]["outer_yaw_deg"] == pytest.approx(np.degrees(e.joint_offsets[0]), abs=1e-4)
+    assert drawn["arms"]["psm1"]["joint_offsets"]["outer_yaw_deg"] == pytest.approx(
+        np.degrees(e.joint_offsets[0]), abs=1e-4
+    )
     lo, hi = DVRK.kinematics.tip_error_mm
     for arm in ("psm1", "psm2"):
         err = drawn["arms"][arm]["static_tip_error_mm"]

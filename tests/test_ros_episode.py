@@ -26,9 +26,18 @@ from autosurg.ros.master import LocalMaster  # noqa: E402
 #: Plan 1 of scenario a as the in-process episode makes it (`autosurg run a`, dvrk, seed 0,
 #: episode.jsonl of that run): the ROS run must plan the same from what it senses over ROS.
 IN_PROCESS_PLAN_A = [
-    "move(psm1,ring,yellow)", "grasp(psm1,ring,yellow)", "move(psm1,center)", "grasp(psm2,ring,yellow)", "release(psm1)",
-    "move(psm1,ring,red)", "move(psm2,peg,yellow)", "release(psm2)", "grasp(psm1,ring,red)", "extract(psm1,ring,red)",
-    "move(psm1,peg,red)", "release(psm1)",
+    "move(psm1,ring,yellow)",
+    "grasp(psm1,ring,yellow)",
+    "move(psm1,center)",
+    "grasp(psm2,ring,yellow)",
+    "release(psm1)",
+    "move(psm1,ring,red)",
+    "move(psm2,peg,yellow)",
+    "release(psm2)",
+    "grasp(psm1,ring,red)",
+    "extract(psm1,ring,red)",
+    "move(psm1,peg,red)",
+    "release(psm1)",
 ]
 
 
@@ -44,8 +53,14 @@ def master():
 
 
 def _node(env: dict, *args: str) -> subprocess.Popen:
-    return subprocess.Popen(_cli("sim-node", "a", "--realtime", *args), env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    return subprocess.Popen(
+        _cli("sim-node", "a", "--realtime", *args),
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
 
 
 def _records(path: Path) -> list[dict]:
@@ -82,14 +97,38 @@ def test_scenario_a_over_ros_succeeds_with_the_in_process_plan_and_recovers_the_
         # 10 cycles, not 3: on the shared 2-core test host (load about 10) Python processes
         # cannot promise 30 ms delivery over two minutes; the 3-cycle rule is the default and
         # is exercised by the kill test below and the watchdog's unit tests
-        proc = subprocess.Popen(_cli("run", "a", "--ros", "--realtime", "--stale-cycles", "10", "--json", "--out", str(out),
-                                     "--record", str(bag)), env=master, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        injector = subprocess.Popen([sys.executable, "-c", PUBLISH_FAULT], env=master, stdin=subprocess.PIPE,
-                                    stdout=subprocess.PIPE, text=True)
+        proc = subprocess.Popen(
+            _cli(
+                "run",
+                "a",
+                "--ros",
+                "--realtime",
+                "--stale-cycles",
+                "10",
+                "--json",
+                "--out",
+                str(out),
+                "--record",
+                str(bag),
+            ),
+            env=master,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        injector = subprocess.Popen(
+            [sys.executable, "-c", PUBLISH_FAULT], env=master, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+        )
         assert injector.stdout.readline().strip() == "ready"
         t_end = time.time() + 420
-        while time.time() < t_end and proc.poll() is None and not any(
-                r["event"] == "action_start" and r["atom"] == "move(psm1,center)" for r in _records(out / "episode.jsonl")):
+        while (
+            time.time() < t_end
+            and proc.poll() is None
+            and not any(
+                r["event"] == "action_start" and r["atom"] == "move(psm1,center)"
+                for r in _records(out / "episode.jsonl")
+            )
+        ):
             time.sleep(0.05)
         injector.communicate(PAPER_SLIP + "\n", timeout=30)
         stdout, stderr = proc.communicate(timeout=max(1.0, t_end - time.time()))
@@ -131,8 +170,13 @@ def test_scenario_a_over_ros_succeeds_with_the_in_process_plan_and_recovers_the_
 def test_killing_the_sim_node_stops_the_supervisor_with_a_report(master, tmp_path):
     node = _node(master, "--realism", "ideal")  # isolates the link: no calibration needed
     out = tmp_path / "out"
-    run = subprocess.Popen(_cli("run", "a", "--ros", "--realtime", "--no-calibrate", "--json", "--out", str(out)),
-                           env=master, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    run = subprocess.Popen(
+        _cli("run", "a", "--ros", "--realtime", "--no-calibrate", "--json", "--out", str(out)),
+        env=master,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         t_end = time.time() + 240
         while time.time() < t_end and not any(r["event"] == "action_start" for r in _records(out / "episode.jsonl")):

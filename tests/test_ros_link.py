@@ -73,9 +73,15 @@ class FakeRobot:
         self.state, self.homed = "DISABLED", False
         self.goals: list = []
         self.holds = 0
-        self.pub = {t: tr.publisher(f"{ns}/{t}", k, latch=(t == "operating_state"))
-                    for t, k in (("measured_cp", "geometry_msgs/PoseStamped"), ("measured_js", "sensor_msgs/JointState"),
-                                 ("jaw/measured_js", "sensor_msgs/JointState"), ("operating_state", "crtk_msgs/OperatingState"))}
+        self.pub = {
+            t: tr.publisher(f"{ns}/{t}", k, latch=(t == "operating_state"))
+            for t, k in (
+                ("measured_cp", "geometry_msgs/PoseStamped"),
+                ("measured_js", "sensor_msgs/JointState"),
+                ("jaw/measured_js", "sensor_msgs/JointState"),
+                ("operating_state", "crtk_msgs/OperatingState"),
+            )
+        }
         tr.subscribe(f"{ns}/state_command", "crtk_msgs/StringStamped", self._command)
         tr.subscribe(f"{ns}/servo_cp", "geometry_msgs/PoseStamped", self.goals.append)
         tr.subscribe(f"{ns}/hold", "std_msgs/Empty", self._hold)
@@ -134,7 +140,9 @@ def test_crtk_arm_needs_enable_and_home_and_maps_frames():
 def test_enable_times_out_with_a_clear_error_when_nobody_answers():
     tr = Loopback()
     arm = CrtkArm(tr, "psm2", "/PSM2")
-    with pytest.raises(RobotNotReady, match=r"/PSM2 did not become ENABLED within 0.2 s \(no operating_state received\)"):
+    with pytest.raises(
+        RobotNotReady, match=r"/PSM2 did not become ENABLED within 0.2 s \(no operating_state received\)"
+    ):
         arm.enable(timeout=0.2)
     with pytest.raises(StaleReadings, match="no reading on /PSM2/measured_cp"):
         arm.wait_for_readings(timeout=0.05)
@@ -192,11 +200,10 @@ def test_wall_clock_stands_still_while_paused():
 def test_sim_node_serves_a_dvrk_that_follows_servo_cp():
     """The node over the in-memory transport: enable and home through state_command, then a
     servo_cp 4 mm away moves the simulator's true tool tip there (ground truth)."""
+    from autosurg.execution import parse_faults
     from autosurg.ros.sim_node import SimNode
     from autosurg.sim import SimWorld
     from autosurg.world import load_scenario
-
-    from autosurg.execution import parse_faults
 
     world = SimWorld(load_scenario("a"), seed=0, realism="ideal")
     tr = Loopback()

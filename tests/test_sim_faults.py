@@ -10,7 +10,9 @@ from autosurg.world import InputError, Pose, load_scenario
 def _hold_scenario():
     from autosurg.world import parse_scenario
 
-    return parse_scenario("rings:\n  red: {hand: psm1}\n  blue: {base: [0.045, -0.02]}\n  green: hidden\n", default_name="held")
+    return parse_scenario(
+        "rings:\n  red: {hand: psm1}\n  blue: {base: [0.045, -0.02]}\n  green: hidden\n", default_name="held"
+    )
 
 
 def test_slip_at_time_drops_the_ring():
@@ -64,7 +66,13 @@ def test_place_puts_a_hidden_ring_on_a_peg():
 
 
 def test_frames_dropped_and_ring_occluded():
-    world = SimWorld(load_scenario("c"), faults=[Fault("drop_frames", at_time=0.01, duration=0.02), Fault("occlude", at_time=0.05, ring="red", duration=0.1)])
+    world = SimWorld(
+        load_scenario("c"),
+        faults=[
+            Fault("drop_frames", at_time=0.01, duration=0.02),
+            Fault("occlude", at_time=0.05, ring="red", duration=0.1),
+        ],
+    )
     cam = world.camera(backend="raycast")
     world.step(0.015)
     assert cam.capture() is None
@@ -86,10 +94,15 @@ def _red_pixels(rgb):
 
 
 def _run(seed):
-    faults = [Fault("push", at_time=0.02, distance=0.015, count=2), Fault("push", at_time=0.2, distance=0.015, probability=0.5, count=3)]
+    faults = [
+        Fault("push", at_time=0.02, distance=0.015, count=2),
+        Fault("push", at_time=0.2, distance=0.015, probability=0.5, count=3),
+    ]
     world = SimWorld(load_scenario("c"), faults=faults, seed=seed)
     world.step(0.4)
-    return [(r.time, r.detail) for r in world.faults.log], {c: world.ring_transform(c)[:3, 3].copy() for c in "red green blue yellow".split()}
+    return [(r.time, r.detail) for r in world.faults.log], {
+        c: world.ring_transform(c)[:3, 3].copy() for c in ["red", "green", "blue", "yellow"]
+    }
 
 
 def test_same_seed_same_run():

@@ -5,8 +5,16 @@ import numpy as np
 import pytest
 
 from autosurg.sim.kinematics import (
-    IKError, JOINT_LIMITS, PSMKinematics, fk_frames, forward_kinematics, inverse_kinematics, jacobian, pose_error,
-    rotation_log, within_limits,
+    JOINT_LIMITS,
+    IKError,
+    PSMKinematics,
+    fk_frames,
+    forward_kinematics,
+    inverse_kinematics,
+    jacobian,
+    pose_error,
+    rotation_log,
+    within_limits,
 )
 from autosurg.world import InputError
 

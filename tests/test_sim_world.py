@@ -9,8 +9,7 @@ from autosurg.sim import SimWorld, realisability_problems, ring_grasp_pose
 from autosurg.sim.layout import PEG_CLEARANCE, handover_poses
 from autosurg.sim.world import JAW_CONTACT_ANGLE
 from autosurg.world import Pose, builtin_names, load_scenario
-from autosurg.world.scenario import HANDOVER_POINT
-from autosurg.world.scenario import PEG_HEIGHT, RING_TUBE_RADIUS
+from autosurg.world.scenario import HANDOVER_POINT, PEG_HEIGHT, RING_TUBE_RADIUS
 
 SCENARIOS = builtin_names()
 
@@ -138,8 +137,13 @@ def test_the_drawn_clevis_joins_the_wrist_pitch_and_yaw_axes_in_any_pose():
     rng = np.random.default_rng(3)
     for arm in ("psm1", "psm2"):
         link5, link6 = m.body(f"{arm}_link5").id, m.body(f"{arm}_link6").id
-        clevis = [g for g in range(m.ngeom) if m.geom_bodyid[g] == link5 and m.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE
-                  and abs(m.geom_size[g][0] - CLEVIS_RADIUS) < 1e-9]
+        clevis = [
+            g
+            for g in range(m.ngeom)
+            if m.geom_bodyid[g] == link5
+            and m.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE
+            and abs(m.geom_size[g][0] - CLEVIS_RADIUS) < 1e-9
+        ]
         assert len(clevis) == 1
         g = clevis[0]
         for _ in range(3):

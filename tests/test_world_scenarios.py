@@ -15,8 +15,14 @@ def test_builtins_are_the_papers():
 
 def test_scenario_a_gives_the_papers_initial_facts():
     atoms = set(facts_from_scenario(load_scenario("a")).to_atoms())
-    paper = {"reachable(psm1,ring,red)", "reachable(psm1,ring,yellow)", "reachable(psm1,peg,red)",
-             "reachable(psm1,peg,blue)", "reachable(psm2,peg,yellow)", "reachable(psm2,peg,green)"}
+    paper = {
+        "reachable(psm1,ring,red)",
+        "reachable(psm1,ring,yellow)",
+        "reachable(psm1,peg,red)",
+        "reachable(psm1,peg,blue)",
+        "reachable(psm2,peg,yellow)",
+        "reachable(psm2,peg,green)",
+    }
     assert paper <= atoms
     # The paper writes on(ring,red,peg,grey); our grey pegs carry an index.
     assert "on(ring,red,peg,grey1)" in atoms
@@ -34,34 +40,45 @@ def test_ring_in_hand_closes_the_gripper():
     assert facts.in_hand == (("psm2", "blue"),) and facts.closed_grippers == {"psm2"}
 
 
-@pytest.mark.parametrize("text,needle", [
-    ("rings: [1, 2]", "field 'rings' must map ring colours"),
-    ("rings:\n  purple: {base: [0, 0]}", "field 'rings.purple' is not a ring colour"),
-    ("rings:\n  red: {peg: grey9}", "field 'rings.red.peg' names peg 'grey9'"),
-    ("rings:\n  red: {base: [0.5, 0]}", "field 'rings.red.base' puts [0.5, 0.0] off the"),
-    ("rings:\n  red: {base: [-0.065, 0.03]}", "would rest on the peg"),
-    ("rings:\n  red: {hand: psm3}", "field 'rings.red.hand' must be psm1 or psm2"),
-    ("rings:\n  red: {peg: grey1}\n  blue: {peg: grey1}", "second ring on peg grey1"),
-    ("rings:\n  red: {hand: psm1}\n  blue: {hand: psm1}", "second ring in psm1's hand"),
-    ("rings:\n  red: {base: [-0.04, 0.0]}\n  blue: {base: [-0.04, 0.01]}", "overlaps ring red"),
-    ("rings: {}\nplanning: {mode: fast}", "field 'planning.mode' must be sequential or parallel"),
-    ("rings: {}\nplanning: {optimize: 3}", "field 'planning.optimize' must be true or false"),
-    ("rings: {}\narms: {psm1: left, psm2: left}", "different sides"),
-    ("rings: {}\npegs: {red: [0, 0], blue: [0.005, 0]}", "closer than 15 mm to peg red"),
-    ("rings: {}\ncolour: red", "field 'colour' is not a scenario field"),
-    ("pegs: {}", "field 'pegs' must map peg names"),
-    ("rings: {}\npegs: {grey1: [-0.06, 0.035]}", "field 'pegs.grey1' is closer than 15 mm to peg red (a default peg; remove it with 'red: null')"),
-    ("rings: {red: {base: [0, 0]}}\npegs: {red: null}", "field 'rings.red' is a ring whose own peg red is not on the board"),
-    ("rings: {green: hidden}\npegs: {green: null}", "own peg green is not on the board"),
-    ("rings: {}\npegs: {red: null, blue: null, green: null, yellow: null, grey1: null, grey2: null, grey3: null, grey4: null}",
-     "field 'pegs' removes every peg"),
-    ("rings: {red: {peg: grey1}}\npegs: {grey1: null}", "names peg 'grey1', which is not on the board"),
-    ("name: x", "field 'rings' is missing"),
-    ("rings: {red: {base: [.nan, 0]}}", "must be finite"),
-    ("rings: {red: {base: [0, 0, 0]}}", "must be a list of 2 numbers"),
-    ("- a\n- b", "expected a YAML mapping"),
-    ("rings: [", "is not valid YAML at line"),
-])
+@pytest.mark.parametrize(
+    "text,needle",
+    [
+        ("rings: [1, 2]", "field 'rings' must map ring colours"),
+        ("rings:\n  purple: {base: [0, 0]}", "field 'rings.purple' is not a ring colour"),
+        ("rings:\n  red: {peg: grey9}", "field 'rings.red.peg' names peg 'grey9'"),
+        ("rings:\n  red: {base: [0.5, 0]}", "field 'rings.red.base' puts [0.5, 0.0] off the"),
+        ("rings:\n  red: {base: [-0.065, 0.03]}", "would rest on the peg"),
+        ("rings:\n  red: {hand: psm3}", "field 'rings.red.hand' must be psm1 or psm2"),
+        ("rings:\n  red: {peg: grey1}\n  blue: {peg: grey1}", "second ring on peg grey1"),
+        ("rings:\n  red: {hand: psm1}\n  blue: {hand: psm1}", "second ring in psm1's hand"),
+        ("rings:\n  red: {base: [-0.04, 0.0]}\n  blue: {base: [-0.04, 0.01]}", "overlaps ring red"),
+        ("rings: {}\nplanning: {mode: fast}", "field 'planning.mode' must be sequential or parallel"),
+        ("rings: {}\nplanning: {optimize: 3}", "field 'planning.optimize' must be true or false"),
+        ("rings: {}\narms: {psm1: left, psm2: left}", "different sides"),
+        ("rings: {}\npegs: {red: [0, 0], blue: [0.005, 0]}", "closer than 15 mm to peg red"),
+        ("rings: {}\ncolour: red", "field 'colour' is not a scenario field"),
+        ("pegs: {}", "field 'pegs' must map peg names"),
+        (
+            "rings: {}\npegs: {grey1: [-0.06, 0.035]}",
+            "field 'pegs.grey1' is closer than 15 mm to peg red (a default peg; remove it with 'red: null')",
+        ),
+        (
+            "rings: {red: {base: [0, 0]}}\npegs: {red: null}",
+            "field 'rings.red' is a ring whose own peg red is not on the board",
+        ),
+        ("rings: {green: hidden}\npegs: {green: null}", "own peg green is not on the board"),
+        (
+            "rings: {}\npegs: {red: null, blue: null, green: null, yellow: null, grey1: null, grey2: null, grey3: null, grey4: null}",
+            "field 'pegs' removes every peg",
+        ),
+        ("rings: {red: {peg: grey1}}\npegs: {grey1: null}", "names peg 'grey1', which is not on the board"),
+        ("name: x", "field 'rings' is missing"),
+        ("rings: {red: {base: [.nan, 0]}}", "must be finite"),
+        ("rings: {red: {base: [0, 0, 0]}}", "must be a list of 2 numbers"),
+        ("- a\n- b", "expected a YAML mapping"),
+        ("rings: [", "is not valid YAML at line"),
+    ],
+)
 def test_bad_scenarios_name_the_field(text, needle):
     with pytest.raises(ScenarioError) as err:
         parse_scenario(text, source="bad.yaml")
@@ -75,7 +92,8 @@ def test_pegs_change_the_default_layout_one_peg_at_a_time():
     assert moved.pegs["red"] == (-0.07, 0.04)
     assert "grey4" not in moved.pegs
     assert {p: moved.pegs[p] for p in DEFAULT_PEGS if p not in ("red", "grey4")} == {
-        p: xy for p, xy in DEFAULT_PEGS.items() if p not in ("red", "grey4")}
+        p: xy for p, xy in DEFAULT_PEGS.items() if p not in ("red", "grey4")
+    }
 
 
 def test_a_yaml_error_at_the_end_of_a_file_names_a_line_of_the_file():

@@ -85,15 +85,21 @@ class Failure:
         return {"kind": self.kind, "action": self.action, "message": self.message, "time": round(self.time, 4)}
 
 
-def check_move_ring(sa: Situation, atom: str, arm: str, ring: str, lost_after: float = LOST_AFTER,
-                    planned_peg: str | None = None) -> Failure | None:
+def check_move_ring(
+    sa: Situation, atom: str, arm: str, ring: str, lost_after: float = LOST_AFTER, planned_peg: str | None = None
+) -> Failure | None:
     """``move(arm,ring,C)``: ring not retrieved, or (after it moved) no longer reachable, or
     it moved on or off a peg (``planned_peg``: where the plan had it), which changes the
     actions it needs (an extraction)."""
     if sa.holder(ring) is not None and sa.holder(ring) != arm:
         return None  # the free arm of a hand-over approaches a held ring
     if sa.unseen_for(ring) > lost_after:
-        return Failure("ring_not_retrieved", atom, f"the {ring} ring has not been retrieved for {sa.unseen_for(ring):.1f} s.", sa.time)
+        return Failure(
+            "ring_not_retrieved",
+            atom,
+            f"the {ring} ring has not been retrieved for {sa.unseen_for(ring):.1f} s.",
+            sa.time,
+        )
     if ring in sa.rings and not sa.ring_reachable(arm, ring):
         return Failure("ring_unreachable", atom, f"the {ring} ring moved out of {arm}'s reach.", sa.time)
     if ring in sa.rings and sa.visible(ring):
@@ -135,7 +141,9 @@ def check_placement(sa: Situation, atom: str, ring: str, peg: str) -> Failure | 
     """After ``release`` over a peg, once the ring settled: is it on that peg?"""
     s = sa.rings.get(ring)
     if s is None or not sa.visible(ring):
-        return Failure("placement_missed", atom, f"the {ring} ring is not seen after the release over the {peg} peg.", sa.time)
+        return Failure(
+            "placement_missed", atom, f"the {ring} ring is not seen after the release over the {peg} peg.", sa.time
+        )
     on = ring_on_peg(s.centre, sa.pegs)
     if on != peg:
         where = f"on the {on} peg" if on else "on the board"
@@ -143,4 +151,12 @@ def check_placement(sa: Situation, atom: str, ring: str, peg: str) -> Failure | 
     return None
 
 
-__all__ = ["Failure", "LOST_AFTER", "check_carry", "check_grasp", "check_move_peg", "check_move_ring", "check_placement"]
+__all__ = [
+    "Failure",
+    "LOST_AFTER",
+    "check_carry",
+    "check_grasp",
+    "check_move_peg",
+    "check_move_ring",
+    "check_placement",
+]

@@ -110,7 +110,9 @@ def ring_lowest_point(centre: np.ndarray, normal: np.ndarray) -> float:
     """Height (m, world z) of a ring's lowest point: ``c_z - R sin(tilt) - r``, the tilt being
     the angle between the ring normal and world z."""
     n = unit(normal)
-    return float(np.asarray(centre, float)[2] - RING_MAJOR_RADIUS * math.sqrt(max(0.0, 1.0 - n[2] ** 2)) - RING_TUBE_RADIUS)
+    return float(
+        np.asarray(centre, float)[2] - RING_MAJOR_RADIUS * math.sqrt(max(0.0, 1.0 - n[2] ** 2)) - RING_TUBE_RADIUS
+    )
 
 
 def ring_threaded(centre: np.ndarray, normal: np.ndarray, pegs: dict[str, tuple[float, float]]) -> str | None:
@@ -153,6 +155,17 @@ def segment_distance(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndar
 
 
 __all__ = [
-    "JAW_CONTACT_ANGLE", "JAW_LENGTH", "ON_PEG_RADIUS", "core_circle_distance", "core_point", "grasp_transform",
-    "ring_basis", "ring_frame", "ring_lowest_point", "ring_on_peg", "ring_threaded", "segment_distance", "unit",
+    "JAW_CONTACT_ANGLE",
+    "JAW_LENGTH",
+    "ON_PEG_RADIUS",
+    "core_circle_distance",
+    "core_point",
+    "grasp_transform",
+    "ring_basis",
+    "ring_frame",
+    "ring_lowest_point",
+    "ring_on_peg",
+    "ring_threaded",
+    "segment_distance",
+    "unit",
 ]

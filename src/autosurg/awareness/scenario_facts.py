@@ -27,7 +27,8 @@ def arms_serving(arm_sides: dict[str, str], x: float) -> list[str]:
     """Arms whose half of the board holds the point at ``x`` (world frame, metres); both arms
     within ``CENTRE_LINE_MARGIN`` of the centre line."""
     return [
-        arm for arm in ARMS
+        arm
+        for arm in ARMS
         if abs(x) <= CENTRE_LINE_MARGIN or (arm_sides[arm] == "left" and x < 0) or (arm_sides[arm] == "right" and x > 0)
     ]
 
@@ -58,7 +59,11 @@ def facts_from_scenario(scenario: Scenario) -> SensedFacts:
             mm = round(1000.0 * math.sqrt((xy[0] - hx) ** 2 + (xy[1] - hy) ** 2 + hz**2))
             distances.append((arm, colour, mm))
     facts = SensedFacts(
-        frozenset(reachable_rings), frozenset(reachable_pegs), tuple(on), tuple(in_hand),
-        frozenset(closed), tuple(sorted(distances)),
+        frozenset(reachable_rings),
+        frozenset(reachable_pegs),
+        tuple(on),
+        tuple(in_hand),
+        frozenset(closed),
+        tuple(sorted(distances)),
     )
     return facts.validate()

@@ -41,8 +41,8 @@ Facts (the paper's vocabulary, DESIGN.md):
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from typing import Callable, Iterable
 
 import numpy as np
 
@@ -120,9 +120,13 @@ class Situation:
         reported in :attr:`pegs_not_seen`
     """
 
-    def __init__(self, pegs: dict[str, tuple[float, float]], arm_sides: dict[str, str],
-                 reach: dict[str, Callable[[np.ndarray], bool]] | None = None,
-                 expected_pegs: Iterable[str] = ()) -> None:
+    def __init__(
+        self,
+        pegs: dict[str, tuple[float, float]],
+        arm_sides: dict[str, str],
+        reach: dict[str, Callable[[np.ndarray], bool]] | None = None,
+        expected_pegs: Iterable[str] = (),
+    ) -> None:
         self.pegs = {k: (float(v[0]), float(v[1])) for k, v in pegs.items()}
         #: Pegs of the layout perception did not find: no fact names them.
         self.pegs_not_seen: list[str] = sorted(set(expected_pegs) - set(self.pegs))
@@ -183,8 +187,12 @@ class Situation:
         if s is None:
             T_ring = np.eye(4)
             T_ring[:3, 3] = r.tip[:3, 3] - 0.007 * r.tip[:3, 1]
-        elif core_circle_distance(r.tip[:3, 3] + (0.0 if tip_offset is None else np.asarray(tip_offset)), s.centre,
-                                  s.normal) > GRASP_REACH:
+        elif (
+            core_circle_distance(
+                r.tip[:3, 3] + (0.0 if tip_offset is None else np.asarray(tip_offset)), s.centre, s.normal
+            )
+            > GRASP_REACH
+        ):
             return False
         else:
             T_ring = s.transform()
@@ -293,7 +301,11 @@ class Situation:
             return True
         # inverse kinematics is costly: check again only when the ring moved or turned
         cached = self._reach_cache.get((arm, ring))
-        if cached is not None and np.linalg.norm(cached[0] - T[:3, 3]) < REACH_RECHECK and float(cached[1] @ T[:3, 2]) > 0.999:
+        if (
+            cached is not None
+            and np.linalg.norm(cached[0] - T[:3, 3]) < REACH_RECHECK
+            and float(cached[1] @ T[:3, 2]) > 0.999
+        ):
             return cached[2]
         on_peg = ring_on_peg(T[:3, 3], self.pegs) is not None
 
@@ -320,8 +332,9 @@ class Situation:
             return True
         key = (arm, peg)
         if key not in self._peg_reach_cache:
-            self._peg_reach_cache[key] = any(check(grasp_transform(centre, _UP, 2 * math.pi * k / REACH_SAMPLES))
-                                             for k in range(REACH_SAMPLES))
+            self._peg_reach_cache[key] = any(
+                check(grasp_transform(centre, _UP, 2 * math.pi * k / REACH_SAMPLES)) for k in range(REACH_SAMPLES)
+            )
         return self._peg_reach_cache[key]
 
     def facts(self) -> SensedFacts:
@@ -346,7 +359,9 @@ class Situation:
         for arm, r in self.arms.items():
             if r.jaw_closed:
                 cg.add(arm)
-        return SensedFacts(frozenset(rr), frozenset(rp), tuple(on), tuple(ih), frozenset(cg), tuple(sorted(dist))).validate()
+        return SensedFacts(
+            frozenset(rr), frozenset(rp), tuple(on), tuple(ih), frozenset(cg), tuple(sorted(dist))
+        ).validate()
 
     def describe(self) -> dict:
         """A JSON-ready summary for the episode log: rings, holds, ages of sightings."""
@@ -357,7 +372,8 @@ class Situation:
                 continue
             rings[c] = {
                 "centre_mm": [round(float(v) * 1000, 2) for v in T[:3, 3]],
-                "seen": self.visible(c), "holder": self.holder(c),
+                "seen": self.visible(c),
+                "holder": self.holder(c),
                 "unseen_s": round(self.unseen_for(c), 3),
                 "lifted": bool(T[2, 3] > PEG_HEIGHT),
             }

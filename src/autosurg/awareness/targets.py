@@ -17,7 +17,7 @@ tool frame, measured at the grasp.
 from __future__ import annotations
 
 import math
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -54,8 +54,9 @@ def peg_score(points: np.ndarray, pegs_xy: np.ndarray) -> np.ndarray:
     return np.sqrt(np.sum(d * d, axis=(1, 2)))
 
 
-def grasp_candidates(centre: np.ndarray, normal: np.ndarray, pegs: dict[str, tuple[float, float]],
-                     points: np.ndarray | None = None) -> list[float]:
+def grasp_candidates(
+    centre: np.ndarray, normal: np.ndarray, pegs: dict[str, tuple[float, float]], points: np.ndarray | None = None
+) -> list[float]:
     """Grasp angles on the core circle, best first by :func:`peg_score`.
 
     With observed ``points`` (N, 3) the score is evaluated at each observed point and the
@@ -80,8 +81,13 @@ def grasp_candidates(centre: np.ndarray, normal: np.ndarray, pegs: dict[str, tup
     return out
 
 
-def grasp_target(centre: np.ndarray, normal: np.ndarray, pegs: dict[str, tuple[float, float]],
-                 points: np.ndarray | None = None, reach: Reach | None = None) -> tuple[np.ndarray, float] | None:
+def grasp_target(
+    centre: np.ndarray,
+    normal: np.ndarray,
+    pegs: dict[str, tuple[float, float]],
+    points: np.ndarray | None = None,
+    reach: Reach | None = None,
+) -> tuple[np.ndarray, float] | None:
     """The best reachable grasp: ``(T_world_tip, angle)`` or None when no candidate is reachable."""
     for a in grasp_candidates(centre, normal, pegs, points):
         T = grasp_transform(centre, normal, a)
@@ -95,8 +101,13 @@ def tool_for_ring(T_world_ring: np.ndarray, T_tip_ring: np.ndarray) -> np.ndarra
     return T_world_ring @ np.linalg.inv(T_tip_ring)
 
 
-def peg_target(peg_xy: tuple[float, float], T_world_tip: np.ndarray, T_tip_ring: np.ndarray,
-               clearance: float = PLACE_CLEARANCE, reach: Reach | None = None) -> np.ndarray:
+def peg_target(
+    peg_xy: tuple[float, float],
+    T_world_tip: np.ndarray,
+    T_tip_ring: np.ndarray,
+    clearance: float = PLACE_CLEARANCE,
+    reach: Reach | None = None,
+) -> np.ndarray:
     """Tool target placing the held ring centred above the peg, its plane parallel to the
     board (normal along world z), keeping the ring's current heading about z.
 
@@ -120,8 +131,12 @@ def peg_target(peg_xy: tuple[float, float], T_world_tip: np.ndarray, T_tip_ring:
     return first
 
 
-def extraction_target(T_world_tip: np.ndarray, T_tip_ring: np.ndarray, peg_axis: np.ndarray = np.array([0.0, 0.0, 1.0]),
-                      clearance: float = EXTRACT_CLEARANCE) -> np.ndarray:
+def extraction_target(
+    T_world_tip: np.ndarray,
+    T_tip_ring: np.ndarray,
+    peg_axis: np.ndarray = np.array([0.0, 0.0, 1.0]),
+    clearance: float = EXTRACT_CLEARANCE,
+) -> np.ndarray:
     """Tool target lifting the held ring along the peg axis until its lowest point clears the
     peg top by ``clearance``: the tool translates by ``(PEG_HEIGHT + clearance - h) * axis``
     where h is the ring centre's height along the axis."""
@@ -133,8 +148,9 @@ def extraction_target(T_world_tip: np.ndarray, T_tip_ring: np.ndarray, peg_axis:
     return T
 
 
-def handover_targets(main_side: str, T_world_tip: np.ndarray, T_tip_ring: np.ndarray,
-                     point: tuple[float, float, float] = HANDOVER_POINT) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def handover_targets(
+    main_side: str, T_world_tip: np.ndarray, T_tip_ring: np.ndarray, point: tuple[float, float, float] = HANDOVER_POINT
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Targets of a hand-over at ``point``.
 
     The main arm (serving ``main_side``, "left" = x < 0) brings the ring's centre to
@@ -178,6 +194,14 @@ def opposite_grasp(T_world_ring: np.ndarray, T_world_main_tip: np.ndarray, turn:
 
 
 __all__ = [
-    "EXTRACT_CLEARANCE", "PLACE_CLEARANCE", "extraction_target", "grasp_candidates", "grasp_target", "handover_targets",
-    "opposite_grasp", "peg_score", "peg_target", "tool_for_ring",
+    "EXTRACT_CLEARANCE",
+    "PLACE_CLEARANCE",
+    "extraction_target",
+    "grasp_candidates",
+    "grasp_target",
+    "handover_targets",
+    "opposite_grasp",
+    "peg_score",
+    "peg_target",
+    "tool_for_ring",
 ]

@@ -28,9 +28,16 @@ BASELINE_OPTIMIZE_ENCODING = ("domain.lp", "optimize.lp")
 def baseline_program(facts: SensedFacts, mode: str, optimize: bool) -> clingo.Control:
     """A fresh Control: the domain (and the preference) with every object of the task, as in
     the paper; ``base`` and time 0 grounded, goals, constraints and sensed facts assigned."""
-    ctl = clingo.Control(["--warn=none", "--opt-mode=opt" if optimize else "--opt-mode=ignore", "0" if optimize else "1"])
-    ctl.add("base", [], encoding_text(BASELINE_OPTIMIZE_ENCODING if optimize else BASELINE_ENCODING)
-            + "\n#program base.\n" + objects_program(RING_COLOURS, PEG_NAMES))
+    ctl = clingo.Control(
+        ["--warn=none", "--opt-mode=opt" if optimize else "--opt-mode=ignore", "0" if optimize else "1"]
+    )
+    ctl.add(
+        "base",
+        [],
+        encoding_text(BASELINE_OPTIMIZE_ENCODING if optimize else BASELINE_ENCODING)
+        + "\n#program base.\n"
+        + objects_program(RING_COLOURS, PEG_NAMES),
+    )
     ctl.ground([("base", []), ("state", [clingo.Number(0)])])
     F = clingo.Function
     for ring in RING_COLOURS:
@@ -51,7 +58,9 @@ def add_horizon(ctl: clingo.Control, t: int, optimize: bool) -> None:
     ctl.assign_external(clingo.Function("query", [n]), True)
 
 
-def baseline_plan(facts: SensedFacts, mode: str, optimize: bool, timeout: float, max_horizon: int = 80) -> tuple[int | None, float]:
+def baseline_plan(
+    facts: SensedFacts, mode: str, optimize: bool, timeout: float, max_horizon: int = 80
+) -> tuple[int | None, float]:
     """Shortest horizon (None on timeout or beyond ``max_horizon``) and wall time of the call."""
     start = time.perf_counter()
     ctl = baseline_program(facts, mode, optimize)

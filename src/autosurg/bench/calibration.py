@@ -31,7 +31,6 @@ from typing import Any
 import numpy as np
 
 from autosurg.perception.handeye import pose_error
-
 from autosurg.sim import SimClock
 from autosurg.world import ARMS, load_scenario
 from autosurg.world.scenario import HANDOVER_POINT, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
@@ -62,8 +61,11 @@ def shaft_clear(world: Any, arm: str, T: np.ndarray, clearance: float = SHAFT_CL
 
     wrist = T[:3, 3] - (JAW_LENGTH + PSM_DH[5][2]) * T[:3, 2]
     rcm = world.layout.T_world_rcm[arm][:3, 3]
-    return all(segment_distance(wrist, rcm, np.array([x, y, 0.0]), np.array([x, y, PEG_HEIGHT])) > PEG_RADIUS + 0.0042 + clearance
-               for x, y in world.scenario.pegs.values())
+    return all(
+        segment_distance(wrist, rcm, np.array([x, y, 0.0]), np.array([x, y, PEG_HEIGHT]))
+        > PEG_RADIUS + 0.0042 + clearance
+        for x, y in world.scenario.pegs.values()
+    )
 
 
 def evaluation_poses(world: Any, arm: str, rng: np.random.Generator, n: int = EVAL_POSES) -> list[np.ndarray]:
@@ -72,14 +74,17 @@ def evaluation_poses(world: Any, arm: str, rng: np.random.Generator, n: int = EV
     kin = world.arms_state[arm].kin
     side = -1.0 if world.layout.T_world_rcm[arm][0, 3] < 0 else 1.0
     pegs = np.array(list(world.scenario.pegs.values()))
-    rings = np.array([world.ring_transform(c)[:2, 3] for c in world.scenario.rings if world.ring_in_play(c)]).reshape(-1, 2)
+    rings = np.array([world.ring_transform(c)[:2, 3] for c in world.scenario.rings if world.ring_in_play(c)]).reshape(
+        -1, 2
+    )
     out: list[np.ndarray] = []
     for _ in range(200 * n):  # draw budget
         if len(out) == n:
             break
         p = np.array([side * rng.uniform(0.01, 0.09), rng.uniform(-0.05, 0.05), RING_TUBE_RADIUS])
         if np.min(np.linalg.norm(pegs - p[:2], axis=1)) < PEG_CLEARANCE or (
-                len(rings) and np.min(np.linalg.norm(rings - p[:2], axis=1)) < RING_CLEARANCE):
+            len(rings) and np.min(np.linalg.norm(rings - p[:2], axis=1)) < RING_CLEARANCE
+        ):
             continue
         if not shaft_clear(world, arm, _tool_down(p, 0.0)):
             continue
@@ -125,8 +130,9 @@ def _stats(values: list[float]) -> dict[str, float]:
     return {"median": float(np.median(v)), "p95": float(np.percentile(v, 95)), "max": float(v.max())}
 
 
-def calibration_trial(profile: Any, seed: int, *, scenario: str = "a", eval_poses: int = EVAL_POSES,
-                      prior: Any = None) -> dict[str, Any]:
+def calibration_trial(
+    profile: Any, seed: int, *, scenario: str = "a", eval_poses: int = EVAL_POSES, prior: Any = None
+) -> dict[str, Any]:
     """One calibration and its evaluation (see the module docstring); plain data, m -> mm.
     ``prior``: the solver's :class:`~autosurg.perception.arm_calibration.OffsetPrior`
     (``OffsetPrior(play=False)``: the cables' play not modelled)."""
@@ -141,8 +147,15 @@ def calibration_trial(profile: Any, seed: int, *, scenario: str = "a", eval_pose
     camera = world.camera(seed=seed)
     clock = SimClock(world)
     try:
-        cal = calibrate_at_start(world.arms, camera, clock, psm_kinematics(world.layout.T_world_rcm), target=SIM_TARGET,
-                                 seed=seed, prior=prior)
+        cal = calibrate_at_start(
+            world.arms,
+            camera,
+            clock,
+            psm_kinematics(world.layout.T_world_rcm),
+            target=SIM_TARGET,
+            seed=seed,
+            prior=prior,
+        )
     finally:
         camera.close()
     cal_wall = time.perf_counter() - wall0
@@ -169,23 +182,38 @@ def calibration_trial(profile: Any, seed: int, *, scenario: str = "a", eval_pose
         after, before, raw = np.array(after), np.array(before), np.array(raw)
         c = cal.solution.arms[a]
         per_arm[a] = {
-            "after_mm": _stats(np.linalg.norm(after, axis=1)), "after_vertical_mm": _stats(after[:, 2]),
-            "before_mm": _stats(np.linalg.norm(before, axis=1)), "before_vertical_mm": _stats(before[:, 2]),
+            "after_mm": _stats(np.linalg.norm(after, axis=1)),
+            "after_vertical_mm": _stats(after[:, 2]),
+            "before_mm": _stats(np.linalg.norm(before, axis=1)),
+            "before_vertical_mm": _stats(before[:, 2]),
             "raw_tip_error_mm": _stats(np.linalg.norm(raw, axis=1)),
-            "expected_tip_sd_mm": c.tip_sd[1] * 1e3, "expected_tip_sd_vertical_mm": c.tip_sd_vertical[1] * 1e3,
-            "residual_rms_mm": c.rms * 1e3, "poses": len(after), "settled": settled,
+            "expected_tip_sd_mm": c.tip_sd[1] * 1e3,
+            "expected_tip_sd_vertical_mm": c.tip_sd_vertical[1] * 1e3,
+            "residual_rms_mm": c.rms * 1e3,
+            "poses": len(after),
+            "settled": settled,
             "joint_offset_error": _joint_errors(c.joint_offsets - world.errors.arms[a].joint_offsets),
             "rcm_offset_error_mm": [round(float(v) * 1e3, 4) for v in c.rcm_offset - world.errors.arms[a].rcm_offset],
-            "_after": after, "_before": before,
+            "_after": after,
+            "_before": before,
         }
     cam_mm, cam_trans, cam_rot = pose_error(cal.T_world_camera, X_true, BOARD_POINTS)
     he_mm, he_trans, he_rot = pose_error(cal.T_world_camera_hand_eye, X_true, BOARD_POINTS)
     return {
-        "profile": getattr(profile, "name", str(profile)), "seed": seed, "arms": per_arm,
-        "camera_board_point_error_mm": cam_mm, "camera_translation_error_mm": cam_trans, "camera_rotation_error_deg": cam_rot,
-        "hand_eye_board_point_error_mm": he_mm, "hand_eye_translation_error_mm": he_trans,
-        "sim_time_s": cal.sim_time_s, "calibration_wall_s": cal_wall, "solve_s": cal.solve_s,
-        "views": cal.views, "visited": cal.visited, "plane": cal.plane is not None,
+        "profile": getattr(profile, "name", str(profile)),
+        "seed": seed,
+        "arms": per_arm,
+        "camera_board_point_error_mm": cam_mm,
+        "camera_translation_error_mm": cam_trans,
+        "camera_rotation_error_deg": cam_rot,
+        "hand_eye_board_point_error_mm": he_mm,
+        "hand_eye_translation_error_mm": he_trans,
+        "sim_time_s": cal.sim_time_s,
+        "calibration_wall_s": cal_wall,
+        "solve_s": cal.solve_s,
+        "views": cal.views,
+        "visited": cal.visited,
+        "plane": cal.plane is not None,
     }
 
 
@@ -197,8 +225,10 @@ def summarise(name: str, trials: list[dict[str, Any]]) -> dict[str, Any]:
     """One row ``name`` over ``trials``: medians of the per-trial camera and time figures
     (and the largest simulated time); tip figures pooled over every pose of every trial, per arm."""
     row: dict[str, Any] = {
-        "name": name, "median_s": statistics.median(t["calibration_wall_s"] for t in trials),
-        "runs": len(trials), "seeds": [t["seed"] for t in trials],
+        "name": name,
+        "median_s": statistics.median(t["calibration_wall_s"] for t in trials),
+        "runs": len(trials),
+        "seeds": [t["seed"] for t in trials],
         "sim_time_s": statistics.median(t["sim_time_s"] for t in trials),
         "sim_time_max_s": max(t["sim_time_s"] for t in trials),
         "solve_median_s": statistics.median(t["solve_s"] for t in trials),
@@ -210,18 +240,30 @@ def summarise(name: str, trials: list[dict[str, Any]]) -> dict[str, Any]:
     for a in ARMS:
         after = np.concatenate([t["arms"][a]["_after"] for t in trials])
         before = np.concatenate([t["arms"][a]["_before"] for t in trials])
-        for key, v in (("tip_error", np.linalg.norm(after, axis=1)), ("tip_error_vertical", after[:, 2]),
-                       ("before_tip_error", np.linalg.norm(before, axis=1)), ("before_tip_error_vertical", before[:, 2])):
+        for key, v in (
+            ("tip_error", np.linalg.norm(after, axis=1)),
+            ("tip_error_vertical", after[:, 2]),
+            ("before_tip_error", np.linalg.norm(before, axis=1)),
+            ("before_tip_error_vertical", before[:, 2]),
+        ):
             s = _stats(v)
             for stat in ("median", "p95", "max"):
                 row[f"{a}_{key}_{stat}_mm"] = round(s[stat], 4)
-        row[f"{a}_expected_tip_sd_vertical_mm"] = round(max(t["arms"][a]["expected_tip_sd_vertical_mm"] for t in trials), 4)
+        row[f"{a}_expected_tip_sd_vertical_mm"] = round(
+            max(t["arms"][a]["expected_tip_sd_vertical_mm"] for t in trials), 4
+        )
         row[f"{a}_poses"] = int(len(after))
     return row
 
 
-def calibration_rows(profiles: tuple = PROFILES, seeds: int = SEEDS, seed0: int = SEED0, console: Any = None,
-                     prior: Any = None, suffix: str = "") -> list[dict[str, Any]]:
+def calibration_rows(
+    profiles: tuple = PROFILES,
+    seeds: int = SEEDS,
+    seed0: int = SEED0,
+    console: Any = None,
+    prior: Any = None,
+    suffix: str = "",
+) -> list[dict[str, Any]]:
     """Rows ``calibration/<profile><suffix>`` over ``seeds`` seeds each (``prior``: see
     :func:`calibration_trial`)."""
     rows = []
@@ -231,9 +273,11 @@ def calibration_rows(profiles: tuple = PROFILES, seeds: int = SEEDS, seed0: int 
             trials.append(calibration_trial(p, seed0 + k, prior=prior))
             if console is not None:
                 t = trials[-1]
-                console.print(f"  calibration/{p}: seed {t['seed']}, camera {t['camera_board_point_error_mm']:.3f} mm, "
-                              f"psm1 {t['arms']['psm1']['after_mm']['median']:.3f} mm, psm2 {t['arms']['psm2']['after_mm']['median']:.3f} mm, "
-                              f"{t['sim_time_s']:.1f} s simulated")
+                console.print(
+                    f"  calibration/{p}: seed {t['seed']}, camera {t['camera_board_point_error_mm']:.3f} mm, "
+                    f"psm1 {t['arms']['psm1']['after_mm']['median']:.3f} mm, psm2 {t['arms']['psm2']['after_mm']['median']:.3f} mm, "
+                    f"{t['sim_time_s']:.1f} s simulated"
+                )
         rows.append(summarise(f"calibration/{getattr(p, 'name', str(p))}{suffix}", trials))
     return rows
 

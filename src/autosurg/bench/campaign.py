@@ -28,8 +28,17 @@ import time
 from pathlib import Path
 from typing import Any
 
-TABLE_COLUMNS = ["name", "runs", "median_s", "realtime_factor", "1_worker_median_s", "speedup_vs_1_worker",
-                 "local_median_s", "overhead_vs_local", "successes"]
+TABLE_COLUMNS = [
+    "name",
+    "runs",
+    "median_s",
+    "realtime_factor",
+    "1_worker_median_s",
+    "speedup_vs_1_worker",
+    "local_median_s",
+    "overhead_vs_local",
+    "successes",
+]
 
 
 def _spec(episodes: int) -> Any:
@@ -70,14 +79,33 @@ def run(repeat: int | None, console: Any) -> list[dict]:
     walls = sum(r["wall_s"] for r in r1)
     ok = sum(r["success"] for r in r1)
     return [
-        {"name": "episode_throughput", "median_s": float(statistics.median(r["wall_s"] for r in r1)), "runs": n,
-         "realtime_factor": round(sims / walls, 4) if walls else None, "sim_time_s": round(sims, 3),
-         "wall_time_s": round(walls, 3), "successes": ok},
-        {"name": "workers/2", "median_s": round(w2 / n, 4), "runs": n, "1_worker_median_s": round(w1 / n, 4),
-         "speedup_vs_1_worker": round(w1 / n, 4) / round(w2 / n, 4), "successes": sum(r["success"] for r in r2),
-         "same_traces": same},
-        {"name": "ray/2", "median_s": round(wr / n, 4), "runs": n, "local_median_s": round(w2 / n, 4),
-         "overhead_vs_local": round(wr / w2 - 1.0, 4), "successes": sum(r["success"] for r in rr), "same_traces": same},
+        {
+            "name": "episode_throughput",
+            "median_s": float(statistics.median(r["wall_s"] for r in r1)),
+            "runs": n,
+            "realtime_factor": round(sims / walls, 4) if walls else None,
+            "sim_time_s": round(sims, 3),
+            "wall_time_s": round(walls, 3),
+            "successes": ok,
+        },
+        {
+            "name": "workers/2",
+            "median_s": round(w2 / n, 4),
+            "runs": n,
+            "1_worker_median_s": round(w1 / n, 4),
+            "speedup_vs_1_worker": round(w1 / n, 4) / round(w2 / n, 4),
+            "successes": sum(r["success"] for r in r2),
+            "same_traces": same,
+        },
+        {
+            "name": "ray/2",
+            "median_s": round(wr / n, 4),
+            "runs": n,
+            "local_median_s": round(w2 / n, 4),
+            "overhead_vs_local": round(wr / w2 - 1.0, 4),
+            "successes": sum(r["success"] for r in rr),
+            "same_traces": same,
+        },
     ]
 
 

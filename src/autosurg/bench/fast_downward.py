@@ -24,9 +24,12 @@ from autosurg.world import ARMS, PEG_NAMES, SensedFacts
 def problem_text(facts: SensedFacts, name: str = "scenario") -> str:
     """PDDL problem for ``facts`` (objects r-<colour>, p-<peg>, l-<place>)."""
     rings = facts.present_rings()
-    objs = [f"{' '.join(ARMS)} - arm", f"{' '.join('r-' + r for r in rings)} - ring" if rings else "",
-            f"{' '.join('p-' + p for p in PEG_NAMES)} - peg",
-            f"{' '.join('lr-' + r for r in rings)} {' '.join('lp-' + p for p in PEG_NAMES)} center nowhere - loc"]
+    objs = [
+        f"{' '.join(ARMS)} - arm",
+        f"{' '.join('r-' + r for r in rings)} - ring" if rings else "",
+        f"{' '.join('p-' + p for p in PEG_NAMES)} - peg",
+        f"{' '.join('lr-' + r for r in rings)} {' '.join('lp-' + p for p in PEG_NAMES)} center nowhere - loc",
+    ]
     init = ["(other psm1 psm2)", "(other psm2 psm1)", "(is-center center)", "(is-nowhere nowhere)"]
     init += [f"(ringloc r-{r} lr-{r})" for r in rings] + [f"(pegloc p-{p} lp-{p})" for p in PEG_NAMES]
     init += [f"(at {a} nowhere)" for a in ARMS]
@@ -44,9 +47,13 @@ def problem_text(facts: SensedFacts, name: str = "scenario") -> str:
             init.append(f"(stuck {a})")
     init += [f"(closed {a})" for a in sorted(facts.closed_grippers)]
     # the model's goal: every goal ring on its own peg, held by no arm
-    goal = " ".join(f"(on r-{r} p-{r}) (not (in-hand psm1 r-{r})) (not (in-hand psm2 r-{r}))" for r in facts.goal_rings())
-    return (f"(define (problem {name}) (:domain peg-ring)\n  (:objects {' '.join(o for o in objs if o)})\n"
-            f"  (:init {' '.join(init)})\n  (:goal (and {goal})))\n")
+    goal = " ".join(
+        f"(on r-{r} p-{r}) (not (in-hand psm1 r-{r})) (not (in-hand psm2 r-{r}))" for r in facts.goal_rings()
+    )
+    return (
+        f"(define (problem {name}) (:domain peg-ring)\n  (:objects {' '.join(o for o in objs if o)})\n"
+        f"  (:init {' '.join(init)})\n  (:goal (and {goal})))\n"
+    )
 
 
 class FastDownwardRun(NamedTuple):

@@ -36,7 +36,13 @@ import numpy as np
 
 from autosurg.interfaces import CameraIntrinsics
 from autosurg.perception.handeye import (
-    HandEyeResult, SphereTarget, calibrate_from_views, camera_points, pose_error, target_centres, target_pose,
+    HandEyeResult,
+    SphereTarget,
+    calibrate_from_views,
+    camera_points,
+    pose_error,
+    target_centres,
+    target_pose,
 )
 from autosurg.sim import SimClock, SimWorld
 from autosurg.sim.model import CALIBRATION_SPHERE_RADIUS, CALIBRATION_TARGET_SPHERES
@@ -99,8 +105,9 @@ def calibration_poses(world: SimWorld, count: int, seed: int, candidates: int = 
     if arm is None:
         raise ValueError("The world has no calibration target (build it with calibration_target=True).")
     kin = psm_kinematics({arm: world.layout.T_world_rcm[arm]})[arm]
-    return poses_for(kin, count, seed, region_x=(0.01, 0.055), region_y=(-0.03, 0.03), region_z=(0.025, 0.055),
-                     candidates=candidates)
+    return poses_for(
+        kin, count, seed, region_x=(0.01, 0.055), region_y=(-0.03, 0.03), region_z=(0.025, 0.055), candidates=candidates
+    )
 
 
 def move_and_settle(world: SimWorld, arm_name: str, T: np.ndarray, budget: float = SETTLE_BUDGET) -> bool:
@@ -126,9 +133,16 @@ def averaged_pose(world: SimWorld, arm_name: str, readings: int = SETTLE_WINDOW)
     return T
 
 
-def collect_views(world: SimWorld, camera, poses: list[np.ndarray], *, wanted: int | None = None,
-                  kinematic_noise: float = 0.0, seed: int = 0,
-                  frame_retries: int = 20) -> tuple[list[tuple[np.ndarray, object]], int, int]:
+def collect_views(
+    world: SimWorld,
+    camera,
+    poses: list[np.ndarray],
+    *,
+    wanted: int | None = None,
+    kinematic_noise: float = 0.0,
+    seed: int = 0,
+    frame_retries: int = 20,
+) -> tuple[list[tuple[np.ndarray, object]], int, int]:
     """Move through ``poses`` and capture a frame at each.
 
     Stops once ``wanted`` views (default: all poses) show the target with at least three
@@ -176,9 +190,17 @@ def score(result: HandEyeResult, T_true: np.ndarray) -> tuple[float, float, floa
     return mean_mm, trans_mm, rot_deg, mount_mm
 
 
-def run_sim_calibration(poses: int = 12, seed: int = 0, *, scenario: Scenario | None = None, noise=None,
-                        kinematic_noise: float = 0.0, world: SimWorld | None = None, camera=None,
-                        realism=None) -> SimCalibration:
+def run_sim_calibration(
+    poses: int = 12,
+    seed: int = 0,
+    *,
+    scenario: Scenario | None = None,
+    noise=None,
+    kinematic_noise: float = 0.0,
+    world: SimWorld | None = None,
+    camera=None,
+    realism=None,
+) -> SimCalibration:
     """Calibrate ``T_world_camera`` in the simulator and score it (see the module docstring).
 
     Parameters
@@ -204,8 +226,14 @@ def run_sim_calibration(poses: int = 12, seed: int = 0, *, scenario: Scenario | 
     try:
         t_sim = world.time
         # spare poses (half as many again) for views where the target is not seen
-        views, unsettled, visited = collect_views(world, camera, calibration_poses(world, poses + poses // 2 + 2, seed),
-                                                  wanted=poses, kinematic_noise=kinematic_noise, seed=seed + 1)
+        views, unsettled, visited = collect_views(
+            world,
+            camera,
+            calibration_poses(world, poses + poses // 2 + 2, seed),
+            wanted=poses,
+            kinematic_noise=kinematic_noise,
+            seed=seed + 1,
+        )
         sim_time = world.time - t_sim
         t1 = time.perf_counter()
         result = calibrate_from_views(views, camera.intrinsics, SIM_TARGET)
@@ -215,8 +243,21 @@ def run_sim_calibration(poses: int = 12, seed: int = 0, *, scenario: Scenario | 
             camera.close()
     T_true = world.camera_transform()
     mean_mm, trans_mm, rot_deg, mount_mm = score(result, T_true)
-    return SimCalibration(result, T_true, mean_mm, trans_mm, rot_deg, mount_mm, visited, unsettled, sim_time,
-                          time.perf_counter() - t0, solve_s, views, camera.intrinsics)
+    return SimCalibration(
+        result,
+        T_true,
+        mean_mm,
+        trans_mm,
+        rot_deg,
+        mount_mm,
+        visited,
+        unsettled,
+        sim_time,
+        time.perf_counter() - t0,
+        solve_s,
+        views,
+        camera.intrinsics,
+    )
 
 
 def calibrate_in_place(world: SimWorld, camera, poses: int = 16, seed: int = 0) -> SimCalibration:
@@ -241,14 +282,26 @@ def calibration_summary(cal: SimCalibration, T_nominal: np.ndarray) -> dict:
     """Plain-data summary of a calibration against the truth, with the nominal pose's error."""
     nominal = pose_error(T_nominal, cal.T_world_camera_true, BOARD_POINTS)
     return {
-        "poses": int(cal.result.poses), "translation_error_mm": round(cal.translation_error_mm, 4),
-        "rotation_error_deg": round(cal.rotation_error_deg, 5), "board_point_error_mm": round(cal.mean_error_mm, 4),
-        "nominal_translation_error_mm": round(float(nominal[1]), 4), "nominal_rotation_error_deg": round(float(nominal[2]), 5),
-        "nominal_board_point_error_mm": round(float(nominal[0]), 4), "sim_time_s": round(cal.sim_time_s, 3),
+        "poses": int(cal.result.poses),
+        "translation_error_mm": round(cal.translation_error_mm, 4),
+        "rotation_error_deg": round(cal.rotation_error_deg, 5),
+        "board_point_error_mm": round(cal.mean_error_mm, 4),
+        "nominal_translation_error_mm": round(float(nominal[1]), 4),
+        "nominal_rotation_error_deg": round(float(nominal[2]), 5),
+        "nominal_board_point_error_mm": round(float(nominal[0]), 4),
+        "sim_time_s": round(cal.sim_time_s, 3),
     }
 
 
 __all__ = [
-    "SIM_TARGET", "SimCalibration", "averaged_pose", "calibrate_in_place", "calibration_poses", "calibration_summary",
-    "collect_views", "move_and_settle", "run_sim_calibration", "score",
+    "SIM_TARGET",
+    "SimCalibration",
+    "averaged_pose",
+    "calibrate_in_place",
+    "calibration_poses",
+    "calibration_summary",
+    "collect_views",
+    "move_and_settle",
+    "run_sim_calibration",
+    "score",
 ]

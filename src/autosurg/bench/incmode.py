@@ -69,9 +69,12 @@ def incmode_program(optimize: bool) -> str:
 def instance_program(facts: SensedFacts, mode: str, optimize: bool) -> str:
     """Facts: every object, a goal per ring, the constraints on, the sensed facts (and the
     distances as ``farther/4`` when optimising, ``parallel`` in parallel mode)."""
-    lines = ["#program base.", objects_program(RING_COLOURS, PEG_NAMES),
-             " ".join(f"goal({ring})." for ring in RING_COLOURS),
-             " ".join(f"enforce({name})." for name in CONSTRAINTS)]
+    lines = [
+        "#program base.",
+        objects_program(RING_COLOURS, PEG_NAMES),
+        " ".join(f"goal({ring})." for ring in RING_COLOURS),
+        " ".join(f"enforce({name})." for name in CONSTRAINTS),
+    ]
     lines += sorted(f"{sym}." for sym in sensed_externals(facts, mode == "parallel", optimize))
     return "\n".join(lines) + "\n"
 
@@ -168,8 +171,9 @@ class IncmodeReference:
             raise RuntimeError(found["error"])
         return IncmodeRun(found["horizon"], found["elapsed_s"], found["cost"])
 
-    def solve(self, facts: SensedFacts, mode: str, optimize: bool, timeout: float,
-              max_horizon: int = MAX_HORIZON) -> IncmodeRun:
+    def solve(
+        self, facts: SensedFacts, mode: str, optimize: bool, timeout: float, max_horizon: int = MAX_HORIZON
+    ) -> IncmodeRun:
         """The shortest horizon found by clingo's incremental mode (None when there is none up
         to ``max_horizon`` or the time ran out), the wall time of the whole clingo run and the
         optimum's cost; ``timeout`` (s, rounded up to whole seconds for clingo's
@@ -213,8 +217,10 @@ def _run_clingo(files: list[str], options: list[str]) -> dict:
             said.seek(0)
             notes = said.read().decode(errors="replace")
             if "stopped by signal" not in notes:  # its time limit is reported as an error too
-                return {"error": f"clingo's incremental mode failed (exit code {code}): "
-                                 f"{' '.join(app.messages + [notes]).strip()[-400:]}"}
+                return {
+                    "error": f"clingo's incremental mode failed (exit code {code}): "
+                    f"{' '.join(app.messages + [notes]).strip()[-400:]}"
+                }
             return {"horizon": None, "elapsed_s": elapsed, "cost": None}
     if code & EXIT_INTERRUPTED or app.horizon is None:
         return {"horizon": None, "elapsed_s": elapsed, "cost": None}

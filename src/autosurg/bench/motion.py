@@ -53,8 +53,12 @@ OURS_INTEGRATOR = "semi-implicit Euler (numba kernel), exact phase"
 MP_INTEGRATOR = "semi-implicit Euler (euler-cython position, Cython quaternion step), exact phase"
 
 
-def peg_clearance(points: np.ndarray, pegs: dict[str, tuple[float, float]] = DEFAULT_PEGS,
-                  radius: float = PEG_RADIUS, height: float = PEG_HEIGHT) -> float:
+def peg_clearance(
+    points: np.ndarray,
+    pegs: dict[str, tuple[float, float]] = DEFAULT_PEGS,
+    radius: float = PEG_RADIUS,
+    height: float = PEG_HEIGHT,
+) -> float:
     """Smallest distance (m) from points (n, 3), world frame, to solid cylinders of ``radius``
     and ``height`` standing on z = 0 at ``pegs``; negative (minus the depth) inside one."""
     best = math.inf
@@ -96,24 +100,47 @@ def _rollout_rows(dmp: CartesianDMP, gaussian: CartesianDMP, repeat: int, consol
     runs = max(repeat, 20)
     med_free, n_free, free = time_calls(lambda: dmp.open_loop(START, GOAL, TAU, DT, DURATION), runs, warmup=2)
     med_obst, n_obst, avoided = time_calls(
-        lambda: dmp.open_loop(START, GOAL, TAU, DT, DURATION, obstacles=obstacles), runs, warmup=2)
+        lambda: dmp.open_loop(START, GOAL, TAU, DT, DURATION, obstacles=obstacles), runs, warmup=2
+    )
     med_gauss, _, _ = time_calls(lambda: gaussian.open_loop(START, GOAL, TAU, DT, DURATION), runs, warmup=2)
     if len(free) != 1001 or len(avoided) != 1001:
         raise RuntimeError(f"rollouts of {len(free)} and {len(avoided)} samples, expected 1001")
     free_clear, clear = peg_clearance(free.position), peg_clearance(avoided.position)
     # like with like: the obstacle row is only a test of the obstacle terms if they change the path
     if not (free_clear < 0 < clear):
-        raise RuntimeError(f"the obstacle-free path must pass through a peg and the avoiding one clear them all; "
-                           f"clearances {free_clear * 1e3:.2f} mm and {clear * 1e3:.2f} mm")
-    common = {"runs": len(n_free), "steps": 1000, "tau_s": TAU, "dt_s": DT, "n_weights_per_dim": dmp.config.n_bases,
-              "integrator": OURS_INTEGRATOR, "basis": dmp.config.basis}
-    rows = [{"name": "rollout_1khz_pose", "median_s": med_free, **common, "gaussian_basis_median_s": med_gauss,
-             "min_peg_clearance_mm": free_clear * 1e3},
-            {"name": "rollout_1khz_pose_8obstacles", "median_s": med_obst, **common, "runs": len(n_obst),
-             "obstacle_model": "8 pegs as superquadric volumes, static potential (numba kernel)",
-             "min_peg_clearance_mm": clear * 1e3, "free_min_peg_clearance_mm": free_clear * 1e3,
-             "min_isopotential": float(min(np.min(ob.isopotential(avoided.position)) for ob in obstacles.obstacles)),
-             "goal_error_mm": float(np.linalg.norm(avoided.position[-1] - GOAL.position) * 1e3)}]
+        raise RuntimeError(
+            f"the obstacle-free path must pass through a peg and the avoiding one clear them all; "
+            f"clearances {free_clear * 1e3:.2f} mm and {clear * 1e3:.2f} mm"
+        )
+    common = {
+        "runs": len(n_free),
+        "steps": 1000,
+        "tau_s": TAU,
+        "dt_s": DT,
+        "n_weights_per_dim": dmp.config.n_bases,
+        "integrator": OURS_INTEGRATOR,
+        "basis": dmp.config.basis,
+    }
+    rows = [
+        {
+            "name": "rollout_1khz_pose",
+            "median_s": med_free,
+            **common,
+            "gaussian_basis_median_s": med_gauss,
+            "min_peg_clearance_mm": free_clear * 1e3,
+        },
+        {
+            "name": "rollout_1khz_pose_8obstacles",
+            "median_s": med_obst,
+            **common,
+            "runs": len(n_obst),
+            "obstacle_model": "8 pegs as superquadric volumes, static potential (numba kernel)",
+            "min_peg_clearance_mm": clear * 1e3,
+            "free_min_peg_clearance_mm": free_clear * 1e3,
+            "min_isopotential": float(min(np.min(ob.isopotential(avoided.position)) for ob in obstacles.obstacles)),
+            "goal_error_mm": float(np.linalg.norm(avoided.position[-1] - GOAL.position) * 1e3),
+        },
+    ]
     try:
         reference = _movement_primitives(free, dmp.config.K, repeat)
     except ImportError as exc:
@@ -125,8 +152,10 @@ def _rollout_rows(dmp: CartesianDMP, gaussian: CartesianDMP, repeat: int, consol
         row["movement_primitives_integrator"] = MP_INTEGRATOR
         row["movement_primitives_basis"] = "gaussian"
         row["speedup_vs_movement_primitives"] = ref["movement_primitives_median_s"] / row["median_s"]
-    rows[1]["note"] = ("obstacle models differ: ours superquadric peg volumes; movement_primitives point obstacles "
-                       "at the peg centres (steering angle, Hoffmann et al. 2009), its only 3-D obstacle coupling")
+    rows[1]["note"] = (
+        "obstacle models differ: ours superquadric peg volumes; movement_primitives point obstacles "
+        "at the peg centres (steering angle, Hoffmann et al. 2009), its only 3-D obstacle coupling"
+    )
     return rows
 
 
@@ -155,27 +184,37 @@ def _movement_primitives(free, K: float, repeat: int) -> list[dict[str, Any]]:
 
     Y = np.hstack([free.position, free.quaternion])  # movement_primitives uses (x, y, z, qw, qx, qy, qz)
     D = 2.0 * math.sqrt(K)
-    mp = MPCartesianDMP(execution_time=TAU, dt=DT, n_weights_per_dim=51, int_dt=DT, smooth_scaling=True,
-                        alpha_y=D, beta_y=K / D)
+    mp = MPCartesianDMP(
+        execution_time=TAU, dt=DT, n_weights_per_dim=51, int_dt=DT, smooth_scaling=True, alpha_y=D, beta_y=K / D
+    )
     mp.imitate(free.t, Y)
     mp.configure(start_y=Y[0], goal_y=Y[-1])
     euler = {"step_function": "euler-cython", "quaternion_step_function": "cython"}
     med, samples, (T, Ymp) = time_calls(lambda: mp.open_loop(**euler), repeat)
     med_rk4, _, _ = time_calls(lambda: mp.open_loop(step_function="rk4-cython", quaternion_step_function="cython"), 3)
-    free_row = {"movement_primitives_median_s": med, "movement_primitives_runs": len(samples),
-                "movement_primitives_steps": int(len(T) - 1), "movement_primitives_rk4_median_s": med_rk4,
-                "movement_primitives_path_deviation_mm": float(np.max(np.linalg.norm(Ymp[:, :3] - free.position, axis=1)) * 1e3),
-                "movement_primitives_min_peg_clearance_mm": peg_clearance(Ymp[:, :3]) * 1e3}
+    free_row = {
+        "movement_primitives_median_s": med,
+        "movement_primitives_runs": len(samples),
+        "movement_primitives_steps": int(len(T) - 1),
+        "movement_primitives_rk4_median_s": med_rk4,
+        "movement_primitives_path_deviation_mm": float(
+            np.max(np.linalg.norm(Ymp[:, :3] - free.position, axis=1)) * 1e3
+        ),
+        "movement_primitives_min_peg_clearance_mm": peg_clearance(Ymp[:, :3]) * 1e3,
+    }
     points = np.array([[x, y, PEG_HEIGHT / 2] for x, y in DEFAULT_PEGS.values()])
     couplings = _PointObstacles(points)
     med_obst, samples_obst, (_, Yobst) = time_calls(lambda: mp.open_loop(**euler, coupling_term=couplings), 3, warmup=0)
-    obst_row = {"movement_primitives_median_s": med_obst, "movement_primitives_runs": len(samples_obst),
-                "movement_primitives_steps": int(len(T) - 1),
-                "movement_primitives_obstacle_model": "8 point obstacles at the peg centres, steering angle "
-                                                      f"(gamma {couplings.terms[0].gamma:g}, beta {couplings.terms[0].beta:.4g}), Python callback",
-                "movement_primitives_min_peg_clearance_mm": peg_clearance(Yobst[:, :3]) * 1e3,
-                "movement_primitives_free_min_peg_clearance_mm": free_row["movement_primitives_min_peg_clearance_mm"],
-                "movement_primitives_goal_error_mm": float(np.linalg.norm(Yobst[-1, :3] - GOAL.position) * 1e3)}
+    obst_row = {
+        "movement_primitives_median_s": med_obst,
+        "movement_primitives_runs": len(samples_obst),
+        "movement_primitives_steps": int(len(T) - 1),
+        "movement_primitives_obstacle_model": "8 point obstacles at the peg centres, steering angle "
+        f"(gamma {couplings.terms[0].gamma:g}, beta {couplings.terms[0].beta:.4g}), Python callback",
+        "movement_primitives_min_peg_clearance_mm": peg_clearance(Yobst[:, :3]) * 1e3,
+        "movement_primitives_free_min_peg_clearance_mm": free_row["movement_primitives_min_peg_clearance_mm"],
+        "movement_primitives_goal_error_mm": float(np.linalg.norm(Yobst[-1, :3] - GOAL.position) * 1e3),
+    }
     return [free_row, obst_row]
 
 
@@ -193,5 +232,10 @@ def _step_row(dmp: CartesianDMP, repeat: int) -> dict[str, Any]:
     plain = CartesianDMP(dmp.config, backend="numpy")
     plain.load_arrays(dmp.to_arrays())
     med_np, _, n_np = time_calls(lambda: motion(plain, 100), 3)
-    return {"name": "online_step", "median_s": med / n, "runs": len(samples), "steps_per_run": n,
-            "numpy_step_median_s": med_np / n_np}
+    return {
+        "name": "online_step",
+        "median_s": med / n,
+        "runs": len(samples),
+        "steps_per_run": n,
+        "numpy_step_median_s": med_np / n_np,
+    }

@@ -33,7 +33,8 @@ from __future__ import annotations
 
 import statistics
 import time
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 from rich.console import Console
 
@@ -45,18 +46,31 @@ from .baseline import baseline_plan
 from .incmode import IncmodeReference
 
 ROWS = [
-    ("a", "sequential", False), ("a", "sequential", True), ("a", "parallel", False), ("a", "parallel", True),
-    ("b", "sequential", False), ("b", "parallel", False),
-    ("c", "sequential", False), ("c", "parallel", False),
-    ("complete", "sequential", False), ("complete", "sequential", True),
-    ("complete", "parallel", False), ("complete", "parallel", True),
+    ("a", "sequential", False),
+    ("a", "sequential", True),
+    ("a", "parallel", False),
+    ("a", "parallel", True),
+    ("b", "sequential", False),
+    ("b", "parallel", False),
+    ("c", "sequential", False),
+    ("c", "parallel", False),
+    ("complete", "sequential", False),
+    ("complete", "sequential", True),
+    ("complete", "parallel", False),
+    ("complete", "parallel", True),
 ]
 REFERENCE_BUDGET_S = 60.0
 SLOW_REFERENCE_S = 30.0
 # the paper's Table I (s, its hardware), by scenario and optimisation; it ran each scenario in
 # the mode our scenario files give (C in parallel, the others sequential)
-PAPER_S = {("a", False): 0.108, ("a", True): 0.424, ("b", False): 0.133, ("c", False): 0.113,
-           ("complete", False): 1.780, ("complete", True): 8.636}
+PAPER_S = {
+    ("a", False): 0.108,
+    ("a", True): 0.424,
+    ("b", False): 0.133,
+    ("c", False): 0.113,
+    ("complete", False): 1.780,
+    ("complete", True): 8.636,
+}
 
 
 def changed_fact(facts: SensedFacts) -> SensedFacts:
@@ -67,8 +81,10 @@ def changed_fact(facts: SensedFacts) -> SensedFacts:
     for arm, ring in sorted(facts.reachable_rings):
         if facts.ring_on(ring) is None:
             other = "psm2" if arm == "psm1" else "psm1"
-            return SensedFacts.from_atoms([a for a in atoms if f"ring,{ring}" not in a or a.startswith("distance")] +
-                                          [f"reachable({other},ring,{ring})"])
+            return SensedFacts.from_atoms(
+                [a for a in atoms if f"ring,{ring}" not in a or a.startswith("distance")]
+                + [f"reachable({other},ring,{ring})"]
+            )
     ring, _ = sorted(facts.on)[0]
     return SensedFacts.from_atoms([a for a in atoms if not a.startswith(f"on(ring,{ring},")])
 
@@ -109,19 +125,32 @@ def _median(values: list[float | None]) -> float | None:
 
 
 def _baseline_keys(facts: SensedFacts, mode: str, optimize: bool, repeat: int, median: float) -> dict[str, Any]:
-    runs = repeat_reference(lambda: baseline_plan(facts, mode, optimize, REFERENCE_BUDGET_S), repeat, lambda r: r[0] is None)
-    out = {"baseline_median_s": statistics.median(r[1] for r in runs), "baseline_runs": len(runs),
-           "baseline_horizon": runs[-1][0], "baseline_timed_out": runs[-1][0] is None}
+    runs = repeat_reference(
+        lambda: baseline_plan(facts, mode, optimize, REFERENCE_BUDGET_S), repeat, lambda r: r[0] is None
+    )
+    out = {
+        "baseline_median_s": statistics.median(r[1] for r in runs),
+        "baseline_runs": len(runs),
+        "baseline_horizon": runs[-1][0],
+        "baseline_timed_out": runs[-1][0] is None,
+    }
     out["speedup_vs_baseline"] = out["baseline_median_s"] / median
     return out
 
 
-def _incmode_keys(ref: IncmodeReference, facts: SensedFacts, mode: str, optimize: bool, repeat: int,
-                  median: float) -> dict[str, Any]:
-    runs = repeat_reference(lambda: ref.solve(facts, mode, optimize, REFERENCE_BUDGET_S), repeat, lambda r: r.horizon is None)
-    out = {"incmode_median_s": statistics.median(r.elapsed_s for r in runs), "incmode_runs": len(runs),
-           "incmode_parse_s": ref.parse_s(facts, mode, optimize), "incmode_horizon": runs[-1].horizon,
-           "incmode_timed_out": runs[-1].horizon is None}
+def _incmode_keys(
+    ref: IncmodeReference, facts: SensedFacts, mode: str, optimize: bool, repeat: int, median: float
+) -> dict[str, Any]:
+    runs = repeat_reference(
+        lambda: ref.solve(facts, mode, optimize, REFERENCE_BUDGET_S), repeat, lambda r: r.horizon is None
+    )
+    out = {
+        "incmode_median_s": statistics.median(r.elapsed_s for r in runs),
+        "incmode_runs": len(runs),
+        "incmode_parse_s": ref.parse_s(facts, mode, optimize),
+        "incmode_horizon": runs[-1].horizon,
+        "incmode_timed_out": runs[-1].horizon is None,
+    }
     if optimize:
         out["incmode_cost"] = runs[-1].cost
     out["speedup_vs_incmode"] = out["incmode_median_s"] / median
@@ -131,27 +160,39 @@ def _incmode_keys(ref: IncmodeReference, facts: SensedFacts, mode: str, optimize
 def _fast_downward_keys(fd: Any, facts: SensedFacts, repeat: int, median: float) -> dict[str, Any]:
     problem = fd.problem(facts)
     runs = repeat_reference(lambda: fd.solve(problem, REFERENCE_BUDGET_S), repeat, lambda r: r.plan_length is None)
-    out: dict[str, Any] = {"fast_downward_total_s": statistics.median(r.total_s for r in runs),
-                           "fast_downward_planner_s": _median([r.planner_s for r in runs]),
-                           "fast_downward_translate_s": _median([r.translate_s for r in runs]),
-                           "fast_downward_search_s": _median([r.search_s for r in runs]),
-                           "fast_downward_runs": len(runs), "fast_downward_plan_length": runs[-1].plan_length,
-                           "fast_downward_timed_out": runs[-1].plan_length is None}
+    out: dict[str, Any] = {
+        "fast_downward_total_s": statistics.median(r.total_s for r in runs),
+        "fast_downward_planner_s": _median([r.planner_s for r in runs]),
+        "fast_downward_translate_s": _median([r.translate_s for r in runs]),
+        "fast_downward_search_s": _median([r.search_s for r in runs]),
+        "fast_downward_runs": len(runs),
+        "fast_downward_plan_length": runs[-1].plan_length,
+        "fast_downward_timed_out": runs[-1].plan_length is None,
+    }
     search = out["fast_downward_search_s"]
     out["speedup_vs_fast_downward_search"] = None if search is None else search / median
     out["speedup_vs_fast_downward_total"] = out["fast_downward_total_s"] / median
     return out
 
 
-def _table_row(name: str, mode: str, optimize: bool, repeat: int, fd: Any, incmode: IncmodeReference,
-               console: Console) -> dict[str, Any]:
+def _table_row(
+    name: str, mode: str, optimize: bool, repeat: int, fd: Any, incmode: IncmodeReference, console: Console
+) -> dict[str, Any]:
     facts = facts_from_scenario(load_scenario(name))
     label = f"{name}/{mode}" + ("/optimize" if optimize else "")
     console.print(f"[dim]{label} ...[/dim]")
     median, free, result = time_fresh_planner(facts, mode, optimize, repeat)
-    row: dict[str, Any] = {"name": label, "horizon": result.horizon, "status": result.status, "optimal": result.optimal,
-                           "median_s": median, "runs": repeat, "free_s": free,
-                           "ground_s": result.times["ground_s"], "solve_s": result.times["solve_s"]}
+    row: dict[str, Any] = {
+        "name": label,
+        "horizon": result.horizon,
+        "status": result.status,
+        "optimal": result.optimal,
+        "median_s": median,
+        "runs": repeat,
+        "free_s": free,
+        "ground_s": result.times["ground_s"],
+        "solve_s": result.times["solve_s"],
+    }
     if optimize:
         row["cost"] = result.cost
     if (name, optimize) in PAPER_S and mode == load_scenario(name).mode:
@@ -159,8 +200,11 @@ def _table_row(name: str, mode: str, optimize: bool, repeat: int, fd: Any, incmo
     row.update(_baseline_keys(facts, mode, optimize, repeat, median))
     row.update(_incmode_keys(incmode, facts, mode, optimize, repeat, median))
     if mode != "sequential" or optimize:
-        row["fast_downward_note"] = ("not compared: the PDDL model has no parallel plans" if mode != "sequential"
-                                     else "not compared: the PDDL model has no preference")
+        row["fast_downward_note"] = (
+            "not compared: the PDDL model has no parallel plans"
+            if mode != "sequential"
+            else "not compared: the PDDL model has no preference"
+        )
     elif fd is not None:
         row.update(_fast_downward_keys(fd, facts, repeat, median))
     for ref in ("baseline", "incmode", "fast_downward"):
@@ -168,8 +212,10 @@ def _table_row(name: str, mode: str, optimize: bool, repeat: int, fd: Any, incmo
         if found is not None and found != result.horizon:
             console.print(f"[red]{label}: {ref} found horizon {found}, ours {result.horizon}[/red]")
     if optimize and row.get("incmode_cost") is not None and row["incmode_cost"] != result.cost:
-        console.print(f"[red]{label}: clingo's incremental mode found an optimum of {row['incmode_cost']} "
-                      f"inversions, ours {result.cost}[/red]")
+        console.print(
+            f"[red]{label}: clingo's incremental mode found an optimum of {row['incmode_cost']} "
+            f"inversions, ours {result.cost}[/red]"
+        )
     return row
 
 
@@ -187,15 +233,21 @@ def _replan_row(name: str, repeat: int) -> dict[str, Any]:
         return time.perf_counter() - t0, res
 
     samples = [replan() for _ in range(repeat)]
-    return {"name": f"replan/{name}", "median_s": statistics.median(s for s, _ in samples), "runs": repeat,
-            "horizon": samples[-1][1].horizon, "mode": scenario.mode,
-            "change": "ring pushed across the centre line" if name != "b" else "ring fell off its peg"}
+    return {
+        "name": f"replan/{name}",
+        "median_s": statistics.median(s for s, _ in samples),
+        "runs": repeat,
+        "horizon": samples[-1][1].horizon,
+        "mode": scenario.mode,
+        "change": "ring pushed across the centre line" if name != "b" else "ring fell off its peg",
+    }
 
 
 def run(repeat: int | None, console: Console) -> list[dict[str, Any]]:
     repeat = repeat or 10
     try:
         from .fast_downward import FastDownward
+
         fd = FastDownward()
     except ImportError:
         fd = None
@@ -209,5 +261,15 @@ def run(repeat: int | None, console: Console) -> list[dict[str, Any]]:
 
 
 #: keys shown in the printed table (the JSON file has every key)
-TABLE_COLUMNS = ["name", "horizon", "median_s", "speedup_vs_baseline", "incmode_median_s", "speedup_vs_incmode",
-                 "fast_downward_search_s", "speedup_vs_fast_downward_search", "fast_downward_total_s", "paper_s"]
+TABLE_COLUMNS = [
+    "name",
+    "horizon",
+    "median_s",
+    "speedup_vs_baseline",
+    "incmode_median_s",
+    "speedup_vs_incmode",
+    "fast_downward_search_s",
+    "speedup_vs_fast_downward_search",
+    "fast_downward_total_s",
+    "paper_s",
+]

@@ -31,7 +31,7 @@ from typing import Any
 from autosurg.campaign.faultmix import DISTURBANCES, episode_seeds, random_fault_mix, sim_budget_s
 from autosurg.world import InputError
 
-from .realism_metrics import episode_record, failed_record, profile_row, sweep_row
+from .realism_metrics import failed_record, profile_row, sweep_row
 
 DEFAULT_PROFILES: tuple[str, ...] = ("ideal", "dvrk", "harsh")
 SWEEP_BASE = "dvrk"
@@ -40,9 +40,25 @@ SWEEP_LEVELS_MM: tuple[float, ...] = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0)
 #: this 2-core host under load.
 WALL_BUDGET_S = 400.0
 #: Columns of the printed table (the JSON rows have every key).
-TABLE_COLUMNS = ["name", "runs", "successes", "success_rate", "success_rate_ci95", "first_grasp_success_rate",
-                 "replans_per_episode", "task_time_per_ring_s", "centre_error_mm", "centre_error_p95_mm",
-                 "normal_error_deg", "detection_rate", "unsafe_events", "errors", "targets_met", "median_s"]
+TABLE_COLUMNS = [
+    "name",
+    "runs",
+    "successes",
+    "success_rate",
+    "success_rate_ci95",
+    "first_grasp_success_rate",
+    "replans_per_episode",
+    "task_time_per_ring_s",
+    "centre_error_mm",
+    "centre_error_p95_mm",
+    "normal_error_deg",
+    "detection_rate",
+    "unsafe_events",
+    "errors",
+    "targets_met",
+    "median_s",
+]
+
 
 @dataclass(frozen=True)
 class EpisodeTask:
@@ -58,8 +74,9 @@ class EpisodeTask:
     wall_budget_s: float = WALL_BUDGET_S
 
 
-def plan_tasks(seed: int, episodes: int, profiles: tuple[str, ...], sweep: bool,
-               wall_budget_s: float = WALL_BUDGET_S) -> list[EpisodeTask]:
+def plan_tasks(
+    seed: int, episodes: int, profiles: tuple[str, ...], sweep: bool, wall_budget_s: float = WALL_BUDGET_S
+) -> list[EpisodeTask]:
     """Every episode of a run, the sweep's after the profiles'."""
     tasks = []
     for p in profiles:
@@ -68,7 +85,9 @@ def plan_tasks(seed: int, episodes: int, profiles: tuple[str, ...], sweep: bool,
     if sweep:
         for level in SWEEP_LEVELS_MM:
             for i in range(episodes):
-                tasks.append(EpisodeTask(len(tasks), "sweep", i, *episode_seeds(seed, i), SWEEP_BASE, level, wall_budget_s))
+                tasks.append(
+                    EpisodeTask(len(tasks), "sweep", i, *episode_seeds(seed, i), SWEEP_BASE, level, wall_budget_s)
+                )
     return tasks
 
 
@@ -85,10 +104,24 @@ def episode_plan(task: EpisodeTask) -> Any:
     data = random_scenario_data(task.scenario_seed)
     text = yaml.safe_dump(data, sort_keys=False)
     sc = parse_scenario(text, source=f"random scenario {task.scenario_seed}", default_name=data["name"])
-    return EpisodePlan("bench-realism", task.index, task.scenario_seed, task.episode_seed, sc.name,
-                       f"generator, scenario seed {task.scenario_seed}", text, task.profile, sc.mode, sc.optimize,
-                       describe_faults(random_fault_mix(task.episode_seed, sc)), "camera", None,
-                       sim_budget_s(len(sc.rings)), task.wall_budget_s, task.tip_error_mm)
+    return EpisodePlan(
+        "bench-realism",
+        task.index,
+        task.scenario_seed,
+        task.episode_seed,
+        sc.name,
+        f"generator, scenario seed {task.scenario_seed}",
+        text,
+        task.profile,
+        sc.mode,
+        sc.optimize,
+        describe_faults(random_fault_mix(task.episode_seed, sc)),
+        "camera",
+        None,
+        sim_budget_s(len(sc.rings)),
+        task.wall_budget_s,
+        task.tip_error_mm,
+    )
 
 
 def run_task(task: EpisodeTask) -> dict:
@@ -100,8 +133,14 @@ def run_task(task: EpisodeTask) -> dict:
 
 
 def _task_fields(task: EpisodeTask) -> dict:
-    return {"group": task.group, "index": task.index, "profile": task.profile, "tip_error_mm": task.tip_error_mm,
-            "scenario_seed": task.scenario_seed, "episode_seed": task.episode_seed}
+    return {
+        "group": task.group,
+        "index": task.index,
+        "profile": task.profile,
+        "tip_error_mm": task.tip_error_mm,
+        "scenario_seed": task.scenario_seed,
+        "episode_seed": task.episode_seed,
+    }
 
 
 def _failed(task: EpisodeTask, reason: str, wall_s: float) -> dict:
@@ -130,8 +169,9 @@ def build_rows(records: list[dict], profiles: tuple[str, ...]) -> list[dict]:
     return rows
 
 
-def check_arguments(episodes: int, workers: int, profiles: str, json_file: Path | None,
-                    plot: Path | None) -> tuple[str, ...]:
+def check_arguments(
+    episodes: int, workers: int, profiles: str, json_file: Path | None, plot: Path | None
+) -> tuple[str, ...]:
     """The profile names of a ``--profiles`` list, after checking every argument.
 
     Raises
@@ -198,7 +238,9 @@ def plot_sweep(row: dict, path: Path) -> None:
     ax.set_xlabel("static tool-tip error (mm)")
     ax.set_ylabel("rate")
     ax.set_ylim(-0.02, 1.02)
-    ax.set_title(f"autosurg bench realism: {row['profile']} with its tip error swept ({lv[0]['episodes']} episodes per level)")
+    ax.set_title(
+        f"autosurg bench realism: {row['profile']} with its tip error swept ({lv[0]['episodes']} episodes per level)"
+    )
     ax.title.set_fontsize(9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)  # below: never over the data
@@ -207,17 +249,28 @@ def plot_sweep(row: dict, path: Path) -> None:
     plt.close(fig)
 
 
-def benchmark(episodes: int, workers: int, profiles: tuple[str, ...], seed: int, sweep: bool, console: Any,
-              wall_budget_s: float = WALL_BUDGET_S) -> tuple[list[dict], list[dict]]:
+def benchmark(
+    episodes: int,
+    workers: int,
+    profiles: tuple[str, ...],
+    seed: int,
+    sweep: bool,
+    console: Any,
+    wall_budget_s: float = WALL_BUDGET_S,
+) -> tuple[list[dict], list[dict]]:
     """Run the benchmark: (rows, per-episode records without their raw samples)."""
     tasks = plan_tasks(seed, episodes, profiles, sweep, wall_budget_s)
-    console.print(f"bench realism: {len(tasks)} episodes ({episodes} per profile{' and sweep level' if sweep else ''}) "
-                  f"in {workers} worker process{'es' if workers > 1 else ''}, seed {seed}")
+    console.print(
+        f"bench realism: {len(tasks)} episodes ({episodes} per profile{' and sweep level' if sweep else ''}) "
+        f"in {workers} worker process{'es' if workers > 1 else ''}, seed {seed}"
+    )
 
     def progress(rec: dict, done: int, total: int) -> None:
         level = f" tip {rec['tip_error_mm']:g} mm" if rec["tip_error_mm"] is not None else ""
         what = "success" if rec["success"] else f"failed ({rec['stop']})"
-        console.print(f"[{done}/{total}] {rec['profile']}{level} episode {rec['index']}: {what}, wall {rec['wall_s']:.1f} s")
+        console.print(
+            f"[{done}/{total}] {rec['profile']}{level} episode {rec['index']}: {what}, wall {rec['wall_s']:.1f} s"
+        )
 
     records = run_tasks(tasks, workers, progress)
     rows = build_rows(records, profiles)
@@ -228,9 +281,15 @@ def document(rows: list[dict], records: list[dict], seed: int, argv: list[str]) 
     """The results file: the DESIGN.md document plus seeds, command line and records."""
     from .common import machine
 
-    return {"benchmark": "realism", "machine": machine(), "rows": rows, "seed": seed, "command": " ".join(argv),
-            "episode_seeds": sorted({(r["index"], r["scenario_seed"], r["episode_seed"]) for r in records}),
-            "episodes": records}
+    return {
+        "benchmark": "realism",
+        "machine": machine(),
+        "rows": rows,
+        "seed": seed,
+        "command": " ".join(argv),
+        "episode_seeds": sorted({(r["index"], r["scenario_seed"], r["episode_seed"]) for r in records}),
+        "episodes": records,
+    }
 
 
 def run(repeat: int | None, console: Any) -> list[dict]:
@@ -240,6 +299,22 @@ def run(repeat: int | None, console: Any) -> list[dict]:
     return rows
 
 
-__all__ = ["DEFAULT_PROFILES", "DISTURBANCES", "EpisodeTask", "SWEEP_LEVELS_MM", "WALL_BUDGET_S", "benchmark",
-           "build_rows", "check_arguments", "document", "episode_seeds", "plan_tasks", "plot_sweep",
-           "random_fault_mix", "run", "run_task", "run_tasks", "sim_budget_s"]
+__all__ = [
+    "DEFAULT_PROFILES",
+    "DISTURBANCES",
+    "EpisodeTask",
+    "SWEEP_LEVELS_MM",
+    "WALL_BUDGET_S",
+    "benchmark",
+    "build_rows",
+    "check_arguments",
+    "document",
+    "episode_seeds",
+    "plan_tasks",
+    "plot_sweep",
+    "random_fault_mix",
+    "run",
+    "run_task",
+    "run_tasks",
+    "sim_budget_s",
+]

@@ -11,20 +11,31 @@ from __future__ import annotations
 import statistics
 
 from autosurg.campaign.metrics import (  # noqa: F401 - re-exported: the bench's names
-    TruthRecordingSensor, UNSAFE_TIP_DISTANCE_MM, Z95, episode_record, failed_record, grasp_figures, group_figures,
+    UNSAFE_TIP_DISTANCE_MM,
+    Z95,
+    TruthRecordingSensor,
+    episode_record,
+    failed_record,
+    grasp_figures,
+    group_figures,
     wilson_interval,
 )
-
 
 #: Issue 12's targets per profile: (key, comparison, value, words).
 TARGETS: dict[str, list[tuple[str, str, float, str]]] = {
     "ideal": [("success_rate", "==", 1.0, "success 100 %")],
-    "dvrk": [("success_rate", ">=", 0.95, "success >= 95 % over >= 40 random scenarios with faults"),
-             ("first_grasp_success_rate", ">=", 0.90, "first-attempt grasp success >= 90 %"),
-             ("centre_error_mm", "<=", 1.0, "vision centre error <= 1 mm median"),
-             ("detection_rate", ">=", 0.99, "detection >= 99 %"),
-             ("task_time_per_ring_s", "<=", 8.0, "task time <= 8 s per ring (the issue's target is on `complete`; "
-                                                 "measured here on the random scenarios)")],
+    "dvrk": [
+        ("success_rate", ">=", 0.95, "success >= 95 % over >= 40 random scenarios with faults"),
+        ("first_grasp_success_rate", ">=", 0.90, "first-attempt grasp success >= 90 %"),
+        ("centre_error_mm", "<=", 1.0, "vision centre error <= 1 mm median"),
+        ("detection_rate", ">=", 0.99, "detection >= 99 %"),
+        (
+            "task_time_per_ring_s",
+            "<=",
+            8.0,
+            "task time <= 8 s per ring (the issue's target is on `complete`; measured here on the random scenarios)",
+        ),
+    ],
     "harsh": [("success_rate", ">=", 0.80, "success >= 80 %")],
 }
 #: Episodes the dvrk success target needs.
@@ -42,8 +53,17 @@ def _targets(profile: str, row: dict) -> list[dict]:
             note = ""
         if profile == "dvrk" and key == "success_rate" and row["episodes"] < MIN_EPISODES_DVRK:
             met, note = False, f"only {row['episodes']} episodes (the target needs >= {MIN_EPISODES_DVRK})"
-        out.append({"target": words, "key": key, "op": op, "value": value, "measured": measured, "met": bool(met),
-                    **({"note": note} if note else {})})
+        out.append(
+            {
+                "target": words,
+                "key": key,
+                "op": op,
+                "value": value,
+                "measured": measured,
+                "met": bool(met),
+                **({"note": note} if note else {}),
+            }
+        )
     return out
 
 
@@ -63,14 +83,47 @@ def sweep_row(base: str, records_by_level: dict[float, list[dict]]) -> dict:
         recs = records_by_level[level]
         g = group_figures(recs)
         walls += [r["wall_s"] for r in recs]
-        levels.append({"tip_error_mm": level, **{k: g[k] for k in (
-            "episodes", "successes", "success_rate", "success_rate_ci95", "first_grasp_success_rate",
-            "first_grasp_ci95", "first_grasp_rings", "replans_per_episode", "task_time_per_ring_s", "unsafe_events")}})
+        levels.append(
+            {
+                "tip_error_mm": level,
+                **{
+                    k: g[k]
+                    for k in (
+                        "episodes",
+                        "successes",
+                        "success_rate",
+                        "success_rate_ci95",
+                        "first_grasp_success_rate",
+                        "first_grasp_ci95",
+                        "first_grasp_rings",
+                        "replans_per_episode",
+                        "task_time_per_ring_s",
+                        "unsafe_events",
+                    )
+                },
+            }
+        )
     n = sum(lv["episodes"] for lv in levels)
-    return {"name": "realism/tip-error-sweep", "profile": base,
-            "median_s": float(statistics.median(walls)) if walls else float("nan"), "runs": n, "episodes": n,
-            "levels": levels}
+    return {
+        "name": "realism/tip-error-sweep",
+        "profile": base,
+        "median_s": float(statistics.median(walls)) if walls else float("nan"),
+        "runs": n,
+        "episodes": n,
+        "levels": levels,
+    }
 
 
-__all__ = ["MIN_EPISODES_DVRK", "TARGETS", "TruthRecordingSensor", "UNSAFE_TIP_DISTANCE_MM", "episode_record",
-           "failed_record", "grasp_figures", "group_figures", "profile_row", "sweep_row", "wilson_interval"]
+__all__ = [
+    "MIN_EPISODES_DVRK",
+    "TARGETS",
+    "TruthRecordingSensor",
+    "UNSAFE_TIP_DISTANCE_MM",
+    "episode_record",
+    "failed_record",
+    "grasp_figures",
+    "group_figures",
+    "profile_row",
+    "sweep_row",
+    "wilson_interval",
+]

@@ -28,13 +28,30 @@ from typing import Any
 import numpy as np
 
 RUNS: tuple[tuple[str, str], ...] = (
-    ("a", "sequential"), ("a-transfer", "sequential"), ("b", "sequential"),
-    ("c", "sequential"), ("c", "parallel"), ("complete", "sequential"), ("complete", "parallel"),
+    ("a", "sequential"),
+    ("a-transfer", "sequential"),
+    ("b", "sequential"),
+    ("c", "sequential"),
+    ("c", "parallel"),
+    ("complete", "sequential"),
+    ("complete", "parallel"),
 )
 #: Columns of the printed table (the JSON rows have every key).
-TABLE_COLUMNS = ["name", "median_s", "runs", "successes", "task_time_s", "task_time_per_ring_s",
-                 "task_time_per_ring_max_s", "target_per_ring_s", "meets_target", "min_tip_distance_mm", "p95_s",
-                 "servo_ik_median_s", "target_s"]
+TABLE_COLUMNS = [
+    "name",
+    "median_s",
+    "runs",
+    "successes",
+    "task_time_s",
+    "task_time_per_ring_s",
+    "task_time_per_ring_max_s",
+    "target_per_ring_s",
+    "meets_target",
+    "min_tip_distance_mm",
+    "p95_s",
+    "servo_ik_median_s",
+    "target_s",
+]
 
 
 def run(repeat: int | None, console: Any) -> list[dict]:
@@ -59,22 +76,42 @@ def run(repeat: int | None, console: Any) -> list[dict]:
             results.append(res)
         first = results[0].outcome
         ok = [r.success for r in results]
-        rows.append({
-            "name": f"episode/{scenario}/{mode}", "median_s": statistics.median(walls), "runs": n, "seeds": seeds,
-            "successes": sum(ok), "success": all(ok),
-            "task_time_s": round(statistics.median(tasks), 3), "task_time_per_ring_s": round(statistics.median(per_ring), 3),
-            "task_time_per_ring_max_s": round(max(per_ring), 3), "target_per_ring_s": TARGET_PER_RING_S,
-            "meets_target": all(ok) and max(per_ring) <= TARGET_PER_RING_S,
-            "rings_moved": len(rings_moved(first)), "plans": len(first.plans), "failures": len(first.failures),
-            "actions": len([a for a in first.actions if not a.helper]), "frames": first.frames,
-            "min_tip_distance_mm": min(r.safety["min_tip_distance_mm"] for r in results),
-            "task_times_s": [round(t, 3) for t in tasks], "time_profile": time_profile(first),
-        })
-        console.print(f"{scenario}/{mode}: {sum(ok)}/{n} successes, task {rows[-1]['task_time_s']:.2f} s "
-                      f"({rows[-1]['task_time_per_ring_s']:.2f} s per ring), wall {statistics.median(walls):.1f} s")
+        rows.append(
+            {
+                "name": f"episode/{scenario}/{mode}",
+                "median_s": statistics.median(walls),
+                "runs": n,
+                "seeds": seeds,
+                "successes": sum(ok),
+                "success": all(ok),
+                "task_time_s": round(statistics.median(tasks), 3),
+                "task_time_per_ring_s": round(statistics.median(per_ring), 3),
+                "task_time_per_ring_max_s": round(max(per_ring), 3),
+                "target_per_ring_s": TARGET_PER_RING_S,
+                "meets_target": all(ok) and max(per_ring) <= TARGET_PER_RING_S,
+                "rings_moved": len(rings_moved(first)),
+                "plans": len(first.plans),
+                "failures": len(first.failures),
+                "actions": len([a for a in first.actions if not a.helper]),
+                "frames": first.frames,
+                "min_tip_distance_mm": min(r.safety["min_tip_distance_mm"] for r in results),
+                "task_times_s": [round(t, 3) for t in tasks],
+                "time_profile": time_profile(first),
+            }
+        )
+        console.print(
+            f"{scenario}/{mode}: {sum(ok)}/{n} successes, task {rows[-1]['task_time_s']:.2f} s "
+            f"({rows[-1]['task_time_per_ring_s']:.2f} s per ring), wall {statistics.median(walls):.1f} s"
+        )
     c = np.asarray(cycles)
-    rows.append({
-        "name": "control_cycle", "median_s": float(np.median(c)), "runs": int(c.size),
-        "p95_s": float(np.percentile(c, 95)), "servo_ik_median_s": float(np.median(servo)), "target_s": 1e-3,
-    })
+    rows.append(
+        {
+            "name": "control_cycle",
+            "median_s": float(np.median(c)),
+            "runs": int(c.size),
+            "p95_s": float(np.percentile(c, 95)),
+            "servo_ik_median_s": float(np.median(servo)),
+            "target_s": 1e-3,
+        }
+    )
     return rows

@@ -53,7 +53,12 @@ import yaml
 from autosurg.perception import CameraImage, Vision
 from autosurg.perception.handeye import calibrate_hand_eye, pose_error
 from autosurg.perception.synthetic import (
-    D435_640x480, DEFAULT_T_WORLD_CAMERA, SyntheticCamera, SyntheticScene, random_tool_poses, simulate_hand_eye,
+    DEFAULT_T_WORLD_CAMERA,
+    D435_640x480,
+    SyntheticCamera,
+    SyntheticScene,
+    random_tool_poses,
+    simulate_hand_eye,
 )
 from autosurg.world import RING_COLOURS, Scenario, parse_scenario
 from autosurg.world.scenario import BOARD_SIZE, DEFAULT_PEGS, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
@@ -95,8 +100,14 @@ def sim_available() -> bool:
     return True
 
 
-def render(scenario: Scenario, seed: int, renderer: str = "auto", frames: int = 2, tilt_fraction: float = 0.25,
-           realism: Any = "ideal") -> Shot:
+def render(
+    scenario: Scenario,
+    seed: int,
+    renderer: str = "auto",
+    frames: int = 2,
+    tilt_fraction: float = 0.25,
+    realism: Any = "ideal",
+) -> Shot:
     """Render ``frames`` frames of ``scenario`` with the simulator (``sim``) or the analytic
     renderer (``analytic``); ``auto`` takes the simulator when available. The analytic
     renderer tilts ``tilt_fraction`` of the rings lying on the base. ``realism`` is the
@@ -139,7 +150,17 @@ def _render_sim(scenario: Scenario, seed: int, frames: int, realism: Any = "idea
         else:
             missing.append(c)
     cam.close()
-    return Shot("sim", clouds, np.array(cam.T_world_camera), truth, dict(scenario.pegs), missing, profile.name, calibration, images)
+    return Shot(
+        "sim",
+        clouds,
+        np.array(cam.T_world_camera),
+        truth,
+        dict(scenario.pegs),
+        missing,
+        profile.name,
+        calibration,
+        images,
+    )
 
 
 def _render_analytic(scenario: Scenario, seed: int, frames: int, tilt_fraction: float = 0.25) -> Shot:
@@ -150,11 +171,18 @@ def _render_analytic(scenario: Scenario, seed: int, frames: int, tilt_fraction: 
         if on_base and tilt_fraction > 0 and rng.uniform() < tilt_fraction:
             tilt, az = np.radians(rng.uniform(10.0, 30.0)), rng.uniform(0, 2 * np.pi)
             ring.normal = np.array([np.sin(tilt) * np.cos(az), np.sin(tilt) * np.sin(az), np.cos(tilt)])
-            ring.centre = np.array([ring.centre[0], ring.centre[1], RING_MAJOR_RADIUS * np.sin(tilt) + RING_TUBE_RADIUS])
+            ring.centre = np.array(
+                [ring.centre[0], ring.centre[1], RING_MAJOR_RADIUS * np.sin(tilt) + RING_TUBE_RADIUS]
+            )
     cam = SyntheticCamera(scene, seed=seed)
     clouds = [cam.point_cloud(cam.capture()) for _ in range(frames)]
-    truth = {ring.colour: (np.array(ring.centre), np.array(ring.normal) / np.linalg.norm(ring.normal)) for ring in scene.rings}
-    return Shot("analytic", clouds, cam.T_world_camera, truth, dict(scenario.pegs), [c for c in RING_COLOURS if c not in truth])
+    truth = {
+        ring.colour: (np.array(ring.centre), np.array(ring.normal) / np.linalg.norm(ring.normal))
+        for ring in scene.rings
+    }
+    return Shot(
+        "analytic", clouds, cam.T_world_camera, truth, dict(scenario.pegs), [c for c in RING_COLOURS if c not in truth]
+    )
 
 
 def random_scenario(rng: np.random.Generator, index: int) -> Scenario:
@@ -174,7 +202,9 @@ def random_scenario(rng: np.random.Generator, index: int) -> Scenario:
             else:
                 rings[colour] = "hidden"
         try:
-            return parse_scenario(yaml.safe_dump({"name": f"random{index}", "rings": rings}), source=f"random scene {index}")
+            return parse_scenario(
+                yaml.safe_dump({"name": f"random{index}", "rings": rings}), source=f"random scene {index}"
+            )
         except Exception:  # noqa: BLE001 - an invalid draw is simply drawn again
             continue
     raise RuntimeError("no valid random scenario in 200 draws")
@@ -258,7 +288,9 @@ def hand_eye_sim_row(runs: int = HAND_EYE_RUNS, poses: int = HAND_EYE_POSES, con
         kin.append(kin_score[1])
         kin_board.append(kin_score[0])
         if console is not None:
-            console.print(f"  hand-eye (MuJoCo): {k + 1}/{runs} runs, {res.translation_error_mm:.3f} mm, {res.rotation_error_deg:.4f} deg")
+            console.print(
+                f"  hand-eye (MuJoCo): {k + 1}/{runs} runs, {res.translation_error_mm:.3f} mm, {res.rotation_error_deg:.4f} deg"
+            )
     return {
         "name": "hand_eye",
         "median_s": statistics.median(solve),
@@ -310,8 +342,14 @@ def hand_eye_row(runs: int, renderer: str) -> dict[str, Any]:
         trans.append(t)
         rots.append(r)
         # the same run with the arm reporting its tool position with 0.5 mm (1 sigma) error per axis
-        A, B, C = simulate_hand_eye(T_true, intr, Y, random_tool_poses(np.random.default_rng(SEED + 1000 + k), 12),
-                                    seed=SEED + k, kinematic_noise=KINEMATIC_NOISE)
+        A, B, C = simulate_hand_eye(
+            T_true,
+            intr,
+            Y,
+            random_tool_poses(np.random.default_rng(SEED + 1000 + k), 12),
+            seed=SEED + k,
+            kinematic_noise=KINEMATIC_NOISE,
+        )
         noisy.append(pose_error(calibrate_hand_eye(A, B, C).T_world_camera, T_true, board))
     return {
         "name": "hand_eye_analytic",

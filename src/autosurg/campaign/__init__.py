@@ -23,7 +23,28 @@ from .spec import BUILTIN_SPECS, CampaignSpec, SpecError, load_spec, parse_spec
 from .store import ResultsStore
 from .summary import summarise
 
-__all__ = ["BUILTIN_SPECS", "CampaignSpec", "DISTURBANCES", "EpisodePlan", "FaultMix", "GeneratorSpec", "ResultsStore",
-           "SpecError", "episode_seeds", "load_spec", "parse_spec", "plan_episode", "random_fault_mix", "random_scenario",
-           "random_scenario_data", "random_scenario_yaml", "ring_patterns", "run_campaign", "run_plan", "sim_budget_s",
-           "summarise", "trace_digest", "wilson_interval"]
+__all__ = [
+    "BUILTIN_SPECS",
+    "CampaignSpec",
+    "DISTURBANCES",
+    "EpisodePlan",
+    "FaultMix",
+    "GeneratorSpec",
+    "ResultsStore",
+    "SpecError",
+    "episode_seeds",
+    "load_spec",
+    "parse_spec",
+    "plan_episode",
+    "random_fault_mix",
+    "random_scenario",
+    "random_scenario_data",
+    "random_scenario_yaml",
+    "ring_patterns",
+    "run_campaign",
+    "run_plan",
+    "sim_budget_s",
+    "summarise",
+    "trace_digest",
+    "wilson_interval",
+]

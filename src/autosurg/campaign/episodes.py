@@ -34,9 +34,24 @@ from .faultmix import FaultMix, episode_seeds, sim_budget_s
 from .spec import CampaignSpec
 
 PLAN_FILE = "episode.yaml"
-_PLAN_FIELDS = ("campaign", "index", "scenario_seed", "episode_seed", "scenario_name", "scenario_source", "scenario_yaml",
-                "profile", "tip_error_mm", "mode", "optimize", "faults", "sensor", "calibrate", "time_budget_s",
-                "wall_budget_s")
+_PLAN_FIELDS = (
+    "campaign",
+    "index",
+    "scenario_seed",
+    "episode_seed",
+    "scenario_name",
+    "scenario_source",
+    "scenario_yaml",
+    "profile",
+    "tip_error_mm",
+    "mode",
+    "optimize",
+    "faults",
+    "sensor",
+    "calibrate",
+    "time_budget_s",
+    "wall_budget_s",
+)
 
 
 @dataclass(frozen=True)
@@ -70,7 +85,9 @@ class EpisodePlan:
         """The scenario (:class:`autosurg.world.Scenario`) parsed from the plan's own text."""
         from autosurg.world import parse_scenario
 
-        return parse_scenario(self.scenario_yaml, source=f"episode {self.index}'s scenario", default_name=self.scenario_name)
+        return parse_scenario(
+            self.scenario_yaml, source=f"episode {self.index}'s scenario", default_name=self.scenario_name
+        )
 
     def fault_schedule(self) -> tuple:
         from autosurg.sim.faults import Fault
@@ -81,7 +98,7 @@ class EpisodePlan:
         return yaml.safe_dump(asdict(self), sort_keys=False, width=120)
 
     @classmethod
-    def from_yaml(cls, text: str, source: str) -> "EpisodePlan":
+    def from_yaml(cls, text: str, source: str) -> EpisodePlan:
         """A plan from its ``episode.yaml`` text.
 
         Raises
@@ -97,13 +114,19 @@ class EpisodePlan:
             raise InputError(f"{source}: expected a mapping of episode fields.")
         missing = [k for k in _PLAN_FIELDS if k not in data]
         if missing:
-            raise InputError(f"{source}: field {missing[0]!r} is missing (not an episode written by autosurg campaign).")
+            raise InputError(
+                f"{source}: field {missing[0]!r} is missing (not an episode written by autosurg campaign)."
+            )
         unknown = sorted(set(map(str, data)) - set(_PLAN_FIELDS))
         if unknown:
             raise InputError(f"{source}: field {unknown[0]!r} is unknown.")
         try:
             plan = cls(**data)
-            if not isinstance(plan.index, int) or not isinstance(plan.episode_seed, int) or not isinstance(plan.faults, list):
+            if (
+                not isinstance(plan.index, int)
+                or not isinstance(plan.episode_seed, int)
+                or not isinstance(plan.faults, list)
+            ):
                 raise TypeError("index, episode_seed and faults")
             plan.scenario()
             plan.fault_schedule()
@@ -157,27 +180,53 @@ def plan_episode(spec: CampaignSpec, index: int) -> EpisodePlan:
     else:
         faults = spec.faults
     budget = sim_budget_s(len(sc.rings)) if spec.time_budget_s == "auto" else float(spec.time_budget_s)
-    return EpisodePlan(spec.name, index, s_seed, e_seed, sc.name, source, text, profile, mode, optimize,
-                       describe_faults(tuple(faults)), spec.sensor, None if spec.calibrate == "auto" else bool(spec.calibrate),
-                       budget, spec.wall_budget_s)
+    return EpisodePlan(
+        spec.name,
+        index,
+        s_seed,
+        e_seed,
+        sc.name,
+        source,
+        text,
+        profile,
+        mode,
+        optimize,
+        describe_faults(tuple(faults)),
+        spec.sensor,
+        None if spec.calibrate == "auto" else bool(spec.calibrate),
+        budget,
+        spec.wall_budget_s,
+    )
 
 
 def trace_digest(result: Any) -> str:
     """sha256 of what an episode did: its actions (atom, status, start and end time), the
     fault log, the final rings and the verdict (equal for an exact replay)."""
     o = result.outcome
-    doc = {"actions": [[a.atom, a.status, round(a.t0, 6), round(a.t1, 6)] for a in o.actions],
-           "faults": result.fault_log, "rings": result.final_rings, "success": bool(result.success),
-           "task_time": round(o.task_time, 6)}
+    doc = {
+        "actions": [[a.atom, a.status, round(a.t0, 6), round(a.t1, 6)] for a in o.actions],
+        "faults": result.fault_log,
+        "rings": result.final_rings,
+        "success": bool(result.success),
+        "task_time": round(o.task_time, 6),
+    }
     return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()
 
 
 def plan_fields(plan: EpisodePlan) -> dict:
     """The plan's fields a record carries (the scenario text is in ``episode.yaml`` only)."""
-    return {"index": plan.index, "campaign": plan.campaign, "scenario_seed": plan.scenario_seed,
-            "episode_seed": plan.episode_seed, "scenario": plan.scenario_name, "profile": plan.profile,
-            "tip_error_mm": plan.tip_error_mm, "sensor": plan.sensor, "planned_faults": plan.faults,
-            "time_budget_s": plan.time_budget_s}
+    return {
+        "index": plan.index,
+        "campaign": plan.campaign,
+        "scenario_seed": plan.scenario_seed,
+        "episode_seed": plan.episode_seed,
+        "scenario": plan.scenario_name,
+        "profile": plan.profile,
+        "tip_error_mm": plan.tip_error_mm,
+        "sensor": plan.sensor,
+        "planned_faults": plan.faults,
+        "time_budget_s": plan.time_budget_s,
+    }
 
 
 def run_plan(plan: EpisodePlan, out_dir: str | Path | None = None, report: bool | str = True) -> dict:
@@ -199,9 +248,19 @@ def run_plan(plan: EpisodePlan, out_dir: str | Path | None = None, report: bool 
     if plan.tip_error_mm is not None:
         profile = with_tip_error(profile, plan.tip_error_mm)
     cfg = SupervisorConfig(time_budget=plan.time_budget_s)
-    ep = prepare_episode(sc, mode=plan.mode, optimize=plan.optimize, faults=faults, seed=plan.episode_seed,
-                         out_dir=out_dir, oracle=plan.sensor == "oracle", config=cfg, report=report is True, realism=profile,
-                         calibrate=plan.calibrate)
+    ep = prepare_episode(
+        sc,
+        mode=plan.mode,
+        optimize=plan.optimize,
+        faults=faults,
+        seed=plan.episode_seed,
+        out_dir=out_dir,
+        oracle=plan.sensor == "oracle",
+        config=cfg,
+        report=report is True,
+        realism=profile,
+        calibrate=plan.calibrate,
+    )
     # the sensor is wrapped to compare perception's estimates with the ground truth per frame
     truth = TruthRecordingSensor(ep.supervisor.sensor, ep.world)
     ep.supervisor.sensor = truth
@@ -215,14 +274,27 @@ def run_plan(plan: EpisodePlan, out_dir: str | Path | None = None, report: bool 
 
             result.report_path = write_report(result, Path(out_dir) / "report.html")
     o = result.outcome
-    return {**plan_fields(plan), "patterns": ring_patterns(sc), "rings": len(sc.rings), "mode": result.mode,
-            "optimize": plan.optimize, "realism": profile.name, "sim_budget_s": cfg.time_budget,
-            "faults": plan.faults, **rec_figs,
-            "supervisor_reason": o.reason, "ground_truth_reason": result.ground_truth_reason,
-            "calibration_s": round(o.startup_s, 3), "sim_time_s": round(o.startup_s + o.task_time, 3),
-            "planning_s": [p["planning_s"] for p in o.plans if isinstance(p.get("planning_s"), float)
-                           and math.isfinite(p["planning_s"])],
-            "trace_sha256": trace_digest(result)}
+    return {
+        **plan_fields(plan),
+        "patterns": ring_patterns(sc),
+        "rings": len(sc.rings),
+        "mode": result.mode,
+        "optimize": plan.optimize,
+        "realism": profile.name,
+        "sim_budget_s": cfg.time_budget,
+        "faults": plan.faults,
+        **rec_figs,
+        "supervisor_reason": o.reason,
+        "ground_truth_reason": result.ground_truth_reason,
+        "calibration_s": round(o.startup_s, 3),
+        "sim_time_s": round(o.startup_s + o.task_time, 3),
+        "planning_s": [
+            p["planning_s"]
+            for p in o.plans
+            if isinstance(p.get("planning_s"), float) and math.isfinite(p["planning_s"])
+        ],
+        "trace_sha256": trace_digest(result),
+    }
 
 
 __all__ = ["EpisodePlan", "PLAN_FILE", "plan_episode", "plan_fields", "run_plan", "trace_digest"]

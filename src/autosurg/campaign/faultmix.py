@@ -37,10 +37,15 @@ def sim_budget_s(rings: int) -> float:
 
 
 def _range(name: str, value: Any, lo: float, hi: float) -> tuple[float, float]:
-    if (not isinstance(value, (list, tuple)) or len(value) != 2
-            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value)
-            or not lo <= value[0] <= value[1] <= hi):
-        raise InputError(f"fault mix: {name} must be a pair [min, max] with {lo:g} <= min <= max <= {hi:g}, got {value!r}.")
+    if (
+        not isinstance(value, (list, tuple))
+        or len(value) != 2
+        or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value)
+        or not lo <= value[0] <= value[1] <= hi
+    ):
+        raise InputError(
+            f"fault mix: {name} must be a pair [min, max] with {lo:g} <= min <= max <= {hi:g}, got {value!r}."
+        )
     return float(value[0]), float(value[1])
 
 
@@ -74,17 +79,21 @@ class FaultMix:
             raise InputError("fault mix: the kinds' rates must have a positive sum.")
         lo, hi = self.per_episode
         if not (isinstance(lo, int) and isinstance(hi, int) and 0 <= lo <= hi <= 10):
-            raise InputError(f"fault mix: per_episode must be integers [min, max] with 0 <= min <= max <= 10, got {list(self.per_episode)}.")
+            raise InputError(
+                f"fault mix: per_episode must be integers [min, max] with 0 <= min <= max <= 10, got {list(self.per_episode)}."
+            )
 
     @classmethod
-    def from_dict(cls, data: Any) -> "FaultMix":
+    def from_dict(cls, data: Any) -> FaultMix:
         """A mix from its YAML mapping: ``kinds`` (list of names or {name: rate}),
         ``per_episode`` [min, max], ``window_s`` [min, max], ``place_s`` [min, max]."""
         if not isinstance(data, dict):
             raise InputError(f"fault mix: expected a mapping, got {type(data).__name__}.")
         unknown = sorted(set(map(str, data)) - {"mix", "kinds", "per_episode", "window_s", "place_s"})
         if unknown:
-            raise InputError(f"fault mix: unknown field {unknown[0]!r}; allowed: mix, kinds, per_episode, window_s, place_s.")
+            raise InputError(
+                f"fault mix: unknown field {unknown[0]!r}; allowed: mix, kinds, per_episode, window_s, place_s."
+            )
         kw: dict[str, Any] = {}
         if "kinds" in data:
             k = data["kinds"]
@@ -96,8 +105,11 @@ class FaultMix:
                 raise InputError("fault mix: kinds must be a list of kind names or a mapping kind: rate.")
         if "per_episode" in data:
             v = data["per_episode"]
-            if (not isinstance(v, (list, tuple)) or len(v) != 2
-                    or not all(isinstance(x, int) and not isinstance(x, bool) for x in v)):
+            if (
+                not isinstance(v, (list, tuple))
+                or len(v) != 2
+                or not all(isinstance(x, int) and not isinstance(x, bool) for x in v)
+            ):
                 raise InputError(f"fault mix: per_episode must be a pair of integers [min, max], got {v!r}.")
             kw["per_episode"] = (int(v[0]), int(v[1]))
         if "window_s" in data:
@@ -112,8 +124,11 @@ class FaultMix:
         from autosurg.sim.faults import Fault
 
         rng = np.random.default_rng([int(seed), 0xFA17])
-        faults = [Fault("place", at_time=round(float(rng.uniform(*self.place_s)), 3), ring=c)
-                  for c, r in sorted(scenario.rings.items()) if r.hidden]
+        faults = [
+            Fault("place", at_time=round(float(rng.uniform(*self.place_s)), 3), ring=c)
+            for c, r in sorted(scenario.rings.items())
+            if r.hidden
+        ]
         names = [k for k, _ in self.kinds]
         w = np.asarray([w for _, w in self.kinds], float)
         uniform = bool(w.size) and bool(np.all(w == w[0]))
@@ -133,8 +148,13 @@ class FaultMix:
         return tuple(faults)
 
     def to_dict(self) -> dict:
-        return {"mix": "random", "kinds": dict(self.kinds), "per_episode": list(self.per_episode),
-                "window_s": list(self.window_s), "place_s": list(self.place_s)}
+        return {
+            "mix": "random",
+            "kinds": dict(self.kinds),
+            "per_episode": list(self.per_episode),
+            "window_s": list(self.window_s),
+            "place_s": list(self.place_s),
+        }
 
 
 def random_fault_mix(seed: int, scenario: Any) -> tuple:

@@ -26,15 +26,26 @@ import yaml
 
 from autosurg.world import ARMS, GREY_PEGS, RING_COLOURS, InputError, Scenario, parse_scenario
 from autosurg.world.scenario import (
-    BOARD_SIZE, DEFAULT_PEGS, RING_MAJOR_RADIUS, RING_TUBE_RADIUS, _MIN_PEG_SPACING, _MIN_RING_PEG_CLEARANCE,
+    _MIN_PEG_SPACING,
+    _MIN_RING_PEG_CLEARANCE,
     _MIN_RING_SPACING,
+    BOARD_SIZE,
+    DEFAULT_PEGS,
+    RING_MAJOR_RADIUS,
+    RING_TUBE_RADIUS,
 )
 
 #: Where a ring may start, with the default drawing weights (our choice: the task's hard
 #: cases, rings on wrong pegs and held rings, are drawn about as often as easy ones).
 PATTERNS: tuple[str, ...] = ("base", "grey_peg", "wrong_peg", "own_peg", "hand", "hidden")
-DEFAULT_WEIGHTS: dict[str, float] = {"base": 0.4, "grey_peg": 0.15, "wrong_peg": 0.15, "own_peg": 0.07,
-                                     "hand": 0.13, "hidden": 0.10}
+DEFAULT_WEIGHTS: dict[str, float] = {
+    "base": 0.4,
+    "grey_peg": 0.15,
+    "wrong_peg": 0.15,
+    "own_peg": 0.07,
+    "hand": 0.13,
+    "hidden": 0.10,
+}
 #: Draws before giving up on one scenario (a valid one is found within a few almost always).
 MAX_ATTEMPTS = 200
 
@@ -100,7 +111,9 @@ def random_scenario_data(seed: int, spec: GeneratorSpec = GeneratorSpec()) -> di
 def random_scenario(seed: int, spec: GeneratorSpec = GeneratorSpec()) -> Scenario:
     """:func:`random_scenario_data`, loaded."""
     data = random_scenario_data(seed, spec)
-    return parse_scenario(yaml.safe_dump(data, sort_keys=False), source=f"random scenario {seed}", default_name=data["name"])
+    return parse_scenario(
+        yaml.safe_dump(data, sort_keys=False), source=f"random scenario {seed}", default_name=data["name"]
+    )
 
 
 def random_scenario_yaml(seed: int, spec: GeneratorSpec = GeneratorSpec()) -> str:
@@ -170,19 +183,28 @@ def _draw(rng: np.random.Generator, spec: GeneratorSpec) -> dict | None:
     # a ring sitting on another ring's own peg while that ring is absent from the file is fine:
     # it still occupies the peg and must be moved only if it is in the task
     mode = str(rng.choice(spec.modes))
-    return {"arms": {"psm1": "left", "psm2": "right"}, "pegs": {k: [round(v[0], 4), round(v[1], 4)] for k, v in pegs.items()},
-            "rings": rings, "planning": {"mode": mode, "optimize": bool(rng.random() < spec.optimize)}}
+    return {
+        "arms": {"psm1": "left", "psm2": "right"},
+        "pegs": {k: [round(v[0], 4), round(v[1], 4)] for k, v in pegs.items()},
+        "rings": rings,
+        "planning": {"mode": mode, "optimize": bool(rng.random() < spec.optimize)},
+    }
 
 
 def _pegs(rng: np.random.Generator, jitter: float) -> dict[str, tuple[float, float]]:
     if jitter <= 0:
         return dict(DEFAULT_PEGS)
     for _ in range(50):
-        pegs = {k: (x + float(rng.uniform(-jitter, jitter)), y + float(rng.uniform(-jitter, jitter)))
-                for k, (x, y) in DEFAULT_PEGS.items()}
+        pegs = {
+            k: (x + float(rng.uniform(-jitter, jitter)), y + float(rng.uniform(-jitter, jitter)))
+            for k, (x, y) in DEFAULT_PEGS.items()
+        }
         names = list(pegs)
-        if all(np.hypot(pegs[a][0] - pegs[b][0], pegs[a][1] - pegs[b][1]) >= _MIN_PEG_SPACING + 1e-4
-               for i, a in enumerate(names) for b in names[i + 1:]):
+        if all(
+            np.hypot(pegs[a][0] - pegs[b][0], pegs[a][1] - pegs[b][1]) >= _MIN_PEG_SPACING + 1e-4
+            for i, a in enumerate(names)
+            for b in names[i + 1 :]
+        ):
             return pegs
     return dict(DEFAULT_PEGS)
 
@@ -193,10 +215,18 @@ def _base_point(rng: np.random.Generator, pegs: dict, bases: list) -> tuple[floa
     for _ in range(100):
         xy = (float(rng.uniform(-hx, hx)), float(rng.uniform(-hy, hy)))
         if all(np.hypot(xy[0] - q[0], xy[1] - q[1]) >= _MIN_RING_PEG_CLEARANCE + 5e-4 for q in pegs.values()) and all(
-                np.hypot(xy[0] - b[0], xy[1] - b[1]) >= _MIN_RING_SPACING + 5e-4 for b in bases):
+            np.hypot(xy[0] - b[0], xy[1] - b[1]) >= _MIN_RING_SPACING + 5e-4 for b in bases
+        ):
             return xy
     return None
 
 
-__all__ = ["DEFAULT_WEIGHTS", "GeneratorSpec", "PATTERNS", "random_scenario", "random_scenario_data",
-           "random_scenario_yaml", "ring_patterns"]
+__all__ = [
+    "DEFAULT_WEIGHTS",
+    "GeneratorSpec",
+    "PATTERNS",
+    "random_scenario",
+    "random_scenario_data",
+    "random_scenario_yaml",
+    "ring_patterns",
+]

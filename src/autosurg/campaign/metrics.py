@@ -123,9 +123,10 @@ def grasp_figures(actions: list[dict], fault_log: list[dict]) -> dict:
     for a in actions:
         if a["helper"] or not a["atom"].startswith("grasp(") or a["status"] not in ("done", "failed"):
             continue
-        arm, _, colour = a["atom"][len("grasp("):-1].split(",")
-        injected = any(arm == m_arm and colour == m_ring and a["t0"] - 1e-6 <= t <= a["t1"] + 1e-6
-                       for t, m_arm, m_ring in misses)
+        arm, _, colour = a["atom"][len("grasp(") : -1].split(",")
+        injected = any(
+            arm == m_arm and colour == m_ring and a["t0"] - 1e-6 <= t <= a["t1"] + 1e-6 for t, m_arm, m_ring in misses
+        )
         if not injected:
             attempts += 1
             successes += a["status"] == "done"
@@ -152,31 +153,65 @@ def episode_record(result: Any, truth: TruthRecordingSensor) -> dict:
     moved = rings_moved(o)
     s = result.safety
     tip_breach = s["min_tip_distance_mm"] < UNSAFE_TIP_DISTANCE_MM
-    unsafe = {"tip_distance": int(tip_breach), "joint_limits": int(s["joint_limit_violations"]),
-              "peg_contacts": len(s["peg_contacts"])}
+    unsafe = {
+        "tip_distance": int(tip_breach),
+        "joint_limits": int(s["joint_limit_violations"]),
+        "peg_contacts": len(s["peg_contacts"]),
+    }
     return {
-        "success": bool(result.success), "reason": result.reason, "stop": o.stop, "error": None,
-        "task_time_s": round(o.task_time, 3), "rings_moved": moved,
+        "success": bool(result.success),
+        "reason": result.reason,
+        "stop": o.stop,
+        "error": None,
+        "task_time_s": round(o.task_time, 3),
+        "rings_moved": moved,
         "task_time_per_ring_s": round(o.task_time / len(moved), 3) if moved else None,
-        "plans": len(o.plans), "replans": len(o.recoveries), "failures": [f["kind"] for f in o.failures],
+        "plans": len(o.plans),
+        "replans": len(o.recoveries),
+        "failures": [f["kind"] for f in o.failures],
         **grasp_figures(actions, result.fault_log),
-        "centre_error_mm": _summary(truth.centre_errors_mm), "normal_error_deg": _summary(truth.normal_errors_deg),
-        "detection_trials": truth.detection_trials, "detections": truth.detections,
+        "centre_error_mm": _summary(truth.centre_errors_mm),
+        "normal_error_deg": _summary(truth.normal_errors_deg),
+        "detection_trials": truth.detection_trials,
+        "detections": truth.detections,
         "false_detections": truth.false_detections,
-        "unsafe": unsafe, "unsafe_events": sum(unsafe.values()), "safety": s,
-        "fault_log": result.fault_log, "wall_s": round(result.wall_s, 3),
+        "unsafe": unsafe,
+        "unsafe_events": sum(unsafe.values()),
+        "safety": s,
+        "fault_log": result.fault_log,
+        "wall_s": round(result.wall_s, 3),
         "_samples": {"centre_error_mm": truth.centre_errors_mm, "normal_error_deg": truth.normal_errors_deg},
     }
 
 
 def failed_record(error: str, wall_s: float) -> dict:
     """The record of an episode that crashed or hung: a failure with its reason."""
-    return {"success": False, "reason": error, "stop": "error", "error": error, "task_time_s": None, "rings_moved": [],
-            "task_time_per_ring_s": None, "plans": 0, "replans": 0, "failures": [], "first_grasps": {},
-            "grasp_attempts": 0, "grasp_successes": 0, "centre_error_mm": _summary([]),
-            "normal_error_deg": _summary([]), "detection_trials": 0, "detections": 0, "false_detections": 0,
-            "unsafe": {}, "unsafe_events": 0, "safety": {}, "fault_log": [], "wall_s": round(wall_s, 3),
-            "_samples": {"centre_error_mm": [], "normal_error_deg": []}}
+    return {
+        "success": False,
+        "reason": error,
+        "stop": "error",
+        "error": error,
+        "task_time_s": None,
+        "rings_moved": [],
+        "task_time_per_ring_s": None,
+        "plans": 0,
+        "replans": 0,
+        "failures": [],
+        "first_grasps": {},
+        "grasp_attempts": 0,
+        "grasp_successes": 0,
+        "centre_error_mm": _summary([]),
+        "normal_error_deg": _summary([]),
+        "detection_trials": 0,
+        "detections": 0,
+        "false_detections": 0,
+        "unsafe": {},
+        "unsafe_events": 0,
+        "safety": {},
+        "fault_log": [],
+        "wall_s": round(wall_s, 3),
+        "_samples": {"centre_error_mm": [], "normal_error_deg": []},
+    }
 
 
 def _rate(k: int, n: int) -> float | None:
@@ -184,8 +219,11 @@ def _rate(k: int, n: int) -> float | None:
 
 
 def _pooled(records: list[dict], key: str) -> dict:
-    return _summary([v for r in records for v in r["_samples"][key]] if all("_samples" in r for r in records)
-                    else [r[key]["median"] for r in records if r[key]["median"] is not None])
+    return _summary(
+        [v for r in records for v in r["_samples"][key]]
+        if all("_samples" in r for r in records)
+        else [r[key]["median"] for r in records if r[key]["median"] is not None]
+    )
 
 
 def group_figures(records: list[dict]) -> dict:
@@ -210,24 +248,45 @@ def group_figures(records: list[dict]) -> dict:
     for r in records:
         stops[r["stop"]] = stops.get(r["stop"], 0) + 1
     return {
-        "median_s": float(statistics.median(walls)) if walls else float("nan"), "runs": n, "episodes": n,
-        "successes": ok, "success_rate": _rate(ok, n), "success_rate_ci95": [round(lo, 4), round(hi, 4)],
+        "median_s": float(statistics.median(walls)) if walls else float("nan"),
+        "runs": n,
+        "episodes": n,
+        "successes": ok,
+        "success_rate": _rate(ok, n),
+        "success_rate_ci95": [round(lo, 4), round(hi, 4)],
         "first_grasp_success_rate": _rate(first_ok, len(counted)),
         "first_grasp_ci95": [round(v, 4) for v in wilson_interval(first_ok, len(counted))],
-        "first_grasp_rings": len(counted), "first_grasp_injected_misses": len(firsts) - len(counted),
-        "grasp_attempt_success_rate": _rate(sum(r["grasp_successes"] for r in records),
-                                            sum(r["grasp_attempts"] for r in records)),
+        "first_grasp_rings": len(counted),
+        "first_grasp_injected_misses": len(firsts) - len(counted),
+        "grasp_attempt_success_rate": _rate(
+            sum(r["grasp_successes"] for r in records), sum(r["grasp_attempts"] for r in records)
+        ),
         "replans_per_episode": round(sum(r["replans"] for r in records) / n, 3) if n else None,
         "task_time_per_ring_s": round(float(statistics.median(per_ring)), 3) if per_ring else None,
         "task_time_per_ring_episodes": len(per_ring),
-        "centre_error_mm": centre["median"], "centre_error_p95_mm": centre["p95"],
-        "normal_error_deg": normal["median"], "normal_error_p95_deg": normal["p95"], "vision_samples": centre["n"],
-        "detection_rate": _rate(hits, trials), "detection_trials": trials, "false_detections": sum(r["false_detections"] for r in records),
-        "unsafe_events": sum(r["unsafe_events"] for r in records), "unsafe_by_kind": unsafe_by,
+        "centre_error_mm": centre["median"],
+        "centre_error_p95_mm": centre["p95"],
+        "normal_error_deg": normal["median"],
+        "normal_error_p95_deg": normal["p95"],
+        "vision_samples": centre["n"],
+        "detection_rate": _rate(hits, trials),
+        "detection_trials": trials,
+        "false_detections": sum(r["false_detections"] for r in records),
+        "unsafe_events": sum(r["unsafe_events"] for r in records),
+        "unsafe_by_kind": unsafe_by,
         "min_tip_distance_mm": min((r["safety"]["min_tip_distance_mm"] for r in records if r["safety"]), default=None),
-        "errors": sum(r["error"] is not None for r in records), "stops": dict(sorted(stops.items())),
+        "errors": sum(r["error"] is not None for r in records),
+        "stops": dict(sorted(stops.items())),
     }
 
 
-__all__ = ["TruthRecordingSensor", "UNSAFE_TIP_DISTANCE_MM", "Z95", "episode_record", "failed_record", "grasp_figures",
-           "group_figures", "wilson_interval"]
+__all__ = [
+    "TruthRecordingSensor",
+    "UNSAFE_TIP_DISTANCE_MM",
+    "Z95",
+    "episode_record",
+    "failed_record",
+    "grasp_figures",
+    "group_figures",
+    "wilson_interval",
+]

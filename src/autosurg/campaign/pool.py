@@ -167,8 +167,11 @@ def stream(tasks: Iterable, workers: int, run: Run, failed: Failed) -> Iterator[
                 slot.process.join(timeout=5)
                 key, slot.key = slot.key, None
                 if key not in done:
-                    why = (f"the episode overran its wall-clock budget of {budget:g} s and was ended" if overrun
-                           else f"the worker process died (exit code {slot.process.exitcode})")
+                    why = (
+                        f"the episode overran its wall-clock budget of {budget:g} s and was ended"
+                        if overrun
+                        else f"the worker process died (exit code {slot.process.exitcode})"
+                    )
                     done.add(key)
                     yield by_key[key], failed(by_key[key], why, now - slot.t0)
                 slots[i] = new_slot()
@@ -184,8 +187,9 @@ def stream(tasks: Iterable, workers: int, run: Run, failed: Failed) -> Iterator[
                 slot.process.kill()
 
 
-def run_all(tasks: list, workers: int, run: Run, failed: Failed,
-            progress: Callable[[dict, int, int], None] | None = None) -> list[dict]:
+def run_all(
+    tasks: list, workers: int, run: Run, failed: Failed, progress: Callable[[dict, int, int], None] | None = None
+) -> list[dict]:
     """:func:`stream` collected in the order of ``tasks``; ``progress(record, done, total)``
     is called as each finishes."""
     records: dict[int, dict] = {}

@@ -58,21 +58,24 @@ def connect(address: str) -> dict:
     import autosurg
 
     pkg = str(Path(autosurg.__file__).resolve().parent)
-    env = {"py_modules": [pkg], "excludes": ["__pycache__", "*.pyc", "*.npz"],
-           "env_vars": {"MUJOCO_GL": "egl", "PYOPENGL_PLATFORM": "egl"}}
+    env = {
+        "py_modules": [pkg],
+        "excludes": ["__pycache__", "*.pyc", "*.npz"],
+        "env_vars": {"MUJOCO_GL": "egl", "PYOPENGL_PLATFORM": "egl"},
+    }
     if ray.is_initialized():
         ray.shutdown()
     try:
-        ray.init(address=address, runtime_env=env, log_to_driver=False, logging_level="ERROR",
-                 include_dashboard=False)
+        ray.init(address=address, runtime_env=env, log_to_driver=False, logging_level="ERROR", include_dashboard=False)
     except (ConnectionError, RuntimeError, ValueError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise InputError(f"--ray {address}: no Ray cluster could be reached ({first[:200]}).") from None
     return dict(ray.cluster_resources())
 
 
-def stream(plans: Iterable, address: str, workers: int | None, failed: Any, report: bool | str = "failed",
-           on_files: Any = None) -> Iterator[tuple[Any, dict]]:
+def stream(
+    plans: Iterable, address: str, workers: int | None, failed: Any, report: bool | str = "failed", on_files: Any = None
+) -> Iterator[tuple[Any, dict]]:
     """Run ``plans`` as Ray tasks and yield (plan, record) as each finishes (module
     docstring); ``on_files(plan, {name: bytes})`` receives each episode's files."""
     import ray
@@ -108,8 +111,14 @@ def stream(plans: Iterable, address: str, workers: int | None, failed: Any, repo
                 if now - t0 > plan.wall_budget_s:
                     ray.cancel(ref, force=True)
                     del running[ref]
-                    yield plan, failed(plan, f"the episode overran its wall-clock budget of {plan.wall_budget_s:g} s "
-                                             f"and was cancelled", now - t0)
+                    yield (
+                        plan,
+                        failed(
+                            plan,
+                            f"the episode overran its wall-clock budget of {plan.wall_budget_s:g} s and was cancelled",
+                            now - t0,
+                        ),
+                    )
     finally:
         for ref in running:
             ray.cancel(ref, force=True)

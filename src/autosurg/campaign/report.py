@@ -46,8 +46,12 @@ def _plots(s: dict) -> list[tuple[str, str]]:
         ax.hist(ring, bins=min(30, max(5, len(ring) // 3)), color="#4a7")
         ref = s["references"]["berkeley_autonomous"]["time_per_transfer_s"]
         ax.axvline(ref, color="#b00", linestyle="--", label=f"Berkeley autonomous, {ref} s per transfer")
-        ax.axvline(s["references"]["surgical_resident"]["time_per_transfer_s"], color="#555", linestyle=":",
-                   label="surgical resident, 8.6 s")
+        ax.axvline(
+            s["references"]["surgical_resident"]["time_per_transfer_s"],
+            color="#555",
+            linestyle=":",
+            label="surgical resident, 8.6 s",
+        )
         ax.set_xlabel("simulated task time per ring (s), successful episodes")
         ax.set_ylabel("episodes")
         ax.legend(fontsize=8)
@@ -80,41 +84,59 @@ def _a(link: str | None, text: str) -> str:
 def render(s: dict) -> str:
     """The report page of a summary."""
     e = html.escape
-    h = [f"<!doctype html><html><head><meta charset='utf-8'><title>campaign {e(str(s['campaign']))}</title>"
-         f"<style>{_CSS}</style></head><body>"]
+    h = [
+        f"<!doctype html><html><head><meta charset='utf-8'><title>campaign {e(str(s['campaign']))}</title>"
+        f"<style>{_CSS}</style></head><body>"
+    ]
     h.append(f"<h1>Campaign {e(str(s['campaign']))}</h1>")
     if not s["complete"]:
-        h.append(f"<p class='bad'>Incomplete: {s['episodes']} of {s['planned_episodes']} episodes recorded "
-                 f"(continue with <code>--resume</code>).</p>")
-    h.append(f"<p><b>Success {s['succeeded']}/{s['episodes']} = {_pct(s['success_rate'])}</b>, Wilson 95 % interval "
-             f"{_interval(s['success_interval'])}. Unsafe events: {s['unsafe_events']}. Re-plans per episode: "
-             f"{s['replans_per_episode']}. Crashed or overrun episodes: {s['errors']}.</p>")
+        h.append(
+            f"<p class='bad'>Incomplete: {s['episodes']} of {s['planned_episodes']} episodes recorded "
+            f"(continue with <code>--resume</code>).</p>"
+        )
+    h.append(
+        f"<p><b>Success {s['succeeded']}/{s['episodes']} = {_pct(s['success_rate'])}</b>, Wilson 95 % interval "
+        f"{_interval(s['success_interval'])}. Unsafe events: {s['unsafe_events']}. Re-plans per episode: "
+        f"{s['replans_per_episode']}. Crashed or overrun episodes: {s['errors']}.</p>"
+    )
     r = s["references"]
     tpr = s["task_time_per_ring_s"]
-    h.append(f"<p>Task time per ring (simulated, successful episodes): median {tpr['median']} s, 95th percentile "
-             f"{tpr['p95']} s over {tpr['n']} episodes. References: Berkeley's autonomous dVRK peg transfer "
-             f"{_pct(r['berkeley_autonomous']['success_rate'])}, {r['berkeley_autonomous']['time_per_transfer_s']} s per "
-             f"transfer; a surgical resident {_pct(r['surgical_resident']['success_rate'])}, "
-             f"{r['surgical_resident']['time_per_transfer_s']} s.</p>")
+    h.append(
+        f"<p>Task time per ring (simulated, successful episodes): median {tpr['median']} s, 95th percentile "
+        f"{tpr['p95']} s over {tpr['n']} episodes. References: Berkeley's autonomous dVRK peg transfer "
+        f"{_pct(r['berkeley_autonomous']['success_rate'])}, {r['berkeley_autonomous']['time_per_transfer_s']} s per "
+        f"transfer; a surgical resident {_pct(r['surgical_resident']['success_rate'])}, "
+        f"{r['surgical_resident']['time_per_transfer_s']} s.</p>"
+    )
     if s["targets"]:
         h.append("<h2>Targets</h2><table><tr><th class='l'>target</th><th>measured</th><th>met</th></tr>")
         for t in s["targets"]:
             cls = "ok" if t["met"] else "bad"
-            h.append(f"<tr><td class='l'>{e(t['key'])} {e(t['op'])} {t['value']}</td><td>{t['measured']}</td>"
-                     f"<td class='{cls}'>{'yes' if t['met'] else 'no'}</td></tr>")
+            h.append(
+                f"<tr><td class='l'>{e(t['key'])} {e(t['op'])} {t['value']}</td><td>{t['measured']}</td>"
+                f"<td class='{cls}'>{'yes' if t['met'] else 'no'}</td></tr>"
+            )
         h.append("</table>")
-    h.append("<h2>Per profile</h2><table><tr><th class='l'>profile</th><th>episodes</th><th>success</th><th>95 % interval</th>"
-             "<th>episodes with a failure</th><th>recovered</th><th>recovery rate</th></tr>")
+    h.append(
+        "<h2>Per profile</h2><table><tr><th class='l'>profile</th><th>episodes</th><th>success</th><th>95 % interval</th>"
+        "<th>episodes with a failure</th><th>recovered</th><th>recovery rate</th></tr>"
+    )
     for p, g in s["by_profile"].items():
-        h.append(f"<tr><td class='l'>{e(p)}</td><td>{g['episodes']}</td><td>{_pct(g['success_rate'])}</td>"
-                 f"<td>{_interval(g['success_interval'])}</td><td>{g['episodes_with_failure']}</td><td>{g['recovered']}</td>"
-                 f"<td>{_pct(g['recovery_rate'])}</td></tr>")
-    h.append("</table><h2>Per fault kind</h2><table><tr><th class='l'>kind</th><th>scheduled in</th><th>success</th>"
-             "<th>95 % interval</th><th>fired in</th><th>recovered</th><th>recovery rate</th></tr>")
+        h.append(
+            f"<tr><td class='l'>{e(p)}</td><td>{g['episodes']}</td><td>{_pct(g['success_rate'])}</td>"
+            f"<td>{_interval(g['success_interval'])}</td><td>{g['episodes_with_failure']}</td><td>{g['recovered']}</td>"
+            f"<td>{_pct(g['recovery_rate'])}</td></tr>"
+        )
+    h.append(
+        "</table><h2>Per fault kind</h2><table><tr><th class='l'>kind</th><th>scheduled in</th><th>success</th>"
+        "<th>95 % interval</th><th>fired in</th><th>recovered</th><th>recovery rate</th></tr>"
+    )
     for k, g in s["by_fault_kind"].items():
-        h.append(f"<tr><td class='l'>{e(k)}</td><td>{g['episodes']}</td><td>{_pct(g['success_rate'])}</td>"
-                 f"<td>{_interval(g['success_interval'])}</td><td>{g['fired_in']}</td><td>{g['recovered']}</td>"
-                 f"<td>{_pct(g['recovery_rate'])}</td></tr>")
+        h.append(
+            f"<tr><td class='l'>{e(k)}</td><td>{g['episodes']}</td><td>{_pct(g['success_rate'])}</td>"
+            f"<td>{_interval(g['success_interval'])}</td><td>{g['fired_in']}</td><td>{g['recovered']}</td>"
+            f"<td>{_pct(g['recovery_rate'])}</td></tr>"
+        )
     h.append("</table>")
     for title, uri in _plots(s):
         h.append(f"<h2>{e(title)}</h2><img alt='{e(title)}' src='{uri}'>")
@@ -122,11 +144,15 @@ def render(s: dict) -> str:
     if not s["unsafe_episodes"]:
         h.append("<p class='ok'>None.</p>")
     else:
-        h.append("<table><tr><th class='l'>episode</th><th>events</th><th class='l'>kinds</th><th>closest tips (mm)</th></tr>")
+        h.append(
+            "<table><tr><th class='l'>episode</th><th>events</th><th class='l'>kinds</th><th>closest tips (mm)</th></tr>"
+        )
         for u in s["unsafe_episodes"]:
             kinds = ", ".join(f"{k} {v}" for k, v in u["by_kind"].items() if v)
-            h.append(f"<tr><td class='l'>{_a(u['report'], 'episode ' + str(u['index']))}</td><td>{u['unsafe_events']}</td>"
-                     f"<td class='l'>{e(kinds)}</td><td>{u['min_tip_distance_mm']}</td></tr>")
+            h.append(
+                f"<tr><td class='l'>{_a(u['report'], 'episode ' + str(u['index']))}</td><td>{u['unsafe_events']}</td>"
+                f"<td class='l'>{e(kinds)}</td><td>{u['min_tip_distance_mm']}</td></tr>"
+            )
         h.append("</table>")
     h.append("<h2>Failure modes (by the supervisor's stated reason)</h2>")
     if not s["failure_modes"]:
@@ -138,15 +164,21 @@ def render(s: dict) -> str:
             eps = ", ".join(_a(links.get(i), str(i)) for i in m["episodes"][:50])
             more = f" and {len(m['episodes']) - 50} more" if len(m["episodes"]) > 50 else ""
             h.append(f"<tr><td>{m['count']}</td><td class='l'>{e(m['reason'])}</td><td class='l'>{eps}{more}</td></tr>")
-        h.append("</table><h2>Failed episodes</h2><table><tr><th class='l'>episode</th><th class='l'>scenario</th>"
-                 "<th class='l'>profile</th><th class='l'>stop</th><th class='l'>reason</th></tr>")
+        h.append(
+            "</table><h2>Failed episodes</h2><table><tr><th class='l'>episode</th><th class='l'>scenario</th>"
+            "<th class='l'>profile</th><th class='l'>stop</th><th class='l'>reason</th></tr>"
+        )
         for f in s["failed_episodes"]:
-            h.append(f"<tr><td class='l'>{_a(f['report'], 'episode ' + str(f['index']))}</td><td class='l'>{e(str(f['scenario']))}</td>"
-                     f"<td class='l'>{e(str(f['profile']))}</td><td class='l'>{e(str(f['stop']))}</td>"
-                     f"<td class='l'>{e(str(f['reason']))}</td></tr>")
+            h.append(
+                f"<tr><td class='l'>{_a(f['report'], 'episode ' + str(f['index']))}</td><td class='l'>{e(str(f['scenario']))}</td>"
+                f"<td class='l'>{e(str(f['profile']))}</td><td class='l'>{e(str(f['stop']))}</td>"
+                f"<td class='l'>{e(str(f['reason']))}</td></tr>"
+            )
         h.append("</table>")
-    h.append(f"<p>Wall time {s['wall_s']['total']} s in total (median {s['wall_s']['median']} s per episode); "
-             f"simulated over wall time {s['realtime_factor']}.</p></body></html>")
+    h.append(
+        f"<p>Wall time {s['wall_s']['total']} s in total (median {s['wall_s']['median']} s per episode); "
+        f"simulated over wall time {s['realtime_factor']}.</p></body></html>"
+    )
     return "\n".join(h)
 
 

@@ -18,9 +18,9 @@ from __future__ import annotations
 import json
 import os
 import time
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from collections.abc import Callable, Iterator
 
 from autosurg.world import InputError
 
@@ -55,9 +55,21 @@ def _run_local(task: LocalTask) -> dict:
 
 def failed_episode(plan: EpisodePlan, reason: str, wall_s: float) -> dict:
     """The record of an episode that crashed, died or overran its wall budget."""
-    return {**plan_fields(plan), "rings": None, "mode": plan.mode, "optimize": plan.optimize, "realism": plan.profile,
-            "faults": plan.faults, **failed_record(reason, wall_s), "supervisor_reason": reason,
-            "ground_truth_reason": "", "calibration_s": None, "sim_time_s": None, "planning_s": [], "trace_sha256": None}
+    return {
+        **plan_fields(plan),
+        "rings": None,
+        "mode": plan.mode,
+        "optimize": plan.optimize,
+        "realism": plan.profile,
+        "faults": plan.faults,
+        **failed_record(reason, wall_s),
+        "supervisor_reason": reason,
+        "ground_truth_reason": "",
+        "calibration_s": None,
+        "sim_time_s": None,
+        "planning_s": [],
+        "trace_sha256": None,
+    }
 
 
 def _failed_local(task: LocalTask, reason: str, wall_s: float) -> dict:
@@ -86,21 +98,30 @@ def prepare_dir(spec: CampaignSpec, out: Path, resume: bool, argv: list[str] | N
     meta = out / CAMPAIGN_FILE
     store = ResultsStore(out / RESULTS_FILE)
     if resume and not meta.is_file() and (out / RESULTS_FILE).exists():
-        raise InputError(f"--resume: {out} has results but no {CAMPAIGN_FILE}; it was not written by autosurg campaign.")
+        raise InputError(
+            f"--resume: {out} has results but no {CAMPAIGN_FILE}; it was not written by autosurg campaign."
+        )
     if resume and meta.is_file():
         try:
             old = json.loads(meta.read_text())
         except (json.JSONDecodeError, UnicodeDecodeError, OSError):
             raise InputError(f"--resume: {meta} cannot be read as JSON.") from None
         if not isinstance(old, dict) or old.get("digest") != spec.digest():
-            raise InputError(f"--resume: {out} holds a campaign with a different spec "
-                             f"({old.get('name') if isinstance(old, dict) else '?'}); resume with the same spec.")
+            raise InputError(
+                f"--resume: {out} holds a campaign with a different spec "
+                f"({old.get('name') if isinstance(old, dict) else '?'}); resume with the same spec."
+            )
         store.load()
         return store
     if meta.exists() or (out / RESULTS_FILE).exists():
         raise InputError(f"--out {out} already holds a campaign: add --resume to continue it, or choose another --out.")
-    doc = {"name": spec.name, "digest": spec.digest(), "spec": spec.data, "command": " ".join(argv or []),
-           "created_unix": round(time.time(), 3)}
+    doc = {
+        "name": spec.name,
+        "digest": spec.digest(),
+        "spec": spec.data,
+        "command": " ".join(argv or []),
+        "created_unix": round(time.time(), 3),
+    }
     tmp = meta.with_suffix(".tmp")
     tmp.write_text(json.dumps(doc, indent=2) + "\n")
     os.replace(tmp, meta)
@@ -116,9 +137,15 @@ def write_plan(out: Path, plan: EpisodePlan) -> Path:
     return d
 
 
-def run_campaign(spec: CampaignSpec, out: str | Path, workers: int | None = None, ray_address: str | None = None,
-                 resume: bool = False, progress: Callable[[dict, int, int, int], None] | None = None,
-                 argv: list[str] | None = None) -> dict:
+def run_campaign(
+    spec: CampaignSpec,
+    out: str | Path,
+    workers: int | None = None,
+    ray_address: str | None = None,
+    resume: bool = False,
+    progress: Callable[[dict, int, int, int], None] | None = None,
+    argv: list[str] | None = None,
+) -> dict:
     """Run (or resume) ``spec`` into ``out`` and write its summary and report.
 
     ``workers``: local processes (default: the CPUs) or, with ``ray_address``, tasks in
@@ -153,7 +180,9 @@ def run_campaign(spec: CampaignSpec, out: str | Path, workers: int | None = None
     def record(plan: EpisodePlan, rec: dict) -> None:
         nonlocal ok
         rec = clean_json({k: v for k, v in rec.items() if k != "_samples"})
-        rec["report"] = f"episodes/{plan.index}/report.html" if (episode_dir(out, plan.index) / "report.html").is_file() else None
+        rec["report"] = (
+            f"episodes/{plan.index}/report.html" if (episode_dir(out, plan.index) / "report.html").is_file() else None
+        )
         if store.append(rec):
             ok += bool(rec["success"])
             if progress:

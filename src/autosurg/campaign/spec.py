@@ -45,8 +45,23 @@ from .generator import PATTERNS, GeneratorSpec
 
 BUILTIN_SPECS: tuple[str, ...] = ("smoke", "paper", "robustness")
 MAX_EPISODES = 100_000
-_FIELDS = ("name", "description", "episodes", "seed", "scenarios", "profiles", "faults", "modes", "optimize", "sensor",
-           "calibrate", "time_budget_s", "wall_budget_s", "targets", "reports")
+_FIELDS = (
+    "name",
+    "description",
+    "episodes",
+    "seed",
+    "scenarios",
+    "profiles",
+    "faults",
+    "modes",
+    "optimize",
+    "sensor",
+    "calibrate",
+    "time_budget_s",
+    "wall_budget_s",
+    "targets",
+    "reports",
+)
 TARGET_KEYS = ("success_rate", "unsafe_events")
 
 
@@ -100,7 +115,9 @@ def _generator(where: str, data: Any) -> GeneratorSpec:
     allowed = {"min_rings", "max_rings", "weights", "modes", "optimize", "jitter_pegs"}
     unknown = sorted(set(map(str, data)) - allowed)
     if unknown:
-        raise SpecError(f"{where}: scenarios.random field {unknown[0]!r} is unknown; allowed: {', '.join(sorted(allowed))}.")
+        raise SpecError(
+            f"{where}: scenarios.random field {unknown[0]!r} is unknown; allowed: {', '.join(sorted(allowed))}."
+        )
     kw: dict[str, Any] = {}
     for k in ("min_rings", "max_rings"):
         if k in data:
@@ -121,7 +138,9 @@ def _generator(where: str, data: Any) -> GeneratorSpec:
         kw["optimize"] = float(o)
     if "jitter_pegs" in data:
         if not _is_num(data["jitter_pegs"]):
-            raise SpecError(f"{where}: scenarios.random.jitter_pegs must be a number of metres, got {data['jitter_pegs']!r}.")
+            raise SpecError(
+                f"{where}: scenarios.random.jitter_pegs must be a number of metres, got {data['jitter_pegs']!r}."
+            )
         kw["jitter_pegs"] = float(data["jitter_pegs"])
     try:
         return GeneratorSpec(**kw)
@@ -229,7 +248,11 @@ def parse_spec(data: Any, source: str = "campaign spec", base: Path | None = Non
     profiles = data.get("profiles", ["dvrk"])
     if isinstance(profiles, str):
         profiles = [profiles]
-    if not isinstance(profiles, list) or not profiles or not all(isinstance(p, str) and p in PROFILES for p in profiles):
+    if (
+        not isinstance(profiles, list)
+        or not profiles
+        or not all(isinstance(p, str) and p in PROFILES for p in profiles)
+    ):
         raise SpecError(f"{w}: profiles must be a non-empty list of {', '.join(PROFILES)}, got {profiles!r}.")
     faults = _faults(w, data.get("faults"), gen is not None)
     modes = _modes(f"{w}: modes", data.get("modes", "scenario"))
@@ -260,18 +283,56 @@ def parse_spec(data: Any, source: str = "campaign spec", base: Path | None = Non
     if reports not in ("failed", "all", "none"):
         raise SpecError(f"{w}: reports must be failed, all or none, got {reports!r}.")
     norm = {
-        "name": name, "description": desc, "episodes": episodes, "seed": seed,
-        "scenarios": ({"random": {"min_rings": gen.min_rings, "max_rings": gen.max_rings, "weights": dict(gen.weights),
-                                  "modes": list(gen.modes), "optimize": gen.optimize, "jitter_pegs": gen.jitter_pegs}}
-                      if gen else {"files": list(files)}),
+        "name": name,
+        "description": desc,
+        "episodes": episodes,
+        "seed": seed,
+        "scenarios": (
+            {
+                "random": {
+                    "min_rings": gen.min_rings,
+                    "max_rings": gen.max_rings,
+                    "weights": dict(gen.weights),
+                    "modes": list(gen.modes),
+                    "optimize": gen.optimize,
+                    "jitter_pegs": gen.jitter_pegs,
+                }
+            }
+            if gen
+            else {"files": list(files)}
+        ),
         "profiles": list(profiles),
-        "faults": faults.to_dict() if isinstance(faults, FaultMix) else (
-            {"mix": faults} if isinstance(faults, str) else [_fault_dict(f) for f in faults]),
-        "modes": list(modes), "optimize": opt, "sensor": sensor, "calibrate": cal, "time_budget_s": tb,
-        "wall_budget_s": float(wb), "targets": {k: float(v) for k, v in targets.items()}, "reports": reports,
+        "faults": faults.to_dict()
+        if isinstance(faults, FaultMix)
+        else ({"mix": faults} if isinstance(faults, str) else [_fault_dict(f) for f in faults]),
+        "modes": list(modes),
+        "optimize": opt,
+        "sensor": sensor,
+        "calibrate": cal,
+        "time_budget_s": tb,
+        "wall_budget_s": float(wb),
+        "targets": {k: float(v) for k, v in targets.items()},
+        "reports": reports,
     }
-    return CampaignSpec(name, episodes, seed, gen, files, tuple(profiles), faults, modes, opt, sensor, cal,
-                        tb if tb == "auto" else float(tb), float(wb), norm["targets"], desc, reports, norm)
+    return CampaignSpec(
+        name,
+        episodes,
+        seed,
+        gen,
+        files,
+        tuple(profiles),
+        faults,
+        modes,
+        opt,
+        sensor,
+        cal,
+        tb if tb == "auto" else float(tb),
+        float(wb),
+        norm["targets"],
+        desc,
+        reports,
+        norm,
+    )
 
 
 def _fault_dict(f: Any) -> dict:
@@ -295,7 +356,9 @@ def load_spec(name_or_path: str | Path) -> CampaignSpec:
     else:
         path = Path(text_name)
         if not path.is_file():
-            raise SpecError(f"campaign spec {text_name!r} is neither a built-in ({', '.join(BUILTIN_SPECS)}) nor a file.")
+            raise SpecError(
+                f"campaign spec {text_name!r} is neither a built-in ({', '.join(BUILTIN_SPECS)}) nor a file."
+            )
         try:
             text = path.read_text()
         except (OSError, UnicodeDecodeError) as exc:

@@ -51,8 +51,10 @@ class ResultsStore:
             except (json.JSONDecodeError, UnicodeDecodeError):
                 rec = None
             if not isinstance(rec, dict) or not isinstance(rec.get("index"), int):
-                raise InputError(f"results file {self.path}: line {n} is not an episode record; "
-                                 f"the file was changed by something other than autosurg campaign.")
+                raise InputError(
+                    f"results file {self.path}: line {n} is not an episode record; "
+                    f"the file was changed by something other than autosurg campaign."
+                )
             if rec["index"] in self.records:
                 self.duplicates += 1
                 continue
@@ -77,7 +79,7 @@ class ResultsStore:
         try:
             buf = line.encode()
             while buf:
-                buf = buf[os.write(fd, buf):]
+                buf = buf[os.write(fd, buf) :]
             os.fsync(fd)
         finally:
             os.close(fd)

@@ -7,7 +7,6 @@ import importlib
 import json
 import sys
 from pathlib import Path
-from typing import Optional
 
 import typer
 from rich.console import Console
@@ -19,7 +18,14 @@ from ._common import fail, user_errors
 
 #: Options only ``bench realism`` takes, with their defaults (given to another benchmark:
 #: exit 2).
-REALISM_DEFAULTS = {"episodes": 10, "workers": 2, "profiles": "ideal,dvrk,harsh", "seed": 0, "sweep": True, "plot": None}
+REALISM_DEFAULTS = {
+    "episodes": 10,
+    "workers": 2,
+    "profiles": "ideal,dvrk,harsh",
+    "seed": 0,
+    "sweep": True,
+    "plot": None,
+}
 
 
 def register(app: typer.Typer) -> None:
@@ -27,14 +33,36 @@ def register(app: typer.Typer) -> None:
     @user_errors
     def bench(
         name: str = typer.Argument(..., metavar="NAME", help=f"Benchmark to run: {', '.join(BENCHMARKS)}."),
-        json_file: Optional[Path] = typer.Option(None, "--json", metavar="FILE", help="Write the results as JSON to this file."),
-        repeat: Optional[int] = typer.Option(None, "--repeat", metavar="N", help="Timed runs per row (default per benchmark, at least 10 where a run is short)."),
-        episodes: Optional[int] = typer.Option(None, "--episodes", metavar="EPISODES", help="realism: random scenarios per profile and sweep level (default 10)."),
-        workers: Optional[int] = typer.Option(None, "--workers", metavar="WORKERS", help="realism: worker processes (default 2)."),
-        profiles: Optional[str] = typer.Option(None, "--profiles", metavar="PROFILES", help="realism: comma-separated profiles (default ideal,dvrk,harsh)."),
-        seed: Optional[int] = typer.Option(None, "--seed", metavar="N", help="realism: seed of the scenario and episode seeds (default 0)."),
-        sweep: Optional[bool] = typer.Option(None, "--sweep/--no-sweep", help="realism: run the dvrk tip-error sweep 0-5 mm (default on)."),
-        plot: Optional[Path] = typer.Option(None, "--plot", metavar="FIG.png", help="realism: draw success against tip error to this PNG."),
+        json_file: Path | None = typer.Option(
+            None, "--json", metavar="FILE", help="Write the results as JSON to this file."
+        ),
+        repeat: int | None = typer.Option(
+            None,
+            "--repeat",
+            metavar="N",
+            help="Timed runs per row (default per benchmark, at least 10 where a run is short).",
+        ),
+        episodes: int | None = typer.Option(
+            None,
+            "--episodes",
+            metavar="EPISODES",
+            help="realism: random scenarios per profile and sweep level (default 10).",
+        ),
+        workers: int | None = typer.Option(
+            None, "--workers", metavar="WORKERS", help="realism: worker processes (default 2)."
+        ),
+        profiles: str | None = typer.Option(
+            None, "--profiles", metavar="PROFILES", help="realism: comma-separated profiles (default ideal,dvrk,harsh)."
+        ),
+        seed: int | None = typer.Option(
+            None, "--seed", metavar="N", help="realism: seed of the scenario and episode seeds (default 0)."
+        ),
+        sweep: bool | None = typer.Option(
+            None, "--sweep/--no-sweep", help="realism: run the dvrk tip-error sweep 0-5 mm (default on)."
+        ),
+        plot: Path | None = typer.Option(
+            None, "--plot", metavar="FIG.png", help="realism: draw success against tip error to this PNG."
+        ),
     ) -> None:
         """Run a benchmark, print its table and optionally write JSON (format of DESIGN.md)."""
         if name not in BENCHMARKS:
@@ -43,8 +71,13 @@ def register(app: typer.Typer) -> None:
             raise fail(f"--repeat must be at least 1, got {repeat}.")
         if json_file is not None and json_file.exists() and json_file.is_dir():
             raise fail(f"--json {json_file}: is a directory, expected a file path.")
-        given = {k: v for k, v in dict(episodes=episodes, workers=workers, profiles=profiles, seed=seed, sweep=sweep,
-                                       plot=plot).items() if v is not None}
+        given = {
+            k: v
+            for k, v in dict(
+                episodes=episodes, workers=workers, profiles=profiles, seed=seed, sweep=sweep, plot=plot
+            ).items()
+            if v is not None
+        }
         if name != "realism" and given:
             raise fail(f"--{next(iter(given))} applies only to 'autosurg bench realism'.")
         # a wide table even when piped to a file (rich assumes 80 columns then)
@@ -59,13 +92,23 @@ def register(app: typer.Typer) -> None:
         except ModuleNotFoundError as exc:
             if exc.name and exc.name.startswith("autosurg.bench"):
                 raise fail(f"benchmark {name!r} is not implemented yet.", 1) from None
-            raise fail(f"benchmark {name!r} needs the optional package {exc.name!r}: pip install 'autosurg[bench]'.", 1) from None
+            raise fail(
+                f"benchmark {name!r} needs the optional package {exc.name!r}: pip install 'autosurg[bench]'.", 1
+            ) from None
         rows = module.run(repeat=repeat, console=console)
         report(name, rows, console, json_file, getattr(module, "TABLE_COLUMNS", None))
 
 
-def _realism(json_file: Path | None, console: Console, episodes: int, workers: int, profiles: str, seed: int,
-             sweep: bool, plot: Path | None) -> None:
+def _realism(
+    json_file: Path | None,
+    console: Console,
+    episodes: int,
+    workers: int,
+    profiles: str,
+    seed: int,
+    sweep: bool,
+    plot: Path | None,
+) -> None:
     from autosurg.bench import realism
 
     names = realism.check_arguments(episodes, workers, profiles, json_file, plot)
@@ -75,15 +118,33 @@ def _realism(json_file: Path | None, console: Console, episodes: int, workers: i
     report("realism", rows, console, None, realism.TABLE_COLUMNS)
     for row in rows:
         for t in row.get("targets", []):
-            console.print(f"{row['name']}: {t['target']}: measured {t['measured']} -> {'met' if t['met'] else 'NOT met'}"
-                          + (f" ({t['note']})" if t.get("note") else ""))
+            console.print(
+                f"{row['name']}: {t['target']}: measured {t['measured']} -> {'met' if t['met'] else 'NOT met'}"
+                + (f" ({t['note']})" if t.get("note") else "")
+            )
         for lv in row.get("levels", []):
-            console.print(f"{row['name']}: tip {lv['tip_error_mm']:g} mm: success {lv['successes']}/{lv['episodes']}, "
-                          f"first grasp {lv['first_grasp_success_rate']}")
+            console.print(
+                f"{row['name']}: tip {lv['tip_error_mm']:g} mm: success {lv['successes']}/{lv['episodes']}, "
+                f"first grasp {lv['first_grasp_success_rate']}"
+            )
     if json_file is not None:
         # the command as parsed (sys.argv is the caller's when the CLI is invoked in-process)
-        argv = ["autosurg", "bench", "realism", "--episodes", str(episodes), "--workers", str(workers), "--profiles",
-                ",".join(names), "--seed", str(seed), "--sweep" if sweep else "--no-sweep", "--json", str(json_file)]
+        argv = [
+            "autosurg",
+            "bench",
+            "realism",
+            "--episodes",
+            str(episodes),
+            "--workers",
+            str(workers),
+            "--profiles",
+            ",".join(names),
+            "--seed",
+            str(seed),
+            "--sweep" if sweep else "--no-sweep",
+            "--json",
+            str(json_file),
+        ]
         doc = realism.document(rows, records, seed, argv + (["--plot", str(plot)] if plot is not None else []))
         json_file.parent.mkdir(parents=True, exist_ok=True)
         json_file.write_text(json.dumps(doc, indent=2) + "\n")

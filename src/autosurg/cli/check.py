@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+
 import typer
 from rich.console import Console
 
@@ -19,14 +20,24 @@ def register(app: typer.Typer) -> None:
     @check.command("planner")
     @user_errors
     def planner(
-        cases: int = typer.Option(200, "--cases", metavar="N", help="Random cases to generate (each planned in every mode)."),
+        cases: int = typer.Option(
+            200, "--cases", metavar="N", help="Random cases to generate (each planned in every mode)."
+        ),
         seed: int = typer.Option(0, "--seed", metavar="N", help="Seed of the case generator."),
         mode: str = typer.Option("both", "--mode", metavar="MODE", help="sequential, parallel or both."),
-        rings: int = typer.Option(3, "--rings", metavar="K", help="At most this many rings per case (1-4; 4 makes the search slow)."),
-        optimize: str = typer.Option("both", "--optimize", metavar="OPTIMIZE", help="both (at random per case), on or off."),
-        timeout: float = typer.Option(20.0, "--timeout", metavar="SECONDS", help="Time budget of each planner call, seconds."),
+        rings: int = typer.Option(
+            3, "--rings", metavar="K", help="At most this many rings per case (1-4; 4 makes the search slow)."
+        ),
+        optimize: str = typer.Option(
+            "both", "--optimize", metavar="OPTIMIZE", help="both (at random per case), on or off."
+        ),
+        timeout: float = typer.Option(
+            20.0, "--timeout", metavar="SECONDS", help="Time budget of each planner call, seconds."
+        ),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON object and nothing else."),
-        max_states: int = typer.Option(300_000, "--max-states", metavar="MAX_STATES", help="States the independent search may visit per case."),
+        max_states: int = typer.Option(
+            300_000, "--max-states", metavar="MAX_STATES", help="States the independent search may visit per case."
+        ),
     ) -> None:
         """Compare the task planner with breadth-first search over the reference model on random
         sensed facts; print every disagreement as facts to paste into a test; exit 1 if any."""
@@ -61,9 +72,11 @@ def register(app: typer.Typer) -> None:
 
 def _print(report) -> None:
     out = Console()
-    out.print(f"[bold]check planner[/bold]: {report.cases} cases (seed {report.seed}), {report.checked} planner calls "
-              f"compared, {report.skipped} skipped (search too large), {report.cost_unchecked} optimised without the "
-              f"fewest inversions searched; {report.seconds:.0f} s")
+    out.print(
+        f"[bold]check planner[/bold]: {report.cases} cases (seed {report.seed}), {report.checked} planner calls "
+        f"compared, {report.skipped} skipped (search too large), {report.cost_unchecked} optimised without the "
+        f"fewest inversions searched; {report.seconds:.0f} s"
+    )
     out.print("outcomes: " + ", ".join(f"{k} {v}" for k, v in sorted(report.outcomes.items())))
     out.print("patterns: " + ", ".join(f"{k} {v}" for k, v in sorted(report.patterns.items())), highlight=False)
     if not report.disagreements:

@@ -17,7 +17,6 @@ import os
 import sys
 import time
 from pathlib import Path
-from typing import Optional
 
 import typer
 
@@ -28,18 +27,52 @@ def register(app: typer.Typer) -> None:
     @app.command("console")
     @user_errors
     def console(
-        scenario: Optional[str] = typer.Argument(None, metavar="SCENARIO", help="Built-in scenario name or a YAML file (not with --replay)."),
-        realism: str = typer.Option("dvrk", "--realism", metavar="PROFILE", help="Simulator error model: ideal, ideal-contact, dvrk, harsh or a YAML file."),
-        port: int = typer.Option(0, "--port", metavar="N", min=0, max=65535, help="Port on 127.0.0.1 (default: a free one)."),
-        approve: bool = typer.Option(False, "--approve", help="Start in approve-each-plan mode (the page can switch it)."),
-        mode: Optional[str] = typer.Option(None, "--mode", metavar="MODE", help="sequential or parallel (default: the scenario's)."),
-        faults: str = typer.Option("none", "--faults", metavar="SPEC", help="Scheduled faults as for 'autosurg run' (default none: inject them from the page)."),
-        seed: int = typer.Option(0, "--seed", metavar="N", min=0, help="Seed of faults, camera noise, perception and demonstrations."),
-        out: Optional[Path] = typer.Option(None, "--out", metavar="DIR", help="Directory for episode.jsonl, frames.jsonl and report.html (default out/console-SCENARIO)."),
-        oracle: bool = typer.Option(False, "--oracle", help="Use the simulator's ground truth instead of the camera (debugging aid)."),
-        linger: float = typer.Option(10.0, "--linger", metavar="SECONDS", help="Keep serving the final page this long after the episode ends."),
+        scenario: str | None = typer.Argument(
+            None, metavar="SCENARIO", help="Built-in scenario name or a YAML file (not with --replay)."
+        ),
+        realism: str = typer.Option(
+            "dvrk",
+            "--realism",
+            metavar="PROFILE",
+            help="Simulator error model: ideal, ideal-contact, dvrk, harsh or a YAML file.",
+        ),
+        port: int = typer.Option(
+            0, "--port", metavar="N", min=0, max=65535, help="Port on 127.0.0.1 (default: a free one)."
+        ),
+        approve: bool = typer.Option(
+            False, "--approve", help="Start in approve-each-plan mode (the page can switch it)."
+        ),
+        mode: str | None = typer.Option(
+            None, "--mode", metavar="MODE", help="sequential or parallel (default: the scenario's)."
+        ),
+        faults: str = typer.Option(
+            "none",
+            "--faults",
+            metavar="SPEC",
+            help="Scheduled faults as for 'autosurg run' (default none: inject them from the page).",
+        ),
+        seed: int = typer.Option(
+            0, "--seed", metavar="N", min=0, help="Seed of faults, camera noise, perception and demonstrations."
+        ),
+        out: Path | None = typer.Option(
+            None,
+            "--out",
+            metavar="DIR",
+            help="Directory for episode.jsonl, frames.jsonl and report.html (default out/console-SCENARIO).",
+        ),
+        oracle: bool = typer.Option(
+            False, "--oracle", help="Use the simulator's ground truth instead of the camera (debugging aid)."
+        ),
+        linger: float = typer.Option(
+            10.0, "--linger", metavar="SECONDS", help="Keep serving the final page this long after the episode ends."
+        ),
         no_open: bool = typer.Option(False, "--no-open", help="Do not open a browser, even where a display exists."),
-        replay: Optional[Path] = typer.Option(None, "--replay", metavar="DIR", help="Replay a recorded episode (DIR/episode.jsonl) instead of running one."),
+        replay: Path | None = typer.Option(
+            None,
+            "--replay",
+            metavar="DIR",
+            help="Replay a recorded episode (DIR/episode.jsonl) instead of running one.",
+        ),
         speed: float = typer.Option(1.0, "--speed", metavar="X", help="Replay speed (1: as recorded)."),
     ) -> None:
         """Serve the live supervisor console and run SCENARIO (or --replay DIR)."""
@@ -75,11 +108,13 @@ def register(app: typer.Typer) -> None:
         out_dir = out if out is not None else Path("out") / f"console-{sc.name}"
         try:
             check_out_dir(out_dir)
-        except (Exception,) as exc:  # InputError: one sentence
+        except Exception as exc:  # InputError: one sentence
             raise fail(f"--out: {exc}") from None
         from autosurg.console import LiveConsole
 
-        episode = prepare_episode(sc, mode=mode, faults=schedule, seed=seed, out_dir=out_dir, oracle=oracle, realism=profile)
+        episode = prepare_episode(
+            sc, mode=mode, faults=schedule, seed=seed, out_dir=out_dir, oracle=oracle, realism=profile
+        )
         live = LiveConsole(episode, port, approve_plans=approve)
         try:
             _announce(live.start(), no_open)

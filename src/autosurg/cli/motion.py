@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
 
 import numpy as np
 import typer
@@ -19,7 +18,9 @@ def register(app: typer.Typer) -> None:
     @user_errors
     def generate(
         out: Path = typer.Option(..., "--out", metavar="DIR", help="Directory to write one file per execution into."),
-        seed: int = typer.Option(0, "--seed", metavar="N", min=0, help="Seed of the generator (recorded in every file)."),
+        seed: int = typer.Option(
+            0, "--seed", metavar="N", min=0, help="Seed of the generator (recorded in every file)."
+        ),
         fmt: str = typer.Option("npz", "--format", metavar="FORMAT", help="npz or csv."),
     ) -> None:
         """Generate 3 users x 5 trials: 120 move_ring, 60 move_peg, 60 move_center executions."""
@@ -39,11 +40,17 @@ def register(app: typer.Typer) -> None:
     @app.command("learn")
     @user_errors
     def learn(
-        folder: Path = typer.Argument(..., metavar="FOLDER", help="Directory of demonstrations (as written by 'demos generate')."),
+        folder: Path = typer.Argument(
+            ..., metavar="FOLDER", help="Directory of demonstrations (as written by 'demos generate')."
+        ),
         out: Path = typer.Option(..., "--out", metavar="FILE.npz", help="Gesture library file to write (.npz)."),
-        plot: Optional[Path] = typer.Option(None, "--plot", metavar="FIG.png", help="Also draw raw, roto-dilated and learned trajectories (PNG)."),
+        plot: Path | None = typer.Option(
+            None, "--plot", metavar="FIG.png", help="Also draw raw, roto-dilated and learned trajectories (PNG)."
+        ),
         basis: str = typer.Option("mollifier", "--basis", metavar="BASIS", help="mollifier or gaussian."),
-        rotation: str = typer.Option("upright", "--rotation", metavar="ROTATION", help="upright (keeps world z up) or minimal (the paper's)."),
+        rotation: str = typer.Option(
+            "upright", "--rotation", metavar="ROTATION", help="upright (keeps world z up) or minimal (the paper's)."
+        ),
     ) -> None:
         """Learn one Cartesian DMP per gesture and save the library; print reproduction errors."""
         from autosurg.motion import DMPConfig, GestureLibrary, load_demonstrations
@@ -130,11 +137,21 @@ def learning_figure(lib, demos):
             u = (d.timestamps - d.timestamps[0]) / d.duration
             ax3.plot(u, _angle_from_start_deg(d.quaternion), color=colour[d.name], lw=0.6, alpha=0.6)
         d0 = group[0]
-        tr = dmp.open_loop(Pose(d0.position[0], d0.quaternion[0]), Pose(d0.position[-1], d0.quaternion[-1]),
-                           tau=d0.duration, dt=DT, duration=d0.duration)
+        tr = dmp.open_loop(
+            Pose(d0.position[0], d0.quaternion[0]),
+            Pose(d0.position[-1], d0.quaternion[-1]),
+            tau=d0.duration,
+            dt=DT,
+            duration=d0.duration,
+        )
         if tr.quaternion is not None:
-            ax3.plot(tr.t / d0.duration, _angle_from_start_deg(tr.quaternion), "r--", lw=1.6,
-                     label="DMP on the first demonstration's start and goal")
+            ax3.plot(
+                tr.t / d0.duration,
+                _angle_from_start_deg(tr.quaternion),
+                "r--",
+                lw=1.6,
+                label="DMP on the first demonstration's start and goal",
+            )
             ax3.legend(fontsize=7)
         ax3.set_xlabel("normalised time t / duration")
         ax3.set_ylabel("rotation from the start pose (deg)")
@@ -142,12 +159,20 @@ def learning_figure(lib, demos):
         ax4 = fig.add_subplot(len(names), 4, 4 * row + 4)
         for d in group:
             t = d.timestamps - d.timestamps[0]
-            ax4.plot(t[1:], np.linalg.norm(np.diff(d.position, axis=0), axis=1) / np.diff(t) * 1000,
-                     color=colour[d.name], lw=0.6, alpha=0.6)
+            ax4.plot(
+                t[1:],
+                np.linalg.norm(np.diff(d.position, axis=0), axis=1) / np.diff(t) * 1000,
+                color=colour[d.name],
+                lw=0.6,
+                alpha=0.6,
+            )
         ax4.plot(tr.t[1:], np.linalg.norm(np.diff(tr.position, axis=0), axis=1) / np.diff(tr.t) * 1000, "r--", lw=1.6)
         ax4.set_xlabel("time (s)")
         ax4.set_ylabel("tool-tip speed (mm/s)")
-        ax4.set_title(f"timing: mean duration {np.mean([d.duration for d in group]):.2f} s (DMP tau {dmp.duration:.2f} s)", fontsize=9)
+        ax4.set_title(
+            f"timing: mean duration {np.mean([d.duration for d in group]):.2f} s (DMP tau {dmp.duration:.2f} s)",
+            fontsize=9,
+        )
         # the jaw's mean over the demonstrations on normalised time (each one is noisy)
         mean_duration = float(np.mean([d.duration for d in group]))
         u = np.linspace(0.0, 1.0, 101)

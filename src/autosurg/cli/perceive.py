@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import json
 import time
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 import typer
@@ -31,11 +31,25 @@ def register(app: typer.Typer) -> None:
     @app.command("perceive")
     @user_errors
     def perceive(
-        scenario: str = typer.Argument(..., metavar="SCENARIO", help="Built-in scenario name or path to a scenario YAML file."),
+        scenario: str = typer.Argument(
+            ..., metavar="SCENARIO", help="Built-in scenario name or path to a scenario YAML file."
+        ),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout and nothing else."),
-        seed: int = typer.Option(0, "--seed", metavar="N", help="Seed of the camera noise and of the pipeline's RANSAC."),
-        renderer: str = typer.Option("auto", "--renderer", metavar="RENDERER", help="sim (MuJoCo camera), analytic (ray-cast renderer) or auto (sim when available)."),
-        realism: Optional[str] = typer.Option(None, "--realism", metavar="PROFILE", help="Simulator error model: ideal, ideal-contact, dvrk (default), harsh or a YAML file."),
+        seed: int = typer.Option(
+            0, "--seed", metavar="N", help="Seed of the camera noise and of the pipeline's RANSAC."
+        ),
+        renderer: str = typer.Option(
+            "auto",
+            "--renderer",
+            metavar="RENDERER",
+            help="sim (MuJoCo camera), analytic (ray-cast renderer) or auto (sim when available).",
+        ),
+        realism: str | None = typer.Option(
+            None,
+            "--realism",
+            metavar="PROFILE",
+            help="Simulator error model: ideal, ideal-contact, dvrk (default), harsh or a YAML file.",
+        ),
     ) -> None:
         """Render a frame of SCENARIO, find rings and pegs, compare with ground truth."""
         if renderer not in RENDERERS:
@@ -44,7 +58,9 @@ def register(app: typer.Typer) -> None:
         from autosurg.perception import Vision
 
         if renderer == "sim" and not sim_available():
-            raise fail("--renderer sim needs the simulator camera (autosurg.sim.camera), which is not available.", EXIT_FAILED)
+            raise fail(
+                "--renderer sim needs the simulator camera (autosurg.sim.camera), which is not available.", EXIT_FAILED
+            )
         use_sim = renderer == "sim" or (renderer == "auto" and sim_available())
         if not use_sim and realism is not None:
             raise fail("--realism applies to the simulator's camera, not to the analytic renderer.")
@@ -99,35 +115,61 @@ def _document(name: str, seed: int, shot: Any, res: Any, t_first: float, t_frame
             d["position_error_mm"] = float(np.linalg.norm(peg.position[:2] - np.array(shot.pegs[pname])) * 1e3)
         pegs[pname] = d
     return {
-        "scenario": name, "seed": seed, "renderer": shot.renderer,
-        "realism": shot.realism if shot.renderer == "sim" else None, "calibration": shot.calibration,
-        "status": res.status, "message": res.message,
-        "first_frame_s": t_first, "frame_s": t_frame, "n_points": res.n_points,
-        "missing_pegs": [p for p in shot.pegs if p not in res.pegs], "rings": rings, "pegs": pegs,
+        "scenario": name,
+        "seed": seed,
+        "renderer": shot.renderer,
+        "realism": shot.realism if shot.renderer == "sim" else None,
+        "calibration": shot.calibration,
+        "status": res.status,
+        "message": res.message,
+        "first_frame_s": t_first,
+        "frame_s": t_frame,
+        "n_points": res.n_points,
+        "missing_pegs": [p for p in shot.pegs if p not in res.pegs],
+        "rings": rings,
+        "pegs": pegs,
     }
 
 
 def _print(doc: dict[str, Any]) -> None:
     console = Console()
-    label = "MuJoCo simulator camera" if doc["renderer"] == "sim" else "analytic ray-cast renderer (not the MuJoCo simulator)"
-    console.print(f"scenario {doc['scenario']}, seed {doc['seed']}, frame from the {label}: status {doc['status']}"
-                  + (f" ({doc['message']})" if doc["message"] else ""))
+    label = (
+        "MuJoCo simulator camera"
+        if doc["renderer"] == "sim"
+        else "analytic ray-cast renderer (not the MuJoCo simulator)"
+    )
+    console.print(
+        f"scenario {doc['scenario']}, seed {doc['seed']}, frame from the {label}: status {doc['status']}"
+        + (f" ({doc['message']})" if doc["message"] else "")
+    )
     if doc["renderer"] == "sim":
         cal = doc["calibration"]
-        pose = ("the true camera pose (no calibration error in this profile)" if cal is None else
-                f"the hand-eye estimate ({cal['poses']} views; {cal['translation_error_mm']:.2f} mm, "
-                f"{cal['rotation_error_deg']:.2f} deg from the true pose; the nominal pose was "
-                f"{cal['nominal_translation_error_mm']:.1f} mm, {cal['nominal_rotation_error_deg']:.2f} deg off)")
+        pose = (
+            "the true camera pose (no calibration error in this profile)"
+            if cal is None
+            else f"the hand-eye estimate ({cal['poses']} views; {cal['translation_error_mm']:.2f} mm, "
+            f"{cal['rotation_error_deg']:.2f} deg from the true pose; the nominal pose was "
+            f"{cal['nominal_translation_error_mm']:.1f} mm, {cal['nominal_rotation_error_deg']:.2f} deg off)"
+        )
         console.print(f"error model {doc['realism']}; camera pose: {pose}")
-    console.print(f"{doc['n_points']} points; first frame {doc['first_frame_s'] * 1e3:.1f} ms, per frame {doc['frame_s'] * 1e3:.1f} ms")
+    console.print(
+        f"{doc['n_points']} points; first frame {doc['first_frame_s'] * 1e3:.1f} ms, per frame {doc['frame_s'] * 1e3:.1f} ms"
+    )
     t = Table(title="rings (centre error against ground truth)")
     for col in ("ring", "status", "centre (mm)", "err mm", "err deg", "rms mm", "pts"):
         t.add_column(col, no_wrap=True)
     notes = []
     for colour, r in doc["rings"].items():
         if r["status"] == "retrieved":
-            t.add_row(colour, "found", _vec(r["centre"], 1e3, 1), f"{r.get('centre_error_mm', float('nan')):.3f}",
-                      f"{r.get('normal_error_deg', float('nan')):.2f}", f"{r['rms_mm']:.3f}", str(r["n_points"]))
+            t.add_row(
+                colour,
+                "found",
+                _vec(r["centre"], 1e3, 1),
+                f"{r.get('centre_error_mm', float('nan')):.3f}",
+                f"{r.get('normal_error_deg', float('nan')):.2f}",
+                f"{r['rms_mm']:.3f}",
+                str(r["n_points"]),
+            )
             if not r["in_view"]:
                 notes.append(f"{colour}: found although the ground truth has it out of view")
         elif r["in_view"]:
@@ -142,8 +184,14 @@ def _print(doc: dict[str, Any]) -> None:
     for col in ("peg", "colour", "position (mm)", "height (mm)", "error (mm)", "points"):
         t.add_column(col)
     for pname, p in doc["pegs"].items():
-        t.add_row(pname, p["colour"], _vec(p["position"][:2], 1e3), f"{p['height'] * 1e3:.1f}",
-                  f"{p.get('position_error_mm', float('nan')):.3f}", str(p["n_points"]))
+        t.add_row(
+            pname,
+            p["colour"],
+            _vec(p["position"][:2], 1e3),
+            f"{p['height'] * 1e3:.1f}",
+            f"{p.get('position_error_mm', float('nan')):.3f}",
+            str(p["n_points"]),
+        )
     console.print(t)
     if doc["missing_pegs"]:
         console.print(f"pegs not found: {', '.join(doc['missing_pegs'])}")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-from typing import Optional
 
 import typer
 from rich.console import Console
@@ -21,9 +20,20 @@ def register(app: typer.Typer) -> None:
     @app.command("plan")
     @user_errors
     def plan(
-        scenario: str = typer.Argument(..., metavar="SCENARIO", help="Built-in scenario name (a, a-transfer, b, c, complete) or a YAML file."),
-        mode: Optional[str] = typer.Option(None, "--mode", metavar="MODE", help="sequential (one action per step) or parallel (one per arm); default: the scenario's."),
-        optimize: Optional[bool] = typer.Option(None, "--optimize/--no-optimize", help="Among shortest plans, approach the closest ring first; default: the scenario's."),
+        scenario: str = typer.Argument(
+            ..., metavar="SCENARIO", help="Built-in scenario name (a, a-transfer, b, c, complete) or a YAML file."
+        ),
+        mode: str | None = typer.Option(
+            None,
+            "--mode",
+            metavar="MODE",
+            help="sequential (one action per step) or parallel (one per arm); default: the scenario's.",
+        ),
+        optimize: bool | None = typer.Option(
+            None,
+            "--optimize/--no-optimize",
+            help="Among shortest plans, approach the closest ring first; default: the scenario's.",
+        ),
         timeout: float = typer.Option(10.0, "--timeout", metavar="SECONDS", help="Time budget in seconds."),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON object and nothing else."),
     ) -> None:
@@ -40,9 +50,18 @@ def register(app: typer.Typer) -> None:
         hidden = [c for c, r in spec.rings.items() if r.hidden]
         notes = [f"ring {c} is hidden: it is not part of the plan until it is seen" for c in hidden]
         if as_json:
-            print(json.dumps({"scenario": spec.name, "mode": mode or spec.mode,
-                              "optimize": spec.optimize if optimize is None else optimize,
-                              "facts": facts.to_atoms(), "notes": notes, **result.to_json()}))
+            print(
+                json.dumps(
+                    {
+                        "scenario": spec.name,
+                        "mode": mode or spec.mode,
+                        "optimize": spec.optimize if optimize is None else optimize,
+                        "facts": facts.to_atoms(),
+                        "notes": notes,
+                        **result.to_json(),
+                    }
+                )
+            )
         else:
             _print_plan(spec.name, facts.to_atoms(), result, mode or spec.mode, notes)
         if result.status != "plan":
@@ -64,10 +83,14 @@ def _print_plan(name: str, atoms: list[str], result, mode: str, notes: list[str]
             effects = [*a.achieves, *(f"no longer {x}" for x in a.ends)]
             table.add_row(str(a.step), a.arm, a.atom, ", ".join(effects))
         console.print(table)
-    console.print(f"[bold]Status:[/bold] {result.status}; horizon {result.horizon}; "
-                  f"proven shortest: {'yes' if result.optimal else 'no'}")
+    console.print(
+        f"[bold]Status:[/bold] {result.status}; horizon {result.horizon}; "
+        f"proven shortest: {'yes' if result.optimal else 'no'}"
+    )
     console.print("[bold]Explanation:[/bold]")
     for line in result.explanation:
         console.print(f"  {line}", highlight=False)
     t = result.times
-    console.print(f"Times: ground {t['ground_s'] * 1e3:.1f} ms, solve {t['solve_s'] * 1e3:.1f} ms, total {t['total_s'] * 1e3:.1f} ms")
+    console.print(
+        f"Times: ground {t['ground_s'] * 1e3:.1f} ms, solve {t['solve_s'] * 1e3:.1f} ms, total {t['total_s'] * 1e3:.1f} ms"
+    )

@@ -22,7 +22,6 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import Optional
 
 import typer
 
@@ -35,30 +34,105 @@ def register(app: typer.Typer) -> None:
     @app.command("run")
     @user_errors
     def run(
-        scenario: Optional[str] = typer.Argument(None, metavar="[SCENARIO]", help="Built-in scenario name (a, a-transfer, b, c, complete) or a YAML file; not with --replay."),
-        mode: Optional[str] = typer.Option(None, "--mode", metavar="MODE", help="sequential or parallel (default: the scenario's)."),
-        optimize: Optional[bool] = typer.Option(None, "--optimize/--no-optimize", help="Among shortest plans, approach the closest ring first; default: the scenario's."),
-        faults: str = typer.Option("default", "--faults", metavar="SPEC", help="none, default (the built-in run's faults), a YAML or JSON file, or faults KIND@WHEN[:FIELD=VALUE,...] joined by ';', e.g. slip@grasp:delay=0.5;drop_frames@3:duration=1"),
-        seed: int = typer.Option(0, "--seed", metavar="N", min=0, help="Seed of faults, camera noise, perception and demonstrations."),
-        time_budget: float = typer.Option(400.0, "--time-budget", metavar="SECONDS", help="Simulated seconds for the whole episode (calibration, sensing, plans, recoveries)."),
-        realism: str = typer.Option("dvrk", "--realism", metavar="PROFILE", help="Simulator error model: ideal, ideal-contact, dvrk, harsh or a YAML file; with errors the episode calibrates at start."),
-        out: Optional[Path] = typer.Option(None, "--out", metavar="DIR", help="Directory for episode.jsonl and report.html (default out/run-SCENARIO)."),
-        oracle: bool = typer.Option(False, "--oracle", help="Use the simulator's ground truth instead of the camera (debugging aid)."),
-        gestures: Optional[Path] = typer.Option(None, "--gestures", metavar="FILE", help="Gesture library (.npz, from 'autosurg learn') to execute; default: learned from the seeded synthetic demonstrations."),
+        scenario: str | None = typer.Argument(
+            None,
+            metavar="[SCENARIO]",
+            help="Built-in scenario name (a, a-transfer, b, c, complete) or a YAML file; not with --replay.",
+        ),
+        mode: str | None = typer.Option(
+            None, "--mode", metavar="MODE", help="sequential or parallel (default: the scenario's)."
+        ),
+        optimize: bool | None = typer.Option(
+            None,
+            "--optimize/--no-optimize",
+            help="Among shortest plans, approach the closest ring first; default: the scenario's.",
+        ),
+        faults: str = typer.Option(
+            "default",
+            "--faults",
+            metavar="SPEC",
+            help="none, default (the built-in run's faults), a YAML or JSON file, or faults KIND@WHEN[:FIELD=VALUE,...] joined by ';', e.g. slip@grasp:delay=0.5;drop_frames@3:duration=1",
+        ),
+        seed: int = typer.Option(
+            0, "--seed", metavar="N", min=0, help="Seed of faults, camera noise, perception and demonstrations."
+        ),
+        time_budget: float = typer.Option(
+            400.0,
+            "--time-budget",
+            metavar="SECONDS",
+            help="Simulated seconds for the whole episode (calibration, sensing, plans, recoveries).",
+        ),
+        realism: str = typer.Option(
+            "dvrk",
+            "--realism",
+            metavar="PROFILE",
+            help="Simulator error model: ideal, ideal-contact, dvrk, harsh or a YAML file; with errors the episode calibrates at start.",
+        ),
+        out: Path | None = typer.Option(
+            None, "--out", metavar="DIR", help="Directory for episode.jsonl and report.html (default out/run-SCENARIO)."
+        ),
+        oracle: bool = typer.Option(
+            False, "--oracle", help="Use the simulator's ground truth instead of the camera (debugging aid)."
+        ),
+        gestures: Path | None = typer.Option(
+            None,
+            "--gestures",
+            metavar="FILE",
+            help="Gesture library (.npz, from 'autosurg learn') to execute; default: learned from the seeded synthetic demonstrations.",
+        ),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout and nothing else."),
-        ros: bool = typer.Option(False, "--ros", help="Drive whatever answers on the ROS 1 topics (a dVRK, or `autosurg sim-node`) at ROS_MASTER_URI instead of the in-process simulator."),
-        camera_topics: Optional[str] = typer.Option(None, "--camera-topics", metavar="TOPICS", help="With --ros: color=/TOPIC,depth=/TOPIC,info=/TOPIC (default realsense-ros's)."),
-        record: Optional[Path] = typer.Option(None, "--record", metavar="FILE.bag", help="With --ros: write the run's topics to this bag file."),
-        stale_cycles: int = typer.Option(3, "--stale-cycles", metavar="N", min=1, help="With --ros: readings older than this many 10 ms cycles stop the arms."),
-        calibrate: bool = typer.Option(True, "--calibrate/--no-calibrate", help="With --ros: calibrate the camera and the arms at start (the sim node's tools carry the targets when its profile has errors)."),
-        realtime: bool = typer.Option(False, "--realtime", help="With --ros: run the control loop at SCHED_FIFO priority 9 (perception stays at normal priority in its own process; needs CAP_SYS_NICE)."),
-        replay: Optional[Path] = typer.Option(None, "--replay", metavar="DIR", help="Run a campaign's episode again from its directory DIR/episodes/N (its episode.yaml); no SCENARIO or episode options then."),
+        ros: bool = typer.Option(
+            False,
+            "--ros",
+            help="Drive whatever answers on the ROS 1 topics (a dVRK, or `autosurg sim-node`) at ROS_MASTER_URI instead of the in-process simulator.",
+        ),
+        camera_topics: str | None = typer.Option(
+            None,
+            "--camera-topics",
+            metavar="TOPICS",
+            help="With --ros: color=/TOPIC,depth=/TOPIC,info=/TOPIC (default realsense-ros's).",
+        ),
+        record: Path | None = typer.Option(
+            None, "--record", metavar="FILE.bag", help="With --ros: write the run's topics to this bag file."
+        ),
+        stale_cycles: int = typer.Option(
+            3,
+            "--stale-cycles",
+            metavar="N",
+            min=1,
+            help="With --ros: readings older than this many 10 ms cycles stop the arms.",
+        ),
+        calibrate: bool = typer.Option(
+            True,
+            "--calibrate/--no-calibrate",
+            help="With --ros: calibrate the camera and the arms at start (the sim node's tools carry the targets when its profile has errors).",
+        ),
+        realtime: bool = typer.Option(
+            False,
+            "--realtime",
+            help="With --ros: run the control loop at SCHED_FIFO priority 9 (perception stays at normal priority in its own process; needs CAP_SYS_NICE).",
+        ),
+        replay: Path | None = typer.Option(
+            None,
+            "--replay",
+            metavar="DIR",
+            help="Run a campaign's episode again from its directory DIR/episodes/N (its episode.yaml); no SCENARIO or episode options then.",
+        ),
     ) -> None:
         """Run SCENARIO end to end in simulation and write its episode log and report."""
         if replay is not None:
-            given = [n for n, v in (("SCENARIO", scenario), ("--mode", mode), ("--optimize", optimize), ("--oracle", oracle or None),
-                                              ("--gestures", gestures), ("--ros", ros or None))
-                     if v is not None]
+            given = [
+                n
+                for n, v in (
+                    ("SCENARIO", scenario),
+                    ("--mode", mode),
+                    ("--optimize", optimize),
+                    ("--oracle", oracle or None),
+                    ("--gestures", gestures),
+                    ("--ros", ros or None),
+                )
+                if v is not None
+            ]
             if given:
                 raise fail(f"--replay takes the episode from its episode.yaml; drop {given[0]}.")
             _replay(replay, out, as_json)
@@ -92,13 +166,36 @@ def register(app: typer.Typer) -> None:
         except InputError as exc:
             raise fail(f"--out: {exc}") from None
         if ros:
-            result, doc = _run_ros(sc, mode, optimize, seed, out_dir, time_budget, oracle, faults, camera_topics, record,
-                                   stale_cycles, realtime, calibrate)
+            result, doc = _run_ros(
+                sc,
+                mode,
+                optimize,
+                seed,
+                out_dir,
+                time_budget,
+                oracle,
+                faults,
+                camera_topics,
+                record,
+                stale_cycles,
+                realtime,
+                calibrate,
+            )
         else:
             if camera_topics is not None or record is not None:
                 raise fail("--camera-topics and --record need --ros.")
-            result = run_episode(sc, mode=mode, optimize=optimize, faults=schedule, seed=seed, out_dir=out_dir, oracle=oracle,
-                                 config=SupervisorConfig(time_budget=time_budget), realism=profile, gestures=gestures)
+            result = run_episode(
+                sc,
+                mode=mode,
+                optimize=optimize,
+                faults=schedule,
+                seed=seed,
+                out_dir=out_dir,
+                oracle=oracle,
+                config=SupervisorConfig(time_budget=time_budget),
+                realism=profile,
+                gestures=gestures,
+            )
             doc = result.summary()
         if as_json:
             print(json.dumps(doc, default=str))
@@ -118,8 +215,21 @@ def register(app: typer.Typer) -> None:
             raise typer.Exit(EXIT_FAILED)
 
 
-def _run_ros(sc, mode, optimize, seed, out_dir, time_budget, oracle, faults, camera_topics, record, stale_cycles,
-             realtime=False, calibrate=True):
+def _run_ros(
+    sc,
+    mode,
+    optimize,
+    seed,
+    out_dir,
+    time_budget,
+    oracle,
+    faults,
+    camera_topics,
+    record,
+    stale_cycles,
+    realtime=False,
+    calibrate=True,
+):
     """``--ros``: the ROS composition root (:func:`autosurg.execution.ros_episode.run_ros_episode`)."""
     from autosurg.execution import SupervisorConfig
     from autosurg.execution.ros_episode import run_ros_episode
@@ -129,7 +239,9 @@ def _run_ros(sc, mode, optimize, seed, out_dir, time_budget, oracle, faults, cam
     if oracle:
         raise fail("--oracle needs the in-process simulator, not --ros.")
     if faults not in ("default", "none"):
-        raise fail("--faults with --ros: faults belong to the robot side (autosurg sim-node --faults, or its /sim/fault topic).")
+        raise fail(
+            "--faults with --ros: faults belong to the robot side (autosurg sim-node --faults, or its /sim/fault topic)."
+        )
     topics = parse_camera_topics(camera_topics)
     if record is not None and (record.is_dir() or not record.parent.is_dir()):
         raise fail(f"--record: {record} is not a file in an existing directory.")
@@ -140,13 +252,24 @@ def _run_ros(sc, mode, optimize, seed, out_dir, time_budget, oracle, faults, cam
         from autosurg.ros.clock import raise_priority
 
         priority = raise_priority(True, 9)
-    result, timing = run_ros_episode(sc, mode=mode, optimize=optimize, seed=seed, out_dir=out_dir,
-                                     config=SupervisorConfig(time_budget=time_budget), camera_topics=topics, record=record,
-                                     stale_cycles=stale_cycles, calibrate=calibrate)
+    result, timing = run_ros_episode(
+        sc,
+        mode=mode,
+        optimize=optimize,
+        seed=seed,
+        out_dir=out_dir,
+        config=SupervisorConfig(time_budget=time_budget),
+        camera_topics=topics,
+        record=record,
+        stale_cycles=stale_cycles,
+        calibrate=calibrate,
+    )
     doc = result.summary()
     doc["transport"] = "ros1"
     doc["link_timing"] = timing | {"priority": priority}
     return result, doc
+
+
 def _replay(episode_dir: Path, out: Path | None, as_json: bool) -> None:
     """``--replay DIR/episodes/N``: run the episode of its ``episode.yaml`` again and compare
     its trace with the campaign's record (DIR/results.jsonl), when there is one."""
@@ -176,15 +299,27 @@ def _replay(episode_dir: Path, out: Path | None, as_json: bool) -> None:
         except InputError:
             recorded = None
     same = None if recorded is None else recorded.get("trace_sha256") == rec["trace_sha256"]
-    rec["replay_of"] = {"campaign": plan.campaign, "index": plan.index, "recorded": recorded is not None, "same_trace": same}
+    rec["replay_of"] = {
+        "campaign": plan.campaign,
+        "index": plan.index,
+        "recorded": recorded is not None,
+        "same_trace": same,
+    }
     if as_json:
         print(json.dumps(rec, default=str))
     else:
-        print(f"replay of campaign {plan.campaign} episode {plan.index} ({plan.scenario_name}, {plan.profile}, seed "
-              f"{plan.episode_seed}): {'success' if rec['success'] else 'failed'}, task time {rec['task_time_s']} s; "
-              + ("no recorded result to compare" if same is None else
-                 "same trace as recorded" if same else "DIFFERENT trace from the recorded run")
-              + f"; report {out_dir / 'report.html'}")
+        print(
+            f"replay of campaign {plan.campaign} episode {plan.index} ({plan.scenario_name}, {plan.profile}, seed "
+            f"{plan.episode_seed}): {'success' if rec['success'] else 'failed'}, task time {rec['task_time_s']} s; "
+            + (
+                "no recorded result to compare"
+                if same is None
+                else "same trace as recorded"
+                if same
+                else "DIFFERENT trace from the recorded run"
+            )
+            + f"; report {out_dir / 'report.html'}"
+        )
     if not rec["success"]:
         print(f"autosurg: {rec['reason']}", file=sys.stderr)
         raise typer.Exit(EXIT_FAILED)
@@ -195,8 +330,10 @@ def _print(result, doc: dict) -> None:
 
     con = Console()
     o = result.outcome
-    con.print(f"scenario {doc['scenario']} ({doc['mode']}), seed {doc['seed']}, sensor "
-              f"{'oracle (ground truth)' if result.records and result.records[0].get('sensor') == 'oracle' else 'camera + perception'}")
+    con.print(
+        f"scenario {doc['scenario']} ({doc['mode']}), seed {doc['seed']}, sensor "
+        f"{'oracle (ground truth)' if result.records and result.records[0].get('sensor') == 'oracle' else 'camera + perception'}"
+    )
     for p in o.plans:
         if p["status"] == "plan" and not p["actions"]:
             what = "goal reached, nothing left to do"
@@ -218,29 +355,48 @@ def _print(result, doc: dict) -> None:
         con.print(f"{len(result.faults)} fault(s) scheduled, none triggered", highlight=False)
     s = doc["safety"]
     if "source" in s:  # over ROS: what the readings show
-        con.print(f"safety ({s['source']}): closest tool tips {s['min_tip_distance_mm']} mm, "
-                  f"{s['joint_limit_violations']} readings outside the joint limits")
+        con.print(
+            f"safety ({s['source']}): closest tool tips {s['min_tip_distance_mm']} mm, "
+            f"{s['joint_limit_violations']} readings outside the joint limits"
+        )
     else:
-        con.print(f"safety: closest tool tips {s['min_tip_distance_mm']:.1f} mm, {s['joint_limit_violations']} joint-limit violations, "
-                  f"{len(s['peg_contacts'])} tool-peg contacts")
+        con.print(
+            f"safety: closest tool tips {s['min_tip_distance_mm']:.1f} mm, {s['joint_limit_violations']} joint-limit violations, "
+            f"{len(s['peg_contacts'])} tool-peg contacts"
+        )
     lt = doc.get("link_timing")
     if lt:
-        fmt = lambda d: "n/a" if d is None else f"median {d['median_ms']:.2f} ms, p99 {d['p99_ms']:.2f} ms, max {d['max_ms']:.1f} ms"  # noqa: E731
-        con.print(f"ROS link: control loop period {fmt(lt['loop_period'])}; command period {fmt(lt['command_period'])}; "
-                  f"reading->command {fmt(lt['reading_to_command'])}; reading transport {fmt(lt['reading_transport'])}")
+        fmt = lambda d: (
+            "n/a"
+            if d is None
+            else f"median {d['median_ms']:.2f} ms, p99 {d['p99_ms']:.2f} ms, max {d['max_ms']:.1f} ms"
+        )  # noqa: E731
+        con.print(
+            f"ROS link: control loop period {fmt(lt['loop_period'])}; command period {fmt(lt['command_period'])}; "
+            f"reading->command {fmt(lt['reading_to_command'])}; reading transport {fmt(lt['reading_transport'])}"
+        )
         if lt["stale_stop"]:
-            con.print(f"stale-data stop: {lt['stale_stop']['reason']} ({lt['stale_stop']['stop_after_limit_ms']} ms after the limit)")
+            con.print(
+                f"stale-data stop: {lt['stale_stop']['reason']} ({lt['stale_stop']['stop_after_limit_ms']} ms after the limit)"
+            )
     c = doc.get("calibration")
     if c is not None and c["accepted"]:
         cam = c.get("truth_camera_board_point_error_mm")
-        con.print(f"calibration at start: {c['sim_time_s']:.1f} s simulated, residual {c['residual_rms_mm']:.2f} mm RMS, camera moved "
-                  f"{c['camera_moved_mm']:.1f} mm / {c['camera_turned_deg']:.2f} deg from the nominal pose"
-                  + (f" (ground truth: board-point error {cam['nominal']:.2f} -> {cam['calibrated']:.2f} mm)" if cam else ""))
+        con.print(
+            f"calibration at start: {c['sim_time_s']:.1f} s simulated, residual {c['residual_rms_mm']:.2f} mm RMS, camera moved "
+            f"{c['camera_moved_mm']:.1f} mm / {c['camera_turned_deg']:.2f} deg from the nominal pose"
+            + (f" (ground truth: board-point error {cam['nominal']:.2f} -> {cam['calibrated']:.2f} mm)" if cam else "")
+        )
     elif c is not None:
         con.print(f"calibration at start rejected: {c['reason']}")
-    con.print(f"task time {doc['task_time_s']:.2f} s simulated, {doc['wall_s']:.1f} s wall; log {doc['log']}, report {doc['report']}")
-    con.print(f"supervisor: {'success' if o.success else 'not successful'} ({o.stop}); ground truth: "
-              f"{'success' if result.ground_truth_success else 'not successful'}", highlight=False)
+    con.print(
+        f"task time {doc['task_time_s']:.2f} s simulated, {doc['wall_s']:.1f} s wall; log {doc['log']}, report {doc['report']}"
+    )
+    con.print(
+        f"supervisor: {'success' if o.success else 'not successful'} ({o.stop}); ground truth: "
+        f"{'success' if result.ground_truth_success else 'not successful'}",
+        highlight=False,
+    )
     if result.success:
         con.print(f"[green]success[/green]: {result.reason}", highlight=False)
     else:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Optional
 
 import numpy as np
 import typer
@@ -12,7 +11,6 @@ import typer
 from autosurg.world import load_scenario
 
 from ._common import EXIT_FAILED, fail, user_errors
-
 
 #: Width (px) of the depth colour scale beside the depth image, ticks and labels included.
 SCALE_WIDTH = 90
@@ -53,11 +51,28 @@ def register(app: typer.Typer) -> None:
     @app.command("sim")
     @user_errors
     def sim(
-        scenario: str = typer.Argument(..., metavar="SCENARIO", help="Built-in scenario name (a, b, c, complete, ...) or a YAML file."),
-        snapshot: Optional[Path] = typer.Option(None, "--snapshot", metavar="OUT.png", help="Write the camera view (RGB | depth) to this PNG."),
-        steps: Optional[int] = typer.Option(None, "--steps", metavar="N", min=0, help="Run this many 1 ms physics steps and report whether everything stays at rest."),
-        seed: int = typer.Option(0, "--seed", metavar="N", help="Seed of the error model's draws and of the camera noise."),
-        realism: str = typer.Option("dvrk", "--realism", metavar="PROFILE", help="Error model: ideal, ideal-contact, dvrk, harsh or a YAML file."),
+        scenario: str = typer.Argument(
+            ..., metavar="SCENARIO", help="Built-in scenario name (a, b, c, complete, ...) or a YAML file."
+        ),
+        snapshot: Path | None = typer.Option(
+            None, "--snapshot", metavar="OUT.png", help="Write the camera view (RGB | depth) to this PNG."
+        ),
+        steps: int | None = typer.Option(
+            None,
+            "--steps",
+            metavar="N",
+            min=0,
+            help="Run this many 1 ms physics steps and report whether everything stays at rest.",
+        ),
+        seed: int = typer.Option(
+            0, "--seed", metavar="N", help="Seed of the error model's draws and of the camera noise."
+        ),
+        realism: str = typer.Option(
+            "dvrk",
+            "--realism",
+            metavar="PROFILE",
+            help="Error model: ideal, ideal-contact, dvrk, harsh or a YAML file.",
+        ),
         as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout and nothing else."),
     ) -> None:
         """Build the MuJoCo scene of a scenario: render the camera view and/or run physics."""
@@ -87,7 +102,9 @@ def register(app: typer.Typer) -> None:
             rings = {}
             for c, p0 in start.items():
                 moved = float(np.linalg.norm(world.ring_transform(c)[:3, 3] - p0))
-                still = moved < 0.001 and world.ring_peg(c) == pegs0[c] and (world.ring_holders(c) or world.ring_at_rest(c))
+                still = (
+                    moved < 0.001 and world.ring_peg(c) == pegs0[c] and (world.ring_holders(c) or world.ring_at_rest(c))
+                )
                 ok &= bool(still)
                 rings[c] = {
                     "moved_mm": round(moved * 1000, 3),
@@ -115,12 +132,20 @@ def register(app: typer.Typer) -> None:
         else:
             print(f"error model {profile.name}: {profile.description}")
             if "snapshot" in out:
-                print(f"wrote {out['snapshot']} (RGB | depth, {out['camera_backend']} renderer, {out['camera_pipeline']} depth)")
+                print(
+                    f"wrote {out['snapshot']} (RGB | depth, {out['camera_backend']} renderer, {out['camera_pipeline']} depth)"
+                )
             if "rings" in out:
                 print(f"scenario {scen.name}: {out['simulated_s']:.3f} s simulated")
                 for c, r in out["rings"].items():
-                    where = f"on peg {r['peg']}" if r["peg"] else ("held by " + ", ".join(r["held_by"]) if r["held_by"] else "on the board")
-                    print(f"  ring {c:<6} {where:<18} moved {r['moved_mm']:.3f} mm, max speed {r['max_speed_mm_s']:.2f} mm/s, {'at rest' if r['at_rest'] else 'NOT at rest'}")
+                    where = (
+                        f"on peg {r['peg']}"
+                        if r["peg"]
+                        else ("held by " + ", ".join(r["held_by"]) if r["held_by"] else "on the board")
+                    )
+                    print(
+                        f"  ring {c:<6} {where:<18} moved {r['moved_mm']:.3f} mm, max speed {r['max_speed_mm_s']:.2f} mm/s, {'at rest' if r['at_rest'] else 'NOT at rest'}"
+                    )
                 print("everything stays at rest" if ok else "something moved")
         if not ok:
             raise typer.Exit(EXIT_FAILED)

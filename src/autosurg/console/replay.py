@@ -30,7 +30,9 @@ def load_replay(directory: str | Path) -> list[tuple[float, dict]]:
     d = Path(directory)
     log = d / "episode.jsonl"
     if not log.is_file():
-        raise InputError(f"replay directory {d} has no episode.jsonl (record one with 'autosurg console' or 'autosurg run --out').")
+        raise InputError(
+            f"replay directory {d} has no episode.jsonl (record one with 'autosurg console' or 'autosurg run --out')."
+        )
     try:
         records = read_log(log)
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
@@ -63,8 +65,19 @@ class Replay:
 
     def start(self) -> str:
         self.server.start()
-        self.server.publish(message("state", {"replay": True, "ended": False, "paused": False,
-                                              "approve_plans": False, "step_mode": False, "waiting_for": ""}))
+        self.server.publish(
+            message(
+                "state",
+                {
+                    "replay": True,
+                    "ended": False,
+                    "paused": False,
+                    "approve_plans": False,
+                    "step_mode": False,
+                    "waiting_for": "",
+                },
+            )
+        )
         return self.server.url
 
     def run(self) -> int:
@@ -78,8 +91,19 @@ class Replay:
             msg.pop("seq", None)
             msg["emitted"] = time.time() * 1000.0
             self.server.publish(msg)
-        self.server.publish(message("state", {"replay": True, "ended": True, "paused": False,
-                                              "approve_plans": False, "step_mode": False, "waiting_for": ""}))
+        self.server.publish(
+            message(
+                "state",
+                {
+                    "replay": True,
+                    "ended": True,
+                    "paused": False,
+                    "approve_plans": False,
+                    "step_mode": False,
+                    "waiting_for": "",
+                },
+            )
+        )
         return len(self.items)
 
     def close(self) -> None:

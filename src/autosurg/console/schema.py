@@ -42,7 +42,6 @@ from __future__ import annotations
 
 import json
 import time
-from typing import Any
 
 from autosurg.execution.log import json_default  # the log and the stream encode values alike
 
@@ -60,8 +59,13 @@ def now_ms() -> float:
 
 def message(kind: str, data: dict, t: float | None = None, emitted: float | None = None) -> dict:
     """A message without its ``seq`` and ``sent`` (the server stamps them)."""
-    return {"schema": SCHEMA, "kind": kind, "t": None if t is None else round(float(t), 4),
-            "emitted": round(emitted if emitted is not None else now_ms(), 2), "data": data}
+    return {
+        "schema": SCHEMA,
+        "kind": kind,
+        "t": None if t is None else round(float(t), 4),
+        "emitted": round(emitted if emitted is not None else now_ms(), 2),
+        "data": data,
+    }
 
 
 def from_record(rec: dict, emitted: float | None = None) -> dict:

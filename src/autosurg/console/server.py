@@ -16,8 +16,9 @@ import asyncio
 import base64
 import secrets
 import threading
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from aiohttp import WSMsgType, web
 
@@ -40,9 +41,14 @@ class ConsoleServer:
     on_frame : optional ``f(message)`` for each encoded frame (the console records them)
     """
 
-    def __init__(self, port: int = 0, on_control: Callable[[str, dict, str], None] | None = None,
-                 encode_frame: Callable[[Any], dict] | None = None, on_frame: Callable[[dict], None] | None = None,
-                 replay: bool = False) -> None:
+    def __init__(
+        self,
+        port: int = 0,
+        on_control: Callable[[str, dict, str], None] | None = None,
+        encode_frame: Callable[[Any], dict] | None = None,
+        on_frame: Callable[[dict], None] | None = None,
+        replay: bool = False,
+    ) -> None:
         self.token = secrets.token_urlsafe(18)
         self.port = int(port)
         self.on_control, self.encode_frame, self.on_frame = on_control, encode_frame, on_frame
@@ -67,7 +73,7 @@ class ConsoleServer:
         return f"http://{HOST}:{self.port}/{self.token}/"
 
     # ------------------------------------------------------------ lifecycle
-    def start(self) -> "ConsoleServer":
+    def start(self) -> ConsoleServer:
         """Start serving (returns once the port is bound; OSError if it cannot be)."""
         self._thread = threading.Thread(target=self._serve, name="console-server", daemon=True)
         self._thread.start()
@@ -146,8 +152,9 @@ class ConsoleServer:
         while i < len(self.history):
             await ws.send_str(self.history[i])
             i += 1
-        hello = message("hello", {"schema": SCHEMA, "replay": self.replay, "controls": self.on_control is not None,
-                                  "backlog": i})
+        hello = message(
+            "hello", {"schema": SCHEMA, "replay": self.replay, "controls": self.on_control is not None, "backlog": i}
+        )
         text = self._stamp(hello, count=False)
         self.clients.add(ws)
         await ws.send_str(text)
@@ -162,8 +169,9 @@ class ConsoleServer:
                     action = str(req.pop("control"))
                     self.on_control(action, req, who)
                 except (ValueError, KeyError, TypeError) as exc:
-                    await ws.send_str(self._stamp(message("state", self.state | {"error": f"request refused: {exc}"}),
-                                                  count=False))
+                    await ws.send_str(
+                        self._stamp(message("state", self.state | {"error": f"request refused: {exc}"}), count=False)
+                    )
         finally:
             self.clients.discard(ws)
         return ws

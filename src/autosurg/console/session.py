@@ -52,8 +52,9 @@ class LiveConsole:
         sup.observers = tuple(sup.observers) + (self._observe,)
         self.control.listeners.append(self._on_state)
         self.control.action_listeners.append(self._on_action)
-        self.server = ConsoleServer(port, on_control=self._on_control, encode_frame=encode_frame,
-                                    on_frame=self._record_frame)
+        self.server = ConsoleServer(
+            port, on_control=self._on_control, encode_frame=encode_frame, on_frame=self._record_frame
+        )
         episode.log.listeners.append(self._on_record)
         self._last_rgb_id: int | None = None
         self._rng = np.random.default_rng(0)
@@ -128,8 +129,9 @@ class LiveConsole:
                 paths.append(np.round(p[::step], 5).tolist())
         if paths:
             sup = self.episode.supervisor
-            self.server.publish(message("path", {"atom": run.action.atom, "arm": run.action.arm, "paths": paths},
-                                        sup.clock.time))
+            self.server.publish(
+                message("path", {"atom": run.action.atom, "arm": run.action.arm, "paths": paths}, sup.clock.time)
+            )
 
     def _inject(self, kind: str) -> str:
         """Runs in the supervisor's thread: the fault fires at the world's next cycle."""
@@ -160,13 +162,25 @@ class LiveConsole:
             idx = self._rng.integers(0, n, CLOUD_POINTS) if n > CLOUD_POINTS else slice(None)
             pts, cols = cloud[0][idx], cloud[1][idx]
         sa = sup.sa
-        rings = {c: (np.array(s.centre, float), np.array(s.normal, float)) for c, s in sa.rings.items()
-                 if sa.visible(c)} if sa is not None else {}
+        rings = (
+            {c: (np.array(s.centre, float), np.array(s.normal, float)) for c, s in sa.rings.items() if sa.visible(c)}
+            if sa is not None
+            else {}
+        )
         tips = {a: r.tip[:3, 3].copy() for a, r in sa.arms.items()} if sa is not None else {}
-        payload = {"rgb": rgb, "K": cam.intrinsics.matrix() if cam is not None else None,
-                   "T": np.array(cam.T_world_camera) if cam is not None else None, "rings": rings, "tips": tips,
-                   "pegs": dict(sa.pegs) if sa is not None else {}, "cloud": pts, "cloud_rgb": cols,
-                   "wall": round(time.perf_counter() - self.episode.log._wall0, 4), "t": sup.clock.time, "label": "live" if not sup.starting_up else "calibration at start"}
+        payload = {
+            "rgb": rgb,
+            "K": cam.intrinsics.matrix() if cam is not None else None,
+            "T": np.array(cam.T_world_camera) if cam is not None else None,
+            "rings": rings,
+            "tips": tips,
+            "pegs": dict(sa.pegs) if sa is not None else {},
+            "cloud": pts,
+            "cloud_rgb": cols,
+            "wall": round(time.perf_counter() - self.episode.log._wall0, 4),
+            "t": sup.clock.time,
+            "label": "live" if not sup.starting_up else "calibration at start",
+        }
         self.server.publish_frame(payload, sup.clock.time)
 
     def _record_frame(self, msg: dict) -> None:
@@ -187,11 +201,17 @@ def encode_frame(p: dict) -> dict:
     rgb = p["rgb"]
     if p["K"] is not None:
         rgb = annotate_frame(rgb, p["K"], p["T"], {c: _Sighting(*v) for c, v in p["rings"].items()}, p["t"], p["label"])
-    data = {"jpeg": jpeg_base64(rgb), "width": int(rgb.shape[1]), "height": int(rgb.shape[0]),
-            "rings": {c: {"centre": np.round(v[0], 5).tolist(), "normal": np.round(v[1], 4).tolist()}
-                      for c, v in p["rings"].items()},
-            "tips": {a: np.round(v, 5).tolist() for a, v in p["tips"].items()},
-            "pegs": {k: [round(float(x), 5), round(float(y), 5)] for k, (x, y) in p["pegs"].items()}}
+    data = {
+        "jpeg": jpeg_base64(rgb),
+        "width": int(rgb.shape[1]),
+        "height": int(rgb.shape[0]),
+        "rings": {
+            c: {"centre": np.round(v[0], 5).tolist(), "normal": np.round(v[1], 4).tolist()}
+            for c, v in p["rings"].items()
+        },
+        "tips": {a: np.round(v, 5).tolist() for a, v in p["tips"].items()},
+        "pegs": {k: [round(float(x), 5), round(float(y), 5)] for k, (x, y) in p["pegs"].items()},
+    }
     if p["cloud"] is not None:
         data["cloud"] = np.round(np.asarray(p["cloud"], float).ravel(), 4).tolist()
         cols = np.asarray(p["cloud_rgb"], float)

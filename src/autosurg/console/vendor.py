@@ -39,8 +39,13 @@ def vendor(force: bool = False) -> Path:
     if npm is None:
         raise SystemExit("npm is missing: install Debian's npm package to vendor three.js for the console's 3D view.")
     with tempfile.TemporaryDirectory() as tmp:
-        subprocess.run([npm, "pack", f"three@{THREE_VERSION}", "--silent"], cwd=tmp, check=True,
-                       stdout=subprocess.DEVNULL, timeout=600)
+        subprocess.run(
+            [npm, "pack", f"three@{THREE_VERSION}", "--silent"],
+            cwd=tmp,
+            check=True,
+            stdout=subprocess.DEVNULL,
+            timeout=600,
+        )
         with tarfile.open(Path(tmp) / f"three-{THREE_VERSION}.tgz") as tar:
             for member, dest in FILES.items():
                 out = VENDOR / dest

@@ -26,7 +26,22 @@ from .records import Outcome, SupervisorConfig, action_why
 from .supervisor import Supervisor
 
 __all__ = [
-    "BudgetExceeded", "DEFAULT_FAULTS", "Episode", "EpisodeLog", "EpisodeResult", "Outcome", "RunFailure", "Supervisor",
-    "SupervisorConfig", "action_why", "check_out_dir", "default_faults", "gesture_library", "judge", "parse_faults",
-    "prepare_episode", "read_log", "run_episode",
+    "BudgetExceeded",
+    "DEFAULT_FAULTS",
+    "Episode",
+    "EpisodeLog",
+    "EpisodeResult",
+    "Outcome",
+    "RunFailure",
+    "Supervisor",
+    "SupervisorConfig",
+    "action_why",
+    "check_out_dir",
+    "default_faults",
+    "gesture_library",
+    "judge",
+    "parse_faults",
+    "prepare_episode",
+    "read_log",
+    "run_episode",
 ]

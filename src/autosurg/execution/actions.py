@@ -10,21 +10,49 @@ held, no grasp is reachable) gives a :class:`autosurg.awareness.Failure` instead
 from __future__ import annotations
 
 import math
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
 from autosurg.awareness import (
-    Failure, check_carry, check_grasp, check_move_peg, check_move_ring, check_placement, extraction_target, grasp_target,
-    grasp_transform, handover_targets, opposite_grasp, peg_target, ring_on_peg,
+    Failure,
+    check_carry,
+    check_grasp,
+    check_move_peg,
+    check_move_ring,
+    check_placement,
+    extraction_target,
+    grasp_target,
+    grasp_transform,
+    handover_targets,
+    opposite_grasp,
+    peg_target,
+    ring_on_peg,
 )
 from autosurg.awareness.situation import HOLD_ANGLE
 from autosurg.world import other_arm
 from autosurg.world.scenario import PEG_HEIGHT
 
 from .corrections import (
-    BOARD_LOWERING, MIN_ANGLE_CHANGE, MIN_COMMAND_CHANGE, ON_BOARD_HEIGHT, ONLINE_AGREEMENT, ONLINE_FRAMES, ONLINE_RANGE,
-    ONLINE_RATE, ONLINE_STEP, GraspAttempt, bounded, choose_grasp, closed_on_nothing, command_difference, handover_turn, lowering_after, rate_limited, shifted,
+    BOARD_LOWERING,
+    MIN_ANGLE_CHANGE,
+    MIN_COMMAND_CHANGE,
+    ON_BOARD_HEIGHT,
+    ONLINE_AGREEMENT,
+    ONLINE_FRAMES,
+    ONLINE_RANGE,
+    ONLINE_RATE,
+    ONLINE_STEP,
+    GraspAttempt,
+    bounded,
+    choose_grasp,
+    closed_on_nothing,
+    command_difference,
+    handover_turn,
+    lowering_after,
+    rate_limited,
+    shifted,
 )
 from .executors import JawExecutor, LineExecutor, MotionExecutor, Sequence
 
@@ -76,15 +104,22 @@ def above_peg(T_grasp: np.ndarray, clear: float = ABOVE_PEG_CLEAR) -> np.ndarray
     return T
 
 
-def approach_beside_peg(arm: Any, dmp: Any, goal: Callable[[], np.ndarray], obstacles: list, label: str,
-                        timing: Any = None) -> Sequence:
+def approach_beside_peg(
+    arm: Any, dmp: Any, goal: Callable[[], np.ndarray], obstacles: list, label: str, timing: Any = None
+) -> Sequence:
     """The approach to a grasp beside a peg: the gesture to :func:`above_peg` of the goal,
     then straight down to the goal (a line following the goal's position, which an online
     correction may move). ``goal`` () -> (4, 4) tool pose; ``timing`` an ArmTiming or None
     (then the line lasts :data:`DESCENT_S`)."""
     ex_over = MotionExecutor(arm, dmp, lambda: above_peg(goal()), obstacles, label, timing=timing)
-    ex_down = LineExecutor(arm, goal, None if timing is not None else DESCENT_S, f"{label}: down beside the peg",
-                           timing=timing, follow=True)
+    ex_down = LineExecutor(
+        arm,
+        goal,
+        None if timing is not None else DESCENT_S,
+        f"{label}: down beside the peg",
+        timing=timing,
+        follow=True,
+    )
     return Sequence([ex_over, ex_down])
 
 
@@ -114,9 +149,16 @@ class ActionRun:
         scheduler runs it in the background, unless the action needed it (``retreated``)
     """
 
-    def __init__(self, action: Any, executors: list, check: Callable[[], Failure | None] | None = None,
-                 finish: Callable[[bool], Any] | None = None, helper: Any = None,
-                 needs_frame: bool = False, retreat: Callable[[], Any] | None = None) -> None:
+    def __init__(
+        self,
+        action: Any,
+        executors: list,
+        check: Callable[[], Failure | None] | None = None,
+        finish: Callable[[bool], Any] | None = None,
+        helper: Any = None,
+        needs_frame: bool = False,
+        retreat: Callable[[], Any] | None = None,
+    ) -> None:
         self.action, self.executors, self.check, self.finish = action, executors, check, finish
         self.helper, self.needs_frame, self.retreat = helper, needs_frame, retreat
         self.retreated = False
@@ -144,8 +186,12 @@ class ActionRun:
                 sup.request_frame(t + FRAME_RETRY_S)  # the last frame was dropped: try again soon
                 return None
             # judging from a sighting older than the action would be judging the past
-            return Failure("unverified", self.action.atom, f"no camera frame in the {FRAME_WAIT_S:g} s after "
-                                                           f"{self.action.atom} to check its outcome.", t)
+            return Failure(
+                "unverified",
+                self.action.atom,
+                f"no camera frame in the {FRAME_WAIT_S:g} s after {self.action.atom} to check its outcome.",
+                t,
+            )
         final = self.retreat is None or self.retreated
         verdict = self.finish(final) if self.finish is not None else None
         if verdict == UNDECIDED and not final:
@@ -179,8 +225,11 @@ class OnlineCorrection:
         if self.wanted is not None:  # one call per control cycle: the goal moves at ONLINE_RATE
             attempt.applied_offset = rate_limited(attempt.applied_offset, self.wanted, ONLINE_RATE * sup.clock.dt)
         cmd = shifted(T, attempt.applied_offset)
-        if (not self.settled and self.tries < ONLINE_FRAMES
-                and np.linalg.norm(sup.sa.arms[self.arm].tip[:3, 3] - cmd[:3, 3]) < ONLINE_RANGE):
+        if (
+            not self.settled
+            and self.tries < ONLINE_FRAMES
+            and np.linalg.norm(sup.sa.arms[self.arm].tip[:3, 3] - cmd[:3, 3]) < ONLINE_RANGE
+        ):
             sup.request_frame(now)
             if now > self.seen_t and sup.sa.frame_time >= now:
                 self.tries += 1
@@ -189,8 +238,11 @@ class OnlineCorrection:
                 if seen is not None:
                     wanted = bounded(seen.offset)
                     # settled: two sightings agree and the goal has caught up (frames cost time)
-                    self.settled = bool(self.wanted is not None and np.linalg.norm(wanted - self.wanted) < ONLINE_AGREEMENT
-                                        and np.linalg.norm(wanted - attempt.applied_offset) <= ONLINE_STEP)
+                    self.settled = bool(
+                        self.wanted is not None
+                        and np.linalg.norm(wanted - self.wanted) < ONLINE_AGREEMENT
+                        and np.linalg.norm(wanted - attempt.applied_offset) <= ONLINE_STEP
+                    )
                     self.wanted = wanted
                     attempt.seen, attempt.frames = seen, attempt.frames + 1
                     sup.grasps.offsets[self.arm] = wanted
@@ -221,8 +273,13 @@ class ActionBuilder:
                 return Failure("ring_fallen", act.atom, f"{arm_name} does not hold the {ring} ring.", t)
             T_tip_ring = sa.T_tip_ring[arm_name]
             timing = self.sup.timing.get(arm_name)
-            ex = LineExecutor(self.sup.arms[arm_name], lambda: extraction_target(sa.arms[arm_name].tip, T_tip_ring),
-                              None if timing is not None else EXTRACT_S, act.atom, timing=timing)
+            ex = LineExecutor(
+                self.sup.arms[arm_name],
+                lambda: extraction_target(sa.arms[arm_name].tip, T_tip_ring),
+                None if timing is not None else EXTRACT_S,
+                act.atom,
+                timing=timing,
+            )
             return ActionRun(act, [ex], check=lambda: check_carry(sa, act.atom, arm_name, ring))
         if kind == "move_peg":
             peg = args[2]
@@ -231,9 +288,17 @@ class ActionBuilder:
                 return Failure("ring_fallen", act.atom, f"{arm_name} holds no ring to place.", t)
             if peg not in sa.pegs:
                 return Failure("peg_not_seen", act.atom, f"the {peg} peg was not found by perception.", t)
-            goal = peg_target(sa.pegs[peg], sa.arms[arm_name].tip, sa.T_tip_ring[arm_name], reach=self.sup.reach.get(arm_name))
-            ex = MotionExecutor(self.sup.arms[arm_name], self.sup.dmps[arm_name]["move_peg"], lambda: goal,
-                                self.sup.obstacles_except({peg}), act.atom, timing=self.sup.timing.get(arm_name))
+            goal = peg_target(
+                sa.pegs[peg], sa.arms[arm_name].tip, sa.T_tip_ring[arm_name], reach=self.sup.reach.get(arm_name)
+            )
+            ex = MotionExecutor(
+                self.sup.arms[arm_name],
+                self.sup.dmps[arm_name]["move_peg"],
+                lambda: goal,
+                self.sup.obstacles_except({peg}),
+                act.atom,
+                timing=self.sup.timing.get(arm_name),
+            )
             return ActionRun(act, [ex], check=lambda: check_move_peg(sa, act.atom, arm_name, ring, peg))
         if kind == "move_center":
             return self._move_center(act, arm_name)
@@ -276,14 +341,22 @@ class ActionBuilder:
         if seen is None:
             return
         self.sup.log.write(
-            "correction", self.sup.clock.time, kind="online", atom=atom, arm=attempt.arm, ring=attempt.ring,
+            "correction",
+            self.sup.clock.time,
+            kind="online",
+            atom=atom,
+            arm=attempt.arm,
+            ring=attempt.ring,
             measured={**seen.to_json(), "frames": attempt.frames},
-            changed={"goal_shift_mm": [round(-float(v) * 1000, 2) for v in attempt.applied_offset],
-                     "goal_shift_norm_mm": round(float(np.linalg.norm(attempt.applied_offset)) * 1000, 2),
-                     "from_prior_mm": round(float(np.linalg.norm(attempt.prior_offset)) * 1000, 2)},
+            changed={
+                "goal_shift_mm": [round(-float(v) * 1000, 2) for v in attempt.applied_offset],
+                "goal_shift_norm_mm": round(float(np.linalg.norm(attempt.applied_offset)) * 1000, 2),
+                "from_prior_mm": round(float(np.linalg.norm(attempt.prior_offset)) * 1000, 2),
+            },
             message=f"the camera saw {attempt.arm}'s tool {np.linalg.norm(seen.offset) * 1000:.1f} mm from where its "
-                    f"kinematics put it; the grasp goal was moved {np.linalg.norm(attempt.applied_offset) * 1000:.1f} mm "
-                    f"to make up for it.")
+            f"kinematics put it; the grasp goal was moved {np.linalg.norm(attempt.applied_offset) * 1000:.1f} mm "
+            f"to make up for it.",
+        )
 
     def after_failed_grasp(self, failure: Failure) -> None:
         """After a failed grasp and re-sensing: note where the ring is now (the evidence of
@@ -312,21 +385,43 @@ class ActionBuilder:
         clear = sup.grasp_clear.get(arm_name)
 
         def choose(can_reach: Any) -> Any:
-            return choose_grasp(T_ring[:3, 3], T_ring[:3, 2], sa.pegs, points, can_reach, prior, earlier, HOLD_ANGLE,
-                                own_peg=on, base_lowering=base_lowering)
+            return choose_grasp(
+                T_ring[:3, 3],
+                T_ring[:3, 2],
+                sa.pegs,
+                points,
+                can_reach,
+                prior,
+                earlier,
+                HOLD_ANGLE,
+                own_peg=on,
+                base_lowering=base_lowering,
+            )
 
         # a grasp at which the instrument's shaft or wrist would brush a peg comes last
         choice = None if clear is None else choose(lambda T: (reach is None or reach(T)) and clear(T, sa.pegs))
         instrument_clear = choice is not None
         choice = choice or choose(reach)
         if choice is None:
-            why = (f"no grasp of the {ring} ring is within {arm_name}'s joint limits" if not earlier else
-                   f"no grasp of the {ring} ring within {arm_name}'s joint limits and clear of the pegs is "
-                   f"{math.degrees(MIN_ANGLE_CHANGE):.0f} deg and {MIN_COMMAND_CHANGE * 1000:.0f} mm from each of the "
-                   f"{len(earlier)} failed attempts")
+            why = (
+                f"no grasp of the {ring} ring is within {arm_name}'s joint limits"
+                if not earlier
+                else f"no grasp of the {ring} ring within {arm_name}'s joint limits and clear of the pegs is "
+                f"{math.degrees(MIN_ANGLE_CHANGE):.0f} deg and {MIN_COMMAND_CHANGE * 1000:.0f} mm from each of the "
+                f"{len(earlier)} failed attempts"
+            )
             return Failure("ring_unreachable", act.atom, why + ".", sup.clock.time)
-        attempt = GraspAttempt(ring, arm_name, choice.angle, T_ring[:3, 3].copy(), T_ring[:3, 2].copy(), choice.command,
-                               lowering=choice.lowering, prior_offset=prior.copy(), applied_offset=prior.copy())
+        attempt = GraspAttempt(
+            ring,
+            arm_name,
+            choice.angle,
+            T_ring[:3, 3].copy(),
+            T_ring[:3, 2].copy(),
+            choice.command,
+            lowering=choice.lowering,
+            prior_offset=prior.copy(),
+            applied_offset=prior.copy(),
+        )
         self.pending[arm_name] = attempt
         if earlier:
             self._log_retry(act.atom, attempt, earlier, choice.difference)
@@ -357,19 +452,40 @@ class ActionBuilder:
         p = choice.target[:3, 3]
         # pegs beside the grasp point (the one the ring sits on, one it leans on) stay
         # obstacles with a small margin: the usual one would hold the tool off the goal
-        beside = {peg for peg, xy in sa.pegs.items()
-                  if math.hypot(p[0] - xy[0], p[1] - xy[1]) < BESIDE_PEG and p[2] < PEG_HEIGHT}
+        beside = {
+            peg
+            for peg, xy in sa.pegs.items()
+            if math.hypot(p[0] - xy[0], p[1] - xy[1]) < BESIDE_PEG and p[2] < PEG_HEIGHT
+        }
         tight = beside | ({on} if on else set())
         if tight and p[2] < PEG_HEIGHT:
-            ex = approach_beside_peg(sup.arms[arm_name], sup.dmps[arm_name]["move_ring"], goal,
-                                     sup.obstacles_except(set(), tight=tight), act.atom, timing=sup.timing.get(arm_name))
+            ex = approach_beside_peg(
+                sup.arms[arm_name],
+                sup.dmps[arm_name]["move_ring"],
+                goal,
+                sup.obstacles_except(set(), tight=tight),
+                act.atom,
+                timing=sup.timing.get(arm_name),
+            )
         else:
-            ex = MotionExecutor(sup.arms[arm_name], sup.dmps[arm_name]["move_ring"], goal,
-                                sup.obstacles_except(set(), tight=tight), act.atom, timing=sup.timing.get(arm_name))
-        sup.log.write("target", sup.clock.time, atom=act.atom, grasp_angle_deg=round(math.degrees(choice.angle), 1),
-                      grasp_point_mm=[round(float(v) * 1000, 2) for v in choice.target[:3, 3]],
-                      offset_applied_mm=[round(float(v) * 1000, 2) for v in prior], attempt=len(earlier) + 1,
-                      instrument_clear_of_pegs=instrument_clear if clear is not None else None)
+            ex = MotionExecutor(
+                sup.arms[arm_name],
+                sup.dmps[arm_name]["move_ring"],
+                goal,
+                sup.obstacles_except(set(), tight=tight),
+                act.atom,
+                timing=sup.timing.get(arm_name),
+            )
+        sup.log.write(
+            "target",
+            sup.clock.time,
+            atom=act.atom,
+            grasp_angle_deg=round(math.degrees(choice.angle), 1),
+            grasp_point_mm=[round(float(v) * 1000, 2) for v in choice.target[:3, 3]],
+            offset_applied_mm=[round(float(v) * 1000, 2) for v in prior],
+            attempt=len(earlier) + 1,
+            instrument_clear_of_pegs=instrument_clear if clear is not None else None,
+        )
         return ActionRun(act, [ex], check=lambda: check_move_ring(sa, act.atom, arm_name, ring, planned_peg=on))
 
     def _log_retry(self, atom: str, attempt: GraspAttempt, earlier: list[GraspAttempt], difference: float) -> None:
@@ -380,9 +496,12 @@ class ActionBuilder:
             "failed_attempts": len(earlier),
             "jaw_at_close_deg": None if last.jaw is None else round(math.degrees(last.jaw), 1),
             "closed_on_nothing": bool(last.jaw is not None and last.jaw < HOLD_ANGLE),
-            "tool_at_close_mm": None if last.measured is None else [round(float(v) * 1000, 2) for v in last.measured[:3, 3]],
-            "tool_from_command_mm": None if last.measured is None else round(
-                float(np.linalg.norm(last.measured[:3, 3] - last.command[:3, 3])) * 1000, 2),
+            "tool_at_close_mm": None
+            if last.measured is None
+            else [round(float(v) * 1000, 2) for v in last.measured[:3, 3]],
+            "tool_from_command_mm": None
+            if last.measured is None
+            else round(float(np.linalg.norm(last.measured[:3, 3] - last.command[:3, 3])) * 1000, 2),
             "ring_moved_mm": None if moved is None else round(moved * 1000, 2),
             "tool_offset_seen": None if last.seen is None else last.seen.to_json(),
         }
@@ -393,13 +512,21 @@ class ActionBuilder:
             "command_difference_mm": round(difference * 1000, 2),
             "min_command_difference_mm": MIN_COMMAND_CHANGE * 1000,
         }
-        self.sup.log.write("correction", self.sup.clock.time, kind="retry", atom=atom, arm=attempt.arm, ring=attempt.ring,
-                           measured=measured, changed=changed,
-                           message=f"retry {len(earlier) + 1} of the {attempt.ring} ring: grasp at "
-                                   f"{math.degrees(attempt.angle):.0f} deg instead of {math.degrees(last.angle):.0f} deg, "
-                                   f"{np.linalg.norm(attempt.applied_offset) * 1000:.1f} mm tool offset made up for, "
-                                   f"{attempt.lowering * 1000:.1f} mm lower; the command is {difference * 1000:.1f} mm from "
-                                   f"every earlier one.")
+        self.sup.log.write(
+            "correction",
+            self.sup.clock.time,
+            kind="retry",
+            atom=atom,
+            arm=attempt.arm,
+            ring=attempt.ring,
+            measured=measured,
+            changed=changed,
+            message=f"retry {len(earlier) + 1} of the {attempt.ring} ring: grasp at "
+            f"{math.degrees(attempt.angle):.0f} deg instead of {math.degrees(last.angle):.0f} deg, "
+            f"{np.linalg.norm(attempt.applied_offset) * 1000:.1f} mm tool offset made up for, "
+            f"{attempt.lowering * 1000:.1f} mm lower; the command is {difference * 1000:.1f} mm from "
+            f"every earlier one.",
+        )
 
     def _move_center(self, act: Any, main: str) -> ActionRun | Failure:
         sup, sa = self.sup, self.sup.sa
@@ -408,8 +535,14 @@ class ActionBuilder:
             return Failure("ring_fallen", act.atom, f"{main} holds no ring to bring to the centre.", sup.clock.time)
         free = other_arm(main)
         T_main, T_free, T_ring_planned = handover_targets(sup.arm_sides[main], sa.arms[main].tip, sa.T_tip_ring[main])
-        ex_main = MotionExecutor(sup.arms[main], sup.dmps[main]["move_center"], lambda: T_main,
-                                 sup.obstacles_except(set()), act.atom, timing=sup.timing.get(main))
+        ex_main = MotionExecutor(
+            sup.arms[main],
+            sup.dmps[main]["move_center"],
+            lambda: T_main,
+            sup.obstacles_except(set()),
+            act.atom,
+            timing=sup.timing.get(main),
+        )
         state = {"T": T_free, "final": False}
         # a hand-over grasp that failed before: the free arm's approach is corrected online and
         # lowered after jaws that closed on nothing; it is not turned to another point of the
@@ -418,13 +551,26 @@ class ActionBuilder:
         earlier = [a for a in sup.grasps.earlier(ring) if a.arm == free and a.handover]
         turn = handover_turn(len(earlier)) if HANDOVER_TURN else 0.0
         if turn is None:
-            return Failure("ring_unreachable", act.atom, f"{free} failed {len(earlier)} hand-over grasps of the {ring} ring "
-                                                         f"and has no grasp point left that differs from every one.",
-                           sup.clock.time)
+            return Failure(
+                "ring_unreachable",
+                act.atom,
+                f"{free} failed {len(earlier)} hand-over grasps of the {ring} ring "
+                f"and has no grasp point left that differs from every one.",
+                sup.clock.time,
+            )
         lower = lowering_after(earlier, HOLD_ANGLE)
-        attempt = GraspAttempt(ring, free, turn, np.zeros(3), np.array([0.0, 0.0, 1.0]), T_free, lowering=lower,
-                               prior_offset=sup.grasps.offset(free).copy(), applied_offset=sup.grasps.offset(free).copy(),
-                               handover=True)
+        attempt = GraspAttempt(
+            ring,
+            free,
+            turn,
+            np.zeros(3),
+            np.array([0.0, 0.0, 1.0]),
+            T_free,
+            lowering=lower,
+            prior_offset=sup.grasps.offset(free).copy(),
+            applied_offset=sup.grasps.offset(free).copy(),
+            handover=True,
+        )
         self.pending[free] = attempt
         online = OnlineCorrection(sup, free, attempt)
 
@@ -437,28 +583,48 @@ class ActionBuilder:
                 if seen or sup.clock.time - ex_main.done_at > HANDOVER_FRAME_WAIT_S:
                     T = opposite_grasp(s.transform(), sa.arms[main].tip, turn=turn) if seen else state["T"]
                     T[:3, 3] += lower * T[:3, 2]  # tool z is the approach: lower along it
-                    sup.log.write("target", sup.clock.time, atom=f"{free} to the hand-over ({act.atom})", ring_seen=seen,
-                                  correction_mm=round(float(np.linalg.norm(T[:3, 3] - state["T"][:3, 3])) * 1000, 2),
-                                  grasp_point_mm=[round(float(v) * 1000, 2) for v in T[:3, 3]],
-                                  turn_deg=round(math.degrees(turn), 1), lowered_mm=round(lower * 1000, 2),
-                                  attempt=len(earlier) + 1)
+                    sup.log.write(
+                        "target",
+                        sup.clock.time,
+                        atom=f"{free} to the hand-over ({act.atom})",
+                        ring_seen=seen,
+                        correction_mm=round(float(np.linalg.norm(T[:3, 3] - state["T"][:3, 3])) * 1000, 2),
+                        grasp_point_mm=[round(float(v) * 1000, 2) for v in T[:3, 3]],
+                        turn_deg=round(math.degrees(turn), 1),
+                        lowered_mm=round(lower * 1000, 2),
+                        attempt=len(earlier) + 1,
+                    )
                     state["T"], state["final"] = T, True
                     Tr = s.transform() if seen else T_ring_planned
                     attempt.centre, attempt.normal = Tr[:3, 3].copy(), Tr[:3, 2].copy()
                     if earlier:
                         diff = command_difference(shifted(T, attempt.applied_offset), Tr[:3, 3], Tr[:3, 2], earlier)
-                        sup.log.write("correction", sup.clock.time, kind="retry", atom=act.atom, arm=free, ring=ring,
-                                      measured={"failed_attempts": len(earlier), "handover": True,
-                                                "jaw_at_close_deg": round(math.degrees(earlier[-1].jaw or 0.0), 1),
-                                                "closed_on_nothing": closed_on_nothing(earlier[-1], HOLD_ANGLE)},
-                                      changed={"grasp_angle_deg": [round(math.degrees(earlier[-1].angle), 1),
-                                                                   round(math.degrees(turn), 1)],
-                                               "offset_applied_mm": [round(float(v) * 1000, 2) for v in attempt.applied_offset],
-                                               "lowered_mm": round(lower * 1000, 2),
-                                               "command_difference_mm": round(diff * 1000, 2),
-                                               "min_command_difference_mm": MIN_COMMAND_CHANGE * 1000},
-                                      message=f"hand-over retry {len(earlier) + 1}: {free} grasps {math.degrees(turn):.0f} deg "
-                                              f"from the point opposite {main}'s jaws, {lower * 1000:.1f} mm lower.")
+                        sup.log.write(
+                            "correction",
+                            sup.clock.time,
+                            kind="retry",
+                            atom=act.atom,
+                            arm=free,
+                            ring=ring,
+                            measured={
+                                "failed_attempts": len(earlier),
+                                "handover": True,
+                                "jaw_at_close_deg": round(math.degrees(earlier[-1].jaw or 0.0), 1),
+                                "closed_on_nothing": closed_on_nothing(earlier[-1], HOLD_ANGLE),
+                            },
+                            changed={
+                                "grasp_angle_deg": [
+                                    round(math.degrees(earlier[-1].angle), 1),
+                                    round(math.degrees(turn), 1),
+                                ],
+                                "offset_applied_mm": [round(float(v) * 1000, 2) for v in attempt.applied_offset],
+                                "lowered_mm": round(lower * 1000, 2),
+                                "command_difference_mm": round(diff * 1000, 2),
+                                "min_command_difference_mm": MIN_COMMAND_CHANGE * 1000,
+                            },
+                            message=f"hand-over retry {len(earlier) + 1}: {free} grasps {math.degrees(turn):.0f} deg "
+                            f"from the point opposite {main}'s jaws, {lower * 1000:.1f} mm lower.",
+                        )
                 else:
                     sup.request_frame(sup.clock.time)
             return state["final"]
@@ -475,10 +641,22 @@ class ActionBuilder:
             return wait_at
 
         timing = sup.timing.get(free)
-        ex_wait = MotionExecutor(sup.arms[free], sup.dmps[free]["move_ring"], standoff, sup.obstacles_except(set()),
-                                 f"{free} to the hand-over", timing=timing, goal_final=arrived)
-        ex_descend = LineExecutor(sup.arms[free], lambda: online(state["T"]), None if timing is not None else HANDOVER_DESCENT_S,
-                                  f"{free} descends to the ring", timing=timing)
+        ex_wait = MotionExecutor(
+            sup.arms[free],
+            sup.dmps[free]["move_ring"],
+            standoff,
+            sup.obstacles_except(set()),
+            f"{free} to the hand-over",
+            timing=timing,
+            goal_final=arrived,
+        )
+        ex_descend = LineExecutor(
+            sup.arms[free],
+            lambda: online(state["T"]),
+            None if timing is not None else HANDOVER_DESCENT_S,
+            f"{free} descends to the ring",
+            timing=timing,
+        )
         ex_free = Sequence([ex_wait, ex_descend])
         return ActionRun(act, [ex_main, ex_free], check=lambda: check_carry(sa, act.atom, main, ring), helper=ex_free)
 
@@ -489,9 +667,15 @@ class ActionBuilder:
         placing = None
         if ring is not None and sa.holder(ring) == arm_name and len([a for a, r in sa.held.items() if r == ring]) == 1:
             T_ring = sa.predicted_ring(arm_name)
-            near = min(sa.pegs, key=lambda p: math.hypot(T_ring[0, 3] - sa.pegs[p][0], T_ring[1, 3] - sa.pegs[p][1]),
-                       default=None)
-            if near is not None and math.hypot(T_ring[0, 3] - sa.pegs[near][0], T_ring[1, 3] - sa.pegs[near][1]) < 0.004:
+            near = min(
+                sa.pegs,
+                key=lambda p: math.hypot(T_ring[0, 3] - sa.pegs[p][0], T_ring[1, 3] - sa.pegs[p][1]),
+                default=None,
+            )
+            if (
+                near is not None
+                and math.hypot(T_ring[0, 3] - sa.pegs[near][0], T_ring[1, 3] - sa.pegs[near][1]) < 0.004
+            ):
                 placing = near
 
         def lift() -> np.ndarray:
@@ -500,13 +684,20 @@ class ActionBuilder:
             return T
 
         timing = sup.timing.get(arm_name)
-        parts = [JawExecutor(arm, False, act.atom, until=RELEASE_CLEAR_ANGLE),
-                 LineExecutor(arm, lift, None if timing is not None else RETREAT_LIFT_S, f"{arm_name} lifts", timing=timing)]
+        parts = [
+            JawExecutor(arm, False, act.atom, until=RELEASE_CLEAR_ANGLE),
+            LineExecutor(arm, lift, None if timing is not None else RETREAT_LIFT_S, f"{arm_name} lifts", timing=timing),
+        ]
         seq = Sequence(parts, on_done={0: lambda: sa.mark_release(arm_name)})
 
         def home() -> LineExecutor:
-            return LineExecutor(arm, sup.homes[arm_name], None if timing is not None else RETREAT_HOME_S,
-                                f"{arm_name} returns home", timing=timing)
+            return LineExecutor(
+                arm,
+                sup.homes[arm_name],
+                None if timing is not None else RETREAT_HOME_S,
+                f"{arm_name} returns home",
+                timing=timing,
+            )
 
         if placing is None:
             return ActionRun(act, [seq], retreat=home)
@@ -524,6 +715,20 @@ class ActionBuilder:
 
 
 __all__ = [
-    "ABOVE_PEG_CLEAR", "ActionBuilder", "DESCENT_S", "above_peg", "approach_beside_peg", "ActionRun", "EXTRACT_S", "HANDOVER_DESCENT_S", "HANDOVER_FRAME_WAIT_S", "HANDOVER_STANDOFF", "RELEASE_CLEAR_ANGLE", "RETREAT_HOME_S",
-    "RETREAT_LIFT", "RETREAT_LIFT_S", "UNDECIDED", "handover_standoff",
+    "ABOVE_PEG_CLEAR",
+    "ActionBuilder",
+    "DESCENT_S",
+    "above_peg",
+    "approach_beside_peg",
+    "ActionRun",
+    "EXTRACT_S",
+    "HANDOVER_DESCENT_S",
+    "HANDOVER_FRAME_WAIT_S",
+    "HANDOVER_STANDOFF",
+    "RELEASE_CLEAR_ANGLE",
+    "RETREAT_HOME_S",
+    "RETREAT_LIFT",
+    "RETREAT_LIFT_S",
+    "UNDECIDED",
+    "handover_standoff",
 ]

@@ -59,7 +59,7 @@ class ArmKinematics:
     name: str
     T_world_rcm: np.ndarray
     forward: Callable[[np.ndarray], np.ndarray]
-    inverse: Callable[[np.ndarray, "np.ndarray | None"], np.ndarray]
+    inverse: Callable[[np.ndarray, np.ndarray | None], np.ndarray]
     joint_limits: np.ndarray
     reach_error: type = InputError
     joint_speed: np.ndarray = field(default_factory=lambda: np.array([2.0, 2.0, 0.1, 4.0, 4.0, 4.0]))
@@ -88,8 +88,18 @@ def psm_kinematics(T_world_rcm: Mapping[str, np.ndarray]) -> dict[str, ArmKinema
     from autosurg.sim.kinematics import JOINT_LIMITS, IKError, forward_kinematics, inverse_kinematics
     from autosurg.sim.world import JOINT_SPEED
 
-    return {a: ArmKinematics(a, np.asarray(T, float).copy(), forward_kinematics, inverse_kinematics, np.array(JOINT_LIMITS),
-                             IKError, np.array(JOINT_SPEED)) for a, T in T_world_rcm.items()}
+    return {
+        a: ArmKinematics(
+            a,
+            np.asarray(T, float).copy(),
+            forward_kinematics,
+            inverse_kinematics,
+            np.array(JOINT_LIMITS),
+            IKError,
+            np.array(JOINT_SPEED),
+        )
+        for a, T in T_world_rcm.items()
+    }
 
 
 @dataclass(frozen=True)
@@ -115,7 +125,9 @@ class ArmCorrection:
     def tip(self, kin: ArmKinematics, q: np.ndarray) -> np.ndarray:
         """Corrected ``T_world_tip`` (4, 4) at settled joint readings ``q`` (6,), the joints
         having last moved in ``direction``."""
-        return self.T_world_rcm @ kin.forward(np.asarray(q, float) + self.joint_offsets - self.half_play * np.sign(self.direction))
+        return self.T_world_rcm @ kin.forward(
+            np.asarray(q, float) + self.joint_offsets - self.half_play * np.sign(self.direction)
+        )
 
 
 class CorrectedArm:
@@ -131,7 +143,9 @@ class CorrectedArm:
 
     def __init__(self, arm, correction: ArmCorrection, kinematics: ArmKinematics) -> None:
         if not callable(getattr(arm, "measured_joints", None)):
-            raise InputError(f"Arm {getattr(arm, 'name', arm)!r} cannot be corrected: it does not report its joints (measured_joints).")
+            raise InputError(
+                f"Arm {getattr(arm, 'name', arm)!r} cannot be corrected: it does not report its joints (measured_joints)."
+            )
         self.name = arm.name
         self.arm = arm
         self.correction = correction
@@ -171,8 +185,10 @@ class CorrectedArm:
         try:
             q_true = self.kinematics.inverse(self._T_rcm_inv @ T, seed)
         except InputError as exc:
-            raise type(exc)(f"{self.name} (calibrated): pose at {np.round(T[:3, 3] * 1000, 1).tolist()} mm (world) is out of "
-                            f"reach: {str(exc).split(' is out of reach: ', 1)[-1]}") from None
+            raise type(exc)(
+                f"{self.name} (calibrated): pose at {np.round(T[:3, 3] * 1000, 1).tolist()} mm (world) is out of "
+                f"reach: {str(exc).split(' is out of reach: ', 1)[-1]}"
+            ) from None
         p = q_true - self._dq  # where each joint's end must be
         q = np.where(p > self._p + 1e-12, p + self._h, np.where(p < self._p - 1e-12, p - self._h, self._c))
         if np.any(q < self._lo - 1e-9) or np.any(q > self._hi + 1e-9):
@@ -180,7 +196,8 @@ class CorrectedArm:
             raise self.kinematics.reach_error(
                 f"{self.name} (calibrated): pose at {np.round(T[:3, 3] * 1000, 1).tolist()} mm (world) is out of reach: "
                 f"joint {j + 1} would need a reading of {q[j]:.4f}, outside [{self._lo[j]:.4f}, {self._hi[j]:.4f}] once its "
-                f"calibrated offset is taken off.")
+                f"calibrated offset is taken off."
+            )
         self._q_goal = q_true
         self._c, self._p = q, np.clip(self._p, q - self._h, q + self._h)
         return q

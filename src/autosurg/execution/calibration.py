@@ -43,15 +43,38 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from autosurg.perception.arm_calibration import (
-    PLAY_JOINTS, ArmView, BoardPlane, CalibrationRejected, JointCalibration, OffsetPrior, PlausibilityLimits,
-    plausibility_problems, solve_joint_calibration,
+    PLAY_JOINTS,
+    ArmView,
+    BoardPlane,
+    CalibrationRejected,
+    JointCalibration,
+    OffsetPrior,
+    PlausibilityLimits,
+    plausibility_problems,
+    solve_joint_calibration,
 )
-from autosurg.perception.handeye import MIN_POSES, SphereTarget, calibrate_hand_eye, camera_points, kabsch, target_centres, target_pose
+from autosurg.perception.handeye import (
+    MIN_POSES,
+    SphereTarget,
+    calibrate_hand_eye,
+    camera_points,
+    kabsch,
+    target_centres,
+    target_pose,
+)
 from autosurg.world import InputError
 
 from .arm_correction import ArmCorrection, ArmKinematics, CorrectedArm
 from .calibration_motion import (
-    MARGIN_KNOWN_PX, MARGIN_NOMINAL_PX, PoseChooser, approach, average_joints, capture, move, settle, task_check_joints,
+    MARGIN_KNOWN_PX,
+    MARGIN_NOMINAL_PX,
+    PoseChooser,
+    approach,
+    average_joints,
+    capture,
+    move,
+    settle,
+    task_check_joints,
 )
 from .errors import RunFailure
 
@@ -136,8 +159,10 @@ class Calibration:
     def wrap(self, arms: Mapping[str, Any]) -> dict[str, Any]:
         """The arms seen through their corrections (:class:`CorrectedArm`); arms without a
         correction are returned as they are."""
-        return {a: CorrectedArm(arm, self.corrections[a], self.kinematics[a]) if a in self.corrections else arm
-                for a, arm in arms.items()}
+        return {
+            a: CorrectedArm(arm, self.corrections[a], self.kinematics[a]) if a in self.corrections else arm
+            for a, arm in arms.items()
+        }
 
     def describe(self) -> dict[str, Any]:
         """Plain data for the episode log and the report: what was measured (views, residuals,
@@ -148,31 +173,48 @@ class Calibration:
         arms = {}
         for a, c in s.arms.items():
             arms[a] = {
-                "views": c.views, "spheres": c.spheres, "dropped_views": list(c.dropped),
-                "residual_rms_mm": round(c.rms * 1e3, 4), "residual_max_mm": round(c.max_residual * 1e3, 4),
-                "joint_offsets": _joint_dict(c.joint_offsets), "joint_offsets_sd": _joint_dict(c.joint_offsets_sd),
+                "views": c.views,
+                "spheres": c.spheres,
+                "dropped_views": list(c.dropped),
+                "residual_rms_mm": round(c.rms * 1e3, 4),
+                "residual_max_mm": round(c.max_residual * 1e3, 4),
+                "joint_offsets": _joint_dict(c.joint_offsets),
+                "joint_offsets_sd": _joint_dict(c.joint_offsets_sd),
                 "rcm_offset_mm": [round(float(v) * 1e3, 4) for v in c.rcm_offset],
                 "rcm_offset_sd_mm": [round(float(v) * 1e3, 4) for v in c.rcm_offset_sd],
                 "expected_tip_sd_mm": {"median": round(c.tip_sd[0] * 1e3, 4), "max": round(c.tip_sd[1] * 1e3, 4)},
-                "expected_tip_sd_vertical_mm": {"median": round(c.tip_sd_vertical[0] * 1e3, 4), "max": round(c.tip_sd_vertical[1] * 1e3, 4)},
+                "expected_tip_sd_vertical_mm": {
+                    "median": round(c.tip_sd_vertical[0] * 1e3, 4),
+                    "max": round(c.tip_sd_vertical[1] * 1e3, 4),
+                },
             }
         return {
             "measured": {
-                "views": dict(self.views), "poses_visited": self.visited, "unsettled": self.unsettled,
-                "board_plane": self.plane is not None, "hand_eye_rms_mm": round(self.hand_eye_rms * 1e3, 4),
-                "residual_rms_mm": round(s.rms * 1e3, 4), "arms": arms,
-                "camera_sd": {"rotation_deg": [round(float(np.degrees(v)), 5) for v in s.camera_sd[:3]],
-                              "position_mm": [round(float(v) * 1e3, 4) for v in s.camera_sd[3:]]},
-                "sim_time_s": round(self.sim_time_s, 3), "wall_time_s": round(self.wall_time_s, 3),
-                "solve_s": round(self.solve_s, 3), "seed": self.seed,
+                "views": dict(self.views),
+                "poses_visited": self.visited,
+                "unsettled": self.unsettled,
+                "board_plane": self.plane is not None,
+                "hand_eye_rms_mm": round(self.hand_eye_rms * 1e3, 4),
+                "residual_rms_mm": round(s.rms * 1e3, 4),
+                "arms": arms,
+                "camera_sd": {
+                    "rotation_deg": [round(float(np.degrees(v)), 5) for v in s.camera_sd[:3]],
+                    "position_mm": [round(float(v) * 1e3, 4) for v in s.camera_sd[3:]],
+                },
+                "sim_time_s": round(self.sim_time_s, 3),
+                "wall_time_s": round(self.wall_time_s, 3),
+                "solve_s": round(self.solve_s, 3),
+                "seed": self.seed,
             },
             "changed": {
-                "camera_pose": {"T_world_camera": np.round(s.T_world_camera, 6).tolist(),
-                                "moved_mm": round(float(np.linalg.norm(D[:3, 3])) * 1e3, 3),
-                                "turned_deg": round(float(np.degrees(Rotation.from_matrix(D[:3, :3]).magnitude())), 4)},
+                "camera_pose": {
+                    "T_world_camera": np.round(s.T_world_camera, 6).tolist(),
+                    "moved_mm": round(float(np.linalg.norm(D[:3, 3])) * 1e3, 3),
+                    "turned_deg": round(float(np.degrees(Rotation.from_matrix(D[:3, :3]).magnitude())), 4),
+                },
                 "corrections": sorted(self.corrections),
                 "note": "perception uses the calibrated camera pose; the listed arms are commanded and read through "
-                        "their kinematic correction (joint offsets and remote-centre offset above)",
+                "their kinematic correction (joint offsets and remote-centre offset above)",
             },
         }
 
@@ -180,8 +222,10 @@ class Calibration:
 def _joint_dict(v: np.ndarray) -> dict[str, float]:
     from autosurg.perception.arm_calibration import JOINT_LABELS
 
-    return {(f"{n}_mm" if i == 2 else f"{n}_deg"): round(float(v[i] * 1e3 if i == 2 else np.degrees(v[i])), 5)
-            for i, n in enumerate(JOINT_LABELS)}
+    return {
+        (f"{n}_mm" if i == 2 else f"{n}_deg"): round(float(v[i] * 1e3 if i == 2 else np.degrees(v[i])), 5)
+        for i, n in enumerate(JOINT_LABELS)
+    }
 
 
 def board_plane(points_camera: np.ndarray, X: np.ndarray, seed: int) -> BoardPlane | None:
@@ -196,12 +240,19 @@ def board_plane(points_camera: np.ndarray, X: np.ndarray, seed: int) -> BoardPla
     pts = points_camera[sel]
     if len(pts) > 20000:
         pts = pts[np.random.default_rng(seed).choice(len(pts), 20000, replace=False)]
-    plane = fit_base_plane(pts, seed=seed, up=X[:3, :3].T @ np.array([0.0, 0.0, 1.0]), max_tilt_deg=10.0, min_support=0.5)
+    plane = fit_base_plane(
+        pts, seed=seed, up=X[:3, :3].T @ np.array([0.0, 0.0, 1.0]), max_tilt_deg=10.0, min_support=0.5
+    )
     return None if plane is None else BoardPlane(plane.normal, plane.offset)
 
 
-def nominal_camera(views: list[ArmView], kinematics: Mapping[str, ArmKinematics], target: SphereTarget,
-                   Y: np.ndarray, rotation: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+def nominal_camera(
+    views: list[ArmView],
+    kinematics: Mapping[str, ArmKinematics],
+    target: SphereTarget,
+    Y: np.ndarray,
+    rotation: np.ndarray | None = None,
+) -> tuple[np.ndarray, float]:
     """``T_world_camera`` (4, 4) by absolute orientation (Kabsch) of every sphere seen against
     where the nominal kinematics put it, and the residual RMS (m): good to the arms' few
     millimetres of error once the views span the workspace. With ``rotation`` (3, 3) only
@@ -222,30 +273,45 @@ def nominal_camera(views: list[ArmView], kinematics: Mapping[str, ArmKinematics]
         X[:3, :3] = rotation
         X[:3, 3] = dst.mean(axis=0) - rotation @ src.mean(axis=0)
     r = src @ X[:3, :3].T + X[:3, 3] - dst
-    return X, float(np.sqrt(np.mean(r ** 2)))
+    return X, float(np.sqrt(np.mean(r**2)))
 
 
-def initial_camera(views: list[ArmView], kinematics: Mapping[str, ArmKinematics], target: SphereTarget,
-                   Y: np.ndarray) -> tuple[np.ndarray, float]:
+def initial_camera(
+    views: list[ArmView], kinematics: Mapping[str, ArmKinematics], target: SphereTarget, Y: np.ndarray
+) -> tuple[np.ndarray, float]:
     """The camera from the hand-eye solution of the first arm's views (its believed frame),
     or :func:`nominal_camera` when those views are too few or do not rotate enough; with
     its residual RMS (m)."""
     first = views[0].arm
     mine = [v for v in views if v.arm == first]
     try:
-        res = calibrate_hand_eye([kinematics[first].nominal_tip(v.joints) for v in mine],
-                                 [target_pose(dict(v.centres), target) for v in mine],
-                                 [dict(v.centres) for v in mine], target=target)
+        res = calibrate_hand_eye(
+            [kinematics[first].nominal_tip(v.joints) for v in mine],
+            [target_pose(dict(v.centres), target) for v in mine],
+            [dict(v.centres) for v in mine],
+            target=target,
+        )
         return res.T_world_camera, res.rms
     except InputError:
         return nominal_camera(views, kinematics, target, Y)
 
 
-def calibrate_at_start(arms: Mapping[str, Any], camera: Any, clock: Any, kinematics: Mapping[str, ArmKinematics], *,
-                       target: SphereTarget, T_tool_target: np.ndarray | None = None, seed: int = 0, log: Any = None,
-                       views_per_arm: int = VIEWS_PER_ARM, time_budget: float = TIME_BUDGET,
-                       prior: OffsetPrior | None = None, limits: PlausibilityLimits | None = None,
-                       return_to_start: bool = True) -> Calibration:
+def calibrate_at_start(
+    arms: Mapping[str, Any],
+    camera: Any,
+    clock: Any,
+    kinematics: Mapping[str, ArmKinematics],
+    *,
+    target: SphereTarget,
+    T_tool_target: np.ndarray | None = None,
+    seed: int = 0,
+    log: Any = None,
+    views_per_arm: int = VIEWS_PER_ARM,
+    time_budget: float = TIME_BUDGET,
+    prior: OffsetPrior | None = None,
+    limits: PlausibilityLimits | None = None,
+    return_to_start: bool = True,
+) -> Calibration:
     """Calibrate the camera and the arms of ``kinematics`` (each carrying ``target``) at the
     start of an episode (see the module docstring).
 
@@ -278,7 +344,9 @@ def calibrate_at_start(arms: Mapping[str, Any], camera: Any, clock: Any, kinemat
     names = list(kinematics)
     missing = [a for a in names if a not in arms]
     if missing or not names:
-        raise InputError(f"Expected a kinematic model for each arm to calibrate, all among the arms {sorted(arms)}, got {names}.")
+        raise InputError(
+            f"Expected a kinematic model for each arm to calibrate, all among the arms {sorted(arms)}, got {names}."
+        )
     if views_per_arm < MIN_POSES:
         raise InputError(f"Expected at least {MIN_POSES} views per arm, got {views_per_arm}.")
     Y = np.eye(4) if T_tool_target is None else np.asarray(T_tool_target, float)
@@ -288,7 +356,9 @@ def calibrate_at_start(arms: Mapping[str, Any], camera: Any, clock: Any, kinemat
     X_pred = X_before  # the camera estimate that predicts where the targets are
     t0 = clock.time
     starts = {a: arms[a].measured_pose().as_matrix() for a in names}
-    choosers = {a: PoseChooser(kinematics[a], points_tool, camera.intrinsics, seed + 17 * i) for i, a in enumerate(names)}
+    choosers = {
+        a: PoseChooser(kinematics[a], points_tool, camera.intrinsics, seed + 17 * i) for i, a in enumerate(names)
+    }
     views: list[ArmView] = []
     count = {a: 0 for a in names}
     visited = unsettled = 0
@@ -300,13 +370,20 @@ def calibrate_at_start(arms: Mapping[str, Any], camera: Any, clock: Any, kinemat
     while visited < MAX_POSES and clock.time - t0 < time_budget:
         goals: dict[str, np.ndarray] = {}
         # once a view has placed the camera, its estimate is better than the nominal pose
-        tries = ((X_pred, MARGIN_KNOWN_PX),) if len(views) >= ROTATION_VIEWS else (
-            (X_pred, MARGIN_KNOWN_PX if views else MARGIN_NOMINAL_PX), (X_before, MARGIN_NOMINAL_PX))
+        tries = (
+            ((X_pred, MARGIN_KNOWN_PX),)
+            if len(views) >= ROTATION_VIEWS
+            else ((X_pred, MARGIN_KNOWN_PX if views else MARGIN_NOMINAL_PX), (X_before, MARGIN_NOMINAL_PX))
+        )
         for X_try, margin in tries:
             for a in names:
                 if count[a] < views_per_arm and a not in goals:
-                    T = choosers[a].next(X_try, margin, np.asarray(arms[a].measured_joints(), float),
-                                         avoid=[G[:3, 3] for G in goals.values()])
+                    T = choosers[a].next(
+                        X_try,
+                        margin,
+                        np.asarray(arms[a].measured_joints(), float),
+                        avoid=[G[:3, 3] for G in goals.values()],
+                    )
                     if T is not None:
                         goals[a] = T
             if goals:
@@ -349,8 +426,10 @@ def calibrate_at_start(arms: Mapping[str, Any], camera: Any, clock: Any, kinemat
     short = [a for a in names if count[a] < min(MIN_POSES, views_per_arm)]
     if short:
         seen = " and ".join(f"of {a} in {count[a]}" for a in names)
-        raise CalibrationFailed(f"the calibration saw the target {seen} of the {visited} poses visited within {sim_time:.1f} s; "
-                                f"{MIN_POSES} views per arm are needed.")
+        raise CalibrationFailed(
+            f"the calibration saw the target {seen} of the {visited} poses visited within {sim_time:.1f} s; "
+            f"{MIN_POSES} views per arm are needed."
+        )
     t1 = time.perf_counter()
     plane = board_plane(first_cloud, X_pred, seed)  # the board found with the views' camera estimate
     X0, he_rms = initial_camera(views, kinematics, target, Y)
@@ -358,16 +437,34 @@ def calibrate_at_start(arms: Mapping[str, Any], camera: Any, clock: Any, kinemat
     models = {a: kinematics[a].model() for a in names}
     limits = limits or PlausibilityLimits(max_tip_sd_vertical=GRASP_HEIGHT_TOLERANCE / 3)
     try:
-        sol = solve_joint_calibration(views, models, target, X0, T_tool_target=Y, prior=prior, plane=plane,
-                                      check_joints=checks)
+        sol = solve_joint_calibration(
+            views, models, target, X0, T_tool_target=Y, prior=prior, plane=plane, check_joints=checks
+        )
     except CalibrationRejected as exc:
         raise CalibrationFailed(f"calibration rejected: {exc}", exc.result) from None
     solve_s = time.perf_counter() - t1
     problems = plausibility_problems(sol, prior, limits)
-    corrections = {a: ArmCorrection(a, c.joint_offsets.copy(), c.T_world_rcm.copy(), c.half_play.copy(), direction[a].copy())
-                   for a, c in sol.arms.items()}
-    cal = Calibration(sol, corrections, {a: kinematics[a] for a in names}, X_before, dict(count), visited, unsettled, plane,
-                      X0, he_rms, sim_time, 0.0, solve_s, seed, views)
+    corrections = {
+        a: ArmCorrection(a, c.joint_offsets.copy(), c.T_world_rcm.copy(), c.half_play.copy(), direction[a].copy())
+        for a, c in sol.arms.items()
+    }
+    cal = Calibration(
+        sol,
+        corrections,
+        {a: kinematics[a] for a in names},
+        X_before,
+        dict(count),
+        visited,
+        unsettled,
+        plane,
+        X0,
+        he_rms,
+        sim_time,
+        0.0,
+        solve_s,
+        seed,
+        views,
+    )
     if problems:
         if log is not None:
             log.write("calibration", clock.time, accepted=False, reason=problems[0], **cal.describe()["measured"])
@@ -389,6 +486,15 @@ def calibrate_at_start(arms: Mapping[str, Any], camera: Any, clock: Any, kinemat
 
 
 __all__ = [
-    "Calibration", "CalibrationFailed", "GRASP_HEIGHT_TOLERANCE", "MAX_POSES", "TIME_BUDGET", "VIEWS_PER_ARM", "board_plane",
-    "calibrate_at_start", "initial_camera", "nominal_camera", "split_by_target",
+    "Calibration",
+    "CalibrationFailed",
+    "GRASP_HEIGHT_TOLERANCE",
+    "MAX_POSES",
+    "TIME_BUDGET",
+    "VIEWS_PER_ARM",
+    "board_plane",
+    "calibrate_at_start",
+    "initial_camera",
+    "nominal_camera",
+    "split_by_target",
 ]

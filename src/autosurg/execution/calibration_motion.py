@@ -58,7 +58,9 @@ SHORTLIST, TRAVEL_WEIGHT = 8, 3.0
 SETTLE_POSITION, SETTLE_ANGLE_DEG, SETTLE_STILL = 2e-5, 0.02, 2e-6
 SETTLE_WINDOW = 8
 #: Joint settling tolerance (rad, m): a reading within it of the command and still.
-SETTLE_JOINTS = np.array([np.radians(0.005), np.radians(0.005), 5e-6, np.radians(0.01), np.radians(0.01), np.radians(0.01)])
+SETTLE_JOINTS = np.array(
+    [np.radians(0.005), np.radians(0.005), 5e-6, np.radians(0.01), np.radians(0.01), np.radians(0.01)]
+)
 #: The last step of each played joint before a view (rad, rad, m): more than twice the
 #: largest play a PSM's cables are given here (0.2 deg, 0.3 mm), a tip motion under a millimetre.
 APPROACH_STEP = np.array([np.radians(0.4), np.radians(0.4), 0.0004, 0.0, 0.0, 0.0])
@@ -77,9 +79,17 @@ FRAME_RETRIES = 20
 
 
 # --------------------------------------------------------------------------- poses
-def calibration_poses(kin: ArmKinematics, count: int, seed: int, *, region_x: tuple[float, float] = (0.015, 0.065),
-                      region_y: tuple[float, float] = (-0.035, 0.035), region_z: tuple[float, float] = REGION_Z,
-                      tilt_deg: tuple[float, float] = REGION_TILT, candidates: int = 300) -> list[np.ndarray]:
+def calibration_poses(
+    kin: ArmKinematics,
+    count: int,
+    seed: int,
+    *,
+    region_x: tuple[float, float] = (0.015, 0.065),
+    region_y: tuple[float, float] = (-0.035, 0.035),
+    region_z: tuple[float, float] = REGION_Z,
+    tilt_deg: tuple[float, float] = REGION_TILT,
+    candidates: int = 300,
+) -> list[np.ndarray]:
     """``count`` reachable, well-spread tool-tip poses ``T_world_tip`` (4, 4) over the arm's
     own half (the side of its remote centre), seeded by ``seed``.
 
@@ -99,7 +109,11 @@ def calibration_poses(kin: ArmKinematics, count: int, seed: int, *, region_x: tu
             break
         axis = np.array([*rng.normal(size=2), 0.0])
         axis /= np.linalg.norm(axis)
-        R = Rotation.from_rotvec(axis * np.radians(rng.uniform(*tilt_deg))) * down * Rotation.from_euler("z", rng.uniform(-np.pi, np.pi))
+        R = (
+            Rotation.from_rotvec(axis * np.radians(rng.uniform(*tilt_deg)))
+            * down
+            * Rotation.from_euler("z", rng.uniform(-np.pi, np.pi))
+        )
         T = np.eye(4)
         T[:3, :3] = R.as_matrix()
         T[:3, 3] = [side * rng.uniform(*region_x), rng.uniform(*region_y), rng.uniform(*region_z)]
@@ -112,7 +126,10 @@ def calibration_poses(kin: ArmKinematics, count: int, seed: int, *, region_x: tu
     rots = Rotation.from_matrix(np.array([T[:3, :3] for T in pool]))
     pos = np.array([T[:3, 3] for T in pool])
     while len(chosen) < count:
-        d = np.linalg.norm(pos - pos[chosen[-1]], axis=1) / 0.02 + np.degrees((rots[chosen[-1]].inv() * rots).magnitude()) / 20.0
+        d = (
+            np.linalg.norm(pos - pos[chosen[-1]], axis=1) / 0.02
+            + np.degrees((rots[chosen[-1]].inv() * rots).magnitude()) / 20.0
+        )
         dist = np.minimum(dist, d)
         dist[chosen] = -1.0
         chosen.append(int(np.argmax(dist)))
@@ -120,23 +137,38 @@ def calibration_poses(kin: ArmKinematics, count: int, seed: int, *, region_x: tu
 
 
 def _pose_distance(A: np.ndarray, B: np.ndarray) -> float:
-    return float(np.linalg.norm(A[:3, 3] - B[:3, 3]) / 0.02
-                 + np.degrees(Rotation.from_matrix(A[:3, :3].T @ B[:3, :3]).magnitude()) / 20.0)
+    return float(
+        np.linalg.norm(A[:3, 3] - B[:3, 3]) / 0.02
+        + np.degrees(Rotation.from_matrix(A[:3, :3].T @ B[:3, :3]).magnitude()) / 20.0
+    )
 
 
-def candidate_poses(kin: ArmKinematics, count: int, rng: np.random.Generator, *, region_x=REGION_X, region_y=REGION_Y,
-                    region_z=REGION_Z, tilt_deg=REGION_TILT) -> np.ndarray:
+def candidate_poses(
+    kin: ArmKinematics,
+    count: int,
+    rng: np.random.Generator,
+    *,
+    region_x=REGION_X,
+    region_y=REGION_Y,
+    region_z=REGION_Z,
+    tilt_deg=REGION_TILT,
+) -> np.ndarray:
     """``count`` random tool-tip poses ``T_world_tip`` (count, 4, 4) over the arm's own half
     (see the module docstring); not checked for reach."""
     side = -1.0 if kin.T_world_rcm[0, 3] < 0 else 1.0
     axes = np.column_stack([rng.normal(size=(count, 2)), np.zeros(count)])
     axes /= np.linalg.norm(axes, axis=1, keepdims=True)
     tilt = np.radians(rng.uniform(*tilt_deg, count))
-    R = (Rotation.from_rotvec(axes * tilt[:, None]) * Rotation.from_euler("x", 180.0, degrees=True)
-         * Rotation.from_euler("z", side * np.pi / 2 + rng.uniform(-HEADING_RANGE, HEADING_RANGE, count)[:, None]))
+    R = (
+        Rotation.from_rotvec(axes * tilt[:, None])
+        * Rotation.from_euler("x", 180.0, degrees=True)
+        * Rotation.from_euler("z", side * np.pi / 2 + rng.uniform(-HEADING_RANGE, HEADING_RANGE, count)[:, None])
+    )
     T = np.tile(np.eye(4), (count, 1, 1))
     T[:, :3, :3] = R.as_matrix()
-    T[:, :3, 3] = np.column_stack([side * rng.uniform(*region_x, count), rng.uniform(*region_y, count), rng.uniform(*region_z, count)])
+    T[:, :3, 3] = np.column_stack(
+        [side * rng.uniform(*region_x, count), rng.uniform(*region_y, count), rng.uniform(*region_z, count)]
+    )
     return T
 
 
@@ -165,8 +197,9 @@ class PoseChooser:
     seed : seeds the candidates
     """
 
-    def __init__(self, kin: ArmKinematics, points_tool: np.ndarray, intrinsics: Any, seed: int,
-                 candidates: int = CANDIDATES) -> None:
+    def __init__(
+        self, kin: ArmKinematics, points_tool: np.ndarray, intrinsics: Any, seed: int, candidates: int = CANDIDATES
+    ) -> None:
         self.kin, self.points, self.intrinsics = kin, np.asarray(points_tool, float), intrinsics
         self.pool = candidate_poses(kin, candidates, np.random.default_rng(seed))
         self._rot = Rotation.from_matrix(self.pool[:, :3, :3])
@@ -182,8 +215,14 @@ class PoseChooser:
             d = np.minimum(d, dp + dr)
         return d
 
-    def next(self, X: np.ndarray, margin_px: float, q_now: np.ndarray, avoid: Sequence[np.ndarray] = (),
-             min_separation: float = MIN_TIP_SEPARATION) -> np.ndarray | None:
+    def next(
+        self,
+        X: np.ndarray,
+        margin_px: float,
+        q_now: np.ndarray,
+        avoid: Sequence[np.ndarray] = (),
+        min_separation: float = MIN_TIP_SEPARATION,
+    ) -> np.ndarray | None:
         """The next pose ``T_world_tip`` (4, 4) for a camera believed at ``X`` (4, 4), the arm
         at joints ``q_now`` (6,), its tip at least ``min_separation`` from each of the points
         ``avoid`` (3,); None when no candidate is left.
@@ -271,7 +310,9 @@ def move_time(A: np.ndarray, B: np.ndarray) -> float:
     """Duration (s) of a :func:`move` from pose ``A`` to ``B`` (4, 4)."""
     turn = Rotation.from_matrix(A[:3, :3].T @ B[:3, :3]).magnitude()
     d = B[:3, 3] - A[:3, 3]
-    return max(abs(float(d[2])) / LINEAR_SPEED, float(np.linalg.norm(d[:2])) / LATERAL_SPEED, float(turn) / ANGULAR_SPEED)
+    return max(
+        abs(float(d[2])) / LINEAR_SPEED, float(np.linalg.norm(d[:2])) / LATERAL_SPEED, float(turn) / ANGULAR_SPEED
+    )
 
 
 def move(arms: Mapping[str, Any], goals: Mapping[str, np.ndarray], clock: Any) -> None:
@@ -301,7 +342,9 @@ def _standard_error(x: np.ndarray) -> float:
     return float(np.linalg.norm(np.std(np.diff(x, axis=0), axis=0) / np.sqrt(2.0))) / np.sqrt(len(x))
 
 
-def settle(arms: Mapping[str, Any], goals: Mapping[str, np.ndarray], clock: Any, budget: float = MOVE_BUDGET) -> dict[str, bool]:
+def settle(
+    arms: Mapping[str, Any], goals: Mapping[str, np.ndarray], clock: Any, budget: float = MOVE_BUDGET
+) -> dict[str, bool]:
     """Move each arm of ``goals`` to its pose (4, 4) (:func:`move`) and let control cycles pass
     until every one's measured tip, averaged over :data:`SETTLE_WINDOW` readings, is at its
     commanded pose and still (tolerances in the module constants), at most ``budget`` s after
@@ -330,13 +373,17 @@ def settle(arms: Mapping[str, Any], goals: Mapping[str, np.ndarray], clock: Any,
             sem, sem_ang = _standard_error(pos), _standard_error(rotvec)
             still = prev[a] is not None and np.linalg.norm(avg - prev[a]) < max(SETTLE_STILL, 3 * sem)
             prev[a] = avg
-            done[a] = bool(np.linalg.norm(avg - T[:3, 3]) < max(SETTLE_POSITION, 3 * sem)
-                           and float(np.linalg.norm(rotvec.mean(axis=0))) < max(SETTLE_ANGLE_DEG, 3 * sem_ang) and still)
+            done[a] = bool(
+                np.linalg.norm(avg - T[:3, 3]) < max(SETTLE_POSITION, 3 * sem)
+                and float(np.linalg.norm(rotvec.mean(axis=0))) < max(SETTLE_ANGLE_DEG, 3 * sem_ang)
+                and still
+            )
     return done
 
 
-def approach(arms: Mapping[str, Any], directions: Mapping[str, np.ndarray], clock: Any,
-             budget: float = MOVE_BUDGET) -> tuple[dict[str, bool], dict[str, np.ndarray]]:
+def approach(
+    arms: Mapping[str, Any], directions: Mapping[str, np.ndarray], clock: Any, budget: float = MOVE_BUDGET
+) -> tuple[dict[str, bool], dict[str, np.ndarray]]:
     """End each arm's motion on its played joints in a known direction: from where it is
     (its readings ``c``, the end of a move), command ``c - direction * APPROACH_STEP`` for
     :data:`APPROACH_DWELL` cycles, then ``c`` again and wait until the readings are still
@@ -354,8 +401,9 @@ def approach(arms: Mapping[str, Any], directions: Mapping[str, np.ndarray], cloc
     return settle_joints(arms, q0, clock, budget)
 
 
-def settle_joints(arms: Mapping[str, Any], goals: Mapping[str, np.ndarray], clock: Any,
-                  budget: float = MOVE_BUDGET) -> tuple[dict[str, bool], dict[str, np.ndarray]]:
+def settle_joints(
+    arms: Mapping[str, Any], goals: Mapping[str, np.ndarray], clock: Any, budget: float = MOVE_BUDGET
+) -> tuple[dict[str, bool], dict[str, np.ndarray]]:
     """Let control cycles pass until each arm's joint readings, averaged over
     :data:`SETTLE_WINDOW` cycles, are within :data:`SETTLE_JOINTS` (or three standard errors)
     of ``goals[arm]`` (6,) and still, at most ``budget`` s. Returns (arm -> settled, arm ->
@@ -378,12 +426,16 @@ def settle_joints(arms: Mapping[str, Any], goals: Mapping[str, np.ndarray], cloc
                 continue
             avg = avg_of[a] = np.mean(win, axis=0)
             tol = np.maximum(SETTLE_JOINTS, 3 * np.std(np.diff(win, axis=0), axis=0) / np.sqrt(2.0 * len(win)))
-            done[a] = bool(prev[a] is not None and np.all(np.abs(avg - q) < tol) and np.all(np.abs(avg - prev[a]) < tol))
+            done[a] = bool(
+                prev[a] is not None and np.all(np.abs(avg - q) < tol) and np.all(np.abs(avg - prev[a]) < tol)
+            )
             prev[a] = avg
     return done, {a: avg_of.get(a, np.mean(readings[a], axis=0)) for a in goals}
 
 
-def average_joints(arms: Mapping[str, Any], names: Sequence[str], clock: Any, cycles: int = READINGS_AVERAGED) -> dict[str, np.ndarray]:
+def average_joints(
+    arms: Mapping[str, Any], names: Sequence[str], clock: Any, cycles: int = READINGS_AVERAGED
+) -> dict[str, np.ndarray]:
     """Each named arm's joint readings (6,) averaged over ``cycles`` control cycles (one
     reading is as noisy as the encoders)."""
     acc = {a: np.zeros(6) for a in names}
@@ -405,6 +457,19 @@ def capture(camera: Any, clock: Any, retries: int = FRAME_RETRIES):
 
 
 __all__ = [
-    "CANDIDATES", "MIN_TIP_SEPARATION", "PoseChooser", "average_joints", "calibration_poses", "candidate_poses", "capture",
-    "approach", "interpolated_poses", "move", "move_time", "settle", "settle_joints", "target_margin", "task_check_joints",
+    "CANDIDATES",
+    "MIN_TIP_SEPARATION",
+    "PoseChooser",
+    "average_joints",
+    "calibration_poses",
+    "candidate_poses",
+    "capture",
+    "approach",
+    "interpolated_poses",
+    "move",
+    "move_time",
+    "settle",
+    "settle_joints",
+    "target_margin",
+    "task_check_joints",
 ]

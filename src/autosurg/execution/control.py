@@ -28,14 +28,24 @@ from __future__ import annotations
 import threading
 import time
 from collections import deque
-from datetime import datetime, timezone
-from typing import Any, Callable
+from collections.abc import Callable
+from datetime import UTC, datetime
+from typing import Any
 
 from .errors import RunFailure
 
 #: Requests a person may send (``inject`` takes a fault ``kind``).
-ACTIONS: tuple[str, ...] = ("pause", "resume", "abort", "approve", "approve_mode_on", "approve_mode_off",
-                            "step", "step_mode_off", "inject")
+ACTIONS: tuple[str, ...] = (
+    "pause",
+    "resume",
+    "abort",
+    "approve",
+    "approve_mode_on",
+    "approve_mode_off",
+    "step",
+    "step_mode_off",
+    "inject",
+)
 
 
 class Aborted(RunFailure):
@@ -112,14 +122,19 @@ class SupervisorControl:
         """Queue a request (from any thread); applied at the supervisor's next check."""
         if action not in ACTIONS:
             raise ValueError(f"Expected a control action in {', '.join(ACTIONS)}, got {action!r}.")
-        at = datetime.now(timezone.utc).isoformat(timespec="milliseconds")
+        at = datetime.now(UTC).isoformat(timespec="milliseconds")
         with self._lock:
             self._requests.append((action, dict(args), str(who), at))
 
     def state(self) -> dict:
         """The controls' state, for display."""
-        return {"paused": self.paused, "approve_plans": self.approve_plans, "step_mode": self.step_mode,
-                "waiting_for": self.waiting_for, "aborted": self._abort_by is not None}
+        return {
+            "paused": self.paused,
+            "approve_plans": self.approve_plans,
+            "step_mode": self.step_mode,
+            "waiting_for": self.waiting_for,
+            "aborted": self._abort_by is not None,
+        }
 
     # ------------------------------------------------------------ supervisor thread
     def _drain(self, sup: Any) -> None:
@@ -130,8 +145,15 @@ class SupervisorControl:
             return
         for action, args, who, at in todo:
             detail = self._apply(sup, action, args, who)
-            sup.log.write("control", sup.clock.time, action=action, who=who, at_utc=at, detail=detail,
-                          **({"args": args} if args else {}))
+            sup.log.write(
+                "control",
+                sup.clock.time,
+                action=action,
+                who=who,
+                at_utc=at,
+                detail=detail,
+                **({"args": args} if args else {}),
+            )
         self._changed()
 
     def _apply(self, sup: Any, action: str, args: dict, who: str) -> str:

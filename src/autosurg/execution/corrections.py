@@ -33,8 +33,8 @@ pose ``T_world_tip`` (4, 4) has z along the approach, x along the jaw hinge.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 
@@ -124,8 +124,13 @@ def _saturation(colours: np.ndarray) -> np.ndarray:
     return (mx - mn) / np.maximum(mx, 1e-6)
 
 
-def tool_points(points: np.ndarray, colours: np.ndarray | None, wrist: np.ndarray,
-                pegs: dict[str, tuple[float, float]], others: tuple = ()) -> np.ndarray:
+def tool_points(
+    points: np.ndarray,
+    colours: np.ndarray | None,
+    wrist: np.ndarray,
+    pegs: dict[str, tuple[float, float]],
+    others: tuple = (),
+) -> np.ndarray:
     """Cloud points (N, 3) that may belong to the instrument near ``wrist`` (3,): within
     :data:`SEARCH_RADIUS` of it, :data:`ABOVE_BOARD` above the board, grey (not a ring or a
     coloured peg), off the pegs' cylinders and off the other instruments' shafts (``others``:
@@ -207,14 +212,23 @@ class OffsetMeasurement:
     shaft: ShaftFit
 
     def to_json(self) -> dict:
-        return {"offset_mm": [round(float(v) * 1000, 2) for v in self.offset],
-                "offset_norm_mm": round(float(np.linalg.norm(self.offset)) * 1000, 2),
-                "shaft_points": self.shaft.n_points, "shaft_rms_mm": round(self.shaft.rms * 1000, 3),
-                "source": "instrument shaft fitted in the camera's cloud (perpendicular to the shaft)"}
+        return {
+            "offset_mm": [round(float(v) * 1000, 2) for v in self.offset],
+            "offset_norm_mm": round(float(np.linalg.norm(self.offset)) * 1000, 2),
+            "shaft_points": self.shaft.n_points,
+            "shaft_rms_mm": round(self.shaft.rms * 1000, 3),
+            "source": "instrument shaft fitted in the camera's cloud (perpendicular to the shaft)",
+        }
 
 
-def instrument_offset(points: np.ndarray, colours: np.ndarray | None, wrist: np.ndarray, shaft_up: np.ndarray,
-                      pegs: dict[str, tuple[float, float]], others: tuple = ()) -> OffsetMeasurement | None:
+def instrument_offset(
+    points: np.ndarray,
+    colours: np.ndarray | None,
+    wrist: np.ndarray,
+    shaft_up: np.ndarray,
+    pegs: dict[str, tuple[float, float]],
+    others: tuple = (),
+) -> OffsetMeasurement | None:
     """Where the camera sees the tool against where the arm believes it is.
 
     Parameters
@@ -285,7 +299,7 @@ class GraspAttempt:
     lowering: float = 0.0
     prior_offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
     applied_offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    seen: "OffsetMeasurement | None" = None
+    seen: OffsetMeasurement | None = None
     frames: int = 0
     measured: np.ndarray | None = None
     jaw: float | None = None
@@ -305,7 +319,9 @@ def in_ring_frame(p: np.ndarray, centre: np.ndarray, normal: np.ndarray) -> np.n
     return np.array([d @ e1, d @ e2, d @ n])
 
 
-def command_difference(command: np.ndarray, centre: np.ndarray, normal: np.ndarray, earlier: list[GraspAttempt]) -> float:
+def command_difference(
+    command: np.ndarray, centre: np.ndarray, normal: np.ndarray, earlier: list[GraspAttempt]
+) -> float:
     """Smallest distance (m) between a command (4, 4) and every earlier command on the ring,
     all in the ring's frame (so the same grasp of a ring that moved counts as the same);
     inf without earlier attempts."""
@@ -355,10 +371,18 @@ class GraspChoice:
     difference: float
 
 
-def choose_grasp(centre: np.ndarray, normal: np.ndarray, pegs: dict[str, tuple[float, float]],
-                 points: np.ndarray | None, reach: Reach | None, offset: np.ndarray,
-                 earlier: list[GraspAttempt], hold_angle: float, own_peg: str | None = None,
-                 base_lowering: float = 0.0) -> GraspChoice | None:
+def choose_grasp(
+    centre: np.ndarray,
+    normal: np.ndarray,
+    pegs: dict[str, tuple[float, float]],
+    points: np.ndarray | None,
+    reach: Reach | None,
+    offset: np.ndarray,
+    earlier: list[GraspAttempt],
+    hold_angle: float,
+    own_peg: str | None = None,
+    base_lowering: float = 0.0,
+) -> GraspChoice | None:
     """The next grasp of a ring.
 
     Without earlier attempts: the best reachable grasp by the paper's peg score, shifted by
@@ -416,8 +440,36 @@ class GraspMemory:
 
 
 __all__ = [
-    "BOARD_LOWERING", "GraspAttempt", "GraspChoice", "ON_BOARD_HEIGHT", "GraspMemory", "MAX_OFFSET", "MIN_ANGLE_CHANGE", "MIN_COMMAND_CHANGE", "OffsetMeasurement",
-    "ONLINE_AGREEMENT", "ONLINE_FRAMES", "ONLINE_RANGE", "ONLINE_RATE", "ONLINE_STEP", "PEG_KEEP_OFF", "SHAFT_RADIUS", "ShaftFit", "VERTICAL_STEP", "believed_wrist", "bounded",
-    "choose_grasp", "clear_of_pegs", "closed_on_nothing", "command_difference", "fit_shaft", "handover_turn", "in_ring_frame",
-    "instrument_offset", "lowering_after", "rate_limited", "shifted", "tool_points",
+    "BOARD_LOWERING",
+    "GraspAttempt",
+    "GraspChoice",
+    "ON_BOARD_HEIGHT",
+    "GraspMemory",
+    "MAX_OFFSET",
+    "MIN_ANGLE_CHANGE",
+    "MIN_COMMAND_CHANGE",
+    "OffsetMeasurement",
+    "ONLINE_AGREEMENT",
+    "ONLINE_FRAMES",
+    "ONLINE_RANGE",
+    "ONLINE_RATE",
+    "ONLINE_STEP",
+    "PEG_KEEP_OFF",
+    "SHAFT_RADIUS",
+    "ShaftFit",
+    "VERTICAL_STEP",
+    "believed_wrist",
+    "bounded",
+    "choose_grasp",
+    "clear_of_pegs",
+    "closed_on_nothing",
+    "command_difference",
+    "fit_shaft",
+    "handover_turn",
+    "in_ring_frame",
+    "instrument_offset",
+    "lowering_after",
+    "rate_limited",
+    "shifted",
+    "tool_points",
 ]

@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -173,19 +174,37 @@ class EpisodeResult:
         o = self.outcome
         moved = rings_moved(o)
         return {
-            "scenario": self.scenario, "mode": self.mode, "seed": self.seed, "success": self.success,
-            "reason": self.reason, "supervisor_success": o.success, "supervisor_reason": o.reason, "stop": o.stop,
-            "ground_truth_success": self.ground_truth_success, "ground_truth_reason": self.ground_truth_reason,
-            "task_time_s": round(o.task_time, 3), "calibration_s": round(o.startup_s, 3), "rings_moved": moved,
+            "scenario": self.scenario,
+            "mode": self.mode,
+            "seed": self.seed,
+            "success": self.success,
+            "reason": self.reason,
+            "supervisor_success": o.success,
+            "supervisor_reason": o.reason,
+            "stop": o.stop,
+            "ground_truth_success": self.ground_truth_success,
+            "ground_truth_reason": self.ground_truth_reason,
+            "task_time_s": round(o.task_time, 3),
+            "calibration_s": round(o.startup_s, 3),
+            "rings_moved": moved,
             "task_time_per_ring_s": round(o.task_time / len(moved), 3) if moved else None,
-            "time_profile": time_profile(o), "wall_s": round(self.wall_s, 3), "plans": len(o.plans),
-            "failures": o.failures, "recoveries": o.recoveries, "actions": len([a for a in o.actions if not a.helper]),
-            "frames": o.frames, "dropped_frames": o.dropped_frames, "safety": self.safety, "final_rings": self.final_rings,
-            "faults": self.faults, "fault_log": self.fault_log,
+            "time_profile": time_profile(o),
+            "wall_s": round(self.wall_s, 3),
+            "plans": len(o.plans),
+            "failures": o.failures,
+            "recoveries": o.recoveries,
+            "actions": len([a for a in o.actions if not a.helper]),
+            "frames": o.frames,
+            "dropped_frames": o.dropped_frames,
+            "safety": self.safety,
+            "final_rings": self.final_rings,
+            "faults": self.faults,
+            "fault_log": self.fault_log,
             "fault_outcomes": [asdict(f) for f in fault_fates(self.fault_log, o.failures, o.recoveries, self.records)],
             "control_cycle_median_ms": round(float(np.median(o.cycle_s)) * 1000, 4) if o.cycle_s else None,
             "calibration": self.calibration_summary(),
-            "log": str(self.log_path) if self.log_path else None, "report": str(self.report_path) if self.report_path else None,
+            "log": str(self.log_path) if self.log_path else None,
+            "report": str(self.report_path) if self.report_path else None,
         }
 
     @property
@@ -202,12 +221,19 @@ class EpisodeResult:
         if not c["accepted"]:
             return out | {"reason": c.get("reason", "")}
         m, ch = c["measured"], c["changed"]
-        out |= {"residual_rms_mm": m["residual_rms_mm"], "views": m["views"], "sim_time_s": c.get("sim_time_s", m["sim_time_s"]),
-                "camera_moved_mm": ch["camera_pose"]["moved_mm"], "camera_turned_deg": ch["camera_pose"]["turned_deg"]}
+        out |= {
+            "residual_rms_mm": m["residual_rms_mm"],
+            "views": m["views"],
+            "sim_time_s": c.get("sim_time_s", m["sim_time_s"]),
+            "camera_moved_mm": ch["camera_pose"]["moved_mm"],
+            "camera_turned_deg": ch["camera_pose"]["turned_deg"],
+        }
         t = c.get("truth", {})
         if "calibrated_camera" in t:
-            out["truth_camera_board_point_error_mm"] = {"nominal": t["nominal_camera"]["board_point_error_mm"],
-                                                        "calibrated": t["calibrated_camera"]["board_point_error_mm"]}
+            out["truth_camera_board_point_error_mm"] = {
+                "nominal": t["nominal_camera"]["board_point_error_mm"],
+                "calibrated": t["calibrated_camera"]["board_point_error_mm"],
+            }
         return out
 
 
@@ -218,8 +244,11 @@ def judge(world: Any) -> tuple[bool, str, dict]:
         if not world.ring_in_play(c):
             continue
         peg, holders = world.ring_peg(c), world.ring_holders(c)
-        rings[c] = {"peg": peg, "held_by": list(holders),
-                    "centre_mm": [round(float(v) * 1000, 2) for v in world.ring_transform(c)[:3, 3]]}
+        rings[c] = {
+            "peg": peg,
+            "held_by": list(holders),
+            "centre_mm": [round(float(v) * 1000, 2) for v in world.ring_transform(c)[:3, 3]],
+        }
         if peg != c or holders:
             where = f"held by {', '.join(holders)}" if holders else (f"on the {peg} peg" if peg else "off the pegs")
             wrong.append(f"the {c} ring is {where}")
@@ -263,7 +292,9 @@ def check_out_dir(out: str | Path) -> Path:
         with tempfile.TemporaryFile(dir=out):
             pass
     except OSError as exc:
-        raise InputError(f"output directory {out} is not writable ({exc.strerror or exc.__class__.__name__}).") from None
+        raise InputError(
+            f"output directory {out} is not writable ({exc.strerror or exc.__class__.__name__})."
+        ) from None
     return out
 
 
@@ -291,9 +322,11 @@ class Episode:
     def take_fault_frame(self, camera: Any) -> Callable[[Any], None]:
         """The injector's ``on_fire`` hook: a noise-free render at the moment a fault fires
         (the camera's :meth:`render` draws no random numbers, so the episode is unchanged)."""
+
         def on_fire(record: Any) -> None:
             rgb, _ = camera.render()
             self.fault_frames.append((record.time, record.kind, record.detail, rgb.copy()))
+
         return on_fire
 
     def run(self) -> EpisodeResult:
@@ -309,12 +342,35 @@ class Episode:
             self.sensor.close()
         ok, reason = verdict(outcome.success, outcome.reason, truth_ok, truth_reason)
         fault_log = [{"time": r.time, "kind": r.kind, "detail": r.detail, "fired": r.fired} for r in world.faults.log]
-        result = EpisodeResult(self.scenario.name, self.mode, self.seed, ok, reason, outcome, self.monitor.summary(), rings,
-                               describe_faults(self.faults), fault_log, time.perf_counter() - self.wall0,
-                               ground_truth_success=truth_ok, ground_truth_reason=truth_reason, log_path=self.log.path)
-        self.log.write("result", world.time, success=ok, reason=reason, supervisor_success=outcome.success, stop=outcome.stop,
-                       ground_truth_success=truth_ok, ground_truth_reason=truth_reason, safety=result.safety,
-                       final_rings=rings, wall_s=round(result.wall_s, 3))
+        result = EpisodeResult(
+            self.scenario.name,
+            self.mode,
+            self.seed,
+            ok,
+            reason,
+            outcome,
+            self.monitor.summary(),
+            rings,
+            describe_faults(self.faults),
+            fault_log,
+            time.perf_counter() - self.wall0,
+            ground_truth_success=truth_ok,
+            ground_truth_reason=truth_reason,
+            log_path=self.log.path,
+        )
+        self.log.write(
+            "result",
+            world.time,
+            success=ok,
+            reason=reason,
+            supervisor_success=outcome.success,
+            stop=outcome.stop,
+            ground_truth_success=truth_ok,
+            ground_truth_reason=truth_reason,
+            safety=result.safety,
+            final_rings=rings,
+            wall_s=round(result.wall_s, 3),
+        )
         self.log.close()
         result.records = self.log.records
         result.pegs = dict(sup.sa.pegs) if sup.sa is not None else {}
@@ -326,11 +382,23 @@ class Episode:
         return result
 
 
-def prepare_episode(scenario: str | Scenario, mode: str | None = None, optimize: bool | None = None,
-                    faults: tuple = (), seed: int = 0, out_dir: str | Path | None = None, oracle: bool = False,
-                    config: SupervisorConfig | None = None, report: bool = True, camera_backend: str = "auto",
-                    layout: Any = None, timed: bool = True, realism: Any = None,
-                    calibrate: bool | None = None, gestures: Any = None) -> Episode:
+def prepare_episode(
+    scenario: str | Scenario,
+    mode: str | None = None,
+    optimize: bool | None = None,
+    faults: tuple = (),
+    seed: int = 0,
+    out_dir: str | Path | None = None,
+    oracle: bool = False,
+    config: SupervisorConfig | None = None,
+    report: bool = True,
+    camera_backend: str = "auto",
+    layout: Any = None,
+    timed: bool = True,
+    realism: Any = None,
+    calibrate: bool | None = None,
+    gestures: Any = None,
+) -> Episode:
     """Set up one simulated episode (see :func:`run_episode` for the parameters)."""
     from autosurg.reasoning import TaskPlanner
     from autosurg.sim import SimClock, SimWorld
@@ -348,8 +416,14 @@ def prepare_episode(scenario: str | Scenario, mode: str | None = None, optimize:
 
     profile = load_realism(realism)
     calibrate = needs_calibration(profile) if calibrate is None else bool(calibrate)
-    world = SimWorld(sc, layout=layout, faults=list(faults), seed=seed, realism=profile,
-                     calibration_target="both" if calibrate else False)
+    world = SimWorld(
+        sc,
+        layout=layout,
+        faults=list(faults),
+        seed=seed,
+        realism=profile,
+        calibration_target="both" if calibrate else False,
+    )
     log = EpisodeLog(out / "episode.jsonl" if out else None)
     camera = world.camera(backend=camera_backend)
     if oracle:
@@ -364,34 +438,70 @@ def prepare_episode(scenario: str | Scenario, mode: str | None = None, optimize:
         vision = Vision(seed=seed, viewpoint=camera.T_world_camera[:3, 3], expected_pegs=sc.pegs)
         sensor = CameraSensor(camera, vision)
     library = load_gestures(gestures) if gestures is not None else gesture_library(seed, out)
-    log.write("episode", world.time, scenario=sc.name, description=sc.description, mode=mode, optimize=optimize,
-              seed=seed, sensor=sensor.name, faults=describe_faults(tuple(faults)),
-              gestures={g: round(library[g].duration, 3) for g in library.names()},
-              gesture_source=str(gestures) if isinstance(gestures, (str, Path)) else ("given" if gestures is not None else f"learned, seed {seed}"),
-              control_dt=world.control_dt,
-              time_budget_s=cfg.time_budget, max_replans=cfg.max_replans, realism=world.realism_report(),
-              calibration_at_start=calibrate)
+    log.write(
+        "episode",
+        world.time,
+        scenario=sc.name,
+        description=sc.description,
+        mode=mode,
+        optimize=optimize,
+        seed=seed,
+        sensor=sensor.name,
+        faults=describe_faults(tuple(faults)),
+        gestures={g: round(library[g].duration, 3) for g in library.names()},
+        gesture_source=str(gestures)
+        if isinstance(gestures, (str, Path))
+        else ("given" if gestures is not None else f"learned, seed {seed}"),
+        control_dt=world.control_dt,
+        time_budget_s=cfg.time_budget,
+        max_replans=cfg.max_replans,
+        realism=world.realism_report(),
+        calibration_at_start=calibrate,
+    )
     kin = {a: world.layout.kinematics(a) for a in ARMS}
 
     monitor = GroundTruthMonitor(world, log)
-    sup = Supervisor(dict(world.arms), SimClock(world), sensor, TaskPlanner(timeout=cfg.plan_timeout), library,
-                     sc.arm_sides, cfg, log, reach={a: kin[a].reachable for a in ARMS}, layout_pegs=sc.pegs,
-                     obstacles=peg_obstacles, observers=(monitor,),
-                     timing={a: arm_timing(kin[a]) for a in ARMS} if timed else None,
-                     grasp_clear={a: instrument_clear(kin[a]) for a in ARMS},
-                     shaft_axes={a: shaft_axis(kin[a]) for a in ARMS},
-                     startup=calibration_startup(world, camera, seed, log) if calibrate else None)
+    sup = Supervisor(
+        dict(world.arms),
+        SimClock(world),
+        sensor,
+        TaskPlanner(timeout=cfg.plan_timeout),
+        library,
+        sc.arm_sides,
+        cfg,
+        log,
+        reach={a: kin[a].reachable for a in ARMS},
+        layout_pegs=sc.pegs,
+        obstacles=peg_obstacles,
+        observers=(monitor,),
+        timing={a: arm_timing(kin[a]) for a in ARMS} if timed else None,
+        grasp_clear={a: instrument_clear(kin[a]) for a in ARMS},
+        shaft_axes={a: shaft_axis(kin[a]) for a in ARMS},
+        startup=calibration_startup(world, camera, seed, log) if calibrate else None,
+    )
     episode = Episode(sc, mode, seed, tuple(faults), world, sensor, sup, monitor, log, out, report, wall0)
     if out is not None and report:
         world.faults.on_fire = episode.take_fault_frame(camera)
     return episode
 
 
-def run_episode(scenario: str | Scenario, mode: str | None = None, optimize: bool | None = None,
-                faults: tuple = (), seed: int = 0, out_dir: str | Path | None = None, oracle: bool = False,
-                config: SupervisorConfig | None = None, report: bool = True, camera_backend: str = "auto",
-                layout: Any = None, timed: bool = True, realism: Any = None,
-                calibrate: bool | None = None, gestures: Any = None) -> EpisodeResult:
+def run_episode(
+    scenario: str | Scenario,
+    mode: str | None = None,
+    optimize: bool | None = None,
+    faults: tuple = (),
+    seed: int = 0,
+    out_dir: str | Path | None = None,
+    oracle: bool = False,
+    config: SupervisorConfig | None = None,
+    report: bool = True,
+    camera_backend: str = "auto",
+    layout: Any = None,
+    timed: bool = True,
+    realism: Any = None,
+    calibrate: bool | None = None,
+    gestures: Any = None,
+) -> EpisodeResult:
     """Run one episode in simulation and judge it by the supervisor and the ground truth.
 
     Parameters
@@ -425,12 +535,40 @@ def run_episode(scenario: str | Scenario, mode: str | None = None, optimize: boo
     an unsuccessful result with its reason, and the log and report are written all the same;
     so is a calibration at start that fails or is rejected (failure kind ``calibration``).
     """
-    return prepare_episode(scenario, mode, optimize, faults, seed, out_dir, oracle, config, report, camera_backend,
-                           layout, timed, realism, calibrate, gestures).run()
+    return prepare_episode(
+        scenario,
+        mode,
+        optimize,
+        faults,
+        seed,
+        out_dir,
+        oracle,
+        config,
+        report,
+        camera_backend,
+        layout,
+        timed,
+        realism,
+        calibrate,
+        gestures,
+    ).run()
 
 
 __all__ = [
-    "Episode", "EpisodeResult", "GroundTruthMonitor", "INSTRUMENT_PEG_CLEARANCE", "TIGHT_PEG_MARGIN", "arm_timing", "check_out_dir",
-    "gesture_library", "instrument_clear", "joint_map", "judge", "peg_obstacles", "prepare_episode", "run_episode", "shaft_axis",
+    "Episode",
+    "EpisodeResult",
+    "GroundTruthMonitor",
+    "INSTRUMENT_PEG_CLEARANCE",
+    "TIGHT_PEG_MARGIN",
+    "arm_timing",
+    "check_out_dir",
+    "gesture_library",
+    "instrument_clear",
+    "joint_map",
+    "judge",
+    "peg_obstacles",
+    "prepare_episode",
+    "run_episode",
+    "shaft_axis",
     "verdict",
 ]

@@ -13,7 +13,8 @@ from __future__ import annotations
 import copy
 import math
 import time
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -106,9 +107,18 @@ class MotionExecutor(_Base):
         is final (the free arm of a hand-over waits to see where the ring is), or None
     """
 
-    def __init__(self, arm: Any, dmp: Any, goal: Callable[[], np.ndarray], obstacles: list, label: str,
-                 tau: float | None = None, substeps: int = 5, timing: Any = None,
-                 goal_final: Callable[[], bool] | None = None) -> None:
+    def __init__(
+        self,
+        arm: Any,
+        dmp: Any,
+        goal: Callable[[], np.ndarray],
+        obstacles: list,
+        label: str,
+        tau: float | None = None,
+        substeps: int = 5,
+        timing: Any = None,
+        goal_final: Callable[[], bool] | None = None,
+    ) -> None:
         super().__init__(arm, label)
         self.dmp, self.goal_fn, self.obstacles, self.tau, self.substeps = dmp, goal, obstacles, tau, substeps
         self.timing, self.goal_final = timing, goal_final
@@ -215,8 +225,15 @@ class LineExecutor(_Base):
     transform given or computed (callable) at the first tick; it lasts ``duration`` (s) or,
     with ``duration=None``, what the ``timing`` (ArmTiming) allows for that line."""
 
-    def __init__(self, arm: Any, goal: np.ndarray | Callable[[], np.ndarray], duration: float | None, label: str,
-                 timing: Any = None, follow: bool = False) -> None:
+    def __init__(
+        self,
+        arm: Any,
+        goal: np.ndarray | Callable[[], np.ndarray],
+        duration: float | None,
+        label: str,
+        timing: Any = None,
+        follow: bool = False,
+    ) -> None:
         super().__init__(arm, label)
         if duration is None and timing is None:
             raise InputError(f"{label}: a line needs a duration or a timing to choose one.")
@@ -337,8 +354,10 @@ class Sequence:
     def predicted_path(self) -> np.ndarray:
         """Tool-tip positions (n, 3) still to come: the current part's, then the lines' goals."""
         paths = [self.current.predicted_path()]
-        for part in self.parts[self.i + 1:]:
-            paths.append(part.predicted_path(paths[-1][-1]) if isinstance(part, LineExecutor) else part.predicted_path())
+        for part in self.parts[self.i + 1 :]:
+            paths.append(
+                part.predicted_path(paths[-1][-1]) if isinstance(part, LineExecutor) else part.predicted_path()
+            )
         return np.concatenate(paths, axis=0)
 
     def tick(self, t: float, dt: float) -> str:
@@ -392,4 +411,13 @@ class TrackedArm:
         self._arm.close_jaw()
 
 
-__all__ = ["JawExecutor", "LineExecutor", "MotionExecutor", "Sequence", "TrackedArm", "min_jerk", "pose_error", "pose_of"]
+__all__ = [
+    "JawExecutor",
+    "LineExecutor",
+    "MotionExecutor",
+    "Sequence",
+    "TrackedArm",
+    "min_jerk",
+    "pose_error",
+    "pose_of",
+]

@@ -34,15 +34,18 @@ class FaultFate:
         head = f"fault {self.kind} at {self.time:.2f} s: {self.detail.rstrip('.')}"
         if not self.fired:
             return f"{head} (did not fire)"
-        tail = {"replanned": f"the supervisor noticed: {self.noticed.rstrip('.')}; re-planned (plan {self.plan})",
-                "ended_episode": f"the supervisor noticed: {self.noticed.rstrip('.')}; the episode ended there",
-                "absorbed_online": f"absorbed online: {self.noticed.rstrip('.')}",
-                "unnoticed": "the supervisor noticed no failure: the running actions absorbed it"}[self.outcome]
+        tail = {
+            "replanned": f"the supervisor noticed: {self.noticed.rstrip('.')}; re-planned (plan {self.plan})",
+            "ended_episode": f"the supervisor noticed: {self.noticed.rstrip('.')}; the episode ended there",
+            "absorbed_online": f"absorbed online: {self.noticed.rstrip('.')}",
+            "unnoticed": "the supervisor noticed no failure: the running actions absorbed it",
+        }[self.outcome]
         return f"{head}; {tail}"
 
 
-def fault_fates(fault_log: list[dict], failures: list[dict], recoveries: list[dict],
-                records: list[dict]) -> list[FaultFate]:
+def fault_fates(
+    fault_log: list[dict], failures: list[dict], recoveries: list[dict], records: list[dict]
+) -> list[FaultFate]:
     """Each fault log entry (``time``, ``kind``, ``detail``, ``fired``) with what followed it.
 
     Parameters
@@ -62,21 +65,35 @@ def fault_fates(fault_log: list[dict], failures: list[dict], recoveries: list[di
             continue
         later = [t for t in fired_times if t > r["time"]]
         until = later[0] if later else float("inf")
-        failure = next((i for i, f in enumerate(failures)
-                        if i not in used and r["time"] <= f["time"] < until), None)
+        failure = next((i for i, f in enumerate(failures) if i not in used and r["time"] <= f["time"] < until), None)
         if failure is not None:
             used.add(failure)
             f = failures[failure]
             plan = next((rec["new_plan"] for rec in recoveries if rec["t"] >= f["time"]), None)
-            out.append(FaultFate(r["time"], r["kind"], r["detail"], True,
-                                 f"{f['message']} (at {f['time']:.2f} s, in {f.get('action', '')})",
-                                 "replanned" if plan is not None else "ended_episode", plan))
+            out.append(
+                FaultFate(
+                    r["time"],
+                    r["kind"],
+                    r["detail"],
+                    True,
+                    f"{f['message']} (at {f['time']:.2f} s, in {f.get('action', '')})",
+                    "replanned" if plan is not None else "ended_episode",
+                    plan,
+                )
+            )
             continue
         corr = next((c for c in corrections if r["time"] <= c["t"] < until), None)
         if corr is not None:
-            out.append(FaultFate(r["time"], r["kind"], r["detail"], True,
-                                 f"{corr.get('kind')} correction of {corr.get('arm')} at {corr['t']:.2f} s",
-                                 "absorbed_online"))
+            out.append(
+                FaultFate(
+                    r["time"],
+                    r["kind"],
+                    r["detail"],
+                    True,
+                    f"{corr.get('kind')} correction of {corr.get('arm')} at {corr['t']:.2f} s",
+                    "absorbed_online",
+                )
+            )
             continue
         out.append(FaultFate(r["time"], r["kind"], r["detail"], True, "", "unnoticed"))
     return out

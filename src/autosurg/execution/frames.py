@@ -7,7 +7,8 @@ and its colour name beside it. The banner says when the frame was taken and why.
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 
@@ -37,8 +38,9 @@ def _rim(centre: np.ndarray, normal: np.ndarray, n: int = 48) -> np.ndarray:
     return centre + RING_MAJOR_RADIUS * (np.cos(a)[:, None] * u + np.sin(a)[:, None] * v)
 
 
-def annotate_frame(rgb: np.ndarray, K: np.ndarray, T_world_camera: np.ndarray,
-                   rings: Mapping[str, Any], t: float, label: str) -> np.ndarray:
+def annotate_frame(
+    rgb: np.ndarray, K: np.ndarray, T_world_camera: np.ndarray, rings: Mapping[str, Any], t: float, label: str
+) -> np.ndarray:
     """A copy of ``rgb`` (H, W, 3) uint8 with the perceived rings drawn and a caption banner.
 
     Parameters
@@ -60,11 +62,31 @@ def annotate_frame(rgb: np.ndarray, K: np.ndarray, T_world_camera: np.ndarray,
         cv2.polylines(img, [pts], True, (0, 0, 0), 3, cv2.LINE_AA)
         cv2.polylines(img, [pts], True, outline, 1, cv2.LINE_AA)
         x, y = int(uv[:, 0].max()) + 4, int(uv[:, 1].min())
-        cv2.putText(img, f"{colour} (seen)", (min(x, w - 90), max(y, 28)), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 3, cv2.LINE_AA)
-        cv2.putText(img, f"{colour} (seen)", (min(x, w - 90), max(y, 28)), cv2.FONT_HERSHEY_SIMPLEX, 0.4, outline, 1, cv2.LINE_AA)
+        cv2.putText(
+            img,
+            f"{colour} (seen)",
+            (min(x, w - 90), max(y, 28)),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.4,
+            (0, 0, 0),
+            3,
+            cv2.LINE_AA,
+        )
+        cv2.putText(
+            img,
+            f"{colour} (seen)",
+            (min(x, w - 90), max(y, 28)),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.4,
+            outline,
+            1,
+            cv2.LINE_AA,
+        )
     cv2.rectangle(img, (0, 0), (w, 18), (20, 20, 20), -1)
     caption = f"t = {t:.2f} s: {label}"
-    cv2.putText(img, caption[: max(10, w // 7)], (4, 13), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (255, 255, 255), 1, cv2.LINE_AA)
+    cv2.putText(
+        img, caption[: max(10, w // 7)], (4, 13), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (255, 255, 255), 1, cv2.LINE_AA
+    )
     return img
 
 

@@ -42,8 +42,10 @@ def instrument_clear(kinematics: Any, clearance: float = INSTRUMENT_PEG_CLEARANC
         low, high, wrist = (R @ v + p for v in shaft_and_wrist(fk_frames(q)))
         for x, y in pegs.values():
             bottom, top = np.array([x, y, 0.0]), np.array([x, y, PEG_HEIGHT])
-            if (segment_distance(low, high, bottom, top) < SHAFT_RADIUS + PEG_RADIUS + clearance
-                    or segment_distance(wrist, wrist, bottom, top) < WRIST_RADIUS + PEG_RADIUS + clearance):
+            if (
+                segment_distance(low, high, bottom, top) < SHAFT_RADIUS + PEG_RADIUS + clearance
+                or segment_distance(wrist, wrist, bottom, top) < WRIST_RADIUS + PEG_RADIUS + clearance
+            ):
                 return False
         return True
 

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from autosurg.world import ARMS
+
 from .log import EpisodeLog
 
 #: The instrument touches a peg when its geoms come closer than this to the peg's surface
@@ -85,7 +86,9 @@ class GroundTruthMonitor:
     def __call__(self, sup: Any) -> None:
         w = self.world
         tips = {a: w.tool_tip(a) for a in ARMS}
-        self.min_tip_distance = min(self.min_tip_distance, float(np.linalg.norm(tips[ARMS[0]][:3, 3] - tips[ARMS[1]][:3, 3])))
+        self.min_tip_distance = min(
+            self.min_tip_distance, float(np.linalg.norm(tips[ARMS[0]][:3, 3] - tips[ARMS[1]][:3, 3]))
+        )
         for a in ARMS:
             st = w.arms_state[a]
             q = st.q_goal
@@ -101,8 +104,9 @@ class GroundTruthMonitor:
                     self.rate_limited_cycles += 1
             # where the commanded joints put the tip by the true kinematics (hidden offsets
             # included): the nominal model would count the arm's kinematic error as lag
-            err = float(np.linalg.norm(self._true_rcm[a] @ self._fk(q + self._offsets[a]) @ _ORIGIN
-                                       - tips[a] @ _ORIGIN))
+            err = float(
+                np.linalg.norm(self._true_rcm[a] @ self._fk(q + self._offsets[a]) @ _ORIGIN - tips[a] @ _ORIGIN)
+            )
             if starting:
                 self.startup_max_tracking_error = max(self.startup_max_tracking_error, err)
             else:
@@ -116,7 +120,11 @@ class GroundTruthMonitor:
                 d = w.instrument_peg_distance(a, peg, CLEARANCE_RANGE)
                 self.min_peg_clearance = min(self.min_peg_clearance, d)
                 if d < PEG_CONTACT:
-                    if not self.peg_contacts or self.peg_contacts[-1][1:] != (a, peg) or w.time - self.peg_contacts[-1][0] > 0.2:
+                    if (
+                        not self.peg_contacts
+                        or self.peg_contacts[-1][1:] != (a, peg)
+                        or w.time - self.peg_contacts[-1][0] > 0.2
+                    ):
                         self.peg_contacts.append((round(w.time, 3), a, peg))
         log = w.faults.log
         while self._faults_seen < len(log):
@@ -129,7 +137,9 @@ class GroundTruthMonitor:
             "min_tip_distance_mm": round(self.min_tip_distance * 1000, 2),
             "joint_limit_violations": self.joint_violations,
             "peg_contacts": [list(c) for c in self.peg_contacts],
-            "min_peg_clearance_mm": round(self.min_peg_clearance * 1000, 2) if math.isfinite(self.min_peg_clearance) else None,
+            "min_peg_clearance_mm": round(self.min_peg_clearance * 1000, 2)
+            if math.isfinite(self.min_peg_clearance)
+            else None,
             "max_tracking_error_mm": round(self.max_tracking_error * 1000, 2),
             "rate_limited_cycles": self.rate_limited_cycles,
             "startup_max_tracking_error_mm": round(self.startup_max_tracking_error * 1000, 2),

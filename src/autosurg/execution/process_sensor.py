@@ -76,8 +76,12 @@ class ProcessSensor:
         self.camera, self.clock = camera, clock
         ctx = mp.get_context("spawn")
         self._conn, child = ctx.Pipe()
-        self._proc = ctx.Process(target=_worker, args=(child, camera.intrinsics, np.asarray(camera.T_world_camera), seed,
-                                                      dict(expected_pegs)), name="autosurg-perception", daemon=True)
+        self._proc = ctx.Process(
+            target=_worker,
+            args=(child, camera.intrinsics, np.asarray(camera.T_world_camera), seed, dict(expected_pegs)),
+            name="autosurg-perception",
+            daemon=True,
+        )
         self._proc.start()
         self._ready = False
         self.last_rgb: np.ndarray | None = None

@@ -30,12 +30,15 @@ def action_kind(atom: str) -> str:
 def rings_moved(outcome: Any) -> list[str]:
     """Colours of the rings the arms moved, sorted: those some arm grasped (a grasp action
     that ended done) and those an arm held when the first plan was made and released."""
-    moved = {a.atom[:-1].split(",")[2] for a in outcome.actions
-             if a.atom.startswith("grasp(") and a.status == "done" and not a.helper}
+    moved = {
+        a.atom[:-1].split(",")[2]
+        for a in outcome.actions
+        if a.atom.startswith("grasp(") and a.status == "done" and not a.helper
+    }
     released = {a.arm for a in outcome.actions if a.atom.startswith("release(") and a.status == "done"}
-    for fact in (outcome.plans[0]["facts"] if outcome.plans else []):
+    for fact in outcome.plans[0]["facts"] if outcome.plans else []:
         if fact.startswith("in_hand("):
-            arm, _, colour = fact[len("in_hand("):-1].split(",")
+            arm, _, colour = fact[len("in_hand(") : -1].split(",")
             if arm in released:
                 moved.add(colour)
     return sorted(moved)

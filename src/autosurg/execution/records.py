@@ -13,7 +13,16 @@ from autosurg.world import InputError
 from autosurg.world.scenario import MODES
 
 #: How an episode can end (``Outcome.stop``).
-STOPS = ("goal", "unreachable_rings", "unverified_goal", "no_plan", "replans_exhausted", "plan_limit", "time_budget", "runtime_failure")
+STOPS = (
+    "goal",
+    "unreachable_rings",
+    "unverified_goal",
+    "no_plan",
+    "replans_exhausted",
+    "plan_limit",
+    "time_budget",
+    "runtime_failure",
+)
 
 
 @dataclass(frozen=True)
@@ -56,8 +65,10 @@ class SupervisorConfig:
             raise InputError(f"mode must be one of {', '.join(MODES)}, got {self.mode!r}.")
         positive = (self.sense_period, self.time_budget, self.plan_timeout, self.step_budget, self.frame_interval)
         if not all(math.isfinite(v) and v > 0 for v in positive) or self.max_replans < 0:
-            raise InputError("sense_period, time_budget, plan_timeout, step_budget and frame_interval must be positive "
-                             "and finite, and max_replans >= 0.")
+            raise InputError(
+                "sense_period, time_budget, plan_timeout, step_budget and frame_interval must be positive "
+                "and finite, and max_replans >= 0."
+            )
         if not (math.isfinite(self.arm_clearance) and self.arm_clearance >= 0):
             raise InputError(f"arm_clearance must be a distance >= 0 in metres, got {self.arm_clearance!r}.")
 
@@ -79,8 +90,17 @@ class ActionRecord:
     helper: bool = False  # the free arm's approach during move(A,center)
 
     def to_json(self) -> dict:
-        return {"plan": self.plan, "step": self.step, "arm": self.arm, "atom": self.atom, "t0": round(self.t0, 4),
-                "t1": round(self.t1, 4), "status": self.status, "why": self.why, "helper": self.helper}
+        return {
+            "plan": self.plan,
+            "step": self.step,
+            "arm": self.arm,
+            "atom": self.atom,
+            "t0": round(self.t0, 4),
+            "t1": round(self.t1, 4),
+            "status": self.status,
+            "why": self.why,
+            "helper": self.helper,
+        }
 
 
 @dataclass
@@ -112,7 +132,7 @@ class Outcome:
 
 
 def _is_goal(fact: str) -> bool:
-    args = fact[fact.find("(") + 1:-1].split(",")
+    args = fact[fact.find("(") + 1 : -1].split(",")
     return fact.startswith("on(") and len(args) == 4 and args[1] == args[3]
 
 

@@ -35,7 +35,16 @@ import numpy as np
 
 from autosurg.world import ARMS, InputError, Scenario, load_scenario
 
-from .episode import EpisodeResult, arm_timing, check_out_dir, gesture_library, instrument_clear, peg_obstacles, shaft_axis, verdict
+from .episode import (
+    EpisodeResult,
+    arm_timing,
+    check_out_dir,
+    gesture_library,
+    instrument_clear,
+    peg_obstacles,
+    shaft_axis,
+    verdict,
+)
 from .errors import RunFailure
 from .log import EpisodeLog
 from .supervisor import Supervisor, SupervisorConfig
@@ -105,17 +114,27 @@ class LinkMonitor:
             pass
 
     def summary(self) -> dict:
-        return {"min_tip_distance_mm": round(self.min_tip_distance * 1000, 2) if math.isfinite(self.min_tip_distance) else None,
-                "joint_limit_violations": self.joint_violations, "peg_contacts": [], "min_peg_clearance_mm": None,
-                "source": "measured readings over ROS (contacts are not observable)"}
+        return {
+            "min_tip_distance_mm": round(self.min_tip_distance * 1000, 2)
+            if math.isfinite(self.min_tip_distance)
+            else None,
+            "joint_limit_violations": self.joint_violations,
+            "peg_contacts": [],
+            "min_peg_clearance_mm": None,
+            "source": "measured readings over ROS (contacts are not observable)",
+        }
 
 
 def _percentiles(x: list[float] | np.ndarray) -> dict | None:
     x = np.asarray(x, float) * 1000.0
     if x.size == 0:
         return None
-    return {"n": int(x.size), "median_ms": round(float(np.median(x)), 3), "p99_ms": round(float(np.percentile(x, 99)), 3),
-            "max_ms": round(float(np.max(x)), 3)}
+    return {
+        "n": int(x.size),
+        "median_ms": round(float(np.median(x)), 3),
+        "p99_ms": round(float(np.percentile(x, 99)), 3),
+        "max_ms": round(float(np.max(x)), 3),
+    }
 
 
 def link_timing(clock: Any, arms: dict[str, Any], watchdog: Any, sensor_time: float) -> dict:
@@ -124,10 +143,13 @@ def link_timing(clock: Any, arms: dict[str, Any], watchdog: Any, sensor_time: fl
     goals while streaming: an interval over 0.1 s, the arm idle, or holding a perception pause
     is not a period), reading->command latency, reading transport delay, the watchdog's stop."""
     paused = sum(b - a for a, b in clock.pauses)
-    out: dict[str, Any] = {"loop_period": _percentiles(clock.periods(exclude_pauses=True)),
-                           "loop_period_with_pauses": _percentiles(clock.periods(exclude_pauses=False)),
-                           "overruns": clock.overruns, "perception_wall_s": round(sensor_time, 3),
-                           "paused_for_perception": {"count": len(clock.pauses), "total_s": round(paused, 3)}}
+    out: dict[str, Any] = {
+        "loop_period": _percentiles(clock.periods(exclude_pauses=True)),
+        "loop_period_with_pauses": _percentiles(clock.periods(exclude_pauses=False)),
+        "overruns": clock.overruns,
+        "perception_wall_s": round(sensor_time, 3),
+        "paused_for_perception": {"count": len(clock.pauses), "total_s": round(paused, 3)},
+    }
     periods, latency, delay, gaps = [], [], [], 0
     for a in arms.values():
         ct = np.asarray(a.stats.command_times)
@@ -140,13 +162,27 @@ def link_timing(clock: Any, arms: dict[str, Any], watchdog: Any, sensor_time: fl
         periods.extend(d[(d <= 0.1) & ~in_pause])
         latency.extend(a.stats.command_latency)
         delay.extend(a.stats.reading_delay)
-    out.update(command_period=_percentiles(periods), command_stream_gaps=gaps, reading_to_command=_percentiles(latency),
-               reading_transport=_percentiles(delay), watchdog_max_reading_age_ms=round(watchdog.max_gap * 1000, 2),
-               watchdog_self_stalls=watchdog.self_stalls, watchdog_max_self_stall_ms=round(watchdog.max_self_stall * 1000, 2))
+    out.update(
+        command_period=_percentiles(periods),
+        command_stream_gaps=gaps,
+        reading_to_command=_percentiles(latency),
+        reading_transport=_percentiles(delay),
+        watchdog_max_reading_age_ms=round(watchdog.max_gap * 1000, 2),
+        watchdog_self_stalls=watchdog.self_stalls,
+        watchdog_max_self_stall_ms=round(watchdog.max_self_stall * 1000, 2),
+    )
     lat = watchdog.stop_latency()
-    out["stale_stop"] = None if watchdog.tripped_at is None else {
-        "reason": watchdog.reason, "stop_after_limit_ms": round(lat * 1000, 2) if lat is not None else None,
-        "last_reading_wall_s": watchdog.last_arrival_at, "stop_wall_s": watchdog.tripped_at, "limit_ms": round(watchdog.limit * 1000, 1)}
+    out["stale_stop"] = (
+        None
+        if watchdog.tripped_at is None
+        else {
+            "reason": watchdog.reason,
+            "stop_after_limit_ms": round(lat * 1000, 2) if lat is not None else None,
+            "last_reading_wall_s": watchdog.last_arrival_at,
+            "stop_wall_s": watchdog.tripped_at,
+            "limit_ms": round(watchdog.limit * 1000, 1),
+        }
+    )
     return out
 
 
@@ -190,10 +226,20 @@ class GroundTruthListener:
         return self.last
 
 
-def run_ros_episode(scenario: str | Scenario, mode: str | None = None, optimize: bool | None = None, seed: int = 0,
-                    out_dir: str | Path | None = None, config: SupervisorConfig | None = None, report: bool = True,
-                    camera_topics: dict[str, str] | None = None, record: str | Path | None = None,
-                    stale_cycles: int = 3, ready_timeout: float = 10.0, calibrate: bool = True) -> tuple[EpisodeResult, dict]:
+def run_ros_episode(
+    scenario: str | Scenario,
+    mode: str | None = None,
+    optimize: bool | None = None,
+    seed: int = 0,
+    out_dir: str | Path | None = None,
+    config: SupervisorConfig | None = None,
+    report: bool = True,
+    camera_topics: dict[str, str] | None = None,
+    record: str | Path | None = None,
+    stale_cycles: int = 3,
+    ready_timeout: float = 10.0,
+    calibrate: bool = True,
+) -> tuple[EpisodeResult, dict]:
     """Run one episode on whatever robot answers on the ROS master of ``ROS_MASTER_URI``.
 
     Parameters are those of :func:`.episode.run_episode` where they apply, and
@@ -211,7 +257,16 @@ def run_ros_episode(scenario: str | Scenario, mode: str | None = None, optimize:
     enabled/homed, stale readings) end the episode unsuccessful with their reason.
     """
     from autosurg.reasoning import TaskPlanner
-    from autosurg.ros import NAMESPACES, READING_PERIOD, CrtkArm, RosDepthCamera, RosError, WallClock, Watchdog, ros1_transport
+    from autosurg.ros import (
+        NAMESPACES,
+        READING_PERIOD,
+        CrtkArm,
+        RosDepthCamera,
+        RosError,
+        WallClock,
+        Watchdog,
+        ros1_transport,
+    )
     from autosurg.sim.layout import SceneLayout
 
     from .process_sensor import ProcessSensor
@@ -241,12 +296,16 @@ def run_ros_episode(scenario: str | Scenario, mode: str | None = None, optimize:
 
         recorder = Recorder(tr, record, [ns for ns in NAMESPACES.values()], camera_topics)
     log = EpisodeLog(out / "episode.jsonl" if out else None)
-    watchdog = Watchdog({raw[a].ns: raw[a].last_arrival for a in ARMS}, limit=stale_cycles * READING_PERIOD,
-                        on_trip=tuple(raw[a].hold for a in ARMS))
+    watchdog = Watchdog(
+        {raw[a].ns: raw[a].last_arrival for a in ARMS},
+        limit=stale_cycles * READING_PERIOD,
+        on_trip=tuple(raw[a].hold for a in ARMS),
+    )
     check = _as_run_failure(watchdog.check)
     clock = WallClock(READING_PERIOD, check=check)
-    camera = RosDepthCamera(tr, layout.T_world_camera, camera_topics, abort=lambda: watchdog.tripped_at is not None,
-                            pause=clock.paused)
+    camera = RosDepthCamera(
+        tr, layout.T_world_camera, camera_topics, abort=lambda: watchdog.tripped_at is not None, pause=clock.paused
+    )
     startup_failure: RosError | None = None
     try:
         for a in ARMS:
@@ -264,10 +323,25 @@ def run_ros_episode(scenario: str | Scenario, mode: str | None = None, optimize:
         if not sensor.wait_ready():
             startup_failure = RosError("no_perception", "the perception process did not start within 60 s.")
     library = gesture_library(seed, out)
-    log.write("episode", clock.time, scenario=sc.name, description=sc.description, mode=mode, optimize=optimize, seed=seed,
-              sensor="camera", faults=[], gestures={g: round(library[g].duration, 3) for g in library.names()},
-              control_dt=clock.dt, time_budget_s=cfg.time_budget, max_replans=cfg.max_replans, realism=None,
-              calibration_at_start=calibrate, transport="ros1", stale_limit_s=watchdog.limit)
+    log.write(
+        "episode",
+        clock.time,
+        scenario=sc.name,
+        description=sc.description,
+        mode=mode,
+        optimize=optimize,
+        seed=seed,
+        sensor="camera",
+        faults=[],
+        gestures={g: round(library[g].duration, 3) for g in library.names()},
+        control_dt=clock.dt,
+        time_budget_s=cfg.time_budget,
+        max_replans=cfg.max_replans,
+        realism=None,
+        calibration_at_start=calibrate,
+        transport="ros1",
+        stale_limit_s=watchdog.limit,
+    )
     monitor = LinkMonitor(arms)
     try:
         if startup_failure is not None:
@@ -275,15 +349,31 @@ def run_ros_episode(scenario: str | Scenario, mode: str | None = None, optimize:
 
             outcome = Outcome(False, startup_failure.message.rstrip("."), 0.0)
             outcome.stop = "runtime_failure"
-            outcome.failures.append({"kind": startup_failure.kind, "action": "", "message": startup_failure.message, "time": 0.0})
-            log.write("failure", clock.time, plan=0, kind=startup_failure.kind, action="", message=startup_failure.message)
+            outcome.failures.append(
+                {"kind": startup_failure.kind, "action": "", "message": startup_failure.message, "time": 0.0}
+            )
+            log.write(
+                "failure", clock.time, plan=0, kind=startup_failure.kind, action="", message=startup_failure.message
+            )
         else:
-            sup = Supervisor(arms, clock, sensor, TaskPlanner(timeout=cfg.plan_timeout), library, sc.arm_sides, cfg, log,
-                             reach={a: kin[a].reachable for a in ARMS}, layout_pegs=sc.pegs, obstacles=peg_obstacles,
-                             observers=(monitor,), timing={a: arm_timing(kin[a]) for a in ARMS},
-                             grasp_clear={a: instrument_clear(kin[a]) for a in ARMS},
-                             shaft_axes={a: shaft_axis(kin[a]) for a in ARMS},
-                             startup=calibration_startup(RemoteTargets(tr, layout), camera, seed, log) if calibrate else None)
+            sup = Supervisor(
+                arms,
+                clock,
+                sensor,
+                TaskPlanner(timeout=cfg.plan_timeout),
+                library,
+                sc.arm_sides,
+                cfg,
+                log,
+                reach={a: kin[a].reachable for a in ARMS},
+                layout_pegs=sc.pegs,
+                obstacles=peg_obstacles,
+                observers=(monitor,),
+                timing={a: arm_timing(kin[a]) for a in ARMS},
+                grasp_clear={a: instrument_clear(kin[a]) for a in ARMS},
+                shaft_axes={a: shaft_axis(kin[a]) for a in ARMS},
+                startup=calibration_startup(RemoteTargets(tr, layout), camera, seed, log) if calibrate else None,
+            )
             watchdog.start()  # from the first goal on (nothing is commanded before)
             outcome = sup.run()
         end_wall = time.time()
@@ -297,11 +387,23 @@ def run_ros_episode(scenario: str | Scenario, mode: str | None = None, optimize:
             recorder.close()
     if gt is not None and gt.get("wall", 0) >= end_wall:
         truth_ok = bool(gt["task_done"])
-        wrong = [f"the {c} ring is " + (f"held by {', '.join(r['held_by'])}" if r["held_by"] else
-                                          f"on the {r['peg']} peg" if r["peg"] else "off the pegs")
-                 for c, r in gt["rings"].items() if r["peg"] != c or r["held_by"]]
-        truth_reason = ("every ring in play is on the peg of its colour (simulator ground truth over ROS)." if truth_ok
-                        else "; ".join(wrong) + ".")
+        wrong = [
+            f"the {c} ring is "
+            + (
+                f"held by {', '.join(r['held_by'])}"
+                if r["held_by"]
+                else f"on the {r['peg']} peg"
+                if r["peg"]
+                else "off the pegs"
+            )
+            for c, r in gt["rings"].items()
+            if r["peg"] != c or r["held_by"]
+        ]
+        truth_reason = (
+            "every ring in play is on the peg of its colour (simulator ground truth over ROS)."
+            if truth_ok
+            else "; ".join(wrong) + "."
+        )
         ok, reason = verdict(outcome.success, outcome.reason, truth_ok, truth_reason)
         rings, fault_log = gt["rings"], gt["fault_log"]
     else:
@@ -309,12 +411,36 @@ def run_ros_episode(scenario: str | Scenario, mode: str | None = None, optimize:
         truth_reason = "no simulator ground truth after the run on this ROS master (a real robot, or the node stopped)."
         ok = outcome.success
         reason = f"the supervisor {'reported success' if ok else 'stopped'} ({outcome.reason}); {truth_reason}"
-    result = EpisodeResult(sc.name, mode, seed, ok, reason, outcome, monitor.summary(), rings, [], fault_log,
-                           time.perf_counter() - wall0, ground_truth_success=truth_ok, ground_truth_reason=truth_reason,
-                           log_path=log.path)
-    log.write("result", clock.time, success=ok, reason=reason, supervisor_success=outcome.success, stop=outcome.stop,
-              ground_truth_success=truth_ok, ground_truth_reason=truth_reason, safety=result.safety, final_rings=rings,
-              wall_s=round(result.wall_s, 3), link_timing=timing)
+    result = EpisodeResult(
+        sc.name,
+        mode,
+        seed,
+        ok,
+        reason,
+        outcome,
+        monitor.summary(),
+        rings,
+        [],
+        fault_log,
+        time.perf_counter() - wall0,
+        ground_truth_success=truth_ok,
+        ground_truth_reason=truth_reason,
+        log_path=log.path,
+    )
+    log.write(
+        "result",
+        clock.time,
+        success=ok,
+        reason=reason,
+        supervisor_success=outcome.success,
+        stop=outcome.stop,
+        ground_truth_success=truth_ok,
+        ground_truth_reason=truth_reason,
+        safety=result.safety,
+        final_rings=rings,
+        wall_s=round(result.wall_s, 3),
+        link_timing=timing,
+    )
     log.close()
     result.records = log.records
     if out is not None and report:

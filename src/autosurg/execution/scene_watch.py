@@ -19,8 +19,9 @@ the motion done; no new action of the old plan starts.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Any, Iterable
+from typing import Any
 
 from autosurg.world import RING_COLOURS
 
@@ -41,8 +42,14 @@ class SceneChange:
     decision: str
 
     def to_json(self) -> dict[str, Any]:
-        return {"kind": self.kind, "ring": self.ring, "time": round(self.time, 4), "first_seen": round(self.first_seen, 4),
-                "message": self.message, "decision": self.decision}
+        return {
+            "kind": self.kind,
+            "ring": self.ring,
+            "time": round(self.time, 4),
+            "first_seen": round(self.first_seen, 4),
+            "message": self.message,
+            "decision": self.decision,
+        }
 
 
 @dataclass
@@ -62,7 +69,7 @@ class SceneWatch:
     _streak: dict[tuple[str, str], tuple[int, float]] = field(default_factory=dict)
 
     @classmethod
-    def of(cls, sa: Any) -> "SceneWatch":
+    def of(cls, sa: Any) -> SceneWatch:
         """The watch for a plan made now from Situation ``sa``."""
         known = set(sa.known_rings())
         return cls(known, {c: sa.ring_peg(c) for c in known}, {c for c in known if sa.holder(c) is not None})
@@ -98,10 +105,14 @@ class SceneWatch:
             message = f"the {ring} ring appeared {place} (seen in {CONFIRM_FRAMES} frames since t = {t0:.2f} s)"
         else:
             was = self.pegs.get(ring)
-            message = (f"the {ring} ring, {f'on the {was} peg' if was else 'off the pegs'} when the plan was made, "
-                       f"is now {place} (seen in {CONFIRM_FRAMES} frames since t = {t0:.2f} s)")
-        decision = ("no action under way involves it: the running actions finish, no further action of this plan "
-                    "starts, and the supervisor re-plans from the scene as it is")
+            message = (
+                f"the {ring} ring, {f'on the {was} peg' if was else 'off the pegs'} when the plan was made, "
+                f"is now {place} (seen in {CONFIRM_FRAMES} frames since t = {t0:.2f} s)"
+            )
+        decision = (
+            "no action under way involves it: the running actions finish, no further action of this plan "
+            "starts, and the supervisor re-plans from the scene as it is"
+        )
         return SceneChange(kind, ring, t, t0, message, decision)
 
 

@@ -22,8 +22,9 @@ never depend on each other: the planner allows them together.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Any, Iterable
+from typing import Any
 
 from autosurg.world import other_arm
 
@@ -38,12 +39,12 @@ class Uses:
     pegs: set[str] = field(default_factory=set)
     unknown: bool = False
 
-    def shares(self, other: "Uses") -> bool:
+    def shares(self, other: Uses) -> bool:
         return bool(self.arms & other.arms or self.rings & other.rings or self.pegs & other.pegs)
 
 
 def _args(atom: str) -> list[str]:
-    return atom[atom.index("(") + 1:-1].split(",") if "(" in atom and atom.endswith(")") else []
+    return atom[atom.index("(") + 1 : -1].split(",") if "(" in atom and atom.endswith(")") else []
 
 
 def replay_uses(actions: list[Any], facts: Iterable[str]) -> list[Uses]:
@@ -101,8 +102,9 @@ def dependencies(actions: list[Any], mode: str, facts: Iterable[str] = ()) -> li
         return [{j for j in range(i) if actions[j].step < a.step} for i, a in enumerate(actions)]
     uses = replay_uses(actions, facts)
     for i, (a, ua) in enumerate(zip(actions, uses)):
-        deps.append({j for j in range(i) if actions[j].step < a.step
-                     and (ua.unknown or uses[j].unknown or ua.shares(uses[j]))})
+        deps.append(
+            {j for j in range(i) if actions[j].step < a.step and (ua.unknown or uses[j].unknown or ua.shares(uses[j]))}
+        )
     return deps
 
 

@@ -30,8 +30,9 @@ every motion stops (retreats too) and the failure is returned to the supervisor.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -115,12 +116,19 @@ class Retreats:
                     continue
                 r.checked_at = self.cycle
                 mine = r.executor.predicted_path()
-                others = [p for o in ARMS if o != arm
-                          for p in (running_paths(o) if running_paths else []) + self._running(o)]
+                others = [
+                    p for o in ARMS if o != arm for p in (running_paths(o) if running_paths else []) + self._running(o)
+                ]
                 if any(min_distance(mine, p) < sup.config.arm_clearance for p in others):
                     continue
-                r.record = ActionRecord(sup.plan_version, r.step, arm, f"retreat({arm})", t,
-                                        why=f"back home after {r.after}, in the background")
+                r.record = ActionRecord(
+                    sup.plan_version,
+                    r.step,
+                    arm,
+                    f"retreat({arm})",
+                    t,
+                    why=f"back home after {r.after}, in the background",
+                )
                 sup.out.retreats.append(r.record)
                 sup.log.write("retreat_start", t, plan=sup.plan_version, arm=arm, after=r.after)
             status = r.executor.tick(t, dt)
@@ -135,8 +143,9 @@ class Retreats:
         r = self.active.pop(arm)
         if r.record is not None:
             r.record.t1, r.record.status = self.sup.clock.time, status
-            self.sup.log.write("retreat_end", r.record.t1, plan=r.record.plan, arm=arm, status=status,
-                               **({"why": why} if why else {}))
+            self.sup.log.write(
+                "retreat_end", r.record.t1, plan=r.record.plan, arm=arm, status=status, **({"why": why} if why else {})
+            )
 
     def cancel(self, arm: str, why: str) -> np.ndarray | None:
         """Stop ``arm``'s retreat where it is (the next servo command takes over); returns
@@ -249,8 +258,9 @@ class PlanRun:
             if run.helper is not None and run.helper.status == "done":
                 sup._close(run.helper_record, "done")
             if failure is None and not run.done and t - slot.t0 > sup.config.step_budget:
-                failure = Failure("timeout", slot.action.atom,
-                                  f"the action did not finish within {sup.config.step_budget:g} s.", t)
+                failure = Failure(
+                    "timeout", slot.action.atom, f"the action did not finish within {sup.config.step_budget:g} s.", t
+                )
             if failure is not None:
                 return self._fail(failure, slot)
             if run.done:
@@ -283,8 +293,12 @@ class PlanRun:
             moving = {a: [ex for ex in exs if getattr(ex, "moves", True)] for a, exs in arms.items()}
             if not self._clear(moving, slot.step, exclude=set(arms)):
                 if not slot.blocked:
-                    sup.log.write("observation", t, message=f"{slot.action.atom} waits: the other arm's motion is within "
-                                                            f"{sup.config.arm_clearance * 1000:g} mm of its path.")
+                    sup.log.write(
+                        "observation",
+                        t,
+                        message=f"{slot.action.atom} waits: the other arm's motion is within "
+                        f"{sup.config.arm_clearance * 1000:g} mm of its path.",
+                    )
                 slot.run, slot.blocked, slot.blocked_at = run, True, self.cycle
                 waiting_step = slot.step if waiting_step is None else min(waiting_step, slot.step)
                 continue

@@ -109,7 +109,11 @@ class CameraSensor:
         out: dict[str, RingSighting | None] = {}
         for c in RING_COLOURS:
             o = res.rings[c]
-            out[c] = RingSighting(c, np.asarray(o.centre), np.asarray(o.normal), np.asarray(o.points), t) if o.retrieved else None
+            out[c] = (
+                RingSighting(c, np.asarray(o.centre), np.asarray(o.normal), np.asarray(o.points), t)
+                if o.retrieved
+                else None
+            )
         self.time_s += time.perf_counter() - t0
         return out
 

@@ -31,7 +31,8 @@ unsuccessful with that reason, its log and report written.
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -53,7 +54,9 @@ SIM_TARGET = SphereTarget(dict(CALIBRATION_TARGET_SPHERES), CALIBRATION_SPHERE_R
 PARK_DEPTH = 0.065
 #: Board points (world, m) at which the camera pose's error is scored for the ``truth`` key:
 #: an 11 x 8 grid over the 0.20 x 0.14 m board.
-TRUTH_BOARD_POINTS = np.stack(np.meshgrid(np.linspace(-0.1, 0.1, 11), np.linspace(-0.07, 0.07, 8), [0.0]), -1).reshape(-1, 3)
+TRUTH_BOARD_POINTS = np.stack(np.meshgrid(np.linspace(-0.1, 0.1, 11), np.linspace(-0.07, 0.07, 8), [0.0]), -1).reshape(
+    -1, 3
+)
 
 
 def park_pose(T_world_rcm: np.ndarray, T_world_tip: np.ndarray) -> np.ndarray:
@@ -74,7 +77,11 @@ def camera_truth(T_est: np.ndarray, T_true: np.ndarray) -> dict[str, float]:
     """Ground-truth error of a camera pose (4, 4) against the true one: mean board-point
     displacement, position (mm) and rotation (deg) errors."""
     board, trans, rot = pose_error(T_est, T_true, TRUTH_BOARD_POINTS)
-    return {"board_point_error_mm": round(board, 4), "position_error_mm": round(trans, 4), "rotation_error_deg": round(rot, 5)}
+    return {
+        "board_point_error_mm": round(board, 4),
+        "position_error_mm": round(trans, 4),
+        "rotation_error_deg": round(rot, 5),
+    }
 
 
 def calibration_truth(world: Any, T_nominal: np.ndarray, cal: Any = None) -> dict[str, Any]:
@@ -82,8 +89,10 @@ def calibration_truth(world: Any, T_nominal: np.ndarray, cal: Any = None) -> dic
     calibrated camera pose against the simulator's true one, and each arm's estimated joint
     and remote-centre offsets minus the hidden ones."""
     X_true = world.camera_transform()
-    out: dict[str, Any] = {"note": "simulator ground truth, for the report only (the supervisor never reads it)",
-                           "nominal_camera": camera_truth(T_nominal, X_true)}
+    out: dict[str, Any] = {
+        "note": "simulator ground truth, for the report only (the supervisor never reads it)",
+        "nominal_camera": camera_truth(T_nominal, X_true),
+    }
     if cal is None:
         return out
     out["calibrated_camera"] = camera_truth(cal.T_world_camera, X_true)
@@ -91,16 +100,19 @@ def calibration_truth(world: Any, T_nominal: np.ndarray, cal: Any = None) -> dic
     for a, c in cal.solution.arms.items():
         e = world.errors.arms[a]
         dq = c.joint_offsets - e.joint_offsets
-        arms[a] = {"joint_offset_error": [round(float(v * 1e3 if i == 2 else np.degrees(v)), 4) for i, v in enumerate(dq)],
-                   "joint_offset_error_units": "deg, deg, mm, deg, deg, deg",
-                   "rcm_offset_error_mm": [round(float(v) * 1e3, 4) for v in c.rcm_offset - e.rcm_offset],
-                   "hidden_static_tip_error_mm": [round(float(v) * 1e3, 3) for v in e.static_tip_error]}
+        arms[a] = {
+            "joint_offset_error": [round(float(v * 1e3 if i == 2 else np.degrees(v)), 4) for i, v in enumerate(dq)],
+            "joint_offset_error_units": "deg, deg, mm, deg, deg, deg",
+            "rcm_offset_error_mm": [round(float(v) * 1e3, 4) for v in c.rcm_offset - e.rcm_offset],
+            "hidden_static_tip_error_mm": [round(float(v) * 1e3, 3) for v in e.static_tip_error],
+        }
     out["arms"] = arms
     return out
 
 
-def calibration_startup(world: Any, camera: Any, seed: int, log: Any,
-                        calibrate: Callable[..., Any] | None = None) -> Callable[[dict, Any], dict]:
+def calibration_startup(
+    world: Any, camera: Any, seed: int, log: Any, calibrate: Callable[..., Any] | None = None
+) -> Callable[[dict, Any], dict]:
     """The supervisor's ``startup`` for a world built with a target on each arm (module
     docstring). ``world`` needs ``layout.T_world_rcm`` and ``remove_calibration_target()``;
     without ``errors`` (a robot over ROS, :mod:`.ros_episode`) the log's ``truth`` is empty. ``calibrate`` defaults to :func:`calibrate_at_start` (looked up when called,
@@ -118,8 +130,14 @@ def calibration_startup(world: Any, camera: Any, seed: int, log: Any,
         except CalibrationFailed as exc:
             world.remove_calibration_target()
             camera.T_world_camera = T_nominal  # nothing calibrated: the nominal pose, as before
-            log.write("calibration", clock.time, accepted=False, reason=exc.message, sim_time_s=round(clock.time - t0, 3),
-                      truth=calibration_truth(world, T_nominal) if hasattr(world, "errors") else {})
+            log.write(
+                "calibration",
+                clock.time,
+                accepted=False,
+                reason=exc.message,
+                sim_time_s=round(clock.time - t0, 3),
+                truth=calibration_truth(world, T_nominal) if hasattr(world, "errors") else {},
+            )
             raise
         world.remove_calibration_target()
         corrected = cal.wrap(arms)
@@ -130,15 +148,31 @@ def calibration_startup(world: Any, camera: Any, seed: int, log: Any,
                 park[a] = T
         parked = settle(corrected, park, clock) if park else {}
         doc = cal.describe()
-        doc["changed"]["parked"] = {a: {"tip_mm": [round(float(v) * 1e3, 2) for v in park[a][:3, 3]], "settled": bool(ok)}
-                                    for a, ok in parked.items()}
-        log.write("calibration", clock.time, accepted=True, measured=doc["measured"], changed=doc["changed"],
-                  sim_time_s=round(clock.time - t0, 3),
-                  # a robot over ROS has no ground truth to score the calibration against
-                  truth=calibration_truth(world, T_nominal, cal) if hasattr(world, "errors") else {})
+        doc["changed"]["parked"] = {
+            a: {"tip_mm": [round(float(v) * 1e3, 2) for v in park[a][:3, 3]], "settled": bool(ok)}
+            for a, ok in parked.items()
+        }
+        log.write(
+            "calibration",
+            clock.time,
+            accepted=True,
+            measured=doc["measured"],
+            changed=doc["changed"],
+            sim_time_s=round(clock.time - t0, 3),
+            # a robot over ROS has no ground truth to score the calibration against
+            truth=calibration_truth(world, T_nominal, cal) if hasattr(world, "errors") else {},
+        )
         return corrected
 
     return startup
 
 
-__all__ = ["SIM_TARGET", "TRUTH_BOARD_POINTS", "calibration_startup", "calibration_truth", "camera_truth", "needs_calibration", "park_pose"]
+__all__ = [
+    "SIM_TARGET",
+    "TRUTH_BOARD_POINTS",
+    "calibration_startup",
+    "calibration_truth",
+    "camera_truth",
+    "needs_calibration",
+    "park_pose",
+]

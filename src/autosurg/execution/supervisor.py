@@ -43,7 +43,8 @@ from __future__ import annotations
 
 import copy
 import math
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -54,13 +55,13 @@ from autosurg.world.scenario import PEG_HEIGHT, RING_MAJOR_RADIUS
 
 from .actions import ActionBuilder, ActionRun
 from .corrections import GraspMemory, OffsetMeasurement, instrument_offset
-from .scene_watch import SceneChange
-from .scheduler import PlanRun, Retreats
 from .errors import BudgetExceeded, RunFailure
 from .executors import JawExecutor, TrackedArm
-from .log import EpisodeLog
 from .frames import annotate_frame
+from .log import EpisodeLog
 from .records import ActionRecord, Outcome, SupervisorConfig, action_why
+from .scene_watch import SceneChange
+from .scheduler import PlanRun, Retreats
 
 #: Downsampling of the recorded trajectories (control cycles).
 RECORD_EVERY = 2
@@ -130,15 +131,25 @@ class Supervisor:
         (:mod:`.corrections`); without it the tool is not looked for in the cloud
     """
 
-    def __init__(self, arms: dict[str, Any], clock: Any, sensor: Any, planner: Any, library: Any,
-                 arm_sides: dict[str, str], config: SupervisorConfig, log: EpisodeLog,
-                 reach: dict[str, Callable[[np.ndarray], bool]] | None = None,
-                 layout_pegs: dict[str, tuple[float, float]] | None = None,
-                 obstacles: Callable[[dict, set], list] | None = None,
-                 observers: tuple = (), timing: dict[str, Any] | None = None,
-                 startup: Callable[[dict[str, Any], Any], dict[str, Any] | None] | None = None,
-                 grasp_clear: dict[str, Callable[[np.ndarray, dict], bool]] | None = None,
-                 shaft_axes: dict[str, Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]] | None = None) -> None:
+    def __init__(
+        self,
+        arms: dict[str, Any],
+        clock: Any,
+        sensor: Any,
+        planner: Any,
+        library: Any,
+        arm_sides: dict[str, str],
+        config: SupervisorConfig,
+        log: EpisodeLog,
+        reach: dict[str, Callable[[np.ndarray], bool]] | None = None,
+        layout_pegs: dict[str, tuple[float, float]] | None = None,
+        obstacles: Callable[[dict, set], list] | None = None,
+        observers: tuple = (),
+        timing: dict[str, Any] | None = None,
+        startup: Callable[[dict[str, Any], Any], dict[str, Any] | None] | None = None,
+        grasp_clear: dict[str, Callable[[np.ndarray, dict], bool]] | None = None,
+        shaft_axes: dict[str, Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]] | None = None,
+    ) -> None:
         self.raw_arms = dict(arms)
         self.arms = {a: TrackedArm(arm) for a, arm in arms.items()}
         self.startup = startup
@@ -217,15 +228,27 @@ class Supervisor:
         while True:
             plans += 1
             facts = self._facts()
-            self.log.write("sense", self.clock.time, facts=facts.to_atoms(), situation=self.sa.describe(),
-                           sensor=self.sensor.last_status)
+            self.log.write(
+                "sense",
+                self.clock.time,
+                facts=facts.to_atoms(),
+                situation=self.sa.describe(),
+                sensor=self.sensor.last_status,
+            )
             result = self.planner.plan(facts, cfg.mode, cfg.optimize, cfg.plan_timeout)
             self.plan_version += 1
-            plan_doc = {"version": self.plan_version, "t": round(self.clock.time, 4), "status": result.status,
-                        "horizon": result.horizon, "optimal": result.optimal,
-                        "actions": [a.to_json() for a in result.actions], "explanation": list(result.explanation),
-                        "facts": facts.to_atoms(), "planning_s": round(result.times.get("total_s", math.nan), 4),
-                        "reason": why_plan}
+            plan_doc = {
+                "version": self.plan_version,
+                "t": round(self.clock.time, 4),
+                "status": result.status,
+                "horizon": result.horizon,
+                "optimal": result.optimal,
+                "actions": [a.to_json() for a in result.actions],
+                "explanation": list(result.explanation),
+                "facts": facts.to_atoms(),
+                "planning_s": round(result.times.get("total_s", math.nan), 4),
+                "reason": why_plan,
+            }
             self.out.plans.append(plan_doc)
             self.log.write("plan", self.clock.time, **{k: v for k, v in plan_doc.items() if k != "t"})
             self._check_budget()  # planning takes the clock's time on a real robot
@@ -241,33 +264,51 @@ class Supervisor:
                 if unnamed and reveals < REVEAL_ROUNDS:
                     reveals += 1
                     self.reveal_holds(unnamed)
-                    why_plan = (f"the goal looked reached, but the jaw of {', '.join(unnamed)} holds something no ring "
-                                f"was named for; it was shown to the camera and the scene is planned again")
+                    why_plan = (
+                        f"the goal looked reached, but the jaw of {', '.join(unnamed)} holds something no ring "
+                        f"was named for; it was shown to the camera and the scene is planned again"
+                    )
                     continue
                 if unnamed:
-                    return self._finish(False, f"the jaw of {', '.join(unnamed)} holds something perception does not "
-                                               f"see, after showing it to the camera and releasing it", "unverified_goal")
+                    return self._finish(
+                        False,
+                        f"the jaw of {', '.join(unnamed)} holds something perception does not "
+                        f"see, after showing it to the camera and releasing it",
+                        "unverified_goal",
+                    )
                 # a ring seen before and not in view now has not been seen on its peg: it may
                 # lie under a parked instrument (its shaft and the stereo shadow hide it)
                 missing = self.missing_rings()
                 if missing and looks < REVEAL_ROUNDS:
                     looks += 1
                     self.look_for(missing)
-                    why_plan = (f"the goal looked reached, but the {', '.join(missing)} ring seen before was not in view; "
-                                f"the arms moved clear of where it was and the scene is planned again")
+                    why_plan = (
+                        f"the goal looked reached, but the {', '.join(missing)} ring seen before was not in view; "
+                        f"the arms moved clear of where it was and the scene is planned again"
+                    )
                     continue
                 if missing:
-                    where = "; ".join(f"the {c} ring, last seen at {np.round(self.sa.rings[c].centre[:2] * 1000, 1).tolist()} mm "
-                                      f"{self.sa.unseen_for(c):.1f} s ago" for c in missing)
-                    return self._finish(False, f"the goal cannot be verified: {where}, is not in view, even with the "
-                                               f"arms moved clear of where it was", "unverified_goal")
+                    where = "; ".join(
+                        f"the {c} ring, last seen at {np.round(self.sa.rings[c].centre[:2] * 1000, 1).tolist()} mm "
+                        f"{self.sa.unseen_for(c):.1f} s ago"
+                        for c in missing
+                    )
+                    return self._finish(
+                        False,
+                        f"the goal cannot be verified: {where}, is not in view, even with the "
+                        f"arms moved clear of where it was",
+                        "unverified_goal",
+                    )
                 # the planner's goal covers the rings an arm reaches (the paper's); one in view
                 # that no arm reaches and is not on its peg is still not done
                 stray = [c for c in self.sa.known_rings() if self.sa.ring_peg(c) != c]
                 if stray:
-                    return self._finish(False, f"the rings the arms reach are on their pegs, but the {', '.join(stray)} "
-                                               f"ring (in view, reached by no arm) is not on the peg of its colour",
-                                        "unreachable_rings")
+                    return self._finish(
+                        False,
+                        f"the rings the arms reach are on their pegs, but the {', '.join(stray)} "
+                        f"ring (in view, reached by no arm) is not on the peg of its colour",
+                        "unreachable_rings",
+                    )
                 return self._finish(True, "every ring in view is on the peg of its colour", "goal")
             if plans > cfg.max_replans + 4:
                 return self._finish(False, f"gave up after {plans - 1} plans without reaching the goal", "plan_limit")
@@ -295,8 +336,13 @@ class Supervisor:
             if failure.kind == "grasp_failed":
                 self._builder.after_failed_grasp(failure)
             did = "stopped the motion, " + (f"opened the empty jaw of {', '.join(opened)}, " if opened else "")
-            rec = {"t": round(self.clock.time, 4), "after": failure.kind, "action": failure.action,
-                   "did": did + "re-sensed until the scene was at rest, re-planned", "new_plan": self.plan_version + 1}
+            rec = {
+                "t": round(self.clock.time, 4),
+                "after": failure.kind,
+                "action": failure.action,
+                "did": did + "re-sensed until the scene was at rest, re-planned",
+                "new_plan": self.plan_version + 1,
+            }
             self.out.recoveries.append(rec)
             self.log.write("recovery", self.clock.time, **{k: v for k, v in rec.items() if k != "t"})
 
@@ -321,9 +367,18 @@ class Supervisor:
         out.success, out.reason, out.stop, out.task_time = success, reason, stop, self.clock.time - self._t_start
         out.frames, out.dropped_frames = self.sensor.frames, self.sensor.dropped
         out.trajectory = {k: np.asarray(v) for k, v in self._traj.items()}
-        self.log.write("supervisor_end", self.clock.time, success=success, stop=stop, reason=reason,
-                       task_time_s=round(out.task_time, 4), plans=len(out.plans), failures=len(out.failures),
-                       frames=out.frames, cycles=out.cycles)
+        self.log.write(
+            "supervisor_end",
+            self.clock.time,
+            success=success,
+            stop=stop,
+            reason=reason,
+            task_time_s=round(out.task_time, 4),
+            plans=len(out.plans),
+            failures=len(out.failures),
+            frames=out.frames,
+            cycles=out.cycles,
+        )
         return out
 
     def _check_budget(self) -> None:
@@ -373,8 +428,9 @@ class Supervisor:
             return None
         try:
             wrist, up = axis(self.sa.arms[arm].tip)
-            others = tuple(self.shaft_axes[a](self.sa.arms[a].tip) for a in self.shaft_axes
-                           if a != arm and a in self.sa.arms)
+            others = tuple(
+                self.shaft_axes[a](self.sa.arms[a].tip) for a in self.shaft_axes if a != arm and a in self.sa.arms
+            )
         except InputError:
             return None
         return instrument_offset(cloud[0], cloud[1], wrist, up, self.sa.pegs, others)
@@ -392,10 +448,14 @@ class Supervisor:
                 self.sa.update_arm(r, t)
             if self.sa.pegs_not_seen:
                 missing = ", ".join(self.sa.pegs_not_seen)
-                self.log.write("observation", t, pegs_not_seen=self.sa.pegs_not_seen,
-                               message=f"perception did not find the peg(s) {missing}; no fact names them, so the "
-                                       f"planner treats them as unavailable (the motion still keeps clear of where "
-                                       f"the layout puts them).")
+                self.log.write(
+                    "observation",
+                    t,
+                    pegs_not_seen=self.sa.pegs_not_seen,
+                    message=f"perception did not find the peg(s) {missing}; no fact names them, so the "
+                    f"planner treats them as unavailable (the motion still keeps clear of where "
+                    f"the layout puts them).",
+                )
         for ring in self.sa.update_rings(sightings, t):
             self.log.write("observation", t, message=f"the {ring} ring is seen away from the jaws that held it.")
         return True
@@ -406,9 +466,12 @@ class Supervisor:
         while not self._sense():
             if self.clock.time >= deadline:
                 s = self.sensor
-                raise RunFailure("no_frame", f"the camera delivered no usable frame in {FIRST_FRAME_WAIT:g} s "
-                                             f"({s.dropped} dropped, {s.refused} refused by perception; last: "
-                                             f"{s.last_status or 'none'}).")
+                raise RunFailure(
+                    "no_frame",
+                    f"the camera delivered no usable frame in {FIRST_FRAME_WAIT:g} s "
+                    f"({s.dropped} dropped, {s.refused} refused by perception; last: "
+                    f"{s.last_status or 'none'}).",
+                )
             self._cycle_idle(int(round(0.05 / self.clock.dt)))
         self._sense_until_settled()
         for a in self.unidentified_holds():  # a scenario may start with a ring in hand
@@ -458,7 +521,9 @@ class Supervisor:
         if check is not None and not check(T):
             return False
         timing = self.timing.get(a)
-        return self._run_executor(LineExecutor(self.arms[a], T, None if timing is not None else 1.0, label, timing=timing))
+        return self._run_executor(
+            LineExecutor(self.arms[a], T, None if timing is not None else 1.0, label, timing=timing)
+        )
 
     def reveal_holds(self, arms: list[str]) -> list[str]:
         """Make what each of ``arms``' closed jaws holds known (the goal is never declared
@@ -478,9 +543,15 @@ class Supervisor:
             self._sense_until_settled()
             ring = self._identify_hold(a)
             if ring is not None:
-                self.log.write("observation", self.clock.time, arm=a, ring=ring, jaw_deg=jaw_deg,
-                               message=f"{a}'s closed jaw ({jaw_deg} deg) held something no ring seen matched; "
-                                       f"{'shown to the camera, ' if shown else ''}it is the {ring} ring.")
+                self.log.write(
+                    "observation",
+                    self.clock.time,
+                    arm=a,
+                    ring=ring,
+                    jaw_deg=jaw_deg,
+                    message=f"{a}'s closed jaw ({jaw_deg} deg) held something no ring seen matched; "
+                    f"{'shown to the camera, ' if shown else ''}it is the {ring} ring.",
+                )
                 continue
             T[:3, 3] = self._drop_point(sign, T[:3, 3]) if shown else T[:3, 3]
             T[2, 3] = DROP_HEIGHT
@@ -496,11 +567,17 @@ class Supervisor:
                 self._line(a, self.homes[a], f"{a} returns home")
             self._sense_until_settled()
             still = a in self.unidentified_holds()
-            self.log.write("observation", self.clock.time, arm=a, jaw_deg=jaw_deg, lowered=lowered,
-                           message=f"{a}'s closed jaw ({jaw_deg} deg) held something perception could not name "
-                                   f"{'even when shown to the camera' if shown else '(it could not be shown)'}; "
-                                   f"it was {'lowered to the board and ' if lowered else ''}released, to be seen "
-                                   f"where it lies.")
+            self.log.write(
+                "observation",
+                self.clock.time,
+                arm=a,
+                jaw_deg=jaw_deg,
+                lowered=lowered,
+                message=f"{a}'s closed jaw ({jaw_deg} deg) held something perception could not name "
+                f"{'even when shown to the camera' if shown else '(it could not be shown)'}; "
+                f"it was {'lowered to the board and ' if lowered else ''}released, to be seen "
+                f"where it lies.",
+            )
             if still:
                 left.append(a)
         return left
@@ -516,7 +593,9 @@ class Supervisor:
         moved = []
         for a in self.arms:
             tip = self.sa.arms[a].tip[:3, 3]
-            if a in self.sa.held or not any(np.hypot(*(tip[:2] - self.sa.rings[c].centre[:2])) < LOOK_CLEAR for c in rings):
+            if a in self.sa.held or not any(
+                np.hypot(*(tip[:2] - self.sa.rings[c].centre[:2])) < LOOK_CLEAR for c in rings
+            ):
                 continue
             sign = -1.0 if self.arm_sides.get(a) == "left" else 1.0
             T = self.sa.arms[a].tip.copy()
@@ -525,10 +604,16 @@ class Supervisor:
                 moved.append(a)
         self._sense_until_settled()
         found = [c for c in rings if self.sa.visible(c)]
-        self.log.write("observation", self.clock.time, rings=list(rings), moved=moved, found=found,
-                       message=f"before declaring the goal: the {', '.join(rings)} ring(s) seen before were not in view; "
-                               f"{'moved ' + ', '.join(moved) + ' clear and ' if moved else ''}looked again: "
-                               f"{'found ' + ', '.join(found) if found else 'not found'}.")
+        self.log.write(
+            "observation",
+            self.clock.time,
+            rings=list(rings),
+            moved=moved,
+            found=found,
+            message=f"before declaring the goal: the {', '.join(rings)} ring(s) seen before were not in view; "
+            f"{'moved ' + ', '.join(moved) + ' clear and ' if moved else ''}looked again: "
+            f"{'found ' + ', '.join(found) if found else 'not found'}.",
+        )
 
     def _drop_point(self, sign: float, near: np.ndarray) -> np.ndarray:
         """A board point (3,) on the arm's side, near ``near`` (3,), farthest from the pegs
@@ -550,12 +635,16 @@ class Supervisor:
         try:
             return self.sa.facts()
         except InconsistentFactsError as exc:
-            self.log.write("observation", self.clock.time, message=f"the sensed facts cannot all hold ({exc}); sensing again.")
+            self.log.write(
+                "observation", self.clock.time, message=f"the sensed facts cannot all hold ({exc}); sensing again."
+            )
         self._sense_until_settled()
         try:
             return self.sa.facts()
         except InconsistentFactsError as exc:
-            raise RunFailure("inconsistent_facts", f"the sensed facts cannot all hold after sensing again: {exc}") from None
+            raise RunFailure(
+                "inconsistent_facts", f"the sensed facts cannot all hold after sensing again: {exc}"
+            ) from None
 
     def _sense_until_settled(self) -> None:
         """Sense every 0.1 s until two consecutive frames agree within :data:`SETTLE_AGREEMENT` for every ring and
@@ -568,8 +657,13 @@ class Supervisor:
                 frames += 1
                 now = {c: s.centre.copy() for c, s in self.sa.rings.items() if self.sa.visible(c)}
                 missing = [c for c in self.sa.rings if not self.sa.visible(c) and self.sa.holder(c) is None]
-                if prev is not None and frames >= 2 and not missing and set(now) == set(prev) and all(
-                        np.linalg.norm(now[c] - prev[c]) < SETTLE_AGREEMENT for c in now):
+                if (
+                    prev is not None
+                    and frames >= 2
+                    and not missing
+                    and set(now) == set(prev)
+                    and all(np.linalg.norm(now[c] - prev[c]) < SETTLE_AGREEMENT for c in now)
+                ):
                     return
                 prev = now
             if self.clock.time >= t_end:
@@ -634,8 +728,18 @@ class Supervisor:
         rec = ActionRecord(self.plan_version, step, act.arm, act.atom, t, why=action_why(act))
         self.out.actions.append(rec)
         self._open.append(rec)
-        self.log.write("action_start", t, plan=self.plan_version, step=step, arm=act.arm, atom=act.atom, why=rec.why,
-                       enabled_by=list(act.enabled_by), achieves=list(act.achieves), ends=list(act.ends))
+        self.log.write(
+            "action_start",
+            t,
+            plan=self.plan_version,
+            step=step,
+            arm=act.arm,
+            atom=act.atom,
+            why=rec.why,
+            enabled_by=list(act.enabled_by),
+            achieves=list(act.achieves),
+            ends=list(act.ends),
+        )
         return rec
 
     def _start(self, run: ActionRun, step: int) -> None:
@@ -644,8 +748,9 @@ class Supervisor:
         act, t = run.action, self.clock.time
         run.record = self._open_action(act, step)
         if run.helper is not None:
-            helper = ActionRecord(self.plan_version, step, run.helper.arm.name, f"approach ring at hand-over ({act.atom})",
-                                  t, helper=True)
+            helper = ActionRecord(
+                self.plan_version, step, run.helper.arm.name, f"approach ring at hand-over ({act.atom})", t, helper=True
+            )
             run.helper_record = helper
             self.out.actions.append(helper)
             self._open.append(helper)
@@ -656,8 +761,16 @@ class Supervisor:
             return
         self._open.remove(rec)
         rec.t1, rec.status = self.clock.time, status
-        self.log.write("action_end", rec.t1, plan=rec.plan, step=rec.step, arm=rec.arm, atom=rec.atom, status=status,
-                       helper=rec.helper)
+        self.log.write(
+            "action_end",
+            rec.t1,
+            plan=rec.plan,
+            step=rec.step,
+            arm=rec.arm,
+            atom=rec.atom,
+            status=status,
+            helper=rec.helper,
+        )
 
 
 class _ObservedClock:

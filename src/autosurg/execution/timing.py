@@ -8,8 +8,8 @@ the reach checks do. Without one, only the Cartesian bounds of the limits apply.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 

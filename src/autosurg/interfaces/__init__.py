@@ -110,11 +110,9 @@ class Clock(Protocol):
     dt: float
 
     @property
-    def time(self) -> float:
-        ...
+    def time(self) -> float: ...
 
-    def step(self) -> None:
-        ...
+    def step(self) -> None: ...
 
 
 @runtime_checkable

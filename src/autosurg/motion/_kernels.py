@@ -40,8 +40,37 @@ _KIND_NAMES = ("gaussian", "mollifier")
 
 
 # ------------------------------------------------------------------------ plain NumPy path
-def step_numpy(x, v, q, eta, s, x0, g, M, wp, K, D, q0, gq, Rq0, wr, Ko, Do, with_rot,
-               centres, widths, kind, alpha, tau, oc, oa, oe, op, dt, n_steps):
+def step_numpy(
+    x,
+    v,
+    q,
+    eta,
+    s,
+    x0,
+    g,
+    M,
+    wp,
+    K,
+    D,
+    q0,
+    gq,
+    Rq0,
+    wr,
+    Ko,
+    Do,
+    with_rot,
+    centres,
+    widths,
+    kind,
+    alpha,
+    tau,
+    oc,
+    oa,
+    oe,
+    op,
+    dt,
+    n_steps,
+):
     """Advance the state ``n_steps`` steps of ``dt`` (NumPy reference implementation)."""
     kname = _KIND_NAMES[kind]
     decay = math.exp(-alpha * dt / tau)
@@ -66,9 +95,44 @@ def step_numpy(x, v, q, eta, s, x0, g, M, wp, K, D, q0, gq, Rq0, wr, Ko, Do, wit
         s[0] = sv * decay
 
 
-def rollout_numpy(x, v, q, eta, s, x0, g, M, wp, K, D, q0, gq, Rq0, wr, Ko, Do, with_rot,
-                  centres, widths, kind, alpha, tau, oc, oa, oe, op, dt, n_steps,
-                  out_x, out_q, tol_pos, tol_rot, tol_speed, s_end, stop_early):
+def rollout_numpy(
+    x,
+    v,
+    q,
+    eta,
+    s,
+    x0,
+    g,
+    M,
+    wp,
+    K,
+    D,
+    q0,
+    gq,
+    Rq0,
+    wr,
+    Ko,
+    Do,
+    with_rot,
+    centres,
+    widths,
+    kind,
+    alpha,
+    tau,
+    oc,
+    oa,
+    oe,
+    op,
+    dt,
+    n_steps,
+    out_x,
+    out_q,
+    tol_pos,
+    tol_rot,
+    tol_speed,
+    s_end,
+    stop_early,
+):
     """Record ``n_steps`` steps into ``out_x (n_steps+1, d)``, ``out_q (n_steps+1, 4)``; return steps taken.
 
     With ``stop_early``, stops once the phase is below ``s_end`` (t >= τ), ``|g − x| < tol_pos``,
@@ -77,8 +141,37 @@ def rollout_numpy(x, v, q, eta, s, x0, g, M, wp, K, D, q0, gq, Rq0, wr, Ko, Do, 
     out_x[0] = x
     out_q[0] = q
     for k in range(n_steps):
-        step_numpy(x, v, q, eta, s, x0, g, M, wp, K, D, q0, gq, Rq0, wr, Ko, Do, with_rot,
-                   centres, widths, kind, alpha, tau, oc, oa, oe, op, dt, 1)
+        step_numpy(
+            x,
+            v,
+            q,
+            eta,
+            s,
+            x0,
+            g,
+            M,
+            wp,
+            K,
+            D,
+            q0,
+            gq,
+            Rq0,
+            wr,
+            Ko,
+            Do,
+            with_rot,
+            centres,
+            widths,
+            kind,
+            alpha,
+            tau,
+            oc,
+            oa,
+            oe,
+            op,
+            dt,
+            1,
+        )
         out_x[k + 1] = x
         out_q[k + 1] = q
         if stop_early and s[0] <= s_end and np.linalg.norm(g - x) < tol_pos and np.linalg.norm(v) / tau < tol_speed:
@@ -181,7 +274,7 @@ if _nb is not None:
             mc = -cos
             pre = strength * nv * C ** (-eta_)
             t1 = beta * mc ** (beta - 1.0)
-            t2 = eta_ * mc ** beta / C
+            t2 = eta_ * mc**beta / C
             for i in range(d):
                 p = 2.0 * oe[j, i]
                 H = p * (p - 1.0) * u[i] ** (p - 2.0) / (oa[j, i] * oa[j, i])
@@ -189,8 +282,37 @@ if _nb is not None:
                 acc[i] -= pre * (-t1 * dcos - t2 * gr[i])
 
     @_jit
-    def step_numba(x, v, q, eta, s, x0, g, M, wp, K, D, q0, gq, Rq0, wr, Ko, Do, with_rot,
-                   centres, widths, kind, alpha, tau, oc, oa, oe, op, dt, n_steps):
+    def step_numba(
+        x,
+        v,
+        q,
+        eta,
+        s,
+        x0,
+        g,
+        M,
+        wp,
+        K,
+        D,
+        q0,
+        gq,
+        Rq0,
+        wr,
+        Ko,
+        Do,
+        with_rot,
+        centres,
+        widths,
+        kind,
+        alpha,
+        tau,
+        oc,
+        oa,
+        oe,
+        op,
+        dt,
+        n_steps,
+    ):
         d = x.shape[0]
         nb = centres.shape[0]
         phi = np.empty(nb)
@@ -251,9 +373,44 @@ if _nb is not None:
             s[0] = sv * decay
 
     @_jit
-    def rollout_numba(x, v, q, eta, s, x0, g, M, wp, K, D, q0, gq, Rq0, wr, Ko, Do, with_rot,
-                      centres, widths, kind, alpha, tau, oc, oa, oe, op, dt, n_steps,
-                      out_x, out_q, tol_pos, tol_rot, tol_speed, s_end, stop_early):
+    def rollout_numba(
+        x,
+        v,
+        q,
+        eta,
+        s,
+        x0,
+        g,
+        M,
+        wp,
+        K,
+        D,
+        q0,
+        gq,
+        Rq0,
+        wr,
+        Ko,
+        Do,
+        with_rot,
+        centres,
+        widths,
+        kind,
+        alpha,
+        tau,
+        oc,
+        oa,
+        oe,
+        op,
+        dt,
+        n_steps,
+        out_x,
+        out_q,
+        tol_pos,
+        tol_rot,
+        tol_speed,
+        s_end,
+        stop_early,
+    ):
         d = x.shape[0]
         e = np.empty(3)
         for i in range(d):
@@ -261,8 +418,37 @@ if _nb is not None:
         for i in range(4):
             out_q[0, i] = q[i]
         for k in range(n_steps):
-            step_numba(x, v, q, eta, s, x0, g, M, wp, K, D, q0, gq, Rq0, wr, Ko, Do, with_rot,
-                       centres, widths, kind, alpha, tau, oc, oa, oe, op, dt, 1)
+            step_numba(
+                x,
+                v,
+                q,
+                eta,
+                s,
+                x0,
+                g,
+                M,
+                wp,
+                K,
+                D,
+                q0,
+                gq,
+                Rq0,
+                wr,
+                Ko,
+                Do,
+                with_rot,
+                centres,
+                widths,
+                kind,
+                alpha,
+                tau,
+                oc,
+                oa,
+                oe,
+                op,
+                dt,
+                1,
+            )
             for i in range(d):
                 out_x[k + 1, i] = x[i]
             for i in range(4):
@@ -326,7 +512,9 @@ if _nb is not None:
             nn = math.sqrt(nn)
             for i in range(d):
                 for j in range(d):
-                    out[i, j] = scale * ((1.0 if i == j else 0.0) - 2.0 * a[i] * a[j] / (na * na) - 2.0 * un[i] * un[j] / (nn * nn))
+                    out[i, j] = scale * (
+                        (1.0 if i == j else 0.0) - 2.0 * a[i] * a[j] / (na * na) - 2.0 * un[i] * un[j] / (nn * nn)
+                    )
             return
         W = np.empty((d, d))
         for i in range(d):

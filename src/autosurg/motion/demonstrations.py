@@ -93,8 +93,14 @@ def save_demonstration(demo: Demonstration, path: str | Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     meta = json.dumps(demo.meta, sort_keys=True)
     if path.suffix == ".npz":
-        np.savez(path, timestamps=demo.timestamps, position=demo.position, quaternion=demo.quaternion,
-                 jaw=demo.jaw, meta=np.array(meta))
+        np.savez(
+            path,
+            timestamps=demo.timestamps,
+            position=demo.position,
+            quaternion=demo.quaternion,
+            jaw=demo.jaw,
+            meta=np.array(meta),
+        )
     elif path.suffix == ".csv":
         data = np.column_stack([demo.timestamps, demo.position, demo.quaternion, demo.jaw])
         with open(path, "w") as fh:
@@ -152,8 +158,9 @@ def load_demonstrations(folder: str | Path) -> list[Demonstration]:
     return [load_demonstration(p) for p in files]
 
 
-def load_jigsaws_kinematics(path: str | Path, side: str = "left", rate_hz: float = JIGSAWS_RATE_HZ,
-                            meta: dict[str, Any] | None = None) -> Demonstration:
+def load_jigsaws_kinematics(
+    path: str | Path, side: str = "left", rate_hz: float = JIGSAWS_RATE_HZ, meta: dict[str, Any] | None = None
+) -> Demonstration:
     """Read one slave manipulator of a JIGSAWS kinematics file as a :class:`Demonstration`.
 
     Parameters
@@ -172,7 +179,9 @@ def load_jigsaws_kinematics(path: str | Path, side: str = "left", rate_hz: float
     except ValueError:
         raise InputError(f"{path}: is not a table of numbers.") from None
     if data.shape[1] != JIGSAWS_COLUMNS:
-        raise InputError(f"{path}: expected {JIGSAWS_COLUMNS} columns per line (JIGSAWS kinematics), got {data.shape[1]}.")
+        raise InputError(
+            f"{path}: expected {JIGSAWS_COLUMNS} columns per line (JIGSAWS kinematics), got {data.shape[1]}."
+        )
     ps, rs, gi = _JIGSAWS[side]
     R = data[:, rs].reshape(-1, 3, 3)
     info = {"source": str(path), "format": "jigsaws", "side": side, "frame": "jigsaws_camera", "rate_hz": rate_hz}

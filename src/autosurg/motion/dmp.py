@@ -28,8 +28,9 @@ out from the current state in normalised time without disturbing the motion.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import NamedTuple, Sequence
+from typing import NamedTuple
 
 import numpy as np
 
@@ -128,7 +129,9 @@ class ObstacleSet:
 
     def __init__(self, obstacles: Sequence[Superquadric] = (), d: int = 3) -> None:
         self.obstacles = list(obstacles)
-        self.centres, self.axes, self.exponents, self.params = (np.ascontiguousarray(a) for a in pack(self.obstacles, d))
+        self.centres, self.axes, self.exponents, self.params = (
+            np.ascontiguousarray(a) for a in pack(self.obstacles, d)
+        )
         self.d = d
 
     def __len__(self) -> int:
@@ -259,10 +262,35 @@ class _Primitive:
 
     def _kernel_args(self) -> tuple:
         ob = self.obstacles
-        return (self.x, self.v, self.q, self.eta, self.s, self.x0, self.g, self.M, self.wp, self.config.K, self.D,
-                self.q0, self.gq, self.Rq0, self.wr, self.config.Ko, self.Do, self.with_rot,
-                self.centres, self.widths, self.kind, self.config.alpha, self.tau,
-                ob.centres, ob.axes, ob.exponents, ob.params)
+        return (
+            self.x,
+            self.v,
+            self.q,
+            self.eta,
+            self.s,
+            self.x0,
+            self.g,
+            self.M,
+            self.wp,
+            self.config.K,
+            self.D,
+            self.q0,
+            self.gq,
+            self.Rq0,
+            self.wr,
+            self.config.Ko,
+            self.Do,
+            self.with_rot,
+            self.centres,
+            self.widths,
+            self.kind,
+            self.config.alpha,
+            self.tau,
+            ob.centres,
+            ob.axes,
+            ob.exponents,
+            ob.params,
+        )
 
     def set_tau(self, tau: float) -> None:
         """Change the temporal scaling τ (s) of the running motion from the next step on.
@@ -299,12 +327,21 @@ class _Primitive:
         out_q = np.empty((n + 1, 4))
         # the rollout's phase test: s below exp(-alpha) is u >= 1 counted from the motion's start
         taken = _kernels.ROLLOUT_FUNCTIONS[self.backend](
-            *args, du, n, out_x, out_q, self.tol_position, self.tol_rotation, self.tol_speed,
-            math.exp(-self.config.alpha) * (1 + 1e-9), True,
+            *args,
+            du,
+            n,
+            out_x,
+            out_q,
+            self.tol_position,
+            self.tol_rotation,
+            self.tol_speed,
+            math.exp(-self.config.alpha) * (1 + 1e-9),
+            True,
         )
         u = self.u + np.arange(taken + 1) * du
-        return Trajectory(u, out_x[: taken + 1], out_q[: taken + 1] if self.with_rot else None,
-                          "predicted", self.backend)
+        return Trajectory(
+            u, out_x[: taken + 1], out_q[: taken + 1] if self.with_rot else None, "predicted", self.backend
+        )
 
     def _use_obstacles(self, obstacles) -> None:
         if obstacles is not self.obstacles:
@@ -348,8 +385,14 @@ class _Primitive:
             self.t += dt
             self.u += dt / self.tau
             self.status = self._check_status()
-        return StepResult(self.x.copy(), self.q.copy() if self.with_rot else None, self.v / self.tau,
-                          float(self.s[0]), self.t, self.status)
+        return StepResult(
+            self.x.copy(),
+            self.q.copy() if self.with_rot else None,
+            self.v / self.tau,
+            float(self.s[0]),
+            self.t,
+            self.status,
+        )
 
     def _check_status(self) -> str:
         if not math.isfinite(float(self.x.sum()) + float(self.q.sum())):
@@ -357,7 +400,10 @@ class _Primitive:
             raise InputError("step: the integration diverged; reduce dt or the obstacle strength.")
         if self.u >= 1.0 - 1e-12:
             dx = self.g - self.x
-            if math.sqrt(float(dx @ dx)) < self.tol_position and math.sqrt(float(self.v @ self.v)) / self.tau < self.tol_speed:
+            if (
+                math.sqrt(float(dx @ dx)) < self.tol_position
+                and math.sqrt(float(self.v @ self.v)) / self.tau < self.tol_speed
+            ):
                 if not self.with_rot or self.rotation_error() < self.tol_rotation:
                     return "converged"
         if self.t >= self.time_budget - 1e-12:
@@ -384,14 +430,24 @@ class _Primitive:
         out_x = np.empty((n + 1, self.d))
         out_q = np.empty((n + 1, 4))
         taken = _kernels.ROLLOUT_FUNCTIONS[self.backend](
-            *self._kernel_args(), dt, n, out_x, out_q, self.tol_position, self.tol_rotation, self.tol_speed,
-            math.exp(-self.config.alpha) * (1 + 1e-9), stop_early,
+            *self._kernel_args(),
+            dt,
+            n,
+            out_x,
+            out_q,
+            self.tol_position,
+            self.tol_rotation,
+            self.tol_speed,
+            math.exp(-self.config.alpha) * (1 + 1e-9),
+            stop_early,
         )
         self.t = taken * dt
         self.u = self.t / self.tau
         if not (np.all(np.isfinite(out_x[: taken + 1])) and np.all(np.isfinite(out_q[: taken + 1]))):
             raise InputError("open_loop: the integration diverged; reduce dt or the obstacle strength.")
-        status = self._check_status() if stop_early else ("converged" if self._check_status() == "converged" else "running")
+        status = (
+            self._check_status() if stop_early else ("converged" if self._check_status() == "converged" else "running")
+        )
         self.status = status
         t = np.arange(taken + 1) * dt
         return Trajectory(t, out_x[: taken + 1], out_q[: taken + 1] if self.with_rot else None, status, self.backend)
@@ -399,14 +455,20 @@ class _Primitive:
     # ------------------------------------------------------------------ persistence
     def to_arrays(self) -> dict[str, np.ndarray]:
         """The learned parameters as plain arrays (for npz files; no pickle)."""
-        return {"weights_position": self.wp, "weights_orientation": self.wr,
-                "duration": np.array(self.duration), "n_demos": np.array(self.n_demos)}
+        return {
+            "weights_position": self.wp,
+            "weights_orientation": self.wr,
+            "duration": np.array(self.duration),
+            "n_demos": np.array(self.n_demos),
+        }
 
     def load_arrays(self, arrays: dict[str, np.ndarray]) -> None:
         wp = np.asarray(arrays["weights_position"], dtype=float)
         wr = np.asarray(arrays["weights_orientation"], dtype=float)
         if wp.shape != self.wp.shape or wr.shape != self.wr.shape:
-            raise InputError(f"weights: expected shapes {self.wp.shape} and {self.wr.shape}, got {wp.shape} and {wr.shape}.")
+            raise InputError(
+                f"weights: expected shapes {self.wp.shape} and {self.wr.shape}, got {wp.shape} and {wr.shape}."
+            )
         if not (np.all(np.isfinite(wp)) and np.all(np.isfinite(wr))):
             raise InputError("weights: contain NaN or infinite values.")
         self.wp, self.wr = np.ascontiguousarray(wp), np.ascontiguousarray(wr)
@@ -438,7 +500,7 @@ class PositionDMP(_Primitive):
             raise InputError(f"d: expected a positive integer, got {d!r}.")
         super().__init__(d, False, config, backend)
 
-    def learn(self, demos) -> "PositionDMP":
+    def learn(self, demos) -> PositionDMP:
         """Learn from ``(t (n,), y (n, d))`` or a sequence of such pairs (one weight fit for all)."""
         items = _pairs(demos, 2)
         samples = [(np.asarray(t), np.asarray(y), None) for t, y in items]
@@ -469,7 +531,7 @@ class QuaternionDMP(_Primitive):
     def __init__(self, config: DMPConfig | None = None, backend: str | None = None) -> None:
         super().__init__(0, True, config, backend)
 
-    def learn(self, demos) -> "QuaternionDMP":
+    def learn(self, demos) -> QuaternionDMP:
         """Learn from ``(t (n,), q (n, 4))`` or a sequence of such pairs."""
         items = _pairs(demos, 2)
         samples = [(np.asarray(t), np.zeros((len(t), 0)), np.asarray(q)) for t, q in items]
@@ -506,7 +568,7 @@ class CartesianDMP(_Primitive):
     def __init__(self, config: DMPConfig | None = None, backend: str | None = None) -> None:
         super().__init__(3, True, config or DMPConfig(rotation="upright"), backend)
 
-    def learn(self, demos) -> "CartesianDMP":
+    def learn(self, demos) -> CartesianDMP:
         items = _pairs(demos, 3)
         samples, names = [], []
         for i, item in enumerate(items):
@@ -520,16 +582,21 @@ class CartesianDMP(_Primitive):
         self._learn(samples, names)
         return self
 
-    def reset(self, start: Pose, goal: Pose, tau: float | None = None, obstacles=None, velocity=None,
-              time_budget=None) -> None:
+    def reset(
+        self, start: Pose, goal: Pose, tau: float | None = None, obstacles=None, velocity=None, time_budget=None
+    ) -> None:
         """Start a motion from pose ``start`` to ``goal`` (world frame), lasting about ``tau`` s.
 
         ``obstacles`` (list of :class:`Superquadric` or an :class:`ObstacleSet`) stay in force
         until a ``step`` passes others; ``velocity`` (3,) m/s is the start linear velocity.
         """
         if not isinstance(start, Pose) or not isinstance(goal, Pose):
-            raise InputError(f"reset: expected start and goal as Pose, got {type(start).__name__} and {type(goal).__name__}.")
-        self._reset(start.position, goal.position, start.quaternion, goal.quaternion, tau, obstacles, velocity, time_budget)
+            raise InputError(
+                f"reset: expected start and goal as Pose, got {type(start).__name__} and {type(goal).__name__}."
+            )
+        self._reset(
+            start.position, goal.position, start.quaternion, goal.quaternion, tau, obstacles, velocity, time_budget
+        )
 
     def set_goal(self, goal: Pose) -> None:
         """Move the goal of the running motion to pose ``goal`` (world frame) without stepping."""
@@ -537,8 +604,14 @@ class CartesianDMP(_Primitive):
             raise InputError(f"set_goal: expected a Pose, got {type(goal).__name__}.")
         self._set_goal(goal.position, goal.quaternion)
 
-    def step(self, dt: float = 1e-3, goal: Pose | None = None, obstacles=None, measured: Pose | None = None,
-             substeps: int = 1) -> StepResult:
+    def step(
+        self,
+        dt: float = 1e-3,
+        goal: Pose | None = None,
+        obstacles=None,
+        measured: Pose | None = None,
+        substeps: int = 1,
+    ) -> StepResult:
         """One control cycle: optional new goal pose, obstacles and measured pose; advance ``dt`` s.
 
         ``substeps`` > 1 integrates the cycle in smaller steps (a slow controller, fast DMP).
@@ -552,8 +625,9 @@ class CartesianDMP(_Primitive):
             self._measure(measured.position, measured.quaternion)
         return self._advance(dt, substeps)
 
-    def open_loop(self, start: Pose, goal: Pose, tau=None, dt: float = 1e-3, duration=None, obstacles=None,
-                  max_steps=None) -> Trajectory:
+    def open_loop(
+        self, start: Pose, goal: Pose, tau=None, dt: float = 1e-3, duration=None, obstacles=None, max_steps=None
+    ) -> Trajectory:
         """Roll out from ``start`` to ``goal``: for ``duration`` s, or until converged / 3 τ."""
         self.reset(start, goal, tau, obstacles)
         return self._open_loop(dt, duration, max_steps)

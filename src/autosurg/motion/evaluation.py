@@ -15,7 +15,7 @@ duration (τ = duration), at 1 kHz:
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -30,8 +30,13 @@ DT = 1e-3
 
 
 def _replay(dmp: CartesianDMP, d: Demonstration) -> np.ndarray:
-    tr = dmp.open_loop(Pose(d.position[0], d.quaternion[0]), Pose(d.position[-1], d.quaternion[-1]),
-                       tau=d.duration, dt=DT, duration=d.duration)
+    tr = dmp.open_loop(
+        Pose(d.position[0], d.quaternion[0]),
+        Pose(d.position[-1], d.quaternion[-1]),
+        tau=d.duration,
+        dt=DT,
+        duration=d.duration,
+    )
     tt = d.timestamps - d.timestamps[0]
     return np.stack([np.interp(tt, tr.t, tr.position[:, k]) for k in range(3)], axis=1)
 
@@ -51,7 +56,9 @@ def normalised_rollout(dmp: CartesianDMP, n: int = 201) -> np.ndarray:
     return np.stack([np.interp(u, tr.t, tr.position[:, k]) for k in range(3)], axis=1)
 
 
-def reproduction_errors(dmp: CartesianDMP, demos: Sequence[Demonstration], single_limit: int | None = None) -> dict[str, float]:
+def reproduction_errors(
+    dmp: CartesianDMP, demos: Sequence[Demonstration], single_limit: int | None = None
+) -> dict[str, float]:
     """The three figures of the module docstring (mm); ``single_limit`` caps the single-demo refits."""
     rot = dmp.config.rotation
     mean_norm = np.mean([normalised_demonstration(d, rot) for d in demos], axis=0)
@@ -68,5 +75,8 @@ def reproduction_errors(dmp: CartesianDMP, demos: Sequence[Demonstration], singl
         if single_limit is None or i < single_limit:
             own = CartesianDMP(cfg, backend=dmp.backend).learn(d)
             single.append(np.linalg.norm(_replay(own, d) - d.position, axis=1).mean())
-    return {"reproduction_error_mm": 1e3 * float(np.mean(single)), "batch_fit_error_mm": 1e3 * float(np.mean(fit)),
-            "demo_deviation_mm": 1e3 * float(np.mean(spread))}
+    return {
+        "reproduction_error_mm": 1e3 * float(np.mean(single)),
+        "batch_fit_error_mm": 1e3 * float(np.mean(fit)),
+        "demo_deviation_mm": 1e3 * float(np.mean(spread)),
+    }

@@ -78,7 +78,9 @@ def clean_samples(t: np.ndarray, y: np.ndarray, what: str, q: np.ndarray | None 
     if y.ndim == 1:
         y = y[:, None]
     if y.ndim != 2 or y.shape[0] != t.shape[0]:
-        raise InputError(f"{what}: expected positions of shape ({t.shape[0]}, d) to match {t.shape[0]} timestamps, got {y.shape}.")
+        raise InputError(
+            f"{what}: expected positions of shape ({t.shape[0]}, d) to match {t.shape[0]} timestamps, got {y.shape}."
+        )
     if q is not None:
         q = np.asarray(q, dtype=float)
         if q.shape != (t.shape[0], 4):
@@ -117,8 +119,9 @@ def lowpass(t: np.ndarray, y: np.ndarray, cutoff_hz: float) -> tuple[np.ndarray,
     return tu, filtfilt(b, a, yu, axis=0, padtype="odd", padlen=min(n - 1, 3 * max(len(a), len(b)) * 4))
 
 
-def resample(t: np.ndarray, y: np.ndarray, q: np.ndarray | None, n_samples: int,
-             lowpass_hz: float | None = None) -> Resampled:
+def resample(
+    t: np.ndarray, y: np.ndarray, q: np.ndarray | None, n_samples: int, lowpass_hz: float | None = None
+) -> Resampled:
     """Spline a cleaned trajectory onto the normalised grid (see the module docstring).
 
     With ``lowpass_hz``, positions and quaternions are low-pass filtered first (physiological
@@ -181,8 +184,9 @@ def orientation_targets(r: Resampled, Ko: float, Do: float, alpha: float) -> np.
     return f_world @ quat_to_matrix(q[0])  # row-wise R(q0)ᵀ f
 
 
-def fit_weights(targets: np.ndarray, centres: np.ndarray, widths: np.ndarray, kind: str, alpha: float,
-                ridge: float = 1e-10) -> np.ndarray:
+def fit_weights(
+    targets: np.ndarray, centres: np.ndarray, widths: np.ndarray, kind: str, alpha: float, ridge: float = 1e-10
+) -> np.ndarray:
     """Least-squares weights ``(n_bases, d)`` of the mean target ``(n, d)`` on the shared phase grid.
 
     A tiny ridge term keeps the normal equations regular where few samples touch a

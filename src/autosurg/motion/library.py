@@ -14,9 +14,10 @@ File format (``.npz``, ``numpy.load(allow_pickle=False)``): for each gesture ``G
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 import numpy as np
 
@@ -73,8 +74,13 @@ class GestureLibrary:
         self.gestures[name] = dmp
         self.info[name] = dict(info or {})
 
-    def learn(self, name: str, demos: Iterable[Demonstration], config: DMPConfig | None = None,
-              info: dict[str, Any] | None = None) -> CartesianDMP:
+    def learn(
+        self,
+        name: str,
+        demos: Iterable[Demonstration],
+        config: DMPConfig | None = None,
+        info: dict[str, Any] | None = None,
+    ) -> CartesianDMP:
         """Learn gesture ``name`` from its demonstrations and add it."""
         demos = list(demos)
         dmp = CartesianDMP(config).learn(demos)
@@ -84,7 +90,7 @@ class GestureLibrary:
         return dmp
 
     @classmethod
-    def from_demonstrations(cls, demos: Iterable[Demonstration], config: DMPConfig | None = None) -> "GestureLibrary":
+    def from_demonstrations(cls, demos: Iterable[Demonstration], config: DMPConfig | None = None) -> GestureLibrary:
         """Group demonstrations by ``meta["gesture"]`` and learn one primitive per gesture."""
         groups: dict[str, list[Demonstration]] = {}
         for d in demos:
@@ -104,8 +110,13 @@ class GestureLibrary:
         if not self.gestures:
             raise InputError("gesture library: nothing to save, no gesture learned.")
         arrays: dict[str, np.ndarray] = {}
-        meta: dict[str, Any] = {"format": "autosurg-gestures", "version": FORMAT_VERSION, "frame": "world",
-                                "quaternion": "wxyz", "gestures": {}}
+        meta: dict[str, Any] = {
+            "format": "autosurg-gestures",
+            "version": FORMAT_VERSION,
+            "frame": "world",
+            "quaternion": "wxyz",
+            "gestures": {},
+        }
         for name, dmp in self.gestures.items():
             for k, v in dmp.to_arrays().items():
                 arrays[f"{name}/{k}"] = np.asarray(v)
@@ -116,7 +127,7 @@ class GestureLibrary:
         return path
 
     @classmethod
-    def load(cls, path: str | Path, backend: str | None = None) -> "GestureLibrary":
+    def load(cls, path: str | Path, backend: str | None = None) -> GestureLibrary:
         path = Path(path)
         if not path.is_file():
             raise InputError(f"{path}: no such gesture library file.")
@@ -136,7 +147,9 @@ class GestureLibrary:
         try:
             for name, g in meta["gestures"].items():
                 dmp = CartesianDMP(DMPConfig(**g["config"]), backend=backend)
-                dmp.load_arrays({k: data[f"{name}/{k}"] for k in ("weights_position", "weights_orientation", "duration", "n_demos")})
+                dmp.load_arrays(
+                    {k: data[f"{name}/{k}"] for k in ("weights_position", "weights_orientation", "duration", "n_demos")}
+                )
                 lib.add(name, dmp, g.get("info", {}))
         except (KeyError, TypeError, ValueError, AttributeError) as exc:
             if isinstance(exc, InputError):
@@ -144,7 +157,7 @@ class GestureLibrary:
             raise InputError(f"{path}: is a damaged gesture library ({exc.__class__.__name__}: {exc}).") from None
         return lib
 
-    def check_complete(self, source: str = "gesture library") -> "GestureLibrary":
+    def check_complete(self, source: str = "gesture library") -> GestureLibrary:
         """Self, when it has every gesture the supervisor executes (:data:`GESTURES`), each with
         a finite positive duration and finite weights; otherwise one sentence naming what is wrong.
 
@@ -154,8 +167,10 @@ class GestureLibrary:
         """
         missing = [g for g in GESTURES if g not in self.gestures]
         if missing:
-            raise InputError(f"{source}: has no {', '.join(missing)} gesture (a run needs {', '.join(GESTURES)}; "
-                             f"it has {', '.join(self.gestures) or 'none'}).")
+            raise InputError(
+                f"{source}: has no {', '.join(missing)} gesture (a run needs {', '.join(GESTURES)}; "
+                f"it has {', '.join(self.gestures) or 'none'})."
+            )
         for g in GESTURES:
             dmp = self.gestures[g]
             arrays = dmp.to_arrays()

@@ -64,7 +64,9 @@ class Superquadric:
         a = np.asarray(self.axes, dtype=float).reshape(-1)
         n = np.asarray(self.exponents, dtype=float).reshape(-1)
         if not (c.shape == a.shape == n.shape) or c.size == 0:
-            raise InputError(f"obstacle: centre, axes and exponents must have one equal length, got {c.shape}, {a.shape}, {n.shape}.")
+            raise InputError(
+                f"obstacle: centre, axes and exponents must have one equal length, got {c.shape}, {a.shape}, {n.shape}."
+            )
         if not (np.all(np.isfinite(c)) and np.all(np.isfinite(a)) and np.all(np.isfinite(n))):
             raise InputError("obstacle: centre, axes and exponents must be finite.")
         if np.any(a <= 0):
@@ -153,7 +155,9 @@ def peg_obstacle(
     if xy.shape != (2,) or not np.all(np.isfinite(xy)):
         raise InputError(f"peg_obstacle: expected a finite (x, y) position, got {position_xy!r}.")
     if not (radius > 0 and height > 0 and margin >= 0):
-        raise InputError(f"peg_obstacle: radius and height must be positive and margin >= 0, got {radius}, {height}, {margin}.")
+        raise InputError(
+            f"peg_obstacle: radius and height must be positive and margin >= 0, got {radius}, {height}, {margin}."
+        )
     a_xy = radius + margin
     half_h = 0.5 * (height + margin)
     if strength is None:
@@ -174,7 +178,9 @@ def pegs_as_obstacles(pegs: dict[str, tuple[float, float]], **kwargs: object) ->
     return [peg_obstacle(xy, **kwargs) for xy in pegs.values()]  # type: ignore[arg-type]
 
 
-def pack(obstacles: list[Superquadric] | tuple[Superquadric, ...] | None, d: int | None = None) -> tuple[np.ndarray, ...]:
+def pack(
+    obstacles: list[Superquadric] | tuple[Superquadric, ...] | None, d: int | None = None
+) -> tuple[np.ndarray, ...]:
     """Arrays the kernels take: centres, axes, exponents (m, d) and params (m, 4)."""
     obstacles = list(obstacles or [])
     if d is None:

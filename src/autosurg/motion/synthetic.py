@@ -75,9 +75,39 @@ class UserModel:
 
 
 DEFAULT_USERS: tuple[UserModel, ...] = (
-    UserModel("expert", speed=0.09, reaction=0.45, curvature=0.04, lift=0.008, tremor=0.7e-4, hesitation=0.05, jitter=0.06, wobble_deg=2.0),
-    UserModel("intermediate", speed=0.07, reaction=0.6, curvature=0.08, lift=0.011, tremor=1.0e-4, hesitation=0.15, jitter=0.10, wobble_deg=4.0),
-    UserModel("novice", speed=0.05, reaction=0.8, curvature=0.13, lift=0.015, tremor=1.4e-4, hesitation=0.30, jitter=0.15, wobble_deg=7.0),
+    UserModel(
+        "expert",
+        speed=0.09,
+        reaction=0.45,
+        curvature=0.04,
+        lift=0.008,
+        tremor=0.7e-4,
+        hesitation=0.05,
+        jitter=0.06,
+        wobble_deg=2.0,
+    ),
+    UserModel(
+        "intermediate",
+        speed=0.07,
+        reaction=0.6,
+        curvature=0.08,
+        lift=0.011,
+        tremor=1.0e-4,
+        hesitation=0.15,
+        jitter=0.10,
+        wobble_deg=4.0,
+    ),
+    UserModel(
+        "novice",
+        speed=0.05,
+        reaction=0.8,
+        curvature=0.13,
+        lift=0.015,
+        tremor=1.4e-4,
+        hesitation=0.30,
+        jitter=0.15,
+        wobble_deg=7.0,
+    ),
 )
 
 
@@ -146,8 +176,10 @@ class DemoGenerator:
 
     def _trial(self, user: UserModel, trial: int) -> list[Demonstration]:
         rng = self.rng
-        pose = {arm: (np.array(DEFAULT_HOMES[arm]) + rng.normal(0, 0.003, 3), tool_down(rng.normal(0, 0.2)))
-                for arm in ("psm1", "psm2")}
+        pose = {
+            arm: (np.array(DEFAULT_HOMES[arm]) + rng.normal(0, 0.003, 3), tool_down(rng.normal(0, 0.2)))
+            for arm in ("psm1", "psm2")
+        }
         clock = 0.0
         out: list[Demonstration] = []
         for colour in RING_ORDER:
@@ -163,7 +195,10 @@ class DemoGenerator:
             # 2. main arm brings it to the centre, ring centre at the hand-over point
             hand = np.array(HANDOVER_POINT) + rng.normal(0, 0.001, 3)
             main_at = hand + np.array([-toward * RING_MAJOR_RADIUS, 0, 0])
-            tilt = lambda sgn: quat_mul(_rot_quat(np.array([0, 1.0, 0]), sgn * math.radians(50) + rng.normal(0, 0.05)), tool_down(rng.normal(0, 0.1)))
+            tilt = lambda sgn: quat_mul(
+                _rot_quat(np.array([0, 1.0, 0]), sgn * math.radians(50) + rng.normal(0, 0.05)),
+                tool_down(rng.normal(0, 0.1)),
+            )
             steps.append(("move_center", main, None, main_at, tilt(toward), False))
             # 3. the other arm reaches the opposite point of the ring
             other_at = hand + np.array([toward * RING_MAJOR_RADIUS, 0, 0])
@@ -175,7 +210,9 @@ class DemoGenerator:
             steps.append(("move_peg", other, colour, place, tool_down(rng.normal(0, 0.15)), False))
             for gesture, arm, target_colour, goal_p, gq, opening in steps:
                 start_p, start_q = pose[arm]
-                demo = self._reach(user, trial, gesture, arm, target_colour, start_p, start_q, goal_p, gq, opening, clock)
+                demo = self._reach(
+                    user, trial, gesture, arm, target_colour, start_p, start_q, goal_p, gq, opening, clock
+                )
                 out.append(demo)
                 clock = float(demo.timestamps[-1]) + rng.uniform(0.3, 1.2)  # grasp / release between gestures
                 pose[arm] = (goal_p, gq)
@@ -184,8 +221,20 @@ class DemoGenerator:
         return out
 
     # ------------------------------------------------------------------ one reach
-    def _reach(self, user: UserModel, trial: int, gesture: str, arm: str, colour: str | None,
-               a: np.ndarray, qa: np.ndarray, b: np.ndarray, qb: np.ndarray, opening: bool, t0: float) -> Demonstration:
+    def _reach(
+        self,
+        user: UserModel,
+        trial: int,
+        gesture: str,
+        arm: str,
+        colour: str | None,
+        a: np.ndarray,
+        qa: np.ndarray,
+        b: np.ndarray,
+        qb: np.ndarray,
+        opening: bool,
+        t0: float,
+    ) -> Demonstration:
         rng = self.rng
         L = float(np.linalg.norm(b - a))
         horiz = (b - a)[:2]
@@ -214,8 +263,11 @@ class DemoGenerator:
         # time law: minimum jerk of a monotone warped clock (hesitation)
         eps = user.hesitation * rng.uniform(0.5, 1.0)
         phase0 = rng.uniform(0, 1)
-        w = tau + eps * (np.sin(2 * np.pi * (tau + phase0)) - np.sin(2 * np.pi * phase0)
-                         - tau * (np.sin(2 * np.pi * (1 + phase0)) - np.sin(2 * np.pi * phase0))) / (2 * np.pi * 1.2)
+        w = tau + eps * (
+            np.sin(2 * np.pi * (tau + phase0))
+            - np.sin(2 * np.pi * phase0)
+            - tau * (np.sin(2 * np.pi * (1 + phase0)) - np.sin(2 * np.pi * phase0))
+        ) / (2 * np.pi * 1.2)
         w = np.clip(np.maximum.accumulate(w), 0, 1)
         sig = 10 * w**3 - 15 * w**4 + 6 * w**5
         pos = _bezier(P, sig)
@@ -224,7 +276,9 @@ class DemoGenerator:
         trem = np.zeros_like(pos)
         for k in range(3):
             for _ in range(2):
-                trem[:, k] += user.tremor / math.sqrt(2) * np.sin(2 * np.pi * rng.uniform(8, 12) * ts + rng.uniform(0, 6.3))
+                trem[:, k] += (
+                    user.tremor / math.sqrt(2) * np.sin(2 * np.pi * rng.uniform(8, 12) * ts + rng.uniform(0, 6.3))
+                )
         pos = pos + env[:, None] * trem + rng.normal(0, 1e-5, pos.shape)
         # orientation: slerp on a slightly shifted law + wobble vanishing at both ends
         lag = rng.uniform(-0.08, 0.08)
@@ -242,16 +296,29 @@ class DemoGenerator:
         else:
             jaw = rng.normal(0.0, 0.005, ts.shape)
         meta = {
-            "gesture": gesture, "action": _action(gesture, arm, colour), "arm": arm, "target": colour,
-            "user": user.name, "trial": trial, "seed": self.seed, "frame": "world", "generator": "autosurg.motion.synthetic",
+            "gesture": gesture,
+            "action": _action(gesture, arm, colour),
+            "arm": arm,
+            "target": colour,
+            "user": user.name,
+            "trial": trial,
+            "seed": self.seed,
+            "frame": "world",
+            "generator": "autosurg.motion.synthetic",
         }
         return Demonstration(t0 + ts, pos, q, jaw, meta=meta)
 
     def parameters(self) -> dict:
         """Everything needed to regenerate the set (written to the manifest)."""
-        return {"seed": self.seed, "trials": self.trials, "rate_hz": self.rate_hz,
-                "users": [asdict(u) for u in self.users], "ring_starts": RING_STARTS, "ring_order": RING_ORDER,
-                "pegs": self.pegs}
+        return {
+            "seed": self.seed,
+            "trials": self.trials,
+            "rate_hz": self.rate_hz,
+            "users": [asdict(u) for u in self.users],
+            "ring_starts": RING_STARTS,
+            "ring_order": RING_ORDER,
+            "pegs": self.pegs,
+        }
 
 
 def _bezier(P: np.ndarray, u: np.ndarray) -> np.ndarray:

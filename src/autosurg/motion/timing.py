@@ -79,7 +79,9 @@ class SpeedLimits:
         if self.joint_speed is not None:
             js = np.asarray(self.joint_speed, dtype=float)
             if js.ndim != 1 or js.size == 0 or not np.all(np.isfinite(js)) or np.any(js <= 0):
-                raise InputError(f"SpeedLimits.joint_speed: expected positive per-joint limits, got {self.joint_speed!r}.")
+                raise InputError(
+                    f"SpeedLimits.joint_speed: expected positive per-joint limits, got {self.joint_speed!r}."
+                )
             object.__setattr__(self, "joint_speed", tuple(float(v) for v in js))
 
     @property
@@ -119,8 +121,9 @@ def _angular_derivative(u: np.ndarray, q: np.ndarray) -> np.ndarray:
     return np.concatenate([ang[:1], 0.5 * (ang[1:] + ang[:-1]), ang[-1:]])
 
 
-def rate_caps(u: np.ndarray, x: np.ndarray, q: np.ndarray | None, limits: SpeedLimits,
-              joints: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def rate_caps(
+    u: np.ndarray, x: np.ndarray, q: np.ndarray | None, limits: SpeedLimits, joints: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Pointwise largest rate (n,) allowed by the speed bounds and the normal acceleration,
     and the tangential speed demand ``|x'(u)|`` (n,) (m per unit u).
 
@@ -134,7 +137,9 @@ def rate_caps(u: np.ndarray, x: np.ndarray, q: np.ndarray | None, limits: SpeedL
     u = np.asarray(u, dtype=float)
     x = np.asarray(x, dtype=float)
     if u.ndim != 1 or u.size < 2 or x.shape != (u.size, 3) or np.any(np.diff(u) <= 0):
-        raise InputError(f"rate_caps: expected increasing u (n,) with n >= 2 and positions (n, 3), got {u.shape} and {x.shape}.")
+        raise InputError(
+            f"rate_caps: expected increasing u (n,) with n >= 2 and positions (n, 3), got {u.shape} and {x.shape}."
+        )
     tiny = 1e-12
     dx = np.gradient(x, u, axis=0)
     speed = np.linalg.norm(dx, axis=1)
@@ -157,8 +162,14 @@ def rate_caps(u: np.ndarray, x: np.ndarray, q: np.ndarray | None, limits: SpeedL
     return cap, speed
 
 
-def time_law(u: np.ndarray, x: np.ndarray, q: np.ndarray | None, limits: SpeedLimits,
-             joints: np.ndarray | None = None, rate0: float | None = None) -> TimeLaw:
+def time_law(
+    u: np.ndarray,
+    x: np.ndarray,
+    q: np.ndarray | None,
+    limits: SpeedLimits,
+    joints: np.ndarray | None = None,
+    rate0: float | None = None,
+) -> TimeLaw:
     """The fastest phase rate along a sampled path under ``limits`` (module docstring).
 
     ``rate0`` (1/s) is the rate the motion has now (a law recomputed while it runs starts
@@ -198,14 +209,27 @@ def line_duration(x: np.ndarray, q: np.ndarray | None, limits: SpeedLimits, join
         raise InputError(f"line_duration: expected positions of shape (n >= 2, 3), got {x.shape}.")
     sigma = np.linspace(0.0, 1.0, n)
     dx = float(np.max(np.linalg.norm(np.gradient(x, sigma, axis=0), axis=1)))
-    T = [limits.min_duration, MIN_JERK_PEAK_SPEED * dx / limits.tip_speed,
-         math.sqrt(MIN_JERK_PEAK_ACCEL * dx / limits.tip_accel)]
+    T = [
+        limits.min_duration,
+        MIN_JERK_PEAK_SPEED * dx / limits.tip_speed,
+        math.sqrt(MIN_JERK_PEAK_ACCEL * dx / limits.tip_accel),
+    ]
     if q is not None:
-        T.append(MIN_JERK_PEAK_SPEED * float(np.max(_angular_derivative(sigma, np.asarray(q, float)))) / limits.tool_rate)
+        T.append(
+            MIN_JERK_PEAK_SPEED * float(np.max(_angular_derivative(sigma, np.asarray(q, float)))) / limits.tool_rate
+        )
     if joints is not None and limits.joint_speed is not None:
         dq = np.max(np.abs(np.gradient(np.asarray(joints, float), sigma, axis=0)), axis=0)
         T.append(MIN_JERK_PEAK_SPEED * float(np.max(dq / (np.asarray(limits.joint_speed) * limits.joint_fraction))))
     return float(max(T))
 
 
-__all__ = ["MIN_JERK_PEAK_ACCEL", "MIN_JERK_PEAK_SPEED", "SpeedLimits", "TimeLaw", "line_duration", "rate_caps", "time_law"]
+__all__ = [
+    "MIN_JERK_PEAK_ACCEL",
+    "MIN_JERK_PEAK_SPEED",
+    "SpeedLimits",
+    "TimeLaw",
+    "line_duration",
+    "rate_caps",
+    "time_law",
+]

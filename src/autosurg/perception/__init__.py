@@ -16,8 +16,18 @@ calibration), :mod:`.synthetic` (an analytic ray-cast camera for tests and bench
 from .cloud import CloudCheck, check_cloud, euclidean_clusters, voxel_subsample
 from .colour import ColourThresholds, classify_colours, rgb_to_hsv
 from .observations import (
-    STATUSES, STATUS_BAD_SHAPE, STATUS_EMPTY, STATUS_NO_BOARD, STATUS_NON_FINITE, STATUS_OK, STATUS_OUT_OF_RANGE,
-    STATUS_TOO_LARGE, BasePlane, PegObservation, RingObservation, VisionResult,
+    STATUS_BAD_SHAPE,
+    STATUS_EMPTY,
+    STATUS_NO_BOARD,
+    STATUS_NON_FINITE,
+    STATUS_OK,
+    STATUS_OUT_OF_RANGE,
+    STATUS_TOO_LARGE,
+    STATUSES,
+    BasePlane,
+    PegObservation,
+    RingObservation,
+    VisionResult,
 )
 from .peg_image import CameraImage, ImagePegConfig, image_peg_candidates
 from .scene import PegCandidate, detect_pegs, fit_base_plane, name_pegs, peg_candidates
@@ -25,10 +35,37 @@ from .torus import TorusFit, ransac_torus, refine_torus, torus_distance
 from .vision import Vision, VisionConfig
 
 __all__ = [
-    "BasePlane", "CameraImage", "CloudCheck", "ImagePegConfig", "PegCandidate", "image_peg_candidates", "name_pegs",
-    "peg_candidates", "ColourThresholds", "PegObservation", "RingObservation", "STATUSES", "STATUS_BAD_SHAPE",
-    "STATUS_EMPTY", "STATUS_NON_FINITE", "STATUS_NO_BOARD", "STATUS_OK", "STATUS_OUT_OF_RANGE", "STATUS_TOO_LARGE",
-    "TorusFit", "Vision", "VisionConfig", "VisionResult", "check_cloud", "classify_colours", "detect_pegs",
-    "euclidean_clusters", "fit_base_plane", "ransac_torus", "refine_torus", "rgb_to_hsv", "torus_distance",
+    "BasePlane",
+    "CameraImage",
+    "CloudCheck",
+    "ImagePegConfig",
+    "PegCandidate",
+    "image_peg_candidates",
+    "name_pegs",
+    "peg_candidates",
+    "ColourThresholds",
+    "PegObservation",
+    "RingObservation",
+    "STATUSES",
+    "STATUS_BAD_SHAPE",
+    "STATUS_EMPTY",
+    "STATUS_NON_FINITE",
+    "STATUS_NO_BOARD",
+    "STATUS_OK",
+    "STATUS_OUT_OF_RANGE",
+    "STATUS_TOO_LARGE",
+    "TorusFit",
+    "Vision",
+    "VisionConfig",
+    "VisionResult",
+    "check_cloud",
+    "classify_colours",
+    "detect_pegs",
+    "euclidean_clusters",
+    "fit_base_plane",
+    "ransac_torus",
+    "refine_torus",
+    "rgb_to_hsv",
+    "torus_distance",
     "voxel_subsample",
 ]

@@ -51,8 +51,22 @@ from scipy.spatial.transform import Rotation
 from autosurg.world import InputError
 
 from .calibration_model import (
-    CENTRE_SD, JOINT_LABELS, MAX_NFEV, OUTLIER_SIGMAS, PLANE_PATCH, PLANE_SD, PLAY_JOINTS, ROBUST_SCALE, ArmCalibration,
-    ArmModel, ArmView, BoardPlane, CalibrationRejected, JointCalibration, OffsetPrior, corrected_tip,
+    CENTRE_SD,
+    JOINT_LABELS,
+    MAX_NFEV,
+    OUTLIER_SIGMAS,
+    PLANE_PATCH,
+    PLANE_SD,
+    PLAY_JOINTS,
+    ROBUST_SCALE,
+    ArmCalibration,
+    ArmModel,
+    ArmView,
+    BoardPlane,
+    CalibrationRejected,
+    JointCalibration,
+    OffsetPrior,
+    corrected_tip,
 )
 from .handeye import SphereTarget
 
@@ -68,14 +82,24 @@ class _Problem:
     arm: its estimated joint offsets (k), its RCM offset (3), its play half-widths (3, when
     estimated)], all relative to the start."""
 
-    def __init__(self, views: Sequence[ArmView], models: Mapping[str, ArmModel], T_tool_target: np.ndarray,
-                 target: SphereTarget, X0: np.ndarray, prior: OffsetPrior, plane: BoardPlane | None) -> None:
+    def __init__(
+        self,
+        views: Sequence[ArmView],
+        models: Mapping[str, ArmModel],
+        T_tool_target: np.ndarray,
+        target: SphereTarget,
+        X0: np.ndarray,
+        prior: OffsetPrior,
+        plane: BoardPlane | None,
+    ) -> None:
         self.models, self.X0, self.prior, self.plane = models, X0, prior, plane
         self.arms = [a for a in models if any(v.arm == a for v in views)]
         self.mask = np.array(prior.estimate, bool)
         k = int(self.mask.sum())
-        self.play = {a: prior.play and any(v.arm == a and v.directions is not None and np.any(v.directions) for v in views)
-                     for a in self.arms}
+        self.play = {
+            a: prior.play and any(v.arm == a and v.directions is not None and np.any(v.directions) for v in views)
+            for a in self.arms
+        }
         self.slices, i = {}, 6
         for a in self.arms:
             n = k + 3 + (len(PLAY_JOINTS) if self.play[a] else 0)
@@ -158,8 +182,12 @@ def _check_inputs(views: Sequence[ArmView], models: Mapping[str, ArmModel], X0: 
         q = np.asarray(v.joints, float)
         if q.shape != (6,) or not np.all(np.isfinite(q)):
             raise InputError(f"View {i} of {v.arm}: expected finite joints of shape (6,), got shape {q.shape}.")
-        if len(v.centres) < 3 or any(np.asarray(c, float).shape != (3,) or not np.all(np.isfinite(c)) for c in v.centres.values()):
-            raise InputError(f"View {i} of {v.arm}: expected at least 3 finite sphere centres (3,), got {len(v.centres)}.")
+        if len(v.centres) < 3 or any(
+            np.asarray(c, float).shape != (3,) or not np.all(np.isfinite(c)) for c in v.centres.values()
+        ):
+            raise InputError(
+                f"View {i} of {v.arm}: expected at least 3 finite sphere centres (3,), got {len(v.centres)}."
+            )
     for a in models:
         n = sum(v.arm == a for v in views)
         if 0 < n < min_views:
@@ -168,11 +196,19 @@ def _check_inputs(views: Sequence[ArmView], models: Mapping[str, ArmModel], X0: 
         raise InputError("The joint calibration needs views of at least one arm's target, got none.")
 
 
-def solve_joint_calibration(views: Sequence[ArmView], models: Mapping[str, ArmModel], target: SphereTarget,
-                            T_world_camera0: np.ndarray, *, T_tool_target: np.ndarray | None = None,
-                            prior: OffsetPrior | None = None, plane: BoardPlane | None = None,
-                            check_joints: Mapping[str, np.ndarray] | None = None, min_views: int = 8,
-                            drop_outliers: bool = True) -> JointCalibration:
+def solve_joint_calibration(
+    views: Sequence[ArmView],
+    models: Mapping[str, ArmModel],
+    target: SphereTarget,
+    T_world_camera0: np.ndarray,
+    *,
+    T_tool_target: np.ndarray | None = None,
+    prior: OffsetPrior | None = None,
+    plane: BoardPlane | None = None,
+    check_joints: Mapping[str, np.ndarray] | None = None,
+    min_views: int = 8,
+    drop_outliers: bool = True,
+) -> JointCalibration:
     """Camera pose and every viewed arm's offsets from views of their targets.
 
     Parameters
@@ -204,8 +240,16 @@ def solve_joint_calibration(views: Sequence[ArmView], models: Mapping[str, ArmMo
     dropped: list[int] = []
     if drop_outliers:
         # a robust fit first, so that a grossly wrong view cannot drag the others off
-        sol = least_squares(prob.residuals, _start(prob), method="trf", x_scale="jac", max_nfev=MAX_NFEV,
-                            loss="soft_l1", f_scale=ROBUST_SCALE, bounds=(prob.lower, np.inf))
+        sol = least_squares(
+            prob.residuals,
+            _start(prob),
+            method="trf",
+            x_scale="jac",
+            max_nfev=MAX_NFEV,
+            loss="soft_l1",
+            f_scale=ROBUST_SCALE,
+            bounds=(prob.lower, np.inf),
+        )
         worst = [float(np.max(np.linalg.norm(r, axis=1))) for r in prob.centre_residuals(sol.x)]
         dropped = [i for i, w in enumerate(worst) if w > OUTLIER_SIGMAS * CENTRE_SD]
         if dropped:
@@ -215,7 +259,8 @@ def solve_joint_calibration(views: Sequence[ArmView], models: Mapping[str, ArmMo
             if any(sum(views[i].arm == a for i in keep) < min_views for a in viewed):
                 raise CalibrationRejected(
                     f"{len(dropped)} of {len(views)} calibration views disagree with the kinematic model by more than "
-                    f"{OUTLIER_SIGMAS * CENTRE_SD * 1e3:.1f} mm, leaving an arm with fewer than {min_views} views.")
+                    f"{OUTLIER_SIGMAS * CENTRE_SD * 1e3:.1f} mm, leaving an arm with fewer than {min_views} views."
+                )
         x0 = sol.x if len(sol.x) == prob.n else _start(prob)
     else:
         x0 = _start(prob)
@@ -248,7 +293,9 @@ def _tip_in_camera(prob: _Problem, x: np.ndarray, arm: str, Q: np.ndarray) -> np
     return (tips - X[:3, 3]) @ X[:3, :3]
 
 
-def expected_tip_sd(prob: _Problem, x: np.ndarray, cov: np.ndarray, arm: str, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def expected_tip_sd(
+    prob: _Problem, x: np.ndarray, cov: np.ndarray, arm: str, Q: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Standard deviations (m) of the corrected tip as the camera sees it, at joints ``Q``
     (n, 6): 3D (sqrt of the trace) and along the world vertical, each (n,). Derivatives by
     central differences of the model (step 1e-6 in each parameter's unit)."""
@@ -265,8 +312,14 @@ def expected_tip_sd(prob: _Problem, x: np.ndarray, cov: np.ndarray, arm: str, Q:
     return np.sqrt(np.trace(C, axis1=1, axis2=2)), np.sqrt(np.einsum("i,nij,j->n", up, C, up))
 
 
-def _result(prob: _Problem, sol, views: list[ArmView], keep: list[int], dropped: list[int],
-            check_joints: Mapping[str, np.ndarray] | None) -> JointCalibration:
+def _result(
+    prob: _Problem,
+    sol,
+    views: list[ArmView],
+    keep: list[int],
+    dropped: list[int],
+    check_joints: Mapping[str, np.ndarray] | None,
+) -> JointCalibration:
     cov = _covariance(prob, sol)
     sd = np.sqrt(np.clip(np.diag(cov), 0.0, None))
     X, offs = prob.unpack(sol.x)
@@ -281,20 +334,36 @@ def _result(prob: _Problem, sol, views: list[ArmView], keep: list[int], dropped:
         dq_sd[prob.mask] = s[:k]
         if prob.play[a]:
             h_sd[list(PLAY_JOINTS)] = s[k + 3 :]
-        Q = np.asarray(check_joints[a], float) if check_joints and a in check_joints else np.array([prob.views[i].joints for i in idx])
+        Q = (
+            np.asarray(check_joints[a], float)
+            if check_joints and a in check_joints
+            else np.array([prob.views[i].joints for i in idx])
+        )
         tip, vert = expected_tip_sd(prob, sol.x, cov, a, Q)
         dq, rcm, h = offs[a]
         T_rcm = prob.models[a].T_world_rcm.copy()
         T_rcm[:3, 3] += rcm
         arms[a] = ArmCalibration(
-            a, dq, rcm, T_rcm, dq_sd, s[k : k + 3], len(idx), len(r), float(np.sqrt(np.mean(r ** 2))),
-            float(np.max(np.linalg.norm(r, axis=1))), (float(np.median(tip)), float(np.max(tip))),
+            a,
+            dq,
+            rcm,
+            T_rcm,
+            dq_sd,
+            s[k : k + 3],
+            len(idx),
+            len(r),
+            float(np.sqrt(np.mean(r**2))),
+            float(np.max(np.linalg.norm(r, axis=1))),
+            (float(np.median(tip)), float(np.max(tip))),
             (float(np.median(vert)), float(np.max(vert))),
-            tuple(i for i in dropped if views[i].arm == a), h, h_sd,
+            tuple(i for i in dropped if views[i].arm == a),
+            h,
+            h_sd,
         )
     all_r = np.concatenate(res)
-    return JointCalibration(X, arms, float(np.sqrt(np.mean(all_r ** 2))), prob.plane is not None, sd[:6], int(sol.nfev),
-                            float(sol.cost), cov)
+    return JointCalibration(
+        X, arms, float(np.sqrt(np.mean(all_r**2))), prob.plane is not None, sd[:6], int(sol.nfev), float(sol.cost), cov
+    )
 
 
 @dataclass(frozen=True)
@@ -321,31 +390,53 @@ class PlausibilityLimits:
     max_offset_sigmas: float = 4.0
 
 
-def plausibility_problems(cal: JointCalibration, prior: OffsetPrior | None = None,
-                          limits: PlausibilityLimits | None = None) -> list[str]:
+def plausibility_problems(
+    cal: JointCalibration, prior: OffsetPrior | None = None, limits: PlausibilityLimits | None = None
+) -> list[str]:
     """Reasons, one sentence each, to reject ``cal`` (empty when it is plausible)."""
     prior, limits = prior or OffsetPrior(), limits or PlausibilityLimits()
     out = []
     for a, c in cal.arms.items():
         if c.rms > limits.max_rms:
-            out.append(f"{a}: the sphere centres are {c.rms * 1e3:.2f} mm (RMS per coordinate) off the calibrated model, "
-                       f"more than the {limits.max_rms * 1e3:.2f} mm the camera's noise explains.")
+            out.append(
+                f"{a}: the sphere centres are {c.rms * 1e3:.2f} mm (RMS per coordinate) off the calibrated model, "
+                f"more than the {limits.max_rms * 1e3:.2f} mm the camera's noise explains."
+            )
         if c.tip_sd_vertical[1] > limits.max_tip_sd_vertical:
-            out.append(f"{a}: the views fix the tip height only to {c.tip_sd_vertical[1] * 1e3:.2f} mm (1 sd), "
-                       f"more than the {limits.max_tip_sd_vertical * 1e3:.2f} mm allowed.")
+            out.append(
+                f"{a}: the views fix the tip height only to {c.tip_sd_vertical[1] * 1e3:.2f} mm (1 sd), "
+                f"more than the {limits.max_tip_sd_vertical * 1e3:.2f} mm allowed."
+            )
         ratio = np.abs(c.joint_offsets) / np.asarray(prior.joint_sd)
         if np.any(ratio > limits.max_offset_sigmas):
             j = int(np.argmax(ratio))
-            out.append(f"{a}: the {JOINT_LABELS[j]} offset came out at {ratio[j]:.1f} prior standard deviations, "
-                       f"beyond the {limits.max_offset_sigmas:g} a working arm's encoders allow.")
+            out.append(
+                f"{a}: the {JOINT_LABELS[j]} offset came out at {ratio[j]:.1f} prior standard deviations, "
+                f"beyond the {limits.max_offset_sigmas:g} a working arm's encoders allow."
+            )
         if np.linalg.norm(c.rcm_offset) / prior.rcm_sd > limits.max_offset_sigmas:
-            out.append(f"{a}: the remote centre moved {np.linalg.norm(c.rcm_offset) * 1e3:.1f} mm, beyond "
-                       f"{limits.max_offset_sigmas:g} prior standard deviations ({prior.rcm_sd * 1e3:.0f} mm).")
+            out.append(
+                f"{a}: the remote centre moved {np.linalg.norm(c.rcm_offset) * 1e3:.1f} mm, beyond "
+                f"{limits.max_offset_sigmas:g} prior standard deviations ({prior.rcm_sd * 1e3:.0f} mm)."
+            )
     return out
 
 
 __all__ = [
-    "ArmCalibration", "ArmModel", "ArmView", "BoardPlane", "CENTRE_SD", "CalibrationRejected", "JOINT_LABELS",
-    "JointCalibration", "OffsetPrior", "PLANE_SD", "PLAY_JOINTS", "PlausibilityLimits", "corrected_tip", "expected_tip_sd",
-    "plausibility_problems", "solve_joint_calibration",
+    "ArmCalibration",
+    "ArmModel",
+    "ArmView",
+    "BoardPlane",
+    "CENTRE_SD",
+    "CalibrationRejected",
+    "JOINT_LABELS",
+    "JointCalibration",
+    "OffsetPrior",
+    "PLANE_SD",
+    "PLAY_JOINTS",
+    "PlausibilityLimits",
+    "corrected_tip",
+    "expected_tip_sd",
+    "plausibility_problems",
+    "solve_joint_calibration",
 ]

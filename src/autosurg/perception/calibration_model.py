@@ -45,14 +45,13 @@ OUTLIER_SIGMAS, ROBUST_SCALE = 6.0, 3.0
 JOINT_LABELS = ("outer_yaw", "outer_pitch", "insertion", "roll", "wrist_pitch", "wrist_yaw")
 
 
-
 class CalibrationRejected(AutosurgError):
     """A calibration whose views the model cannot explain, or that fixes the tip too loosely.
 
     ``result`` is the rejected :class:`JointCalibration` (for the log), when one was solved.
     """
 
-    def __init__(self, message: str, result: "JointCalibration | None" = None) -> None:
+    def __init__(self, message: str, result: JointCalibration | None = None) -> None:
         super().__init__(message)
         self.result = result
 
@@ -114,18 +113,33 @@ class OffsetPrior:
     decides only what the views leave open. ``estimate`` says which joint offsets are
     unknowns (a joint left out keeps offset zero)."""
 
-    joint_sd: tuple[float, ...] = (np.radians(2.0), np.radians(2.0), 0.003, np.radians(2.0), np.radians(2.0), np.radians(2.0))
+    joint_sd: tuple[float, ...] = (
+        np.radians(2.0),
+        np.radians(2.0),
+        0.003,
+        np.radians(2.0),
+        np.radians(2.0),
+        np.radians(2.0),
+    )
     rcm_sd: float = 0.005
     estimate: tuple[bool, ...] = (True,) * 6
     play_sd: tuple[float, ...] = (np.radians(0.25), np.radians(0.25), 0.00025)
     play: bool = True
 
     def __post_init__(self) -> None:
-        if (len(self.joint_sd) != 6 or len(self.estimate) != 6 or not all(s > 0 for s in self.joint_sd) or self.rcm_sd <= 0
-                or len(self.play_sd) != len(PLAY_JOINTS) or not all(s > 0 for s in self.play_sd)):
-            raise InputError(f"Expected 6 positive joint prior sizes, 6 estimate flags, a positive RCM size and "
-                             f"{len(PLAY_JOINTS)} positive play sizes, got {self.joint_sd}, {self.estimate}, {self.rcm_sd}, "
-                             f"{self.play_sd}.")
+        if (
+            len(self.joint_sd) != 6
+            or len(self.estimate) != 6
+            or not all(s > 0 for s in self.joint_sd)
+            or self.rcm_sd <= 0
+            or len(self.play_sd) != len(PLAY_JOINTS)
+            or not all(s > 0 for s in self.play_sd)
+        ):
+            raise InputError(
+                f"Expected 6 positive joint prior sizes, 6 estimate flags, a positive RCM size and "
+                f"{len(PLAY_JOINTS)} positive play sizes, got {self.joint_sd}, {self.estimate}, {self.rcm_sd}, "
+                f"{self.play_sd}."
+            )
 
 
 @dataclass(frozen=True)
@@ -197,6 +211,20 @@ def corrected_tip(model: ArmModel, joint_offsets: np.ndarray, rcm_offset: np.nda
 
 
 __all__ = [
-    "ArmCalibration", "ArmModel", "ArmView", "BoardPlane", "CENTRE_SD", "CalibrationRejected", "JOINT_LABELS", "JointCalibration",
-    "MAX_NFEV", "OffsetPrior", "OUTLIER_SIGMAS", "PLANE_PATCH", "PLANE_SD", "PLAY_JOINTS", "ROBUST_SCALE", "corrected_tip",
+    "ArmCalibration",
+    "ArmModel",
+    "ArmView",
+    "BoardPlane",
+    "CENTRE_SD",
+    "CalibrationRejected",
+    "JOINT_LABELS",
+    "JointCalibration",
+    "MAX_NFEV",
+    "OffsetPrior",
+    "OUTLIER_SIGMAS",
+    "PLANE_PATCH",
+    "PLANE_SD",
+    "PLAY_JOINTS",
+    "ROBUST_SCALE",
+    "corrected_tip",
 ]

@@ -15,7 +15,12 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from .observations import (
-    STATUS_BAD_SHAPE, STATUS_EMPTY, STATUS_NON_FINITE, STATUS_OK, STATUS_OUT_OF_RANGE, STATUS_TOO_LARGE,
+    STATUS_BAD_SHAPE,
+    STATUS_EMPTY,
+    STATUS_NON_FINITE,
+    STATUS_OK,
+    STATUS_OUT_OF_RANGE,
+    STATUS_TOO_LARGE,
 )
 
 #: More points than a 1280x720 depth image plus margin: no supported camera sends this many.
@@ -58,12 +63,17 @@ def check_cloud(points: object, colours: object) -> CloudCheck:
     if p.ndim != 2 or p.shape[1:] != (3,) or c.shape != p.shape:
         if p.size == 0 and c.size == 0:
             return CloudCheck(STATUS_EMPTY, "The point cloud is empty.")
-        return CloudCheck(STATUS_BAD_SHAPE, f"Expected points and colours of shape (N, 3), got {p.shape} and {c.shape}.")
+        return CloudCheck(
+            STATUS_BAD_SHAPE, f"Expected points and colours of shape (N, 3), got {p.shape} and {c.shape}."
+        )
     n = len(p)
     if n == 0:
         return CloudCheck(STATUS_EMPTY, "The point cloud is empty.")
     if n > MAX_POINTS:
-        return CloudCheck(STATUS_TOO_LARGE, f"The point cloud has {n} points, more than the {MAX_POINTS} any supported camera delivers.")
+        return CloudCheck(
+            STATUS_TOO_LARGE,
+            f"The point cloud has {n} points, more than the {MAX_POINTS} any supported camera delivers.",
+        )
     # floats are used as given (a float64 -> float32 copy of a full frame costs ~1 ms)
     p = p if p.dtype.kind == "f" else p.astype(np.float64)
     c = c if c.dtype.kind == "f" else c.astype(np.float64)
@@ -72,13 +82,25 @@ def check_cloud(points: object, colours: object) -> CloudCheck:
     dropped = int(n - finite.sum())
     if dropped:
         if dropped > MAX_NON_FINITE_FRACTION * n:
-            return CloudCheck(STATUS_NON_FINITE, f"{dropped} of {n} points are NaN or infinite; the frame is not usable.", dropped_non_finite=dropped)
+            return CloudCheck(
+                STATUS_NON_FINITE,
+                f"{dropped} of {n} points are NaN or infinite; the frame is not usable.",
+                dropped_non_finite=dropped,
+            )
         p, c = p[finite], c[finite]
     extent = max(float(p.max()), -float(p.min()))
     if extent > MAX_COORDINATE:
-        return CloudCheck(STATUS_OUT_OF_RANGE, f"Points lie up to {extent:.3g} m from the world origin, beyond the {MAX_COORDINATE} m workspace bound.", dropped_non_finite=dropped)
+        return CloudCheck(
+            STATUS_OUT_OF_RANGE,
+            f"Points lie up to {extent:.3g} m from the world origin, beyond the {MAX_COORDINATE} m workspace bound.",
+            dropped_non_finite=dropped,
+        )
     if c.min() < -1e-3 or c.max() > 1.0 + 1e-3:
-        return CloudCheck(STATUS_OUT_OF_RANGE, f"Colours must be RGB in [0, 1], got values in [{float(c.min()):.3g}, {float(c.max()):.3g}].", dropped_non_finite=dropped)
+        return CloudCheck(
+            STATUS_OUT_OF_RANGE,
+            f"Colours must be RGB in [0, 1], got values in [{float(c.min()):.3g}, {float(c.max()):.3g}].",
+            dropped_non_finite=dropped,
+        )
     return CloudCheck(STATUS_OK, "", p, c, dropped)
 
 

@@ -60,7 +60,9 @@ class ColourThresholds:
 
     min_saturation: float = 0.40
     min_value: float = 0.12
-    hue_window_deg: dict[str, float] = field(default_factory=lambda: {"red": 22.0, "yellow": 22.0, "green": 30.0, "blue": 30.0})
+    hue_window_deg: dict[str, float] = field(
+        default_factory=lambda: {"red": 22.0, "yellow": 22.0, "green": 30.0, "blue": 30.0}
+    )
     grey_max_saturation: float = 0.15
     grey_value_range: tuple[float, float] = (0.12, 0.85)
 

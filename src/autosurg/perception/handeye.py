@@ -133,7 +133,7 @@ def fit_sphere(points: np.ndarray, radius: float) -> tuple[np.ndarray, float]:
     A = np.hstack([2.0 * points, np.ones((len(points), 1))])
     sol, *_ = np.linalg.lstsq(A, np.einsum("ij,ij->i", points, points), rcond=None)
     res = least_squares(lambda c: np.linalg.norm(points - c, axis=1) - radius, sol[:3], method="lm", max_nfev=100)
-    return res.x, float(np.sqrt(np.mean(res.fun ** 2)))
+    return res.x, float(np.sqrt(np.mean(res.fun**2)))
 
 
 def camera_points(frame: RGBDFrame, intrinsics: CameraIntrinsics) -> tuple[np.ndarray, np.ndarray]:
@@ -168,9 +168,15 @@ def _sphere_candidates(pts: np.ndarray, radius: float, min_points: int, max_cand
     return out
 
 
-def target_centres(points_camera: np.ndarray, colours: np.ndarray, *, thresholds: ColourThresholds | None = None,
-                   radius: float | None = None, min_points: int = 20,
-                   target: SphereTarget | None = None) -> dict[str, np.ndarray]:
+def target_centres(
+    points_camera: np.ndarray,
+    colours: np.ndarray,
+    *,
+    thresholds: ColourThresholds | None = None,
+    radius: float | None = None,
+    min_points: int = 20,
+    target: SphereTarget | None = None,
+) -> dict[str, np.ndarray]:
     """Sphere centres (camera frame, (3,) each) of the target seen in a camera-frame cloud.
 
     Per colour, the clusters shaped like the target's spheres are candidates; when a colour
@@ -248,9 +254,12 @@ def target_pose(centres: dict[str, np.ndarray], target: SphereTarget | None = No
     return kabsch(np.array([model[c] for c in names]), np.array([centres[c] for c in names]))
 
 
-def calibrate_hand_eye(T_world_tool: list[np.ndarray], T_camera_target: list[np.ndarray],
-                       centres: list[dict[str, np.ndarray]] | None = None,
-                       target: SphereTarget | None = None) -> HandEyeResult:
+def calibrate_hand_eye(
+    T_world_tool: list[np.ndarray],
+    T_camera_target: list[np.ndarray],
+    centres: list[dict[str, np.ndarray]] | None = None,
+    target: SphereTarget | None = None,
+) -> HandEyeResult:
     """Estimate ``T_world_camera`` and ``T_tool_target`` from paired poses.
 
     Parameters
@@ -279,17 +288,26 @@ def calibrate_hand_eye(T_world_tool: list[np.ndarray], T_camera_target: list[np.
     rel = [Rotation.from_matrix(A[0][:3, :3].T @ T[:3, :3]).as_rotvec() for T in A[1:]]
     axes = np.array([r / np.linalg.norm(r) for r in rel if np.linalg.norm(r) > np.radians(2.0)])
     if len(axes) < 2 or np.linalg.svd(axes, compute_uv=False)[1] < 0.1:
-        raise InputError("The tool poses must rotate about at least two different axes (by more than 2 deg) for hand-eye calibration.")
+        raise InputError(
+            "The tool poses must rotate about at least two different axes (by more than 2 deg) for hand-eye calibration."
+        )
 
     # Eye-to-hand: OpenCV's gripper2base inputs take T_tool_world, and it returns T_world_camera.
     inv = [np.linalg.inv(T) for T in A]
-    R_cw, t_cw = cv2.calibrateHandEye([T[:3, :3] for T in inv], [T[:3, 3] for T in inv],
-                                      [T[:3, :3] for T in B], [T[:3, 3] for T in B], method=cv2.CALIB_HAND_EYE_PARK)
+    R_cw, t_cw = cv2.calibrateHandEye(
+        [T[:3, :3] for T in inv],
+        [T[:3, 3] for T in inv],
+        [T[:3, :3] for T in B],
+        [T[:3, 3] for T in B],
+        method=cv2.CALIB_HAND_EYE_PARK,
+    )
     X0 = _transform(R_cw, t_cw.reshape(3))
     Ys = [np.linalg.inv(Ai) @ X0 @ Bi for Ai, Bi in zip(A, B)]
     # average the per-pose Y estimates: chordal mean of rotations, mean of translations
-    Y0 = _transform(Rotation.from_matrix(np.array([Y[:3, :3] for Y in Ys])).mean().as_matrix(),
-                    np.mean([Y[:3, 3] for Y in Ys], axis=0))
+    Y0 = _transform(
+        Rotation.from_matrix(np.array([Y[:3, :3] for Y in Ys])).mean().as_matrix(),
+        np.mean([Y[:3, 3] for Y in Ys], axis=0),
+    )
 
     model = (target or DEFAULT_TARGET).model()
     obs: list[tuple[int, np.ndarray, np.ndarray]] = []  # (pose, model point, measured camera point)
@@ -319,8 +337,13 @@ def calibrate_hand_eye(T_world_tool: list[np.ndarray], T_camera_target: list[np.
     return HandEyeResult(X, Y, float(np.sqrt(np.mean(sol.fun.reshape(-1, 3) ** 2) * 3)), len(A), 0, len(obs))
 
 
-def calibrate_from_views(views: Sequence[tuple[np.ndarray | Pose, RGBDFrame | None]], intrinsics: CameraIntrinsics,
-                         target: SphereTarget | None = None, *, thresholds: ColourThresholds | None = None) -> HandEyeResult:
+def calibrate_from_views(
+    views: Sequence[tuple[np.ndarray | Pose, RGBDFrame | None]],
+    intrinsics: CameraIntrinsics,
+    target: SphereTarget | None = None,
+    *,
+    thresholds: ColourThresholds | None = None,
+) -> HandEyeResult:
     """Hand-eye calibration from raw views of a target carried by an arm.
 
     Parameters
@@ -364,7 +387,9 @@ def calibrate_from_views(views: Sequence[tuple[np.ndarray | Pose, RGBDFrame | No
         B.append(Tct)
         C.append(centres)
     if len(A) < MIN_POSES:
-        raise InputError(f"Hand-eye calibration needs at least {MIN_POSES} views with the target seen, got {len(A)} of {len(views)}.")
+        raise InputError(
+            f"Hand-eye calibration needs at least {MIN_POSES} views with the target seen, got {len(A)} of {len(views)}."
+        )
     res = calibrate_hand_eye(A, B, C, target=tgt)
     return HandEyeResult(res.T_world_camera, res.T_tool_target, res.rms, res.poses, rejected, res.spheres)
 

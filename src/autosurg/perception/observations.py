@@ -24,8 +24,13 @@ STATUS_TOO_LARGE = "too_large"  # more points than any supported camera delivers
 STATUS_OUT_OF_RANGE = "out_of_range"  # coordinates or colours outside any plausible range
 STATUS_NO_BOARD = "no_board"  # no base plane where the board should be
 STATUSES: tuple[str, ...] = (
-    STATUS_OK, STATUS_EMPTY, STATUS_NON_FINITE, STATUS_BAD_SHAPE, STATUS_TOO_LARGE,
-    STATUS_OUT_OF_RANGE, STATUS_NO_BOARD,
+    STATUS_OK,
+    STATUS_EMPTY,
+    STATUS_NON_FINITE,
+    STATUS_BAD_SHAPE,
+    STATUS_TOO_LARGE,
+    STATUS_OUT_OF_RANGE,
+    STATUS_NO_BOARD,
 )
 
 
@@ -80,8 +85,13 @@ class PegObservation:
 
     def to_dict(self) -> dict[str, Any]:
         return {
-            "name": self.name, "colour": self.colour, "position": _list(self.position),
-            "axis": _list(self.axis), "height": self.height, "n_points": self.n_points, "rms_mm": self.rms * 1e3,
+            "name": self.name,
+            "colour": self.colour,
+            "position": _list(self.position),
+            "axis": _list(self.axis),
+            "height": self.height,
+            "n_points": self.n_points,
+            "rms_mm": self.rms * 1e3,
             "source": self.source,
         }
 
@@ -126,8 +136,12 @@ class RingObservation:
         d: dict[str, Any] = {"colour": self.colour, "status": self.status}
         if self.retrieved:
             d.update(
-                centre=_list(self.centre), normal=_list(self.normal), rms_mm=self.rms * 1e3,
-                inlier_fraction=self.inlier_fraction, coverage=self.coverage, n_points=self.n_points,
+                centre=_list(self.centre),
+                normal=_list(self.normal),
+                rms_mm=self.rms * 1e3,
+                inlier_fraction=self.inlier_fraction,
+                coverage=self.coverage,
+                n_points=self.n_points,
             )
             if with_points:
                 d["points"] = self.points.tolist()
@@ -172,10 +186,18 @@ class VisionResult:
 
     def to_dict(self, with_points: bool = False) -> dict[str, Any]:
         return {
-            "status": self.status, "message": self.message, "timestamp": self.timestamp,
-            "n_points": self.n_points, "n_used": self.n_used, "dropped_non_finite": self.dropped_non_finite,
-            "plane": None if self.plane is None else {
-                "normal": _list(self.plane.normal), "offset": self.plane.offset, "rms_mm": self.plane.rms * 1e3,
+            "status": self.status,
+            "message": self.message,
+            "timestamp": self.timestamp,
+            "n_points": self.n_points,
+            "n_used": self.n_used,
+            "dropped_non_finite": self.dropped_non_finite,
+            "plane": None
+            if self.plane is None
+            else {
+                "normal": _list(self.plane.normal),
+                "offset": self.plane.offset,
+                "rms_mm": self.plane.rms * 1e3,
             },
             "pegs": {n: p.to_dict() for n, p in self.pegs.items()},
             "rings": {c: r.to_dict(with_points) for c, r in self.rings.items()},

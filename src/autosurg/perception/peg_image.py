@@ -89,9 +89,17 @@ class ImagePegConfig:
     margin_px: int = 8
 
 
-def image_peg_candidates(image: CameraImage, plane: BasePlane, thresholds: ColourThresholds, classes: list[str],
-                         known_feet: list[np.ndarray], *, peg_radius: float = PEG_RADIUS, peg_height: float = PEG_HEIGHT,
-                         config: ImagePegConfig | None = None) -> list[PegCandidate]:
+def image_peg_candidates(
+    image: CameraImage,
+    plane: BasePlane,
+    thresholds: ColourThresholds,
+    classes: list[str],
+    known_feet: list[np.ndarray],
+    *,
+    peg_radius: float = PEG_RADIUS,
+    peg_height: float = PEG_HEIGHT,
+    config: ImagePegConfig | None = None,
+) -> list[PegCandidate]:
     """Pegs of colour ``classes`` (ring colours and/or ``grey``) seen in ``image``.
 
     Parameters
@@ -120,8 +128,9 @@ def image_peg_candidates(image: CameraImage, plane: BasePlane, thresholds: Colou
         for k in range(1, n):
             if not cfg.min_pixels <= stats[k, cv2.CC_STAT_AREA] <= cfg.max_pixels:
                 continue
-            cand = _fit_blob(comp == k, stats[k], board_like, same, rays, image, plane,
-                             peg_radius, peg_height, cfg, cls)
+            cand = _fit_blob(
+                comp == k, stats[k], board_like, same, rays, image, plane, peg_radius, peg_height, cfg, cls
+            )
             if cand is None or any(np.linalg.norm(cand.foot - f) < 3 * peg_radius for f in feet):
                 continue
             if cls == "grey":
@@ -179,8 +188,19 @@ def _score(a: np.ndarray, p: np.ndarray, q: np.ndarray, r: float, cls_px: np.nda
     return float((hit & cls_px).sum() - 3 * (hit & board_px).sum())
 
 
-def _fit_blob(blob: np.ndarray, stat: np.ndarray, board_like: np.ndarray, same_class: np.ndarray, rays: _Rays,
-              image: CameraImage, plane: BasePlane, r: float, h: float, cfg: ImagePegConfig, cls: str) -> PegCandidate | None:
+def _fit_blob(
+    blob: np.ndarray,
+    stat: np.ndarray,
+    board_like: np.ndarray,
+    same_class: np.ndarray,
+    rays: _Rays,
+    image: CameraImage,
+    plane: BasePlane,
+    r: float,
+    h: float,
+    cfg: ImagePegConfig,
+    cls: str,
+) -> PegCandidate | None:
     x0, y0, w, hh = (int(s) for s in stat[:4])
     m = cfg.margin_px
     ys = slice(max(y0 - m, 0), min(y0 + hh + m, blob.shape[0]))
@@ -195,7 +215,10 @@ def _fit_blob(blob: np.ndarray, stat: np.ndarray, board_like: np.ndarray, same_c
         return None
 
     finite = np.all(np.isfinite(p), axis=1)
-    p, q = np.where(finite[:, None], p, 1e3), np.where(finite[:, None], q, 1e3)  # rays not reaching the plane hit nothing
+    p, q = (
+        np.where(finite[:, None], p, 1e3),
+        np.where(finite[:, None], q, 1e3),
+    )  # rays not reaching the plane hit nothing
 
     # A ring of the peg's colour around it merges with it into one blob: choose the axis
     # among the blob's rays (mid-height points) that best explains the class pixels and not
@@ -209,8 +232,9 @@ def _fit_blob(blob: np.ndarray, stat: np.ndarray, board_like: np.ndarray, same_c
     pin, qin, pout, qout = p[near], q[near], p[outside], q[outside]
 
     def residual(a: np.ndarray) -> np.ndarray:
-        return np.concatenate([np.maximum(_segment_distance(a, pin, qin) - r, 0.0),
-                               np.maximum(r - _segment_distance(a, pout, qout), 0.0)])
+        return np.concatenate(
+            [np.maximum(_segment_distance(a, pin, qin) - r, 0.0), np.maximum(r - _segment_distance(a, pout, qout), 0.0)]
+        )
 
     sol = least_squares(residual, a0, method="trf", x_scale=r, max_nfev=200)
     a = sol.x
@@ -227,11 +251,19 @@ def _fit_blob(blob: np.ndarray, stat: np.ndarray, board_like: np.ndarray, same_c
     foot = rays.to_world(a)
     if not _depth_agrees(image, uu.ravel()[near], vv.ravel()[near], foot, plane, r, h, cfg):
         return None
-    return PegCandidate(cls, foot, float(h), int(near.sum()), float(np.sqrt(np.mean(sol.fun ** 2))), "colour")
+    return PegCandidate(cls, foot, float(h), int(near.sum()), float(np.sqrt(np.mean(sol.fun**2))), "colour")
 
 
-def _depth_agrees(image: CameraImage, u: np.ndarray, v: np.ndarray, foot: np.ndarray, plane: BasePlane,
-                  r: float, h: float, cfg: ImagePegConfig) -> bool:
+def _depth_agrees(
+    image: CameraImage,
+    u: np.ndarray,
+    v: np.ndarray,
+    foot: np.ndarray,
+    plane: BasePlane,
+    r: float,
+    h: float,
+    cfg: ImagePegConfig,
+) -> bool:
     """Whether the blob's own depth returns leave room for the fitted peg: a return farther
     along its ray than the peg's far side contradicts it (the ray would have stopped at the
     peg); nearer returns are occluders or flying pixels and say nothing."""

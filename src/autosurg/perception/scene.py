@@ -28,8 +28,16 @@ from .colour import ColourThresholds, class_name, classify_colours
 from .observations import BasePlane, PegObservation
 
 
-def fit_base_plane(points: np.ndarray, *, seed: int, threshold: float = 0.001, iterations: int = 300,
-                   up: np.ndarray | None = None, max_tilt_deg: float = 35.0, min_support: float = 0.25) -> BasePlane | None:
+def fit_base_plane(
+    points: np.ndarray,
+    *,
+    seed: int,
+    threshold: float = 0.001,
+    iterations: int = 300,
+    up: np.ndarray | None = None,
+    max_tilt_deg: float = 35.0,
+    min_support: float = 0.25,
+) -> BasePlane | None:
     """RANSAC plane (Open3D ``segment_plane``) refined by SVD on its inliers.
 
     Parameters
@@ -66,8 +74,15 @@ def fit_base_plane(points: np.ndarray, *, seed: int, threshold: float = 0.001, i
     return BasePlane(normal, offset, len(idx), rms)
 
 
-def board_visible(points: np.ndarray, plane: BasePlane, rng: np.random.Generator, *, band: float = 0.0015,
-                  min_support: float = 0.15, samples: int = 2000) -> bool:
+def board_visible(
+    points: np.ndarray,
+    plane: BasePlane,
+    rng: np.random.Generator,
+    *,
+    band: float = 0.0015,
+    min_support: float = 0.15,
+    samples: int = 2000,
+) -> bool:
     """Cheap per-frame check that the known base plane is still what the camera sees."""
     if len(points) == 0:
         return False
@@ -90,16 +105,32 @@ def plane_basis(plane: BasePlane) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return origin, ex, np.cross(n, ex)
 
 
-def detect_pegs(points: np.ndarray, colours: np.ndarray, plane: BasePlane, thresholds: ColourThresholds, *,
-                expected: dict[str, tuple[float, float]] | None = None, **kwargs) -> dict[str, PegObservation]:
+def detect_pegs(
+    points: np.ndarray,
+    colours: np.ndarray,
+    plane: BasePlane,
+    thresholds: ColourThresholds,
+    *,
+    expected: dict[str, tuple[float, float]] | None = None,
+    **kwargs,
+) -> dict[str, PegObservation]:
     """Named pegs (:func:`name_pegs`) of :func:`peg_candidates` (same arguments); ``expected``
     (peg name -> (x, y)) only names the grey pegs."""
     return name_pegs(peg_candidates(points, colours, plane, thresholds, **kwargs), plane, expected)
 
 
-def peg_candidates(points: np.ndarray, colours: np.ndarray, plane: BasePlane, thresholds: ColourThresholds, *,
-                   peg_radius: float = PEG_RADIUS, peg_height: float = PEG_HEIGHT, min_height: float = 0.006,
-                   cluster_tolerance: float = 0.002, min_points: int = 15) -> list["PegCandidate"]:
+def peg_candidates(
+    points: np.ndarray,
+    colours: np.ndarray,
+    plane: BasePlane,
+    thresholds: ColourThresholds,
+    *,
+    peg_radius: float = PEG_RADIUS,
+    peg_height: float = PEG_HEIGHT,
+    min_height: float = 0.006,
+    cluster_tolerance: float = 0.002,
+    min_points: int = 15,
+) -> list[PegCandidate]:
     """Pegs in a subsampled cloud (N, 3) with colours (N, 3), world frame.
 
     Points between ``min_height`` (above any ring lying on the base) and ``peg_height`` + 3 mm
@@ -135,7 +166,7 @@ def peg_candidates(points: np.ndarray, colours: np.ndarray, plane: BasePlane, th
             continue
         colour = class_name(int(np.bincount(labels).argmax()))
         foot = origin + sol.x[0] * ex + sol.x[1] * ey
-        found.append(PegCandidate(colour, foot, float(hb[idx].max()), len(idx), float(np.sqrt(np.mean(sol.fun ** 2)))))
+        found.append(PegCandidate(colour, foot, float(hb[idx].max()), len(idx), float(np.sqrt(np.mean(sol.fun**2)))))
     return found
 
 
@@ -153,8 +184,9 @@ class PegCandidate:
     source: str = "depth"
 
 
-def name_pegs(found: list[PegCandidate], plane: BasePlane,
-              expected: dict[str, tuple[float, float]] | None = None) -> dict[str, PegObservation]:
+def name_pegs(
+    found: list[PegCandidate], plane: BasePlane, expected: dict[str, tuple[float, float]] | None = None
+) -> dict[str, PegObservation]:
     """Name the candidates: one peg per colour (the best supported), grey pegs ``grey1``..
     after the nearest ``expected`` grey peg (or by x, then -y); coloured pegs first."""
     pegs: dict[str, PegObservation] = {}
@@ -162,7 +194,9 @@ def name_pegs(found: list[PegCandidate], plane: BasePlane,
         mine = sorted((f for f in found if f.colour == colour), key=lambda f: -f.support)
         if mine:  # two pegs of one colour cannot both be the colour's peg: keep the better supported
             f = mine[0]
-            pegs[colour] = PegObservation(colour, colour, f.foot, plane.normal.copy(), f.height, f.support, f.rms, f.source)
+            pegs[colour] = PegObservation(
+                colour, colour, f.foot, plane.normal.copy(), f.height, f.support, f.rms, f.source
+            )
     greys = [f for f in found if f.colour == "grey"][: len(GREY_PEGS)]
     for name, f in zip(_grey_names(greys, expected), greys):
         pegs[name] = PegObservation(name, "grey", f.foot, plane.normal.copy(), f.height, f.support, f.rms, f.source)

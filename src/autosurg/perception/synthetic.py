@@ -64,7 +64,7 @@ class SyntheticScene:
     board: bool = True
 
     @classmethod
-    def from_scenario(cls, scenario: Scenario, rng: np.random.Generator | None = None) -> "SyntheticScene":
+    def from_scenario(cls, scenario: Scenario, rng: np.random.Generator | None = None) -> SyntheticScene:
         """The scenario's initial state: rings on the base lie flat; a ring on a peg lies on
         the board around it (off-centre by up to 2 mm, drawn from ``rng`` when given); a ring
         in a hand is placed 1 cm below that arm's home, tilted 30 deg (no gripper is drawn);
@@ -107,9 +107,16 @@ class SyntheticCamera:
     seed : seeds the noise
     """
 
-    def __init__(self, scene: SyntheticScene, intrinsics: CameraIntrinsics = D435_640x480,
-                 T_world_camera: np.ndarray = DEFAULT_T_WORLD_CAMERA, *, depth_noise: float = 0.0002,
-                 colour_noise: float = 0.02, seed: int = 0) -> None:
+    def __init__(
+        self,
+        scene: SyntheticScene,
+        intrinsics: CameraIntrinsics = D435_640x480,
+        T_world_camera: np.ndarray = DEFAULT_T_WORLD_CAMERA,
+        *,
+        depth_noise: float = 0.0002,
+        colour_noise: float = 0.02,
+        seed: int = 0,
+    ) -> None:
         self.intrinsics = intrinsics
         self.T_world_camera = np.array(T_world_camera, dtype=float)
         self.depth_noise = float(depth_noise)
@@ -184,7 +191,9 @@ def _meshes(scene: SyntheticScene):
         cyl.translate((x, y, PEG_HEIGHT / 2))
         yield cyl, scene.peg_colour(name)
     for ring in scene.rings:
-        tor = o3d.geometry.TriangleMesh.create_torus(RING_MAJOR_RADIUS, RING_TUBE_RADIUS, radial_resolution=120, tubular_resolution=36)
+        tor = o3d.geometry.TriangleMesh.create_torus(
+            RING_MAJOR_RADIUS, RING_TUBE_RADIUS, radial_resolution=120, tubular_resolution=36
+        )
         n = np.asarray(ring.normal, float) / np.linalg.norm(ring.normal)
         t1, t2 = orthonormal_pair(n)
         tor.rotate(np.stack([t1, t2, n], axis=1), center=(0, 0, 0))
@@ -197,8 +206,14 @@ def _meshes(scene: SyntheticScene):
 
 
 # ---------------------------------------------------------------------------- hand-eye in simulation
-def random_tool_poses(rng: np.random.Generator, count: int, *, centre=(0.0, 0.0, 0.05), extent=(0.05, 0.04, 0.02),
-                      max_tilt_deg: float = 30.0) -> list[np.ndarray]:
+def random_tool_poses(
+    rng: np.random.Generator,
+    count: int,
+    *,
+    centre=(0.0, 0.0, 0.05),
+    extent=(0.05, 0.04, 0.02),
+    max_tilt_deg: float = 30.0,
+) -> list[np.ndarray]:
     """``count`` tool poses ``T_world_tool`` (4, 4) above the board: tool z pointing down,
     tilted up to ``max_tilt_deg`` and rolled freely (rotations about varied axes, as the
     hand-eye problem needs)."""
@@ -219,9 +234,16 @@ def random_tool_poses(rng: np.random.Generator, count: int, *, centre=(0.0, 0.0,
     return poses
 
 
-def simulate_hand_eye(T_world_camera: np.ndarray, intrinsics: CameraIntrinsics, T_tool_target: np.ndarray,
-                      T_world_tool: list[np.ndarray], *, seed: int, depth_noise: float = 0.0002,
-                      kinematic_noise: float = 0.0) -> tuple[list[np.ndarray], list[np.ndarray], list[dict[str, np.ndarray]]]:
+def simulate_hand_eye(
+    T_world_camera: np.ndarray,
+    intrinsics: CameraIntrinsics,
+    T_tool_target: np.ndarray,
+    T_world_tool: list[np.ndarray],
+    *,
+    seed: int,
+    depth_noise: float = 0.0002,
+    kinematic_noise: float = 0.0,
+) -> tuple[list[np.ndarray], list[np.ndarray], list[dict[str, np.ndarray]]]:
     """Render the sphere target at each tool pose and measure it, as a calibration run would.
 
     Parameters
@@ -243,7 +265,10 @@ def simulate_hand_eye(T_world_camera: np.ndarray, intrinsics: CameraIntrinsics, 
     tools, targets, centres = [], [], []
     for T in T_world_tool:
         Tt = T @ T_tool_target
-        spheres = [Sphere(Tt[:3, :3] @ np.array(p) + Tt[:3, 3], TARGET_SPHERE_RADIUS, COLOUR_RGB[c]) for c, p in TARGET_SPHERES.items()]
+        spheres = [
+            Sphere(Tt[:3, :3] @ np.array(p) + Tt[:3, 3], TARGET_SPHERE_RADIUS, COLOUR_RGB[c])
+            for c, p in TARGET_SPHERES.items()
+        ]
         cam.set_scene(SyntheticScene(spheres=spheres, board=True))
         pts, cols = cam.camera_points(cam.capture())
         seen = target_centres(pts, cols)

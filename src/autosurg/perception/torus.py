@@ -54,7 +54,9 @@ class TorusFit:
         return int(self.inliers.sum())
 
 
-def torus_distance(points: np.ndarray, centre: np.ndarray, normal: np.ndarray, major_radius: float, tube_radius: float) -> np.ndarray:
+def torus_distance(
+    points: np.ndarray, centre: np.ndarray, normal: np.ndarray, major_radius: float, tube_radius: float
+) -> np.ndarray:
     """Signed distance of ``points`` (N, 3) to a torus; negative inside the tube. Shape (N,)."""
     q = points - centre
     h = q @ normal
@@ -62,7 +64,9 @@ def torus_distance(points: np.ndarray, centre: np.ndarray, normal: np.ndarray, m
     return np.sqrt((rho - major_radius) ** 2 + h * h) - tube_radius
 
 
-def torus_distance_many(points: np.ndarray, centres: np.ndarray, normals: np.ndarray, major_radius: float, tube_radius: float) -> np.ndarray:
+def torus_distance_many(
+    points: np.ndarray, centres: np.ndarray, normals: np.ndarray, major_radius: float, tube_radius: float
+) -> np.ndarray:
     """Distances of ``points`` (N, 3) to M tori (centres, normals (M, 3)); shape (M, N)."""
     q = points[None, :, :] - centres[:, None, :]
     h = np.einsum("mnk,mk->mn", q, normals)
@@ -71,8 +75,9 @@ def torus_distance_many(points: np.ndarray, centres: np.ndarray, normals: np.nda
     return np.sqrt((rho - major_radius) ** 2 + h * h) - tube_radius
 
 
-def torus_jacobian(points: np.ndarray, centre: np.ndarray, normal: np.ndarray, t1: np.ndarray, t2: np.ndarray,
-                   major_radius: float) -> np.ndarray:
+def torus_jacobian(
+    points: np.ndarray, centre: np.ndarray, normal: np.ndarray, t1: np.ndarray, t2: np.ndarray, major_radius: float
+) -> np.ndarray:
     """Jacobian of :func:`torus_distance` w.r.t. (c_x, c_y, c_z, a, b, R, r), shape (N, 7).
 
     The axis is parametrised locally as ``n(a, b) = normalise(n + a t1 + b t2)`` with
@@ -202,8 +207,17 @@ def ransac_torus(
     return TorusFit(centre, normal, R, r, rms, inl, float(inl.mean()), angular_coverage(points[inl], centre, normal))
 
 
-def refine_torus(points: np.ndarray, centre: np.ndarray, normal: np.ndarray, major_radius: float, tube_radius: float,
-                 *, refine_radii: bool = False, iterations: int = 12, tol: float = 1e-9) -> tuple[np.ndarray, np.ndarray, float, float]:
+def refine_torus(
+    points: np.ndarray,
+    centre: np.ndarray,
+    normal: np.ndarray,
+    major_radius: float,
+    tube_radius: float,
+    *,
+    refine_radii: bool = False,
+    iterations: int = 12,
+    tol: float = 1e-9,
+) -> tuple[np.ndarray, np.ndarray, float, float]:
     """Levenberg-Marquardt least squares of :func:`torus_distance` over ``points`` (N, 3).
 
     Returns the refined (centre (3,), normal (3,), R, r). With ``refine_radii`` False the

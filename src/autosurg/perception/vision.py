@@ -28,7 +28,7 @@ from .colour import ColourThresholds, classify_colours, saturated_mask
 from .observations import STATUS_NO_BOARD, STATUS_OK, BasePlane, PegObservation, RingObservation, VisionResult
 from .peg_image import CameraImage, image_peg_candidates
 from .scene import board_visible, fit_base_plane, name_pegs, peg_candidates
-from .torus import TorusFit, ransac_torus, refine_torus, torus_distance, angular_coverage
+from .torus import TorusFit, angular_coverage, ransac_torus, refine_torus, torus_distance
 
 
 @dataclass(frozen=True)
@@ -83,8 +83,14 @@ class Vision:
     expected_pegs : peg name -> (x, y), used only to name the grey pegs
     """
 
-    def __init__(self, config: VisionConfig | None = None, *, seed: int = 0, viewpoint: np.ndarray | None = None,
-                 expected_pegs: dict[str, tuple[float, float]] | None = None) -> None:
+    def __init__(
+        self,
+        config: VisionConfig | None = None,
+        *,
+        seed: int = 0,
+        viewpoint: np.ndarray | None = None,
+        expected_pegs: dict[str, tuple[float, float]] | None = None,
+    ) -> None:
         self.config = config or VisionConfig()
         self.seed = int(seed)
         self.viewpoint = None if viewpoint is None else np.asarray(viewpoint, dtype=float).reshape(3)
@@ -98,8 +104,9 @@ class Vision:
         self.pegs: dict[str, PegObservation] = {}
 
     # ------------------------------------------------------------------ per frame
-    def process(self, points: np.ndarray, colours: np.ndarray, timestamp: float = float("nan"),
-                image: CameraImage | None = None) -> VisionResult:
+    def process(
+        self, points: np.ndarray, colours: np.ndarray, timestamp: float = float("nan"), image: CameraImage | None = None
+    ) -> VisionResult:
         """Run the pipeline on one cloud.
 
         Parameters
@@ -124,12 +131,19 @@ class Vision:
             sub_p, sub_c = voxel_subsample(pts, cols, cfg.scene_voxel)
             plane = fit_base_plane(sub_p, seed=self.seed, threshold=cfg.plane_threshold)
             if plane is None:
-                return self._refused(STATUS_NO_BOARD, "No board plane was found in the frame.", timestamp, n_in, check.dropped_non_finite)
+                return self._refused(
+                    STATUS_NO_BOARD, "No board plane was found in the frame.", timestamp, n_in, check.dropped_non_finite
+                )
             self.plane = plane
             self.pegs = self._find_pegs(sub_p, sub_c, image)
         elif not board_visible(pts, self.plane, self.rng):
-            return self._refused(STATUS_NO_BOARD, "The board is no longer in view (too few points on the base plane).",
-                                 timestamp, n_in, check.dropped_non_finite)
+            return self._refused(
+                STATUS_NO_BOARD,
+                "The board is no longer in view (too few points on the base plane).",
+                timestamp,
+                n_in,
+                check.dropped_non_finite,
+            )
 
         mask = saturated_mask(cols, cfg.colours)
         cand_p, cand_c = pts[mask], cols[mask]
@@ -139,15 +153,20 @@ class Vision:
         cand_p, cand_c = cand_p[keep], cand_c[keep]
         labels = classify_colours(cand_c, cfg.colours)
         rings = {c: self._ring(c, cand_p[labels == i], timestamp) for i, c in enumerate(RING_COLOURS)}
-        return VisionResult(STATUS_OK, "", rings, dict(self.pegs), self.plane, timestamp, n_in, len(cand_p),
-                            check.dropped_non_finite)
+        return VisionResult(
+            STATUS_OK, "", rings, dict(self.pegs), self.plane, timestamp, n_in, len(cand_p), check.dropped_non_finite
+        )
 
     # ------------------------------------------------------------------ helpers
-    def _find_pegs(self, points: np.ndarray, colours: np.ndarray, image: CameraImage | None) -> dict[str, PegObservation]:
+    def _find_pegs(
+        self, points: np.ndarray, colours: np.ndarray, image: CameraImage | None
+    ) -> dict[str, PegObservation]:
         """Pegs from the cloud; with ``image``, the colours (and, up to the expected count, the
         grey pegs) the cloud lacks are looked for in the colour image."""
         cfg = self.config
-        found = peg_candidates(points, colours, self.plane, cfg.colours, peg_radius=cfg.peg_radius, peg_height=cfg.peg_height)
+        found = peg_candidates(
+            points, colours, self.plane, cfg.colours, peg_radius=cfg.peg_radius, peg_height=cfg.peg_height
+        )
         if image is not None:
             have = {f.colour for f in found}
             missing = [c for c in RING_COLOURS if c not in have]
@@ -155,12 +174,21 @@ class Vision:
             if sum(f.colour == "grey" for f in found) < n_grey:
                 missing.append("grey")
             if missing:
-                found += image_peg_candidates(image, self.plane, cfg.colours, missing, [f.foot for f in found],
-                                              peg_radius=cfg.peg_radius, peg_height=cfg.peg_height)
+                found += image_peg_candidates(
+                    image,
+                    self.plane,
+                    cfg.colours,
+                    missing,
+                    [f.foot for f in found],
+                    peg_radius=cfg.peg_radius,
+                    peg_height=cfg.peg_height,
+                )
         return name_pegs(found, self.plane, self.expected_pegs)
 
     def _refused(self, status: str, message: str, timestamp: float, n_in: int, dropped: int) -> VisionResult:
-        rings = {c: RingObservation(c, False, reason=f"frame refused ({status})", timestamp=timestamp) for c in RING_COLOURS}
+        rings = {
+            c: RingObservation(c, False, reason=f"frame refused ({status})", timestamp=timestamp) for c in RING_COLOURS
+        }
         return VisionResult(status, message, rings, dict(self.pegs), self.plane, timestamp, n_in, 0, dropped)
 
     def _in_pegs(self, points: np.ndarray) -> np.ndarray:
@@ -172,31 +200,53 @@ class Vision:
         for peg in self.pegs.values():
             q = points - peg.position
             radial = q - np.outer(q @ peg.axis, peg.axis)
-            inside |= (np.einsum("ij,ij->i", radial, radial) < (cfg.peg_radius + cfg.peg_margin) ** 2) & (h < peg.height + cfg.peg_margin)
+            inside |= (np.einsum("ij,ij->i", radial, radial) < (cfg.peg_radius + cfg.peg_margin) ** 2) & (
+                h < peg.height + cfg.peg_margin
+            )
         return inside
 
     def _ring(self, colour: str, points: np.ndarray, timestamp: float) -> RingObservation:
         cfg = self.config
         if len(points) < cfg.min_ring_points:
-            return RingObservation(colour, False, reason=f"only {len(points)} {colour} points in view", timestamp=timestamp)
+            return RingObservation(
+                colour, False, reason=f"only {len(points)} {colour} points in view", timestamp=timestamp
+            )
         clusters = euclidean_clusters(points, cfg.cluster_tolerance, cfg.min_ring_points)
         if not clusters:
-            return RingObservation(colour, False, reason=f"no {colour} cluster of {cfg.min_ring_points} points or more", timestamp=timestamp)
+            return RingObservation(
+                colour,
+                False,
+                reason=f"no {colour} cluster of {cfg.min_ring_points} points or more",
+                timestamp=timestamp,
+            )
         best: tuple[TorusFit, np.ndarray] | None = None
         reasons = []
         for idx in clusters:
             cp = points[idx]
             up = self._up(cp)
-            fit = ransac_torus(cp, cfg.major_radius, cfg.tube_radius, rng=self.rng, threshold=cfg.torus_threshold,
-                               hypotheses=cfg.hypotheses, up=up)
+            fit = ransac_torus(
+                cp,
+                cfg.major_radius,
+                cfg.tube_radius,
+                rng=self.rng,
+                threshold=cfg.torus_threshold,
+                hypotheses=cfg.hypotheses,
+                up=up,
+            )
             why = self._reject(fit)
             if why:
                 reasons.append(why)
                 continue
-            if best is None or fit.n_inliers > best[0].n_inliers or (fit.n_inliers == best[0].n_inliers and fit.rms < best[0].rms):
+            if (
+                best is None
+                or fit.n_inliers > best[0].n_inliers
+                or (fit.n_inliers == best[0].n_inliers and fit.rms < best[0].rms)
+            ):
                 best = (fit, cp)
         if best is None:
-            return RingObservation(colour, False, reason=f"no {colour} cluster fits a ring ({'; '.join(reasons[:3])})", timestamp=timestamp)
+            return RingObservation(
+                colour, False, reason=f"no {colour} cluster fits a ring ({'; '.join(reasons[:3])})", timestamp=timestamp
+            )
         fit, _ = best
         # A ring split into arcs (occluded by a jaw or a peg) gives several clusters: gather the
         # inliers of the best torus among all points of the colour and refine once more.
@@ -212,9 +262,16 @@ class Vision:
         if n @ up < 0:
             n = -n
         return RingObservation(
-            colour, True, centre=c, normal=n, rms=float(np.sqrt(np.mean(dist[inl] ** 2))),
-            inlier_fraction=fit.inlier_fraction, coverage=angular_coverage(points[inl], c, n),
-            n_points=int(inl.sum()), points=points[inl], timestamp=timestamp,
+            colour,
+            True,
+            centre=c,
+            normal=n,
+            rms=float(np.sqrt(np.mean(dist[inl] ** 2))),
+            inlier_fraction=fit.inlier_fraction,
+            coverage=angular_coverage(points[inl], c, n),
+            n_points=int(inl.sum()),
+            points=points[inl],
+            timestamp=timestamp,
         )
 
     def _up(self, cluster: np.ndarray) -> np.ndarray:
@@ -244,4 +301,3 @@ def _length(points: object) -> int:
         return int(len(points))  # type: ignore[arg-type]
     except TypeError:
         return 0
-

@@ -64,7 +64,7 @@ class Route:
     def actions(self) -> int:
         return self.work[0] + self.work[1]
 
-    def after(self, arm: int, actions: int, steps: int | None = None) -> "Route":
+    def after(self, arm: int, actions: int, steps: int | None = None) -> Route:
         """This route preceded by ``actions`` of ``arm`` taking ``steps`` (default: one each)."""
         work = list(self.work)
         work[arm] += actions
@@ -176,8 +176,14 @@ def need(problem: Problem, s: State, ring: str) -> RingNeed | None:
     giver = givers.pop() if len(givers) == 1 else None
     prefix = min(r.steps - r.window - PLACE_AFTER_HANDOVER for r in rs) if giver is not None else 0
     window = min(r.window for r in rs) if giver is not None else 0
-    return RingNeed(min(r.actions for r in rs), min(r.steps for r in rs),
-                    (min(r.work[0] for r in rs), min(r.work[1] for r in rs)), giver, prefix, window)
+    return RingNeed(
+        min(r.actions for r in rs),
+        min(r.steps for r in rs),
+        (min(r.work[0] for r in rs), min(r.work[1] for r in rs)),
+        giver,
+        prefix,
+        window,
+    )
 
 
 PLACE_AFTER_HANDOVER = 2  # the receiver's move to the peg and release

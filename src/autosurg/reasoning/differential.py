@@ -57,12 +57,17 @@ class Disagreement:
 
     def pasteable(self) -> str:
         """The case as Python that can be pasted into a test."""
-        return (f"SensedFacts.from_atoms({self.facts.to_atoms()!r}), mode={self.mode!r}, "
-                f"optimize={self.optimize}")
+        return f"SensedFacts.from_atoms({self.facts.to_atoms()!r}), mode={self.mode!r}, optimize={self.optimize}"
 
     def to_json(self) -> dict[str, Any]:
-        return {"kind": self.kind, "detail": self.detail, "mode": self.mode, "optimize": self.optimize,
-                "atoms": self.facts.to_atoms(), "python": self.pasteable()}
+        return {
+            "kind": self.kind,
+            "detail": self.detail,
+            "mode": self.mode,
+            "optimize": self.optimize,
+            "atoms": self.facts.to_atoms(),
+            "python": self.pasteable(),
+        }
 
 
 @dataclass
@@ -82,15 +87,31 @@ class Report:
     slowest: tuple[float, str] = (0.0, "")
 
     def to_json(self) -> dict[str, Any]:
-        return {"seed": self.seed, "cases": self.cases, "checked": self.checked, "skipped": self.skipped,
-                "cost_unchecked": self.cost_unchecked, "disagreements": [d.to_json() for d in self.disagreements],
-                "outcomes": dict(sorted(self.outcomes.items())), "patterns": dict(sorted(self.patterns.items())),
-                "seconds": round(self.seconds, 3), "planner_s": round(self.clock["planner"], 3),
-                "search_s": round(self.clock["search"], 3), "slowest_case_s": round(self.slowest[0], 3)}
+        return {
+            "seed": self.seed,
+            "cases": self.cases,
+            "checked": self.checked,
+            "skipped": self.skipped,
+            "cost_unchecked": self.cost_unchecked,
+            "disagreements": [d.to_json() for d in self.disagreements],
+            "outcomes": dict(sorted(self.outcomes.items())),
+            "patterns": dict(sorted(self.patterns.items())),
+            "seconds": round(self.seconds, 3),
+            "planner_s": round(self.clock["planner"], 3),
+            "search_s": round(self.clock["search"], 3),
+            "slowest_case_s": round(self.slowest[0], 3),
+        }
 
 
-def check_case(plan: Callable[..., PlanResult], facts: SensedFacts, mode: str, optimize: bool, timeout: float,
-               max_states: int = 300_000, clock: Counter | None = None) -> tuple[str, list[Disagreement]]:
+def check_case(
+    plan: Callable[..., PlanResult],
+    facts: SensedFacts,
+    mode: str,
+    optimize: bool,
+    timeout: float,
+    max_states: int = 300_000,
+    clock: Counter | None = None,
+) -> tuple[str, list[Disagreement]]:
     """Plan ``facts`` with ``plan(facts, mode, optimize, timeout)`` and compare with the search.
 
     Returns
@@ -126,16 +147,23 @@ def check_case(plan: Callable[..., PlanResult], facts: SensedFacts, mode: str, o
         return "timeout", differ("timeout", f"no answer within {timeout:g} s (shortest horizon {shortest})")
     if shortest is None:
         if result.status != "unsatisfiable":
-            return result.status, differ("status", f"the planner found a {result.horizon}-step plan; the search finds none")
+            return result.status, differ(
+                "status", f"the planner found a {result.horizon}-step plan; the search finds none"
+            )
         if result.optimal:
             return result.status, differ("optimal", "an unsatisfiable result claims optimal: true")
         return result.status, []
     if result.status != "plan":
-        return result.status, differ("status", f"the planner says {result.status}; the search finds a {shortest}-step plan")
+        return result.status, differ(
+            "status", f"the planner says {result.status}; the search finds a {shortest}-step plan"
+        )
     found: list[Disagreement] = []
     if result.horizon != shortest:
-        found += differ("horizon", f"the planner's horizon is {result.horizon}, the shortest is {shortest}"
-                        f" (optimal: {str(result.optimal).lower()})")
+        found += differ(
+            "horizon",
+            f"the planner's horizon is {result.horizon}, the shortest is {shortest}"
+            f" (optimal: {str(result.optimal).lower()})",
+        )
     if not result.optimal:
         found += differ("optimal", "a shortest plan is reported with optimal: false")
     if result.lower_bound > shortest:
@@ -145,7 +173,9 @@ def check_case(plan: Callable[..., PlanResult], facts: SensedFacts, mode: str, o
     if errors:
         found += differ("plan", "; ".join(errors[:3]))
     else:
-        found += [Disagreement("explanation", e, facts, mode, optimize) for e in explanation_errors(facts, result, states)[:1]]
+        found += [
+            Disagreement("explanation", e, facts, mode, optimize) for e in explanation_errors(facts, result, states)[:1]
+        ]
     if optimize and not errors:
         t0 = time.perf_counter()
         costs, searched = _cost_disagreements(problem, facts, result, shortest, parallel, max_states, differ)
@@ -177,12 +207,16 @@ def explanation_errors(facts: SensedFacts, result: PlanResult, states: list) -> 
         claimed[a.step][1].update(a.ends)
     for t, (added, removed) in changed.items():
         if claimed[t] != (added, removed):
-            errors.append(f"step {t}: the actions claim to achieve {sorted(claimed[t][0])} and end {sorted(claimed[t][1])}; "
-                          f"the step achieves {sorted(added)} and ends {sorted(removed)}")
+            errors.append(
+                f"step {t}: the actions claim to achieve {sorted(claimed[t][0])} and end {sorted(claimed[t][1])}; "
+                f"the step achieves {sorted(added)} and ends {sorted(removed)}"
+            )
     return errors
 
 
-def _cost_disagreements(problem, facts, result, shortest, parallel, max_states, differ) -> tuple[list[Disagreement], bool | None]:
+def _cost_disagreements(
+    problem, facts, result, shortest, parallel, max_states, differ
+) -> tuple[list[Disagreement], bool | None]:
     """Disagreements on the preference, and whether the fewest inversions were searched (None:
     not needed, the plan has none; False: the search was too large)."""
     farther = farther_pairs(facts)
@@ -200,9 +234,17 @@ def _cost_disagreements(problem, facts, result, shortest, parallel, max_states, 
     return [], True
 
 
-def run(cases: int, seed: int, modes: tuple[str, ...] = MODES, max_rings: int = 3, timeout: float = 20.0,
-        optimize: str = "both", progress: Callable[[int, Report], None] | None = None,
-        new_planner: Callable[[], Any] | None = None, max_states: int = 300_000) -> Report:
+def run(
+    cases: int,
+    seed: int,
+    modes: tuple[str, ...] = MODES,
+    max_rings: int = 3,
+    timeout: float = 20.0,
+    optimize: str = "both",
+    progress: Callable[[int, Report], None] | None = None,
+    new_planner: Callable[[], Any] | None = None,
+    max_states: int = 300_000,
+) -> Report:
     """Generate ``cases`` cases from ``seed`` and check each in every mode of ``modes``.
 
     Parameters
@@ -214,6 +256,7 @@ def run(cases: int, seed: int, modes: tuple[str, ...] = MODES, max_rings: int = 
     """
     if new_planner is None:
         from .planner import TaskPlanner
+
         new_planner = TaskPlanner
     rng = random.Random(seed)
     report = Report(seed=seed)

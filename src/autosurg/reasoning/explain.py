@@ -33,8 +33,12 @@ Key = tuple  # an action as the reference model writes it, e.g. ("move_ring", "p
 _ACTIONS = {"move_ring": 2, "move_peg": 2, "move_center": 1, "grasp": 2, "extract": 2, "release": 1}
 # The shown inertial fluents in the paper's spelling.
 _SPELLING = {
-    "at_ring": "at({0},ring,{1})", "at_peg": "at({0},peg,{1})", "at_center": "at({0},center)",
-    "hand": "in_hand({0},ring,{1})", "closed": "closed_gripper({0})", "on": "on(ring,{0},peg,{1})",
+    "at_ring": "at({0},ring,{1})",
+    "at_peg": "at({0},peg,{1})",
+    "at_center": "at({0},center)",
+    "hand": "in_hand({0},ring,{1})",
+    "closed": "closed_gripper({0})",
+    "on": "on(ring,{0},peg,{1})",
 }
 _ARM_FLUENTS = ("at_ring", "at_peg", "at_center", "hand", "closed")
 
@@ -58,7 +62,9 @@ def action_key(term: clingo.Symbol) -> Key:
     return (term.name, args[0], args[2] if len(args) == 3 else None)
 
 
-def precondition_table(pre: Iterable[clingo.Symbol], pren: Iterable[clingo.Symbol]) -> dict[Key, list[tuple[bool, clingo.Symbol]]]:
+def precondition_table(
+    pre: Iterable[clingo.Symbol], pren: Iterable[clingo.Symbol]
+) -> dict[Key, list[tuple[bool, clingo.Symbol]]]:
     """Action -> its conditions (negated?, condition term), from the encoding's ``pre/2``
     (must hold) and ``pren/2`` (must not hold) atoms."""
     table: dict[Key, list[tuple[bool, clingo.Symbol]]] = defaultdict(list)
@@ -83,8 +89,9 @@ class _Timeline:
         """Arguments of the fluents ``name`` at ``t`` whose positions match ``fixed``
         (``first``/``second`` argument)."""
         want = {0: fixed.get("first"), 1: fixed.get("second")}
-        return sorted(args for n, args in self.fluents[t] if n == name
-                      and all(v is None or args[i] == v for i, v in want.items()))
+        return sorted(
+            args for n, args in self.fluents[t] if n == name and all(v is None or args[i] == v for i, v in want.items())
+        )
 
 
 def _resolve(negated: bool, condition: clingo.Symbol, t: int, line: _Timeline) -> list[str]:
@@ -99,8 +106,9 @@ def _resolve(negated: bool, condition: clingo.Symbol, t: int, line: _Timeline) -
             return [f"reachable({arm},peg,{obj})"]
         if not line.moved(obj, t):
             return [f"reachable({arm},ring,{obj})"]
-        return [f"on(ring,{obj},peg,{p})" for _, p in line.find(t, "on", first=obj)] + \
-               [f"reachable({arm},peg,{p})" for _, p in line.find(t, "on", first=obj)]
+        return [f"on(ring,{obj},peg,{p})" for _, p in line.find(t, "on", first=obj)] + [
+            f"reachable({arm},peg,{p})" for _, p in line.find(t, "on", first=obj)
+        ]
     if name == "holding":
         return [f"in_hand({a},ring,{c})" for a, c in line.find(t, "hand", first=args[0].name)]
     if name == "at":
@@ -132,7 +140,9 @@ def _owner(fact: Fact, step: list[tuple[str, Key]], before: set[Fact]) -> int:
     return 0
 
 
-def build_actions(symbols: Sequence[clingo.Symbol], horizon: int, table: Mapping[Key, Sequence[tuple[bool, clingo.Symbol]]]) -> list[Action]:
+def build_actions(
+    symbols: Sequence[clingo.Symbol], horizon: int, table: Mapping[Key, Sequence[tuple[bool, clingo.Symbol]]]
+) -> list[Action]:
     """The actions of a model, each with what enabled it and what it changed.
 
     Parameters
@@ -184,7 +194,9 @@ def build_actions(symbols: Sequence[clingo.Symbol], horizon: int, table: Mapping
             ended[_owner(fact, step, before)].append(spell(fact))
         for i, (arm, key) in enumerate(step):
             enabled = [f for negated, cond in table.get(key, ()) for f in _resolve(negated, cond, t - 1, line)]
-            actions.append(Action(t, arm, spell_action(key), tuple(enabled), tuple(sorted(achieved[i])), tuple(sorted(ended[i]))))
+            actions.append(
+                Action(t, arm, spell_action(key), tuple(enabled), tuple(sorted(achieved[i])), tuple(sorted(ended[i])))
+            )
     return actions
 
 

@@ -80,6 +80,7 @@ def conflict(problem: Problem, parallel: bool, deadline: float) -> tuple[list[st
     OutOfTime
         when ``deadline`` passes first.
     """
+
     def feasible(goal, enforce) -> bool:
         variant = dataclasses.replace(problem, goal=frozenset(goal), enforce=frozenset(enforce))
         return witness_length(variant, parallel, deadline) is not None

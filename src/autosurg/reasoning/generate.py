@@ -81,8 +81,12 @@ def random_facts(rng: random.Random, max_rings: int = 3) -> SensedFacts:
             arms = rng.choice(ARM_SETS)
         reach_rings |= {(a, ring) for a in arms}
     closed = {a for a, _ in in_hand} | {a for a in free_hands if rng.random() < 0.2}
-    distances = tuple((a, r, rng.choice([20, 40, 40, 60, 90, 120])) for a, r in sorted(reach_rings) if rng.random() < 0.9)
-    facts = SensedFacts(frozenset(reach_rings), frozenset(reach_pegs), tuple(on), tuple(in_hand), frozenset(closed), distances)
+    distances = tuple(
+        (a, r, rng.choice([20, 40, 40, 60, 90, 120])) for a, r in sorted(reach_rings) if rng.random() < 0.9
+    )
+    facts = SensedFacts(
+        frozenset(reach_rings), frozenset(reach_pegs), tuple(on), tuple(in_hand), frozenset(closed), distances
+    )
     return facts.validate()
 
 
@@ -94,8 +98,7 @@ def patterns_of(facts: SensedFacts) -> frozenset:
     found |= {"hidden ring"} if len(present) < len(RING_COLOURS) else set()
     for ring in present:
         peg, holder = facts.ring_on(ring), facts.holder(ring)
-        kind = ("base" if peg is None else "own peg" if peg == ring else "grey peg" if peg in GREY_PEGS
-                else "colour peg")
+        kind = "base" if peg is None else "own peg" if peg == ring else "grey peg" if peg in GREY_PEGS else "colour peg"
         found.add(f"ring on {kind}" if holder is None else f"held, on {kind}")
         arms = {a for a, r in facts.reachable_rings if r == ring}
         found.add(f"ring reached by {_count(arms)}")

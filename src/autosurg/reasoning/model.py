@@ -117,14 +117,20 @@ class Problem:
     enforce: frozenset = frozenset(CONSTRAINTS)
 
     @classmethod
-    def from_facts(cls, facts: SensedFacts) -> "Problem":
+    def from_facts(cls, facts: SensedFacts) -> Problem:
         """The problem of validated ``facts`` (distances are not part of it)."""
         hand = tuple(next((r for b, r in facts.in_hand if b == a), None) for a in ARMS)
         closed = tuple(a in facts.closed_grippers for a in ARMS)
         initial = State((None, None), hand, closed, frozenset(facts.on), frozenset(r for r in hand if r))
         pegs = tuple(p for p in PEG_NAMES if any((a, p) in facts.reachable_pegs for a in ARMS))
-        return cls(tuple(facts.present_rings()), frozenset(facts.goal_rings()), frozenset(facts.reachable_rings),
-                   frozenset(facts.reachable_pegs), pegs, initial)
+        return cls(
+            tuple(facts.present_rings()),
+            frozenset(facts.goal_rings()),
+            frozenset(facts.reachable_rings),
+            frozenset(facts.reachable_pegs),
+            pegs,
+            initial,
+        )
 
     # ------------------------------------------------------------------ the rules
     def reaches_ring(self, s: State, arm: int, ring: str) -> bool:
@@ -240,7 +246,13 @@ def joint_errors(s: State, step: tuple) -> Iterator[str]:
             yield f"{other} acts while {arm_name} hands a ring over"
         held = s.hand[arm]
         theirs = kinds.get(other)
-        if action[0] in MOVES and held is not None and theirs is not None and theirs[0] == "grasp" and theirs[2] == held:
+        if (
+            action[0] in MOVES
+            and held is not None
+            and theirs is not None
+            and theirs[0] == "grasp"
+            and theirs[2] == held
+        ):
             yield f"{arm_name} moves ring {held} while {other} grasps it"
 
 
@@ -280,8 +292,12 @@ def apply(s: State, step: tuple) -> State:
     for kind, arm_name, _ in step:
         arm = ARMS.index(arm_name)
         held, other = s.hand[arm], 1 - arm
-        if kind in ("move_ring", "move_peg") and held is not None and s.loc[other] == ("ring", held) \
-                and ARMS[other] not in movers:
+        if (
+            kind in ("move_ring", "move_peg")
+            and held is not None
+            and s.loc[other] == ("ring", held)
+            and ARMS[other] not in movers
+        ):
             loc[other] = None
     return State(tuple(loc), tuple(hand), tuple(closed), frozenset(on), frozenset(moved))
 

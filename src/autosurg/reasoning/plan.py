@@ -46,8 +46,14 @@ class Action:
 
     def to_json(self) -> dict[str, Any]:
         """The action as the CLI's ``--json`` gives it."""
-        return {"step": self.step, "arm": self.arm, "atom": self.atom, "enabled_by": list(self.enabled_by),
-                "achieves": list(self.achieves), "ends": list(self.ends)}
+        return {
+            "step": self.step,
+            "arm": self.arm,
+            "atom": self.atom,
+            "enabled_by": list(self.enabled_by),
+            "achieves": list(self.achieves),
+            "ends": list(self.ends),
+        }
 
 
 @dataclass

@@ -24,10 +24,21 @@ from .explain import CONSTRAINTS, build_actions, core_sentence, describe_action
 from .feasibility import OutOfTime, conflict, witness_length
 from .model import Problem
 from .plan import PlanResult
+
 # the programs' pieces, re-exported for the paper-faithful baseline and the tests
-from .program import (ENCODING, SHORTEST_ENCODING, declared_sensed_externals, encoding_statements,  # noqa: F401
-                      encoding_text, new_program, objects_program, pegs_of_home, preconditions_for,
-                      sensed_externals, sensed_objects)
+from .program import (  # noqa: F401
+    ENCODING,
+    SHORTEST_ENCODING,
+    declared_sensed_externals,
+    encoding_statements,
+    encoding_text,
+    new_program,
+    objects_program,
+    pegs_of_home,
+    preconditions_for,
+    sensed_externals,
+    sensed_objects,
+)
 
 # bound.lp's remaining-action bound is checked at every third step in sequential mode (on
 # complete 13 % fewer instructions per plan than at every step, the search nearly unchanged)
@@ -66,7 +77,9 @@ class TaskPlanner:
         self._ctl: clingo.Control | None = None
         self._lower_bound_only = False
 
-    def _start_program(self, rings: set[str], pegs: set[str], times: dict[str, float], lower_bound_only: bool = False) -> None:
+    def _start_program(
+        self, rings: set[str], pegs: set[str], times: dict[str, float], lower_bound_only: bool = False
+    ) -> None:
         """A new Control for these objects, base part and time 0 grounded, switches set; with
         ``lower_bound_only`` the program for plans of lower-bound length (shortest.lp)."""
         t0 = time.perf_counter()
@@ -124,13 +137,18 @@ class TaskPlanner:
         parallel = mode == "parallel"
         lb = bounds.lower_bound(facts, parallel)
         goal_rings = facts.goal_rings()
-        header = [f"Goal: {', '.join(f'on(ring,{r},peg,{r})' for r in goal_rings) + ', each released' if goal_rings else 'nothing to do'}."]
+        header = [
+            f"Goal: {', '.join(f'on(ring,{r},peg,{r})' for r in goal_rings) + ', each released' if goal_rings else 'nothing to do'}."
+        ]
 
         blocked = bounds.unplaceable_rings(facts)
         if blocked:
             core = [bounds.explain_unplaceable(facts, r) for r in blocked]
-            return self._finish(PlanResult("unsatisfiable", 0, False, explanation=header + core, lower_bound=lb, core=core),
-                                times, start)
+            return self._finish(
+                PlanResult("unsatisfiable", 0, False, explanation=header + core, lower_bound=lb, core=core),
+                times,
+                start,
+            )
 
         deadline = start + budget
         rings, pegs = sensed_objects(facts)
@@ -159,25 +177,52 @@ class TaskPlanner:
         finally:
             times["solve_s"] += time.perf_counter() - t0
         if length is None:
-            return self._finish(self._unsatisfiable(facts, problem, parallel, header, lb, first_refuted - 1, deadline), times, start)
-        result = self._search(facts, mode, optimize, first_refuted, max(length, first_refuted), lb, deadline, budget, header, times,
-                              refuted_before=first_refuted - lb)
+            return self._finish(
+                self._unsatisfiable(facts, problem, parallel, header, lb, first_refuted - 1, deadline), times, start
+            )
+        result = self._search(
+            facts,
+            mode,
+            optimize,
+            first_refuted,
+            max(length, first_refuted),
+            lb,
+            deadline,
+            budget,
+            header,
+            times,
+            refuted_before=first_refuted - lb,
+        )
         if result is not None:
             return self._finish(result, times, start)
-        raise PlannerError(f"The ASP program has no plan of at most {length} steps although the reference model has one "
-                           f"for {facts.to_atoms()} ({mode}): a pruning rule removed every plan; please report this.")
+        raise PlannerError(
+            f"The ASP program has no plan of at most {length} steps although the reference model has one "
+            f"for {facts.to_atoms()} ({mode}): a pruning rule removed every plan; please report this."
+        )
 
     def _timeout(self, header: list[str], budget: float, lb: int, horizon: int) -> PlanResult:
-        explanation = header + [f"timeout: no plan found within {budget:g} s; horizons {lb}..{horizon - 1} were refuted, "
-                                f"the search for any plan was still running."]
+        explanation = header + [
+            f"timeout: no plan found within {budget:g} s; horizons {lb}..{horizon - 1} were refuted, "
+            f"the search for any plan was still running."
+        ]
         return PlanResult("timeout", horizon, False, explanation=explanation, lower_bound=lb)
 
-    def _unsatisfiable(self, facts: SensedFacts, problem: Problem, parallel: bool, header: list[str], lb: int, last: int,
-                       deadline: float) -> PlanResult:
+    def _unsatisfiable(
+        self,
+        facts: SensedFacts,
+        problem: Problem,
+        parallel: bool,
+        header: list[str],
+        lb: int,
+        last: int,
+        deadline: float,
+    ) -> PlanResult:
         """The result when no plan exists (the model's search visited every reachable state),
         with the conflicting goals and constraints (:func:`~autosurg.reasoning.feasibility.conflict`)."""
-        explanation = header + [f"No plan exists: the horizons {lb}..{last} were refuted and a search of every state "
-                                "reachable from the sensed facts finds none."]
+        explanation = header + [
+            f"No plan exists: the horizons {lb}..{last} were refuted and a search of every state "
+            "reachable from the sensed facts finds none."
+        ]
         try:
             rings, constraints = conflict(problem, parallel, deadline)
         except OutOfTime:
@@ -186,16 +231,26 @@ class TaskPlanner:
             core = [core_sentence(facts, rings, constraints)]
             if "occupied_peg" in constraints:
                 occupied = ", ".join(f"peg {p} holds ring {r}" for r, p in sorted(facts.on))
-                free = [p for p in PEG_NAMES if p not in {p for _, p in facts.on} and any(q == p for _, q in facts.reachable_pegs)]
-                core.append(f"Occupied pegs as sensed: {occupied or 'none'}; reachable pegs free: {', '.join(free) or 'none'}.")
+                free = [
+                    p
+                    for p in PEG_NAMES
+                    if p not in {p for _, p in facts.on} and any(q == p for _, q in facts.reachable_pegs)
+                ]
+                core.append(
+                    f"Occupied pegs as sensed: {occupied or 'none'}; reachable pegs free: {', '.join(free) or 'none'}."
+                )
         return PlanResult("unsatisfiable", last, False, explanation=explanation + core, lower_bound=lb, core=core)
 
     # ------------------------------------------------------------------ internals
     def _covers(self, rings: set[str], pegs: set[str], lower_bound_only: bool = False) -> bool:
         """Whether the current program holds these objects, for plans of any length (or, with
         ``lower_bound_only``, for plans of lower-bound length only)."""
-        return (self._ctl is not None and rings <= set(self._rings) and pegs <= set(self._pegs)
-                and (lower_bound_only or not self._lower_bound_only))
+        return (
+            self._ctl is not None
+            and rings <= set(self._rings)
+            and pegs <= set(self._pegs)
+            and (lower_bound_only or not self._lower_bound_only)
+        )
 
     @staticmethod
     def _home_pegs_suffice(facts: SensedFacts, mode: str, optimize: bool, lb: int) -> bool:
@@ -215,9 +270,20 @@ class TaskPlanner:
             return False
         return mode == "sequential" or (not optimize and 0 < bounds.handover_bound(facts) == lb)
 
-    def _search(self, facts: SensedFacts, mode: str, optimize: bool, first: int, last: int, lb: int,
-                deadline: float, budget: float, header: list[str], times: dict[str, float],
-                refuted_before: int = 0) -> PlanResult | None:
+    def _search(
+        self,
+        facts: SensedFacts,
+        mode: str,
+        optimize: bool,
+        first: int,
+        last: int,
+        lb: int,
+        deadline: float,
+        budget: float,
+        header: list[str],
+        times: dict[str, float],
+        refuted_before: int = 0,
+    ) -> PlanResult | None:
         """Solve horizons ``first..last`` in turn on the current program until ``deadline``
         (``time.perf_counter``; ``budget`` is the call's, for the message; ``lb`` the lower
         bound, ``refuted_before`` how many horizons were refuted before ``first``): the first
@@ -258,8 +324,15 @@ class TaskPlanner:
                     # every model is enumerated until the search ends: an ended search proves the optimum
                     explanation.append(self._preference_sentence(actions, facts, cost, outcome == "sat"))
                 explanation += [describe_action(a) for a in actions]
-                return PlanResult("plan", horizon, True, actions, explanation, lower_bound=lb,
-                                  cost=(cost[0] if cost else 0) if optimize else None)
+                return PlanResult(
+                    "plan",
+                    horizon,
+                    True,
+                    actions,
+                    explanation,
+                    lower_bound=lb,
+                    cost=(cost[0] if cost else 0) if optimize else None,
+                )
         return None
 
     def _set(self, sym: clingo.Symbol, value: bool | None) -> None:
@@ -310,7 +383,9 @@ class TaskPlanner:
         try:
             if remaining <= 0:
                 return "timeout", None
-            with self._ctl.solve(on_model=on_model, on_core=on_core, assumptions=list(assumptions), async_=True) as handle:
+            with self._ctl.solve(
+                on_model=on_model, on_core=on_core, assumptions=list(assumptions), async_=True
+            ) as handle:
                 if not handle.wait(remaining):
                     handle.cancel()
                     return "timeout", best[0]
@@ -327,8 +402,10 @@ class TaskPlanner:
             return "The goal holds already: every ring in the task is on the peg of its colour and released; nothing to do."
         if horizon == lb:
             return f"Horizon {horizon} ({per}) is the shortest: it equals the admissible lower bound from per-ring action counts."
-        return (f"Horizon {horizon} ({per}) is the shortest: the lower bound is {lb} and the solver refuted "
-                f"horizon{'s' if horizon - lb > 1 else ''} {lb}{'..' + str(horizon - 1) if horizon - lb > 1 else ''}.")
+        return (
+            f"Horizon {horizon} ({per}) is the shortest: the lower bound is {lb} and the solver refuted "
+            f"horizon{'s' if horizon - lb > 1 else ''} {lb}{'..' + str(horizon - 1) if horizon - lb > 1 else ''}."
+        )
 
     def _preference_sentence(self, actions, facts: SensedFacts, cost: list[int], proven: bool) -> str:
         order: list[tuple[str, int | None]] = []
@@ -341,9 +418,15 @@ class TaskPlanner:
         listed = ", then ".join(f"{c} ({d} mm)" if d is not None else c for c, d in order)
         inversions = cost[0] if cost else 0
         status = "optimal" if proven else "best found before the time budget ran out"
-        return (f"Optimisation (closest ring first): rings picked up {listed or 'none'}; {inversions} inversion(s) "
-                f"of the closest-first order ({status}).")
+        return (
+            f"Optimisation (closest ring first): rings picked up {listed or 'none'}; {inversions} inversion(s) "
+            f"of the closest-first order ({status})."
+        )
 
     def _finish(self, result: PlanResult, times: dict[str, float], start: float) -> PlanResult:
-        result.times = {"ground_s": times["ground_s"], "solve_s": times["solve_s"], "total_s": time.perf_counter() - start}
+        result.times = {
+            "ground_s": times["ground_s"],
+            "solve_s": times["solve_s"],
+            "total_s": time.perf_counter() - start,
+        }
         return result

@@ -93,7 +93,14 @@ def sensed_externals(facts: SensedFacts, parallel: bool, optimize: bool = True) 
 
 
 # the sensed externals' signatures in the encoding (what sensed_externals makes true)
-SENSED_SIGNATURES = (("parallel", 0), ("closed_gripper", 1), ("reachable", 3), ("in_hand", 3), ("farther", 4), ("on", 4))
+SENSED_SIGNATURES = (
+    ("parallel", 0),
+    ("closed_gripper", 1),
+    ("reachable", 3),
+    ("in_hand", 3),
+    ("farther", 4),
+    ("on", 4),
+)
 _DECLARED: dict[tuple, tuple[clingo.Symbol, ...]] = {}
 
 
@@ -101,8 +108,12 @@ def declared_sensed_externals(ctl: clingo.Control, key: tuple) -> tuple[clingo.S
     """The sensed externals a grounded program declares, read from it (a program with fewer
     pegs declares fewer); cached by ``key``, the encoding and objects that define the program."""
     if key not in _DECLARED:
-        _DECLARED[key] = tuple(atom.symbol for name, arity in SENSED_SIGNATURES
-                               for atom in ctl.symbolic_atoms.by_signature(name, arity) if atom.is_external)
+        _DECLARED[key] = tuple(
+            atom.symbol
+            for name, arity in SENSED_SIGNATURES
+            for atom in ctl.symbolic_atoms.by_signature(name, arity)
+            if atom.is_external
+        )
     return _DECLARED[key]
 
 

@@ -44,18 +44,36 @@ def successors(problem: Problem, s: State, parallel: bool) -> Iterator[tuple[tup
             acts += [("move_peg", name, p) for p in problem.pegs if (name, p) in problem.reach_peg]
             if held is not None and not s.closed[other]:
                 acts.append(("move_center", name, None))
-        if loc is not None and loc[0] == "ring" and held is None and (not closed or "grasp_closed" not in problem.enforce):
+        if (
+            loc is not None
+            and loc[0] == "ring"
+            and held is None
+            and (not closed or "grasp_closed" not in problem.enforce)
+        ):
             acts.append(("grasp", name, loc[1]))
         if held is not None and held in ring_peg:
             acts.append(("extract", name, held))
-        if closed and (held is None or held in ring_peg or s.hand[other] == held
-                       or (loc is not None and loc[0] == "peg" and (loc[1] not in occupied or "occupied_peg" not in problem.enforce))):
+        if closed and (
+            held is None
+            or held in ring_peg
+            or s.hand[other] == held
+            or (
+                loc is not None
+                and loc[0] == "peg"
+                and (loc[1] not in occupied or "occupied_peg" not in problem.enforce)
+            )
+        ):
             acts.append(("release", name, None))
         per_arm.append(acts)
     steps = [(a,) for a in per_arm[0]] + [(b,) for b in per_arm[1]]
     if parallel:
-        steps += [(a, b) for a in per_arm[0] if a[0] != "move_center" for b in per_arm[1]
-                  if b[0] != "move_center" and _carry_ok(s, 0, a, b) and _carry_ok(s, 1, b, a)]
+        steps += [
+            (a, b)
+            for a in per_arm[0]
+            if a[0] != "move_center"
+            for b in per_arm[1]
+            if b[0] != "move_center" and _carry_ok(s, 0, a, b) and _carry_ok(s, 1, b, a)
+        ]
     for step in steps:
         n = apply(s, step)
         if n.loc[0] is None or n.loc[0] != n.loc[1] or n.loc[0] == CENTER:
@@ -159,8 +177,9 @@ def _pick_ups(step: tuple, came_to: tuple) -> tuple[list[tuple[str, str]], tuple
     return picks, tuple(after)
 
 
-def fewest_inversions(problem: Problem, farther: frozenset, parallel: bool, horizon: int,
-                      max_states: int = 300_000) -> int | None:
+def fewest_inversions(
+    problem: Problem, farther: frozenset, parallel: bool, horizon: int, max_states: int = 300_000
+) -> int | None:
     """The fewest inversions of the closest-first order over plans of exactly ``horizon`` steps
     (None when there is none): a ring C1 first picked up (``grasp(A1,ring,C1)`` by an arm that
     came to it by its own ``move(A1,ring,C1)`` and was not moved since) at an earlier step than a
@@ -207,10 +226,14 @@ def inversions(plan: Iterable[tuple[int, str]], farther: frozenset) -> int:
         picks, last = _pick_ups(tuple(by_step[step]), last)
         for ring, arm in picks:
             first.setdefault(ring, (step, arm))
-    return sum((a1, c1, a2, c2) in farther for c1, (t1, a1) in first.items() for c2, (t2, a2) in first.items() if t1 < t2)
+    return sum(
+        (a1, c1, a2, c2) in farther for c1, (t1, a1) in first.items() for c2, (t2, a2) in first.items() if t1 < t2
+    )
 
 
-def replay(problem: Problem, plan: Iterable[tuple[int, str, str]], horizon: int, parallel: bool) -> tuple[list[str], list[State]]:
+def replay(
+    problem: Problem, plan: Iterable[tuple[int, str, str]], horizon: int, parallel: bool
+) -> tuple[list[str], list[State]]:
     """Replay ``plan`` ((step, arm, atom) triples) for ``horizon`` steps.
 
     Returns
@@ -267,5 +290,14 @@ def _triples(plan: Iterable) -> list[tuple[int, str, str]]:
     return out
 
 
-__all__ = ["SearchLimit", "check_plan", "successors", "distances_to_goal", "farther_pairs", "fewest_inversions", "inversions",
-           "replay", "shortest_horizon"]
+__all__ = [
+    "SearchLimit",
+    "check_plan",
+    "successors",
+    "distances_to_goal",
+    "farther_pairs",
+    "fewest_inversions",
+    "inversions",
+    "replay",
+    "shortest_horizon",
+]

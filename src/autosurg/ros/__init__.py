@@ -19,13 +19,23 @@ Notation: topic names under the arm's namespace (``/PSM1/measured_cp``, dVRK 2.x
 Importing this package needs numpy only; the ROS classes import rospy when first used.
 """
 
-from .arm import JAW_CLOSED, JAW_OPEN, READING_PERIOD, STALE_CYCLES, CrtkArm, LinkStats, RobotNotReady, RosError, StaleReadings, Watchdog
+from .arm import (
+    JAW_CLOSED,
+    JAW_OPEN,
+    READING_PERIOD,
+    STALE_CYCLES,
+    CrtkArm,
+    LinkStats,
+    RobotNotReady,
+    RosError,
+    StaleReadings,
+    Watchdog,
+)
 from .camera import DEFAULT_TOPICS, RosDepthCamera
 from .clock import WallClock
 from .messages import RosUnavailable, message_class, ros_available
-from .transport import ROS2_MAPPING, Loopback, Transport
-
 from .names import NAMESPACES
+from .transport import ROS2_MAPPING, Loopback, Transport
 
 
 def ros1_transport(node_name: str = "autosurg", anonymous: bool = True):
@@ -36,7 +46,25 @@ def ros1_transport(node_name: str = "autosurg", anonymous: bool = True):
 
 
 __all__ = [
-    "CrtkArm", "DEFAULT_TOPICS", "JAW_CLOSED", "JAW_OPEN", "LinkStats", "Loopback", "NAMESPACES", "READING_PERIOD", "ROS2_MAPPING",
-    "RobotNotReady", "RosDepthCamera", "RosError", "RosUnavailable", "STALE_CYCLES", "StaleReadings", "Transport", "WallClock",
-    "Watchdog", "message_class", "ros1_transport", "ros_available",
+    "CrtkArm",
+    "DEFAULT_TOPICS",
+    "JAW_CLOSED",
+    "JAW_OPEN",
+    "LinkStats",
+    "Loopback",
+    "NAMESPACES",
+    "READING_PERIOD",
+    "ROS2_MAPPING",
+    "RobotNotReady",
+    "RosDepthCamera",
+    "RosError",
+    "RosUnavailable",
+    "STALE_CYCLES",
+    "StaleReadings",
+    "Transport",
+    "WallClock",
+    "Watchdog",
+    "message_class",
+    "ros1_transport",
+    "ros_available",
 ]

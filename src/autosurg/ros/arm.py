@@ -27,8 +27,9 @@ from __future__ import annotations
 import math
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -71,8 +72,8 @@ class RobotNotReady(RosError):
 @dataclass
 class _Reading:
     value: Any = None
-    stamp: float = -math.inf     # header stamp (s, the publisher's wall clock)
-    arrival: float = -math.inf   # when it arrived here (s, wall clock)
+    stamp: float = -math.inf  # header stamp (s, the publisher's wall clock)
+    arrival: float = -math.inf  # when it arrived here (s, wall clock)
 
 
 @dataclass
@@ -113,10 +114,18 @@ class CrtkArm:
         self._pub_state = tr.publisher(f"{ns}/state_command", "crtk_msgs/StringStamped", queue_size=10)
         self._pub_hold = tr.publisher(f"{ns}/hold", "std_msgs/Empty", queue_size=10)
         tr.subscribe(f"{ns}/measured_cp", "geometry_msgs/PoseStamped", self._on(self._cp, self._cp_value))
-        tr.subscribe(f"{ns}/measured_js", "sensor_msgs/JointState", self._on(self._js, lambda m: np.array(m.position, float)))
-        tr.subscribe(f"{ns}/jaw/measured_js", "sensor_msgs/JointState", self._on(self._jaw, lambda m: float(m.position[0])))
-        tr.subscribe(f"{ns}/operating_state", "crtk_msgs/OperatingState",
-                     self._on(self._state, lambda m: (m.state, bool(m.is_homed), bool(m.is_busy))), queue_size=10)
+        tr.subscribe(
+            f"{ns}/measured_js", "sensor_msgs/JointState", self._on(self._js, lambda m: np.array(m.position, float))
+        )
+        tr.subscribe(
+            f"{ns}/jaw/measured_js", "sensor_msgs/JointState", self._on(self._jaw, lambda m: float(m.position[0]))
+        )
+        tr.subscribe(
+            f"{ns}/operating_state",
+            "crtk_msgs/OperatingState",
+            self._on(self._state, lambda m: (m.state, bool(m.is_homed), bool(m.is_busy))),
+            queue_size=10,
+        )
 
     # ------------------------------------------------------------------ readings
     def _cp_value(self, msg: Any) -> np.ndarray:
@@ -219,7 +228,9 @@ class CrtkArm:
     def state_command(self, command: str) -> None:
         """Send ``state_command`` (enable, disable, home, unhome, pause, resume)."""
         if command not in ("enable", "disable", "home", "unhome", "pause", "resume"):
-            raise ValueError(f"Expected a CRTK state command (enable, disable, home, unhome, pause, resume), got {command!r}.")
+            raise ValueError(
+                f"Expected a CRTK state command (enable, disable, home, unhome, pause, resume), got {command!r}."
+            )
         msg = self._tr.message("crtk_msgs/StringStamped")()
         msg.header.stamp, msg.string = self._tr.stamp(time.time()), command
         self._pub_state(msg)
@@ -252,7 +263,9 @@ class CrtkArm:
         if s is not None and s[0] == "ENABLED" and s[1] and not s[2]:
             return
         self.state_command("home")
-        self._wait(lambda s: s[0] == "ENABLED" and s[1] and not s[2], timeout, "homed", lambda: self.state_command("home"))
+        self._wait(
+            lambda s: s[0] == "ENABLED" and s[1] and not s[2], timeout, "homed", lambda: self.state_command("home")
+        )
 
     def wait_for_readings(self, timeout: float = 5.0) -> None:
         """Wait until every streaming topic has delivered (StaleReadings after ``timeout`` s)."""
@@ -261,10 +274,20 @@ class CrtkArm:
             if self.last_arrival() > -math.inf and self.operating_state is not None:
                 return
             time.sleep(0.005)
-        missing = [t for t, s in (("measured_cp", self._cp), ("measured_js", self._js), ("jaw/measured_js", self._jaw),
-                                  ("operating_state", self._state)) if s.value is None]
-        raise StaleReadings(f"no reading on {', '.join(f'{self.ns}/{m}' for m in missing)} within {timeout:g} s "
-                            f"(is the robot or `autosurg sim-node` running on this ROS master?).")
+        missing = [
+            t
+            for t, s in (
+                ("measured_cp", self._cp),
+                ("measured_js", self._js),
+                ("jaw/measured_js", self._jaw),
+                ("operating_state", self._state),
+            )
+            if s.value is None
+        ]
+        raise StaleReadings(
+            f"no reading on {', '.join(f'{self.ns}/{m}' for m in missing)} within {timeout:g} s "
+            f"(is the robot or `autosurg sim-node` running on this ROS master?)."
+        )
 
 
 class Watchdog:
@@ -279,8 +302,14 @@ class Watchdog:
     last_arrival_at : the stale source's last arrival (s)
     """
 
-    def __init__(self, sources: dict[str, Callable[[], float]], limit: float = STALE_CYCLES * READING_PERIOD,
-                 on_trip: tuple[Callable[[], None], ...] = (), poll: float = 0.002, grace: float = 2 * READING_PERIOD) -> None:
+    def __init__(
+        self,
+        sources: dict[str, Callable[[], float]],
+        limit: float = STALE_CYCLES * READING_PERIOD,
+        on_trip: tuple[Callable[[], None], ...] = (),
+        poll: float = 0.002,
+        grace: float = 2 * READING_PERIOD,
+    ) -> None:
         self.sources, self.limit, self.on_trip, self.poll = dict(sources), float(limit), tuple(on_trip), float(poll)
         self.grace = float(grace)
         self.tripped_at: float | None = None
@@ -335,8 +364,10 @@ class Watchdog:
                 except Exception:  # a dead link may refuse the hold: the stop is still ours
                     pass
             self.tripped_at = now if clocked else time.time()
-            self.reason = (f"{name} readings stopped: none for {age * 1000:.0f} ms (limit {self.limit * 1000:.0f} ms, "
-                           f"{self.limit / READING_PERIOD:.0f} cycles); the arms were told to hold")
+            self.reason = (
+                f"{name} readings stopped: none for {age * 1000:.0f} ms (limit {self.limit * 1000:.0f} ms, "
+                f"{self.limit / READING_PERIOD:.0f} cycles); the arms were told to hold"
+            )
             return True
         return False
 
@@ -355,5 +386,15 @@ class Watchdog:
         self._stop.set()
 
 
-__all__ = ["CrtkArm", "JAW_CLOSED", "JAW_OPEN", "LinkStats", "READING_PERIOD", "RobotNotReady", "RosError", "STALE_CYCLES",
-           "StaleReadings", "Watchdog"]
+__all__ = [
+    "CrtkArm",
+    "JAW_CLOSED",
+    "JAW_OPEN",
+    "LinkStats",
+    "READING_PERIOD",
+    "RobotNotReady",
+    "RosError",
+    "STALE_CYCLES",
+    "StaleReadings",
+    "Watchdog",
+]

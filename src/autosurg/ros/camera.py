@@ -15,7 +15,8 @@ from __future__ import annotations
 import math
 import threading
 import time
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -23,8 +24,11 @@ from autosurg.interfaces import CameraIntrinsics, RGBDFrame
 
 from .convert import msg_image, msg_intrinsics
 
-DEFAULT_TOPICS = {"color": "/camera/color/image_raw", "depth": "/camera/aligned_depth_to_color/image_raw",
-                  "info": "/camera/color/camera_info"}
+DEFAULT_TOPICS = {
+    "color": "/camera/color/image_raw",
+    "depth": "/camera/aligned_depth_to_color/image_raw",
+    "info": "/camera/color/camera_info",
+}
 
 
 class RosDepthCamera:
@@ -42,9 +46,16 @@ class RosDepthCamera:
         frame runs in: the control loop's time stands still while it waits ("stop and look")
     """
 
-    def __init__(self, transport: Any, T_world_camera: np.ndarray, topics: dict[str, str] | None = None,
-                 max_age: float = 0.01, wait: float = 1.0, abort: Callable[[], bool] | None = None,
-                 pause: Callable[[], Any] | None = None) -> None:
+    def __init__(
+        self,
+        transport: Any,
+        T_world_camera: np.ndarray,
+        topics: dict[str, str] | None = None,
+        max_age: float = 0.01,
+        wait: float = 1.0,
+        abort: Callable[[], bool] | None = None,
+        pause: Callable[[], Any] | None = None,
+    ) -> None:
         self._tr = transport
         self.topics = {**DEFAULT_TOPICS, **(topics or {})}
         self.T_world_camera = np.asarray(T_world_camera, float).copy()

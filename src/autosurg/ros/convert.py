@@ -83,7 +83,9 @@ def msg_image(msg: Any) -> np.ndarray:
     dt = np.dtype(dtype).newbyteorder(">" if msg.is_bigendian else "<")
     row = msg.width * ch * dt.itemsize
     if msg.step < row or len(msg.data) < msg.step * msg.height:
-        raise ValueError(f"Expected {msg.height} rows of {row} bytes in the {msg.encoding} image, got {len(msg.data)} bytes.")
+        raise ValueError(
+            f"Expected {msg.height} rows of {row} bytes in the {msg.encoding} image, got {len(msg.data)} bytes."
+        )
     buf = np.frombuffer(msg.data, dtype=np.uint8, count=msg.step * msg.height).reshape(msg.height, msg.step)[:, :row]
     a = np.ascontiguousarray(buf).view(dt).reshape((msg.height, msg.width, ch) if ch > 1 else (msg.height, msg.width))
     if msg.encoding == "bgr8":
@@ -116,7 +118,9 @@ def msg_intrinsics(tr: Any, msg: Any) -> CameraIntrinsics:
     """
     k = tr.camera_matrix(msg)
     if msg.width <= 0 or msg.height <= 0 or k[0] <= 0 or k[4] <= 0:
-        raise ValueError(f"Expected a camera_info with a positive size and focal lengths, got {msg.width}x{msg.height}, K={k}.")
+        raise ValueError(
+            f"Expected a camera_info with a positive size and focal lengths, got {msg.width}x{msg.height}, K={k}."
+        )
     return CameraIntrinsics(int(msg.width), int(msg.height), float(k[0]), float(k[4]), float(k[2]), float(k[5]))
 
 

@@ -19,18 +19,50 @@ from pathlib import Path
 
 DEBIAN_DIST = Path("/usr/lib/python3/dist-packages")
 #: The ROS client, the message packages and the bag API (always taken from Debian).
-ROS_MODULES = ("rospy", "rosgraph", "roslib", "rospkg", "genpy", "genmsg", "std_msgs", "geometry_msgs", "sensor_msgs",
-               "rosgraph_msgs", "catkin", "rosbag", "roslz4", "rosmaster", "rosparam", "rostopic", "rosnode", "roscpp")
+ROS_MODULES = (
+    "rospy",
+    "rosgraph",
+    "roslib",
+    "rospkg",
+    "genpy",
+    "genmsg",
+    "std_msgs",
+    "geometry_msgs",
+    "sensor_msgs",
+    "rosgraph_msgs",
+    "catkin",
+    "rosbag",
+    "roslz4",
+    "rosmaster",
+    "rosparam",
+    "rostopic",
+    "rosnode",
+    "roscpp",
+)
 #: Their dependencies, linked only when the venv lacks them.
-DEPENDENCIES = ("defusedxml", "netifaces", "Cryptodome", "gnupg", "distro", "catkin_pkg", "docutils", "yaml", "dateutil",
-                "pyparsing", "six")
+DEPENDENCIES = (
+    "defusedxml",
+    "netifaces",
+    "Cryptodome",
+    "gnupg",
+    "distro",
+    "catkin_pkg",
+    "docutils",
+    "yaml",
+    "dateutil",
+    "pyparsing",
+    "six",
+)
 PTH_NAME = "zz_ros_debian.pth"
 
 
 def _entries(name: str) -> list[Path]:
     """Debian's files for a top-level module ``name`` (package dir, module file or extension)."""
-    return sorted(p for p in DEBIAN_DIST.glob(f"{name}*") if p.name == name or p.name == f"{name}.py"
-                  or (p.name.startswith(f"{name}.") and p.suffix == ".so"))
+    return sorted(
+        p
+        for p in DEBIAN_DIST.glob(f"{name}*")
+        if p.name == name or p.name == f"{name}.py" or (p.name.startswith(f"{name}.") and p.suffix == ".so")
+    )
 
 
 def install(site_dir: Path | None = None) -> Path:

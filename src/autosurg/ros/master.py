@@ -43,8 +43,13 @@ class LocalMaster:
         self.uri = f"http://127.0.0.1:{self.port}"
         self.env = ros_env(self.uri)
         os.makedirs(self.env["ROS_HOME"], exist_ok=True)
-        self.proc = subprocess.Popen([exe, "-p", str(self.port)], env=self.env, stdout=subprocess.DEVNULL,
-                                     stderr=subprocess.DEVNULL, start_new_session=True)
+        self.proc = subprocess.Popen(
+            [exe, "-p", str(self.port)],
+            env=self.env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
+        )
         t_end = time.time() + timeout
         while time.time() < t_end:
             if self.proc.poll() is not None:
@@ -73,7 +78,7 @@ class LocalMaster:
                 os.killpg(self.proc.pid, signal.SIGKILL)
                 self.proc.wait(5)
 
-    def __enter__(self) -> "LocalMaster":
+    def __enter__(self) -> LocalMaster:
         return self
 
     def __exit__(self, *exc) -> None:

@@ -25,7 +25,7 @@ class RosUnavailable(ImportError):
 
 
 def ros_available() -> str:
-    """"" when rospy, genpy and the message packages import, else why not (one sentence)."""
+    """ "" when rospy, genpy and the message packages import, else why not (one sentence)."""
     try:
         import genpy.dynamic  # noqa: F401
         import geometry_msgs.msg  # noqa: F401

@@ -14,11 +14,18 @@ from typing import Any
 from .camera import DEFAULT_TOPICS
 
 ARM_TOPICS = {
-    "measured_cp": "geometry_msgs/PoseStamped", "setpoint_cp": "geometry_msgs/PoseStamped",
-    "local/measured_cp": "geometry_msgs/PoseStamped", "servo_cp": "geometry_msgs/PoseStamped",
-    "measured_js": "sensor_msgs/JointState", "setpoint_js": "sensor_msgs/JointState", "jaw/measured_js": "sensor_msgs/JointState",
-    "jaw/move_jp": "sensor_msgs/JointState", "servo_jp": "sensor_msgs/JointState",
-    "operating_state": "crtk_msgs/OperatingState", "state_command": "crtk_msgs/StringStamped", "hold": "std_msgs/Empty",
+    "measured_cp": "geometry_msgs/PoseStamped",
+    "setpoint_cp": "geometry_msgs/PoseStamped",
+    "local/measured_cp": "geometry_msgs/PoseStamped",
+    "servo_cp": "geometry_msgs/PoseStamped",
+    "measured_js": "sensor_msgs/JointState",
+    "setpoint_js": "sensor_msgs/JointState",
+    "jaw/measured_js": "sensor_msgs/JointState",
+    "jaw/move_jp": "sensor_msgs/JointState",
+    "servo_jp": "sensor_msgs/JointState",
+    "operating_state": "crtk_msgs/OperatingState",
+    "state_command": "crtk_msgs/StringStamped",
+    "hold": "std_msgs/Empty",
 }
 
 
@@ -34,8 +41,14 @@ class Recorder:
         when ``rosbag`` is not installed or the recorder exits at once.
     """
 
-    def __init__(self, transport: Any, path: str | Path, namespaces: list[str], camera_topics: dict[str, str] | None = None,
-                 images: bool = False) -> None:
+    def __init__(
+        self,
+        transport: Any,
+        path: str | Path,
+        namespaces: list[str],
+        camera_topics: dict[str, str] | None = None,
+        images: bool = False,
+    ) -> None:
         import subprocess
 
         from autosurg.world import InputError
@@ -52,8 +65,13 @@ class Recorder:
         self.path = Path(path)
         # its own process group: the SIGINT of close() must reach the recorder that the
         # rosbag script starts, not only the script
-        self._proc = subprocess.Popen([exe, "--tcpnodelay", "-O", str(self.path), *topics],
-                                      stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
+        self._proc = subprocess.Popen(
+            [exe, "--tcpnodelay", "-O", str(self.path), *topics],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+            start_new_session=True,
+        )
         time.sleep(0.5)
         if self._proc.poll() is not None:
             raise InputError(f"--record: rosbag record exited at once ({self._proc.stderr.read().strip()[-300:]}).")
@@ -75,7 +93,9 @@ class Recorder:
         if active.is_file() and not self.path.is_file():  # killed before it closed the bag
             import shutil
 
-            subprocess.run([shutil.which("rosbag") or "rosbag", "reindex", str(active)], capture_output=True, timeout=120)
+            subprocess.run(
+                [shutil.which("rosbag") or "rosbag", "reindex", str(active)], capture_output=True, timeout=120
+            )
             for backup in self.path.parent.glob(active.stem + ".orig.active"):
                 backup.unlink()
             active.rename(self.path)

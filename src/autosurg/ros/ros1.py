@@ -9,11 +9,12 @@ come from the environment as for any ROS 1 program.
 from __future__ import annotations
 
 import time
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 from .messages import message_class
 
-_NODE: "Ros1Transport | None" = None
+_NODE: Ros1Transport | None = None
 
 
 class Ros1Transport:
@@ -28,14 +29,17 @@ class Ros1Transport:
         self._subs: list[Any] = []
 
     def publisher(self, topic: str, msg_type: str, latch: bool = False, queue_size: int = 1) -> Callable[[Any], None]:
-        pub = self._rospy.Publisher(topic, message_class(msg_type), queue_size=queue_size, latch=latch, tcp_nodelay=True)
+        pub = self._rospy.Publisher(
+            topic, message_class(msg_type), queue_size=queue_size, latch=latch, tcp_nodelay=True
+        )
         self._pubs.append(pub)
         return pub.publish
 
     def subscribe(self, topic: str, msg_type: str, callback: Callable[[Any], None], queue_size: int = 1) -> Any:
         # tcp_nodelay: readings and goals are small and periodic; Nagle's delay would add latency
-        sub = self._rospy.Subscriber(topic, message_class(msg_type), callback, queue_size=queue_size, tcp_nodelay=True,
-                                     buff_size=2 ** 24)
+        sub = self._rospy.Subscriber(
+            topic, message_class(msg_type), callback, queue_size=queue_size, tcp_nodelay=True, buff_size=2**24
+        )
         self._subs.append(sub)
         return sub
 

@@ -35,7 +35,8 @@ import json
 import math
 import threading
 import time
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -103,7 +104,9 @@ def camera_process(spec: dict, conn: Any) -> None:
 
     from .ros1 import ros1_transport
 
-    world = SimWorld(spec["scenario"], seed=spec["seed"], realism=spec["realism"], calibration_target=spec["targets"] or False)
+    world = SimWorld(
+        spec["scenario"], seed=spec["seed"], realism=spec["realism"], calibration_target=spec["targets"] or False
+    )
     view = _CameraView(world)
     cam = SimCamera(view, seed=spec["seed"])
     tr = ros1_transport("autosurg_sim_camera", anonymous=False)
@@ -137,7 +140,7 @@ def camera_process(spec: dict, conn: Any) -> None:
 class _ArmPort:
     """One arm's CRTK state in the node."""
 
-    def __init__(self, node: "SimNode", arm: str) -> None:
+    def __init__(self, node: SimNode, arm: str) -> None:
         self.arm, self.ns = arm, NAMESPACES[arm]
         self.sim = node.world.arms[arm]
         self.T_world_rcm = node.world.layout.T_world_rcm[arm]  # nominal: what the robot believes
@@ -171,8 +174,14 @@ class SimNode:
     camera_topics : ``{"color", "depth", "info"}`` names (default realsense-ros's)
     """
 
-    def __init__(self, world: Any, transport: Any, camera_period: float = 0.1,
-                 parse_faults: Callable[[str], tuple] | None = None, camera_topics: dict[str, str] | None = None) -> None:
+    def __init__(
+        self,
+        world: Any,
+        transport: Any,
+        camera_period: float = 0.1,
+        parse_faults: Callable[[str], tuple] | None = None,
+        camera_topics: dict[str, str] | None = None,
+    ) -> None:
         self.world, self.tr = world, transport
         self.camera_period = float(camera_period)
         self.parse_faults = parse_faults
@@ -190,7 +199,9 @@ class SimNode:
         self.max_gap = 0.0  # longest time between two publications of the readings after the first second (s)
         self._last_pub: float | None = None
         self._pubs: dict[str, Callable[[Any], None]] = {}
-        pub = lambda topic, kind, latch=False: self._pubs.setdefault(topic, transport.publisher(topic, kind, latch=latch))  # noqa: E731
+        pub = lambda topic, kind, latch=False: self._pubs.setdefault(
+            topic, transport.publisher(topic, kind, latch=latch)
+        )  # noqa: E731
         for a, p in self.ports.items():
             ns = p.ns
             for t in ("measured_cp", "setpoint_cp", "local/measured_cp", "local/setpoint_cp"):
@@ -203,12 +214,16 @@ class SimNode:
             for t in ("servo_jp", "move_jp"):
                 transport.subscribe(f"{ns}/{t}", "sensor_msgs/JointState", self._queue(self._goal_jp, p))
             for t in ("jaw/servo_jp", "jaw/move_jp"):
-                transport.subscribe(f"{ns}/{t}", "sensor_msgs/JointState", self._queue(self._goal_jaw, p), queue_size=10)
-            transport.subscribe(f"{ns}/state_command", "crtk_msgs/StringStamped", self._queue(self._state_command, p),
-                                queue_size=10)
+                transport.subscribe(
+                    f"{ns}/{t}", "sensor_msgs/JointState", self._queue(self._goal_jaw, p), queue_size=10
+                )
+            transport.subscribe(
+                f"{ns}/state_command", "crtk_msgs/StringStamped", self._queue(self._state_command, p), queue_size=10
+            )
             transport.subscribe(f"{ns}/hold", "std_msgs/Empty", self._queue(self._hold, p), queue_size=10)
-            transport.subscribe(f"{ns}/set_base_frame", "geometry_msgs/PoseStamped", self._queue(self._set_base, p),
-                                queue_size=10)
+            transport.subscribe(
+                f"{ns}/set_base_frame", "geometry_msgs/PoseStamped", self._queue(self._set_base, p), queue_size=10
+            )
         pub("/sim/ground_truth", "crtk_msgs/StringStamped", latch=True)
         self.targets_removed = False
         transport.subscribe("/sim/remove_calibration_target", "std_msgs/Empty", self._queue(self._remove_targets, None))
@@ -228,8 +243,11 @@ class SimNode:
         self.ignored += 1
         if port.ns not in self._warned:
             self._warned.add(port.ns)
-            print(f"autosurg sim-node: {port.ns} ignored {what}: it is {port.state}, "
-                  f"{'homed' if port.homed else 'not homed'}{', busy' if port.busy else ''}.", flush=True)
+            print(
+                f"autosurg sim-node: {port.ns} ignored {what}: it is {port.state}, "
+                f"{'homed' if port.homed else 'not homed'}{', busy' if port.busy else ''}.",
+                flush=True,
+            )
         return True
 
     def _goal_cp(self, port: _ArmPort, msg: Any) -> None:
@@ -324,14 +342,27 @@ class SimNode:
     def ground_truth(self) -> dict:
         """Where each ring in play is (peg or None, holders, centre in mm), simulated time."""
         w = self.world
-        rings = {c: {"peg": w.ring_peg(c), "held_by": list(w.ring_holders(c)),
-                     "centre_mm": [round(float(v) * 1000, 2) for v in w.ring_transform(c)[:3, 3]]}
-                 for c in RING_COLOURS if w.ring_in_play(c)}
+        rings = {
+            c: {
+                "peg": w.ring_peg(c),
+                "held_by": list(w.ring_holders(c)),
+                "centre_mm": [round(float(v) * 1000, 2) for v in w.ring_transform(c)[:3, 3]],
+            }
+            for c in RING_COLOURS
+            if w.ring_in_play(c)
+        }
         done = all(r["peg"] == c and not r["held_by"] for c, r in rings.items())
-        return {"time": round(w.time, 3), "wall": time.time(), "rings": rings, "task_done": done,
-                "fault_log": [{"time": r.time, "kind": r.kind, "detail": r.detail, "fired": r.fired} for r in w.faults.log],
-                "ignored_goals": self.ignored, "overruns": self.overruns, "frames": self.frames,
-                "max_publish_gap_ms": round(self.max_gap * 1000, 2)}
+        return {
+            "time": round(w.time, 3),
+            "wall": time.time(),
+            "rings": rings,
+            "task_done": done,
+            "fault_log": [{"time": r.time, "kind": r.kind, "detail": r.detail, "fired": r.fired} for r in w.faults.log],
+            "ignored_goals": self.ignored,
+            "overruns": self.overruns,
+            "frames": self.frames,
+            "max_publish_gap_ms": round(self.max_gap * 1000, 2),
+        }
 
     def _publish_truth(self, now: float) -> None:
         msg = self.tr.message("crtk_msgs/StringStamped")()
@@ -345,8 +376,13 @@ class SimNode:
         ctx = mp.get_context("spawn")  # no fork of rospy's threads or a GL context
         self._cam_conn, child = ctx.Pipe()
         w = self.world
-        spec = {"scenario": w.scenario, "realism": w.realism, "seed": w.seed, "topics": self.topics,
-                "targets": w.calibration_arms}
+        spec = {
+            "scenario": w.scenario,
+            "realism": w.realism,
+            "seed": w.seed,
+            "topics": self.topics,
+            "targets": w.calibration_arms,
+        }
         self._cam_proc = ctx.Process(target=camera_process, args=(spec, child), name="sim-camera", daemon=True)
         self._cam_proc.start()
         self._cam_ready = False
@@ -363,8 +399,18 @@ class SimNode:
             return
         w = self.world
         d = w.data
-        conn.send((w.time, now, d.qpos.copy(), d.mocap_pos.copy(), d.mocap_quat.copy(), sorted(w.occluded_rings()),
-                   w.frame_dropped(), self.targets_removed))
+        conn.send(
+            (
+                w.time,
+                now,
+                d.qpos.copy(),
+                d.mocap_pos.copy(),
+                d.mocap_quat.copy(),
+                sorted(w.occluded_rings()),
+                w.frame_dropped(),
+                self.targets_removed,
+            )
+        )
         self._cam_ready = False
         self._cam_next = max(self._cam_next + self.camera_period, now)
 

@@ -16,7 +16,8 @@ from __future__ import annotations
 import threading
 import time
 from collections import defaultdict
-from typing import Any, Callable, Protocol
+from collections.abc import Callable
+from typing import Any, Protocol
 
 
 class Transport(Protocol):
@@ -47,24 +48,22 @@ class Transport(Protocol):
         """The 9 row-major values of a ``sensor_msgs/CameraInfo``'s K (ROS 1 ``K``, ROS 2 ``k``)."""
         ...
 
-    def set_camera_matrix(self, info: Any, K: list[float]) -> None:
-        ...
+    def set_camera_matrix(self, info: Any, K: list[float]) -> None: ...
 
     def now(self) -> float:
         """Wall-clock time (s)."""
         ...
 
-    def shutdown(self) -> None:
-        ...
+    def shutdown(self) -> None: ...
 
 
 #: How a ROS 2 (rclpy, e.g. dVRK 2.4 on Jazzy) transport maps onto this layer.
 ROS2_MAPPING = {
     "names": "the same topic names under the arm's namespace (/PSM1/measured_cp, /PSM1/jaw/servo_jp, ...); "
-             "ROS 2 message modules are imported as geometry_msgs.msg.PoseStamped etc., the type names stay.",
+    "ROS 2 message modules are imported as geometry_msgs.msg.PoseStamped etc., the type names stay.",
     "messages": "crtk_msgs/msg/OperatingState and crtk_msgs/msg/StringStamped come from the crtk_msgs ROS 2 package "
-                "(same fields); std_msgs/Header has no seq; builtin_interfaces/Time has sec and nanosec "
-                "(stamp()/seconds()); sensor_msgs/CameraInfo's matrices are lower case (k, d, r, p).",
+    "(same fields); std_msgs/Header has no seq; builtin_interfaces/Time has sec and nanosec "
+    "(stamp()/seconds()); sensor_msgs/CameraInfo's matrices are lower case (k, d, r, p).",
     "qos": {
         "readings (measured_cp, measured_js, jaw/measured_js, setpoint_*)": "sensor data: best effort, keep last 1, volatile",
         "commands (servo_cp, servo_jp, jaw/servo_jp)": "reliable, keep last 1, volatile (a late goal is useless)",
@@ -74,7 +73,7 @@ ROS2_MAPPING = {
     },
     "latching": "latch=True becomes durability TRANSIENT_LOCAL; queue_size becomes the history depth.",
     "threads": "rclpy needs an executor spinning in a thread (MultiThreadedExecutor); callbacks then run there, "
-               "as rospy's subscriber threads do here.",
+    "as rospy's subscriber threads do here.",
 }
 
 

@@ -25,20 +25,35 @@ import os
 # offscreen rendering needs EGL here (osmesa and glfw do not work): MuJoCo reads this at import
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+from .arm import SimArm
+from .clock import SimClock
+from .faults import Fault, FaultInjector
 from .kinematics import IKError, PSMKinematics, forward_kinematics, inverse_kinematics, jacobian
 from .layout import SceneLayout, realisability_problems, ring_grasp_pose, tool_down_pose
-from .faults import Fault, FaultInjector
 from .model import PhysicsParams, build_mjcf
 from .realism import PROFILES, RealismProfile, load_realism
 from .world import SimWorld
-from .clock import SimClock
-from .arm import SimArm
 
 __all__ = [
     "SimClock",
-    "Fault", "FaultInjector", "IKError", "PROFILES", "PSMKinematics", "PhysicsParams", "RealismProfile", "SceneLayout",
-    "SimArm", "SimWorld", "build_mjcf", "forward_kinematics", "inverse_kinematics", "jacobian", "load_realism",
-    "realisability_problems", "ring_grasp_pose", "tool_down_pose",
+    "Fault",
+    "FaultInjector",
+    "IKError",
+    "PROFILES",
+    "PSMKinematics",
+    "PhysicsParams",
+    "RealismProfile",
+    "SceneLayout",
+    "SimArm",
+    "SimWorld",
+    "build_mjcf",
+    "forward_kinematics",
+    "inverse_kinematics",
+    "jacobian",
+    "load_realism",
+    "realisability_problems",
+    "ring_grasp_pose",
+    "tool_down_pose",
 ]
 
 

@@ -29,8 +29,16 @@ from __future__ import annotations
 import numpy as np
 
 
-def splat_numpy(depth: np.ndarray, u0: np.ndarray, u1: np.ndarray, r0: np.ndarray, r1: np.ndarray, shift: float,
-                out: np.ndarray, width: int) -> None:
+def splat_numpy(
+    depth: np.ndarray,
+    u0: np.ndarray,
+    u1: np.ndarray,
+    r0: np.ndarray,
+    r1: np.ndarray,
+    shift: float,
+    out: np.ndarray,
+    width: int,
+) -> None:
     height = out.size // width
     v, u = np.nonzero(depth > 0)
     z = depth[v, u]
@@ -72,14 +80,15 @@ def flags_numpy(z: np.ndarray, fb: float, jump: float, half: int, tol: float, ou
     c = np.zeros(z.shape, dtype=np.int32)  # c[:, j]: jumps between columns k, k+1 with k < j
     np.cumsum(dx, axis=1, out=c[:, 1:])
     u = np.arange(w)
-    left = c[:, u] - c[:, np.clip(u - half, 0, w - 1)]   # jumps k in [u - half, u - 1]
+    left = c[:, u] - c[:, np.clip(u - half, 0, w - 1)]  # jumps k in [u - half, u - 1]
     right = c[:, np.clip(u + half, 0, w - 1)] - c[:, u]  # jumps k in [u, u + half - 1]
     thin = (left > 0) & (right > 0)
     out[...] = hidden * NO_RETURN + edge * EDGE + thin * THIN
 
 
-def noise_numpy(z: np.ndarray, keep: np.ndarray, n: np.ndarray, fb: float, s: float, lo: float, hi: float,
-                out: np.ndarray) -> None:
+def noise_numpy(
+    z: np.ndarray, keep: np.ndarray, n: np.ndarray, fb: float, s: float, lo: float, hi: float, out: np.ndarray
+) -> None:
     fb, s = np.float32(fb), np.float32(s)
     d = fb / np.where(keep, z, np.float32(1.0)) + s * n
     r = np.where(d > 0, fb / np.maximum(d, np.float32(1e-6)), np.float32(0.0))
@@ -206,6 +215,16 @@ if _nb is not None:
     DEFAULT = "numba"
 
 __all__ = [
-    "COLOUR_FUNCTIONS", "DEFAULT", "EDGE", "FLAG_FUNCTIONS", "NOISE_FUNCTIONS", "NO_RETURN", "SPLAT_FUNCTIONS", "THIN", "colour_numpy", "flags_numpy",
-    "noise_numpy", "splat_numpy",
+    "COLOUR_FUNCTIONS",
+    "DEFAULT",
+    "EDGE",
+    "FLAG_FUNCTIONS",
+    "NOISE_FUNCTIONS",
+    "NO_RETURN",
+    "SPLAT_FUNCTIONS",
+    "THIN",
+    "colour_numpy",
+    "flags_numpy",
+    "noise_numpy",
+    "splat_numpy",
 ]

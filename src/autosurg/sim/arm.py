@@ -28,7 +28,7 @@ class SimArm:
     readings say, not the truth (which is :meth:`SimWorld.tool_tip`).
     """
 
-    def __init__(self, world: "SimWorld", name: str) -> None:
+    def __init__(self, world: SimWorld, name: str) -> None:
         self.name = name
         self._world = world
         self._state = world.arms_state[name]

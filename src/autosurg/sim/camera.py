@@ -68,19 +68,27 @@ class DepthNoise:
         return self.rms_factor * self.subpixel * np.asarray(z) ** 2 / (self.focal_px * self.baseline)
 
     @classmethod
-    def from_profile(cls, cam) -> "DepthNoise":
+    def from_profile(cls, cam) -> DepthNoise:
         """The direct pipeline's noise of a :class:`autosurg.sim.realism.CameraErrors`."""
-        return cls(subpixel=cam.subpixel, rms_factor=cam.rms_factor,
-                   min_depth=D435.depth_range(cam.disparity_shift_px)[0] if cam.min_depth_m is None else cam.min_depth_m,
-                   max_depth=D435.depth_range(cam.disparity_shift_px)[1], dropout=cam.dropout,
-                   edge_jump=cam.edge_jump_mm * 1e-3, edge_dropout=cam.edge_hole_prob, rgb_sigma=cam.rgb_noise)
+        return cls(
+            subpixel=cam.subpixel,
+            rms_factor=cam.rms_factor,
+            min_depth=D435.depth_range(cam.disparity_shift_px)[0] if cam.min_depth_m is None else cam.min_depth_m,
+            max_depth=D435.depth_range(cam.disparity_shift_px)[1],
+            dropout=cam.dropout,
+            edge_jump=cam.edge_jump_mm * 1e-3,
+            edge_dropout=cam.edge_hole_prob,
+            rgb_sigma=cam.rgb_noise,
+        )
 
 
 #: No noise, no dropout (still the 0.105 m minimum depth): for ground-truth comparisons.
 NO_NOISE = DepthNoise(subpixel=0.0, dropout=0.0, edge_dropout=0.0, rgb_sigma=0.0)
 
 
-def apply_noise(rgb: np.ndarray, depth: np.ndarray, noise: DepthNoise, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def apply_noise(
+    rgb: np.ndarray, depth: np.ndarray, noise: DepthNoise, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
     """Noisy copies of an ideal frame (direct pipeline): rgb (H, W, 3) uint8, depth (H, W)
     float32 metres. float32 draws and random numbers only where needed keep this at a few ms."""
     z = depth.astype(np.float32)
@@ -154,7 +162,9 @@ class _View:
         T[:3, 1:3] *= -1.0
         return T
 
-    def gl(self, con, scn, opt, colour: bool, depth: bool, update: bool = True) -> tuple[np.ndarray | None, np.ndarray | None]:
+    def gl(
+        self, con, scn, opt, colour: bool, depth: bool, update: bool = True
+    ) -> tuple[np.ndarray | None, np.ndarray | None]:
         """Render this camera; ``update`` False reuses the scene's geometry of the previous
         pass (same physics state) and only moves the camera."""
         m, d = self.world.model, self.world.data
@@ -233,7 +243,11 @@ class SimCamera:
         if self._depth is not None:
             self._register = Registration(D435.depth, self.intrinsics, D435.T_colour_depth)
             self._depth_bank = NoiseBank((D435.depth.height, D435.depth.width), self.rng, profile.correlation_px)
-            self._rgb_bank = NoiseBank((self.intrinsics.height, self.intrinsics.width, 3), self.rng) if profile.rgb_noise > 0 else None
+            self._rgb_bank = (
+                NoiseBank((self.intrinsics.height, self.intrinsics.width, 3), self.rng)
+                if profile.rgb_noise > 0
+                else None
+            )
         self._gl = None
         if backend in ("auto", "egl"):
             try:

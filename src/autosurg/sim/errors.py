@@ -144,7 +144,9 @@ class EpisodeErrors:
                 "joint_offsets": _joint_units(e.joint_offsets),
                 "rcm_offset_mm": [round(float(v) * 1e3, 4) for v in e.rcm_offset],
                 "backlash": _joint_units(e.backlash),
-                "static_tip_error_mm": dict(zip(("min", "median", "max"), (round(v * 1e3, 4) for v in e.static_tip_error))),
+                "static_tip_error_mm": dict(
+                    zip(("min", "median", "max"), (round(v * 1e3, 4) for v in e.static_tip_error))
+                ),
             }
         return {
             "profile": self.profile.name,
@@ -181,8 +183,9 @@ def _rotvec_matrix(w: np.ndarray) -> np.ndarray:
     return np.eye(3) + np.sin(th) * K + (1 - np.cos(th)) * K @ K
 
 
-def static_tip_errors(T_world_rcm: np.ndarray, T_poses: np.ndarray, q_poses: np.ndarray, joint_offsets: np.ndarray,
-                      rcm_offset: np.ndarray) -> np.ndarray:
+def static_tip_errors(
+    T_world_rcm: np.ndarray, T_poses: np.ndarray, q_poses: np.ndarray, joint_offsets: np.ndarray, rcm_offset: np.ndarray
+) -> np.ndarray:
     """Static tip error (m), shape (n,), at poses ``T_poses`` (n, 4, 4) with nominal joints
     ``q_poses`` (n, 6) for an arm whose nominal RCM is ``T_world_rcm`` (4, 4)."""
     tips = _tip_positions(np.asarray(q_poses) + joint_offsets) @ T_world_rcm[:3, :3].T + T_world_rcm[:3, 3] + rcm_offset
@@ -219,12 +222,24 @@ def backlash_bound(q_poses: np.ndarray, backlash: np.ndarray) -> float:
     return worst
 
 
-def _draw_arm(profile: RealismProfile, layout: SceneLayout, arm: str, rng: np.random.Generator, where: str) -> ArmErrors:
+def _draw_arm(
+    profile: RealismProfile, layout: SceneLayout, arm: str, rng: np.random.Generator, where: str
+) -> ArmErrors:
     k = profile.kinematics
     deg, mm = np.radians(1.0), 1e-3
-    sigma = np.array([k.outer_offset_deg * deg, k.outer_offset_deg * deg, k.insertion_offset_mm * mm,
-                      k.wrist_offset_deg * deg, k.wrist_offset_deg * deg, k.wrist_offset_deg * deg])
-    backlash = np.array([k.backlash_outer_deg * deg, k.backlash_outer_deg * deg, k.backlash_insertion_mm * mm, 0.0, 0.0, 0.0])
+    sigma = np.array(
+        [
+            k.outer_offset_deg * deg,
+            k.outer_offset_deg * deg,
+            k.insertion_offset_mm * mm,
+            k.wrist_offset_deg * deg,
+            k.wrist_offset_deg * deg,
+            k.wrist_offset_deg * deg,
+        ]
+    )
+    backlash = np.array(
+        [k.backlash_outer_deg * deg, k.backlash_outer_deg * deg, k.backlash_insertion_mm * mm, 0.0, 0.0, 0.0]
+    )
     noise = np.array([k.encoder_noise_deg * deg] * 2 + [k.encoder_noise_mm * mm] + [k.encoder_noise_deg * deg] * 3)
     T_rcm = layout.T_world_rcm[arm]
     T_poses, q_poses = workspace_poses(layout, arm)
@@ -283,6 +298,13 @@ def draw_errors(profile: RealismProfile, layout: SceneLayout, seed: int) -> Epis
 
 
 __all__ = [
-    "ArmErrors", "DRAW_BUDGET", "EpisodeErrors", "STREAM_ERRORS", "STREAM_READINGS", "backlash_bound", "draw_errors",
-    "static_tip_errors", "workspace_poses",
+    "ArmErrors",
+    "DRAW_BUDGET",
+    "EpisodeErrors",
+    "STREAM_ERRORS",
+    "STREAM_READINGS",
+    "backlash_bound",
+    "draw_errors",
+    "static_tip_errors",
+    "workspace_poses",
 ]

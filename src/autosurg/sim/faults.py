@@ -36,8 +36,9 @@ The injector acts only through the world's public methods: ``slip``, ``push_ring
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -54,8 +55,11 @@ EVENTS: dict[str, tuple[str, ...]] = {
 }
 #: Numeric fault fields and the unit their values are read in (SI, as everywhere).
 _NUMBER_FIELDS: dict[str, str] = {
-    "at_time": " of seconds", "delay": " of seconds", "duration": " of seconds",
-    "distance": " of metres", "probability": " (a chance in [0, 1])",
+    "at_time": " of seconds",
+    "delay": " of seconds",
+    "duration": " of seconds",
+    "distance": " of metres",
+    "probability": " (a chance in [0, 1])",
 }
 #: An arm "approaches" a ring when its tool tip is this close to the ring centre (m).
 APPROACH_DISTANCE = 0.025
@@ -119,7 +123,7 @@ class Fault:
                 raise InputError(f"fault {self.kind!r} field {name!r} must be a name, got {value!r}.")
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> "Fault":
+    def from_dict(cls, data: dict[str, Any]) -> Fault:
         """A fault from a mapping of its field names (e.g. parsed YAML)."""
         if not isinstance(data, dict):
             raise InputError(f"a fault must be a mapping of its fields, got {data!r}.")
@@ -249,7 +253,11 @@ class FaultInjector:
     # ---------------------------------------------------------------- effects
     def _choose(self, world: Any, fault: Fault, visible_only: bool = False) -> str | None:
         if fault.kind == "slip":
-            cands = [c for c in RING_COLOURS if world.ring_holders(c) and (fault.arm is None or fault.arm in world.ring_holders(c))]
+            cands = [
+                c
+                for c in RING_COLOURS
+                if world.ring_holders(c) and (fault.arm is None or fault.arm in world.ring_holders(c))
+            ]
         elif fault.kind == "push":
             cands = [c for c in RING_COLOURS if world.ring_on_board(c)]
         elif fault.kind == "place":
@@ -274,7 +282,12 @@ class FaultInjector:
             if isinstance(where, str):
                 self._note(t, "push", f"ring {ring} not pushed: {where}", fired=False)
             else:
-                self._note(t, "push", f"ring {ring} pushed {fault.distance * 1000:.0f} mm to {np.round(where * 1000, 1).tolist()} mm" + (f" as {arm} approached" if arm else ""))
+                self._note(
+                    t,
+                    "push",
+                    f"ring {ring} pushed {fault.distance * 1000:.0f} mm to {np.round(where * 1000, 1).tolist()} mm"
+                    + (f" as {arm} approached" if arm else ""),
+                )
         elif fault.kind == "place":
             free = world.free_pegs()
             peg = fault.peg or (free[int(self.rng.integers(len(free)))] if free else None)

@@ -31,7 +31,7 @@ class JawContacts:
     def __init__(self, model: mujoco.MjModel) -> None:
         self.model = model
         n = model.ngeom
-        self.jaw_of = np.full(n, -1, dtype=np.int64)   # 2 * arm index + (0: jaw a, 1: jaw b)
+        self.jaw_of = np.full(n, -1, dtype=np.int64)  # 2 * arm index + (0: jaw a, 1: jaw b)
         self.ring_of = np.full(n, -1, dtype=np.int64)  # ring colour index
         self.capsule_of = np.full(n, -1, dtype=np.int64)
         self.jaw_geoms: dict[str, tuple[int, int]] = {}
@@ -49,10 +49,17 @@ class JawContacts:
                 self.ring_of[g], self.capsule_of[g] = k, j
         self.ring_bodies = {c: model.body(f"ring_{c}").id for c in RING_COLOURS}
         # jaw-ring pairs exist only with the "bodies" contact model
-        self.pairs = {
-            (a, c): np.array([model.pair(f"{a}_jaw_{s}_{c}_{i}").id for s in ("a", "b") for i in range(RING_SEGMENTS)])
-            for a in ARMS for c in RING_COLOURS
-        } if model.npair else {}
+        self.pairs = (
+            {
+                (a, c): np.array(
+                    [model.pair(f"{a}_jaw_{s}_{c}_{i}").id for s in ("a", "b") for i in range(RING_SEGMENTS)]
+                )
+                for a in ARMS
+                for c in RING_COLOURS
+            }
+            if model.npair
+            else {}
+        )
         self.capsules = np.array(ring_capsules())  # (16, 2, 3) in the ring frame
 
     def _face_normal(self, data: mujoco.MjData, arm: str, side: int) -> np.ndarray:

@@ -94,8 +94,12 @@ def contact_jaw_angle(depth: float, r: float = RING_TUBE_RADIUS, length: float =
     return 2.0 * math.acos(min(1.0, c))
 
 
-def grasp_tolerances(r: float = RING_TUBE_RADIUS, length: float = JAW_LENGTH, open_angle: float = JAW_OPEN_ANGLE,
-                     friction_angle: float = FRICTION_ANGLE) -> dict[str, float]:
+def grasp_tolerances(
+    r: float = RING_TUBE_RADIUS,
+    length: float = JAW_LENGTH,
+    open_angle: float = JAW_OPEN_ANGLE,
+    friction_angle: float = FRICTION_ANGLE,
+) -> dict[str, float]:
     """The grasp tolerances that follow from the jaw geometry (see the module docstring):
     ``yaw_rad``, ``above_m`` (tool too high), ``below_m`` (too low, board), ``lateral_m``."""
     lift = length * (1.0 - math.cos(open_angle / 2))
@@ -108,7 +112,9 @@ def grasp_tolerances(r: float = RING_TUBE_RADIUS, length: float = JAW_LENGTH, op
     }
 
 
-def contact_angle_to_face(contact: np.ndarray, axis_a: np.ndarray, axis_b: np.ndarray, face_normal: np.ndarray) -> float:
+def contact_angle_to_face(
+    contact: np.ndarray, axis_a: np.ndarray, axis_b: np.ndarray, face_normal: np.ndarray
+) -> float:
     """Angle (rad) between a jaw's inner-face normal (3,) and the direction from a contact
     point (3,) to the nearest point of the tube's axis segment [axis_a, axis_b] (each (3,))."""
     d = axis_b - axis_a
@@ -128,8 +134,21 @@ def pinch_holds(angles_a: list[float], angles_b: list[float], friction_angle: fl
 
 
 __all__ = [
-    "FRICTION_ANGLE", "GHOST_CONTACT_ANGLE", "GHOST_GRASP_TOLERANCE", "GHOST_OPEN_ANGLE", "JAW_CLOSED_ANGLE", "JAW_CONTACT_ANGLE", "JAW_FRICTION", "JAW_OPEN_ANGLE", "JAW_ROOT",
-    "JAW_THICKNESS", "JAW_WIDTH", "contact_angle_to_face", "contact_jaw_angle", "grasp_tolerances", "pinch_holds",
+    "FRICTION_ANGLE",
+    "GHOST_CONTACT_ANGLE",
+    "GHOST_GRASP_TOLERANCE",
+    "GHOST_OPEN_ANGLE",
+    "JAW_CLOSED_ANGLE",
+    "JAW_CONTACT_ANGLE",
+    "JAW_FRICTION",
+    "JAW_OPEN_ANGLE",
+    "JAW_ROOT",
+    "JAW_THICKNESS",
+    "JAW_WIDTH",
+    "contact_angle_to_face",
+    "contact_jaw_angle",
+    "grasp_tolerances",
+    "pinch_holds",
 ]
 
 

@@ -138,7 +138,11 @@ def _jacobian_from_frames(F: np.ndarray) -> np.ndarray:
     r = p - F[:6, :3, 3]
     # z x r, written out (np.cross costs more than the rest of an IK iteration)
     zxr = np.stack(
-        [z[:, 1] * r[:, 2] - z[:, 2] * r[:, 1], z[:, 2] * r[:, 0] - z[:, 0] * r[:, 2], z[:, 0] * r[:, 1] - z[:, 1] * r[:, 0]]
+        [
+            z[:, 1] * r[:, 2] - z[:, 2] * r[:, 1],
+            z[:, 2] * r[:, 0] - z[:, 0] * r[:, 2],
+            z[:, 0] * r[:, 1] - z[:, 1] * r[:, 0],
+        ]
     )
     J = np.zeros((6, 6))
     J[:3] = np.where(_REVOLUTE, zxr, z.T)
@@ -269,7 +273,9 @@ def _explain_unreachable(T_target: np.ndarray, err: tuple[float, float]) -> str:
     reach = JOINT_LIMITS[2, 1] - SHAFT_OFFSET
     why = ""
     if dist > reach:
-        why = f"the wrist would be {dist * 1000:.1f} mm from the RCM, beyond the insertion range ({reach * 1000:.1f} mm)"
+        why = (
+            f"the wrist would be {dist * 1000:.1f} mm from the RCM, beyond the insertion range ({reach * 1000:.1f} mm)"
+        )
     else:
         q = _geometric_seed(T_target)
         for i in (0, 1):
@@ -330,7 +336,20 @@ class PSMKinematics:
 
 
 __all__ = [
-    "IKError", "JAW_LENGTH", "JAW_LIMITS", "JOINT_LIMITS", "JOINT_NAMES", "PSMKinematics", "PSM_DH",
-    "SHAFT_OFFSET", "TOOL_ROTATION", "fk_frames", "forward_kinematics", "inverse_kinematics", "jacobian",
-    "pose_error", "rotation_log", "within_limits",
+    "IKError",
+    "JAW_LENGTH",
+    "JAW_LIMITS",
+    "JOINT_LIMITS",
+    "JOINT_NAMES",
+    "PSMKinematics",
+    "PSM_DH",
+    "SHAFT_OFFSET",
+    "TOOL_ROTATION",
+    "fk_frames",
+    "forward_kinematics",
+    "inverse_kinematics",
+    "jacobian",
+    "pose_error",
+    "rotation_log",
+    "within_limits",
 ]

@@ -127,7 +127,10 @@ def _ring_task_poses(centre_xy: tuple[float, float], on_peg: bool) -> list[tuple
 
 def _peg_task_poses(peg_xy: tuple[float, float]) -> list[tuple[str, np.ndarray]]:
     c = np.array([peg_xy[0], peg_xy[1], PEG_HEIGHT + PEG_CLEARANCE])
-    return [(f"placing hold at {360 * k / GRASP_ANGLES:.0f} deg", ring_grasp_pose(c, 2 * np.pi * k / GRASP_ANGLES)) for k in range(GRASP_ANGLES)]
+    return [
+        (f"placing hold at {360 * k / GRASP_ANGLES:.0f} deg", ring_grasp_pose(c, 2 * np.pi * k / GRASP_ANGLES))
+        for k in range(GRASP_ANGLES)
+    ]
 
 
 def handover_poses(arm: str) -> list[tuple[str, np.ndarray]]:
@@ -179,6 +182,15 @@ def realisability_problems(scenario: Scenario, layout: SceneLayout | None = None
 
 
 __all__ = [
-    "GRASP_ANGLES", "PEG_CLEARANCE", "SceneLayout", "arms_serving", "d435_intrinsics", "handover_poses",
-    "look_at", "realisability_problems", "ring_grasp_pose", "tool_down_pose", "translation",
+    "GRASP_ANGLES",
+    "PEG_CLEARANCE",
+    "SceneLayout",
+    "arms_serving",
+    "d435_intrinsics",
+    "handover_poses",
+    "look_at",
+    "realisability_problems",
+    "ring_grasp_pose",
+    "tool_down_pose",
+    "translation",
 ]

@@ -49,12 +49,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from autosurg.interfaces import D435
 from autosurg.world import ARMS, COLOUR_RGB, RING_COLOURS, Scenario, matrix_to_quaternion
 from autosurg.world.scenario import BOARD_SIZE, PEG_HEIGHT, PEG_RADIUS, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
 
-from autosurg.interfaces import D435
-
-from .instrument import JAW_FRICTION, JAW_ROOT, JAW_THICKNESS, JAW_WIDTH, SHAFT_COLLISION_LENGTH, SHAFT_END_GAP, SHAFT_RADIUS, WRIST_RADIUS
+from .instrument import (
+    JAW_FRICTION,
+    JAW_ROOT,
+    JAW_THICKNESS,
+    JAW_WIDTH,
+    SHAFT_COLLISION_LENGTH,
+    SHAFT_END_GAP,
+    SHAFT_RADIUS,
+    WRIST_RADIUS,
+)
 from .kinematics import JAW_LENGTH, JAW_LIMITS, JOINT_LIMITS, PSM_DH, TOOL_ROTATION
 from .layout import SceneLayout
 
@@ -147,17 +155,26 @@ def _calibration_target(arm: str, ind: str) -> list[str]:
     wrist = np.array([0.0, 0.0, -JAW_LENGTH])  # link6's origin (the wrist-yaw axis) in the tip frame
     for colour, c in CALIBRATION_TARGET_SPHERES.items():
         rgba = _f([*COLOUR_RGB[colour], 1.0])
-        out.append(f'{ind}  <geom name="{arm}_calib_{colour}" class="arm" type="sphere" size="{CALIBRATION_SPHERE_RADIUS}" pos="{_f(c)}" rgba="{rgba}"/>')
+        out.append(
+            f'{ind}  <geom name="{arm}_calib_{colour}" class="arm" type="sphere" size="{CALIBRATION_SPHERE_RADIUS}" pos="{_f(c)}" rgba="{rgba}"/>'
+        )
         # strut stops short of the sphere so no strut point lies on the sphere's surface
         c = np.asarray(c)
         end = c - (c - wrist) / np.linalg.norm(c - wrist) * (CALIBRATION_SPHERE_RADIUS * 0.9)
-        out.append(f'{ind}  <geom class="arm" type="capsule" fromto="{_f(wrist)} {_f(end)}" size="0.0006" rgba="0.4 0.4 0.42 1"/>')
+        out.append(
+            f'{ind}  <geom class="arm" type="capsule" fromto="{_f(wrist)} {_f(end)}" size="0.0006" rgba="0.4 0.4 0.42 1"/>'
+        )
     out.append(f"{ind}</body>")
     return out
 
 
-def _psm_chain(arm: str, T_world_rcm: np.ndarray, p: PhysicsParams, calibration_target: bool = False,
-               joint_offsets: np.ndarray | None = None) -> str:
+def _psm_chain(
+    arm: str,
+    T_world_rcm: np.ndarray,
+    p: PhysicsParams,
+    calibration_target: bool = False,
+    joint_offsets: np.ndarray | None = None,
+) -> str:
     """Nested bodies psm?_link1..6 on DH frames, with a tool-tip site, two jaws and
     optionally the calibration target; joint ranges are the limits shifted by the hidden
     ``joint_offsets`` (6,) (the limits hold for the readings)."""
@@ -165,7 +182,7 @@ def _psm_chain(arm: str, T_world_rcm: np.ndarray, p: PhysicsParams, calibration_
     pos, quat = T_world_rcm[:3, 3], matrix_to_quaternion(T_world_rcm[:3, :3])
     out = [f'    <body name="{arm}_rcm" pos="{_f(pos)}" quat="{_f(quat)}">']
     # cannula and instrument body behind the RCM (visual only)
-    out.append(f'      <geom class="arm" type="cylinder" size="0.004 0.03" pos="0 0 0.03" rgba="0.3 0.3 0.32 1"/>')
+    out.append('      <geom class="arm" type="cylinder" size="0.004 0.03" pos="0 0 0.03" rgba="0.3 0.3 0.32 1"/>')
     depth = 3
     for i, (kind, alpha, a, const, offset) in enumerate(PSM_DH):
         if kind == "R":
@@ -183,18 +200,28 @@ def _psm_chain(arm: str, T_world_rcm: np.ndarray, p: PhysicsParams, calibration_
             # lowest SHAFT_COLLISION_LENGTH collides, the part up to 0.45 m behind is visual
             end = PSM_DH[3][3] - SHAFT_END_GAP
             mid = end - SHAFT_COLLISION_LENGTH
-            out.append(f'{ind}  <geom class="arm" type="capsule" fromto="0 0 -0.45 0 0 {mid:.6f}" size="{SHAFT_RADIUS}" rgba="0.75 0.75 0.78 1"/>')
-            out.append(f'{ind}  <geom name="{arm}_shaft" class="tool" type="capsule" fromto="0 0 {mid:.6f} 0 0 {end:.6f}" size="{SHAFT_RADIUS}" rgba="0.75 0.75 0.78 1"/>')
+            out.append(
+                f'{ind}  <geom class="arm" type="capsule" fromto="0 0 -0.45 0 0 {mid:.6f}" size="{SHAFT_RADIUS}" rgba="0.75 0.75 0.78 1"/>'
+            )
+            out.append(
+                f'{ind}  <geom name="{arm}_shaft" class="tool" type="capsule" fromto="0 0 {mid:.6f} 0 0 {end:.6f}" size="{SHAFT_RADIUS}" rgba="0.75 0.75 0.78 1"/>'
+            )
         if i == 4:
-            out.append(f'{ind}  <geom name="{arm}_wrist" class="tool" type="sphere" size="{WRIST_RADIUS}" rgba="0.35 0.35 0.38 1"/>')
+            out.append(
+                f'{ind}  <geom name="{arm}_wrist" class="tool" type="sphere" size="{WRIST_RADIUS}" rgba="0.35 0.35 0.38 1"/>'
+            )
             # the clevis from the wrist-pitch to the wrist-yaw axis (link6's origin, a6 along
             # link5's x), drawn only: without it the jaws float 9 mm off the shaft's end
             a6 = PSM_DH[5][2]
-            out.append(f'{ind}  <geom class="arm" type="capsule" fromto="0 0 0 {a6:.6f} 0 0" size="{CLEVIS_RADIUS}" rgba="0.35 0.35 0.38 1"/>')
+            out.append(
+                f'{ind}  <geom class="arm" type="capsule" fromto="0 0 0 {a6:.6f} 0 0" size="{CLEVIS_RADIUS}" rgba="0.35 0.35 0.38 1"/>'
+            )
         depth += 1
     ind = " " * (2 * depth)
     tip = TOOL_ROTATION[:, 2] * JAW_LENGTH
-    out.append(f'{ind}<site name="{arm}_tip" pos="{_f(tip)}" quat="{_f(matrix_to_quaternion(TOOL_ROTATION))}" size="0.001"/>')
+    out.append(
+        f'{ind}<site name="{arm}_tip" pos="{_f(tip)}" quat="{_f(matrix_to_quaternion(TOOL_ROTATION))}" size="0.001"/>'
+    )
     # jaws: hinged on z6 (the wrist-yaw axis), each opening by half the jaw angle; in link6's
     # frame the tool axis is +y and the hinge -z: jaw a turns towards -x (tool +y) and lies on
     # that side of its inner face (x = 0 when closed), jaw b mirrors it
@@ -202,10 +229,14 @@ def _psm_chain(arm: str, T_world_rcm: np.ndarray, p: PhysicsParams, calibration_
         out.append(f'{ind}<body name="{arm}_jaw_{side}" gravcomp="1">')
         out.append(f'{ind}  <inertial pos="0 0 0" mass="0.002" diaginertia="1e-7 1e-7 1e-7"/>')
         lo, hi = (JAW_LIMITS[0] / 2, JAW_LIMITS[1] / 2) if sign > 0 else (-JAW_LIMITS[1] / 2, -JAW_LIMITS[0] / 2)
-        out.append(f'{ind}  <joint name="{arm}_jaw_{side}" type="hinge" axis="0 0 1" range="{lo:.6f} {hi:.6f}" class="jaw"/>')
+        out.append(
+            f'{ind}  <joint name="{arm}_jaw_{side}" type="hinge" axis="0 0 1" range="{lo:.6f} {hi:.6f}" class="jaw"/>'
+        )
         centre = [-sign * JAW_THICKNESS / 2, (JAW_ROOT + JAW_LENGTH) / 2, 0.0]
         size = [JAW_THICKNESS / 2, (JAW_LENGTH - JAW_ROOT) / 2, JAW_WIDTH / 2]
-        out.append(f'{ind}  <geom name="{arm}_jaw_{side}" class="jaw_geom" type="box" pos="{_f(centre)}" size="{_f(size)}" rgba="0.55 0.55 0.6 1"/>')
+        out.append(
+            f'{ind}  <geom name="{arm}_jaw_{side}" class="jaw_geom" type="box" pos="{_f(centre)}" size="{_f(size)}" rgba="0.55 0.55 0.6 1"/>'
+        )
         out.append(f"{ind}</body>")
     if calibration_target:
         out.extend(_calibration_target(arm, ind))
@@ -244,7 +275,7 @@ def initial_ring_poses(scenario: Scenario, layout: SceneLayout) -> dict[str, tup
     return poses
 
 
-def calibration_target_arms(spec: "bool | str | tuple[str, ...] | list[str] | None") -> tuple[str, ...]:
+def calibration_target_arms(spec: bool | str | tuple[str, ...] | list[str] | None) -> tuple[str, ...]:
     """The arms that carry a calibration target, from ``spec``: True (PSM1, the single-target
     form of before), an arm name, ``"both"``, a tuple or list of arm names, False or None
     (none). Raises ValueError naming the spec when it names no arm."""
@@ -256,13 +287,20 @@ def calibration_target_arms(spec: "bool | str | tuple[str, ...] | list[str] | No
         return tuple(ARMS)
     names = (spec,) if isinstance(spec, str) else tuple(spec) if isinstance(spec, (tuple, list)) else None
     if names is None or not all(isinstance(a, str) and a in ARMS for a in names) or len(set(names)) != len(names):
-        raise ValueError(f"Expected the calibration target as True, 'both', an arm of {ARMS} or a tuple of them, got {spec!r}.")
+        raise ValueError(
+            f"Expected the calibration target as True, 'both', an arm of {ARMS} or a tuple of them, got {spec!r}."
+        )
     return tuple(a for a in ARMS if a in names)  # in the arms' order
 
 
-def build_mjcf(scenario: Scenario, layout: SceneLayout | None = None, params: PhysicsParams | None = None,
-               calibration_target: "str | tuple[str, ...] | None" = None, joint_offsets: dict[str, np.ndarray] | None = None,
-               instrument_contacts: bool = True) -> str:
+def build_mjcf(
+    scenario: Scenario,
+    layout: SceneLayout | None = None,
+    params: PhysicsParams | None = None,
+    calibration_target: str | tuple[str, ...] | None = None,
+    joint_offsets: dict[str, np.ndarray] | None = None,
+    instrument_contacts: bool = True,
+) -> str:
     """MJCF text of the scene of ``scenario`` (all four rings always exist; rings the
     scenario does not place are parked out of view); ``calibration_target`` names the arm
     (or a tuple of arms, each its own target) that carries a calibration target (None: no
@@ -293,11 +331,18 @@ def build_mjcf(scenario: Scenario, layout: SceneLayout | None = None, params: Ph
     depth_pos = D435.T_colour_depth[:3, 3] * np.array([1.0, -1.0, -1.0])  # OpenCV -> MuJoCo camera axes
     off_w, off_h = max(layout.intrinsics.width, D435.depth.width), max(layout.intrinsics.height, D435.depth.height)
     cam_q = matrix_to_quaternion(Tc[:3, :3])
-    jaw_pairs = "\n".join(
-        f'    <pair name="{a}_jaw_{side}_{c}_{i}" geom1="{a}_jaw_{side}" geom2="ring_{c}_{i}" condim="3" '
-        f'friction="{JAW_FRICTION} {JAW_FRICTION} 0.005 0.0001 0.0001" solref="{_f(p.solref)}"/>'
-        for a in ARMS for side in ("a", "b") for c in RING_COLOURS for i in range(RING_SEGMENTS)
-    ) if instrument_contacts else ""
+    jaw_pairs = (
+        "\n".join(
+            f'    <pair name="{a}_jaw_{side}_{c}_{i}" geom1="{a}_jaw_{side}" geom2="ring_{c}_{i}" condim="3" '
+            f'friction="{JAW_FRICTION} {JAW_FRICTION} 0.005 0.0001 0.0001" solref="{_f(p.solref)}"/>'
+            for a in ARMS
+            for side in ("a", "b")
+            for c in RING_COLOURS
+            for i in range(RING_SEGMENTS)
+        )
+        if instrument_contacts
+        else ""
+    )
     tool_bits = BIT_TOOL if instrument_contacts else 0
     jaw_bits = BIT_JAW if instrument_contacts else 0
     welds = "\n".join(
@@ -309,7 +354,9 @@ def build_mjcf(scenario: Scenario, layout: SceneLayout | None = None, params: Ph
     for a in ARMS:
         shift = np.asarray(offsets.get(a, np.zeros(6)), float)
         for i in range(6):
-            actuators.append(f'    <position name="{a}_j{i + 1}" joint="{a}_j{i + 1}" kp="{kp:.6g}" ctrlrange="{_f(JOINT_LIMITS[i] + shift[i])}"/>')
+            actuators.append(
+                f'    <position name="{a}_j{i + 1}" joint="{a}_j{i + 1}" kp="{kp:.6g}" ctrlrange="{_f(JOINT_LIMITS[i] + shift[i])}"/>'
+            )
         for side in ("a", "b"):
             actuators.append(f'    <position name="{a}_jaw_{side}" joint="{a}_jaw_{side}" kp="0.5" ctrlrange="-1 1"/>')
     return f"""<mujoco model="autosurg_peg_ring_{scenario.name}">
@@ -361,8 +408,25 @@ def build_mjcf(scenario: Scenario, layout: SceneLayout | None = None, params: Ph
 
 
 __all__ = [
-    "BIT_BOARD", "BIT_JAW", "BIT_PUSHER", "BIT_RING", "BIT_TOOL", "PAIR_OFF_MARGIN", "CALIBRATION_SPHERE_RADIUS", "CALIBRATION_TARGET_SPHERES",
+    "BIT_BOARD",
+    "BIT_JAW",
+    "BIT_PUSHER",
+    "BIT_RING",
+    "BIT_TOOL",
+    "PAIR_OFF_MARGIN",
+    "CALIBRATION_SPHERE_RADIUS",
+    "CALIBRATION_TARGET_SPHERES",
     "calibration_target_arms",
-    "HIDDEN_GROUP", "PARKING_Y", "PUSHER_HALF_LENGTH", "PUSHER_PARK", "PUSHER_RADIUS", "PhysicsParams", "RING_SEGMENTS",
-    "SHAFT_COLLISION_LENGTH", "TABLE_Z", "build_mjcf", "initial_ring_poses", "ring_capsules",
+    "HIDDEN_GROUP",
+    "PARKING_Y",
+    "PUSHER_HALF_LENGTH",
+    "PUSHER_PARK",
+    "PUSHER_RADIUS",
+    "PhysicsParams",
+    "RING_SEGMENTS",
+    "SHAFT_COLLISION_LENGTH",
+    "TABLE_Z",
+    "build_mjcf",
+    "initial_ring_poses",
+    "ring_capsules",
 ]

@@ -13,11 +13,11 @@ from __future__ import annotations
 import numpy as np
 
 from autosurg.world.scenario import (
+    _MIN_RING_PEG_CLEARANCE,
+    _MIN_RING_SPACING,
     BOARD_SIZE,
     RING_MAJOR_RADIUS,
     RING_TUBE_RADIUS,
-    _MIN_RING_PEG_CLEARANCE,
-    _MIN_RING_SPACING,
 )
 
 from .model import PUSHER_PARK, PUSHER_RADIUS
@@ -80,8 +80,14 @@ class Pusher:
         self.data.mocap_pos[self.mocap_id] = p0 + s * (p1 - p0)
 
 
-def clear_push_direction(centre: np.ndarray, distance: float, rng: np.random.Generator, others: list[np.ndarray],
-                         pegs: list[np.ndarray], tries: int = 64) -> np.ndarray | None:
+def clear_push_direction(
+    centre: np.ndarray,
+    distance: float,
+    rng: np.random.Generator,
+    others: list[np.ndarray],
+    pegs: list[np.ndarray],
+    tries: int = 64,
+) -> np.ndarray | None:
     """A unit direction (2,) drawn from ``rng`` along which a ring centred at ``centre`` (3,)
     can be pushed ``distance`` (m): it stays on the board, its path keeps the scenarios' peg
     clearance from every peg (2,) and ring spacing from the ``others`` (2,), and the rod does

@@ -45,7 +45,9 @@ SOURCE_TIP = "tip error of a dVRK: 4-5 mm uncalibrated, 1-2 mm calibrated (Seita
 SOURCE_CABLE = "cable stretch and hysteresis make the error direction-dependent (Seita et al. ICRA 2018, Hwang et al. RA-L 2020); width our choice"
 SOURCE_INTEL = "Intel, Tuning depth cameras for best performance: RMS = Z^2 subpixel / (f B), subpixel ~0.08"
 SOURCE_REAL_UNITS = "measured RMS of real D435 units is a few times Intel's formula (issue 12: about 2-3x at 0.5 m)"
-SOURCE_LIGHT = "the paper (Ginesi et al. IROS 2020) names light conditions as a cause of its vision errors; size our choice"
+SOURCE_LIGHT = (
+    "the paper (Ginesi et al. IROS 2020) names light conditions as a cause of its vision errors; size our choice"
+)
 OURS = "our choice"
 
 
@@ -64,16 +66,21 @@ class KinematicErrors:
     for the backlash.
     """
 
-    tip_error_mm: tuple[float, float] | None = _field(None, 0.0, 20.0, "mm", SOURCE_TIP,
-                                                      "static tip error range over the workspace (null: offsets as drawn)")
+    tip_error_mm: tuple[float, float] | None = _field(
+        None, 0.0, 20.0, "mm", SOURCE_TIP, "static tip error range over the workspace (null: offsets as drawn)"
+    )
     outer_offset_deg: float = _field(0.0, 0.0, 10.0, "deg", SOURCE_AMBF, "sigma of the constant offsets of joints 1-2")
     insertion_offset_mm: float = _field(0.0, 0.0, 10.0, "mm", SOURCE_AMBF, "sigma of the constant insertion offset")
     wrist_offset_deg: float = _field(0.0, 0.0, 10.0, "deg", OURS, "sigma of the constant offsets of joints 4-6")
     rcm_offset_mm: float = _field(0.0, 0.0, 10.0, "mm", OURS, "sigma per axis of the remote centre's true position")
-    encoder_noise_deg: float = _field(0.0, 0.0, 1.0, "deg", OURS, "sigma of each revolute joint reading (per control step)")
+    encoder_noise_deg: float = _field(
+        0.0, 0.0, 1.0, "deg", OURS, "sigma of each revolute joint reading (per control step)"
+    )
     encoder_noise_mm: float = _field(0.0, 0.0, 1.0, "mm", OURS, "sigma of each insertion reading (per control step)")
     backlash_outer_deg: float = _field(0.0, 0.0, 2.0, "deg", SOURCE_CABLE, "width of the cable backlash of joints 1-2")
-    backlash_insertion_mm: float = _field(0.0, 0.0, 2.0, "mm", SOURCE_CABLE, "width of the cable backlash of the insertion")
+    backlash_insertion_mm: float = _field(
+        0.0, 0.0, 2.0, "mm", SOURCE_CABLE, "width of the cable backlash of the insertion"
+    )
     jaw_noise_deg: float = _field(0.0, 0.0, 5.0, "deg", OURS, "sigma of each jaw-angle reading")
 
 
@@ -92,16 +99,55 @@ class CameraErrors:
     model: str = _field("direct", None, None, "", OURS, "depth pipeline: direct or stereo")
     subpixel: float = _field(0.08, 0.0, 1.0, "px", SOURCE_INTEL, "subpixel accuracy in Intel's RMS formula")
     rms_factor: float = _field(1.0, 0.0, 10.0, "", SOURCE_REAL_UNITS, "depth RMS as a multiple of Intel's formula")
-    correlation_px: int = _field(1, 1, 15, "px", OURS, "matching window over which depth noise is correlated (1: independent)")
-    min_depth_m: float | None = _field(0.105, 0.0, 1.0, "m", "the paper: D435 minimum depth 0.105 m; null: the D435's MinZ = f B / (shift + 126) (Intel tuning white paper)", "nearest return")
-    disparity_shift_px: float = _field(0.0, 0.0, 200.0, "px", "Intel tuning white paper: a disparity shift brings MinZ closer for close-range work (MaxZ = f B / shift); 60 is our choice for a board 0.2 m away", "stereo search starts at this disparity: range f B / (shift + 126) .. f B / shift")
+    correlation_px: int = _field(
+        1, 1, 15, "px", OURS, "matching window over which depth noise is correlated (1: independent)"
+    )
+    min_depth_m: float | None = _field(
+        0.105,
+        0.0,
+        1.0,
+        "m",
+        "the paper: D435 minimum depth 0.105 m; null: the D435's MinZ = f B / (shift + 126) (Intel tuning white paper)",
+        "nearest return",
+    )
+    disparity_shift_px: float = _field(
+        0.0,
+        0.0,
+        200.0,
+        "px",
+        "Intel tuning white paper: a disparity shift brings MinZ closer for close-range work (MaxZ = f B / shift); 60 is our choice for a board 0.2 m away",
+        "stereo search starts at this disparity: range f B / (shift + 126) .. f B / shift",
+    )
     dropout: float = _field(0.005, 0.0, 1.0, "", OURS, "probability that a pixel has no return")
     edge_jump_mm: float = _field(4.0, 0.1, 100.0, "mm", OURS, "depth jump between neighbours that counts as an edge")
-    edge_hole_prob: float = _field(0.5, 0.0, 1.0, "", "stereo matching fails at occlusion boundaries; size our choice", "probability that an edge pixel has no return")
-    flying_pixel_prob: float = _field(0.0, 0.0, 1.0, "", "stereo 'flying pixels' between foreground and background; size our choice", "probability that an edge pixel returns a depth between its two sides")
-    thin_hole_prob: float = _field(0.0, 0.0, 1.0, "", "structures narrower than the matching window are lost; size our choice", "probability that a pixel of a structure narrower than the window has no return")
+    edge_hole_prob: float = _field(
+        0.5,
+        0.0,
+        1.0,
+        "",
+        "stereo matching fails at occlusion boundaries; size our choice",
+        "probability that an edge pixel has no return",
+    )
+    flying_pixel_prob: float = _field(
+        0.0,
+        0.0,
+        1.0,
+        "",
+        "stereo 'flying pixels' between foreground and background; size our choice",
+        "probability that an edge pixel returns a depth between its two sides",
+    )
+    thin_hole_prob: float = _field(
+        0.0,
+        0.0,
+        1.0,
+        "",
+        "structures narrower than the matching window are lost; size our choice",
+        "probability that a pixel of a structure narrower than the window has no return",
+    )
     rgb_noise: float = _field(2.0, 0.0, 50.0, "levels", OURS, "sigma of the colour noise (0-255 levels)")
-    white_balance: float = _field(0.0, 0.0, 0.5, "", SOURCE_LIGHT, "sigma of the per-episode gain of each colour channel")
+    white_balance: float = _field(
+        0.0, 0.0, 0.5, "", SOURCE_LIGHT, "sigma of the per-episode gain of each colour channel"
+    )
     brightness: float = _field(0.0, 0.0, 0.5, "", SOURCE_LIGHT, "sigma of the per-episode brightness gain")
     brightness_drift: float = _field(0.0, 0.0, 0.5, "", SOURCE_LIGHT, "amplitude of the slow brightness change")
     drift_period_s: float = _field(20.0, 0.1, 1000.0, "s", OURS, "period of the slow brightness change")
@@ -113,7 +159,9 @@ class CalibrationErrors:
     calibration finds it, perception's ``T_world_camera`` is the nominal pose)."""
 
     camera_mount_mm: float = _field(0.0, 0.0, 50.0, "mm", OURS, "sigma per axis of the camera's true position offset")
-    camera_mount_deg: float = _field(0.0, 0.0, 10.0, "deg", OURS, "sigma of the camera's true orientation offset (rotation-vector components)")
+    camera_mount_deg: float = _field(
+        0.0, 0.0, 10.0, "deg", OURS, "sigma of the camera's true orientation offset (rotation-vector components)"
+    )
 
 
 @dataclass(frozen=True)
@@ -129,7 +177,14 @@ class ContactModel:
     contact with the pusher rod in both.
     """
 
-    model: str = _field("ghost", None, None, "", "ghost: the simulator before issue 12; bodies: our jaw and instrument model", "instrument contact model: ghost or bodies")
+    model: str = _field(
+        "ghost",
+        None,
+        None,
+        "",
+        "ghost: the simulator before issue 12; bodies: our jaw and instrument model",
+        "instrument contact model: ghost or bodies",
+    )
 
 
 @dataclass(frozen=True)
@@ -150,7 +205,9 @@ class RealismProfile:
     def is_ideal(self) -> bool:
         """No kinematic, reading or calibration error (the camera may still be noisy)."""
         k, c = self.kinematics, self.calibration
-        return not any(getattr(k, f.name) for f in dataclasses.fields(k)) and not (c.camera_mount_mm or c.camera_mount_deg)
+        return not any(getattr(k, f.name) for f in dataclasses.fields(k)) and not (
+            c.camera_mount_mm or c.camera_mount_deg
+        )
 
     def to_dict(self) -> dict[str, Any]:
         """The profile as plain data (the YAML format; tuples as lists)."""
@@ -158,7 +215,10 @@ class RealismProfile:
 
 
 _SECTIONS: dict[str, type] = {
-    "kinematics": KinematicErrors, "camera": CameraErrors, "calibration": CalibrationErrors, "contact": ContactModel,
+    "kinematics": KinematicErrors,
+    "camera": CameraErrors,
+    "calibration": CalibrationErrors,
+    "contact": ContactModel,
 }
 _CHOICES = {"camera.model": ("direct", "stereo"), "contact.model": ("ghost", "bodies")}
 
@@ -203,7 +263,9 @@ def _check_value(where: str, name: str, f: dataclasses.Field, v: Any) -> Any:
     else:
         v = float(v)
     if (lo is not None and v < lo) or (hi is not None and v > hi):
-        raise InputError(f"{label} must be in [{lo:g}, {hi:g}]{' ' + f.metadata['unit'] if f.metadata['unit'] else ''}, got {v:g}.")
+        raise InputError(
+            f"{label} must be in [{lo:g}, {hi:g}]{' ' + f.metadata['unit'] if f.metadata['unit'] else ''}, got {v:g}."
+        )
     return v
 
 
@@ -271,13 +333,36 @@ DVRK = RealismProfile(
     "a calibrated lab dVRK: 1-3 mm tip error from hidden joint and remote-centre offsets, "
     "small cable backlash, a D435 with stereo depth noise 2x Intel's formula, mild lighting change, "
     "a camera pose known to ~5 mm / 1.5 deg until hand-eye calibration",
-    KinematicErrors(tip_error_mm=(1.0, 3.0), outer_offset_deg=0.5, insertion_offset_mm=1.0, wrist_offset_deg=0.5,
-                    rcm_offset_mm=1.0, encoder_noise_deg=0.01, encoder_noise_mm=0.01, backlash_outer_deg=0.1,
-                    backlash_insertion_mm=0.1, jaw_noise_deg=0.5),
-    CameraErrors(model="stereo", subpixel=0.08, rms_factor=2.0, correlation_px=5, min_depth_m=None,
-                 disparity_shift_px=60.0, dropout=0.005,
-                 edge_jump_mm=3.0, edge_hole_prob=0.3, flying_pixel_prob=0.15, thin_hole_prob=0.5, rgb_noise=3.0,
-                 white_balance=0.03, brightness=0.06, brightness_drift=0.05, drift_period_s=20.0),
+    KinematicErrors(
+        tip_error_mm=(1.0, 3.0),
+        outer_offset_deg=0.5,
+        insertion_offset_mm=1.0,
+        wrist_offset_deg=0.5,
+        rcm_offset_mm=1.0,
+        encoder_noise_deg=0.01,
+        encoder_noise_mm=0.01,
+        backlash_outer_deg=0.1,
+        backlash_insertion_mm=0.1,
+        jaw_noise_deg=0.5,
+    ),
+    CameraErrors(
+        model="stereo",
+        subpixel=0.08,
+        rms_factor=2.0,
+        correlation_px=5,
+        min_depth_m=None,
+        disparity_shift_px=60.0,
+        dropout=0.005,
+        edge_jump_mm=3.0,
+        edge_hole_prob=0.3,
+        flying_pixel_prob=0.15,
+        thin_hole_prob=0.5,
+        rgb_noise=3.0,
+        white_balance=0.03,
+        brightness=0.06,
+        brightness_drift=0.05,
+        drift_period_s=20.0,
+    ),
     CalibrationErrors(camera_mount_mm=5.0, camera_mount_deg=1.5),
     ContactModel("bodies"),
 )
@@ -286,13 +371,36 @@ HARSH = RealismProfile(
     "harsh",
     "an uncalibrated dVRK: 3-5 mm tip error, larger cable backlash and reading noise, depth noise 3x "
     "Intel's formula, strong lighting change, a camera pose known to ~10 mm / 3 deg",
-    KinematicErrors(tip_error_mm=(3.0, 5.0), outer_offset_deg=1.5, insertion_offset_mm=2.0, wrist_offset_deg=1.0,
-                    rcm_offset_mm=2.5, encoder_noise_deg=0.03, encoder_noise_mm=0.03, backlash_outer_deg=0.2,
-                    backlash_insertion_mm=0.3, jaw_noise_deg=1.0),
-    CameraErrors(model="stereo", subpixel=0.08, rms_factor=3.0, correlation_px=5, min_depth_m=None,
-                 disparity_shift_px=60.0, dropout=0.02,
-                 edge_jump_mm=3.0, edge_hole_prob=0.5, flying_pixel_prob=0.3, thin_hole_prob=0.8, rgb_noise=5.0,
-                 white_balance=0.08, brightness=0.15, brightness_drift=0.12, drift_period_s=15.0),
+    KinematicErrors(
+        tip_error_mm=(3.0, 5.0),
+        outer_offset_deg=1.5,
+        insertion_offset_mm=2.0,
+        wrist_offset_deg=1.0,
+        rcm_offset_mm=2.5,
+        encoder_noise_deg=0.03,
+        encoder_noise_mm=0.03,
+        backlash_outer_deg=0.2,
+        backlash_insertion_mm=0.3,
+        jaw_noise_deg=1.0,
+    ),
+    CameraErrors(
+        model="stereo",
+        subpixel=0.08,
+        rms_factor=3.0,
+        correlation_px=5,
+        min_depth_m=None,
+        disparity_shift_px=60.0,
+        dropout=0.02,
+        edge_jump_mm=3.0,
+        edge_hole_prob=0.5,
+        flying_pixel_prob=0.3,
+        thin_hole_prob=0.8,
+        rgb_noise=5.0,
+        white_balance=0.08,
+        brightness=0.15,
+        brightness_drift=0.12,
+        drift_period_s=15.0,
+    ),
     CalibrationErrors(camera_mount_mm=10.0, camera_mount_deg=3.0),
     ContactModel("bodies"),
 )
@@ -301,7 +409,7 @@ HARSH = RealismProfile(
 PROFILES: dict[str, RealismProfile] = {p.name: p for p in (IDEAL, IDEAL_CONTACT, DVRK, HARSH)}
 
 
-def load_realism(spec: "str | Path | RealismProfile | None") -> RealismProfile:
+def load_realism(spec: str | Path | RealismProfile | None) -> RealismProfile:
     """A profile from a built-in name (``ideal``, ``dvrk``, ``harsh``), a YAML file path or a
     profile (returned as is); None gives ``ideal``.
 
@@ -337,7 +445,9 @@ def load_realism(spec: "str | Path | RealismProfile | None") -> RealismProfile:
 TIP_ERROR_SPREAD_MM = 0.75
 
 
-def with_tip_error(profile: RealismProfile, tip_error_mm: float, spread_mm: float = TIP_ERROR_SPREAD_MM) -> RealismProfile:
+def with_tip_error(
+    profile: RealismProfile, tip_error_mm: float, spread_mm: float = TIP_ERROR_SPREAD_MM
+) -> RealismProfile:
     """``profile`` with its static tool-tip error set to about ``tip_error_mm`` (mm) and every
     other field kept (backlash, reading noise, camera, calibration, contact).
 
@@ -363,16 +473,23 @@ def with_tip_error(profile: RealismProfile, tip_error_mm: float, spread_mm: floa
     k = profile.kinematics
     level = float(tip_error_mm)
     if level == 0:
-        kin = dataclasses.replace(k, tip_error_mm=None, outer_offset_deg=0.0, insertion_offset_mm=0.0,
-                                  wrist_offset_deg=0.0, rcm_offset_mm=0.0)
+        kin = dataclasses.replace(
+            k, tip_error_mm=None, outer_offset_deg=0.0, insertion_offset_mm=0.0, wrist_offset_deg=0.0, rcm_offset_mm=0.0
+        )
     else:
         if not (k.outer_offset_deg or k.insertion_offset_mm or k.wrist_offset_deg or k.rcm_offset_mm):
-            raise InputError(f"realism profile {profile.name!r} has no joint or remote-centre offsets to scale to a tip error.")
+            raise InputError(
+                f"realism profile {profile.name!r} has no joint or remote-centre offsets to scale to a tip error."
+            )
         kin = dataclasses.replace(k, tip_error_mm=(max(0.0, level - spread_mm), level + spread_mm))
     label = f"{level:g}".replace(".", "p")
-    return dataclasses.replace(profile, name=f"{profile.name}-tip{label}mm", kinematics=kin,
-                               description=f"{profile.name} with a static tip error of about {level:g} mm "
-                                           f"(+-{spread_mm:g} mm over the workspace); other fields as {profile.name}")
+    return dataclasses.replace(
+        profile,
+        name=f"{profile.name}-tip{label}mm",
+        kinematics=kin,
+        description=f"{profile.name} with a static tip error of about {level:g} mm "
+        f"(+-{spread_mm:g} mm over the workspace); other fields as {profile.name}",
+    )
 
 
 def field_table(profiles: tuple[RealismProfile, ...] = (IDEAL, IDEAL_CONTACT, DVRK, HARSH)) -> list[dict[str, Any]]:
@@ -390,7 +507,18 @@ def field_table(profiles: tuple[RealismProfile, ...] = (IDEAL, IDEAL_CONTACT, DV
 
 
 __all__ = [
-    "CalibrationErrors", "CameraErrors", "ContactModel", "DVRK", "HARSH", "IDEAL", "IDEAL_CONTACT", "KinematicErrors",
-    "PROFILES", "RealismProfile",
-    "TIP_ERROR_SPREAD_MM", "field_table", "load_realism", "with_tip_error",
+    "CalibrationErrors",
+    "CameraErrors",
+    "ContactModel",
+    "DVRK",
+    "HARSH",
+    "IDEAL",
+    "IDEAL_CONTACT",
+    "KinematicErrors",
+    "PROFILES",
+    "RealismProfile",
+    "TIP_ERROR_SPREAD_MM",
+    "field_table",
+    "load_realism",
+    "with_tip_error",
 ]

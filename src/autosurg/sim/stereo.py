@@ -40,8 +40,8 @@ import numpy as np
 
 from autosurg.interfaces import CameraIntrinsics, D435Spec
 
-from ._stereo_kernels import DEFAULT as DEFAULT_KERNEL
 from ._stereo_kernels import COLOUR_FUNCTIONS, EDGE, FLAG_FUNCTIONS, NO_RETURN, NOISE_FUNCTIONS, SPLAT_FUNCTIONS, THIN
+from ._stereo_kernels import DEFAULT as DEFAULT_KERNEL
 
 
 class NoiseBank:
@@ -75,8 +75,15 @@ def occluded_in_right(disparity: np.ndarray, valid: np.ndarray, tol: float = 0.5
     return valid & (right_min < xr - tol)
 
 
-def stereo_depth(z: np.ndarray, spec: D435Spec, cam, rng: np.random.Generator, bank: NoiseBank,
-                 min_depth: float | None = None, kernel: str | None = None) -> np.ndarray:
+def stereo_depth(
+    z: np.ndarray,
+    spec: D435Spec,
+    cam,
+    rng: np.random.Generator,
+    bank: NoiseBank,
+    min_depth: float | None = None,
+    kernel: str | None = None,
+) -> np.ndarray:
     """Depth image (H, W) float32 m (0: no return) that the D435 reports for the ideal depth
     ``z`` (H, W) of its depth sensor (0: nothing); ``cam`` holds the error sizes
     (:class:`autosurg.sim.realism.CameraErrors`), ``bank`` the correlated noise, ``kernel``
@@ -152,19 +159,23 @@ class Registration:
         Kc = self.Kc
         out = np.full(Kc.height * Kc.width, np.inf, dtype=np.float32)
         splat = SPLAT_FUNCTIONS[kernel or DEFAULT_KERNEL]
-        splat(np.ascontiguousarray(depth, dtype=np.float32), self.u0, self.u1, self.r0, self.r1, self.shift, out, Kc.width)
+        splat(
+            np.ascontiguousarray(depth, dtype=np.float32), self.u0, self.u1, self.r0, self.r1, self.shift, out, Kc.width
+        )
         out[~np.isfinite(out)] = 0.0
         return out.reshape(Kc.height, Kc.width)
 
 
-def colour_errors(rgb: np.ndarray, gain: np.ndarray, noise: np.ndarray | None, sigma: float,
-                  kernel: str | None = None) -> np.ndarray:
+def colour_errors(
+    rgb: np.ndarray, gain: np.ndarray, noise: np.ndarray | None, sigma: float, kernel: str | None = None
+) -> np.ndarray:
     """Colour image (H, W, 3) uint8 seen with per-channel ``gain`` (3,) and unit noise
     ``noise`` (H, W, 3) scaled by ``sigma`` levels."""
     n = np.zeros(rgb.shape, np.float32) if noise is None or sigma <= 0 else np.ascontiguousarray(noise, np.float32)
     out = np.empty(rgb.shape, dtype=np.uint8)
-    COLOUR_FUNCTIONS[kernel or DEFAULT_KERNEL](np.ascontiguousarray(rgb), np.asarray(gain, np.float32), n,
-                                              np.float32(sigma if noise is not None else 0.0), out)
+    COLOUR_FUNCTIONS[kernel or DEFAULT_KERNEL](
+        np.ascontiguousarray(rgb), np.asarray(gain, np.float32), n, np.float32(sigma if noise is not None else 0.0), out
+    )
     return out
 
 

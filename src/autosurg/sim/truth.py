@@ -109,7 +109,10 @@ class GroundTruth:
         g_peg = self._geom_id(f"peg_{peg}")
         best = distmax
         for name in ("shaft", "wrist", "jaw_a", "jaw_b") if self.bodies else ("shaft", "wrist"):
-            best = min(best, mujoco.mj_geomDistance(self.model, self.data, self._geom_id(f"{arm}_{name}"), g_peg, distmax, None))
+            best = min(
+                best,
+                mujoco.mj_geomDistance(self.model, self.data, self._geom_id(f"{arm}_{name}"), g_peg, distmax, None),
+            )
         return float(best)
 
     def _geom_id(self, name: str) -> int:
@@ -141,7 +144,9 @@ class GroundTruth:
             return {}
         from .model import CALIBRATION_TARGET_SPHERES
 
-        return {c: self.data.geom_xpos[self.model.geom(f"{arm}_calib_{c}").id].copy() for c in CALIBRATION_TARGET_SPHERES}
+        return {
+            c: self.data.geom_xpos[self.model.geom(f"{arm}_calib_{c}").id].copy() for c in CALIBRATION_TARGET_SPHERES
+        }
 
     def true_joints(self, arm: str) -> np.ndarray:
         """Ground truth: the physical joint positions, shape (6,)."""
@@ -183,7 +188,6 @@ class GroundTruth:
             if st.jaw_goal <= self.jaw_contact_angle:
                 cg.add(a)
         return SensedFacts(frozenset(rr), frozenset(rp), tuple(on), tuple(ih), frozenset(cg), tuple(dist))
-
 
 
 __all__ = ["GroundTruth", "ON_PEG_SLACK", "REST_ANGULAR", "REST_LINEAR"]

@@ -28,8 +28,8 @@ The arms and the camera are reached through :mod:`autosurg.interfaces` (:class:`
 
 from __future__ import annotations
 
-import numpy as np
 import mujoco
+import numpy as np
 
 from autosurg.world import ARMS, RING_COLOURS, Scenario
 from autosurg.world.scenario import PEG_HEIGHT, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
@@ -38,7 +38,12 @@ from .errors import STREAM_READINGS, draw_errors
 from .faults import APPROACH_DISTANCE, Fault, FaultInjector
 from .grasp import Grasping
 from .instrument import (
-    GHOST_CONTACT_ANGLE, GHOST_OPEN_ANGLE, JAW_CLOSED_ANGLE, JAW_CONTACT_ANGLE, JAW_OPEN_ANGLE, grasp_tolerances,
+    GHOST_CONTACT_ANGLE,
+    GHOST_OPEN_ANGLE,
+    JAW_CLOSED_ANGLE,
+    JAW_CONTACT_ANGLE,
+    JAW_OPEN_ANGLE,
+    grasp_tolerances,
 )
 from .kinematics import PSMKinematics
 from .layout import SceneLayout, tool_down_pose
@@ -66,14 +71,14 @@ def core_circle_distance(point: np.ndarray, T_world_ring: np.ndarray) -> float:
 class _ArmState:
     def __init__(self, name: str, kin: PSMKinematics, q: np.ndarray, readings: ArmReadings, jaw_open: float) -> None:
         self.name = name
-        self.kin = kin           # nominal kinematics (what the robot believes)
-        self.q_goal = q.copy()   # IK solution of the last servo pose (reading frame)
-        self.q_set = q.copy()    # rate-limited set-point (reading frame)
+        self.kin = kin  # nominal kinematics (what the robot believes)
+        self.q_goal = q.copy()  # IK solution of the last servo pose (reading frame)
+        self.q_set = q.copy()  # rate-limited set-point (reading frame)
         self.readings = readings
         self.jaw_goal = jaw_open
         self.jaw_set = jaw_open
-        self.jaw_noise = 0.0     # this control step's jaw reading noise (rad)
-        self.closing = False     # a close command is in progress
+        self.jaw_noise = 0.0  # this control step's jaw reading noise (rad)
+        self.closing = False  # a close command is in progress
         self.holding: str | None = None
         self.suspended: str | None = None  # ring the jaws pass through (after a slip or a miss)
         self.near: set[str] = set()  # rings within approach distance (hysteresis)
@@ -114,8 +119,8 @@ class SimWorld(GroundTruth):
         faults: list[Fault] | tuple[Fault, ...] = (),
         seed: int = 0,
         control_dt: float = 0.005,
-        calibration_target: "bool | str | tuple[str, ...]" = False,
-        realism: "RealismProfile | str | None" = None,
+        calibration_target: bool | str | tuple[str, ...] = False,
+        realism: RealismProfile | str | None = None,
     ) -> None:
         self.scenario = scenario
         self.layout = layout or SceneLayout()
@@ -154,7 +159,9 @@ class SimWorld(GroundTruth):
         self._weld = {(a, c): m.equality(f"grasp_{a}_{c}").id for a in ARMS for c in RING_COLOURS}
         self._qadr = {a: np.array([m.jnt_qposadr[m.joint(f"{a}_j{i + 1}").id] for i in range(6)]) for a in ARMS}
         self._act = {a: np.array([m.actuator(f"{a}_j{i + 1}").id for i in range(6)]) for a in ARMS}
-        self._jaw_q = {a: (m.jnt_qposadr[m.joint(f"{a}_jaw_a").id], m.jnt_qposadr[m.joint(f"{a}_jaw_b").id]) for a in ARMS}
+        self._jaw_q = {
+            a: (m.jnt_qposadr[m.joint(f"{a}_jaw_a").id], m.jnt_qposadr[m.joint(f"{a}_jaw_b").id]) for a in ARMS
+        }
         self._jaw_act = {a: (m.actuator(f"{a}_jaw_a").id, m.actuator(f"{a}_jaw_b").id) for a in ARMS}
         self._link6 = {a: m.body(f"{a}_link6").id for a in ARMS}
         self._tip_site = {a: m.site(f"{a}_tip").id for a in ARMS}
@@ -346,7 +353,9 @@ class SimWorld(GroundTruth):
         for a in self.ring_holders(ring):
             self.slip(a, ring)
         xy = self._peg_xy[peg]
-        self._set_ring_pose(ring, np.array([xy[0], xy[1], PEG_HEIGHT + RING_TUBE_RADIUS + 0.005]), np.array([1.0, 0, 0, 0]))
+        self._set_ring_pose(
+            ring, np.array([xy[0], xy[1], PEG_HEIGHT + RING_TUBE_RADIUS + 0.005]), np.array([1.0, 0, 0, 0])
+        )
         return ""
 
     def remove_calibration_target(self, arm: str | None = None) -> None:
@@ -381,7 +390,7 @@ class SimWorld(GroundTruth):
         for the episode log and the report (ground truth: never for the supervisor)."""
         return self.errors.report()
 
-    def camera(self, **kwargs) -> "SimCamera":  # noqa: F821
+    def camera(self, **kwargs) -> SimCamera:  # noqa: F821
         """A :class:`autosurg.sim.camera.SimCamera` on this world (kwargs: noise, seed, backend)."""
         from .camera import SimCamera
 
@@ -396,6 +405,11 @@ def _matrix_quat(R: np.ndarray) -> np.ndarray:
 
 
 __all__ = [
-    "GRASP_TOLERANCES", "JAW_CLOSED_ANGLE", "JAW_CONTACT_ANGLE", "JAW_OPEN_ANGLE", "JOINT_SPEED", "SimWorld",
+    "GRASP_TOLERANCES",
+    "JAW_CLOSED_ANGLE",
+    "JAW_CONTACT_ANGLE",
+    "JAW_OPEN_ANGLE",
+    "JOINT_SPEED",
+    "SimWorld",
     "core_circle_distance",
 ]

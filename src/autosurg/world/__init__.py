@@ -13,7 +13,25 @@ from .scenario import RingState, Scenario, builtin_names, load_scenario, parse_s
 from .vocabulary import ARMS, COLOUR_RGB, GREY_PEGS, PEG_NAMES, RING_COLOURS, SIDES, is_grey, other_arm
 
 __all__ = [
-    "ARMS", "AutosurgError", "COLOUR_RGB", "GREY_PEGS", "InconsistentFactsError", "InputError", "PEG_NAMES",
-    "Pose", "RING_COLOURS", "RingState", "SIDES", "Scenario", "ScenarioError", "SensedFacts", "builtin_names",
-    "is_grey", "load_scenario", "matrix_to_quaternion", "other_arm", "parse_scenario", "quaternion_to_matrix",
+    "ARMS",
+    "AutosurgError",
+    "COLOUR_RGB",
+    "GREY_PEGS",
+    "InconsistentFactsError",
+    "InputError",
+    "PEG_NAMES",
+    "Pose",
+    "RING_COLOURS",
+    "RingState",
+    "SIDES",
+    "Scenario",
+    "ScenarioError",
+    "SensedFacts",
+    "builtin_names",
+    "is_grey",
+    "load_scenario",
+    "matrix_to_quaternion",
+    "other_arm",
+    "parse_scenario",
+    "quaternion_to_matrix",
 ]

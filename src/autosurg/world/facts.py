@@ -40,7 +40,7 @@ class SensedFacts:
     distances: tuple = ()
 
     # ------------------------------------------------------------------ checks
-    def validate(self) -> "SensedFacts":
+    def validate(self) -> SensedFacts:
         """Refuse facts that cannot all hold; return ``self`` when they can.
 
         Raises
@@ -123,7 +123,7 @@ class SensedFacts:
         return atoms
 
     @classmethod
-    def from_atoms(cls, atoms: list[str] | tuple[str, ...]) -> "SensedFacts":
+    def from_atoms(cls, atoms: list[str] | tuple[str, ...]) -> SensedFacts:
         """Parse atoms in the paper's spelling (the inverse of :meth:`to_atoms`).
 
         Raises
@@ -135,7 +135,9 @@ class SensedFacts:
         for text in atoms:
             m = _ATOM.fullmatch(text.replace(" ", ""))
             if not m:
-                raise InconsistentFactsError(f"{text!r} is not a sensed fact (reachable, on, in_hand, closed_gripper, distance).")
+                raise InconsistentFactsError(
+                    f"{text!r} is not a sensed fact (reachable, on, in_hand, closed_gripper, distance)."
+                )
             name, args = m.group(1), m.group(2).split(",")
             if name == "reachable" and len(args) == 3 and args[1] == "ring":
                 rr.add((args[0], args[2]))
@@ -150,7 +152,9 @@ class SensedFacts:
             elif name == "distance" and len(args) == 4 and args[1] == "ring" and args[3].isdigit():
                 dist.append((args[0], args[2], int(args[3])))
             else:
-                raise InconsistentFactsError(f"{text!r} is not a sensed fact (reachable, on, in_hand, closed_gripper, distance).")
+                raise InconsistentFactsError(
+                    f"{text!r} is not a sensed fact (reachable, on, in_hand, closed_gripper, distance)."
+                )
         return cls(frozenset(rr), frozenset(rp), tuple(on), tuple(ih), frozenset(cg), tuple(dist))
 
 

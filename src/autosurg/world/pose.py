@@ -90,7 +90,7 @@ class Pose:
         object.__setattr__(self, "quaternion", q)
 
     @classmethod
-    def from_matrix(cls, T: np.ndarray) -> "Pose":
+    def from_matrix(cls, T: np.ndarray) -> Pose:
         """Pose of a homogeneous transform, shape (4, 4)."""
         T = np.asarray(T, dtype=float)
         if T.shape != (4, 4):

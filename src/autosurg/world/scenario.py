@@ -236,7 +236,9 @@ class _Validator:
                     # name the peg the file placed; a clash between two defaults cannot happen
                     moved, other = (b, a) if b in given else (a, b)
                     hint = "" if other in given else f" (a default peg; remove it with '{other}: null')"
-                    raise self.fail(f"pegs.{moved}", f"is closer than {_MIN_PEG_SPACING * 1000:.0f} mm to peg {other}{hint}")
+                    raise self.fail(
+                        f"pegs.{moved}", f"is closer than {_MIN_PEG_SPACING * 1000:.0f} mm to peg {other}{hint}"
+                    )
         return {p: pegs[p] for p in names}
 
     def homes(self, value: Any) -> dict[str, tuple[float, float, float]]:
@@ -259,7 +261,9 @@ class _Validator:
             if colour not in RING_COLOURS:
                 raise self.fail(key, f"is not a ring colour (allowed: {', '.join(RING_COLOURS)})")
             if colour not in pegs:
-                raise self.fail(key, f"is a ring whose own peg {colour} is not on the board, so the task could never be completed")
+                raise self.fail(
+                    key, f"is a ring whose own peg {colour} is not on the board, so the task could never be completed"
+                )
             rings[colour] = self.ring(key, colour, where, pegs)
         self.ring_conflicts(rings, pegs)
         return {c: rings[c] for c in RING_COLOURS if c in rings}
@@ -270,7 +274,7 @@ class _Validator:
         forms = "{base: [x, y]}, {peg: NAME}, {hand: ARM} or hidden"
         if not isinstance(where, dict) or len(where) != 1:
             raise self.fail(key, f"must be one of {forms}, got {where!r}")
-        (kind, arg), = where.items()
+        ((kind, arg),) = where.items()
         if kind == "base":
             xy = self.point(f"{key}.base", arg, 2)
             self.on_board(f"{key}.base", xy, RING_MAJOR_RADIUS + RING_TUBE_RADIUS)
@@ -291,11 +295,17 @@ class _Validator:
         for colour, ring in rings.items():
             if ring.peg is not None:
                 if ring.peg in by_peg:
-                    raise self.fail(f"rings.{colour}.peg", f"puts a second ring on peg {ring.peg} (ring {by_peg[ring.peg]} is there)")
+                    raise self.fail(
+                        f"rings.{colour}.peg",
+                        f"puts a second ring on peg {ring.peg} (ring {by_peg[ring.peg]} is there)",
+                    )
                 by_peg[ring.peg] = colour
             if ring.hand is not None:
                 if ring.hand in by_hand:
-                    raise self.fail(f"rings.{colour}.hand", f"puts a second ring in {ring.hand}'s hand (ring {by_hand[ring.hand]} is there)")
+                    raise self.fail(
+                        f"rings.{colour}.hand",
+                        f"puts a second ring in {ring.hand}'s hand (ring {by_hand[ring.hand]} is there)",
+                    )
                 by_hand[ring.hand] = colour
         on_base = [(c, r.base) for c, r in rings.items() if r.base is not None]
         for i, (c, xy) in enumerate(on_base):
@@ -307,7 +317,9 @@ class _Validator:
                     )
             for c2, xy2 in on_base[i + 1 :]:
                 if _dist(xy, xy2) < _MIN_RING_SPACING:
-                    raise self.fail(f"rings.{c2}.base", f"overlaps ring {c} (centres closer than {_MIN_RING_SPACING * 1000:.0f} mm)")
+                    raise self.fail(
+                        f"rings.{c2}.base", f"overlaps ring {c} (centres closer than {_MIN_RING_SPACING * 1000:.0f} mm)"
+                    )
 
     def planning(self, value: Any) -> tuple[str, bool]:
         if not isinstance(value, dict) or set(value) - {"mode", "optimize"}:
@@ -347,7 +359,20 @@ def _dist(a: tuple[float, ...], b: tuple[float, ...]) -> float:
 
 
 __all__ = [
-    "BOARD_SIZE", "CENTRE_LINE_MARGIN", "DEFAULT_HOMES", "DEFAULT_PEGS", "GREY_PEGS", "HANDOVER_POINT",
-    "MODES", "PEG_HEIGHT", "PEG_RADIUS", "RING_MAJOR_RADIUS", "RING_TUBE_RADIUS", "RingState", "Scenario",
-    "builtin_names", "load_scenario", "parse_scenario",
+    "BOARD_SIZE",
+    "CENTRE_LINE_MARGIN",
+    "DEFAULT_HOMES",
+    "DEFAULT_PEGS",
+    "GREY_PEGS",
+    "HANDOVER_POINT",
+    "MODES",
+    "PEG_HEIGHT",
+    "PEG_RADIUS",
+    "RING_MAJOR_RADIUS",
+    "RING_TUBE_RADIUS",
+    "RingState",
+    "Scenario",
+    "builtin_names",
+    "load_scenario",
+    "parse_scenario",
 ]
