@@ -1,9 +1,14 @@
 """The shipped PDDL model (Fast Downward's reference) against the reference model.
 
-Random walks from random sensed facts (1-2 rings; the simulator grounds every object, so more
-rings make it slow), stepped in unified-planning's sequential simulator on the PDDL problem and
-in the reference model side by side: at every state the fluents, the applicable actions (as the
-paper's atoms) and the goal must agree.
+Random walks from random sensed facts (1-2 rings), stepped in unified-planning's sequential
+simulator on the PDDL problem and in the reference model side by side: at every state the
+fluents, the applicable actions (as the paper's atoms) and the goal must agree.
+
+The problem is grounded once, by Fast Downward's reachability grounder (through
+unified-planning), and the simulator steps the grounded problem: on the lifted one it grounds
+every action again at every state (about a minute per walk). The reachability analysis drops
+only actions that no reachable state enables, so the applicable sets of the states a walk
+visits are the same; each grounded action is mapped back to the PDDL action and its parameters.
 """
 
 from __future__ import annotations
@@ -17,8 +22,10 @@ import pytest
 
 up = pytest.importorskip("unified_planning", reason="the PDDL reference needs the bench extra")
 
+from unified_planning.engines import CompilationKind  # noqa: E402
 from unified_planning.io import PDDLReader  # noqa: E402
-from unified_planning.shortcuts import SequentialSimulator, get_environment  # noqa: E402
+from unified_planning.plans import ActionInstance  # noqa: E402
+from unified_planning.shortcuts import Compiler, SequentialSimulator, get_environment  # noqa: E402
 
 from autosurg.bench.fast_downward import problem_text  # noqa: E402
 from autosurg.reasoning.generate import random_facts  # noqa: E402
@@ -36,6 +43,37 @@ def _parse(facts):
         path.write_text(problem_text(facts))
         with resources.as_file(domain) as domain_path:
             return PDDLReader().parse_problem(str(domain_path), str(path))
+
+
+class _GroundedSimulator:
+    """unified-planning's sequential simulator on the grounded problem; applicable actions are
+    given as ``(lifted action, parameters, grounded action)``."""
+
+    def __init__(self, problem):
+        with Compiler(name="fast-downward-reachability-grounder") as grounder:
+            self._grounding = grounder.compile(problem, CompilationKind.GROUNDING)
+        self._sim = SequentialSimulator(self._grounding.problem)
+
+    def __enter__(self):
+        self._sim.__enter__()
+        return self
+
+    def __exit__(self, *exc):
+        return self._sim.__exit__(*exc)
+
+    def get_initial_state(self):
+        return self._sim.get_initial_state()
+
+    def get_applicable_actions(self, state):
+        for grounded, params in self._sim.get_applicable_actions(state):
+            lifted = self._grounding.map_back_action_instance(ActionInstance(grounded, params))
+            yield lifted.action, lifted.actual_parameters, grounded
+
+    def apply(self, state, grounded):
+        return self._sim.apply(state, grounded, ())
+
+    def is_goal(self, state):
+        return self._sim.is_goal(state)
 
 
 def _atom(action, params) -> str:
@@ -75,7 +113,7 @@ class _Fluents:
         return {text for exp, text in self.items if state.get_value(exp).bool_constant_value()}
 
 
-@pytest.mark.parametrize("seed", range(3))
+@pytest.mark.parametrize("seed", range(6))
 def test_pddl_steps_like_the_reference_model(seed):
     rng = random.Random(seed)
     facts = random_facts(rng, 2)
@@ -84,20 +122,20 @@ def test_pddl_steps_like_the_reference_model(seed):
     model = Problem.from_facts(facts)
     pddl = _parse(facts)
     read = _Fluents(pddl, [r for r in RING_COLOURS if r in model.rings])
-    with SequentialSimulator(pddl) as sim:
+    with _GroundedSimulator(pddl) as sim:
         state, s = sim.get_initial_state(), model.initial
         for _ in range(30):
             assert read.read(state) == fluents(s), facts.to_atoms()
             applicable: dict[str, list] = {}
-            for action, params in sim.get_applicable_actions(state):
-                applicable.setdefault(_atom(action, params), []).append((action, params))
+            for action, params, grounded in sim.get_applicable_actions(state):
+                applicable.setdefault(_atom(action, params), []).append(grounded)
             steps = {atom(step[0]): n for step, n in successors(model, s, parallel=False)}
             assert set(applicable) == set(steps), (facts.to_atoms(), s)
             assert sim.is_goal(state) == model.is_goal(s), (facts.to_atoms(), s)
             if not steps:
                 break
             chosen = rng.choice(sorted(steps))
-            nexts = [sim.apply(state, a, p) for a, p in applicable[chosen]]
+            nexts = [sim.apply(state, grounded) for grounded in applicable[chosen]]
             assert all(read.read(n) == fluents(steps[chosen]) for n in nexts), (facts.to_atoms(), s, chosen)
             state, s = nexts[0], steps[chosen]
 
@@ -118,13 +156,13 @@ def test_pddl_and_model_agree_when_a_ring_is_carried_away_from_the_arm_waiting_a
     model = Problem.from_facts(facts)
     pddl = _parse(facts)
     read = _Fluents(pddl, [r for r in RING_COLOURS if r in model.rings])
-    with SequentialSimulator(pddl) as sim:
+    with _GroundedSimulator(pddl) as sim:
         state, s = sim.get_initial_state(), model.initial
         for chosen in ("move(psm2,center)", "move(psm2,peg,blue)", "move(psm1,peg,red)"):
-            applicable = {_atom(a, p): (a, p) for a, p in sim.get_applicable_actions(state)}
+            applicable = {_atom(a, p): grounded for a, p, grounded in sim.get_applicable_actions(state)}
             steps = {atom(step[0]): n for step, n in successors(model, s, parallel=False)}
             assert set(applicable) == set(steps), (s, chosen)
-            state, s = sim.apply(state, *applicable[chosen]), steps[chosen]
+            state, s = sim.apply(state, applicable[chosen]), steps[chosen]
             assert read.read(state) == fluents(s), chosen
             if chosen == "move(psm2,peg,blue)":
                 assert "at(psm1,ring,blue)" not in fluents(s)
