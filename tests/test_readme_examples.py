@@ -1,10 +1,11 @@
 """The README's examples run as written and give what the README says they give.
 
 Covered here: the scenario file example (it loads and can be planned), the task planner
-snippet (its commented results are parsed from the README, not repeated here) and the
-realism profile example. Left to other tests, because each runs a whole episode or
-calibration (minutes): the command-line block of "Running", run by the paper-set and CLI
-tests; the simulator and hand-eye snippets; the DMP snippet, which is a pattern with
+snippet (its commented results are parsed from the README, not repeated here), the realism
+profile example, and the hand-eye and simulator snippets (each runs a calibration in MuJoCo,
+about 10 s of CPU; their results are checked against the simulator's ground truth). Left to
+other tests: the command-line block of "Running", whose commands run whole episodes
+(minutes), run by the paper-set and CLI tests; the DMP snippet, which is a pattern with
 placeholders (``other_pegs``, ``start_pose``), not a program.
 """
 
@@ -13,6 +14,8 @@ from __future__ import annotations
 import ast
 import re
 from pathlib import Path
+
+import numpy as np
 
 from autosurg.awareness import facts_from_scenario
 from autosurg.reasoning import TaskPlanner
@@ -45,7 +48,7 @@ def test_the_planner_snippet_gives_the_results_its_comments_state():
         if stmt.strip().startswith("result.") and comment.strip():
             names = [n.strip() for n in stmt.split(",")]
             values = comment.split(":")[0].strip()
-            claimed.update(zip(names, ast.literal_eval(f"({values},)")))
+            claimed.update(zip(names, ast.literal_eval(f"({values},)"), strict=True))
     assert set(claimed) == {"result.status", "result.horizon", "result.optimal", "result.lower_bound"}
     scope: dict = {}
     exec(compile(code.replace("print(", "(lambda *a: None)("), "README", "exec"), scope)
@@ -63,3 +66,27 @@ def test_the_realism_profile_example_loads_over_its_base(tmp_path):
     assert profile.kinematics.tip_error_mm == (0.5, 2.0) and profile.kinematics.backlash_outer_deg == 0.05
     assert profile.camera.rms_factor == 2.5 and profile.camera.disparity_shift_px == 40
     assert profile.calibration == base.calibration and profile.contact == base.contact  # the rest from dvrk
+
+
+def test_the_hand_eye_snippet_calibrates_within_a_millimetre():
+    scope: dict = {}
+    exec(compile(_block("result is scored against the simulator's camera", "python"), "README", "exec"), scope)
+    res = scope["res"]
+    # the README's target for this run (camera position <= 1 mm), scored against the simulator's camera
+    assert res.result.poses == 12 and res.translation_error_mm <= 1.0 and res.rotation_error_deg <= 0.5
+
+
+def test_the_simulator_snippet_runs_and_hands_over_the_estimated_camera():
+    scope: dict = {}
+    exec(compile(_block("## Simulator", "python"), "README", "exec"), scope)
+    world, cam, cal, frame = scope["world"], scope["cam"], scope["cal"], scope["frame"]
+    # cam.T_world_camera is now the hand-eye estimate, whose error against the simulator's own
+    # camera is the one the calibration reports (recomputed here from the ground truth)
+    assert np.array_equal(cam.T_world_camera, cal.result.T_world_camera)
+    truth = world.camera_transform()
+    assert abs(np.linalg.norm(cam.T_world_camera[:3, 3] - truth[:3, 3]) * 1e3 - cal.translation_error_mm) < 1e-6
+    assert cal.translation_error_mm < 5.0
+    points, colours = scope["points"], scope["colours"]
+    assert frame is not None and points.ndim == 2 and points.shape[1] == 3 and colours.shape == points.shape
+    assert colours.min() >= 0.0 and colours.max() <= 1.0
+    assert world.realism_report()["profile"] == "dvrk"
