@@ -17,7 +17,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import open3d as o3d
 from scipy.optimize import least_squares, linear_sum_assignment
 
 from autosurg.world import GREY_PEGS, RING_COLOURS
@@ -26,6 +25,50 @@ from autosurg.world.scenario import PEG_HEIGHT, PEG_RADIUS
 from .cloud import euclidean_clusters
 from .colour import ColourThresholds, class_name, classify_colours
 from .observations import BasePlane, PegObservation
+
+#: Candidate planes scored per matrix product in :func:`ransac_plane_inliers` (memory: N x 64 floats).
+_RANSAC_CHUNK = 64
+
+
+def ransac_plane_inliers(points: np.ndarray, threshold: float, iterations: int, rng: np.random.Generator) -> np.ndarray:
+    """Indices of the inliers of the plane through 3 points with the most points within
+    ``threshold`` (m), over ``iterations`` random triples drawn from ``rng`` (Fischler and
+    Bolles 1981; the first best on ties).
+
+    Open3D's ``segment_plane`` does the same job, but its result changes from call to call
+    with the same seed and the same points (measured with Open3D 0.19, single-threaded too:
+    two inlier sets in six calls; Open3D issue #7270), and so did the calibrated camera pose
+    and the whole episode: campaigns could not be replayed. This one is reproducible.
+
+    Parameters
+    ----------
+    points : (N, 3) float64, any frame
+    threshold : inlier distance (same unit as ``points``)
+    iterations : triples tried
+    rng : seeded generator (the only source of randomness)
+
+    Returns
+    -------
+    (K,) int indices into ``points``, ascending; empty when every triple was degenerate.
+    """
+    n = len(points)
+    triples = rng.integers(0, n, size=(iterations, 3))
+    p0, p1, p2 = points[triples[:, 0]], points[triples[:, 1]], points[triples[:, 2]]
+    normals = np.cross(p1 - p0, p2 - p0)
+    norms = np.linalg.norm(normals, axis=1)
+    ok = norms > 1e-12  # collinear or repeated points span no plane
+    normals = normals[ok] / norms[ok, None]
+    if not len(normals):
+        return np.zeros(0, dtype=int)
+    offsets = -np.einsum("ij,ij->i", normals, p0[ok])
+    best, best_count = 0, -1
+    for start in range(0, len(normals), _RANSAC_CHUNK):
+        stop = start + _RANSAC_CHUNK
+        counts = (np.abs(points @ normals[start:stop].T + offsets[start:stop]) < threshold).sum(axis=0)
+        k = int(np.argmax(counts))
+        if counts[k] > best_count:
+            best, best_count = start + k, int(counts[k])
+    return np.flatnonzero(np.abs(points @ normals[best] + offsets[best]) < threshold)
 
 
 def fit_base_plane(
@@ -38,7 +81,7 @@ def fit_base_plane(
     max_tilt_deg: float = 35.0,
     min_support: float = 0.25,
 ) -> BasePlane | None:
-    """RANSAC plane (Open3D ``segment_plane``) refined by SVD on its inliers.
+    """RANSAC plane (:func:`ransac_plane_inliers`) refined by SVD on its inliers.
 
     Parameters
     ----------
@@ -55,10 +98,7 @@ def fit_base_plane(
     if len(points) < 50:
         return None
     up = np.array([0.0, 0.0, 1.0]) if up is None else np.asarray(up, dtype=float)
-    o3d.utility.random.seed(int(seed))
-    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, dtype=np.float64)))
-    _, idx = pc.segment_plane(distance_threshold=threshold, ransac_n=3, num_iterations=iterations)
-    idx = np.asarray(idx)
+    idx = ransac_plane_inliers(np.asarray(points, dtype=np.float64), threshold, iterations, np.random.default_rng(seed))
     if len(idx) < min_support * len(points):
         return None
     inl = np.asarray(points, dtype=float)[idx]
