@@ -31,6 +31,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -141,7 +142,7 @@ class CorrectedArm:
     kinematics : the arm's nominal :class:`ArmKinematics`
     """
 
-    def __init__(self, arm, correction: ArmCorrection, kinematics: ArmKinematics) -> None:
+    def __init__(self, arm: Any, correction: ArmCorrection, kinematics: ArmKinematics) -> None:
         if not callable(getattr(arm, "measured_joints", None)):
             raise InputError(
                 f"Arm {getattr(arm, 'name', arm)!r} cannot be corrected: it does not report its joints (measured_joints)."

@@ -259,13 +259,13 @@ def nominal_camera(
     the position is fitted (a view or two: the orientation of one small target carries the
     tool's own orientation error, a degree or more)."""
     model = target.model()
-    src, dst = [], []
+    seen, placed = [], []
     for v in views:
         T = kinematics[v.arm].nominal_tip(v.joints) @ Y
         for c, m in v.centres.items():
-            src.append(m)
-            dst.append(T[:3, :3] @ model[c] + T[:3, 3])
-    src, dst = np.array(src), np.array(dst)
+            seen.append(m)
+            placed.append(T[:3, :3] @ model[c] + T[:3, 3])
+    src, dst = np.array(seen), np.array(placed)
     if rotation is None:
         X = kabsch(src, dst)
     else:
@@ -285,10 +285,12 @@ def initial_camera(
     first = views[0].arm
     mine = [v for v in views if v.arm == first]
     try:
+        # a view whose spheres do not fix the target's pose (fewer than 3 of the model's) says nothing here
+        posed = [(v, P) for v in mine if (P := target_pose(dict(v.centres), target)) is not None]
         res = calibrate_hand_eye(
-            [kinematics[first].nominal_tip(v.joints) for v in mine],
-            [target_pose(dict(v.centres), target) for v in mine],
-            [dict(v.centres) for v in mine],
+            [kinematics[first].nominal_tip(v.joints) for v, _ in posed],
+            [P for _, P in posed],
+            [dict(v.centres) for v, _ in posed],
             target=target,
         )
         return res.T_world_camera, res.rms
@@ -430,6 +432,8 @@ def calibrate_at_start(
             f"the calibration saw the target {seen} of the {visited} poses visited within {sim_time:.1f} s; "
             f"{MIN_POSES} views per arm are needed."
         )
+    if first_cloud is None:  # only with no arm to calibrate: every view comes with a frame
+        raise CalibrationFailed(f"the calibration got no camera frame in the {visited} poses visited.")
     t1 = time.perf_counter()
     plane = board_plane(first_cloud, X_pred, seed)  # the board found with the views' camera estimate
     X0, he_rms = initial_camera(views, kinematics, target, Y)

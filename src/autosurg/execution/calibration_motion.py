@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from autosurg.interfaces import DepthCamera, RGBDFrame
 from autosurg.world import InputError, Pose
 from autosurg.world.scenario import HANDOVER_POINT, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
 
@@ -148,10 +149,10 @@ def candidate_poses(
     count: int,
     rng: np.random.Generator,
     *,
-    region_x=REGION_X,
-    region_y=REGION_Y,
-    region_z=REGION_Z,
-    tilt_deg=REGION_TILT,
+    region_x: tuple[float, float] = REGION_X,
+    region_y: tuple[float, float] = REGION_Y,
+    region_z: tuple[float, float] = REGION_Z,
+    tilt_deg: tuple[float, float] = REGION_TILT,
 ) -> np.ndarray:
     """``count`` random tool-tip poses ``T_world_tip`` (count, 4, 4) over the arm's own half
     (see the module docstring); not checked for reach."""
@@ -281,7 +282,7 @@ def task_check_joints(kin: ArmKinematics) -> np.ndarray:
     return np.array(out)
 
 
-def _tool_down(p: Sequence[float], heading: float) -> np.ndarray:
+def _tool_down(p: Sequence[float] | np.ndarray, heading: float) -> np.ndarray:
     T = np.eye(4)
     x = np.array([np.cos(heading), np.sin(heading), 0.0])
     z = np.array([0.0, 0.0, -1.0])
@@ -430,7 +431,7 @@ def settle_joints(
                 prev[a] is not None and np.all(np.abs(avg - q) < tol) and np.all(np.abs(avg - prev[a]) < tol)
             )
             prev[a] = avg
-    return done, {a: avg_of.get(a, np.mean(readings[a], axis=0)) for a in goals}
+    return done, {a: avg_of[a] if a in avg_of else np.mean(readings[a], axis=0) for a in goals}
 
 
 def average_joints(
@@ -446,7 +447,7 @@ def average_joints(
     return {a: v / cycles for a, v in acc.items()}
 
 
-def capture(camera: Any, clock: Any, retries: int = FRAME_RETRIES):
+def capture(camera: DepthCamera, clock: Any, retries: int = FRAME_RETRIES) -> RGBDFrame | None:
     """The next frame, retrying a dropped one up to ``retries`` times a cycle apart (or None)."""
     for _ in range(retries):
         frame = camera.capture()

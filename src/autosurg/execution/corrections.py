@@ -154,6 +154,24 @@ def _line_distance(p: np.ndarray, a: np.ndarray, u: np.ndarray) -> np.ndarray:
     return np.linalg.norm(d - np.outer(d @ u, u), axis=1)
 
 
+#: The frame the shaft's axis is fitted in: a point on the guessed axis (3,), the guessed
+#: direction (3,) and two unit vectors (3,) orthogonal to it and to each other.
+_AxisFrame = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+def _shaft_axis(x: np.ndarray, frame: _AxisFrame) -> tuple[np.ndarray, np.ndarray]:
+    """The axis (point (3,), unit direction (3,)) of parameters ``x`` (4,): the point moved
+    by x[0], x[1] and the direction tilted by x[2], x[3] along the frame's two normals."""
+    a, u, e1, e2 = frame
+    return a + x[0] * e1 + x[1] * e2, unit(u + x[2] * e1 + x[3] * e2)
+
+
+def _shaft_residual(x: np.ndarray, frame: _AxisFrame, points: np.ndarray, radius: float) -> np.ndarray:
+    """Distance of ``points`` (n, 3) from the axis of ``x`` less the shaft's radius (n,)."""
+    c, d = _shaft_axis(x, frame)
+    return _line_distance(points, c, d) - radius
+
+
 def fit_shaft(points: np.ndarray, wrist: np.ndarray, up: np.ndarray, radius: float = SHAFT_RADIUS) -> ShaftFit | None:
     """Fit a cylinder of known ``radius`` to the shaft points above ``wrist`` (3,).
 
@@ -175,18 +193,10 @@ def fit_shaft(points: np.ndarray, wrist: np.ndarray, up: np.ndarray, radius: flo
         if len(sel) < MIN_SHAFT_POINTS:
             return None
         e1 = unit(np.cross(u, [1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.cross(u, [0.0, 1.0, 0.0]))
-        e2 = np.cross(u, e1)
-
-        def axis(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            return a + x[0] * e1 + x[1] * e2, unit(u + x[2] * e1 + x[3] * e2)
-
-        def residual(x: np.ndarray) -> np.ndarray:
-            c, d = axis(x)
-            return _line_distance(sel, c, d) - radius
-
-        res = least_squares(residual, np.zeros(4), loss="soft_l1", f_scale=0.0005)
-        c, d = axis(res.x)
-        r = residual(res.x)
+        frame = (a, u, e1, np.cross(u, e1))
+        res = least_squares(_shaft_residual, np.zeros(4), args=(frame, sel, radius), loss="soft_l1", f_scale=0.0005)
+        c, d = _shaft_axis(res.x, frame)
+        r = _shaft_residual(res.x, frame, sel, radius)
         inl = np.abs(r) < 3 * MAX_FIT_RMS
         fit = ShaftFit(c, d, int(inl.sum()), float(np.sqrt(np.mean(r[inl] ** 2))) if inl.any() else math.inf)
         a, u = c, d
@@ -425,7 +435,7 @@ class GraspMemory:
 
     def earlier(self, ring: str) -> list[GraspAttempt]:
         """Failed attempts on ``ring`` since it was last held."""
-        out = []
+        out: list[GraspAttempt] = []
         for a in self.attempts.get(ring, []):
             out = [] if a.held else out + [a]
         return out

@@ -67,8 +67,9 @@ def replay_uses(actions: list[Any], facts: Iterable[str]) -> list[Uses]:
         if kind in ("move_ring", "grasp", "extract") and len(args) == 3:
             ring = args[2]
             use.rings.add(ring)
-            if ring_peg.get(ring):
-                use.pegs.add(ring_peg[ring])
+            on_peg = ring_peg.get(ring)
+            if on_peg:
+                use.pegs.add(on_peg)
             if kind == "grasp":
                 holding[arm] = ring
             elif kind == "extract":
@@ -84,9 +85,10 @@ def replay_uses(actions: list[Any], facts: Iterable[str]) -> list[Uses]:
             at_peg[arm] = at_peg[other_arm(arm)] = None
         elif kind == "release" and held:
             use.rings.add(held)
-            if at_peg.get(arm) and not any(r == held for a, r in holding.items() if a != arm):
-                use.pegs.add(at_peg[arm])
-                ring_peg[held] = at_peg[arm]
+            over = at_peg.get(arm)
+            if over and not any(r == held for a, r in holding.items() if a != arm):
+                use.pegs.add(over)
+                ring_peg[held] = over
             holding[arm] = None
         else:
             use.unknown = True
@@ -101,7 +103,7 @@ def dependencies(actions: list[Any], mode: str, facts: Iterable[str] = ()) -> li
     if mode == "sequential":
         return [{j for j in range(i) if actions[j].step < a.step} for i, a in enumerate(actions)]
     uses = replay_uses(actions, facts)
-    for i, (a, ua) in enumerate(zip(actions, uses)):
+    for i, (a, ua) in enumerate(zip(actions, uses, strict=True)):
         deps.append(
             {j for j in range(i) if actions[j].step < a.step and (ua.unknown or uses[j].unknown or ua.shares(uses[j]))}
         )
