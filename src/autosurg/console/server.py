@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import asyncio
 import base64
+import contextlib
 import secrets
 import threading
 from collections.abc import Callable
@@ -60,7 +61,7 @@ class ConsoleServer:
         self.frames_sent = 0
         self.frames_dropped = 0
         self._seq = 0
-        self._pending_frame: tuple[Any, float] | None = None
+        self._pending_frame: tuple[Any, float, float] | None = None  # (payload, t, emitted at ms)
         self._encoding = False
         self._loop: asyncio.AbstractEventLoop | None = None
         self._runner: web.AppRunner | None = None
@@ -86,10 +87,8 @@ class ConsoleServer:
         if self._loop is None:
             return
         fut = asyncio.run_coroutine_threadsafe(self._shutdown(), self._loop)
-        try:
+        with contextlib.suppress(Exception):  # shutting down: nothing left to tell
             fut.result(10)
-        except Exception:  # noqa: BLE001 - shutting down: nothing left to tell
-            pass
         self._loop.call_soon_threadsafe(self._loop.stop)
         if self._thread is not None:
             self._thread.join(10)
@@ -119,7 +118,7 @@ class ConsoleServer:
         await self._runner.setup()
         site = web.TCPSite(self._runner, HOST, self.port)
         await site.start()
-        self.port = site._server.sockets[0].getsockname()[1]  # the port bound when 0 was asked
+        self.port = self._runner.addresses[0][1]  # the port bound when 0 was asked
 
     async def _shutdown(self) -> None:
         for ws in list(self.clients):
@@ -217,11 +216,12 @@ class ConsoleServer:
 
     async def _encode_loop(self) -> None:
         loop = asyncio.get_running_loop()
+        encode = self.encode_frame
         try:
-            while self._pending_frame is not None:
+            while encode is not None and self._pending_frame is not None:  # frames are queued only with an encoder
                 payload, t, emitted = self._pending_frame
                 self._pending_frame = None
-                data = await loop.run_in_executor(None, self.encode_frame, payload)
+                data = await loop.run_in_executor(None, encode, payload)
                 msg = message("frame", data, t, emitted)
                 self._send_now(msg)
                 self.frames_sent += 1

@@ -19,6 +19,10 @@ Notation: topic names under the arm's namespace (``/PSM1/measured_cp``, dVRK 2.x
 Importing this package needs numpy only; the ROS classes import rospy when first used.
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 from .arm import (
     JAW_CLOSED,
     JAW_OPEN,
@@ -37,8 +41,11 @@ from .messages import RosUnavailable, message_class, ros_available
 from .names import NAMESPACES
 from .transport import ROS2_MAPPING, Loopback, Transport
 
+if TYPE_CHECKING:  # rospy is imported only when a ROS 1 node is made
+    from .ros1 import Ros1Transport
 
-def ros1_transport(node_name: str = "autosurg", anonymous: bool = True):
+
+def ros1_transport(node_name: str = "autosurg", anonymous: bool = True) -> Ros1Transport:
     """This process's ROS 1 node (:func:`.ros1.ros1_transport`)."""
     from .ros1 import ros1_transport as make
 

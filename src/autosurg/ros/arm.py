@@ -24,6 +24,7 @@ otherwise :class:`RobotNotReady` says which state it is in.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import threading
 import time
@@ -344,8 +345,7 @@ class Watchdog:
             return True
         clocked = now is not None  # a test's own time line
         now = time.time() if now is None else now
-        late = self._last_poll is not None and now - self._last_poll > 2 * self.poll + 0.003
-        if late:
+        if self._last_poll is not None and now - self._last_poll > 2 * self.poll + 0.003:  # late
             self.self_stalls += 1
             self.max_self_stall = max(self.max_self_stall, now - self._last_poll)
             self._grace_until = now + self.grace
@@ -359,10 +359,8 @@ class Watchdog:
                 continue
             self.last_arrival_at = now - age
             for stop in self.on_trip:
-                try:
+                with contextlib.suppress(Exception):  # a dead link may refuse the hold: the stop is still ours
                     stop()
-                except Exception:  # a dead link may refuse the hold: the stop is still ours
-                    pass
             self.tripped_at = now if clocked else time.time()
             self.reason = (
                 f"{name} readings stopped: none for {age * 1000:.0f} ms (limit {self.limit * 1000:.0f} ms, "

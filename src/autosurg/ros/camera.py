@@ -107,7 +107,7 @@ class RosDepthCamera:
     def wait_for_info(self, timeout: float = 5.0) -> CameraIntrinsics:
         """The intrinsics from ``camera_info`` (ValueError after ``timeout`` s without one)."""
         with self._lock:
-            if not self._lock.wait_for(lambda: self._info is not None, timeout):
+            if not self._lock.wait_for(lambda: self._info is not None, timeout) or self._info is None:
                 raise ValueError(f"no camera_info on {self.topics['info']} within {timeout:g} s.")
             return self._info
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import itertools
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -77,9 +79,9 @@ class WallClock:
         """Wall time (s) between consecutive ``step()`` returns; ``exclude_pauses`` leaves out
         the intervals that contain a :meth:`paused` block."""
         t = self.step_times
-        out = []
+        out: list[float] = []
         j = 0
-        for a, b in zip(t[:-1], t[1:]):
+        for a, b in itertools.pairwise(t):
             while j < len(self.pauses) and self.pauses[j][1] < a:
                 j += 1
             if exclude_pauses and j < len(self.pauses) and self.pauses[j][0] < b:
@@ -111,10 +113,8 @@ def normal_priority() -> None:
     """Back to SCHED_OTHER (a child of a real-time process, e.g. the node's renderer)."""
     import os
 
-    try:
+    with contextlib.suppress(OSError, AttributeError):  # not Linux, or not allowed: the priority stays
         os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
-    except (OSError, AttributeError):
-        pass
 
 
 __all__ = ["WallClock", "normal_priority", "raise_priority"]

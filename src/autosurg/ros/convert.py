@@ -8,6 +8,7 @@ publishes for aligned depth); 0 means no return in both.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -44,7 +45,7 @@ def msg_pose(msg: Any) -> Pose:
     return Pose(np.array([p.x, p.y, p.z], float), q / n)
 
 
-def joint_msg(tr: Any, position: np.ndarray, t: float, names: tuple[str, ...] = ()) -> Any:
+def joint_msg(tr: Any, position: np.ndarray | Sequence[float], t: float, names: tuple[str, ...] = ()) -> Any:
     """A ``sensor_msgs/JointState`` with ``position`` (n,) at ``t``."""
     msg = tr.message("sensor_msgs/JointState")()
     msg.header.stamp = tr.stamp(t)

@@ -64,8 +64,9 @@ class LocalMaster:
         import xmlrpc.client
 
         try:
-            code, _, _ = xmlrpc.client.ServerProxy(self.uri).getSystemState("/autosurg")
-            return code == 1
+            reply = xmlrpc.client.ServerProxy(self.uri).getSystemState("/autosurg")
+            # the master's answer is [code, status message, system state]; code 1 is success
+            return isinstance(reply, list) and len(reply) == 3 and reply[0] == 1
         except OSError:
             return False
 
@@ -81,7 +82,7 @@ class LocalMaster:
     def __enter__(self) -> LocalMaster:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.stop()
 
 

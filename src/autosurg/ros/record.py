@@ -74,7 +74,8 @@ class Recorder:
         )
         time.sleep(0.5)
         if self._proc.poll() is not None:
-            raise InputError(f"--record: rosbag record exited at once ({self._proc.stderr.read().strip()[-300:]}).")
+            err = self._proc.stderr.read().strip()[-300:] if self._proc.stderr is not None else ""  # piped above
+            raise InputError(f"--record: rosbag record exited at once ({err}).")
         time.sleep(1.0)  # let it subscribe before the run starts
 
     def close(self) -> None:

@@ -30,6 +30,7 @@ counted in :attr:`SimNode.ignored` and warned about once). Arms start DISABLED a
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
@@ -46,10 +47,10 @@ from autosurg.world import ARMS, RING_COLOURS, Pose
 from .arm import READING_PERIOD
 from .camera import DEFAULT_TOPICS
 from .convert import camera_info_msg, image_msg, joint_msg, msg_pose, pose_msg
+from .names import NAMESPACES
 
 HOMING_S = 0.2
 JOINT_NAMES = ("outer_yaw", "outer_pitch", "outer_insertion", "outer_roll", "outer_wrist_pitch", "outer_wrist_yaw")
-from .names import NAMESPACES
 
 
 class _CameraView:
@@ -95,10 +96,8 @@ def camera_process(spec: dict, conn: Any) -> None:
     from .clock import normal_priority
 
     normal_priority()  # rendering is no control loop: never real-time
-    try:
+    with contextlib.suppress(OSError):  # not allowed: the camera runs at the usual priority
         os.nice(-5)  # but a camera keeps its frame rate on a loaded machine, if allowed
-    except OSError:
-        pass
     from autosurg.sim import SimWorld
     from autosurg.sim.camera import SimCamera
 
@@ -199,10 +198,11 @@ class SimNode:
         self.max_gap = 0.0  # longest time between two publications of the readings after the first second (s)
         self._last_pub: float | None = None
         self._pubs: dict[str, Callable[[Any], None]] = {}
-        pub = lambda topic, kind, latch=False: self._pubs.setdefault(
-            topic, transport.publisher(topic, kind, latch=latch)
-        )  # noqa: E731
-        for a, p in self.ports.items():
+
+        def pub(topic: str, kind: str, latch: bool = False) -> None:
+            self._pubs.setdefault(topic, transport.publisher(topic, kind, latch=latch))
+
+        for p in self.ports.values():
             ns = p.ns
             for t in ("measured_cp", "setpoint_cp", "local/measured_cp", "local/setpoint_cp"):
                 pub(f"{ns}/{t}", "geometry_msgs/PoseStamped")
