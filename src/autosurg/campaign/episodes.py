@@ -177,8 +177,10 @@ def plan_episode(spec: CampaignSpec, index: int) -> EpisodePlan:
         faults = default_faults(name)
     elif spec.faults == "none":
         faults = ()
-    else:
+    elif isinstance(spec.faults, tuple):
         faults = spec.faults
+    else:  # load_spec admits only these
+        raise InputError(f"{spec.name}: faults must be default, none, a mix or a list of faults, got {spec.faults!r}.")
     budget = sim_budget_s(len(sc.rings)) if spec.time_budget_s == "auto" else float(spec.time_budget_s)
     return EpisodePlan(
         spec.name,

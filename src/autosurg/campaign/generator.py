@@ -144,7 +144,7 @@ def _draw(rng: np.random.Generator, spec: GeneratorSpec) -> dict | None:
     pegs = _pegs(rng, spec.jitter_pegs)
     n = int(rng.integers(spec.min_rings, spec.max_rings + 1))
     colours = [str(c) for c in rng.permutation(RING_COLOURS)[:n]]
-    names, w = zip(*spec.weights)
+    names, w = zip(*spec.weights, strict=True)
     p = np.asarray(w, float) / sum(w)
     rings: dict[str, object] = {}
     free_pegs = set(pegs)

@@ -14,6 +14,7 @@ wall-clock budget is cancelled (``force=True``).
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import Iterable, Iterator
 from pathlib import Path
@@ -27,7 +28,7 @@ from .pool import crash_reason
 EPISODE_FILES = ("episode.jsonl", "report.html")
 
 
-def _remote_episode(plan: Any, report: bool) -> tuple[dict, dict[str, bytes]]:
+def _remote_episode(plan: Any, report: bool | str) -> tuple[dict, dict[str, bytes]]:
     """Run ``plan`` on a cluster node in a temporary directory: (record, {file: bytes})."""
     import os
     import tempfile
@@ -66,7 +67,9 @@ def connect(address: str) -> dict:
     if ray.is_initialized():
         ray.shutdown()
     try:
-        ray.init(address=address, runtime_env=env, log_to_driver=False, logging_level="ERROR", include_dashboard=False)
+        ray.init(
+            address=address, runtime_env=env, log_to_driver=False, logging_level=logging.ERROR, include_dashboard=False
+        )
     except (ConnectionError, RuntimeError, ValueError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise InputError(f"--ray {address}: no Ray cluster could be reached ({first[:200]}).") from None

@@ -157,7 +157,8 @@ def run_campaign(
     from .summary import summarise
 
     out = Path(out)
-    report = {"failed": "failed", "all": True, "none": False}[spec.reports]
+    reports: dict[str, bool | str] = {"failed": "failed", "all": True, "none": False}
+    report = reports[spec.reports]
     if workers is not None and workers < 1:
         raise InputError(f"--workers must be at least 1, got {workers}.")
     if ray_address is not None:
@@ -194,7 +195,7 @@ def run_campaign(
         tasks = (LocalTask(p, str(episode_dir(out, p.index)), report) for p in plans())
         for task, rec in stream(tasks, min(workers or os.cpu_count() or 1, len(todo)), _run_local, _failed_local):
             record(task.plan, rec)
-    elif todo:
+    elif todo and ray_address is not None:
         from .ray_runner import stream as ray_stream
 
         def files(plan: EpisodePlan, data: dict[str, bytes]) -> None:

@@ -240,7 +240,8 @@ def parse_spec(data: Any, source: str = "campaign spec", base: Path | None = Non
     sc = data.get("scenarios", {"random": None})
     if not isinstance(sc, dict) or len(sc) != 1 or next(iter(sc)) not in ("random", "files"):
         raise SpecError(f"{w}: scenarios must be a mapping with exactly one of random or files.")
-    gen, files = None, ()
+    gen: GeneratorSpec | None = None
+    files: tuple[str, ...] = ()
     if "random" in sc:
         gen = _generator(w, sc["random"])
     else:
@@ -282,25 +283,24 @@ def parse_spec(data: Any, source: str = "campaign spec", base: Path | None = Non
     reports = data.get("reports", "failed")
     if reports not in ("failed", "all", "none"):
         raise SpecError(f"{w}: reports must be failed, all or none, got {reports!r}.")
+    scenarios: dict[str, object] = {"files": list(files)}
+    if gen is not None:
+        scenarios = {
+            "random": {
+                "min_rings": gen.min_rings,
+                "max_rings": gen.max_rings,
+                "weights": dict(gen.weights),
+                "modes": list(gen.modes),
+                "optimize": gen.optimize,
+                "jitter_pegs": gen.jitter_pegs,
+            }
+        }
     norm = {
         "name": name,
         "description": desc,
         "episodes": episodes,
         "seed": seed,
-        "scenarios": (
-            {
-                "random": {
-                    "min_rings": gen.min_rings,
-                    "max_rings": gen.max_rings,
-                    "weights": dict(gen.weights),
-                    "modes": list(gen.modes),
-                    "optimize": gen.optimize,
-                    "jitter_pegs": gen.jitter_pegs,
-                }
-            }
-            if gen
-            else {"files": list(files)}
-        ),
+        "scenarios": scenarios,
         "profiles": list(profiles),
         "faults": faults.to_dict()
         if isinstance(faults, FaultMix)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
+from typing import Any, overload
 
 from autosurg.world import InputError
 
@@ -85,6 +86,14 @@ class ResultsStore:
             os.close(fd)
         self.records[index] = record
         return True
+
+
+@overload
+def clean_json(value: dict[str, Any]) -> dict[str, Any]: ...
+
+
+@overload
+def clean_json(value: object) -> object: ...
 
 
 def clean_json(value: object) -> object:
