@@ -6,7 +6,9 @@ from __future__ import annotations
 import importlib
 import json
 import sys
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Annotated
 
 import typer
 from rich.console import Console
@@ -16,16 +18,21 @@ from autosurg.bench.common import report
 
 from ._common import fail, user_errors
 
+
 #: Options only ``bench realism`` takes, with their defaults (given to another benchmark:
 #: exit 2).
-REALISM_DEFAULTS = {
-    "episodes": 10,
-    "workers": 2,
-    "profiles": "ideal,dvrk,harsh",
-    "seed": 0,
-    "sweep": True,
-    "plot": None,
-}
+@dataclass(frozen=True)
+class RealismDefaults:
+    """What ``autosurg bench realism`` runs when an option is not given."""
+
+    episodes: int = 10
+    workers: int = 2
+    profiles: str = "ideal,dvrk,harsh"
+    seed: int = 0
+    sweep: bool = True
+
+
+REALISM_DEFAULTS = RealismDefaults()
 
 
 def register(app: typer.Typer) -> None:
@@ -33,9 +40,9 @@ def register(app: typer.Typer) -> None:
     @user_errors
     def bench(
         name: str = typer.Argument(..., metavar="NAME", help=f"Benchmark to run: {', '.join(BENCHMARKS)}."),
-        json_file: Path | None = typer.Option(
-            None, "--json", metavar="FILE", help="Write the results as JSON to this file."
-        ),
+        json_file: Annotated[
+            Path | None, typer.Option("--json", metavar="FILE", help="Write the results as JSON to this file.")
+        ] = None,
         repeat: int | None = typer.Option(
             None,
             "--repeat",
@@ -60,9 +67,10 @@ def register(app: typer.Typer) -> None:
         sweep: bool | None = typer.Option(
             None, "--sweep/--no-sweep", help="realism: run the dvrk tip-error sweep 0-5 mm (default on)."
         ),
-        plot: Path | None = typer.Option(
-            None, "--plot", metavar="FIG.png", help="realism: draw success against tip error to this PNG."
-        ),
+        plot: Annotated[
+            Path | None,
+            typer.Option("--plot", metavar="FIG.png", help="realism: draw success against tip error to this PNG."),
+        ] = None,
     ) -> None:
         """Run a benchmark, print its table and optionally write JSON (format of DESIGN.md)."""
         if name not in BENCHMARKS:
@@ -85,7 +93,17 @@ def register(app: typer.Typer) -> None:
         if name == "realism":
             if repeat is not None:
                 raise fail("bench realism takes --episodes, not --repeat.")
-            _realism(json_file, console, **{**REALISM_DEFAULTS, **given})
+            d = REALISM_DEFAULTS
+            _realism(
+                json_file,
+                console,
+                episodes=d.episodes if episodes is None else episodes,
+                workers=d.workers if workers is None else workers,
+                profiles=d.profiles if profiles is None else profiles,
+                seed=d.seed if seed is None else seed,
+                sweep=d.sweep if sweep is None else sweep,
+                plot=plot,
+            )
             return
         try:
             module = importlib.import_module(BENCHMARKS[name])

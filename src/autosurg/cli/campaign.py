@@ -18,6 +18,7 @@ import json
 import sys
 import time
 from pathlib import Path
+from typing import Annotated
 
 import typer
 
@@ -29,9 +30,9 @@ def register(app: typer.Typer) -> None:
     @user_errors
     def campaign(
         spec: str = typer.Argument(..., metavar="SPEC", help="Campaign spec: smoke, paper, robustness or a YAML file."),
-        out: Path | None = typer.Option(
-            None, "--out", metavar="DIR", help="Campaign directory (default out/campaign-NAME)."
-        ),
+        out: Annotated[
+            Path | None, typer.Option("--out", metavar="DIR", help="Campaign directory (default out/campaign-NAME).")
+        ] = None,
         workers: int | None = typer.Option(
             None,
             "--workers",

@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import json
+from typing import TYPE_CHECKING
 
 import typer
 from rich.console import Console
 
 from ._common import EXIT_FAILED, fail, user_errors
+
+if TYPE_CHECKING:  # imported when the command runs
+    from autosurg.reasoning.differential import Report
 
 MODES = {"sequential": ("sequential",), "parallel": ("parallel",), "both": ("sequential", "parallel")}
 OPTIMIZE = ("both", "on", "off")
@@ -57,7 +61,7 @@ def register(app: typer.Typer) -> None:
 
         console = Console(stderr=True, quiet=as_json)
 
-        def progress(k: int, report) -> None:
+        def progress(k: int, report: Report) -> None:
             if (k + 1) % 50 == 0 or k + 1 == cases:
                 console.print(f"[dim]{k + 1}/{cases} cases, {len(report.disagreements)} disagreement(s)[/dim]")
 
@@ -70,7 +74,7 @@ def register(app: typer.Typer) -> None:
             raise typer.Exit(EXIT_FAILED)
 
 
-def _print(report) -> None:
+def _print(report: Report) -> None:
     out = Console()
     out.print(
         f"[bold]check planner[/bold]: {report.cases} cases (seed {report.seed}), {report.checked} planner calls "

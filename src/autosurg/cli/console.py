@@ -17,6 +17,7 @@ import os
 import sys
 import time
 from pathlib import Path
+from typing import Annotated
 
 import typer
 
@@ -54,12 +55,14 @@ def register(app: typer.Typer) -> None:
         seed: int = typer.Option(
             0, "--seed", metavar="N", min=0, help="Seed of faults, camera noise, perception and demonstrations."
         ),
-        out: Path | None = typer.Option(
-            None,
-            "--out",
-            metavar="DIR",
-            help="Directory for episode.jsonl, frames.jsonl and report.html (default out/console-SCENARIO).",
-        ),
+        out: Annotated[
+            Path | None,
+            typer.Option(
+                "--out",
+                metavar="DIR",
+                help="Directory for episode.jsonl, frames.jsonl and report.html (default out/console-SCENARIO).",
+            ),
+        ] = None,
         oracle: bool = typer.Option(
             False, "--oracle", help="Use the simulator's ground truth instead of the camera (debugging aid)."
         ),
@@ -67,12 +70,12 @@ def register(app: typer.Typer) -> None:
             10.0, "--linger", metavar="SECONDS", help="Keep serving the final page this long after the episode ends."
         ),
         no_open: bool = typer.Option(False, "--no-open", help="Do not open a browser, even where a display exists."),
-        replay: Path | None = typer.Option(
-            None,
-            "--replay",
-            metavar="DIR",
-            help="Replay a recorded episode (DIR/episode.jsonl) instead of running one.",
-        ),
+        replay: Annotated[
+            Path | None,
+            typer.Option(
+                "--replay", metavar="DIR", help="Replay a recorded episode (DIR/episode.jsonl) instead of running one."
+            ),
+        ] = None,
         speed: float = typer.Option(1.0, "--speed", metavar="X", help="Replay speed (1: as recorded)."),
     ) -> None:
         """Serve the live supervisor console and run SCENARIO (or --replay DIR)."""

@@ -3,11 +3,17 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING, Annotated
 
 import numpy as np
 import typer
 
 from ._common import fail, user_errors
+
+if TYPE_CHECKING:  # motion and matplotlib are imported when a command runs
+    from matplotlib.figure import Figure
+
+    from autosurg.motion import Demonstration, GestureLibrary
 
 
 def register(app: typer.Typer) -> None:
@@ -17,7 +23,9 @@ def register(app: typer.Typer) -> None:
     @demos_app.command("generate")
     @user_errors
     def generate(
-        out: Path = typer.Option(..., "--out", metavar="DIR", help="Directory to write one file per execution into."),
+        out: Annotated[
+            Path, typer.Option("--out", metavar="DIR", help="Directory to write one file per execution into.")
+        ],
         seed: int = typer.Option(
             0, "--seed", metavar="N", min=0, help="Seed of the generator (recorded in every file)."
         ),
@@ -33,20 +41,24 @@ def register(app: typer.Typer) -> None:
         demos = generate_demonstrations(seed=seed, out=out, fmt=fmt)
         counts: dict[str, int] = {}
         for d in demos:
-            counts[d.gesture] = counts.get(d.gesture, 0) + 1
+            g = d.gesture or "unnamed"  # the generator names every gesture
+            counts[g] = counts.get(g, 0) + 1
         summary = ", ".join(f"{n} {g}" for g, n in counts.items())
         typer.echo(f"wrote {len(demos)} demonstrations ({summary}) to {out} with seed {seed}")
 
     @app.command("learn")
     @user_errors
     def learn(
-        folder: Path = typer.Argument(
-            ..., metavar="FOLDER", help="Directory of demonstrations (as written by 'demos generate')."
-        ),
-        out: Path = typer.Option(..., "--out", metavar="FILE.npz", help="Gesture library file to write (.npz)."),
-        plot: Path | None = typer.Option(
-            None, "--plot", metavar="FIG.png", help="Also draw raw, roto-dilated and learned trajectories (PNG)."
-        ),
+        folder: Annotated[
+            Path, typer.Argument(metavar="FOLDER", help="Directory of demonstrations (as written by 'demos generate').")
+        ],
+        out: Annotated[Path, typer.Option("--out", metavar="FILE.npz", help="Gesture library file to write (.npz).")],
+        plot: Annotated[
+            Path | None,
+            typer.Option(
+                "--plot", metavar="FIG.png", help="Also draw raw, roto-dilated and learned trajectories (PNG)."
+            ),
+        ] = None,
         basis: str = typer.Option("mollifier", "--basis", metavar="BASIS", help="mollifier or gaussian."),
         rotation: str = typer.Option(
             "upright", "--rotation", metavar="ROTATION", help="upright (keeps world z up) or minimal (the paper's)."
@@ -86,7 +98,7 @@ def _angle_from_start_deg(q: np.ndarray) -> np.ndarray:
     return np.degrees(2 * np.arccos(np.clip(dots, -1.0, 1.0)))
 
 
-def _plot(lib, demos, path: Path) -> None:
+def _plot(lib: GestureLibrary, demos: list[Demonstration], path: Path) -> None:
     """Write :func:`learning_figure` to ``path`` (PNG)."""
     import matplotlib.pyplot as plt
 
@@ -96,7 +108,7 @@ def _plot(lib, demos, path: Path) -> None:
     plt.close(fig)
 
 
-def learning_figure(lib, demos):
+def learning_figure(lib: GestureLibrary, demos: list[Demonstration]) -> Figure:
     """Paper Fig. 4 per gesture, and what a DMP reader checks besides the path.
 
     Per gesture, one row of four panels: the raw demonstrations (world frame, mm); the

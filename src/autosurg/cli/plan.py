@@ -9,7 +9,7 @@ from rich.console import Console
 from rich.table import Table
 
 from autosurg.awareness import facts_from_scenario
-from autosurg.reasoning import TaskPlanner
+from autosurg.reasoning import PlanResult, TaskPlanner
 from autosurg.world import load_scenario
 from autosurg.world.scenario import MODES
 
@@ -68,7 +68,7 @@ def register(app: typer.Typer) -> None:
             raise typer.Exit(EXIT_FAILED)
 
 
-def _print_plan(name: str, atoms: list[str], result, mode: str, notes: list[str]) -> None:
+def _print_plan(name: str, atoms: list[str], result: PlanResult, mode: str, notes: list[str]) -> None:
     console = Console()
     console.print(f"[bold]Scenario {name}[/bold] ({mode}); sensed facts:")
     console.print("  " + ", ".join(atoms))

@@ -59,7 +59,7 @@ def master_or_fail() -> None:
     except OSError as exc:
         raise fail(
             f"no ROS master answers at ROS_MASTER_URI={uri} ({exc.strerror or exc}); start roscore first.", EXIT_FAILED
-        )
+        ) from None
 
 
 def register(app: typer.Typer) -> None:

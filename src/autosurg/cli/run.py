@@ -22,12 +22,17 @@ import json
 import math
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from autosurg.world import InputError
 
 from ._common import EXIT_FAILED, fail, user_errors
+
+if TYPE_CHECKING:  # the command imports the episode machinery only when it runs
+    from autosurg.execution.episode import EpisodeResult
+    from autosurg.world import Scenario
 
 
 def register(app: typer.Typer) -> None:
@@ -68,18 +73,23 @@ def register(app: typer.Typer) -> None:
             metavar="PROFILE",
             help="Simulator error model: ideal, ideal-contact, dvrk, harsh or a YAML file; with errors the episode calibrates at start.",
         ),
-        out: Path | None = typer.Option(
-            None, "--out", metavar="DIR", help="Directory for episode.jsonl and report.html (default out/run-SCENARIO)."
-        ),
+        out: Annotated[
+            Path | None,
+            typer.Option(
+                "--out", metavar="DIR", help="Directory for episode.jsonl and report.html (default out/run-SCENARIO)."
+            ),
+        ] = None,
         oracle: bool = typer.Option(
             False, "--oracle", help="Use the simulator's ground truth instead of the camera (debugging aid)."
         ),
-        gestures: Path | None = typer.Option(
-            None,
-            "--gestures",
-            metavar="FILE",
-            help="Gesture library (.npz, from 'autosurg learn') to execute; default: learned from the seeded synthetic demonstrations.",
-        ),
+        gestures: Annotated[
+            Path | None,
+            typer.Option(
+                "--gestures",
+                metavar="FILE",
+                help="Gesture library (.npz, from 'autosurg learn') to execute; default: learned from the seeded synthetic demonstrations.",
+            ),
+        ] = None,
         as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout and nothing else."),
         ros: bool = typer.Option(
             False,
@@ -92,9 +102,10 @@ def register(app: typer.Typer) -> None:
             metavar="TOPICS",
             help="With --ros: color=/TOPIC,depth=/TOPIC,info=/TOPIC (default realsense-ros's).",
         ),
-        record: Path | None = typer.Option(
-            None, "--record", metavar="FILE.bag", help="With --ros: write the run's topics to this bag file."
-        ),
+        record: Annotated[
+            Path | None,
+            typer.Option("--record", metavar="FILE.bag", help="With --ros: write the run's topics to this bag file."),
+        ] = None,
         stale_cycles: int = typer.Option(
             3,
             "--stale-cycles",
@@ -112,12 +123,14 @@ def register(app: typer.Typer) -> None:
             "--realtime",
             help="With --ros: run the control loop at SCHED_FIFO priority 9 (perception stays at normal priority in its own process; needs CAP_SYS_NICE).",
         ),
-        replay: Path | None = typer.Option(
-            None,
-            "--replay",
-            metavar="DIR",
-            help="Run a campaign's episode again from its directory DIR/episodes/N (its episode.yaml); no SCENARIO or episode options then.",
-        ),
+        replay: Annotated[
+            Path | None,
+            typer.Option(
+                "--replay",
+                metavar="DIR",
+                help="Run a campaign's episode again from its directory DIR/episodes/N (its episode.yaml); no SCENARIO or episode options then.",
+            ),
+        ] = None,
     ) -> None:
         """Run SCENARIO end to end in simulation and write its episode log and report."""
         if replay is not None:
@@ -216,20 +229,20 @@ def register(app: typer.Typer) -> None:
 
 
 def _run_ros(
-    sc,
-    mode,
-    optimize,
-    seed,
-    out_dir,
-    time_budget,
-    oracle,
-    faults,
-    camera_topics,
-    record,
-    stale_cycles,
-    realtime=False,
-    calibrate=True,
-):
+    sc: Scenario,
+    mode: str | None,
+    optimize: bool | None,
+    seed: int,
+    out_dir: Path,
+    time_budget: float,
+    oracle: bool,
+    faults: str,
+    camera_topics: str | None,
+    record: Path | None,
+    stale_cycles: int,
+    realtime: bool = False,
+    calibrate: bool = True,
+) -> tuple[EpisodeResult, dict]:
     """``--ros``: the ROS composition root (:func:`autosurg.execution.ros_episode.run_ros_episode`)."""
     from autosurg.execution import SupervisorConfig
     from autosurg.execution.ros_episode import run_ros_episode
@@ -325,7 +338,7 @@ def _replay(episode_dir: Path, out: Path | None, as_json: bool) -> None:
         raise typer.Exit(EXIT_FAILED)
 
 
-def _print(result, doc: dict) -> None:
+def _print(result: EpisodeResult, doc: dict) -> None:
     from rich.console import Console
 
     con = Console()
@@ -345,7 +358,8 @@ def _print(result, doc: dict) -> None:
     for a in o.actions:
         if not a.helper:
             con.print(f"  {a.t0:7.2f}-{a.t1:7.2f} s  [{a.plan}:{a.step:>2}] {a.atom:<26} {a.status}", highlight=False)
-    for f, r in zip(o.failures, o.recoveries + [None] * len(o.failures)):
+    # padded: a failure that ended the episode has no recovery, the shorter list is meant
+    for f, r in zip(o.failures, o.recoveries + [None] * len(o.failures), strict=False):
         con.print(f"failure at {f['time']:.2f} s in {f['action']}: {f['message']}" + (" -> re-planned" if r else ""))
     from autosurg.execution.fault_summary import fault_fates
 
@@ -366,11 +380,12 @@ def _print(result, doc: dict) -> None:
         )
     lt = doc.get("link_timing")
     if lt:
-        fmt = lambda d: (
-            "n/a"
-            if d is None
-            else f"median {d['median_ms']:.2f} ms, p99 {d['p99_ms']:.2f} ms, max {d['max_ms']:.1f} ms"
-        )  # noqa: E731
+
+        def fmt(d: dict | None) -> str:
+            if d is None:
+                return "n/a"
+            return f"median {d['median_ms']:.2f} ms, p99 {d['p99_ms']:.2f} ms, max {d['max_ms']:.1f} ms"
+
         con.print(
             f"ROS link: control loop period {fmt(lt['loop_period'])}; command period {fmt(lt['command_period'])}; "
             f"reading->command {fmt(lt['reading_to_command'])}; reading transport {fmt(lt['reading_transport'])}"

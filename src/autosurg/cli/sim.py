@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Annotated
 
 import numpy as np
 import typer
@@ -54,9 +55,10 @@ def register(app: typer.Typer) -> None:
         scenario: str = typer.Argument(
             ..., metavar="SCENARIO", help="Built-in scenario name (a, b, c, complete, ...) or a YAML file."
         ),
-        snapshot: Path | None = typer.Option(
-            None, "--snapshot", metavar="OUT.png", help="Write the camera view (RGB | depth) to this PNG."
-        ),
+        snapshot: Annotated[
+            Path | None,
+            typer.Option("--snapshot", metavar="OUT.png", help="Write the camera view (RGB | depth) to this PNG."),
+        ] = None,
         steps: int | None = typer.Option(
             None,
             "--steps",
