@@ -19,7 +19,7 @@ def shaft_cloud(
     up: np.ndarray,
     rng: np.random.Generator,
     noise: float = 0.0004,
-    viewer: np.ndarray = np.array([0.0, -0.07, 0.19]),
+    viewer: tuple[float, float, float] = (0.0, -0.07, 0.19),
 ) -> np.ndarray:
     """Points on the half of a shaft cylinder (radius 4.2 mm, 60 mm from the wrist up) facing
     ``viewer``, with Gaussian depth noise along the viewing rays, plus board points."""
@@ -107,7 +107,7 @@ def test_retries_never_repeat_a_command_and_keep_clear_of_pegs(seed):
     offset = rng.uniform(-0.003, 0.003, 3)
     earlier: list[C.GraspAttempt] = []
     # moving ring: each retry sees the ring a little elsewhere (the failed close nudged it)
-    for k in range(5):
+    for _ in range(5):
         c = centre + np.r_[rng.normal(0, 0.0005, 2), 0.0]
         choice = C.choose_grasp(c, normal, pegs, None, None, offset, earlier, HOLD_ANGLE)
         if choice is None:

@@ -7,6 +7,7 @@ Sensing is the simulator's ground truth (``oracle``) to keep each test to second
 from __future__ import annotations
 
 import copy
+import itertools
 
 import numpy as np
 import pytest
@@ -161,7 +162,7 @@ def test_parallel_actions_do_not_wait_for_an_unrelated_slower_arm():
     for arm in ("psm1", "psm2"):
         mine = [a for a in acts if a.arm == arm]
         assert [a.step for a in mine] == sorted(a.step for a in mine)
-        assert all(b.t0 >= a.t1 for a, b in zip(mine, mine[1:]))
+        assert all(b.t0 >= a.t1 for a, b in itertools.pairwise(mine))
 
 
 #: The yellow ring sits on the green peg (random scenario 4, where it was seen).

@@ -32,12 +32,12 @@ def _rot_z(a: float) -> np.ndarray:
 def test_crtk_messages_match_the_crtk_definitions_and_round_trip():
     from io import BytesIO
 
-    O = message_class("crtk_msgs/OperatingState")
-    assert O._type == "crtk_msgs/OperatingState" and O._md5sum == CRTK_OPERATING_STATE_MD5
-    m = O(state="ENABLED", is_homed=True, is_busy=False)
+    OpState = message_class("crtk_msgs/OperatingState")
+    assert OpState._type == "crtk_msgs/OperatingState" and OpState._md5sum == CRTK_OPERATING_STATE_MD5
+    m = OpState(state="ENABLED", is_homed=True, is_busy=False)
     buf = BytesIO()
     m.serialize(buf)
-    back = O().deserialize(buf.getvalue())
+    back = OpState().deserialize(buf.getvalue())
     assert (back.state, back.is_homed, back.is_busy) == ("ENABLED", True, False)
     S = message_class("crtk_msgs/StringStamped")
     assert [f for f in S.__slots__] == ["header", "string"]
