@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -54,7 +55,7 @@ from .corrections import (
     rate_limited,
     shifted,
 )
-from .executors import JawExecutor, LineExecutor, MotionExecutor, Sequence
+from .executors import Executor, JawExecutor, LineExecutor, MotionExecutor, Sequence
 
 #: Lift of a released tool before it returns home (m); with no timing, the durations of the
 #: lift and of the return (s).
@@ -131,6 +132,15 @@ def handover_standoff(T_grasp: np.ndarray, distance: float = HANDOVER_STANDOFF) 
     return T
 
 
+@dataclass
+class _HandoverGrasp:
+    """Where the free arm of a hand-over grasps, T_world_tip (4, 4), and whether that is
+    final (the ring seen since it arrived, or the wait for a frame over)."""
+
+    T: np.ndarray
+    final: bool = False
+
+
 class ActionRun:
     """An action in progress.
 
@@ -164,8 +174,6 @@ class ActionRun:
         self.retreated = False
         self.done = False
         self.ended_at: float | None = None  # when the executors finished
-        self.record: Any = None
-        self.helper_record: Any = None
 
     def tick(self, t: float, dt: float, sup: Any) -> Failure | None:
         """One control cycle; sets ``done`` when the action has ended well."""
@@ -192,12 +200,13 @@ class ActionRun:
                 f"no camera frame in the {FRAME_WAIT_S:g} s after {self.action.atom} to check its outcome.",
                 t,
             )
-        final = self.retreat is None or self.retreated
+        retreat = self.retreat
+        final = retreat is None or self.retreated
         verdict = self.finish(final) if self.finish is not None else None
-        if verdict == UNDECIDED and not final:
+        if verdict == UNDECIDED and retreat is not None and not self.retreated:
             # not seen where it should be yet (the tool may hide it, the ring may still slide):
             # go home first and look again
-            self.executors, self.retreated, self.ended_at = [self.retreat()], True, None
+            self.executors, self.retreated, self.ended_at = [retreat()], True, None
             return None
         self.done = True
         return None if verdict == UNDECIDED else verdict
@@ -217,7 +226,8 @@ class OnlineCorrection:
 
     def __init__(self, sup: Any, arm: str, attempt: GraspAttempt) -> None:
         self.sup, self.arm, self.attempt = sup, arm, attempt
-        self.seen_t, self.wanted, self.settled, self.tries = -math.inf, None, False, 0
+        self.seen_t, self.settled, self.tries = -math.inf, False, 0
+        self.wanted: np.ndarray | None = None  # the offset (3,) the last sighting asks for
 
     def __call__(self, T: np.ndarray) -> np.ndarray:
         sup, attempt = self.sup, self.attempt
@@ -273,7 +283,7 @@ class ActionBuilder:
                 return Failure("ring_fallen", act.atom, f"{arm_name} does not hold the {ring} ring.", t)
             T_tip_ring = sa.T_tip_ring[arm_name]
             timing = self.sup.timing.get(arm_name)
-            ex = LineExecutor(
+            ex: Executor = LineExecutor(
                 self.sup.arms[arm_name],
                 lambda: extraction_target(sa.arms[arm_name].tip, T_tip_ring),
                 None if timing is not None else EXTRACT_S,
@@ -459,7 +469,7 @@ class ActionBuilder:
         }
         tight = beside | ({on} if on else set())
         if tight and p[2] < PEG_HEIGHT:
-            ex = approach_beside_peg(
+            ex: Executor = approach_beside_peg(
                 sup.arms[arm_name],
                 sup.dmps[arm_name]["move_ring"],
                 goal,
@@ -543,7 +553,7 @@ class ActionBuilder:
             act.atom,
             timing=sup.timing.get(main),
         )
-        state = {"T": T_free, "final": False}
+        state = _HandoverGrasp(T_free)
         # a hand-over grasp that failed before: the free arm's approach is corrected online and
         # lowered after jaws that closed on nothing; it is not turned to another point of the
         # ring (HANDOVER_TURN: turning it made the free arm's joints jump, in a-transfer 24
@@ -577,24 +587,24 @@ class ActionBuilder:
         def arrived() -> bool:
             # once the ring has arrived, grasp where a frame taken since shows it, opposite
             # the main arm's jaws (or, with no such frame in time, where it was meant to be)
-            if ex_main.status == "done" and not state["final"]:
+            if ex_main.status == "done" and not state.final:
                 s = sa.rings.get(ring)
                 seen = s is not None and sa.visible(ring) and s.time >= ex_main.done_at
                 if seen or sup.clock.time - ex_main.done_at > HANDOVER_FRAME_WAIT_S:
-                    T = opposite_grasp(s.transform(), sa.arms[main].tip, turn=turn) if seen else state["T"]
+                    T = opposite_grasp(s.transform(), sa.arms[main].tip, turn=turn) if seen else state.T
                     T[:3, 3] += lower * T[:3, 2]  # tool z is the approach: lower along it
                     sup.log.write(
                         "target",
                         sup.clock.time,
                         atom=f"{free} to the hand-over ({act.atom})",
                         ring_seen=seen,
-                        correction_mm=round(float(np.linalg.norm(T[:3, 3] - state["T"][:3, 3])) * 1000, 2),
+                        correction_mm=round(float(np.linalg.norm(T[:3, 3] - state.T[:3, 3])) * 1000, 2),
                         grasp_point_mm=[round(float(v) * 1000, 2) for v in T[:3, 3]],
                         turn_deg=round(math.degrees(turn), 1),
                         lowered_mm=round(lower * 1000, 2),
                         attempt=len(earlier) + 1,
                     )
-                    state["T"], state["final"] = T, True
+                    state.T, state.final = T, True
                     Tr = s.transform() if seen else T_ring_planned
                     attempt.centre, attempt.normal = Tr[:3, 3].copy(), Tr[:3, 2].copy()
                     if earlier:
@@ -627,7 +637,7 @@ class ActionBuilder:
                         )
                 else:
                     sup.request_frame(sup.clock.time)
-            return state["final"]
+            return state.final
 
         wait_at = handover_standoff(T_free)
 
@@ -637,7 +647,7 @@ class ActionBuilder:
             # descent's line takes up the correction to where the ring is seen, so the
             # waiting pose does not jump with it
             if arrived():
-                online(state["T"])  # the tool offset is measured while the free arm waits near the ring
+                online(state.T)  # the tool offset is measured while the free arm waits near the ring
             return wait_at
 
         timing = sup.timing.get(free)
@@ -652,7 +662,7 @@ class ActionBuilder:
         )
         ex_descend = LineExecutor(
             sup.arms[free],
-            lambda: online(state["T"]),
+            lambda: online(state.T),
             None if timing is not None else HANDOVER_DESCENT_S,
             f"{free} descends to the ring",
             timing=timing,

@@ -11,9 +11,10 @@ from __future__ import annotations
 import tempfile
 import time
 from collections.abc import Callable
+from collections.abc import Set as AbstractSet
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -24,6 +25,9 @@ from .instrument import INSTRUMENT_PEG_CLEARANCE, instrument_clear
 from .log import EpisodeLog
 from .monitor import GroundTruthMonitor
 from .supervisor import Outcome, Supervisor, SupervisorConfig
+
+if TYPE_CHECKING:
+    from .sensing import Sensor
 
 _LIBRARIES: dict[int, Any] = {}
 #: Margin (m) of the obstacle around a peg whose ring is to be grasped, a dynamic potential
@@ -76,7 +80,9 @@ def load_gestures(gestures: Any) -> Any:
     return GestureLibrary.load(path).check_complete(str(path))
 
 
-def peg_obstacles(pegs: dict, exclude: set = frozenset(), tight: set = frozenset()) -> list:
+def peg_obstacles(
+    pegs: dict[str, tuple[float, float]], exclude: AbstractSet[str] = frozenset(), tight: AbstractSet[str] = frozenset()
+) -> list:
     """The DMPs' obstacles (:func:`autosurg.motion.pegs_as_obstacles`): one per peg
     ``{name: (x, y)}``, ``exclude`` left out (the target peg of a placement), ``tight`` with
     :data:`TIGHT_PEG_MARGIN` and a dynamic potential (the peg a ring to grasp sits on)."""
@@ -426,6 +432,7 @@ def prepare_episode(
     )
     log = EpisodeLog(out / "episode.jsonl" if out else None)
     camera = world.camera(backend=camera_backend)
+    sensor: Sensor
     if oracle:
         from .sensing import OracleSensor
 

@@ -19,7 +19,11 @@ class RunFailure(AutosurgError):
     ----------
     kind : short tag for the log: ``no_frame``, ``inconsistent_facts``, ``time_budget``, ...
     message : one sentence for the human supervisor
+
+    ``stop`` is how the episode it ends stopped (``Outcome.stop``; a subclass names its own).
     """
+
+    stop = "runtime_failure"
 
     def __init__(self, kind: str, message: str) -> None:
         super().__init__(message)
@@ -28,6 +32,8 @@ class RunFailure(AutosurgError):
 
 class BudgetExceeded(RunFailure):
     """The episode's time budget ran out (checked at every control cycle)."""
+
+    stop = "time_budget"
 
     def __init__(self, budget_s: float) -> None:
         super().__init__("time_budget", f"the episode exceeded its {budget_s:g} s time budget.")

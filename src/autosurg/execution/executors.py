@@ -14,7 +14,7 @@ import copy
 import math
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -54,7 +54,27 @@ def pose_error(T_a: np.ndarray, T_b: np.ndarray) -> tuple[float, float]:
     return dp, float(math.acos(min(1.0, max(-1.0, c))))
 
 
+class Executor(Protocol):
+    """What the scheduler and an action run drive: ticked every control cycle until it is
+    done or failed (``failure`` says why), its tool-tip path still to come (n, 3) for the
+    clearance checks (``moves``: False when the tip stays where it is), and the take-over of
+    a moving arm from a cut-short motion's last command (:meth:`_Base.start_from`)."""
+
+    status: str
+    failure: str
+    moves: bool
+
+    def tick(self, t: float, dt: float) -> str: ...
+
+    def predicted_path(self) -> np.ndarray: ...
+
+    def start_from(self, T: np.ndarray) -> None: ...
+
+
 class _Base:
+    #: whether the executor moves the tool tip (the clearance checks compare only motions)
+    moves = True
+
     def __init__(self, arm: Any, label: str) -> None:
         self.arm = arm
         self.label = label
@@ -128,7 +148,9 @@ class MotionExecutor(_Base):
         self.law: Any = None
         self._law_goal: np.ndarray | None = None
         self._settle_from = 0.0
-        self._closing: tuple | None = None  # (t0, T0, q0, duration) of a closing line
+        self._closing: tuple[float, np.ndarray, np.ndarray, float] | None = (
+            None  # (t0, T0, q0, duration) of a closing line
+        )
 
     def _begin(self, t: float, goal_T: np.ndarray) -> None:
         self.t0 = t
@@ -140,10 +162,17 @@ class MotionExecutor(_Base):
             # the DMP's own budget (3 tau) in the law's time, plus the time to catch up
             self.dmp.time_budget = 3.0 * max(self.law.duration, self.timing.limits.min_duration) + SETTLE_BUDGET
 
+    @property
+    def _target(self) -> np.ndarray:
+        """The goal (4, 4) the gesture servos to, set at its first tick (every caller runs after it)."""
+        if self.goal_T is None:
+            raise RuntimeError(f"{self.label}: the gesture has no goal before its first tick.")
+        return self.goal_T
+
     def _retime(self, rate0: float | None) -> None:
         tr = self.dmp.predict()
         self.law = self.timing.law(tr.t, tr.position, tr.quaternion, rate0)
-        self._law_goal = self.goal_T.copy()
+        self._law_goal = self._target.copy()
         self.dmp.set_tau(1.0 / self.law.rate_at(self.dmp.u))
 
     def predicted_path(self) -> np.ndarray:
@@ -166,11 +195,11 @@ class MotionExecutor(_Base):
         goal_T = self.goal_fn()
         if self.t0 is None:
             self._begin(t, goal_T)
-        if np.linalg.norm(goal_T[:3, 3] - self.goal_T[:3, 3]) > 2e-4 or pose_error(goal_T, self.goal_T)[1] > 1e-3:
+        if np.linalg.norm(goal_T[:3, 3] - self._target[:3, 3]) > 2e-4 or pose_error(goal_T, self._target)[1] > 1e-3:
             self.goal_T = goal_T
             self.dmp.set_goal(pose_of(goal_T, self.dmp.q))
             self._settle_from = t  # a goal moved after the primitive ended gets its own settling time
-            if self.law is not None and self.dmp.status == "running":
+            if self.law is not None and self._law_goal is not None and self.dmp.status == "running":
                 moved, turned = pose_error(goal_T, self._law_goal)
                 if moved > RETIME_DISTANCE or turned > RETIME_ANGLE:
                     self._retime(1.0 / self.dmp.tau)
@@ -187,7 +216,7 @@ class MotionExecutor(_Base):
         if not self._servo(T):
             return self.status
         if self.ended_at is not None and (self.goal_final is None or self.goal_final()):
-            dp, da = pose_error(self.arm.measured_pose().as_matrix(), self.goal_T)
+            dp, da = pose_error(self.arm.measured_pose().as_matrix(), self._target)
             settle = SETTLE_BUDGET + (self._closing[3] if self._closing is not None else 0.0)
             if (dp < POSITION_TOLERANCE and da < ANGLE_TOLERANCE) or t - max(self.ended_at, self._settle_from) > settle:
                 self.status, self.done_at = "done", t
@@ -198,20 +227,21 @@ class MotionExecutor(_Base):
         potential, say) closes the gap on a minimum-jerk line the arm can follow, not in
         one jump."""
         T_end = Pose(res.position, res.quaternion).as_matrix()
-        dp, da = pose_error(T_end, self.goal_T)
+        dp, da = pose_error(T_end, self._target)
         if dp <= POSITION_TOLERANCE and da <= ANGLE_TOLERANCE:
             return
-        duration = self.timing.line_duration(T_end, self.goal_T) if self.timing is not None else CLOSING_S
+        duration = self.timing.line_duration(T_end, self._target) if self.timing is not None else CLOSING_S
         q0 = Pose.from_matrix(T_end).quaternion
         self._closing = (t, T_end, q0, duration)
 
     def _closing_pose(self, t: float) -> np.ndarray:
+        goal_T = self._target
         if self._closing is None:
-            return self.goal_T
+            return goal_T
         t0, T0, q0, duration = self._closing
         s = min_jerk((t - t0) / duration)
-        q1 = pose_of(self.goal_T, q0).quaternion  # the goal may still move: close on where it is now
-        return Pose((1 - s) * T0[:3, 3] + s * self.goal_T[:3, 3], slerp(q0, q1, s)).as_matrix()
+        q1 = pose_of(goal_T, q0).quaternion  # the goal may still move: close on where it is now
+        return Pose((1 - s) * T0[:3, 3] + s * goal_T[:3, 3], slerp(q0, q1, s)).as_matrix()
 
 
 def min_jerk(u: float) -> float:
@@ -241,7 +271,9 @@ class LineExecutor(_Base):
         #: with ``follow``, a callable goal's position is read again every cycle (an online
         #: correction moves it slowly, rate-limited); the orientation stays the first one's
         self.follow = bool(follow) and callable(goal)
-        self.T1: np.ndarray | None = None
+        self.T1: np.ndarray | None = None  # the goal, from the first tick (its position followed with ``follow``)
+        #: (t0, T0, q0, q1, duration) of the line, set at the first tick
+        self._line: tuple[float, np.ndarray, np.ndarray, np.ndarray, float] | None = None
 
     def _goal(self) -> np.ndarray:
         return self.goal() if callable(self.goal) else self.goal
@@ -264,26 +296,28 @@ class LineExecutor(_Base):
     def tick(self, t: float, dt: float) -> str:
         if self.status != "running":
             return self.status
-        if self.t0 is None:
+        if self._line is None:
             self.t0 = t
-            self.T0 = self.commanded_start()
-            self.T1 = self._goal()
-            if self.duration is None:
-                self.duration = self.timing.line_duration(self.T0, self.T1)
-            q0 = Pose.from_matrix(self.T0).quaternion
-            q1 = pose_of(self.T1, q0).quaternion
-            self.q0, self.q1 = q0, q1
-        elif self.follow:
+            T0, T1 = self.commanded_start(), self._goal()
+            duration = self.duration if self.duration is not None else self.timing.line_duration(T0, T1)
+            self.duration, self.T1 = duration, T1
+            q0 = Pose.from_matrix(T0).quaternion
+            self._line = (t, T0, q0, pose_of(T1, q0).quaternion, duration)
+        elif self.T1 is None:  # set with the line at the first tick
+            raise RuntimeError(f"{self.label}: the line has no goal.")
+        elif self.follow:  # one goal call per cycle: an online correction moves it at a bounded rate
             self.T1 = np.array(self.T1, float)
             self.T1[:3, 3] = self._goal()[:3, 3]
-        s = min_jerk((t - self.t0 + dt) / self.duration)
-        p = (1 - s) * self.T0[:3, 3] + s * self.T1[:3, 3]
-        q = slerp(self.q0, self.q1, s)
+        t0, T0, q0, q1, duration = self._line
+        T1 = self.T1
+        s = min_jerk((t - t0 + dt) / duration)
+        p = (1 - s) * T0[:3, 3] + s * T1[:3, 3]
+        q = slerp(q0, q1, s)
         if not self._servo(Pose(p, q).as_matrix()):
             return self.status
-        if t - self.t0 + dt >= self.duration:
-            dp, _ = pose_error(self.arm.measured_pose().as_matrix(), self.T1)
-            if dp < 3 * POSITION_TOLERANCE or t - self.t0 > self.duration + SETTLE_BUDGET:
+        if t - t0 + dt >= duration:
+            dp, _ = pose_error(self.arm.measured_pose().as_matrix(), T1)
+            if dp < 3 * POSITION_TOLERANCE or t - t0 > duration + SETTLE_BUDGET:
                 self.status = "done"
         return self.status
 
@@ -300,7 +334,7 @@ class JawExecutor(_Base):
     def __init__(self, arm: Any, close: bool, label: str, budget: float = 0.6, until: float | None = None) -> None:
         super().__init__(arm, label)
         self.close, self.budget, self.until = close, budget, until
-        self._last = None
+        self._last: float | None = None
         self._still = 0
 
     def predicted_path(self) -> np.ndarray:
@@ -332,6 +366,8 @@ class Sequence:
 
     def __init__(self, parts: list, on_done: dict[int, Callable[[], None]] | None = None) -> None:
         self.parts, self.on_done = parts, on_done or {}
+        #: a sequence counts as a motion (its jaw parts hold the tip where its motions leave it)
+        self.moves = True
         self.i = 0
         self.status = "running"
         self.failure = ""
@@ -339,7 +375,7 @@ class Sequence:
     def start_from(self, T: np.ndarray) -> None:
         """Take over a moving arm (:meth:`_Base.start_from`): the first part starts from ``T``
         when it moves the tool; a jaw first holds the last command, so the arm comes to rest."""
-        if self.i == 0 and getattr(self.parts[0], "moves", True):
+        if self.i == 0 and self.parts[0].moves:
             self.parts[0].start_from(T)
 
     @property
@@ -388,10 +424,10 @@ class TrackedArm:
         self.servo_time = 0.0
         self.last_command: np.ndarray | None = None
 
-    def measured_pose(self):
+    def measured_pose(self) -> Pose:
         return self._arm.measured_pose()
 
-    def servo_pose(self, pose) -> None:
+    def servo_pose(self, pose: Pose) -> None:
         t0 = time.perf_counter()
         try:
             self._arm.servo_pose(pose)
@@ -412,6 +448,7 @@ class TrackedArm:
 
 
 __all__ = [
+    "Executor",
     "JawExecutor",
     "LineExecutor",
     "MotionExecutor",

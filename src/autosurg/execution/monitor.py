@@ -12,13 +12,16 @@ the 4.2 mm shaft or the 3.5 mm wrist brushes is a contact, as it is in the physi
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from autosurg.world import ARMS
 
 from .log import EpisodeLog
+
+if TYPE_CHECKING:
+    from .supervisor import Supervisor
 
 #: The instrument touches a peg when its geoms come closer than this to the peg's surface
 #: (m): MuJoCo's soft contacts let touching bodies sit a few micrometres apart or inside
@@ -83,7 +86,9 @@ class GroundTruthMonitor:
             T[:3, 3] += world.errors.arms[a].rcm_offset
             self._true_rcm[a] = T
 
-    def __call__(self, sup: Any) -> None:
+    def __call__(self, sup: Supervisor | None) -> None:
+        """One control cycle's measurements; ``sup`` the supervisor that runs the cycle
+        (None: the world is watched outside an episode, which has no start-up phase)."""
         w = self.world
         tips = {a: w.tool_tip(a) for a in ARMS}
         self.min_tip_distance = min(
@@ -96,7 +101,7 @@ class GroundTruthMonitor:
                 self.joint_violations += 1
             # observers run after the cycle's commands: a set-point more than one control
             # step of the speed limits behind the command will be clipped
-            starting = bool(getattr(sup, "starting_up", False))
+            starting = sup is not None and sup.starting_up
             if np.any(np.abs(q - st.q_set) > self.speed_step + 1e-12):
                 if starting:
                     self.startup_rate_limited_cycles += 1
@@ -119,13 +124,12 @@ class GroundTruthMonitor:
             for peg in self._pegs:
                 d = w.instrument_peg_distance(a, peg, CLEARANCE_RANGE)
                 self.min_peg_clearance = min(self.min_peg_clearance, d)
-                if d < PEG_CONTACT:
-                    if (
-                        not self.peg_contacts
-                        or self.peg_contacts[-1][1:] != (a, peg)
-                        or w.time - self.peg_contacts[-1][0] > 0.2
-                    ):
-                        self.peg_contacts.append((round(w.time, 3), a, peg))
+                if d < PEG_CONTACT and (
+                    not self.peg_contacts
+                    or self.peg_contacts[-1][1:] != (a, peg)
+                    or w.time - self.peg_contacts[-1][0] > 0.2
+                ):
+                    self.peg_contacts.append((round(w.time, 3), a, peg))
         log = w.faults.log
         while self._faults_seen < len(log):
             r = log[self._faults_seen]

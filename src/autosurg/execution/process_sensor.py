@@ -12,10 +12,13 @@ as :class:`CameraSensor` (the instrument's cloud included, for the online correc
 
 from __future__ import annotations
 
+import contextlib
 import time
 from typing import Any
 
 import numpy as np
+
+from autosurg.awareness import RingSighting
 
 
 class _FrameCamera:
@@ -85,9 +88,9 @@ class ProcessSensor:
         self._proc.start()
         self._ready = False
         self.last_rgb: np.ndarray | None = None
-        self.last_cloud = None
+        self.last_cloud: tuple[np.ndarray, np.ndarray, float] | None = None
         self.last_status = ""
-        self.frames = self.dropped = self.refused = 0
+        self.frames, self.dropped, self.refused = 0, 0, 0
         self.time_s = 0.0
         self._pegs: dict = {}
 
@@ -97,14 +100,14 @@ class ProcessSensor:
             self._ready = self._conn.recv() == "ready"
         return self._ready
 
-    def sense(self, t: float) -> dict | None:
+    def sense(self, t: float) -> dict[str, RingSighting | None] | None:
         """As :meth:`.sensing.CameraSensor.sense`."""
         if self.clock is None:
             return self._sense(t)
         with self.clock.paused():
             return self._sense(t)
 
-    def _sense(self, t: float) -> dict | None:
+    def _sense(self, t: float) -> dict[str, RingSighting | None] | None:
         t0 = time.perf_counter()
         try:
             if not self.wait_ready():
@@ -130,10 +133,8 @@ class ProcessSensor:
         return self.last_rgb
 
     def close(self) -> None:
-        try:
+        with contextlib.suppress(OSError):  # the worker is gone already (BrokenPipeError is an OSError)
             self._conn.send(None)
-        except (OSError, BrokenPipeError):
-            pass
         self._proc.join(timeout=3.0)
         if self._proc.is_alive():
             self._proc.terminate()

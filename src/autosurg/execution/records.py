@@ -1,16 +1,20 @@
 """What the supervisor is configured with and what it records: config, action records,
-the outcome of an episode, and each action's reason in words."""
+the outcome of an episode, the recorder that stamps actions into it, and each action's
+reason in words."""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from autosurg.world import InputError
 from autosurg.world.scenario import MODES
+
+if TYPE_CHECKING:
+    from .log import EpisodeLog
 
 #: How an episode can end (``Outcome.stop``).
 STOPS = (
@@ -131,6 +135,70 @@ class Outcome:
     startup_s: float = 0.0  # simulated time of that start-up phase
 
 
+class ActionRecorder:
+    """Stamps actions into an episode's timeline (``Outcome.actions``) and its log.
+
+    :meth:`start` opens the record of a planned action (``action_start`` logged, with why the
+    planner chose it), :meth:`start_helper` the one of a hand-over's free arm; :meth:`end`
+    stamps when it ended (``action_end``), once: a record already ended, or None, is left
+    alone, so every path that stops an action may end it. ``under_way`` are the records
+    started and not ended, oldest first.
+    """
+
+    def __init__(self, out: Outcome, log: EpisodeLog) -> None:
+        self._out, self._log = out, log
+        self._open: list[ActionRecord] = []
+
+    @property
+    def under_way(self) -> list[ActionRecord]:
+        return list(self._open)
+
+    def start(self, action: Any, plan: int, step: int, t: float) -> ActionRecord:
+        """Open the record of planned ``action`` (a ``reasoning.Action``) of plan version
+        ``plan`` at its ``step``, started at ``t`` (s)."""
+        rec = ActionRecord(plan, step, action.arm, action.atom, t, why=action_why(action))
+        self._out.actions.append(rec)
+        self._open.append(rec)
+        self._log.write(
+            "action_start",
+            t,
+            plan=plan,
+            step=step,
+            arm=action.arm,
+            atom=action.atom,
+            why=rec.why,
+            enabled_by=list(action.enabled_by),
+            achieves=list(action.achieves),
+            ends=list(action.ends),
+        )
+        return rec
+
+    def start_helper(self, plan: int, step: int, arm: str, atom: str, t: float) -> ActionRecord:
+        """Open the record of the free arm's approach at the hand-over of planned ``atom``
+        (not logged: the planned action's start says it)."""
+        rec = ActionRecord(plan, step, arm, f"approach ring at hand-over ({atom})", t, helper=True)
+        self._out.actions.append(rec)
+        self._open.append(rec)
+        return rec
+
+    def end(self, rec: ActionRecord | None, status: str, t: float) -> None:
+        """Stamp ``rec``'s end at ``t`` (s) with ``status`` (done, failed, stopped) and log it."""
+        if rec is None or rec not in self._open:
+            return
+        self._open.remove(rec)
+        rec.t1, rec.status = t, status
+        self._log.write(
+            "action_end",
+            t,
+            plan=rec.plan,
+            step=rec.step,
+            arm=rec.arm,
+            atom=rec.atom,
+            status=status,
+            helper=rec.helper,
+        )
+
+
 def _is_goal(fact: str) -> bool:
     args = fact[fact.find("(") + 1 : -1].split(",")
     return fact.startswith("on(") and len(args) == 4 and args[1] == args[3]
@@ -152,4 +220,4 @@ def action_why(action: Any) -> str:
     return text + "."
 
 
-__all__ = ["ActionRecord", "Outcome", "STOPS", "SupervisorConfig", "action_why"]
+__all__ = ["ActionRecord", "ActionRecorder", "Outcome", "STOPS", "SupervisorConfig", "action_why"]

@@ -28,8 +28,9 @@ import math
 import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, ParamSpec, TypeVar
 
 import numpy as np
 
@@ -49,11 +50,14 @@ from .errors import RunFailure
 from .log import EpisodeLog
 from .supervisor import Supervisor, SupervisorConfig
 
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
 
-def _as_run_failure(fn):
+
+def _as_run_failure(fn: Callable[_P, _R]) -> Callable[_P, _R]:
     from autosurg.ros import RosError
 
-    def call(*args, **kwargs):
+    def call(*args: _P.args, **kwargs: _P.kwargs) -> _R:
         try:
             return fn(*args, **kwargs)
         except RosError as exc:
@@ -150,7 +154,10 @@ def link_timing(clock: Any, arms: dict[str, Any], watchdog: Any, sensor_time: fl
         "perception_wall_s": round(sensor_time, 3),
         "paused_for_perception": {"count": len(clock.pauses), "total_s": round(paused, 3)},
     }
-    periods, latency, delay, gaps = [], [], [], 0
+    periods: list[float] = []
+    latency: list[float] = []
+    delay: list[float] = []
+    gaps = 0
     for a in arms.values():
         ct = np.asarray(a.stats.command_times)
         d = np.diff(ct)
@@ -356,6 +363,7 @@ def run_ros_episode(
                 "failure", clock.time, plan=0, kind=startup_failure.kind, action="", message=startup_failure.message
             )
         else:
+            assert sensor is not None  # made whenever the start-up went well (above)
             sup = Supervisor(
                 arms,
                 clock,

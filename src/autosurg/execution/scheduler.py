@@ -50,12 +50,16 @@ RECHECK_CYCLES = 4
 
 @dataclass
 class _Slot:
-    """One planned action: its index in the plan, the actions it waits for, its run."""
+    """One planned action: its index in the plan, the actions it waits for, its run (built
+    when it may start; kept while it waits for clearance), and, once it started, its record
+    and the hand-over's free arm's (:meth:`.supervisor.Supervisor.start_action`)."""
 
     index: int
     action: Any
     deps: set[int]
     run: ActionRun | None = None
+    record: ActionRecord | None = None
+    helper_record: ActionRecord | None = None
     state: str = "pending"  # pending, running, done
     t0: float = 0.0
     blocked: bool = False
@@ -194,7 +198,7 @@ class PlanRun:
     def __post_init__(self) -> None:
         acts = list(self.result.actions)
         deps = dependencies(acts, self.sup.config.mode, self.facts)
-        self.slots = [_Slot(i, a, d) for i, (a, d) in enumerate(zip(acts, deps))]
+        self.slots = [_Slot(i, a, d) for i, (a, d) in enumerate(zip(acts, deps, strict=True))]
         self.watch = SceneWatch.of(self.sup.sa) if self.sup.sa is not None else None
 
     def _touched_rings(self) -> set[str]:
@@ -251,12 +255,12 @@ class PlanRun:
     def _tick_running(self, t: float, dt: float) -> Failure | None:
         sup = self.sup
         for slot in self.slots:
-            if slot.state != "running":
-                continue
             run = slot.run
+            if slot.state != "running" or run is None:  # a running slot always has its run
+                continue
             failure = run.tick(t, dt, sup)
             if run.helper is not None and run.helper.status == "done":
-                sup._close(run.helper_record, "done")
+                sup.close_action(slot.helper_record, "done")
             if failure is None and not run.done and t - slot.t0 > sup.config.step_budget:
                 failure = Failure(
                     "timeout", slot.action.atom, f"the action did not finish within {sup.config.step_budget:g} s.", t
@@ -265,9 +269,9 @@ class PlanRun:
                 return self._fail(failure, slot)
             if run.done:
                 slot.state = "done"
-                sup._close(run.record, "done")
+                sup.close_action(slot.record, "done")
                 if run.retreat is not None and not run.retreated:
-                    self._queue_retreat(slot, run)
+                    self._queue_retreat(slot, run.retreat)
         return None
 
     # ------------------------------------------------------------------ starting actions
@@ -287,10 +291,10 @@ class PlanRun:
                 continue
             run = slot.run if slot.run is not None else sup._builder.make(slot.action)
             if isinstance(run, Failure):  # it cannot start: logged as started and failed at once
-                sup._close(sup._open_action(slot.action, slot.step), "failed")
+                sup.close_action(sup.open_action(slot.action, slot.step), "failed")
                 return self._fail(run, None)
             arms = _executor_arms(run)
-            moving = {a: [ex for ex in exs if getattr(ex, "moves", True)] for a, exs in arms.items()}
+            moving = {a: [ex for ex in exs if ex.moves] for a, exs in arms.items()}
             if not self._clear(moving, slot.step, exclude=set(arms)):
                 if not slot.blocked:
                     sup.log.write(
@@ -309,7 +313,7 @@ class PlanRun:
                         ex.start_from(commanded)
             slot.blocked = False
             slot.run, slot.state, slot.t0 = run, "running", t
-            sup._start(run, slot.step)
+            slot.record, slot.helper_record = sup.start_action(run, slot.step)
             failure = run.tick(t, dt, sup)
             if failure is not None:
                 return self._fail(failure, slot)
@@ -340,21 +344,21 @@ class PlanRun:
         ``step`` and (with ``retreats``) its retreat, running or waiting to start."""
         out = []
         for slot in self.slots:
-            if slot.state == "running" and slot.step != step:
+            if slot.state == "running" and slot.step != step and slot.run is not None:
                 for ex in _executor_arms(slot.run).get(arm, []):
-                    if ex.status == "running" and getattr(ex, "moves", True):
+                    if ex.status == "running" and ex.moves:
                         out.append(ex.predicted_path())
         if retreats:
             out += self.sup.retreats.remaining(arm)
         return out
 
     # ------------------------------------------------------------------ retreats
-    def _queue_retreat(self, slot: _Slot, run: ActionRun) -> None:
+    def _queue_retreat(self, slot: _Slot, retreat: Callable[[], Any]) -> None:
         arm = slot.action.arm
         nxt = next((s for s in self.slots if s.state == "pending" and arm in _plan_arms(s.action)), None)
         if nxt is not None and self._ready(nxt):
             return  # the arm's next action starts now: no point going home first
-        self.sup.retreats.queue(arm, slot.step, slot.action.atom, run.retreat())
+        self.sup.retreats.queue(arm, slot.step, slot.action.atom, retreat())
 
     # ------------------------------------------------------------------ failures
     def _fail(self, failure: Failure, failed: _Slot | None) -> Failure:
@@ -362,10 +366,10 @@ class PlanRun:
         for slot in self.slots:
             if slot.state != "running":
                 continue
-            run = slot.run
-            sup._close(run.record, "failed" if slot is failed else "stopped")
-            helper_failed = slot is failed and run.helper is not None and run.helper.status == "failed"
-            sup._close(run.helper_record, "failed" if helper_failed else "stopped")
+            sup.close_action(slot.record, "failed" if slot is failed else "stopped")
+            helper = slot.run.helper if slot.run is not None else None
+            helper_failed = slot is failed and helper is not None and helper.status == "failed"
+            sup.close_action(slot.helper_record, "failed" if helper_failed else "stopped")
             slot.state = "stopped"
         sup.retreats.cancel_all("an action failed")
         return failure

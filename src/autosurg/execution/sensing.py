@@ -10,13 +10,40 @@ pipeline would keep and quarters the cloud) and runs :class:`autosurg.perception
 from __future__ import annotations
 
 import time
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from autosurg.awareness import RingSighting
 from autosurg.perception import CameraImage
 from autosurg.world import RING_COLOURS
+
+
+class Sensor(Protocol):
+    """What the supervisor senses through: ring sightings per frame, the pegs found, the
+    counters the outcome reports, and what the corrections and the report look at.
+
+    ``camera``: the DepthCamera frames come from (None: no camera, e.g. an oracle without
+    snapshots); ``last_cloud``: the last frame's world points (N, 3), colours (N, 3) and time
+    (s), None when the sensor makes no cloud (then the instrument is not looked for).
+    """
+
+    name: str
+    camera: Any
+    last_cloud: tuple[np.ndarray, np.ndarray, float] | None
+    last_status: str
+    frames: int
+    dropped: int
+    refused: int
+    time_s: float
+
+    def sense(self, t: float) -> dict[str, RingSighting | None] | None: ...
+
+    def pegs(self) -> dict[str, tuple[float, float]]: ...
+
+    def snapshot(self) -> np.ndarray | None: ...
+
+    def close(self) -> None: ...
 
 
 class CameraSensor:
@@ -149,7 +176,7 @@ class OracleSensor:
     def __init__(self, world: Any, camera: Any | None = None) -> None:
         self.world, self.camera = world, camera
         self.last_rgb: np.ndarray | None = None
-        self.last_cloud = None  # no cloud: the instrument is not seen
+        self.last_cloud: tuple[np.ndarray, np.ndarray, float] | None = None  # no cloud: the instrument is not seen
         self.last_status = ""
         self.frames = 0
         self.dropped = 0
@@ -192,4 +219,4 @@ class OracleSensor:
             self.camera.close()
 
 
-__all__ = ["CameraSensor", "OracleSensor"]
+__all__ = ["CameraSensor", "OracleSensor", "Sensor"]

@@ -41,10 +41,12 @@ watch each cycle from outside.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import math
 from collections.abc import Callable
-from typing import Any
+from collections.abc import Set as AbstractSet
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -59,9 +61,12 @@ from .errors import BudgetExceeded, RunFailure
 from .executors import JawExecutor, TrackedArm
 from .frames import annotate_frame
 from .log import EpisodeLog
-from .records import ActionRecord, Outcome, SupervisorConfig, action_why
+from .records import ActionRecord, ActionRecorder, Outcome, SupervisorConfig
 from .scene_watch import SceneChange
 from .scheduler import PlanRun, Retreats
+
+if TYPE_CHECKING:  # the sensors import perception: the supervisor needs only their protocol
+    from .sensing import Sensor
 
 #: Downsampling of the recorded trajectories (control cycles).
 RECORD_EVERY = 2
@@ -135,7 +140,7 @@ class Supervisor:
         self,
         arms: dict[str, Any],
         clock: Any,
-        sensor: Any,
+        sensor: Sensor,
         planner: Any,
         library: Any,
         arm_sides: dict[str, str],
@@ -143,7 +148,7 @@ class Supervisor:
         log: EpisodeLog,
         reach: dict[str, Callable[[np.ndarray], bool]] | None = None,
         layout_pegs: dict[str, tuple[float, float]] | None = None,
-        obstacles: Callable[[dict, set], list] | None = None,
+        obstacles: Callable[[dict[str, tuple[float, float]], AbstractSet[str], AbstractSet[str]], list] | None = None,
         observers: tuple = (),
         timing: dict[str, Any] | None = None,
         startup: Callable[[dict[str, Any], Any], dict[str, Any] | None] | None = None,
@@ -172,6 +177,8 @@ class Supervisor:
         self.dmps = {a: {g: copy.deepcopy(library[g]) for g in library.names()} for a in ARMS}
         self.sa: Situation | None = None
         self.out = Outcome(False, "", 0.0)
+        #: The actions' records in ``out.actions`` and the log: started, under way, ended.
+        self.recorder = ActionRecorder(self.out, log)
         self.plan_version = 0
         self.homes: dict[str, np.ndarray] = {}
         self._builder = ActionBuilder(self)
@@ -179,13 +186,21 @@ class Supervisor:
         self._next_sense = 0.0
         self._last_frame = -math.inf
         self._pending_readings: dict[str, ArmReading] = {}
-        self._open: list[ActionRecord] = []  # records of actions under way
         self._t_start = 0.0
         self._deadline = math.inf
         self._traj: dict[str, list] = {"t": []}
         for a in ARMS:
             self._traj[f"{a}_measured"] = []
             self._traj[f"{a}_commanded"] = []
+
+    @property
+    def situation(self) -> Situation:
+        """The situation awareness, made from the first usable camera frame: every step of
+        the episode after the initial sensing (which ends the episode when no frame comes)
+        has it, so its absence is a programming error, not a runtime failure."""
+        if self.sa is None:
+            raise RuntimeError("the supervisor has no situation before its first usable camera frame.")
+        return self.sa
 
     # ================================================================== episode
     def run(self) -> Outcome:
@@ -232,7 +247,7 @@ class Supervisor:
                 "sense",
                 self.clock.time,
                 facts=facts.to_atoms(),
-                situation=self.sa.describe(),
+                situation=self.situation.describe(),
                 sensor=self.sensor.last_status,
             )
             result = self.planner.plan(facts, cfg.mode, cfg.optimize, cfg.plan_timeout)
@@ -289,8 +304,8 @@ class Supervisor:
                     continue
                 if missing:
                     where = "; ".join(
-                        f"the {c} ring, last seen at {np.round(self.sa.rings[c].centre[:2] * 1000, 1).tolist()} mm "
-                        f"{self.sa.unseen_for(c):.1f} s ago"
+                        f"the {c} ring, last seen at {np.round(self.situation.rings[c].centre[:2] * 1000, 1).tolist()} mm "
+                        f"{self.situation.unseen_for(c):.1f} s ago"
                         for c in missing
                     )
                     return self._finish(
@@ -301,7 +316,7 @@ class Supervisor:
                     )
                 # the planner's goal covers the rings an arm reaches (the paper's); one in view
                 # that no arm reaches and is not on its peg is still not done
-                stray = [c for c in self.sa.known_rings() if self.sa.ring_peg(c) != c]
+                stray = [c for c in self.situation.known_rings() if self.situation.ring_peg(c) != c]
                 if stray:
                     return self._finish(
                         False,
@@ -353,12 +368,12 @@ class Supervisor:
     def _abort(self, exc: RunFailure) -> Outcome:
         """A runtime failure: close the actions under way, record it, stop."""
         t = self.clock.time
-        action = self._open[0].atom if self._open else ""
-        for rec in list(self._open):
-            self._close(rec, "stopped")
+        under_way = self.recorder.under_way
+        action = under_way[0].atom if under_way else ""
+        for rec in under_way:
+            self.close_action(rec, "stopped")
         self._record_failure({"kind": exc.kind, "action": action, "message": exc.message, "time": round(t, 4)})
-        stop = getattr(exc, "stop", "time_budget" if isinstance(exc, BudgetExceeded) else "runtime_failure")
-        return self._finish(False, exc.message.rstrip("."), stop)
+        return self._finish(False, exc.message.rstrip("."), exc.stop)
 
     def _finish(self, success: bool, reason: str, stop: str) -> Outcome:
         self._stop_motion("the episode ended")
@@ -399,7 +414,7 @@ class Supervisor:
         for a, arm in self.arms.items():
             reading = ArmReading(a, arm.measured_pose().as_matrix(), arm.jaw_angle(), arm.jaw_closed)
             if self.sa is not None:
-                self.sa.update_arm(reading, t)
+                self.situation.update_arm(reading, t)
             else:
                 self._pending_readings[a] = reading
 
@@ -408,32 +423,34 @@ class Supervisor:
         ``frame_interval`` after the last frame (the camera's frame rate)."""
         self._next_sense = min(self._next_sense, max(t, self._last_frame + self.config.frame_interval))
 
-    def obstacles_except(self, exclude: set, tight: set = frozenset()) -> list:
+    def obstacles_except(self, exclude: AbstractSet[str], tight: AbstractSet[str] = frozenset()) -> list:
         """DMP obstacles: the pegs perception found and, for safety, where the layout puts a
         peg it did not find; ``exclude`` left out (the target peg of a placement), ``tight``
         kept with a small margin (the peg a ring to grasp sits on: the grasp point is
         beside it, and the approach must not cross its top)."""
         if self.obstacles is None:
             return []
-        pegs = {p: xy for p, xy in self.layout_pegs.items() if p in self.sa.pegs_not_seen}
-        pegs.update(self.sa.pegs)
+        pegs = {p: xy for p, xy in self.layout_pegs.items() if p in self.situation.pegs_not_seen}
+        pegs.update(self.situation.pegs)
         return self.obstacles(pegs, exclude, tight)
 
     def see_tool(self, arm: str, since: float) -> OffsetMeasurement | None:
         """The arm's tool offset seen in the last camera frame, if that frame was taken at or
         after ``since`` and the shaft was found in it (None otherwise)."""
-        cloud = getattr(self.sensor, "last_cloud", None)
+        cloud = self.sensor.last_cloud
         axis = self.shaft_axes.get(arm)
-        if cloud is None or axis is None or cloud[2] < since or arm not in self.sa.arms:
+        if cloud is None or axis is None or cloud[2] < since or arm not in self.situation.arms:
             return None
         try:
-            wrist, up = axis(self.sa.arms[arm].tip)
+            wrist, up = axis(self.situation.arms[arm].tip)
             others = tuple(
-                self.shaft_axes[a](self.sa.arms[a].tip) for a in self.shaft_axes if a != arm and a in self.sa.arms
+                self.shaft_axes[a](self.situation.arms[a].tip)
+                for a in self.shaft_axes
+                if a != arm and a in self.situation.arms
             )
         except InputError:
             return None
-        return instrument_offset(cloud[0], cloud[1], wrist, up, self.sa.pegs, others)
+        return instrument_offset(cloud[0], cloud[1], wrist, up, self.situation.pegs, others)
 
     def _sense(self) -> bool:
         t = self.clock.time
@@ -445,18 +462,18 @@ class Supervisor:
         if self.sa is None:
             self.sa = Situation(self.sensor.pegs(), self.arm_sides, self.reach, expected_pegs=self.layout_pegs)
             for r in self._pending_readings.values():
-                self.sa.update_arm(r, t)
-            if self.sa.pegs_not_seen:
-                missing = ", ".join(self.sa.pegs_not_seen)
+                self.situation.update_arm(r, t)
+            if self.situation.pegs_not_seen:
+                missing = ", ".join(self.situation.pegs_not_seen)
                 self.log.write(
                     "observation",
                     t,
-                    pegs_not_seen=self.sa.pegs_not_seen,
+                    pegs_not_seen=self.situation.pegs_not_seen,
                     message=f"perception did not find the peg(s) {missing}; no fact names them, so the "
                     f"planner treats them as unavailable (the motion still keeps clear of where "
                     f"the layout puts them).",
                 )
-        for ring in self.sa.update_rings(sightings, t):
+        for ring in self.situation.update_rings(sightings, t):
             self.log.write("observation", t, message=f"the {ring} ring is seen away from the jaws that held it.")
         return True
 
@@ -483,8 +500,8 @@ class Supervisor:
         between the jaws) while the situation names no ring they hold."""
         out = []
         for a, arm in self.arms.items():
-            r = self.sa.arms.get(a)
-            if r is not None and arm.jaw_closed and r.jaw >= HOLD_ANGLE and a not in self.sa.held:
+            r = self.situation.arms.get(a)
+            if r is not None and arm.jaw_closed and r.jaw >= HOLD_ANGLE and a not in self.situation.held:
                 out.append(a)
         return out
 
@@ -492,18 +509,18 @@ class Supervisor:
         """The ring ``a``'s closed jaw holds, from the last frame: the one whose core circle
         passes within GRASP_REACH of the tip, else the nearest seen off the pegs with its
         centre within :data:`HELD_MATCH` of the tip; recorded as held (None: none fits)."""
-        tip = self.sa.arms[a].tip[:3, 3]
-        taken = set(self.sa.held.values())
-        seen = [s for c, s in self.sa.rings.items() if self.sa.visible(c) and c not in taken]
+        tip = self.situation.arms[a].tip[:3, 3]
+        taken = set(self.situation.held.values())
+        seen = [s for c, s in self.situation.rings.items() if self.situation.visible(c) and c not in taken]
         best = min(seen, default=None, key=lambda s: core_circle_distance(tip, s.centre, s.normal))
         if best is not None and core_circle_distance(tip, best.centre, best.normal) < GRASP_REACH:
-            self.sa.mark_grasp(a, best.colour)
+            self.situation.mark_grasp(a, best.colour)
             return best.colour
-        off = [s for s in seen if ring_on_peg(s.centre, self.sa.pegs) is None]
+        off = [s for s in seen if ring_on_peg(s.centre, self.situation.pegs) is None]
         best = min(off, default=None, key=lambda s: float(np.linalg.norm(s.centre - tip)))
         if best is None or np.linalg.norm(best.centre - tip) > HELD_MATCH:
             return None
-        self.sa.mark_hold(a, best.colour)
+        self.situation.mark_hold(a, best.colour)
         return best.colour
 
     def _run_executor(self, ex: Any) -> bool:
@@ -536,9 +553,9 @@ class Supervisor:
             if a not in self.unidentified_holds():
                 continue
             sign = -1.0 if self.arm_sides.get(a) == "left" else 1.0
-            T = self.sa.arms[a].tip.copy()
+            T = self.situation.arms[a].tip.copy()
             T[:3, 3] = (sign * SHOW_POINT[0], SHOW_POINT[1], SHOW_POINT[2])
-            jaw_deg = round(math.degrees(self.sa.arms[a].jaw), 1)
+            jaw_deg = round(math.degrees(self.situation.arms[a].jaw), 1)
             shown = self._line(a, T, f"{a} shows its jaw to the camera")
             self._sense_until_settled()
             ring = self._identify_hold(a)
@@ -559,7 +576,7 @@ class Supervisor:
             from .executors import JawExecutor
 
             self._run_executor(JawExecutor(self.arms[a], False, f"open {a}"))
-            self.sa.mark_release(a)
+            self.situation.mark_release(a)
             if a in self.homes:
                 up = T.copy()
                 up[2, 3] += 0.02
@@ -584,7 +601,7 @@ class Supervisor:
 
     def missing_rings(self) -> list[str]:
         """Rings seen before that nobody holds and the last frame did not retrieve."""
-        return [c for c in self.sa.rings if not self.sa.visible(c) and self.sa.holder(c) is None]
+        return [c for c in self.situation.rings if not self.situation.visible(c) and self.situation.holder(c) is None]
 
     def look_for(self, rings: list[str]) -> None:
         """Move every arm whose tool stands within :data:`LOOK_CLEAR` (horizontally) of where
@@ -592,18 +609,18 @@ class Supervisor:
         until the scene is at rest; logged."""
         moved = []
         for a in self.arms:
-            tip = self.sa.arms[a].tip[:3, 3]
-            if a in self.sa.held or not any(
-                np.hypot(*(tip[:2] - self.sa.rings[c].centre[:2])) < LOOK_CLEAR for c in rings
+            tip = self.situation.arms[a].tip[:3, 3]
+            if a in self.situation.held or not any(
+                np.hypot(*(tip[:2] - self.situation.rings[c].centre[:2])) < LOOK_CLEAR for c in rings
             ):
                 continue
             sign = -1.0 if self.arm_sides.get(a) == "left" else 1.0
-            T = self.sa.arms[a].tip.copy()
+            T = self.situation.arms[a].tip.copy()
             T[:3, 3] = (sign * SHOW_POINT[0], SHOW_POINT[1], SHOW_POINT[2])
             if self._line(a, T, f"{a} moves clear of where the {', '.join(rings)} ring was seen"):
                 moved.append(a)
         self._sense_until_settled()
-        found = [c for c in rings if self.sa.visible(c)]
+        found = [c for c in rings if self.situation.visible(c)]
         self.log.write(
             "observation",
             self.clock.time,
@@ -618,8 +635,8 @@ class Supervisor:
     def _drop_point(self, sign: float, near: np.ndarray) -> np.ndarray:
         """A board point (3,) on the arm's side, near ``near`` (3,), farthest from the pegs
         and the rings seen (a released ring lands clear of them)."""
-        others = [np.array(xy, float) for xy in self.sa.pegs.values()]
-        others += [s.centre[:2] for c, s in self.sa.rings.items() if self.sa.visible(c)]
+        others = [np.array(xy, float) for xy in self.situation.pegs.values()]
+        others += [s.centre[:2] for c, s in self.situation.rings.items() if self.situation.visible(c)]
         best, best_d = np.asarray(near, float), -1.0
         for dx in (-0.015, 0.0, 0.015):
             for dy in (-0.015, 0.0, 0.015):
@@ -633,14 +650,14 @@ class Supervisor:
         """The situation's facts; facts that cannot all hold (two rings seen on one peg) are
         sensed again once, then end the episode."""
         try:
-            return self.sa.facts()
+            return self.situation.facts()
         except InconsistentFactsError as exc:
             self.log.write(
                 "observation", self.clock.time, message=f"the sensed facts cannot all hold ({exc}); sensing again."
             )
         self._sense_until_settled()
         try:
-            return self.sa.facts()
+            return self.situation.facts()
         except InconsistentFactsError as exc:
             raise RunFailure(
                 "inconsistent_facts", f"the sensed facts cannot all hold after sensing again: {exc}"
@@ -655,8 +672,12 @@ class Supervisor:
         while True:
             if self._sense():
                 frames += 1
-                now = {c: s.centre.copy() for c, s in self.sa.rings.items() if self.sa.visible(c)}
-                missing = [c for c in self.sa.rings if not self.sa.visible(c) and self.sa.holder(c) is None]
+                now = {c: s.centre.copy() for c, s in self.situation.rings.items() if self.situation.visible(c)}
+                missing = [
+                    c
+                    for c in self.situation.rings
+                    if not self.situation.visible(c) and self.situation.holder(c) is None
+                ]
                 if (
                     prev is not None
                     and frames >= 2
@@ -684,10 +705,10 @@ class Supervisor:
         if rgb is None:
             return
         t = round(self.clock.time, 3)
-        camera = getattr(self.sensor, "camera", None)
+        camera = self.sensor.camera
         if camera is not None and self.sa is not None:
             # what the supervisor believed at this moment, drawn where perception put it
-            rgb = annotate_frame(rgb, camera.intrinsics.matrix(), camera.T_world_camera, self.sa.rings, t, label)
+            rgb = annotate_frame(rgb, camera.intrinsics.matrix(), camera.T_world_camera, self.situation.rings, t, label)
         self.out.snapshots.append((t, label, rgb.copy()))
 
     def _record(self) -> None:
@@ -696,7 +717,9 @@ class Supervisor:
             return
         self._traj["t"].append(self.clock.time)
         for a, arm in self.arms.items():
-            self._traj[f"{a}_measured"].append(self.sa.arms[a].tip[:3, 3].copy() if self.sa else np.full(3, np.nan))
+            self._traj[f"{a}_measured"].append(
+                self.situation.arms[a].tip[:3, 3].copy() if self.sa else np.full(3, np.nan)
+            )
             cmd = arm.last_command
             self._traj[f"{a}_commanded"].append(cmd[:3, 3].copy() if cmd is not None else np.full(3, np.nan))
 
@@ -705,7 +728,7 @@ class Supervisor:
         grasp or a slip): harmless, and it spares the plan a release."""
         opened = []
         for a, arm in self.arms.items():
-            if arm.jaw_closed and a not in self.sa.held:
+            if arm.jaw_closed and a not in self.situation.held:
                 ex = JawExecutor(arm, False, f"open {a}")
                 while ex.tick(self.clock.time, self.clock.dt) == "running":
                     self._cycle_idle(1)
@@ -715,62 +738,31 @@ class Supervisor:
 
     def _stop_motion(self, why: str = "the supervisor stopped every motion") -> None:
         self.retreats.cancel_all(why)
-        for a, arm in self.arms.items():
-            try:
+        for arm in self.arms.values():
+            with contextlib.suppress(InputError):  # the measured pose refused (at a limit): nothing safer to command
                 arm.servo_pose(arm.measured_pose())
-            except InputError:
-                pass
 
     # ================================================================== acting
-    def _open_action(self, act: Any, step: int) -> ActionRecord:
-        """Record and log a planned action's start now (closed by :meth:`_close`)."""
-        t = self.clock.time
-        rec = ActionRecord(self.plan_version, step, act.arm, act.atom, t, why=action_why(act))
-        self.out.actions.append(rec)
-        self._open.append(rec)
-        self.log.write(
-            "action_start",
-            t,
-            plan=self.plan_version,
-            step=step,
-            arm=act.arm,
-            atom=act.atom,
-            why=rec.why,
-            enabled_by=list(act.enabled_by),
-            achieves=list(act.achieves),
-            ends=list(act.ends),
-        )
-        return rec
+    def open_action(self, act: Any, step: int) -> ActionRecord:
+        """Record and log planned action ``act``'s start now (ended by :meth:`close_action`)."""
+        return self.recorder.start(act, self.plan_version, step, self.clock.time)
 
-    def _start(self, run: ActionRun, step: int) -> None:
+    def start_action(self, run: ActionRun, step: int) -> tuple[ActionRecord, ActionRecord | None]:
+        """A planned action starts now (the console is told first): its record and, at a
+        hand-over, the free arm's (None otherwise), both to end with :meth:`close_action`."""
         if self.control is not None:
             self.control.action_starting(self, run)
         act, t = run.action, self.clock.time
-        run.record = self._open_action(act, step)
+        record = self.open_action(act, step)
+        helper = None
         if run.helper is not None:
-            helper = ActionRecord(
-                self.plan_version, step, run.helper.arm.name, f"approach ring at hand-over ({act.atom})", t, helper=True
-            )
-            run.helper_record = helper
-            self.out.actions.append(helper)
-            self._open.append(helper)
+            helper = self.recorder.start_helper(self.plan_version, step, run.helper.arm.name, act.atom, t)
+        return record, helper
 
-    def _close(self, rec: ActionRecord | None, status: str) -> None:
-        """Stamp an action's end now (when it ended, not when its step did) and log it."""
-        if rec is None or rec not in self._open:
-            return
-        self._open.remove(rec)
-        rec.t1, rec.status = self.clock.time, status
-        self.log.write(
-            "action_end",
-            rec.t1,
-            plan=rec.plan,
-            step=rec.step,
-            arm=rec.arm,
-            atom=rec.atom,
-            status=status,
-            helper=rec.helper,
-        )
+    def close_action(self, rec: ActionRecord | None, status: str) -> None:
+        """Stamp an action's end now (when it ended, not when its step did) and log it; a
+        record already ended (or None) is left as it is."""
+        self.recorder.end(rec, status, self.clock.time)
 
 
 class _ObservedClock:
