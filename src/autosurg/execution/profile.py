@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .records import ActionRecord
+from .records import ActionRecord, Outcome
 
 #: Task time per ring of Berkeley's autonomous peg transfer with hand-over on a dVRK
 #: (8.1 s at 94.1 % success, DESIGN.md) and issue 12's target for ours at ``dvrk``: 8 s.
@@ -66,11 +66,11 @@ def _intervals(records: list[ActionRecord], t_end: float) -> list[tuple[float, f
     return [(r.t0, r.t1 if r.t1 == r.t1 else t_end) for r in records]
 
 
-def time_profile(outcome: Any, t_start: float | None = None) -> dict:
+def time_profile(outcome: Outcome, t_start: float | None = None) -> dict:
     """The simulated time of an episode's task (module docstring), seconds rounded to 1 ms;
     the task starts at ``t_start`` (default the outcome's, after the calibration at start,
     whose time is ``startup_s``)."""
-    t_start = getattr(outcome, "t_start", 0.0) if t_start is None else t_start
+    t_start = outcome.t_start if t_start is None else t_start
     t_end = t_start + outcome.task_time
     planned = [a for a in outcome.actions if not a.helper]
     by_kind: dict[str, float] = {}
@@ -80,7 +80,7 @@ def time_profile(outcome: Any, t_start: float | None = None) -> dict:
     arms = sorted({a.arm for a in outcome.actions})
     per_arm = {arm: _union(_intervals([a for a in outcome.actions if a.arm == arm], t_end)) for arm in arms}
     both = _intersect(*per_arm.values()) if len(per_arm) == 2 else []
-    retreats = list(getattr(outcome, "retreats", []))
+    retreats = list(outcome.retreats)
     overlap = 0.0
     for r in retreats:
         others = [iv for arm, ivs in per_arm.items() if arm != r.arm for iv in ivs]
@@ -93,7 +93,7 @@ def time_profile(outcome: Any, t_start: float | None = None) -> dict:
         "both_arms_acting_s": round(_length(both), 3),
         "retreat_s": round(_length(_intervals(retreats, t_end)), 3),
         "retreat_overlap_s": round(overlap, 3),
-        "startup_s": round(getattr(outcome, "startup_s", 0.0), 3),
+        "startup_s": round(outcome.startup_s, 3),
     }
 
 

@@ -15,7 +15,7 @@ import html
 import io
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -23,6 +23,9 @@ from autosurg.world import ARMS
 
 from .instrument import INSTRUMENT_PEG_CLEARANCE
 from .monitor import CLEARANCE_RANGE, PEG_CONTACT, UNSAFE_TIP_DISTANCE
+
+if TYPE_CHECKING:  # the episode module imports this one
+    from .episode import EpisodeResult
 
 KIND_COLOURS = {
     "move_ring": "#4e79a7",
@@ -260,7 +263,7 @@ _FATE_WORDS = {
 }
 
 
-def faults_section(result: Any) -> str:
+def faults_section(result: EpisodeResult) -> str:
     """The schedule, then every fault log entry (fired or not) with what the supervisor noticed
     next and whether it was absorbed or caused a re-plan, and a frame at each firing."""
     from .fault_summary import fault_fates
@@ -288,7 +291,7 @@ def faults_section(result: Any) -> str:
     )
     if not fates:
         out += "<p>No fault was triggered.</p>"
-    frames = getattr(result, "fault_frames", [])
+    frames = result.fault_frames
     if frames:
         figs = "".join(
             f"<figure><img alt='fault {esc(k)} at {t:.2f} s' src='{_png(rgb)}'><figcaption>t = {t:.2f} s: "
@@ -299,7 +302,7 @@ def faults_section(result: Any) -> str:
     return out
 
 
-def render_report(result: Any) -> str:
+def render_report(result: EpisodeResult) -> str:
     """The report's HTML text for an :class:`autosurg.execution.episode.EpisodeResult`."""
     o = result.outcome
     esc = html.escape
@@ -321,7 +324,7 @@ def render_report(result: Any) -> str:
         f"{len(o.plans)} plan version(s), {len(o.failures)} failure(s), seed {result.seed}, "
         f"{o.frames} camera frames ({o.dropped_frames} dropped).</p>",
     ]
-    parts.extend(calibration_section(getattr(result, "calibration", None)))
+    parts.extend(calibration_section(result.calibration))
     s = result.safety
     parts.append(
         "<h2>Safety (measured over the run)</h2>"
@@ -378,7 +381,7 @@ def render_report(result: Any) -> str:
             ],
         )
     )
-    bars = list(o.actions) + list(getattr(o, "retreats", []))
+    bars = list(o.actions) + list(o.retreats)
     t_end = max([o.task_time] + [a.t1 for a in bars if math.isfinite(a.t1)])
     parts.append("<h2>Timeline</h2>" + timeline_svg(bars, o.failures, t_end))
     legend = " ".join(
@@ -437,7 +440,7 @@ def render_report(result: Any) -> str:
     if len(o.trajectory.get("t", [])):
         import matplotlib.pyplot as plt
 
-        pegs = getattr(result, "pegs", None) or {}
+        pegs = result.pegs
         fig = trajectory_figure(o.trajectory, pegs, o.failures)
         parts.append(f"<h2>Executed trajectories</h2><img alt='trajectories' src='{_png(fig)}'>")
         plt.close(fig)
@@ -521,7 +524,7 @@ def calibration_section(rec: dict | None) -> list[str]:
     return out
 
 
-def write_report(result: Any, path: str | Path) -> Path:
+def write_report(result: EpisodeResult, path: str | Path) -> Path:
     """Write :func:`render_report` to ``path``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
