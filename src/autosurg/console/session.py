@@ -20,7 +20,7 @@ import json
 import threading
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -28,6 +28,10 @@ from autosurg.execution.control import ACTIONS, PausableClock, SupervisorControl
 
 from .schema import INJECTABLE, dumps, from_record, message, now_ms
 from .server import ConsoleServer, jpeg_base64
+
+if TYPE_CHECKING:
+    from autosurg.execution.actions import ActionRun
+    from autosurg.execution.supervisor import Supervisor
 
 #: Cloud points sent per frame to the 3-D view (a seeded subsample: the same every frame size).
 CLOUD_POINTS = 3000
@@ -112,19 +116,19 @@ class LiveConsole:
 
         self.control.request(action, f"{getpass.getuser()} at {who}", **args)
 
-    def _on_action(self, run: Any) -> None:
+    def _on_action(self, run: ActionRun) -> None:
         t0 = time.perf_counter()
         self._publish_path(run)
         self.hook_s += time.perf_counter() - t0
 
-    def _publish_path(self, run: Any) -> None:
+    def _publish_path(self, run: ActionRun) -> None:
         paths = []
-        for ex in getattr(run, "executors", ()):
+        for ex in run.executors:
             try:
                 p = np.asarray(ex.predicted_path(), float)
             except (AttributeError, TypeError, ValueError):
                 continue
-            if p.ndim == 2 and len(p) > 1 and getattr(ex, "moves", True):
+            if p.ndim == 2 and len(p) > 1 and ex.moves:
                 step = max(1, len(p) // 100)
                 paths.append(np.round(p[::step], 5).tolist())
         if paths:
@@ -144,18 +148,18 @@ class LiveConsole:
         world.faults.add(Fault(**fields))
         return f"{kind} injected at simulated time {world.time:.3f} s (fires at the next cycle; the fault log says what it did)."
 
-    def _observe(self, sup: Any) -> None:
+    def _observe(self, sup: Supervisor) -> None:
         t0 = time.perf_counter()
         self._take_frame(sup)
         self.hook_s += time.perf_counter() - t0
 
-    def _take_frame(self, sup: Any) -> None:
-        rgb = getattr(sup.sensor, "last_rgb", None)
+    def _take_frame(self, sup: Supervisor) -> None:
+        rgb = sup.sensor.last_rgb
         if rgb is None or id(rgb) == self._last_rgb_id:
             return
         self._last_rgb_id = id(rgb)
-        cam = getattr(sup.sensor, "camera", None)
-        cloud = getattr(sup.sensor, "last_cloud", None)
+        cam = sup.sensor.camera
+        cloud = sup.sensor.last_cloud
         pts = cols = None
         if cloud is not None and len(cloud[0]):
             n = len(cloud[0])

@@ -24,12 +24,14 @@ class Sensor(Protocol):
     counters the outcome reports, and what the corrections and the report look at.
 
     ``camera``: the DepthCamera frames come from (None: no camera, e.g. an oracle without
-    snapshots); ``last_cloud``: the last frame's world points (N, 3), colours (N, 3) and time
+    snapshots); ``last_rgb``: the last frame's colour image (H, W, 3) uint8, None before
+    one; ``last_cloud``: the last frame's world points (N, 3), colours (N, 3) and time
     (s), None when the sensor makes no cloud (then the instrument is not looked for).
     """
 
     name: str
     camera: Any
+    last_rgb: np.ndarray | None
     last_cloud: tuple[np.ndarray, np.ndarray, float] | None
     last_status: str
     frames: int
