@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -56,6 +56,9 @@ from .corrections import (
     shifted,
 )
 from .executors import Executor, JawExecutor, LineExecutor, MotionExecutor, Sequence
+
+if TYPE_CHECKING:  # the supervisor builds its actions here
+    from .supervisor import Supervisor
 
 #: Lift of a released tool before it returns home (m); with no timing, the durations of the
 #: lift and of the return (s).
@@ -175,7 +178,7 @@ class ActionRun:
         self.done = False
         self.ended_at: float | None = None  # when the executors finished
 
-    def tick(self, t: float, dt: float, sup: Any) -> Failure | None:
+    def tick(self, t: float, dt: float, sup: Supervisor) -> Failure | None:
         """One control cycle; sets ``done`` when the action has ended well."""
         if self.ended_at is None:
             states = [ex.tick(t, dt) for ex in self.executors]
@@ -189,7 +192,7 @@ class ActionRun:
             if self.needs_frame:
                 sup.request_frame(t)
                 return None
-        elif self.needs_frame and sup.sa.frame_time <= self.ended_at:
+        elif self.needs_frame and sup.situation.frame_time <= self.ended_at:
             if t - self.ended_at < FRAME_WAIT_S:
                 sup.request_frame(t + FRAME_RETRY_S)  # the last frame was dropped: try again soon
                 return None
@@ -224,7 +227,7 @@ class OnlineCorrection:
     :data:`.corrections.ONLINE_FRAMES` frames.
     """
 
-    def __init__(self, sup: Any, arm: str, attempt: GraspAttempt) -> None:
+    def __init__(self, sup: Supervisor, arm: str, attempt: GraspAttempt) -> None:
         self.sup, self.arm, self.attempt = sup, arm, attempt
         self.seen_t, self.settled, self.tries = -math.inf, False, 0
         self.wanted: np.ndarray | None = None  # the offset (3,) the last sighting asks for
@@ -238,10 +241,10 @@ class OnlineCorrection:
         if (
             not self.settled
             and self.tries < ONLINE_FRAMES
-            and np.linalg.norm(sup.sa.arms[self.arm].tip[:3, 3] - cmd[:3, 3]) < ONLINE_RANGE
+            and np.linalg.norm(sup.situation.arms[self.arm].tip[:3, 3] - cmd[:3, 3]) < ONLINE_RANGE
         ):
             sup.request_frame(now)
-            if now > self.seen_t and sup.sa.frame_time >= now:
+            if now > self.seen_t and sup.situation.frame_time >= now:
                 self.tries += 1
                 self.seen_t = now
                 seen = sup.see_tool(self.arm, since=now)
@@ -264,14 +267,14 @@ class ActionBuilder:
     """Makes :class:`ActionRun` objects for a supervisor (its situation, arms, primitives,
     reach checks, obstacles, home poses and log)."""
 
-    def __init__(self, sup: Any) -> None:
+    def __init__(self, sup: Supervisor) -> None:
         self.sup = sup
         #: arm -> the grasp attempt its last approach to a ring prepared (completed by the grasp)
         self.pending: dict[str, GraspAttempt] = {}
 
     def make(self, act: Any) -> ActionRun | Failure:
         """The run of a planned action, or the Failure that keeps it from starting."""
-        sa, arm_name, kind, args = self.sup.sa, act.arm, act.kind, act.args
+        sa, arm_name, kind, args = self.sup.situation, act.arm, act.kind, act.args
         t = self.sup.clock.time
         if kind == "move_ring":
             return self._move_ring(act, arm_name, args[2])
@@ -317,7 +320,7 @@ class ActionBuilder:
         return Failure("unknown_action", act.atom, f"no executor for action {act.atom}.", t)
 
     def _grasp(self, act: Any, arm_name: str, ring: str) -> ActionRun:
-        sup, sa = self.sup, self.sup.sa
+        sup, sa = self.sup, self.sup.situation
         giver = sa.holder(ring)
         attempt = self.pending.pop(arm_name, None)
         if attempt is not None and attempt.ring != ring:
@@ -373,12 +376,12 @@ class ActionBuilder:
         whether the jaws touched it), for the retry's correction."""
         ring = failure.action[:-1].split(",")[-1]
         earlier = self.sup.grasps.earlier(ring)
-        s = self.sup.sa.rings.get(ring)
-        if earlier and s is not None and self.sup.sa.visible(ring):
+        s = self.sup.situation.rings.get(ring)
+        if earlier and s is not None and self.sup.situation.visible(ring):
             earlier[-1].centre_after = s.centre.copy()
 
     def _move_ring(self, act: Any, arm_name: str, ring: str) -> ActionRun | Failure:
-        sup, sa = self.sup, self.sup.sa
+        sup, sa = self.sup, self.sup.situation
         T_ring = sa.ring_transform(ring)
         if T_ring is None:
             return Failure("ring_not_retrieved", act.atom, f"the {ring} ring is not in view.", sup.clock.time)
@@ -539,7 +542,7 @@ class ActionBuilder:
         )
 
     def _move_center(self, act: Any, main: str) -> ActionRun | Failure:
-        sup, sa = self.sup, self.sup.sa
+        sup, sa = self.sup, self.sup.situation
         ring = sa.held.get(main)
         if ring is None:
             return Failure("ring_fallen", act.atom, f"{main} holds no ring to bring to the centre.", sup.clock.time)
@@ -587,11 +590,13 @@ class ActionBuilder:
         def arrived() -> bool:
             # once the ring has arrived, grasp where a frame taken since shows it, opposite
             # the main arm's jaws (or, with no such frame in time, where it was meant to be)
-            if ex_main.status == "done" and not state.final:
+            done_at = ex_main.done_at  # set when the main arm's gesture is done
+            if ex_main.status == "done" and done_at is not None and not state.final:
                 s = sa.rings.get(ring)
-                seen = s is not None and sa.visible(ring) and s.time >= ex_main.done_at
-                if seen or sup.clock.time - ex_main.done_at > HANDOVER_FRAME_WAIT_S:
-                    T = opposite_grasp(s.transform(), sa.arms[main].tip, turn=turn) if seen else state.T
+                sighting = s if s is not None and sa.visible(ring) and s.time >= done_at else None
+                seen = sighting is not None
+                if sighting is not None or sup.clock.time - done_at > HANDOVER_FRAME_WAIT_S:
+                    T = opposite_grasp(sighting.transform(), sa.arms[main].tip, turn=turn) if sighting else state.T
                     T[:3, 3] += lower * T[:3, 2]  # tool z is the approach: lower along it
                     sup.log.write(
                         "target",
@@ -605,7 +610,7 @@ class ActionBuilder:
                         attempt=len(earlier) + 1,
                     )
                     state.T, state.final = T, True
-                    Tr = s.transform() if seen else T_ring_planned
+                    Tr = sighting.transform() if sighting is not None else T_ring_planned
                     attempt.centre, attempt.normal = Tr[:3, 3].copy(), Tr[:3, 2].copy()
                     if earlier:
                         diff = command_difference(shifted(T, attempt.applied_offset), Tr[:3, 3], Tr[:3, 2], earlier)
@@ -671,12 +676,17 @@ class ActionBuilder:
         return ActionRun(act, [ex_main, ex_free], check=lambda: check_carry(sa, act.atom, main, ring), helper=ex_free)
 
     def _release(self, act: Any, arm_name: str) -> ActionRun:
-        sup, sa = self.sup, self.sup.sa
+        sup, sa = self.sup, self.sup.situation
         arm = sup.arms[arm_name]
         ring = sa.held.get(arm_name)
-        placing = None
-        if ring is not None and sa.holder(ring) == arm_name and len([a for a, r in sa.held.items() if r == ring]) == 1:
-            T_ring = sa.predicted_ring(arm_name)
+        placing: tuple[str, str] | None = None  # (ring, peg) of a release over a peg
+        T_ring = sa.predicted_ring(arm_name)
+        if (
+            ring is not None
+            and T_ring is not None
+            and sa.holder(ring) == arm_name
+            and len([a for a, r in sa.held.items() if r == ring]) == 1
+        ):
             near = min(
                 sa.pegs,
                 key=lambda p: math.hypot(T_ring[0, 3] - sa.pegs[p][0], T_ring[1, 3] - sa.pegs[p][1]),
@@ -686,7 +696,7 @@ class ActionBuilder:
                 near is not None
                 and math.hypot(T_ring[0, 3] - sa.pegs[near][0], T_ring[1, 3] - sa.pegs[near][1]) < 0.004
             ):
-                placing = near
+                placing = (ring, near)
 
         def lift() -> np.ndarray:
             T = sa.arms[arm_name].tip.copy()
@@ -712,14 +722,16 @@ class ActionBuilder:
         if placing is None:
             return ActionRun(act, [seq], retreat=home)
 
+        placed, peg = placing
+
         def finish(final: bool) -> Any:
             # judged from a frame taken after the lift; a ring not yet seen on the peg is
             # looked at again from a frame taken once the tool is home
-            s = sa.rings.get(ring)
-            seen_on = s is not None and sa.visible(ring) and ring_on_peg(s.centre, sa.pegs) == placing
+            s = sa.rings.get(placed)
+            seen_on = s is not None and sa.visible(placed) and ring_on_peg(s.centre, sa.pegs) == peg
             if not final and not seen_on:
                 return UNDECIDED
-            return check_placement(sa, act.atom, ring, placing)
+            return check_placement(sa, act.atom, placed, peg)
 
         return ActionRun(act, [seq], finish=finish, needs_frame=True, retreat=home)
 

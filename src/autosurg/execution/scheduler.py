@@ -32,7 +32,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -43,6 +43,9 @@ from .actions import ActionRun
 from .records import ActionRecord
 from .scene_watch import SceneChange, SceneWatch
 from .schedule import dependencies
+
+if TYPE_CHECKING:  # the supervisor runs its plans here
+    from .supervisor import Supervisor
 
 #: Control cycles between two clearance checks of a waiting motion.
 RECHECK_CYCLES = 4
@@ -88,7 +91,7 @@ class Retreats:
     clear of the other arm's running motion and stopped when the arm's next action starts,
     when an action fails or when the episode ends."""
 
-    def __init__(self, sup: Any) -> None:
+    def __init__(self, sup: Supervisor) -> None:
         self.sup = sup
         self.active: dict[str, _Retreat] = {}
         self.cycle = 0
@@ -187,7 +190,7 @@ class PlanRun:
     """Executes one plan (``reasoning.PlanResult``) for a :class:`.supervisor.Supervisor`;
     ``facts`` are the sensed facts (ASP atoms) it was planned from."""
 
-    sup: Any
+    sup: Supervisor
     result: Any
     facts: list[str]
     slots: list[_Slot] = field(default_factory=list)
