@@ -414,7 +414,7 @@ class Supervisor:
         for a, arm in self.arms.items():
             reading = ArmReading(a, arm.measured_pose().as_matrix(), arm.jaw_angle(), arm.jaw_closed)
             if self.sa is not None:
-                self.situation.update_arm(reading, t)
+                self.sa.update_arm(reading, t)
             else:
                 self._pending_readings[a] = reading
 
@@ -459,21 +459,22 @@ class Supervisor:
         self._last_frame = t
         if sightings is None:
             return False
-        if self.sa is None:
-            self.sa = Situation(self.sensor.pegs(), self.arm_sides, self.reach, expected_pegs=self.layout_pegs)
+        sa = self.sa
+        if sa is None:
+            sa = self.sa = Situation(self.sensor.pegs(), self.arm_sides, self.reach, expected_pegs=self.layout_pegs)
             for r in self._pending_readings.values():
-                self.situation.update_arm(r, t)
-            if self.situation.pegs_not_seen:
-                missing = ", ".join(self.situation.pegs_not_seen)
+                sa.update_arm(r, t)
+            if sa.pegs_not_seen:
+                missing = ", ".join(sa.pegs_not_seen)
                 self.log.write(
                     "observation",
                     t,
-                    pegs_not_seen=self.situation.pegs_not_seen,
+                    pegs_not_seen=sa.pegs_not_seen,
                     message=f"perception did not find the peg(s) {missing}; no fact names them, so the "
                     f"planner treats them as unavailable (the motion still keeps clear of where "
                     f"the layout puts them).",
                 )
-        for ring in self.situation.update_rings(sightings, t):
+        for ring in sa.update_rings(sightings, t):
             self.log.write("observation", t, message=f"the {ring} ring is seen away from the jaws that held it.")
         return True
 
@@ -708,7 +709,7 @@ class Supervisor:
         camera = self.sensor.camera
         if camera is not None and self.sa is not None:
             # what the supervisor believed at this moment, drawn where perception put it
-            rgb = annotate_frame(rgb, camera.intrinsics.matrix(), camera.T_world_camera, self.situation.rings, t, label)
+            rgb = annotate_frame(rgb, camera.intrinsics.matrix(), camera.T_world_camera, self.sa.rings, t, label)
         self.out.snapshots.append((t, label, rgb.copy()))
 
     def _record(self) -> None:
@@ -716,10 +717,9 @@ class Supervisor:
         if self.out.cycles % RECORD_EVERY:
             return
         self._traj["t"].append(self.clock.time)
+        sa = self.sa
         for a, arm in self.arms.items():
-            self._traj[f"{a}_measured"].append(
-                self.situation.arms[a].tip[:3, 3].copy() if self.sa else np.full(3, np.nan)
-            )
+            self._traj[f"{a}_measured"].append(sa.arms[a].tip[:3, 3].copy() if sa is not None else np.full(3, np.nan))
             cmd = arm.last_command
             self._traj[f"{a}_commanded"].append(cmd[:3, 3].copy() if cmd is not None else np.full(3, np.nan))
 
