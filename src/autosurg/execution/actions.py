@@ -596,7 +596,11 @@ class ActionBuilder:
                 sighting = s if s is not None and sa.visible(ring) and s.time >= done_at else None
                 seen = sighting is not None
                 if sighting is not None or sup.clock.time - done_at > HANDOVER_FRAME_WAIT_S:
-                    T = opposite_grasp(sighting.transform(), sa.arms[main].tip, turn=turn) if sighting else state.T
+                    T = (
+                        opposite_grasp(sighting.transform(), sa.arms[main].tip, turn=turn)
+                        if sighting is not None
+                        else state.T
+                    )
                     T[:3, 3] += lower * T[:3, 2]  # tool z is the approach: lower along it
                     sup.log.write(
                         "target",
