@@ -186,16 +186,17 @@ def compare(old_path: str, new_path: str) -> None:
         "| random seed | mode | rings moved | before: success, task s | after: success, task s | before / after: closest tips mm, peg contacts |"
     )
     print("|---|---|---|---|---|---|")
+
+    def fmt(r: dict) -> str:
+        return "error" if "error" in r or not r else f"{'yes' if r['success'] else 'NO'}, {r['task_time_s']:.2f}"
+
+    def tips(r: dict) -> str:
+        if "error" in r or not r:
+            return ""
+        return f"{r['safety']['min_tip_distance_mm']:.1f}, {len(r['safety']['peg_contacts'])}"
+
     for seed in sorted(ro):
         a, b = ro[seed], rn.get(seed, {})
-        fmt = lambda r: (
-            "error" if "error" in r or not r else f"{'yes' if r['success'] else 'NO'}, {r['task_time_s']:.2f}"
-        )  # noqa: E731
-        tips = lambda r: (
-            ""
-            if "error" in r or not r
-            else f"{r['safety']['min_tip_distance_mm']:.1f}, {len(r['safety']['peg_contacts'])}"
-        )  # noqa: E731
         print(
             f"| {seed} | {a.get('mode', '')} | {a.get('rings_moved', '')} | {fmt(a)} | {fmt(b)} | {tips(a)} / {tips(b)} |"
         )

@@ -113,7 +113,8 @@ def run(path: str, realism: str, true_camera: bool) -> None:
 
 
 def summary(path: str) -> dict:
-    rows = [json.loads(line) for line in open(path) if line.strip()]
+    with open(path) as fh:
+        rows = [json.loads(line) for line in fh if line.strip()]
     ps = [p for r in rows for p in picks(r["grasps"])]
     hand = [a for r in rows for a in r["grasps"] if a["handover"]]
     return {
@@ -137,7 +138,7 @@ def main() -> None:
     ap.add_argument("--compare", nargs=2, metavar=("BEFORE", "AFTER"))
     args = ap.parse_args()
     if args.compare:
-        for name, p in zip(("before", "after"), args.compare):
+        for name, p in zip(("before", "after"), args.compare, strict=True):
             print(name, json.dumps(summary(p)))
         return
     run(args.out, args.realism, args.true_camera)

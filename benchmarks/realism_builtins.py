@@ -89,7 +89,8 @@ def run(out_path: str, realism: str, seeds: list[int]) -> None:
 
 
 def table(path: str) -> str:
-    rows = [json.loads(line) for line in open(path)]
+    with open(path) as fh:
+        rows = [json.loads(line) for line in fh]
     lines = [
         "| scenario | mode | seeds | success | first grasps held | re-plans (total) | task s per ring: median (max) "
         "| calibration s: median | tool-peg contacts | closest tool-peg clearance mm | closest tips mm | joint-limit violations "

@@ -1,5 +1,7 @@
 """Obstacle potentials: gradients against finite differences, and clearance from pegs."""
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -42,7 +44,7 @@ def test_coupling_is_minus_the_gradient(kind, eta):
             if not (0.2 < C < 50):
                 continue
             v = -(x - ob.centre) * rng.uniform(0.5, 2.0) + rng.normal(0, 0.002, d)  # mostly towards it
-            grad = _fd_grad(lambda y: ob.potential(y, v), x)
+            grad = _fd_grad(functools.partial(ob.potential, v=v), x)
             phi = ob.coupling(x, v)
             scale = max(np.abs(grad).max(), 1e-12)
             assert np.allclose(phi, -grad, atol=1e-5 * scale, rtol=1e-4), (kind, eta, x)

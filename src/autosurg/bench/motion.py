@@ -147,7 +147,7 @@ def _rollout_rows(dmp: CartesianDMP, gaussian: CartesianDMP, repeat: int, consol
         if console is not None:
             console.print(f"movement_primitives not available ({exc}); pip install 'autosurg[bench]'")
         return rows
-    for row, ref in zip(rows, reference):
+    for row, ref in zip(rows, reference, strict=True):
         row.update(ref)
         row["movement_primitives_integrator"] = MP_INTEGRATOR
         row["movement_primitives_basis"] = "gaussian"

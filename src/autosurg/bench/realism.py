@@ -232,9 +232,13 @@ def plot_sweep(row: dict, path: Path) -> None:
     hi = [v["success_rate_ci95"][1] - v["success_rate"] for v in lv]
     fig, ax = plt.subplots(figsize=(6, 4), dpi=120)
     ax.errorbar(x, ok, yerr=[lo, hi], marker="o", capsize=4, label="episode success (95 % Wilson interval)")
-    fg = [(xi, v["first_grasp_success_rate"]) for xi, v in zip(x, lv) if v["first_grasp_success_rate"] is not None]
+    fg = [
+        (xi, v["first_grasp_success_rate"])
+        for xi, v in zip(x, lv, strict=True)
+        if v["first_grasp_success_rate"] is not None
+    ]
     if fg:
-        ax.plot(*zip(*fg), marker="s", linestyle="--", label="first-attempt grasp success")
+        ax.plot(*zip(*fg, strict=True), marker="s", linestyle="--", label="first-attempt grasp success")
     ax.set_xlabel("static tool-tip error (mm)")
     ax.set_ylabel("rate")
     ax.set_ylim(-0.02, 1.02)

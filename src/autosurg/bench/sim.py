@@ -14,6 +14,7 @@ Rows:
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
@@ -53,7 +54,7 @@ def run(repeat: int | None, console: Any) -> list[dict]:
     reps = repeat or 10
     rows = []
     for name, fn in (("physics", _physics_hold), ("physics_servo_100hz", _physics_run)):
-        med, samples, simulated = time_calls(lambda: fn(world), reps, warmup=1)
+        med, samples, simulated = time_calls(functools.partial(fn, world), reps, warmup=1)
         rows.append(
             {
                 "name": name,

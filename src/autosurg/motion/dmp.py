@@ -201,7 +201,7 @@ class _Primitive:
         pos_sum = np.zeros((c.n_samples, self.d))
         rot_sum = np.zeros((c.n_samples, 3))
         durations = []
-        for (t, y, q), name in zip(samples, names):
+        for (t, y, q), name in zip(samples, names, strict=True):
             t, y, q = clean_samples(t, y, name, q)
             if y.shape[1] != self.d:
                 raise InputError(f"{name}: expected {self.d}-dimensional positions, got {y.shape[1]}.")
@@ -398,17 +398,19 @@ class _Primitive:
         if not math.isfinite(float(self.x.sum()) + float(self.q.sum())):
             # cannot happen with finite inputs (clamped potentials); never hand NaN onwards
             raise InputError("step: the integration diverged; reduce dt or the obstacle strength.")
-        if self.u >= 1.0 - 1e-12:
-            dx = self.g - self.x
-            if (
-                math.sqrt(float(dx @ dx)) < self.tol_position
-                and math.sqrt(float(self.v @ self.v)) / self.tau < self.tol_speed
-            ):
-                if not self.with_rot or self.rotation_error() < self.tol_rotation:
-                    return "converged"
+        if self.u >= 1.0 - 1e-12 and self._at_rest_on_goal():
+            return "converged"
         if self.t >= self.time_budget - 1e-12:
             return "budget"
         return "running"
+
+    def _at_rest_on_goal(self) -> bool:
+        dx = self.g - self.x
+        return (
+            math.sqrt(float(dx @ dx)) < self.tol_position
+            and math.sqrt(float(self.v @ self.v)) / self.tau < self.tol_speed
+            and (not self.with_rot or self.rotation_error() < self.tol_rotation)
+        )
 
     def rotation_error(self) -> float:
         """Angle (rad) between the current and the goal orientation."""

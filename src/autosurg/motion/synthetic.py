@@ -195,10 +195,13 @@ class DemoGenerator:
             # 2. main arm brings it to the centre, ring centre at the hand-over point
             hand = np.array(HANDOVER_POINT) + rng.normal(0, 0.001, 3)
             main_at = hand + np.array([-toward * RING_MAJOR_RADIUS, 0, 0])
-            tilt = lambda sgn: quat_mul(
-                _rot_quat(np.array([0, 1.0, 0]), sgn * math.radians(50) + rng.normal(0, 0.05)),
-                tool_down(rng.normal(0, 0.1)),
-            )
+
+            def tilt(sgn: float) -> np.ndarray:
+                return quat_mul(
+                    _rot_quat(np.array([0, 1.0, 0]), sgn * math.radians(50) + rng.normal(0, 0.05)),
+                    tool_down(rng.normal(0, 0.1)),
+                )
+
             steps.append(("move_center", main, None, main_at, tilt(toward), False))
             # 3. the other arm reaches the opposite point of the ring
             other_at = hand + np.array([toward * RING_MAJOR_RADIUS, 0, 0])
