@@ -17,18 +17,18 @@ Integration (per step of ``dt`` seconds; semi-implicit Euler, exact phase):
   ``q ← exp(½ η dt/τ) ⊗ q`` (renormalised);
 * phase: ``s ← s · exp(−α dt/τ)``.
 
-Parameter layout shared by both paths (arrays are float64, C-contiguous):
-
-``x (d,), v (d,), q (4,), eta (3,), s (1,)`` state, updated in place;
-``x0, g (d,)``, ``M (d, d)``, ``wp (n_bases, d)``, ``K, D`` position;
-``q0, gq (4,)``, ``Rq0 (3, 3)``, ``wr (n_bases, 3)``, ``Ko, Do`` orientation, ``with_rot`` flag;
-``centres, widths (n_bases,)``, ``kind`` (0 Gaussian, 1 mollifier), ``alpha, tau``;
-obstacles ``oc, oa, oe (m, d)``, ``op (m, 4)`` (see :func:`.obstacles.pack`).
+Arguments shared by both paths (arrays are float64, C-contiguous), packed in the named
+structures below so a call site says what it passes: ``step(state, position, orientation,
+phase, obstacles, dt, n_steps)`` and ``rollout(..., n_steps, out_x, out_q, stop)``.
 """
 
 from __future__ import annotations
 
+import importlib
 import math
+from collections.abc import Callable
+from types import ModuleType
+from typing import NamedTuple
 
 import numpy as np
 
@@ -39,56 +39,98 @@ from .rotations import quat_conj, quat_exp, quat_log, quat_mul
 _KIND_NAMES = ("gaussian", "mollifier")
 
 
+class State(NamedTuple):
+    """The integrated state; the kernels update these arrays in place."""
+
+    x: np.ndarray  #: (d,) position
+    v: np.ndarray  #: (d,) velocity in normalised time (τ ẋ)
+    q: np.ndarray  #: (4,) orientation (w, x, y, z)
+    eta: np.ndarray  #: (3,) angular velocity in normalised time (τ ω)
+    s: np.ndarray  #: (1,) phase
+
+
+class PositionTerms(NamedTuple):
+    """Position transformation system: start, goal, goal matrix M, weights, gains."""
+
+    x0: np.ndarray  #: (d,)
+    g: np.ndarray  #: (d,) (moved in place by a new goal)
+    M: np.ndarray  #: (d, d) roto-dilatation of the forcing term (updated in place with g)
+    wp: np.ndarray  #: (n_bases, d) forcing-term weights
+    K: float
+    D: float
+
+
+class OrientationTerms(NamedTuple):
+    """Orientation transformation system; ``with_rot`` False skips it (position-only DMP)."""
+
+    q0: np.ndarray  #: (4,) start quaternion
+    gq: np.ndarray  #: (4,) goal quaternion (moved in place by a new goal)
+    Rq0: np.ndarray  #: (3, 3) rotation matrix of q0
+    wr: np.ndarray  #: (n_bases, 3) forcing-term weights
+    Ko: float
+    Do: float
+    with_rot: bool
+
+
+class Phase(NamedTuple):
+    """Canonical system and bases: ``kind`` 0 Gaussian, 1 mollifier; τ in seconds."""
+
+    centres: np.ndarray  #: (n_bases,)
+    widths: np.ndarray  #: (n_bases,)
+    kind: int
+    alpha: float
+    tau: float
+
+
+class Obstacles(NamedTuple):
+    """Packed obstacles (see :func:`.obstacles.pack`); m = 0 for none."""
+
+    centres: np.ndarray  #: (m, d)
+    axes: np.ndarray  #: (m, d)
+    exponents: np.ndarray  #: (m, d)
+    params: np.ndarray  #: (m, 4)
+
+
+class Stop(NamedTuple):
+    """When a rollout may stop early: phase below ``s_end`` and every tolerance met."""
+
+    tol_pos: float  #: m
+    tol_rot: float  #: rad
+    tol_speed: float  #: m/s
+    s_end: float
+    stop_early: bool
+
+
+StepFunction = Callable[[State, PositionTerms, OrientationTerms, Phase, Obstacles, float, int], None]
+RolloutFunction = Callable[
+    [State, PositionTerms, OrientationTerms, Phase, Obstacles, float, int, np.ndarray, np.ndarray, Stop], int
+]
+RotodilFunction = Callable[[np.ndarray, np.ndarray, int, np.ndarray], None]
+
+
 # ------------------------------------------------------------------------ plain NumPy path
 def step_numpy(
-    x,
-    v,
-    q,
-    eta,
-    s,
-    x0,
-    g,
-    M,
-    wp,
-    K,
-    D,
-    q0,
-    gq,
-    Rq0,
-    wr,
-    Ko,
-    Do,
-    with_rot,
-    centres,
-    widths,
-    kind,
-    alpha,
-    tau,
-    oc,
-    oa,
-    oe,
-    op,
-    dt,
-    n_steps,
-):
+    st: State, pos: PositionTerms, rot: OrientationTerms, ph: Phase, obs: Obstacles, dt: float, n_steps: int
+) -> None:
     """Advance the state ``n_steps`` steps of ``dt`` (NumPy reference implementation)."""
-    kname = _KIND_NAMES[kind]
-    decay = math.exp(-alpha * dt / tau)
-    h = dt / tau
+    x, v, q, eta, s = st
+    kname = _KIND_NAMES[ph.kind]
+    decay = math.exp(-ph.alpha * dt / ph.tau)
+    h = dt / ph.tau
     for _ in range(n_steps):
         sv = s[0]
-        phi_row = design_matrix(np.array([sv]), centres, widths, kname)[0]
-        f = M @ (phi_row @ wp)
-        a = K * (g - x) - D * v - K * (g - x0) * sv + K * f
-        if oc.shape[0]:
-            a = a + _obs.coupling(x[None], v[None], oc, oa, oe, op)[0]
+        phi_row = design_matrix(np.array([sv]), ph.centres, ph.widths, kname)[0]
+        f = pos.M @ (phi_row @ pos.wp)
+        a = pos.K * (pos.g - x) - pos.D * v - pos.K * (pos.g - pos.x0) * sv + pos.K * f
+        if obs.centres.shape[0]:
+            a = a + _obs.coupling(x[None], v[None], obs.centres, obs.axes, obs.exponents, obs.params)[0]
         v += a * h
         x += v * h
-        if with_rot:
-            e = quat_log(quat_mul(gq, quat_conj(q)))
-            e0 = quat_log(quat_mul(gq, quat_conj(q0)))
-            fo = Rq0 @ (phi_row @ wr)
-            ao = Ko * e - Do * eta - Ko * e0 * sv + Ko * fo
+        if rot.with_rot:
+            e = quat_log(quat_mul(rot.gq, quat_conj(q)))
+            e0 = quat_log(quat_mul(rot.gq, quat_conj(rot.q0)))
+            fo = rot.Rq0 @ (phi_row @ rot.wr)
+            ao = rot.Ko * e - rot.Do * eta - rot.Ko * e0 * sv + rot.Ko * fo
             eta += ao * h
             qn = quat_mul(quat_exp(eta * h), q)
             q[:] = qn / np.linalg.norm(qn)
@@ -96,106 +138,60 @@ def step_numpy(
 
 
 def rollout_numpy(
-    x,
-    v,
-    q,
-    eta,
-    s,
-    x0,
-    g,
-    M,
-    wp,
-    K,
-    D,
-    q0,
-    gq,
-    Rq0,
-    wr,
-    Ko,
-    Do,
-    with_rot,
-    centres,
-    widths,
-    kind,
-    alpha,
-    tau,
-    oc,
-    oa,
-    oe,
-    op,
-    dt,
-    n_steps,
-    out_x,
-    out_q,
-    tol_pos,
-    tol_rot,
-    tol_speed,
-    s_end,
-    stop_early,
-):
+    st: State,
+    pos: PositionTerms,
+    rot: OrientationTerms,
+    ph: Phase,
+    obs: Obstacles,
+    dt: float,
+    n_steps: int,
+    out_x: np.ndarray,
+    out_q: np.ndarray,
+    stop: Stop,
+) -> int:
     """Record ``n_steps`` steps into ``out_x (n_steps+1, d)``, ``out_q (n_steps+1, 4)``; return steps taken.
 
-    With ``stop_early``, stops once the phase is below ``s_end`` (t >= τ), ``|g − x| < tol_pos``,
+    With ``stop.stop_early``, stops once the phase is below ``s_end`` (t >= τ), ``|g − x| < tol_pos``,
     the speed is below ``tol_speed`` and the orientation error is below ``tol_rot`` (rad).
     """
-    out_x[0] = x
-    out_q[0] = q
+    out_x[0] = st.x
+    out_q[0] = st.q
     for k in range(n_steps):
-        step_numpy(
-            x,
-            v,
-            q,
-            eta,
-            s,
-            x0,
-            g,
-            M,
-            wp,
-            K,
-            D,
-            q0,
-            gq,
-            Rq0,
-            wr,
-            Ko,
-            Do,
-            with_rot,
-            centres,
-            widths,
-            kind,
-            alpha,
-            tau,
-            oc,
-            oa,
-            oe,
-            op,
-            dt,
-            1,
-        )
-        out_x[k + 1] = x
-        out_q[k + 1] = q
-        if stop_early and s[0] <= s_end and np.linalg.norm(g - x) < tol_pos and np.linalg.norm(v) / tau < tol_speed:
-            if not with_rot or np.linalg.norm(quat_log(quat_mul(gq, quat_conj(q)))) < tol_rot:
-                return k + 1
+        step_numpy(st, pos, rot, ph, obs, dt, 1)
+        out_x[k + 1] = st.x
+        out_q[k + 1] = st.q
+        if (
+            stop.stop_early
+            and st.s[0] <= stop.s_end
+            and np.linalg.norm(pos.g - st.x) < stop.tol_pos
+            and np.linalg.norm(st.v) / ph.tau < stop.tol_speed
+            and (not rot.with_rot or np.linalg.norm(quat_log(quat_mul(rot.gq, quat_conj(st.q)))) < stop.tol_rot)
+        ):
+            return k + 1
     return n_steps
 
 
-STEP_FUNCTIONS = {"numpy": step_numpy}
-ROLLOUT_FUNCTIONS = {"numpy": rollout_numpy}
+STEP_FUNCTIONS: dict[str, StepFunction] = {"numpy": step_numpy}
+ROLLOUT_FUNCTIONS: dict[str, RolloutFunction] = {"numpy": rollout_numpy}
 DEFAULT = "numpy"
 
 
 # ------------------------------------------------------------------------ numba path
-try:  # numba is a dependency, but the NumPy path must keep working without it
-    import numba as _nb
-except ImportError:  # pragma: no cover - exercised only on installs without numba
-    _nb = None
+def _import_numba() -> ModuleType | None:
+    """numba is a dependency, but the NumPy path must keep working without it."""
+    try:
+        return importlib.import_module("numba")
+    except ImportError:  # pragma: no cover - exercised only on installs without numba
+        return None
+
+
+_nb = _import_numba()
 
 if _nb is not None:
     _jit = _nb.njit(cache=True, nogil=True)
 
     @_jit
-    def _phi_row(sv, centres, widths, kind, out):
+    def _phi_row(sv: float, centres: np.ndarray, widths: np.ndarray, kind: int, out: np.ndarray) -> None:
         n = centres.shape[0]
         total = 0.0
         for i in range(n):
@@ -216,7 +212,7 @@ if _nb is not None:
             out[n - 1] = sv
 
     @_jit
-    def _log_err(a, b, out):
+    def _log_err(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
         # out = 2 log(a ⊗ conj(b)), shortest rotation
         w = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
         x = -a[0] * b[1] + a[1] * b[0] - a[2] * b[3] + a[3] * b[2]
@@ -225,16 +221,15 @@ if _nb is not None:
         if w < 0.0:
             w, x, y, z = -w, -x, -y, -z
         n = math.sqrt(x * x + y * y + z * z)
-        if n > 1e-12:
-            sc = 2.0 * math.atan2(n, w) / n
-        else:
-            sc = 2.0
+        sc = 2.0 * math.atan2(n, w) / n if n > 1e-12 else 2.0
         out[0] = x * sc
         out[1] = y * sc
         out[2] = z * sc
 
     @_jit
-    def _coupling_add(x, v, oc, oa, oe, op, acc):
+    def _coupling_add(
+        x: np.ndarray, v: np.ndarray, oc: np.ndarray, oa: np.ndarray, oe: np.ndarray, op: np.ndarray, acc: np.ndarray
+    ) -> None:
         d = x.shape[0]
         m = oc.shape[0]
         u = np.empty(d)
@@ -282,37 +277,35 @@ if _nb is not None:
                 acc[i] -= pre * (-t1 * dcos - t2 * gr[i])
 
     @_jit
-    def step_numba(
-        x,
-        v,
-        q,
-        eta,
-        s,
-        x0,
-        g,
-        M,
-        wp,
-        K,
-        D,
-        q0,
-        gq,
-        Rq0,
-        wr,
-        Ko,
-        Do,
-        with_rot,
-        centres,
-        widths,
-        kind,
-        alpha,
-        tau,
-        oc,
-        oa,
-        oe,
-        op,
-        dt,
-        n_steps,
-    ):
+    def _exp_mul(r: np.ndarray, h: float, q: np.ndarray) -> None:
+        # q <- exp(r h / 2) ⊗ q, renormalised (r a rotation-vector rate, h the step)
+        rx = 0.5 * r[0] * h
+        ry = 0.5 * r[1] * h
+        rz = 0.5 * r[2] * h
+        half = math.sqrt(rx * rx + ry * ry + rz * rz)
+        cw = math.cos(half)
+        sc = math.sin(half) / half if half > 1e-12 else 1.0
+        ex, ey, ez = rx * sc, ry * sc, rz * sc
+        w0, x1, y1, z1 = q[0], q[1], q[2], q[3]
+        nw = cw * w0 - ex * x1 - ey * y1 - ez * z1
+        nx = cw * x1 + ex * w0 + ey * z1 - ez * y1
+        ny = cw * y1 - ex * z1 + ey * w0 + ez * x1
+        nz = cw * z1 + ex * y1 - ey * x1 + ez * w0
+        nn = math.sqrt(nw * nw + nx * nx + ny * ny + nz * nz)
+        q[0] = nw / nn
+        q[1] = nx / nn
+        q[2] = ny / nn
+        q[3] = nz / nn
+
+    @_jit
+    def step_numba(st: tuple, pos: tuple, rot: tuple, ph: tuple, obs: tuple, dt: float, n_steps: int) -> None:
+        """:func:`step_numpy` compiled; the structures arrive as plain tuples (see :func:`_step_numba_entry`)."""
+        # unpacked by position, in the field order of State, PositionTerms, ...
+        x, v, q, eta, s = st
+        x0, g, M, wp, K, D = pos
+        q0, gq, Rq0, wr, Ko, Do, with_rot = rot
+        centres, widths, kind, alpha, tau = ph
+        oc, oa, oe, op = obs
         d = x.shape[0]
         nb = centres.shape[0]
         phi = np.empty(nb)
@@ -352,65 +345,28 @@ if _nb is not None:
                 for i in range(3):
                     rf = Rq0[i, 0] * fo[0] + Rq0[i, 1] * fo[1] + Rq0[i, 2] * fo[2]
                     eta[i] += (Ko * e[i] - Do * eta[i] - Ko * e0[i] * sv + Ko * rf) * h
-                # q <- exp(eta h / 2) ⊗ q
-                rx = 0.5 * eta[0] * h
-                ry = 0.5 * eta[1] * h
-                rz = 0.5 * eta[2] * h
-                half = math.sqrt(rx * rx + ry * ry + rz * rz)
-                cw = math.cos(half)
-                sc = math.sin(half) / half if half > 1e-12 else 1.0
-                ex, ey, ez = rx * sc, ry * sc, rz * sc
-                w0, x1, y1, z1 = q[0], q[1], q[2], q[3]
-                nw = cw * w0 - ex * x1 - ey * y1 - ez * z1
-                nx = cw * x1 + ex * w0 + ey * z1 - ez * y1
-                ny = cw * y1 - ex * z1 + ey * w0 + ez * x1
-                nz = cw * z1 + ex * y1 - ey * x1 + ez * w0
-                nn = math.sqrt(nw * nw + nx * nx + ny * ny + nz * nz)
-                q[0] = nw / nn
-                q[1] = nx / nn
-                q[2] = ny / nn
-                q[3] = nz / nn
+                _exp_mul(eta, h, q)
             s[0] = sv * decay
 
     @_jit
     def rollout_numba(
-        x,
-        v,
-        q,
-        eta,
-        s,
-        x0,
-        g,
-        M,
-        wp,
-        K,
-        D,
-        q0,
-        gq,
-        Rq0,
-        wr,
-        Ko,
-        Do,
-        with_rot,
-        centres,
-        widths,
-        kind,
-        alpha,
-        tau,
-        oc,
-        oa,
-        oe,
-        op,
-        dt,
-        n_steps,
-        out_x,
-        out_q,
-        tol_pos,
-        tol_rot,
-        tol_speed,
-        s_end,
-        stop_early,
-    ):
+        st: tuple,
+        pos: tuple,
+        rot: tuple,
+        ph: tuple,
+        obs: tuple,
+        dt: float,
+        n_steps: int,
+        out_x: np.ndarray,
+        out_q: np.ndarray,
+        stop: tuple,
+    ) -> int:
+        """:func:`rollout_numpy` compiled; the structures arrive as plain tuples (fields in their order)."""
+        x, v, q, _, s = st
+        g = pos[1]
+        gq, with_rot = rot[1], rot[6]
+        tau = ph[4]
+        tol_pos, tol_rot, tol_speed, s_end, stop_early = stop
         d = x.shape[0]
         e = np.empty(3)
         for i in range(d):
@@ -418,37 +374,7 @@ if _nb is not None:
         for i in range(4):
             out_q[0, i] = q[i]
         for k in range(n_steps):
-            step_numba(
-                x,
-                v,
-                q,
-                eta,
-                s,
-                x0,
-                g,
-                M,
-                wp,
-                K,
-                D,
-                q0,
-                gq,
-                Rq0,
-                wr,
-                Ko,
-                Do,
-                with_rot,
-                centres,
-                widths,
-                kind,
-                alpha,
-                tau,
-                oc,
-                oa,
-                oe,
-                op,
-                dt,
-                1,
-            )
+            step_numba(st, pos, rot, ph, obs, dt, 1)
             for i in range(d):
                 out_x[k + 1, i] = x[i]
             for i in range(4):
@@ -467,25 +393,50 @@ if _nb is not None:
                         return k + 1
         return n_steps
 
-    STEP_FUNCTIONS["numba"] = step_numba
-    ROLLOUT_FUNCTIONS["numba"] = rollout_numba
+    def _step_numba_entry(
+        st: State, pos: PositionTerms, rot: OrientationTerms, ph: Phase, obs: Obstacles, dt: float, n_steps: int
+    ) -> None:
+        # plain tuples: numba types a NamedTuple argument in Python on every call (~1.5 µs each),
+        # a plain tuple in its C fast path; the kernel unpacks the fields in the same order
+        step_numba(tuple(st), tuple(pos), tuple(rot), tuple(ph), tuple(obs), dt, n_steps)
+
+    def _rollout_numba_entry(
+        st: State,
+        pos: PositionTerms,
+        rot: OrientationTerms,
+        ph: Phase,
+        obs: Obstacles,
+        dt: float,
+        n_steps: int,
+        out_x: np.ndarray,
+        out_q: np.ndarray,
+        stop: Stop,
+    ) -> int:
+        return int(
+            rollout_numba(
+                tuple(st), tuple(pos), tuple(rot), tuple(ph), tuple(obs), dt, n_steps, out_x, out_q, tuple(stop)
+            )
+        )
+
+    STEP_FUNCTIONS["numba"] = _step_numba_entry
+    ROLLOUT_FUNCTIONS["numba"] = _rollout_numba_entry
     DEFAULT = "numba"
 
 
 # ------------------------------------------------------------------------ goal matrix M
-def rotodil_numpy(learned, new, mode, out):
+def rotodil_numpy(learned: np.ndarray, new: np.ndarray, mode: int, out: np.ndarray) -> None:
     """Write ``M = (|new|/|learned|) R`` into ``out (d, d)``; mode 0 minimal, 1 upright rotation."""
     from .rotations import roto_dilatation
 
     out[:, :] = roto_dilatation(learned, new, "upright" if mode == 1 else "minimal")
 
 
-ROTODIL_FUNCTIONS = {"numpy": rotodil_numpy}
+ROTODIL_FUNCTIONS: dict[str, RotodilFunction] = {"numpy": rotodil_numpy}
 
 if _nb is not None:
 
     @_jit
-    def _minimal_into(a, b, scale, out):
+    def _minimal_into(a: np.ndarray, b: np.ndarray, scale: float, out: np.ndarray) -> None:
         d = a.shape[0]
         na = 0.0
         nb_ = 0.0
@@ -528,7 +479,7 @@ if _nb is not None:
                 out[i, j] = scale * ((1.0 if i == j else 0.0) + W[i, j] + w2 / (1.0 + c))
 
     @_jit
-    def _upright_frame(a, F):
+    def _upright_frame(a: np.ndarray, F: np.ndarray) -> bool:
         na = math.sqrt(a[0] ** 2 + a[1] ** 2 + a[2] ** 2)
         e1x, e1y, e1z = a[0] / na, a[1] / na, a[2] / na
         # up = z: e2 = z - (z.e1) e1
@@ -545,7 +496,7 @@ if _nb is not None:
         return True
 
     @_jit
-    def rotodil_numba(learned, new, mode, out):
+    def rotodil_numba(learned: np.ndarray, new: np.ndarray, mode: int, out: np.ndarray) -> None:
         d = new.shape[0]
         nn = 0.0
         nl = 0.0

@@ -133,6 +133,8 @@ class ObstacleSet:
             np.ascontiguousarray(a) for a in pack(self.obstacles, d)
         )
         self.d = d
+        # the kernels' view of the same arrays (move() writes into centres in place)
+        self.packed = _kernels.Obstacles(self.centres, self.axes, self.exponents, self.params)
 
     def __len__(self) -> int:
         return self.centres.shape[0]
@@ -257,40 +259,14 @@ class _Primitive:
         if self.d:
             _kernels.ROTODIL_FUNCTIONS[self.backend](self._ones, self.g - self.x0, self._rotmode, self.M)
         self._step_fn = _kernels.STEP_FUNCTIONS[self.backend]
-        self._args = self._kernel_args()  # arrays are updated in place, so the tuple stays valid
-        self._started = True
-
-    def _kernel_args(self) -> tuple:
-        ob = self.obstacles
-        return (
-            self.x,
-            self.v,
-            self.q,
-            self.eta,
-            self.s,
-            self.x0,
-            self.g,
-            self.M,
-            self.wp,
-            self.config.K,
-            self.D,
-            self.q0,
-            self.gq,
-            self.Rq0,
-            self.wr,
-            self.config.Ko,
-            self.Do,
-            self.with_rot,
-            self.centres,
-            self.widths,
-            self.kind,
-            self.config.alpha,
-            self.tau,
-            ob.centres,
-            ob.axes,
-            ob.exponents,
-            ob.params,
+        # the kernels' arguments; their arrays are updated in place, so the tuples stay valid
+        self._state = _kernels.State(self.x, self.v, self.q, self.eta, self.s)
+        self._position = _kernels.PositionTerms(self.x0, self.g, self.M, self.wp, self.config.K, self.D)
+        self._orientation = _kernels.OrientationTerms(
+            self.q0, self.gq, self.Rq0, self.wr, self.config.Ko, self.Do, self.with_rot
         )
+        self._phase = _kernels.Phase(self.centres, self.widths, self.kind, self.config.alpha, self.tau)
+        self._started = True
 
     def set_tau(self, tau: float) -> None:
         """Change the temporal scaling τ (s) of the running motion from the next step on.
@@ -305,7 +281,7 @@ class _Primitive:
             raise InputError(f"tau: expected a positive duration in seconds, got {tau!r}.")
         if tau != self.tau:
             self.tau = tau
-            self._args = self._kernel_args()
+            self._phase = self._phase._replace(tau=tau)
 
     def predict(self, du: float = 0.002, max_u: float = 3.0) -> Trajectory:
         """The rest of the path from the current state, in normalised time, until it converges
@@ -320,33 +296,36 @@ class _Primitive:
             raise InputError("predict: call reset(...) before predicting a motion.")
         if not (du > 0 and math.isfinite(du) and max_u > 0):
             raise InputError(f"predict: expected du > 0 and max_u > 0, got {du!r} and {max_u!r}.")
-        state = [a.copy() for a in (self.x, self.v, self.q, self.eta, self.s)]
-        args = tuple(state) + self._args[5:22] + (1.0,) + self._args[23:]
+        state = _kernels.State(*(a.copy() for a in self._state))
         n = max(1, int(math.ceil(max(max_u - self.u, du) / du)))
         out_x = np.empty((n + 1, self.d))
         out_q = np.empty((n + 1, 4))
-        # the rollout's phase test: s below exp(-alpha) is u >= 1 counted from the motion's start
+        # in normalised time (tau = 1); the positional state is a copy, so the motion stays put
         taken = _kernels.ROLLOUT_FUNCTIONS[self.backend](
-            *args,
+            state,
+            self._position,
+            self._orientation,
+            self._phase._replace(tau=1.0),
+            self.obstacles.packed,
             du,
             n,
             out_x,
             out_q,
-            self.tol_position,
-            self.tol_rotation,
-            self.tol_speed,
-            math.exp(-self.config.alpha) * (1 + 1e-9),
-            True,
+            self._stop(stop_early=True),
         )
         u = self.u + np.arange(taken + 1) * du
         return Trajectory(
             u, out_x[: taken + 1], out_q[: taken + 1] if self.with_rot else None, "predicted", self.backend
         )
 
-    def _use_obstacles(self, obstacles) -> None:
+    def _stop(self, stop_early: bool) -> _kernels.Stop:
+        # the rollout's phase test: s below exp(-alpha) is u >= 1 counted from the motion's start
+        s_end = math.exp(-self.config.alpha) * (1 + 1e-9)
+        return _kernels.Stop(self.tol_position, self.tol_rotation, self.tol_speed, s_end, stop_early)
+
+    def _use_obstacles(self, obstacles: ObstacleSet | Sequence[Superquadric]) -> None:
         if obstacles is not self.obstacles:
             self.obstacles = _as_obstacle_set(obstacles, self.d)
-            self._args = self._kernel_args()
 
     def _set_goal(self, g: np.ndarray | None, gq: np.ndarray | None) -> None:
         if g is not None:
@@ -381,7 +360,15 @@ class _Primitive:
         if not (dt > 0 and math.isfinite(dt)):
             raise InputError(f"dt: expected a positive step in seconds, got {dt!r}.")
         if self.status == "running":
-            self._step_fn(*self._args, dt / n_substeps, n_substeps)
+            self._step_fn(
+                self._state,
+                self._position,
+                self._orientation,
+                self._phase,
+                self.obstacles.packed,
+                dt / n_substeps,
+                n_substeps,
+            )
             self.t += dt
             self.u += dt / self.tau
             self.status = self._check_status()
@@ -432,16 +419,16 @@ class _Primitive:
         out_x = np.empty((n + 1, self.d))
         out_q = np.empty((n + 1, 4))
         taken = _kernels.ROLLOUT_FUNCTIONS[self.backend](
-            *self._kernel_args(),
+            self._state,
+            self._position,
+            self._orientation,
+            self._phase,
+            self.obstacles.packed,
             dt,
             n,
             out_x,
             out_q,
-            self.tol_position,
-            self.tol_rotation,
-            self.tol_speed,
-            math.exp(-self.config.alpha) * (1 + 1e-9),
-            stop_early,
+            self._stop(stop_early),
         )
         self.t = taken * dt
         self.u = self.t / self.tau
