@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from autosurg.motion import CartesianDMP, DMPConfig, PositionDMP, QuaternionDMP, roto_dilatation
-from autosurg.motion.rotations import minimal_rotation, quat_conj, quat_log, quat_mul, upright_rotation
+from autosurg.motion.rotodilatation import minimal_rotation, upright_rotation
 from autosurg.world import InputError, Pose
+from autosurg.world.rotations import quat_conj, quat_log, quat_mul
 
 
 def _minjerk(n=301):

@@ -18,8 +18,8 @@ from autosurg.motion import (
     load_jigsaws_kinematics,
     save_demonstration,
 )
-from autosurg.motion.rotations import matrix_to_quat, quat_to_matrix
 from autosurg.world import InputError, Pose
+from autosurg.world.rotations import matrix_to_quaternion, quaternion_to_matrix
 from autosurg.world.scenario import BOARD_SIZE, PEG_HEIGHT
 
 
@@ -61,8 +61,8 @@ def test_jigsaws_layout(tmp_path):
     rng = np.random.default_rng(0)
     n = 12
     data = rng.normal(size=(n, 76))
-    Rl = [quat_to_matrix(q / np.linalg.norm(q)) for q in rng.normal(size=(n, 4))]
-    Rr = [quat_to_matrix(q / np.linalg.norm(q)) for q in rng.normal(size=(n, 4))]
+    Rl = [quaternion_to_matrix(q / np.linalg.norm(q)) for q in rng.normal(size=(n, 4))]
+    Rr = [quaternion_to_matrix(q / np.linalg.norm(q)) for q in rng.normal(size=(n, 4))]
     data[:, 41:50] = np.array(Rl).reshape(n, 9)  # 1-based columns 42-50
     data[:, 60:69] = np.array(Rr).reshape(n, 9)  # 61-69
     path = tmp_path / "Suturing_B001.txt"
@@ -73,8 +73,8 @@ def test_jigsaws_layout(tmp_path):
     assert np.allclose(left.jaw, data[:, 56], atol=1e-7)  # 57
     assert np.allclose(right.position, data[:, 57:60], atol=1e-7)  # 58-60
     assert np.allclose(right.jaw, data[:, 75], atol=1e-7)  # 76
-    assert np.allclose(quat_to_matrix(left.quaternion), np.array(Rl), atol=1e-6)
-    assert np.allclose(quat_to_matrix(right.quaternion), np.array(Rr), atol=1e-6)
+    assert np.allclose(quaternion_to_matrix(left.quaternion), np.array(Rl), atol=1e-6)
+    assert np.allclose(quaternion_to_matrix(right.quaternion), np.array(Rr), atol=1e-6)
     assert np.allclose(left.timestamps, np.arange(n) / 30.0)
     np.savetxt(tmp_path / "short.txt", data[:, :70])
     with pytest.raises(InputError):
@@ -85,7 +85,7 @@ def test_matrix_to_quat_inverse():
     rng = np.random.default_rng(4)
     q = rng.normal(size=(50, 4))
     q /= np.linalg.norm(q, axis=1, keepdims=True)
-    q2 = matrix_to_quat(quat_to_matrix(q))
+    q2 = matrix_to_quaternion(quaternion_to_matrix(q))
     assert np.allclose(np.abs(np.sum(q * q2, axis=1)), 1.0)
 
 

@@ -28,7 +28,7 @@ from .demonstrations import (
 from .dmp import CartesianDMP, DMPConfig, ObstacleSet, PositionDMP, QuaternionDMP, StepResult, Trajectory
 from .library import GESTURES, GestureLibrary, gesture_of_action
 from .obstacles import Superquadric, coupling, peg_obstacle, pegs_as_obstacles
-from .rotations import minimal_rotation, roto_dilatation, upright_rotation
+from .rotodilatation import minimal_rotation, roto_dilatation, upright_rotation
 from .synthetic import DemoGenerator, UserModel, generate_demonstrations
 from .timing import SpeedLimits, TimeLaw, line_duration, time_law
 

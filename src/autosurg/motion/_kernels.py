@@ -4,7 +4,7 @@ Two interchangeable implementations with the same signature, registered in
 :data:`STEP_FUNCTIONS` / :data:`ROLLOUT_FUNCTIONS`:
 
 * ``"numpy"``: plain NumPy, built from the pure functions of :mod:`.bases`,
-  :mod:`.obstacles` and :mod:`.rotations` (the reference; always available);
+  :mod:`.obstacles`, :mod:`.rotodilatation` and :mod:`autosurg.world.rotations` (the reference; always available);
 * ``"numba"``: the same arithmetic in explicit loops compiled by numba (used by default
   when numba imports; the tests check it against the NumPy path).
 
@@ -32,9 +32,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+from autosurg.world.rotations import quat_conj, quat_exp, quat_log, quat_mul
+
 from . import obstacles as _obs
 from .bases import design_matrix
-from .rotations import quat_conj, quat_exp, quat_log, quat_mul
 
 _KIND_NAMES = ("gaussian", "mollifier")
 
@@ -426,7 +427,7 @@ if _nb is not None:
 # ------------------------------------------------------------------------ goal matrix M
 def rotodil_numpy(learned: np.ndarray, new: np.ndarray, mode: int, out: np.ndarray) -> None:
     """Write ``M = (|new|/|learned|) R`` into ``out (d, d)``; mode 0 minimal, 1 upright rotation."""
-    from .rotations import roto_dilatation
+    from .rotodilatation import roto_dilatation
 
     out[:, :] = roto_dilatation(learned, new, "upright" if mode == 1 else "minimal")
 

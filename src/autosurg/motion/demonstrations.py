@@ -24,8 +24,7 @@ from typing import Any
 import numpy as np
 
 from autosurg.world import InputError
-
-from .rotations import check_quaternions, matrix_to_quat
+from autosurg.world.rotations import check_quaternions, matrix_to_quaternion
 
 CSV_HEADER = "t,x,y,z,qw,qx,qy,qz,jaw"
 JIGSAWS_COLUMNS = 76
@@ -187,4 +186,6 @@ def load_jigsaws_kinematics(
     info = {"source": str(path), "format": "jigsaws", "side": side, "frame": "jigsaws_camera", "rate_hz": rate_hz}
     info.update(meta or {})
     info["name"] = f"{path}:{side}"
-    return Demonstration(np.arange(data.shape[0]) / rate_hz, data[:, ps], matrix_to_quat(R), data[:, gi], meta=info)
+    return Demonstration(
+        np.arange(data.shape[0]) / rate_hz, data[:, ps], matrix_to_quaternion(R), data[:, gi], meta=info
+    )

@@ -6,7 +6,7 @@ Notation (DESIGN.md; Ginesi et al. IROS 2020, eq. 1; Ude et al. ICRA 2014; Saver
   finish together);
 * position ``τ v̇ = K(g − x) − D v − K(g − x0) s + K M f̂(s) + φ(x, v)``, ``τ ẋ = v``,
   ``D = 2√K``; ``f̂`` is learned in the normalised frame (start 0, goal 1) and ``M`` maps it onto
-  the current ``g − x0`` (roto-dilatation invariance, :func:`.rotations.roto_dilatation`);
+  the current ``g − x0`` (roto-dilatation invariance, :func:`.rotodilatation.roto_dilatation`);
   ``φ`` is the obstacle coupling (:mod:`.obstacles`);
 * orientation ``τ η̇ = K_o 2 log(g_o ⊗ q̄) − D_o η − K_o 2 log(g_o ⊗ q̄0) s + K_o R(q0) f̂_o(s)``,
   ``τ q̇ = ½ η ⊗ q`` (η = τ ω, ω the angular velocity in the world frame).
@@ -35,12 +35,13 @@ from typing import NamedTuple
 import numpy as np
 
 from autosurg.world import InputError, Pose
+from autosurg.world.rotations import check_quaternions, quat_conj, quat_log, quat_mul, quaternion_to_matrix
 
 from . import _kernels
 from .bases import BASIS_CODES, basis_parameters
 from .learning import clean_samples, fit_weights, orientation_targets, position_targets, resample
 from .obstacles import Superquadric, pack
-from .rotations import ROTATIONS, check_quaternions, quat_conj, quat_log, quat_mul, quat_to_matrix
+from .rotodilatation import ROTATIONS
 
 
 @dataclass(frozen=True)
@@ -238,7 +239,7 @@ class _Primitive:
             self.q0 = np.ascontiguousarray(check_quaternions(np.asarray(q0, float).reshape(-1), "start quaternion"))
             self.q = self.q0.copy()
             self.gq = np.ascontiguousarray(check_quaternions(np.asarray(gq, float).reshape(-1), "goal quaternion"))
-            self.Rq0 = np.ascontiguousarray(quat_to_matrix(self.q0))
+            self.Rq0 = np.ascontiguousarray(quaternion_to_matrix(self.q0))
         else:
             self.q0 = np.array([1.0, 0, 0, 0])
             self.q = self.q0.copy()

@@ -24,7 +24,7 @@ from autosurg.world import Pose
 from .demonstrations import Demonstration
 from .dmp import CartesianDMP, DMPConfig
 from .learning import clean_samples, resample
-from .rotations import roto_dilatation
+from .rotodilatation import roto_dilatation
 
 DT = 1e-3
 

@@ -30,18 +30,17 @@ from scipy.interpolate import CubicSpline
 from scipy.signal import butter, filtfilt
 
 from autosurg.world import InputError
-
-from .bases import design_matrix, phase
-from .rotations import (
-    ZERO_LENGTH,
+from autosurg.world.rotations import (
     check_quaternions,
     make_continuous,
     quat_conj,
     quat_log,
     quat_mul,
-    quat_to_matrix,
-    roto_dilatation,
+    quaternion_to_matrix,
 )
+
+from .bases import design_matrix, phase
+from .rotodilatation import ZERO_LENGTH, roto_dilatation
 
 #: A demonstration must move at least this far (m) between start and goal to be roto-dilated.
 MIN_DISPLACEMENT = 1e-6
@@ -181,7 +180,7 @@ def orientation_targets(r: Resampled, Ko: float, Do: float, alpha: float) -> np.
     e = quat_log(quat_mul(g[None], quat_conj(q)))
     s = phase(np.linspace(0.0, 1.0, q.shape[0]), alpha)[:, None]
     f_world = (r.omega_d + Do * r.omega) / Ko - e + e[0] * s
-    return f_world @ quat_to_matrix(q[0])  # row-wise R(q0)ᵀ f
+    return f_world @ quaternion_to_matrix(q[0])  # row-wise R(q0)ᵀ f
 
 
 def fit_weights(

@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from autosurg.world import InputError
+from autosurg.world.rotations import quat_conj, quat_exp, quat_log, quat_mul
 from autosurg.world.scenario import (
     DEFAULT_HOMES,
     DEFAULT_PEGS,
@@ -47,7 +48,6 @@ from autosurg.world.scenario import (
 )
 
 from .demonstrations import Demonstration, save_demonstration
-from .rotations import quat_conj, quat_exp, quat_log, quat_mul
 
 #: Ring start positions of the demonstration protocol (each ring on the side opposite its peg).
 RING_STARTS: dict[str, tuple[float, float]] = {

@@ -35,8 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from autosurg.world import InputError
-
-from .rotations import quat_conj, quat_log, quat_mul
+from autosurg.world.rotations import quat_conj, quat_log, quat_mul
 
 #: Peak velocity and acceleration of the minimum-jerk law s(τ) = 10τ³ − 15τ⁴ + 6τ⁵ per unit
 #: of distance and duration: max ds/dτ = 15/8, max d²s/dτ² = 10/√3.

@@ -8,7 +8,8 @@ frames ``world`` (board centre, z up), ``camera``, ``psm1_rcm``, ``psm2_rcm``, `
 
 from .errors import AutosurgError, InconsistentFactsError, InputError, ScenarioError
 from .facts import SensedFacts
-from .pose import Pose, matrix_to_quaternion, quaternion_to_matrix
+from .pose import Pose
+from .rotations import matrix_to_quaternion, quaternion_to_matrix
 from .scenario import RingState, Scenario, builtin_names, load_scenario, parse_scenario
 from .vocabulary import ARMS, COLOUR_RGB, GREY_PEGS, PEG_NAMES, RING_COLOURS, SIDES, is_grey, other_arm
 

@@ -2,7 +2,7 @@
 
 Conventions, once for the whole code base: SI units (metres), quaternions as numpy arrays
 ``(w, x, y, z)`` with unit norm (MuJoCo's order; convert at the boundary for scipy/ROS,
-which use ``(x, y, z, w)``). A transform named ``T_a_b`` maps coordinates in frame ``b``
+which use ``(x, y, z, w)``; conversions live in :mod:`.rotations`). A transform named ``T_a_b`` maps coordinates in frame ``b``
 to frame ``a``.
 """
 
@@ -12,53 +12,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .rotations import matrix_to_quaternion, quaternion_to_matrix
+
 _UNIT_TOL = 1e-6
-
-
-def quaternion_to_matrix(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix of a unit quaternion.
-
-    Parameters
-    ----------
-    q : array, shape (4,), (w, x, y, z), unit norm
-
-    Returns
-    -------
-    R : array, shape (3, 3)
-    """
-    w, x, y, z = q
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
-def matrix_to_quaternion(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w, x, y, z) with w >= 0 of a rotation matrix, shape (3, 3).
-
-    Shepperd's method: pick the largest diagonal term so the square root is well conditioned.
-    """
-    R = np.asarray(R, dtype=float)
-    tr = np.trace(R)
-    diag = np.array([tr, R[0, 0], R[1, 1], R[2, 2]])
-    k = int(np.argmax(diag))
-    if k == 0:
-        s = 2.0 * np.sqrt(1.0 + tr)
-        q = np.array([0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s])
-    elif k == 1:
-        s = 2.0 * np.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
-        q = np.array([(R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s])
-    elif k == 2:
-        s = 2.0 * np.sqrt(1.0 - R[0, 0] + R[1, 1] - R[2, 2])
-        q = np.array([(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s])
-    else:
-        s = 2.0 * np.sqrt(1.0 - R[0, 0] - R[1, 1] + R[2, 2])
-        q = np.array([(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s])
-    q /= np.linalg.norm(q)
-    return q if q[0] >= 0 else -q
 
 
 @dataclass(frozen=True)
