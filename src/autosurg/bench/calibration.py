@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import statistics
 import time
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -125,7 +126,7 @@ def _static_before(world: Any, arm: str, T: np.ndarray, D: np.ndarray) -> tuple[
     return D[:3, :3] @ p + D[:3, 3] - T[:3, 3], p - T[:3, 3]
 
 
-def _stats(values: list[float]) -> dict[str, float]:
+def _stats(values: Sequence[float] | np.ndarray) -> dict[str, float]:
     v = np.abs(np.asarray(values, float)) * 1e3
     return {"median": float(np.median(v)), "p95": float(np.percentile(v, 95)), "max": float(v.max())}
 
@@ -167,7 +168,10 @@ def calibration_trial(
     rng = np.random.default_rng([seed, 77])
     per_arm = {}
     for a in ARMS:
-        after, before, raw, settled = [], [], [], 0
+        after_l: list[np.ndarray] = []
+        before_l: list[np.ndarray] = []
+        raw_l: list[np.ndarray] = []
+        settled = 0
         for T in evaluation_poses(world, a, rng, eval_poses):
             # over the pegs (35 mm up), then down to the pose as a grasp approaches it
             settle(arms, {a: _at_least(arms[a].measured_pose().as_matrix())}, clock)
@@ -175,11 +179,11 @@ def calibration_trial(
             settle(arms, {a: _lifted(T)}, clock)
             settled += all(settle(arms, {a: T}, clock).values())
             tip = world.tool_tip(a)[:3, 3]
-            after.append(D[:3, :3] @ tip + D[:3, 3] - T[:3, 3])
+            after_l.append(D[:3, :3] @ tip + D[:3, 3] - T[:3, 3])
             b, r = _static_before(world, a, T, D_he)
-            before.append(b)
-            raw.append(r)
-        after, before, raw = np.array(after), np.array(before), np.array(raw)
+            before_l.append(b)
+            raw_l.append(r)
+        after, before, raw = np.array(after_l), np.array(before_l), np.array(raw_l)  # (n, 3) m
         c = cal.solution.arms[a]
         per_arm[a] = {
             "after_mm": _stats(np.linalg.norm(after, axis=1)),

@@ -16,9 +16,12 @@ import tempfile
 import time
 from importlib import resources
 from pathlib import Path
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 from autosurg.world import ARMS, PEG_NAMES, SensedFacts
+
+if TYPE_CHECKING:
+    from unified_planning.model import Problem  # optional extra
 
 
 def problem_text(facts: SensedFacts, name: str = "scenario") -> str:
@@ -102,14 +105,14 @@ class FastDownward:
         self._planner = OneshotPlanner
         self._domain = resources.files("autosurg.bench") / "pddl" / "peg_ring.pddl"
 
-    def problem(self, facts: SensedFacts):
+    def problem(self, facts: SensedFacts) -> Problem:
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "problem.pddl"
             path.write_text(problem_text(facts))
             with resources.as_file(self._domain) as domain:
                 return self._reader().parse_problem(str(domain), str(path))
 
-    def solve(self, problem, timeout: float) -> FastDownwardRun:
+    def solve(self, problem: Problem, timeout: float) -> FastDownwardRun:
         """Optimal plan length (None when none or timed out), the call's wall time and its phases."""
         with self._planner(name="fast-downward-opt") as planner:
             t0 = time.perf_counter()

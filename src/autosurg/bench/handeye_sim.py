@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from autosurg.interfaces import CameraIntrinsics
+from autosurg.interfaces import CameraIntrinsics, RGBDFrame
 from autosurg.perception.handeye import (
     HandEyeResult,
     SphereTarget,
@@ -44,7 +44,8 @@ from autosurg.perception.handeye import (
     target_centres,
     target_pose,
 )
-from autosurg.sim import SimClock, SimWorld
+from autosurg.sim import RealismProfile, SimClock, SimWorld
+from autosurg.sim.camera import DepthNoise, SimCamera
 from autosurg.sim.model import CALIBRATION_SPHERE_RADIUS, CALIBRATION_TARGET_SPHERES
 from autosurg.world import Scenario, load_scenario
 
@@ -90,8 +91,8 @@ class SimCalibration:
     sim_time_s: float
     wall_time_s: float
     solve_s: float
-    views: list = field(default_factory=list, repr=False)
-    intrinsics: CameraIntrinsics | None = None
+    views: list[tuple[np.ndarray, RGBDFrame | None]] = field(repr=False)
+    intrinsics: CameraIntrinsics
 
 
 def calibration_poses(world: SimWorld, count: int, seed: int, candidates: int = 300) -> list[np.ndarray]:
@@ -135,14 +136,14 @@ def averaged_pose(world: SimWorld, arm_name: str, readings: int = SETTLE_WINDOW)
 
 def collect_views(
     world: SimWorld,
-    camera,
+    camera: SimCamera,
     poses: list[np.ndarray],
     *,
     wanted: int | None = None,
     kinematic_noise: float = 0.0,
     seed: int = 0,
     frame_retries: int = 20,
-) -> tuple[list[tuple[np.ndarray, object]], int, int]:
+) -> tuple[list[tuple[np.ndarray, RGBDFrame | None]], int, int]:
     """Move through ``poses`` and capture a frame at each.
 
     Stops once ``wanted`` views (default: all poses) show the target with at least three
@@ -157,9 +158,12 @@ def collect_views(
     visited : poses visited
     """
     arm_name = world.calibration_arm
+    if arm_name is None:
+        raise ValueError("The world has no calibration target (build it with calibration_target=True).")
     wanted = len(poses) if wanted is None else wanted
     rng = np.random.default_rng(seed)
-    views, unsettled, good = [], 0, 0
+    views: list[tuple[np.ndarray, RGBDFrame | None]] = []
+    unsettled, good = 0, 0
     for T in poses:
         if good >= wanted:
             break
@@ -195,11 +199,11 @@ def run_sim_calibration(
     seed: int = 0,
     *,
     scenario: Scenario | None = None,
-    noise=None,
+    noise: DepthNoise | None = None,
     kinematic_noise: float = 0.0,
     world: SimWorld | None = None,
-    camera=None,
-    realism=None,
+    camera: SimCamera | None = None,
+    realism: RealismProfile | str | None = None,
 ) -> SimCalibration:
     """Calibrate ``T_world_camera`` in the simulator and score it (see the module docstring).
 
@@ -221,7 +225,7 @@ def run_sim_calibration(
     if world is None:
         world = SimWorld(scenario or load_scenario("a"), seed=seed, calibration_target=True, realism=realism)
     own = camera is None
-    if own:
+    if camera is None:
         camera = world.camera(seed=seed, **({} if noise is None else {"noise": noise}))
     try:
         t_sim = world.time
@@ -260,7 +264,7 @@ def run_sim_calibration(
     )
 
 
-def calibrate_in_place(world: SimWorld, camera, poses: int = 16, seed: int = 0) -> SimCalibration:
+def calibrate_in_place(world: SimWorld, camera: SimCamera, poses: int = 16, seed: int = 0) -> SimCalibration:
     """Hand-eye calibration in ``world`` itself (built with ``calibration_target=True``): the
     estimate becomes ``camera.T_world_camera`` (what perception uses from then on), the target
     comes off the tool and the arm returns to its home pose.

@@ -30,12 +30,13 @@ import signal
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 from typing import NamedTuple
 
-from clingo import ast
+from clingo import MessageCode, Model, ast
 from clingo.application import Application, clingo_main
 
 from autosurg.reasoning.explain import CONSTRAINTS
@@ -98,13 +99,13 @@ class _LeaveMainToClingo(Application):
         self.cost: list[int] = []
         self.messages: list[str] = []
 
-    def print_model(self, model, printer) -> None:  # noqa: ARG002 - clingo's signature
+    def print_model(self, model: Model, printer: Callable[[], None]) -> None:  # noqa: ARG002 - clingo's signature
         # called for every model printed: the last is the optimum when optimising
         queries = [sym.arguments[0].number for sym in model.symbols(shown=True) if sym.name == "query"]
         self.horizon = max(queries) if queries else None
         self.cost = list(model.cost)
 
-    def logger(self, code, message) -> None:  # noqa: ARG002 - kept for an error report, not printed
+    def logger(self, code: MessageCode, message: str) -> None:  # noqa: ARG002 - kept for an error report, not printed
         self.messages.append(message)
 
 
@@ -191,7 +192,7 @@ class IncmodeReference:
 def _read_within(fd: int, seconds: float) -> bytes | None:
     """Everything written to the pipe ``fd`` until it closes, or None after ``seconds``."""
     deadline = time.perf_counter() + seconds
-    chunks = []
+    chunks: list[bytes] = []
     while True:
         remaining = deadline - time.perf_counter()
         if remaining <= 0 or not select.select([fd], [], [], remaining)[0]:

@@ -38,7 +38,15 @@ from typing import Any
 import numpy as np
 
 from autosurg.bench.common import time_calls
-from autosurg.motion import CartesianDMP, DMPConfig, ObstacleSet, generate_demonstrations, pegs_as_obstacles
+from autosurg.motion import (
+    CartesianDMP,
+    Demonstration,
+    DMPConfig,
+    ObstacleSet,
+    Trajectory,
+    generate_demonstrations,
+    pegs_as_obstacles,
+)
 from autosurg.motion.evaluation import reproduction_errors
 from autosurg.world import Pose
 from autosurg.world.scenario import DEFAULT_PEGS, PEG_HEIGHT, PEG_RADIUS
@@ -86,7 +94,7 @@ def run(repeat: int | None, console: Any) -> list[dict[str, Any]]:
     return rows
 
 
-def _learn_row(demos, repeat: int, console: Any) -> dict[str, Any]:
+def _learn_row(demos: list[Demonstration], repeat: int, console: Any) -> dict[str, Any]:
     CartesianDMP().learn(demos[:2])  # warm the numba caches and scipy imports
     med, samples, dmp = time_calls(lambda: CartesianDMP().learn(demos), repeat)
     if console is not None:
@@ -178,10 +186,12 @@ class _PointObstacles:
         return cd, cdd
 
 
-def _movement_primitives(free, K: float, repeat: int) -> list[dict[str, Any]]:
+def _movement_primitives(free: Trajectory, K: float, repeat: int) -> list[dict[str, Any]]:
     """The reference's keys for the obstacle-free row and the obstacle row."""
     from movement_primitives.dmp import CartesianDMP as MPCartesianDMP
 
+    if free.quaternion is None:
+        raise ValueError("movement_primitives reference: the rollout has no orientation to imitate.")
     Y = np.hstack([free.position, free.quaternion])  # movement_primitives uses (x, y, z, qw, qx, qy, qz)
     D = 2.0 * math.sqrt(K)
     mp = MPCartesianDMP(

@@ -78,7 +78,7 @@ def plan_tasks(
     seed: int, episodes: int, profiles: tuple[str, ...], sweep: bool, wall_budget_s: float = WALL_BUDGET_S
 ) -> list[EpisodeTask]:
     """Every episode of a run, the sweep's after the profiles'."""
-    tasks = []
+    tasks: list[EpisodeTask] = []
     for p in profiles:
         for i in range(episodes):
             tasks.append(EpisodeTask(len(tasks), p, i, *episode_seeds(seed, i), p, None, wall_budget_s))

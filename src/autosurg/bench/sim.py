@@ -15,23 +15,26 @@ Rows:
 from __future__ import annotations
 
 import functools
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from autosurg.bench.common import time_calls
 from autosurg.world import Pose, load_scenario
 
+if TYPE_CHECKING:
+    from autosurg.sim import SimWorld
+
 SIM_SECONDS = 1.0
 
 
-def _physics_hold(world) -> float:
+def _physics_hold(world: SimWorld) -> float:
     t0 = world.time
     world.step(SIM_SECONDS)
     return world.time - t0
 
 
-def _physics_run(world) -> float:
+def _physics_run(world: SimWorld) -> float:
     t0 = world.time
     homes = {a: world.home_pose(a) for a in world.arms}
     n = int(round(SIM_SECONDS / world.control_dt))

@@ -233,7 +233,7 @@ def frame_row(scenes: int, renderer: str, console: Any = None) -> dict[str, Any]
         for colour, (centre, normal) in shot.truth.items():
             in_view += 1
             obs = res.rings[colour]
-            if obs.retrieved:
+            if obs.retrieved and obs.centre is not None and obs.normal is not None:
                 found += 1
                 centre_err.append(float(np.linalg.norm(obs.centre - centre)) * 1e3)
                 normal_err.append(_angle_deg(obs.normal, normal))

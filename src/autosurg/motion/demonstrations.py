@@ -143,7 +143,8 @@ def load_demonstration(path: str | Path) -> Demonstration:
     meta = dict(meta)
     meta.setdefault("source", str(path))
     meta["name"] = str(path)
-    return Demonstration(*arrays, meta=meta)
+    t, position, quaternion, jaw = arrays
+    return Demonstration(t, position, quaternion, jaw, meta=meta)
 
 
 def load_demonstrations(folder: str | Path) -> list[Demonstration]:

@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple, TypeAlias
 
 import numpy as np
 
@@ -39,9 +39,15 @@ from autosurg.world.rotations import check_quaternions, quat_conj, quat_log, qua
 
 from . import _kernels
 from .bases import BASIS_CODES, basis_parameters
+from .demonstrations import Demonstration
 from .learning import clean_samples, fit_weights, orientation_targets, position_targets, resample
 from .obstacles import Superquadric, pack
 from .rotodilatation import ROTATIONS
+
+#: Obstacles a primitive accepts: packed once (:class:`ObstacleSet`), a list of volumes, or none.
+Obstacles: TypeAlias = "ObstacleSet | Sequence[Superquadric] | None"
+#: One learning sample: times (n,), positions (n, d), quaternions (n, 4) or None.
+Sample: TypeAlias = tuple[np.ndarray, np.ndarray, np.ndarray | None]
 
 
 @dataclass(frozen=True)
@@ -148,7 +154,7 @@ class ObstacleSet:
         self.centres[index] = c
 
 
-def _as_obstacle_set(obstacles: ObstacleSet | Sequence[Superquadric] | None, d: int) -> ObstacleSet:
+def _as_obstacle_set(obstacles: Obstacles, d: int) -> ObstacleSet:
     if obstacles is None:
         return ObstacleSet((), d)
     if isinstance(obstacles, ObstacleSet):
@@ -197,7 +203,7 @@ class _Primitive:
     def learned(self) -> bool:
         return self.n_demos > 0
 
-    def _learn(self, samples: list[tuple[np.ndarray, np.ndarray, np.ndarray | None]], names: list[str]) -> None:
+    def _learn(self, samples: Sequence[Sample], names: list[str]) -> None:
         if not samples:
             raise InputError("learn: expected at least one demonstration, got none.")
         c = self.config
@@ -223,7 +229,17 @@ class _Primitive:
         self.n_demos = n
 
     # ------------------------------------------------------------------ execution
-    def _reset(self, x0, g, q0, gq, tau, obstacles, velocity, time_budget) -> None:
+    def _reset(
+        self,
+        x0: np.ndarray,
+        g: np.ndarray,
+        q0: np.ndarray | None,
+        gq: np.ndarray | None,
+        tau: float | None,
+        obstacles: Obstacles,
+        velocity: np.ndarray | None,
+        time_budget: float | None,
+    ) -> None:
         if not self.learned:
             raise InputError("reset: the primitive has not learned any demonstration yet.")
         tau = self.duration if tau is None else float(tau)
@@ -324,7 +340,7 @@ class _Primitive:
         s_end = math.exp(-self.config.alpha) * (1 + 1e-9)
         return _kernels.Stop(self.tol_position, self.tol_rotation, self.tol_speed, s_end, stop_early)
 
-    def _use_obstacles(self, obstacles: ObstacleSet | Sequence[Superquadric]) -> None:
+    def _use_obstacles(self, obstacles: Obstacles) -> None:
         if obstacles is not self.obstacles:
             self.obstacles = _as_obstacle_set(obstacles, self.d)
 
@@ -466,7 +482,7 @@ class _Primitive:
         self.n_demos = int(arrays["n_demos"])
 
 
-def _pairs(demos, arity: int) -> list:
+def _pairs(demos: Demonstration | Sequence[object], arity: int) -> list[Any]:
     """Accept one demonstration (a tuple of arrays or an object) or a sequence of them."""
     if isinstance(demos, tuple) and len(demos) == arity and all(isinstance(a, np.ndarray) for a in demos):
         return [demos]
@@ -490,18 +506,33 @@ class PositionDMP(_Primitive):
             raise InputError(f"d: expected a positive integer, got {d!r}.")
         super().__init__(d, False, config, backend)
 
-    def learn(self, demos) -> PositionDMP:
+    def learn(self, demos: tuple[np.ndarray, np.ndarray] | Sequence[tuple[np.ndarray, np.ndarray]]) -> PositionDMP:
         """Learn from ``(t (n,), y (n, d))`` or a sequence of such pairs (one weight fit for all)."""
         items = _pairs(demos, 2)
-        samples = [(np.asarray(t), np.asarray(y), None) for t, y in items]
+        samples: list[Sample] = [(np.asarray(t), np.asarray(y), None) for t, y in items]
         self._learn(samples, [f"demonstration {i}" for i in range(len(items))])
         return self
 
-    def reset(self, x0, g, tau: float | None = None, obstacles=None, velocity=None, time_budget=None) -> None:
+    def reset(
+        self,
+        x0: np.ndarray,
+        g: np.ndarray,
+        tau: float | None = None,
+        obstacles: Obstacles = None,
+        velocity: np.ndarray | None = None,
+        time_budget: float | None = None,
+    ) -> None:
         """Start a motion from ``x0`` to ``g`` (d,), lasting about ``tau`` s (default: mean demonstration)."""
         self._reset(x0, g, None, None, tau, obstacles, velocity, time_budget)
 
-    def step(self, dt: float = 1e-3, goal=None, obstacles=None, measured=None, substeps: int = 1) -> StepResult:
+    def step(
+        self,
+        dt: float = 1e-3,
+        goal: np.ndarray | None = None,
+        obstacles: Obstacles = None,
+        measured: np.ndarray | None = None,
+        substeps: int = 1,
+    ) -> StepResult:
         """Advance by ``dt`` s, with an optional new goal (d,), obstacles and measured position (d,)."""
         self._set_goal(goal, None)
         if obstacles is not None:
@@ -509,7 +540,16 @@ class PositionDMP(_Primitive):
         self._measure(measured, None)
         return self._advance(dt, substeps)
 
-    def open_loop(self, x0, g, tau=None, dt: float = 1e-3, duration=None, obstacles=None, max_steps=None) -> Trajectory:
+    def open_loop(
+        self,
+        x0: np.ndarray,
+        g: np.ndarray,
+        tau: float | None = None,
+        dt: float = 1e-3,
+        duration: float | None = None,
+        obstacles: Obstacles = None,
+        max_steps: int | None = None,
+    ) -> Trajectory:
         """Roll out from ``x0`` to ``g``: for ``duration`` s, or until converged / 3 τ."""
         self.reset(x0, g, tau, obstacles)
         return self._open_loop(dt, duration, max_steps)
@@ -521,24 +561,41 @@ class QuaternionDMP(_Primitive):
     def __init__(self, config: DMPConfig | None = None, backend: str | None = None) -> None:
         super().__init__(0, True, config, backend)
 
-    def learn(self, demos) -> QuaternionDMP:
+    def learn(self, demos: tuple[np.ndarray, np.ndarray] | Sequence[tuple[np.ndarray, np.ndarray]]) -> QuaternionDMP:
         """Learn from ``(t (n,), q (n, 4))`` or a sequence of such pairs."""
         items = _pairs(demos, 2)
-        samples = [(np.asarray(t), np.zeros((len(t), 0)), np.asarray(q)) for t, q in items]
+        samples: list[Sample] = [(np.asarray(t), np.zeros((len(t), 0)), np.asarray(q)) for t, q in items]
         self._learn(samples, [f"demonstration {i}" for i in range(len(items))])
         return self
 
-    def reset(self, q0, gq, tau: float | None = None, velocity=None, time_budget=None) -> None:
+    def reset(
+        self,
+        q0: np.ndarray,
+        gq: np.ndarray,
+        tau: float | None = None,
+        velocity: np.ndarray | None = None,
+        time_budget: float | None = None,
+    ) -> None:
         self._reset(np.zeros(0), np.zeros(0), q0, gq, tau, None, None, time_budget)
         if velocity is not None:
             self.eta[:] = _vector(velocity, 3, "start angular velocity") * self.tau
 
-    def step(self, dt: float = 1e-3, goal=None, measured=None, substeps: int = 1) -> StepResult:
+    def step(
+        self, dt: float = 1e-3, goal: np.ndarray | None = None, measured: np.ndarray | None = None, substeps: int = 1
+    ) -> StepResult:
         self._set_goal(None, goal)
         self._measure(None, measured)
         return self._advance(dt, substeps)
 
-    def open_loop(self, q0, gq, tau=None, dt: float = 1e-3, duration=None, max_steps=None) -> Trajectory:
+    def open_loop(
+        self,
+        q0: np.ndarray,
+        gq: np.ndarray,
+        tau: float | None = None,
+        dt: float = 1e-3,
+        duration: float | None = None,
+        max_steps: int | None = None,
+    ) -> Trajectory:
         self.reset(q0, gq, tau)
         return self._open_loop(dt, duration, max_steps)
 
@@ -558,9 +615,15 @@ class CartesianDMP(_Primitive):
     def __init__(self, config: DMPConfig | None = None, backend: str | None = None) -> None:
         super().__init__(3, True, config or DMPConfig(rotation="upright"), backend)
 
-    def learn(self, demos) -> CartesianDMP:
+    def learn(
+        self,
+        demos: Demonstration
+        | tuple[np.ndarray, np.ndarray, np.ndarray]
+        | Sequence[Demonstration | tuple[np.ndarray, np.ndarray, np.ndarray]],
+    ) -> CartesianDMP:
         items = _pairs(demos, 3)
-        samples, names = [], []
+        samples: list[Sample] = []
+        names: list[str] = []
         for i, item in enumerate(items):
             if hasattr(item, "timestamps"):
                 samples.append((item.timestamps, item.position, item.quaternion))
@@ -573,7 +636,13 @@ class CartesianDMP(_Primitive):
         return self
 
     def reset(
-        self, start: Pose, goal: Pose, tau: float | None = None, obstacles=None, velocity=None, time_budget=None
+        self,
+        start: Pose,
+        goal: Pose,
+        tau: float | None = None,
+        obstacles: Obstacles = None,
+        velocity: np.ndarray | None = None,
+        time_budget: float | None = None,
     ) -> None:
         """Start a motion from pose ``start`` to ``goal`` (world frame), lasting about ``tau`` s.
 
@@ -598,7 +667,7 @@ class CartesianDMP(_Primitive):
         self,
         dt: float = 1e-3,
         goal: Pose | None = None,
-        obstacles=None,
+        obstacles: Obstacles = None,
         measured: Pose | None = None,
         substeps: int = 1,
     ) -> StepResult:
@@ -616,7 +685,14 @@ class CartesianDMP(_Primitive):
         return self._advance(dt, substeps)
 
     def open_loop(
-        self, start: Pose, goal: Pose, tau=None, dt: float = 1e-3, duration=None, obstacles=None, max_steps=None
+        self,
+        start: Pose,
+        goal: Pose,
+        tau: float | None = None,
+        dt: float = 1e-3,
+        duration: float | None = None,
+        obstacles: Obstacles = None,
+        max_steps: int | None = None,
     ) -> Trajectory:
         """Roll out from ``start`` to ``goal``: for ``duration`` s, or until converged / 3 τ."""
         self.reset(start, goal, tau, obstacles)

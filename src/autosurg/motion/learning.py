@@ -59,7 +59,9 @@ class Resampled:
     omega_d: np.ndarray | None  # (n, 3)
 
 
-def clean_samples(t: np.ndarray, y: np.ndarray, what: str, q: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
+def clean_samples(
+    t: np.ndarray, y: np.ndarray, what: str, q: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """Validate a recorded trajectory and drop repeated timestamps.
 
     Parameters
@@ -97,7 +99,7 @@ def clean_samples(t: np.ndarray, y: np.ndarray, what: str, q: np.ndarray | None 
         raise InputError(f"{what}: needs at least 4 samples with distinct timestamps, got {t.shape[0]}.")
     if t[-1] - t[0] <= 0:
         raise InputError(f"{what}: has zero duration.")
-    return (t, y, q) if q is not None else (t, y, None)
+    return t, y, q
 
 
 def lowpass(t: np.ndarray, y: np.ndarray, cutoff_hz: float) -> tuple[np.ndarray, np.ndarray]:
@@ -176,10 +178,13 @@ def position_targets(r: Resampled, K: float, D: float, alpha: float, rotation: s
 
 def orientation_targets(r: Resampled, Ko: float, Do: float, alpha: float) -> np.ndarray:
     """Desired orientation forcing term in the start frame, shape (n, 3)."""
-    q, g = r.q, r.q[-1]
+    q, omega, omega_d = r.q, r.omega, r.omega_d
+    if q is None or omega is None or omega_d is None:
+        raise InputError("orientation_targets: the demonstration has no orientation (quaternions) to learn from.")
+    g = q[-1]
     e = quat_log(quat_mul(g[None], quat_conj(q)))
     s = phase(np.linspace(0.0, 1.0, q.shape[0]), alpha)[:, None]
-    f_world = (r.omega_d + Do * r.omega) / Ko - e + e[0] * s
+    f_world = (omega_d + Do * omega) / Ko - e + e[0] * s
     return f_world @ quaternion_to_matrix(q[0])  # row-wise R(q0)ᵀ f
 
 

@@ -99,7 +99,7 @@ class GestureLibrary:
             groups.setdefault(d.gesture, []).append(d)
         lib = cls()
         for name in sorted(groups, key=lambda g: (GESTURES.index(g) if g in GESTURES else 99, g)):
-            seeds = sorted({d.meta.get("seed") for d in groups[name] if d.meta.get("seed") is not None})
+            seeds = sorted({seed for d in groups[name] if (seed := d.meta.get("seed")) is not None})
             lib.learn(name, groups[name], config, {"seeds": seeds})
         return lib
 
@@ -123,7 +123,7 @@ class GestureLibrary:
             meta["gestures"][name] = {"config": asdict(dmp.config), "info": self.info.get(name, {})}
         arrays["metadata"] = np.array(json.dumps(meta, sort_keys=True, default=_json_default))
         path.parent.mkdir(parents=True, exist_ok=True)
-        np.savez(path, **arrays)
+        np.savez(path, allow_pickle=False, **arrays)
         return path
 
     @classmethod

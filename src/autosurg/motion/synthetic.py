@@ -191,7 +191,10 @@ class DemoGenerator:
             grasp = self._grasp_point(ring_xy)
             radial = grasp[:2] - ring_xy
             goal_q = tool_down(math.atan2(radial[1], radial[0]) + rng.normal(0, 0.1))
-            steps = [("move_ring", main, colour, grasp, goal_q, True)]
+            # (gesture, arm, colour of the ring or peg or None, goal position, goal quaternion, opening)
+            steps: list[tuple[str, str, str | None, np.ndarray, np.ndarray, bool]] = [
+                ("move_ring", main, colour, grasp, goal_q, True)
+            ]
             # 2. main arm brings it to the centre, ring centre at the hand-over point
             hand = np.array(HANDOVER_POINT) + rng.normal(0, 0.001, 3)
             main_at = hand + np.array([-toward * RING_MAJOR_RADIUS, 0, 0])
