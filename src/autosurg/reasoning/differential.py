@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import random
 import time
-from collections import Counter
+from collections import Counter, defaultdict
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -83,7 +83,7 @@ class Report:
     patterns: Counter = field(default_factory=Counter)
     outcomes: Counter = field(default_factory=Counter)
     seconds: float = 0.0
-    clock: Counter = field(default_factory=Counter)
+    clock: defaultdict[str, float] = field(default_factory=lambda: defaultdict(float))  # seconds
     slowest: tuple[float, str] = (0.0, "")
 
     def to_json(self) -> dict[str, Any]:
@@ -110,7 +110,7 @@ def check_case(
     optimize: bool,
     timeout: float,
     max_states: int = 300_000,
-    clock: Counter | None = None,
+    clock: defaultdict[str, float] | None = None,
 ) -> tuple[str, list[Disagreement]]:
     """Plan ``facts`` with ``plan(facts, mode, optimize, timeout)`` and compare with the search.
 
@@ -122,7 +122,7 @@ def check_case(
 
     ``clock``, when given, accumulates the seconds spent in ``planner`` and ``search``.
     """
-    clock = Counter() if clock is None else clock
+    clock = defaultdict(float) if clock is None else clock
     parallel = mode == "parallel"
     problem = Problem.from_facts(facts)
     t0 = time.perf_counter()
@@ -215,7 +215,13 @@ def explanation_errors(facts: SensedFacts, result: PlanResult, states: list) -> 
 
 
 def _cost_disagreements(
-    problem, facts, result, shortest, parallel, max_states, differ
+    problem: Problem,
+    facts: SensedFacts,
+    result: PlanResult,
+    shortest: int,
+    parallel: bool,
+    max_states: int,
+    differ: Callable[[str, str], list[Disagreement]],
 ) -> tuple[list[Disagreement], bool | None]:
     """Disagreements on the preference, and whether the fewest inversions were searched (None:
     not needed, the plan has none; False: the search was too large)."""

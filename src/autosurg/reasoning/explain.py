@@ -17,6 +17,8 @@ from collections.abc import Iterable, Mapping, Sequence
 
 import clingo
 
+from autosurg.world import SensedFacts
+
 from .model import atom as spell_action
 from .plan import Action
 
@@ -200,7 +202,7 @@ def build_actions(
     return actions
 
 
-def core_sentence(facts, rings: list[str], constraints: list[str]) -> str:
+def core_sentence(facts: SensedFacts, rings: list[str], constraints: list[str]) -> str:
     """The sentence for a conflict: rings no plan brings home together, and the constraints
     without which one could (see :func:`autosurg.reasoning.feasibility.conflict`)."""
     rules = [CONSTRAINTS[c] for c in constraints]

@@ -17,6 +17,7 @@ import dataclasses
 import heapq
 import itertools
 import time
+from collections.abc import Iterable
 
 from .costs import need
 from .model import CONSTRAINTS, Problem, State
@@ -81,7 +82,7 @@ def conflict(problem: Problem, parallel: bool, deadline: float) -> tuple[list[st
         when ``deadline`` passes first.
     """
 
-    def feasible(goal, enforce) -> bool:
+    def feasible(goal: Iterable[str], enforce: Iterable[str]) -> bool:
         variant = dataclasses.replace(problem, goal=frozenset(goal), enforce=frozenset(enforce))
         return witness_length(variant, parallel, deadline) is not None
 

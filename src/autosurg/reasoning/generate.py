@@ -40,6 +40,7 @@ def random_facts(rng: random.Random, max_rings: int = 3) -> SensedFacts:
     """One consistent set of sensed facts (see the module docstring)."""
     n = rng.randint(1, max_rings)
     rings = rng.sample(RING_COLOURS, n)
+    peg_arms: dict[str, tuple[str, ...]]
     if rng.random() < 0.5:  # as sensed from a scene: an arm reaches its half of the board
         peg_arms = {p: (("psm1",) if p in LEFT_PEGS else ("psm2",)) for p in PEG_NAMES}
         for p in rng.sample(PEG_NAMES, rng.randint(0, 2)):  # a peg near the centre line, or out of reach
@@ -55,11 +56,13 @@ def random_facts(rng: random.Random, max_rings: int = 3) -> SensedFacts:
     reach_pegs = {(a, p) for p, arms in peg_arms.items() for a in arms}
     free_pegs = list(PEG_NAMES)
     free_hands = list(ARMS)
-    on, in_hand, reach_rings = [], [], set()
+    on: list[tuple[str, str]] = []
+    in_hand: list[tuple[str, str]] = []
+    reach_rings: set[tuple[str, str]] = set()
     for ring in rings:
         held = bool(free_hands) and rng.random() < 0.3
         where = rng.choice(["base", "base", "own", "grey", "colour"])  # held and "base": in a hand, on no peg
-        peg = None
+        peg: str | None = None
         if where == "own" and ring in free_pegs:
             peg = ring
         elif where == "grey":
@@ -73,6 +76,7 @@ def random_facts(rng: random.Random, max_rings: int = 3) -> SensedFacts:
             arm = rng.choice(free_hands)
             free_hands.remove(arm)
             in_hand.append((arm, ring))
+        arms: tuple[str, ...]
         if nothing_reachable:
             arms = ()
         elif peg is not None and rng.random() < 2 / 3:

@@ -222,6 +222,7 @@ class Problem:
         """Every (step, next state) that can be taken in ``s``, by the rules above as written
         (:func:`autosurg.reasoning.search.successors` is the fast path, tested against this)."""
         singles = [[a for a in self.candidates(i) if next(self.action_errors(s, a), None) is None] for i in (0, 1)]
+        steps: list[tuple[Action, ...]]
         if parallel:
             steps = [(a,) for a in singles[0]] + [(b,) for b in singles[1]]
             steps += [(a, b) for a in singles[0] for b in singles[1]]

@@ -13,6 +13,7 @@ whether any plan exists at all. Every solve and search has a time budget.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Sequence
 
 import clingo
 
@@ -23,7 +24,7 @@ from . import bounds
 from .explain import CONSTRAINTS, build_actions, core_sentence, describe_action
 from .feasibility import OutOfTime, conflict, witness_length
 from .model import Problem
-from .plan import PlanResult
+from .plan import Action, PlanResult
 
 # the programs' pieces, re-exported for the paper-faithful baseline and the tests
 from .program import (  # noqa: F401
@@ -46,6 +47,8 @@ from .program import (  # noqa: F401
 # are checked too (a third fewer ground rules on complete than at every step)
 SEQUENTIAL_CHECKPOINT_EVERY = 3
 PARALLEL_CHECKPOINT_EVERY = 2
+#: A model as the planner keeps it: its shown symbols and its cost vector.
+_Model = tuple[Sequence[clingo.Symbol], list[int]]
 # horizons the ASP program refutes from the lower bound before the reference model is asked
 # whether any plan exists (most plans are found by then; the model's search costs ~10-50 ms)
 REFUTE_BEFORE_SEARCHING_THE_MODEL = 3
@@ -88,10 +91,10 @@ class TaskPlanner:
         self._lower_bound_only = lower_bound_only
         names = SHORTEST_ENCODING if lower_bound_only else ENCODING
         self._ctl = new_program(self._rings, self._pegs, names)
-        self._default_heuristic = str(self._ctl.configuration.solver.heuristic)
+        self._default_heuristic = str(_section(self._ctl, "solver").heuristic)
         self._ctl.ground([("base", []), ("state", [clingo.Number(0)])])
         self._parts: set[tuple[str, int]] = {("state", 0)}  # the parametrised parts grounded so far
-        self._values: dict[clingo.Symbol, bool] = {}
+        self._values: dict[clingo.Symbol, bool | None] = {}  # None: released (neither true nor false)
         self._query: int | None = None
         for ring in self._rings:
             self._set(clingo.Function("goal", [clingo.Function(ring)]), True)
@@ -242,6 +245,13 @@ class TaskPlanner:
         return PlanResult("unsatisfiable", last, False, explanation=explanation + core, lower_bound=lb, core=core)
 
     # ------------------------------------------------------------------ internals
+    @property
+    def _control(self) -> clingo.Control:
+        """The current program (every caller runs after :meth:`_start_program` made one)."""
+        if self._ctl is None:
+            raise RuntimeError("TaskPlanner: no planning program yet; _start_program must run first.")
+        return self._ctl
+
     def _covers(self, rings: set[str], pegs: set[str], lower_bound_only: bool = False) -> bool:
         """Whether the current program holds these objects, for plans of any length (or, with
         ``lower_bound_only``, for plans of lower-bound length only)."""
@@ -297,13 +307,14 @@ class TaskPlanner:
             raise RuntimeError(f"The planning program cannot hold {sorted(map(str, unheld))}.")
         for sym in self._sensed:
             self._set(sym, sym in true)
-        self._ctl.configuration.solve.opt_mode = "opt" if optimize else "ignore"
-        self._ctl.configuration.solve.models = 0 if optimize else 1
+        solve = _section(self._control, "solve")
+        solve.opt_mode = "opt" if optimize else "ignore"
+        solve.models = 0 if optimize else 1
         # forward, time-ordered decisions (heuristic.lp) suit one action per step, where the
         # remaining-action bound fails a wasted action at once; with two arms per step they do so
         # only when the hand-over chain bounds the horizon tightly, else clasp's default heuristic
         timed = not parallel or bounds.handover_bound(facts) > 0
-        self._ctl.configuration.solver.heuristic = "domain" if timed else self._default_heuristic
+        _section(self._control, "solver").heuristic = "domain" if timed else self._default_heuristic
         for refuted, horizon in enumerate(range(first, last + 1), start=refuted_before):
             # each ground call costs a few ms beyond its rules, so after k refuted horizons the
             # next k + 1 are grounded at once
@@ -337,7 +348,7 @@ class TaskPlanner:
 
     def _set(self, sym: clingo.Symbol, value: bool | None) -> None:
         if self._values.get(sym, "unset") != value:
-            self._ctl.assign_external(sym, value)
+            self._control.assign_external(sym, value)
             self._values[sym] = value
 
     def _ground_to(self, horizon: int, ahead: int, mode: str, optimize: bool, times: dict[str, float]) -> None:
@@ -348,7 +359,7 @@ class TaskPlanner:
             return
         t0 = time.perf_counter()
         parts = self._missing_parts(horizon, max(horizon, ahead), mode, optimize)
-        self._ctl.ground([(name, [clingo.Number(t)]) for name, t in parts])
+        self._control.ground([(name, [clingo.Number(t)]) for name, t in parts])
         for name, t in parts:
             if name == "state":
                 self._values[clingo.Function("query", [clingo.Number(t)])] = False  # new externals start false
@@ -372,9 +383,15 @@ class TaskPlanner:
         self._set(clingo.Function("query", [clingo.Number(horizon)]), True)
         self._query = horizon
 
-    def _solve(self, remaining: float, times: dict[str, float], assumptions=(), on_core=None):
+    def _solve(
+        self,
+        remaining: float,
+        times: dict[str, float],
+        assumptions: Sequence[tuple[clingo.Symbol, bool] | int] = (),
+        on_core: Callable[[Sequence[int]], None] | None = None,
+    ) -> tuple[str, _Model | None]:
         """Solve within ``remaining`` seconds: ("sat"|"unsat"|"timeout", last model or None)."""
-        best: list = [None]
+        best: list[_Model | None] = [None]
 
         def on_model(m: clingo.Model) -> None:
             best[0] = (m.symbols(shown=True), list(m.cost))
@@ -383,7 +400,7 @@ class TaskPlanner:
         try:
             if remaining <= 0:
                 return "timeout", None
-            with self._ctl.solve(
+            with self._control.solve(
                 on_model=on_model, on_core=on_core, assumptions=list(assumptions), async_=True
             ) as handle:
                 if not handle.wait(remaining):
@@ -407,14 +424,19 @@ class TaskPlanner:
             f"horizon{'s' if horizon - lb > 1 else ''} {lb}{'..' + str(horizon - 1) if horizon - lb > 1 else ''}."
         )
 
-    def _preference_sentence(self, actions, facts: SensedFacts, cost: list[int], proven: bool) -> str:
+    def _preference_sentence(self, actions: Sequence[Action], facts: SensedFacts, cost: list[int], proven: bool) -> str:
         order: list[tuple[str, int | None]] = []
         came_to: dict[str, str] = {}
         for a in actions:  # pick-ups as optimize.lp defines them: a grasp right after the move to the ring
             ring = a.args[2] if len(a.args) == 3 else None
-            if a.kind == "grasp" and came_to.get(a.arm) == ring and ring not in [c for c, _ in order]:
+            if (
+                a.kind == "grasp"
+                and ring is not None
+                and came_to.get(a.arm) == ring
+                and ring not in [c for c, _ in order]
+            ):
                 order.append((ring, facts.distance(a.arm, ring)))
-            came_to[a.arm] = ring if a.kind == "move_ring" else ""
+            came_to[a.arm] = (ring or "") if a.kind == "move_ring" else ""
         listed = ", then ".join(f"{c} ({d} mm)" if d is not None else c for c, d in order)
         inversions = cost[0] if cost else 0
         status = "optimal" if proven else "best found before the time budget ran out"
@@ -430,3 +452,11 @@ class TaskPlanner:
             "total_s": time.perf_counter() - start,
         }
         return result
+
+
+def _section(ctl: clingo.Control, name: str) -> clingo.Configuration:
+    """The configuration section ``name`` (``solve``, ``solver``) of a control."""
+    section = getattr(ctl.configuration, name)
+    if not isinstance(section, clingo.Configuration):  # a leaf option, not a section: a wrong name
+        raise RuntimeError(f"clingo's configuration has no section {name!r}.")
+    return section

@@ -14,7 +14,7 @@ from collections.abc import Iterable, Iterator, Mapping
 
 from autosurg.world import ARMS, SensedFacts
 
-from .model import CENTER, MOVES, Problem, State, apply, parse_atom
+from .model import CENTER, MOVES, Action, Problem, State, apply, parse_atom
 
 
 class SearchLimit(RuntimeError):
@@ -28,11 +28,11 @@ def successors(problem: Problem, s: State, parallel: bool) -> Iterator[tuple[tup
     directly instead of checking every candidate."""
     ring_peg = dict(s.on)
     occupied = set(ring_peg.values())
-    per_arm = []
+    per_arm: list[list[Action]] = []
     for i, name in enumerate(ARMS):
         other = 1 - i
         held, loc, closed = s.hand[i], s.loc[i], s.closed[i]
-        acts = []
+        acts: list[Action] = []
         stuck = held is not None and ((held in ring_peg and "move_on_peg" in problem.enforce) or s.hand[other] == held)
         if not stuck:
             for ring in problem.rings:
@@ -65,7 +65,7 @@ def successors(problem: Problem, s: State, parallel: bool) -> Iterator[tuple[tup
         ):
             acts.append(("release", name, None))
         per_arm.append(acts)
-    steps = [(a,) for a in per_arm[0]] + [(b,) for b in per_arm[1]]
+    steps: list[tuple[Action, ...]] = [(a,) for a in per_arm[0]] + [(b,) for b in per_arm[1]]
     if parallel:
         steps += [
             (a, b)
@@ -262,9 +262,9 @@ def replay(
     s = problem.initial
     states = [s]
     for t in range(1, horizon + 1):
-        step = tuple(sorted(by_step.get(t, []), key=lambda a: a[1]))
-        errors += [f"step {t}: {e}" for e in problem.step_errors(s, step, parallel)]
-        s = apply(s, step)
+        actions = tuple(sorted(by_step.get(t, []), key=lambda a: a[1]))
+        errors += [f"step {t}: {e}" for e in problem.step_errors(s, actions, parallel)]
+        s = apply(s, actions)
         states.append(s)
     if not problem.is_goal(s):
         missing = sorted(r for r in problem.goal if not s.is_home(r))
