@@ -21,6 +21,10 @@ import dataclasses
 import json
 import os
 import sys
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from autosurg.sim.realism import RealismProfile
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -42,7 +46,7 @@ ARM_COLUMNS = [
 ]
 
 
-def _no_backlash(name: str):
+def _no_backlash(name: str) -> RealismProfile:
     from autosurg.sim.realism import PROFILES
 
     p = PROFILES[name]

@@ -40,7 +40,7 @@ def _episode(scenario: Path, out: Path, console: bool) -> dict:
     go = threading.Event()
 
     def work() -> None:
-        ep = prepare_episode(scenario, out_dir=out, realism="dvrk", seed=0)
+        ep = prepare_episode(str(scenario), out_dir=out, realism="dvrk", seed=0)
         live = None
         if console:
             from autosurg.console import LiveConsole

@@ -21,6 +21,10 @@ import importlib.util
 import json
 import statistics
 import traceback
+from collections.abc import Callable
+from typing import Any
+
+from autosurg.world import Scenario
 
 BUILT_INS = (
     ("a", "sequential"),
@@ -39,7 +43,11 @@ def _kind(atom: str) -> str:
     return "move_" + atom[5:-1].split(",")[1] if atom.startswith("move(") else atom.split("(")[0]
 
 
-def _rings_moved(outcome, scenario) -> list[str]:
+# Episode results and monitors are typed Any here: this script runs on older checkouts too
+# (the comparison is old against new), whose classes differ from this one's.
+
+
+def _rings_moved(outcome: Any, scenario: Scenario) -> list[str]:
     moved = {
         a.atom[:-1].split(",")[2]
         for a in outcome.actions
@@ -49,7 +57,7 @@ def _rings_moved(outcome, scenario) -> list[str]:
     return sorted(moved)
 
 
-def _row(res, scenario, label: str) -> dict:
+def _row(res: Any, scenario: Scenario, label: str) -> dict[str, Any]:
     o = res.outcome
     by: dict[str, float] = {}
     for a in o.actions:
@@ -82,12 +90,12 @@ def _measure_tracking() -> None:
     from autosurg.execution import episode
     from autosurg.sim.world import JOINT_SPEED
 
-    monitor = episode.GroundTruthMonitor
+    monitor: Any = episode.GroundTruthMonitor  # an older checkout's class (see above)
     if importlib.util.find_spec("autosurg.execution.monitor") is not None:
         return  # this checkout measures them itself
     call, summary = monitor.__call__, monitor.summary
 
-    def patched_call(self, sup) -> None:
+    def patched_call(self: Any, sup: Any) -> None:
         call(self, sup)
         w = self.world
         for a in ("psm1", "psm2"):
@@ -97,7 +105,7 @@ def _measure_tracking() -> None:
             err = float(np.linalg.norm(st.kin.forward(st.q_goal)[:3, 3] - w.tool_tip(a)[:3, 3]))
             self.max_tracking_error = max(getattr(self, "max_tracking_error", 0.0), err)
 
-    def patched_summary(self) -> dict:
+    def patched_summary(self: Any) -> dict[str, Any]:
         out = summary(self)
         out["max_tracking_error_mm"] = round(getattr(self, "max_tracking_error", 0.0) * 1000, 2)
         out["rate_limited_cycles"] = getattr(self, "rate_limited_cycles", 0)
@@ -112,12 +120,13 @@ def run(path: str, seeds: int = len(SEEDS), randoms: int = len(RANDOM_SEEDS)) ->
     from autosurg.world import load_scenario
 
     _measure_tracking()
+    jobs: list[tuple[str, str | None, str | None, int]]
     jobs = [("builtin", sc, mode, seed) for seed in range(seeds) for sc, mode in BUILT_INS]
     jobs += [("random", None, None, seed) for seed in range(randoms)]
     with open(path, "a") as out:
         for label, name, mode, seed in jobs:
             try:
-                if label == "builtin":
+                if name is not None:  # a built-in (label "builtin"); random jobs have no name
                     sc = load_scenario(name)
                     res = run_episode(sc, mode=mode, faults=default_faults(name), seed=seed, report=False)
                 else:
@@ -137,21 +146,24 @@ def run(path: str, seeds: int = len(SEEDS), randoms: int = len(RANDOM_SEEDS)) ->
             print(json.dumps({k: line.get(k) for k in ("scenario", "mode", "seed", "success", "task_time_s", "error")}))
 
 
-def _load(path: str) -> list[dict]:
-    return [json.loads(line) for line in open(path) if line.strip()]
+def _load(path: str) -> list[dict[str, Any]]:
+    with open(path) as fh:
+        return [json.loads(line) for line in fh if line.strip()]
 
 
 def compare(old_path: str, new_path: str) -> None:
     """Markdown tables: per built-in and mode, then the random scenarios, old against new."""
     old, new = _load(old_path), _load(new_path)
 
-    def group(rows, key):
-        out: dict = {}
+    Rows = list[dict[str, Any]]
+
+    def group(rows: Rows, key: Callable[[dict[str, Any]], Any]) -> dict[Any, Rows]:
+        out: dict[Any, Rows] = {}
         for r in rows:
             out.setdefault(key(r), []).append(r)
         return out
 
-    def safety(rows) -> str:
+    def safety(rows: Rows) -> str:
         ok = [r for r in rows if "error" not in r]
         s = [r["safety"] for r in ok]
         return (
@@ -160,7 +172,7 @@ def compare(old_path: str, new_path: str) -> None:
             f"{sum(x.get('rate_limited_cycles', 0) for x in s)}"
         )
 
-    def cell(rows) -> str:
+    def cell(rows: Rows) -> str:
         ok = [r for r in rows if "error" not in r]
         succ = sum(bool(r["success"]) for r in ok)
         t = statistics.median(r["task_time_s"] for r in ok)

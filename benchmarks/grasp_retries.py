@@ -25,6 +25,7 @@ import json
 import statistics
 import sys
 import traceback
+from typing import Any
 
 SCENARIOS = ("a", "b", "c", "complete")
 
@@ -86,7 +87,7 @@ def run(path: str, realism: str, true_camera: bool) -> None:
                         ep.sensor.camera.T_world_camera = ep.world.camera_transform().copy()
                     res = ep.run()
                     att = grasp_attempts(res.records)
-                    row = {
+                    row: dict[str, Any] = {
                         "scenario": sc,
                         "seed": seed,
                         "success": res.success,

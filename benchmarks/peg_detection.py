@@ -13,22 +13,22 @@ from __future__ import annotations
 
 import argparse
 import json
+from typing import Any
 
 import mujoco
 import numpy as np
 
+import autosurg.perception as perception
 from autosurg.campaign import random_scenario
 from autosurg.perception import Vision
 from autosurg.sim.world import SimWorld
-from autosurg.world import RING_COLOURS
+from autosurg.world import RING_COLOURS, Scenario
 
-try:
-    from autosurg.perception import CameraImage
-except ImportError:  # the code before the colour-image peg detector
-    CameraImage = None
+# None on the code before the colour-image peg detector (this script compares both)
+CameraImage = getattr(perception, "CameraImage", None)
 
 
-def frame(scenario, seed: int, profile: str) -> dict:
+def frame(scenario: Scenario, seed: int, profile: str) -> dict[str, Any]:
     world = SimWorld(scenario, seed=seed, realism=profile)
     cam = world.camera(seed=seed)
     cam.T_world_camera = world.camera_transform()
@@ -38,6 +38,8 @@ def frame(scenario, seed: int, profile: str) -> dict:
         fr = cam.capture()
         if fr is not None:
             break
+    if fr is None:
+        raise RuntimeError(f"seed {seed}: the camera gave no frame in 20 tries.")
     pts, cols = cam.point_cloud(fr)
     vision = Vision(seed=seed, viewpoint=cam.T_world_camera[:3, 3], expected_pegs=scenario.pegs)
     kw = (
@@ -46,7 +48,15 @@ def frame(scenario, seed: int, profile: str) -> dict:
         else {"image": CameraImage(fr.rgb, fr.depth, cam.intrinsics.matrix(), cam.T_world_camera)}
     )
     res = vision.process(pts, cols, **kw)
-    out = {"pegs": 0, "pegs_found": 0, "peg_err": [], "missing": [], "rings": 0, "rings_found": 0, "ring_err": []}
+    out: dict[str, Any] = {
+        "pegs": 0,
+        "pegs_found": 0,
+        "peg_err": [],
+        "missing": [],
+        "rings": 0,
+        "rings_found": 0,
+        "ring_err": [],
+    }
     m, d = world.model, world.data
     for name in scenario.pegs:
         gid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"peg_{name}")
@@ -78,12 +88,20 @@ def main() -> None:
     ap.add_argument("--scenes", type=int, default=10)
     ap.add_argument("--profiles", nargs="+", default=["ideal", "dvrk", "harsh"])
     args = ap.parse_args()
-    doc = {
+    doc: dict[str, Any] = {
         "command": f"benchmarks/peg_detection.py --scenes {args.scenes} --profiles {' '.join(args.profiles)}",
         "colour_image": CameraImage is not None,
     }
     for profile in args.profiles:
-        agg = {"pegs": 0, "pegs_found": 0, "peg_err": [], "missing": {}, "rings": 0, "rings_found": 0, "ring_err": []}
+        agg: dict[str, Any] = {
+            "pegs": 0,
+            "pegs_found": 0,
+            "peg_err": [],
+            "missing": {},
+            "rings": 0,
+            "rings_found": 0,
+            "ring_err": [],
+        }
         for i in range(args.scenes):
             sc = random_scenario(i)
             for seed in (0, 1):

@@ -20,13 +20,19 @@ import argparse
 import json
 import os
 import statistics
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from autosurg.sim.kinematics import PSMKinematics
+    from autosurg.sim.realism import RealismProfile
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 
-def _stats(values) -> dict:
+def _stats(values: Sequence[float]) -> dict[str, float]:
     v = np.asarray(values, float)
     return {
         "min": round(float(v.min()), 3),
@@ -37,10 +43,12 @@ def _stats(values) -> dict:
     }
 
 
-def _poses(kin, side, pegs, rng, n, clear=0.0):
+def _poses(
+    kin: PSMKinematics, side: float, pegs: np.ndarray, rng: np.random.Generator, n: int, clear: float = 0.0
+) -> list[tuple[np.ndarray, np.ndarray]]:
     from autosurg.sim.layout import tool_down_pose
 
-    out = []
+    out: list[tuple[np.ndarray, np.ndarray]] = []
     while len(out) < n:
         p = np.array([side * rng.uniform(0.01, 0.09), rng.uniform(-0.05, 0.05), rng.uniform(0.0015, 0.04)])
         if clear and np.min(np.linalg.norm(pegs - p[:2], axis=1)) < clear:
@@ -53,7 +61,7 @@ def _poses(kin, side, pegs, rng, n, clear=0.0):
     return out
 
 
-def tip_errors(profile, seeds: int) -> dict:
+def tip_errors(profile: RealismProfile, seeds: int) -> dict[str, float]:
     from autosurg.sim.errors import draw_errors, static_tip_errors
     from autosurg.sim.layout import SceneLayout
     from autosurg.world.scenario import DEFAULT_PEGS
@@ -61,7 +69,7 @@ def tip_errors(profile, seeds: int) -> dict:
     layout = SceneLayout()
     rng = np.random.default_rng(0)
     pegs = np.array(list(DEFAULT_PEGS.values()))
-    errs = []
+    errs: list[float] = []
     for seed in range(seeds):
         e = draw_errors(profile, layout, seed)
         for arm in ("psm1", "psm2"):
@@ -76,12 +84,12 @@ def tip_errors(profile, seeds: int) -> dict:
     return _stats(errs)
 
 
-def tip_errors_physics(profile) -> dict:
+def tip_errors_physics(profile: RealismProfile) -> dict[str, float]:
     from autosurg.sim import SimWorld
     from autosurg.world import Pose, parse_scenario
 
     empty = parse_scenario("rings:\n  red: hidden\n", default_name="empty")
-    errs = []
+    errs: list[float] = []
     for seed in range(3):
         world = SimWorld(empty, realism=profile, seed=seed)
         rng = np.random.default_rng(10 + seed)
@@ -96,17 +104,17 @@ def tip_errors_physics(profile) -> dict:
                     world.step(control_steps=1)
                     believed.append(world.arms[arm].measured_pose().position)
                     true.append(world.tool_tip(arm)[:3, 3])
-                errs.append(np.linalg.norm(np.mean(true, axis=0) - np.mean(believed, axis=0)) * 1e3)
+                errs.append(float(np.linalg.norm(np.mean(true, axis=0) - np.mean(believed, axis=0))) * 1e3)
     return _stats(errs)
 
 
-def depth_rms(profile) -> dict:
+def depth_rms(profile: RealismProfile) -> dict[str, dict[str, float]]:
     from autosurg.interfaces import D435
     from autosurg.sim.stereo import NoiseBank, stereo_depth
 
     if profile.camera.model != "stereo":
         return {}
-    out = {}
+    out: dict[str, dict[str, float]] = {}
     rng = np.random.default_rng(1)
     shape = (D435.depth.height, D435.depth.width)
     bank = NoiseBank(shape, rng, profile.camera.correlation_px)
@@ -129,7 +137,7 @@ def depth_rms(profile) -> dict:
     return out
 
 
-def calibration(profile) -> dict:
+def calibration(profile: RealismProfile) -> dict[str, Any]:
     from autosurg.bench.handeye_sim import calibration_summary, run_sim_calibration
     from autosurg.sim import SimWorld
     from autosurg.world import load_scenario

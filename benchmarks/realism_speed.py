@@ -27,8 +27,7 @@ def measure(realism: str | None, frames: int, physics_runs: int) -> dict:
     from autosurg.sim import SimWorld
     from autosurg.world import load_scenario
 
-    kwargs = {} if realism is None else {"realism": realism}
-    world = SimWorld(load_scenario("c"), seed=1, **kwargs)
+    world = SimWorld(load_scenario("c"), seed=1, realism=realism)
     cam = world.camera()
     for _ in range(3):
         cam.capture()

@@ -22,6 +22,8 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from collections.abc import Iterable
+from typing import Any
 
 CONFIGS = ("full", "no-law", "no-bg-retreat", "step-sync", "jaw-full", "no-handover-frame")
 RUNS = (
@@ -39,24 +41,27 @@ def _apply(config: str) -> None:
     from autosurg.execution import actions, scheduler
 
     if config == "step-sync":
-        scheduler.dependencies = lambda acts, mode, facts=(): [
-            {j for j in range(i) if acts[j].step < a.step} for i, a in enumerate(acts)
-        ]
+
+        def step_sync(actions: list[Any], mode: str, facts: Iterable[str] = ()) -> list[set[int]]:
+            return [{j for j in range(i) if actions[j].step < a.step} for i, a in enumerate(actions)]
+
+        scheduler.dependencies = step_sync
     elif config == "jaw-full":
-        actions.RELEASE_CLEAR_ANGLE = None
+        # None: the jaw executor's `until` is unset, so a release waits for the jaw to open fully
+        actions.RELEASE_CLEAR_ANGLE = None  # type: ignore[assignment]  # the ablation swaps the constant out
     elif config == "no-handover-frame":
         actions.HANDOVER_FRAME_WAIT_S = -1.0
     elif config == "no-bg-retreat":
         release = actions.ActionBuilder._release
 
-        def release_home_first(self, act, arm_name):
+        def release_home_first(self: actions.ActionBuilder, act: Any, arm_name: str) -> actions.ActionRun:
             run = release(self, act, arm_name)
             if run.retreat is not None:
                 run.executors[0].parts.append(run.retreat())
                 run.retreat = None
             return run
 
-        actions.ActionBuilder._release = release_home_first
+        actions.ActionBuilder._release = release_home_first  # type: ignore[method-assign]  # the ablation itself
 
 
 def run(config: str, path: str) -> None:
