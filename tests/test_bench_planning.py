@@ -10,7 +10,9 @@ on parallel or optimising rows) and their ratios are computed from the medians s
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
+import pytest
 from clingo import ast
 from typer.testing import CliRunner
 
@@ -25,7 +27,7 @@ from autosurg.world import load_scenario
 runner = CliRunner()
 
 
-def test_incmode_finds_our_horizon_and_optimum():
+def test_incmode_finds_our_horizon_and_optimum() -> None:
     ref = IncmodeReference()
     try:
         for name, mode, optimize in (
@@ -49,7 +51,7 @@ def _statements(text: str) -> list[tuple[str, str]]:
     """(part name, statement) for every rule and directive of a program, comments left out."""
     part, out = "base", []
 
-    def visit(stmt) -> None:
+    def visit(stmt: ast.AST) -> None:
         nonlocal part
         if stmt.ast_type == ast.ASTType.Program:
             part = stmt.name
@@ -60,7 +62,7 @@ def _statements(text: str) -> list[tuple[str, str]]:
     return out
 
 
-def test_incmode_program_is_the_domain_with_incmode_part_names():
+def test_incmode_program_is_the_domain_with_incmode_part_names() -> None:
     # Every statement of the domain is kept, in its part, except that state(t) is now check(t)
     # and optimize_step(t) is step(t); the wrapper adds incmode's include and shows query/1.
     for optimize, names in ((False, ("domain.lp",)), (True, ("domain.lp", "optimize.lp"))):
@@ -72,7 +74,7 @@ def test_incmode_program_is_the_domain_with_incmode_part_names():
     assert "#include <incmode>." in incmode_program(False)
 
 
-def test_incmode_honours_its_budget_and_later_runs_still_work(capfd):
+def test_incmode_honours_its_budget_and_later_runs_still_work(capfd: pytest.CaptureFixture[str]) -> None:
     ref = IncmodeReference()
     try:
         complete = facts_from_scenario(load_scenario("complete"))
@@ -87,16 +89,17 @@ def test_incmode_honours_its_budget_and_later_runs_still_work(capfd):
     assert said.out == "" and said.err == ""
 
 
-def test_fast_downward_phases_come_from_its_log_and_nest():
+def test_fast_downward_phases_come_from_its_log_and_nest() -> None:
     fd = FastDownward()
     run = fd.solve(fd.problem(facts_from_scenario(load_scenario("a"))), timeout=60)
     assert run.plan_length == 12
+    assert run.search_s is not None and run.planner_s is not None and run.translate_s is not None, run
     assert 0 < run.search_s < run.planner_s < run.total_s
     assert 0 < run.translate_s < run.planner_s
     assert log_phases("no phases here") == {"planner_s": None, "translate_s": None, "search_s": None}
 
 
-def test_bench_planning_json_rows_compare_the_same_problem(tmp_path, monkeypatch):
+def test_bench_planning_json_rows_compare_the_same_problem(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     # Three small rows of Table I (the full table takes minutes) and the re-plan rows.
     import autosurg.bench.planning as planning
 

@@ -15,13 +15,13 @@ from autosurg.world import PEG_NAMES, RING_COLOURS, load_scenario
 @pytest.mark.parametrize(
     "name,mode,optimize", [("a", "sequential", False), ("a", "sequential", True), ("c", "parallel", False)]
 )
-def test_baseline_finds_our_shortest_horizon(name, mode, optimize):
+def test_baseline_finds_our_shortest_horizon(name: str, mode: str, optimize: bool) -> None:
     facts = facts_from_scenario(load_scenario(name))
     horizon, elapsed = baseline_plan(facts, mode, optimize, timeout=60)
     assert horizon == TaskPlanner().plan(facts, mode, optimize).horizon and elapsed > 0
 
 
-def test_baseline_preference_is_grounded():
+def test_baseline_preference_is_grounded() -> None:
     # The baseline's optimisation must rank plans by the same inversions as ours, not a vacuous
     # objective: its program without our pruning rules still grounds the inversion atoms, and
     # the distance externals they read.

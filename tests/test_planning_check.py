@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from collections.abc import Callable, Iterator
+from typing import Any
 
 import pytest
 from typer.testing import CliRunner
@@ -31,7 +33,7 @@ HELD_ON_A_SHARED_PEG = SensedFacts.from_atoms(
 )
 
 
-def test_the_planner_agrees_with_search_on_random_cases():
+def test_the_planner_agrees_with_search_on_random_cases() -> None:
     # 150 cases, each planned in both modes (300 planner calls; about 30 s)
     report = run(150, seed=20260115)
     assert report.disagreements == [], [d.pasteable() + " " + d.detail for d in report.disagreements[:3]]
@@ -65,7 +67,7 @@ def test_the_planner_agrees_with_search_on_random_cases():
     assert report.outcomes["unsatisfiable"] > 0 and report.outcomes["plan, fewest inversions searched"] > 0
 
 
-def _wrong(result: PlanResult, **change) -> PlanResult:
+def _wrong(result: PlanResult, **change: Any) -> PlanResult:
     return dataclasses.replace(result, **change)
 
 
@@ -86,7 +88,7 @@ def _wrong(result: PlanResult, **change) -> PlanResult:
         ),
     ],
 )
-def test_the_checker_flags_a_stubbed_wrong_result(lie, kind):
+def test_the_checker_flags_a_stubbed_wrong_result(lie: Callable[[PlanResult], PlanResult], kind: str) -> None:
     planner = TaskPlanner()
     outcome, found = check_case(lambda *a: lie(planner.plan(*a)), HELD_ON_A_SHARED_PEG, "parallel", False, 10)
     assert kind in {d.kind for d in found}
@@ -95,16 +97,16 @@ def test_the_checker_flags_a_stubbed_wrong_result(lie, kind):
 
 
 @pytest.fixture
-def unsafe_rule(monkeypatch):
+def unsafe_rule(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
     """The planner with the pruning rule issue 11 found unsafe added back: no approach to a
     ring the other arm holds."""
     text = program_module.encoding_text.__wrapped__
 
-    def with_rule(names=program_module.ENCODING):
+    def with_rule(names: tuple[str, ...] = program_module.ENCODING) -> str:
         extra = "\n#program step(t).\n:- move_ring(A,C,t), held(C,t-1).\n" if "pruning.lp" in names else ""
         return text(names) + extra
 
-    def clear():
+    def clear() -> None:
         for cache in (program_module.encoding_statements, program_module.preconditions_for):
             cache.cache_clear()
         program_module._DECLARED.clear()
@@ -116,7 +118,7 @@ def unsafe_rule(monkeypatch):
     clear()
 
 
-def test_the_checker_flags_the_unsafe_pruning_rule(unsafe_rule):
+def test_the_checker_flags_the_unsafe_pruning_rule(unsafe_rule: None) -> None:
     # psm1 can let go of red on grey1 at step 1 while psm2 approaches it: 5 steps; the rule
     # makes psm2 wait a step, and the planner would claim 6 is the shortest
     outcome, found = check_case(TaskPlanner().plan, HELD_ON_A_SHARED_PEG, "parallel", False, 10)
@@ -126,7 +128,7 @@ def test_the_checker_flags_the_unsafe_pruning_rule(unsafe_rule):
 runner = CliRunner()
 
 
-def test_check_planner_command(monkeypatch):
+def test_check_planner_command(monkeypatch: pytest.MonkeyPatch) -> None:
     res = runner.invoke(app, ["check", "planner", "--cases", "4", "--seed", "3", "--json"])
     assert res.exit_code == 0, res.stdout
     doc = json.loads(res.stdout)
@@ -136,7 +138,7 @@ def test_check_planner_command(monkeypatch):
     # a planner that claims one step more than the shortest: every case is printed, exit 1
     real = TaskPlanner.plan
 
-    def one_step_more(self, *args, **kwargs):
+    def one_step_more(self: TaskPlanner, *args: Any, **kwargs: Any) -> PlanResult:
         result = real(self, *args, **kwargs)
         return _wrong(result, horizon=result.horizon + 1) if result.status == "plan" else result
 
@@ -156,6 +158,6 @@ def test_check_planner_command(monkeypatch):
         ["--max-states", "0"],
     ],
 )
-def test_check_planner_refuses_bad_arguments(args):
+def test_check_planner_refuses_bad_arguments(args: list[str]) -> None:
     res = runner.invoke(app, ["check", "planner", *args])
     assert res.exit_code == 2 and "Traceback" not in res.output

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 from typer.testing import CliRunner
 
@@ -15,7 +16,7 @@ from plan_model import check_plan
 runner = CliRunner()
 
 
-def test_plan_json_contract():
+def test_plan_json_contract() -> None:
     res = runner.invoke(app, ["plan", "a", "--json"])
     assert res.exit_code == 0
     doc = json.loads(res.stdout)
@@ -49,7 +50,7 @@ def test_plan_json_contract():
     assert [a["atom"] for a in placed] == ["release(psm2)"]
 
 
-def test_plan_json_actions_replay(tmp_path):
+def test_plan_json_actions_replay(tmp_path: Path) -> None:
     path = tmp_path / "s.yaml"
     path.write_text("rings:\n  green: {base: [-0.04, 0.0]}\n  blue: {base: [0.04, 0.0]}\nplanning: {mode: parallel}\n")
     res = runner.invoke(app, ["plan", str(path), "--json"])
@@ -65,13 +66,13 @@ def test_plan_json_actions_replay(tmp_path):
     assert check_plan(facts, doc["actions"], doc["horizon"], parallel=True) == []
 
 
-def test_plan_human_output_explains():
+def test_plan_human_output_explains() -> None:
     res = runner.invoke(app, ["plan", "b", "--optimize"])
     assert res.exit_code == 0
     assert "Explanation" in res.stdout and "grey" in res.stdout and "Optimisation" in res.stdout
 
 
-def test_a_ring_whose_own_peg_is_removed_is_refused_before_planning(tmp_path):
+def test_a_ring_whose_own_peg_is_removed_is_refused_before_planning(tmp_path: Path) -> None:
     # every peg but red and blue removed: the green ring could never go home
     path = tmp_path / "stuck.yaml"
     path.write_text(
@@ -84,7 +85,7 @@ def test_a_ring_whose_own_peg_is_removed_is_refused_before_planning(tmp_path):
     assert "Traceback" not in res.output
 
 
-def test_unsatisfiable_json_carries_the_conflict_core(tmp_path):
+def test_unsatisfiable_json_carries_the_conflict_core(tmp_path: Path) -> None:
     # each arm holds the ring only the other can place, and the two rings' pegs are the only
     # ones: parked on the other's peg, each blocks the other's way home
     path = tmp_path / "swap.yaml"
@@ -102,7 +103,7 @@ def test_unsatisfiable_json_carries_the_conflict_core(tmp_path):
     assert all(line in doc["explanation"] for line in doc["core"])
 
 
-def test_timeout_exits_1():
+def test_timeout_exits_1() -> None:
     res = runner.invoke(app, ["plan", "complete", "--mode", "parallel", "--timeout", "0.01", "--json"])
     assert res.exit_code == 1 and json.loads(res.stdout)["status"] == "timeout"
 
@@ -111,7 +112,7 @@ def _run(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "autosurg.cli", *args], capture_output=True, text=True, timeout=120)
 
 
-def test_bad_input_exits_2_with_one_sentence(tmp_path):
+def test_bad_input_exits_2_with_one_sentence(tmp_path: Path) -> None:
     bad = tmp_path / "bad.yaml"
     bad.write_text("rings:\n  red: {peg: nowhere}\n")
     for args in (
@@ -127,7 +128,7 @@ def test_bad_input_exits_2_with_one_sentence(tmp_path):
     assert "rings.red.peg" in _run("plan", str(bad)).stderr
 
 
-def test_plan_json_carries_scenario_mode_facts_and_hidden_rings(tmp_path):
+def test_plan_json_carries_scenario_mode_facts_and_hidden_rings(tmp_path: Path) -> None:
     path = tmp_path / "h.yaml"
     path.write_text("rings:\n  red: {base: [-0.04, 0.0]}\n  green: hidden\n")
     res = runner.invoke(app, ["plan", str(path), "--json", "--mode", "parallel"])
@@ -137,7 +138,7 @@ def test_plan_json_carries_scenario_mode_facts_and_hidden_rings(tmp_path):
     assert doc["notes"] == ["ring green is hidden: it is not part of the plan until it is seen"]
 
 
-def test_plan_table_gives_every_action_an_effect():
+def test_plan_table_gives_every_action_an_effect() -> None:
     res = runner.invoke(app, ["plan", "b"], env={"COLUMNS": "200"})
     rows = [line for line in res.stdout.splitlines() if "release(psm" in line or "extract(psm" in line]
     assert rows and all("no longer" in line for line in rows)

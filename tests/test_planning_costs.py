@@ -15,16 +15,17 @@ from __future__ import annotations
 import dataclasses
 import math
 import random
+from collections.abc import Sequence
 
 import clingo
 import pytest
 
-from autosurg.reasoning.costs import handover_chain, need
+from autosurg.reasoning.costs import RingNeed, handover_chain, need
 from autosurg.reasoning.generate import random_facts
-from autosurg.reasoning.model import CONSTRAINTS, Problem, apply, fluents
+from autosurg.reasoning.model import CONSTRAINTS, Problem, State, apply, fluents
 from autosurg.reasoning.planner import encoding_text, objects_program, sensed_externals, sensed_objects
 from autosurg.reasoning.search import SearchLimit, distances_to_goal, successors
-from autosurg.world import ARMS, PEG_NAMES, RING_COLOURS
+from autosurg.world import ARMS, PEG_NAMES, RING_COLOURS, SensedFacts
 
 ACTION_SIGNATURES = (
     ("move_ring", 3),
@@ -48,7 +49,7 @@ def _walk(problem: Problem, rng: random.Random, parallel: bool, length: int) -> 
     return steps
 
 
-def test_fast_successors_match_the_rules_as_written():
+def test_fast_successors_match_the_rules_as_written() -> None:
     rng = random.Random(3)
     for _ in range(60):
         problem = Problem.from_facts(random_facts(rng, 3))
@@ -67,9 +68,10 @@ class _AspReplay:
     """``domain.lp`` + ``bound.lp`` for facts, horizon ``horizon``, every step's actions fixed
     by assumptions."""
 
-    def __init__(self, facts, horizon: int, parallel: bool) -> None:
-        rings, pegs = sensed_objects(facts)
-        rings, pegs = tuple(r for r in RING_COLOURS if r in rings), tuple(p for p in PEG_NAMES if p in pegs)
+    def __init__(self, facts: SensedFacts, horizon: int, parallel: bool) -> None:
+        sensed_rings, sensed_pegs = sensed_objects(facts)
+        rings = tuple(r for r in RING_COLOURS if r in sensed_rings)
+        pegs = tuple(p for p in PEG_NAMES if p in sensed_pegs)
         self.ctl = clingo.Control(["--warn=none"])
         self.ctl.add(
             "base",
@@ -79,7 +81,7 @@ class _AspReplay:
             + objects_program(rings, pegs)
             + "\n#show need/3. #show span/3. #show window/4. #show first/2. #show turn/2. #show shared_peg/0.",
         )
-        parts = [("base", [])]
+        parts: list[tuple[str, list[clingo.Symbol]]] = [("base", [])]
         for t in range(0, horizon + 1):
             parts += [("step", [clingo.Number(t)])] if t else []
             parts += [(name, [clingo.Number(t)]) for name in ("state", "bound_state", "bound_parallel")]
@@ -108,7 +110,15 @@ class _AspReplay:
         return found[0] if found else None
 
 
-def _asp_chain(symbols, t: int, shared_peg: bool) -> int:
+def _needs(problem: Problem, s: State) -> list[RingNeed]:
+    """need() of every goal ring in ``s``; every one must have a route (the state is on a path to the goal)."""
+    needs = [need(problem, s, r) for r in problem.goal]
+    known = [n for n in needs if n is not None]
+    assert len(known) == len(needs), s
+    return known
+
+
+def _asp_chain(symbols: Sequence[clingo.Symbol], t: int, shared_peg: bool) -> int:
     """bound.lp's hand-over chain at ``t``: first + turn + the sum of (window + 2)."""
     windows = [x.arguments[3].number for x in symbols if x.name == "window" and x.arguments[1].number == t]
     if shared_peg or not windows:
@@ -118,7 +128,7 @@ def _asp_chain(symbols, t: int, shared_peg: bool) -> int:
     return first + turn + sum(w + 2 for w in windows)
 
 
-def _spelled(symbols, t: int) -> set[str]:
+def _spelled(symbols: Sequence[clingo.Symbol], t: int) -> set[str]:
     spell = {
         "at_ring": "at({},ring,{})",
         "at_peg": "at({},peg,{})",
@@ -135,7 +145,7 @@ def _spelled(symbols, t: int) -> set[str]:
 
 
 @pytest.mark.parametrize("seed", range(6))
-def test_domain_lp_and_bound_lp_follow_the_model_on_random_walks(seed):
+def test_domain_lp_and_bound_lp_follow_the_model_on_random_walks(seed: int) -> None:
     rng = random.Random(seed)
     for _ in range(6):
         facts = random_facts(rng, 3)
@@ -178,7 +188,7 @@ def test_domain_lp_and_bound_lp_follow_the_model_on_random_walks(seed):
 
 
 @pytest.mark.parametrize("seed", range(4))
-def test_ring_minima_are_admissible_and_fall_by_at_most_one_per_action(seed):
+def test_ring_minima_are_admissible_and_fall_by_at_most_one_per_action(seed: int) -> None:
     rng = random.Random(100 + seed)
     checked = 0
     while checked < 12:
@@ -190,14 +200,13 @@ def test_ring_minima_are_admissible_and_fall_by_at_most_one_per_action(seed):
             continue
         checked += 1
         for s, d in seq.items():
-            needs = [need(problem, s, r) for r in problem.goal]
-            assert None not in needs, (facts.to_atoms(), s)
+            needs = _needs(problem, s)
             total = sum(n.actions for n in needs)
             assert total <= d, (facts.to_atoms(), s)
             for _, n in successors(problem, s, False):
                 if n in seq:
-                    assert total - sum(need(problem, n, r).actions for r in problem.goal) <= 1, (facts.to_atoms(), s, n)
+                    assert total - sum(m.actions for m in _needs(problem, n)) <= 1, (facts.to_atoms(), s, n)
         for s, d in par.items():
-            needs = [need(problem, s, r) for r in problem.goal]
+            needs = _needs(problem, s)
             assert math.ceil(sum(n.actions for n in needs) / 2) <= d and max([n.steps for n in needs], default=0) <= d
             assert handover_chain(problem, s) <= d, (facts.to_atoms(), s)

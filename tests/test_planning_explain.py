@@ -18,7 +18,7 @@ class _Symbol:
     """A stand-in for clingo.Symbol that has names and arguments but no text: an explanation
     read from ``str(symbol)`` fails on it."""
 
-    def __init__(self, name: str, *args) -> None:
+    def __init__(self, name: str, *args: _Symbol | int | str) -> None:
         self.name = name
         self.arguments = [
             a if isinstance(a, _Symbol) else _Number(a) if isinstance(a, int) else _Symbol(a) for a in args
@@ -35,7 +35,7 @@ class _Number(_Symbol):
         self.name, self.arguments, self.number = "", [], number
 
 
-def test_actions_are_read_from_symbol_arguments():
+def test_actions_are_read_from_symbol_arguments() -> None:
     # grasp of a ring on a peg, then its extraction: psm1 at red, red on grey1 (the table of a's objects)
     table = preconditions_for(("red", "yellow"), ("red", "blue", "yellow", "green", "grey1"))
     symbols = [
@@ -51,7 +51,7 @@ def test_actions_are_read_from_symbol_arguments():
         _Symbol("hand", "psm1", "red", 2),
         _Symbol("closed", "psm1", 2),
     ]
-    grasp, extract = build_actions(symbols, 2, table)
+    grasp, extract = build_actions(symbols, 2, table)  # type: ignore[arg-type]  # duck-typed stand-ins for Symbol
     assert (grasp.step, grasp.atom, grasp.kind, grasp.args) == (
         1,
         "grasp(psm1,ring,red)",
@@ -64,7 +64,7 @@ def test_actions_are_read_from_symbol_arguments():
     assert extract.ends == ("on(ring,red,peg,grey1)",) and extract.achieves == ()
 
 
-def test_the_precondition_table_is_read_from_symbols():
+def test_the_precondition_table_is_read_from_symbols() -> None:
     table = preconditions_for(("red",), ("red", "grey1"))
     assert set(table) >= {("move_ring", "psm1", "red"), ("move_center", "psm2", None), ("release", "psm1", None)}
     assert [c.name for negated, c in table[("grasp", "psm2", "red")]] == ["at", "closed"]
@@ -72,7 +72,7 @@ def test_the_precondition_table_is_read_from_symbols():
 
 
 @pytest.mark.parametrize("name,mode", [("a", "sequential"), ("a", "parallel"), ("c", "parallel"), ("b", "sequential")])
-def test_every_action_is_explained_by_its_own_step(name, mode):
+def test_every_action_is_explained_by_its_own_step(name: str, mode: str) -> None:
     # scenario a's plan releases psm1 twice (red home, then yellow into psm2's hand); in
     # parallel mode two actions share a step: each keeps its own preconditions and effects
     facts = facts_from_scenario(load_scenario(name))

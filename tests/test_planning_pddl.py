@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import random
 import tempfile
+from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -29,7 +31,7 @@ from autosurg.world import ARMS, PEG_NAMES, RING_COLOURS, SensedFacts  # noqa: E
 get_environment().credits_stream = None
 
 
-def _parse(facts):
+def _parse(facts: SensedFacts) -> Any:  # a unified_planning Problem (untyped library)
     domain = resources.files("autosurg.bench") / "pddl" / "peg_ring.pddl"
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "problem.pddl"
@@ -38,7 +40,7 @@ def _parse(facts):
             return PDDLReader().parse_problem(str(domain_path), str(path))
 
 
-def _atom(action, params) -> str:
+def _atom(action: Any, params: Sequence[object]) -> str:
     """The paper's atom of a grounded PDDL action."""
     name, args = action.name, [str(p) for p in params]
     arm = args[0]
@@ -56,9 +58,9 @@ def _atom(action, params) -> str:
 class _Fluents:
     """Reads a simulator state as the reference model's fluents."""
 
-    def __init__(self, problem, rings):
+    def __init__(self, problem: Any, rings: Sequence[str]) -> None:
         obj, fl = problem.object, problem.fluent
-        self.items = []
+        self.items: list[tuple[Any, str]] = []
         for arm in ARMS:
             for ring in rings:
                 self.items.append((fl("at")(obj(arm), obj(f"lr-{ring}")), f"at({arm},ring,{ring})"))
@@ -71,12 +73,12 @@ class _Fluents:
             for peg in PEG_NAMES:
                 self.items.append((fl("on")(obj(f"r-{ring}"), obj(f"p-{peg}")), f"on(ring,{ring},peg,{peg})"))
 
-    def read(self, state) -> set[str]:
+    def read(self, state: Any) -> set[str]:
         return {text for exp, text in self.items if state.get_value(exp).bool_constant_value()}
 
 
 @pytest.mark.parametrize("seed", range(3))
-def test_pddl_steps_like_the_reference_model(seed):
+def test_pddl_steps_like_the_reference_model(seed: int) -> None:
     rng = random.Random(seed)
     facts = random_facts(rng, 2)
     while not facts.reachable_pegs:  # a walk needs something to do
@@ -102,7 +104,7 @@ def test_pddl_steps_like_the_reference_model(seed):
             state, s = nexts[0], steps[chosen]
 
 
-def test_pddl_and_model_agree_when_a_ring_is_carried_away_from_the_arm_waiting_at_it():
+def test_pddl_and_model_agree_when_a_ring_is_carried_away_from_the_arm_waiting_at_it() -> None:
     # the walk the random ones rarely take: after the hand-over's move(psm2,center) psm1 waits at
     # blue; psm2 carries blue off to its peg, which leaves psm1 at no place (it may not grasp blue)
     facts = SensedFacts.from_atoms(

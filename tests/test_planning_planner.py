@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import pytest
 
 from autosurg.awareness import facts_from_scenario
-from autosurg.reasoning import TaskPlanner, lower_bound
+from autosurg.reasoning import PlanResult, TaskPlanner, lower_bound
 from autosurg.world import GREY_PEGS, InconsistentFactsError, SensedFacts, load_scenario, parse_scenario
 from plan_model import bfs_horizon, check_plan
 
@@ -26,12 +28,12 @@ def planner() -> TaskPlanner:
     return TaskPlanner(timeout=30)
 
 
-def _json_actions(result) -> list[dict]:
+def _json_actions(result: PlanResult) -> list[dict[str, Any]]:
     return [a.to_json() for a in result.actions]
 
 
 @pytest.mark.parametrize("name,mode", sorted(EXPECTED))
-def test_builtin_scenarios_plan_to_the_expected_horizon(planner, name, mode):
+def test_builtin_scenarios_plan_to_the_expected_horizon(planner: TaskPlanner, name: str, mode: str) -> None:
     facts = facts_from_scenario(load_scenario(name))
     result = planner.plan(facts, mode)
     assert result.status == "plan" and result.optimal
@@ -43,7 +45,7 @@ def test_builtin_scenarios_plan_to_the_expected_horizon(planner, name, mode):
     assert len(result.explanation) == len(result.actions) + 2
 
 
-def test_parallel_finishes_sooner_than_sequential_in_c(planner):
+def test_parallel_finishes_sooner_than_sequential_in_c(planner: TaskPlanner) -> None:
     facts = facts_from_scenario(load_scenario("c"))
     seq, par = planner.plan(facts, "sequential"), planner.plan(facts, "parallel")
     assert par.horizon < seq.horizon
@@ -51,16 +53,17 @@ def test_parallel_finishes_sooner_than_sequential_in_c(planner):
     assert steps_with_two, "both arms should act in the same step"
 
 
-def test_scenario_b_uses_a_grey_peg_and_leaves_green_alone(planner):
+def test_scenario_b_uses_a_grey_peg_and_leaves_green_alone(planner: TaskPlanner) -> None:
     facts = facts_from_scenario(load_scenario("b"))
     result = planner.plan(facts)
     assert not any("green" in a.atom for a in result.actions)
     assert any(a.atom.startswith("move(") and ",peg,grey" in a.atom for a in result.actions)
 
 
-def test_optimisation_takes_the_closest_ring_first(planner):
+def test_optimisation_takes_the_closest_ring_first(planner: TaskPlanner) -> None:
     facts = facts_from_scenario(load_scenario("a"))
-    assert facts.distance("psm1", "red") < facts.distance("psm1", "yellow")
+    near, far = facts.distance("psm1", "red"), facts.distance("psm1", "yellow")
+    assert near is not None and far is not None and near < far
     result = planner.plan(facts, optimize=True)
     first = next(a for a in result.actions if a.kind == "move_ring")
     assert first.atom == "move(psm1,ring,red)" and result.cost == 0
@@ -79,7 +82,7 @@ def test_optimisation_takes_the_closest_ring_first(planner):
     assert result.horizon == 12
 
 
-def test_paper_figure_5_sequence_after_the_yellow_ring_fell(planner):
+def test_paper_figure_5_sequence_after_the_yellow_ring_fell(planner: TaskPlanner) -> None:
     # Re-plan of the paper's Fig. 5e: red is home, the yellow ring fell back on PSM1's side.
     facts = facts_from_scenario(load_scenario("a"))
     fallen = SensedFacts(
@@ -97,7 +100,7 @@ def test_paper_figure_5_sequence_after_the_yellow_ring_fell(planner):
     ]
 
 
-def test_replan_reuses_the_grounded_steps(planner):
+def test_replan_reuses_the_grounded_steps(planner: TaskPlanner) -> None:
     facts = facts_from_scenario(load_scenario("complete"))
     planner.plan(facts)
     grounded = set(planner._parts)
@@ -109,7 +112,7 @@ def test_replan_reuses_the_grounded_steps(planner):
     assert check_plan(moved, _json_actions(result), result.horizon, False) == []
 
 
-def test_a_ring_that_appears_later_is_planned_for():
+def test_a_ring_that_appears_later_is_planned_for() -> None:
     planner = TaskPlanner()
     first = facts_from_scenario(parse_scenario("rings:\n  red: {base: [-0.05, 0.0]}\n  blue: hidden\n"))
     assert planner.plan(first).horizon == 4
@@ -119,7 +122,7 @@ def test_a_ring_that_appears_later_is_planned_for():
     assert planner.plan(first).horizon == 4  # and the old facts still plan on the new program
 
 
-def test_a_plan_of_lower_bound_length_comes_from_the_program_without_free_pegs():
+def test_a_plan_of_lower_bound_length_comes_from_the_program_without_free_pegs() -> None:
     planner = TaskPlanner()
     facts = facts_from_scenario(load_scenario("complete"))
     result = planner.plan(facts)
@@ -128,7 +131,7 @@ def test_a_plan_of_lower_bound_length_comes_from_the_program_without_free_pegs()
     assert check_plan(facts, _json_actions(result), result.horizon, False) == []
 
 
-def test_when_a_free_peg_is_needed_the_full_program_finds_the_shortest_plan():
+def test_when_a_free_peg_is_needed_the_full_program_finds_the_shortest_plan() -> None:
     # Each arm holds the ring only the other arm can place, both grippers closed: no hand-over
     # can start until one ring is parked on a grey peg, so the lower bound (10) is not reached.
     facts = SensedFacts.from_atoms(
@@ -151,19 +154,19 @@ def test_when_a_free_peg_is_needed_the_full_program_finds_the_shortest_plan():
     assert any(a.atom in ("move(psm1,peg,grey1)", "move(psm2,peg,grey3)") for a in result.actions)
 
 
-def test_a_hidden_ring_is_not_part_of_the_goal(planner):
+def test_a_hidden_ring_is_not_part_of_the_goal(planner: TaskPlanner) -> None:
     scenario = parse_scenario("rings:\n  red: {base: [-0.05, 0.0]}\n  blue: hidden\n")
     result = planner.plan(facts_from_scenario(scenario))
     assert result.horizon == 4 and all("blue" not in a.atom for a in result.actions)
 
 
-def test_nothing_to_do_is_an_empty_plan(planner):
+def test_nothing_to_do_is_an_empty_plan(planner: TaskPlanner) -> None:
     scenario = parse_scenario("rings:\n  red: {peg: red}\n")
     result = planner.plan(facts_from_scenario(scenario))
     assert result.status == "plan" and result.horizon == 0 and result.actions == []
 
 
-def test_unreachable_peg_is_explained(planner):
+def test_unreachable_peg_is_explained(planner: TaskPlanner) -> None:
     # a peg no arm reaches comes from sensing (the arms' IK), never from a valid scenario file
     facts = SensedFacts.from_atoms(
         [
@@ -177,7 +180,7 @@ def test_unreachable_peg_is_explained(planner):
     assert any("no arm reaches peg green" in line for line in result.explanation)
 
 
-def test_blocked_peg_is_explained_by_the_core(planner):
+def test_blocked_peg_is_explained_by_the_core(planner: TaskPlanner) -> None:
     # The blue ring sits on the red peg where no arm can take it (not reachable): the red ring
     # can never go home, and the core names the goal and the occupied-peg constraint.
     facts = SensedFacts.from_atoms(
@@ -198,7 +201,7 @@ def test_blocked_peg_is_explained_by_the_core(planner):
     assert any("peg red holds ring blue" in line for line in result.explanation)
 
 
-def test_two_rings_on_each_others_pegs_are_swapped_through_a_hand_over(planner):
+def test_two_rings_on_each_others_pegs_are_swapped_through_a_hand_over(planner: TaskPlanner) -> None:
     # Only psm1 reaches both pegs and there is no grey peg: psm2's hand is the buffer.
     scenario = parse_scenario(
         "pegs: {green: null, yellow: null, grey1: null, grey2: null, grey3: null, grey4: null,"
@@ -210,7 +213,7 @@ def test_two_rings_on_each_others_pegs_are_swapped_through_a_hand_over(planner):
     assert result.horizon == bfs_horizon(facts, parallel=False)
 
 
-def test_timeout_is_reported_not_hung():
+def test_timeout_is_reported_not_hung() -> None:
     facts = facts_from_scenario(load_scenario("complete"))
     result = TaskPlanner().plan(facts, "parallel", timeout=0.005)
     assert result.status == "timeout" and not result.optimal
@@ -232,13 +235,13 @@ def test_timeout_is_reported_not_hung():
         (["distance(psm1,ring,red,3)", "distance(psm1,ring,red,4)"], "twice"),
     ],
 )
-def test_inconsistent_facts_are_refused_before_solving(planner, atoms, needle):
+def test_inconsistent_facts_are_refused_before_solving(planner: TaskPlanner, atoms: list[str], needle: str) -> None:
     with pytest.raises(InconsistentFactsError, match=needle):
         planner.plan(SensedFacts.from_atoms(atoms))
 
 
 @pytest.mark.parametrize("name", ["a", "a-transfer"])
-def test_two_ring_paper_scenarios_in_parallel_match_search(planner, name):
+def test_two_ring_paper_scenarios_in_parallel_match_search(planner: TaskPlanner, name: str) -> None:
     # a: the arm that hands the yellow ring over may not leave while psm2 grasps it
     facts = facts_from_scenario(load_scenario(name))
     result = planner.plan(facts, "parallel")
@@ -246,7 +249,7 @@ def test_two_ring_paper_scenarios_in_parallel_match_search(planner, name):
     assert result.horizon == bfs_horizon(facts, parallel=True)
 
 
-def test_switching_to_parallel_adds_the_parallel_checkpoints():
+def test_switching_to_parallel_adds_the_parallel_checkpoints() -> None:
     # sequential mode checks the bound at every third step; a parallel call on the same program
     # adds its checkpoints (every second step, with the per-ring steps and the hand-over chain)
     # and plans as a fresh planner does
@@ -281,7 +284,7 @@ HELD_ON_A_SHARED_PEG = SensedFacts.from_atoms(
 
 
 @pytest.mark.parametrize("mode,shortest", [("parallel", 5), ("sequential", 10)])
-def test_a_ring_held_on_a_peg_the_other_arm_reaches_plans_at_its_shortest(mode, shortest):
+def test_a_ring_held_on_a_peg_the_other_arm_reaches_plans_at_its_shortest(mode: str, shortest: int) -> None:
     facts = HELD_ON_A_SHARED_PEG
     assert bfs_horizon(facts, mode == "parallel") == shortest
     result = TaskPlanner().plan(facts, mode)
@@ -292,7 +295,7 @@ def test_a_ring_held_on_a_peg_the_other_arm_reaches_plans_at_its_shortest(mode, 
 
 @pytest.mark.parametrize("mode", ["sequential", "parallel"])
 @pytest.mark.parametrize("peg_reached", [True, False])
-def test_a_ring_held_on_its_own_peg_needs_only_its_release(mode, peg_reached):
+def test_a_ring_held_on_its_own_peg_needs_only_its_release(mode: str, peg_reached: bool) -> None:
     # the goal counts a ring home once it is on its peg and released (the planner said 3 steps)
     facts = SensedFacts.from_atoms(
         ["in_hand(psm1,ring,red)", "closed_gripper(psm1)", "on(ring,red,peg,red)"]
@@ -305,7 +308,7 @@ def test_a_ring_held_on_its_own_peg_needs_only_its_release(mode, peg_reached):
     assert result.optimal and result.lower_bound == 1
 
 
-def test_a_ring_on_its_own_peg_in_no_hand_needs_nothing(planner):
+def test_a_ring_on_its_own_peg_in_no_hand_needs_nothing(planner: TaskPlanner) -> None:
     facts = SensedFacts.from_atoms(
         [
             "reachable(psm1,ring,red)",
@@ -319,7 +322,7 @@ def test_a_ring_on_its_own_peg_in_no_hand_needs_nothing(planner):
     assert [a.atom for a in result.actions] == ["release(psm2)"] and result.lower_bound == 1
 
 
-def test_no_plan_when_the_rings_block_each_other_is_proven_by_exhaustive_search():
+def test_no_plan_when_the_rings_block_each_other_is_proven_by_exhaustive_search() -> None:
     # psm1 holds green, psm2 holds yellow, blue sits on the green peg: no free peg to park a
     # ring, so no hand-over can ever start; the ASP horizons alone would never prove it
     facts = SensedFacts.from_atoms(
@@ -347,7 +350,7 @@ def test_no_plan_when_the_rings_block_each_other_is_proven_by_exhaustive_search(
         assert any("search of every state" in line for line in result.explanation)
 
 
-def test_a_receiver_is_left_at_no_place_when_the_ring_is_carried_off():
+def test_a_receiver_is_left_at_no_place_when_the_ring_is_carried_off() -> None:
     # seen in `complete` (sequential, before the rule): after move(psm2,center) psm2 went on to
     # ring red holding blue, and psm1 then grasped blue at the centre, where blue no longer was
     from autosurg.reasoning.model import Problem, apply
