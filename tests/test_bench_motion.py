@@ -30,11 +30,11 @@ PEG = {"only": (0.01, -0.02)}
         ((0.01 + 0.5 * PEG_RADIUS, -0.02, PEG_HEIGHT - 0.0002), -0.0002),  # just under the top
     ],
 )
-def test_peg_clearance_is_the_distance_to_the_cylinder(point, expected):
+def test_peg_clearance_is_the_distance_to_the_cylinder(point: tuple[float, float, float], expected: float) -> None:
     assert peg_clearance(np.array([point]), PEG) == pytest.approx(expected, abs=1e-12)
 
 
-def test_point_obstacles_steer_the_position_only():
+def test_point_obstacles_steer_the_position_only() -> None:
     couplings = _PointObstacles(np.array([[0.0, 0.01, 0.0]]))
     cd, cdd = couplings.coupling(np.zeros(3), np.array([0.0, 0.1, 0.001]))  # heading at the point
     assert np.all(cd == 0) and np.linalg.norm(cdd) > 0
@@ -42,7 +42,7 @@ def test_point_obstacles_steer_the_position_only():
     assert np.all(cd == 0) and np.all(cdd == 0)
 
 
-def test_rollout_rows_compare_the_same_motion():
+def test_rollout_rows_compare_the_same_motion() -> None:
     demos = [d for d in generate_demonstrations(seed=motion.SEED) if d.gesture == "move_ring"]
     dmp = CartesianDMP().learn(demos)
     gaussian = CartesianDMP(DMPConfig(basis="gaussian", rotation="upright")).learn(demos)

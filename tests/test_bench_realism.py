@@ -6,6 +6,9 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -31,12 +34,12 @@ from autosurg.world import InputError
     "k, n, lo, hi",
     [(81, 263, 0.2553, 0.3662), (15, 148, 0.0624, 0.1605), (0, 20, 0.0, 0.1611), (1, 29, 0.0061, 0.1718)],
 )
-def test_wilson_interval_matches_published_values(k, n, lo, hi):
+def test_wilson_interval_matches_published_values(k: int, n: int, lo: float, hi: float) -> None:
     got = wilson_interval(k, n)
     assert got == pytest.approx((lo, hi), abs=1e-4)
 
 
-def test_wilson_interval_edges():
+def test_wilson_interval_edges() -> None:
     assert wilson_interval(0, 0) == (0.0, 1.0)
     lo, hi = wilson_interval(10, 10)
     assert hi == pytest.approx(1.0) and lo == pytest.approx(10 / (10 + 1.959963984540054**2))  # closed form at k = n
@@ -44,7 +47,7 @@ def test_wilson_interval_edges():
         wilson_interval(3, 2)
 
 
-def _action(atom, status, t0, t1, helper=False):
+def _action(atom: str, status: str, t0: float, t1: float, helper: bool = False) -> dict[str, Any]:
     return {
         "plan": 1,
         "step": 1,
@@ -58,7 +61,7 @@ def _action(atom, status, t0, t1, helper=False):
     }
 
 
-def test_first_grasp_per_ring_leaves_out_injected_misses():
+def test_first_grasp_per_ring_leaves_out_injected_misses() -> None:
     actions = [
         _action("move(psm1,ring,red)", "done", 0, 1),
         _action("grasp(psm1,ring,red)", "failed", 1, 2),
@@ -84,8 +87,16 @@ def test_first_grasp_per_ring_leaves_out_injected_misses():
 
 
 def _record(
-    success, per_ring, firsts, detections=(10, 10), unsafe=0, centre=(0.1, 0.2), wall=5.0, group="dvrk", tip=None
-):
+    success: bool,
+    per_ring: float | None,
+    firsts: dict[str, dict[str, Any]],
+    detections: tuple[int, int] = (10, 10),
+    unsafe: int = 0,
+    centre: tuple[float, ...] = (0.1, 0.2),
+    wall: float = 5.0,
+    group: str = "dvrk",
+    tip: float | None = None,
+) -> dict[str, Any]:
     return {
         "group": group,
         "index": 0,
@@ -112,7 +123,7 @@ def _record(
     }
 
 
-def test_profile_row_from_synthetic_records():
+def test_profile_row_from_synthetic_records() -> None:
     ok = {"success": True, "injected_miss": False}
     bad = {"success": False, "injected_miss": False}
     miss = {"success": False, "injected_miss": True}
@@ -142,7 +153,7 @@ def test_profile_row_from_synthetic_records():
     assert ideal["targets_met"] and [t["key"] for t in ideal["targets"]] == ["success_rate", "unsafe_events"]
 
 
-def test_sweep_row_reports_each_level():
+def test_sweep_row_reports_each_level() -> None:
     ok = {"success": True, "injected_miss": False}
     bad = {"success": False, "injected_miss": False}
     levels = {
@@ -161,39 +172,39 @@ def test_sweep_row_reports_each_level():
 
 
 class _Sighting:
-    def __init__(self, centre, normal):
+    def __init__(self, centre: Sequence[float], normal: Sequence[float]) -> None:
         self.centre, self.normal = np.asarray(centre, float), np.asarray(normal, float)
 
 
 class _World:
-    def __init__(self):
+    def __init__(self) -> None:
         self.T = {c: np.eye(4) for c in ("red", "green", "blue", "yellow")}
         self.T["red"][:3, 3] = [0.01, 0.02, 0.0]
 
-    def ring_in_play(self, c):
+    def ring_in_play(self, c: str) -> bool:
         return c != "yellow"
 
-    def ring_in_view(self, c):
+    def ring_in_view(self, c: str) -> bool:
         return c in ("red", "green")  # blue occluded, yellow parked
 
-    def ring_holders(self, c):
+    def ring_holders(self, c: str) -> tuple[str, ...]:
         return ("psm1",) if c == "green" else ()
 
-    def ring_transform(self, c):
+    def ring_transform(self, c: str) -> np.ndarray:
         return self.T[c]
 
 
 class _Sensor:
     frames = 7
 
-    def __init__(self, out):
+    def __init__(self, out: object) -> None:
         self.out = out
 
-    def sense(self, t):
+    def sense(self, t: float) -> object:
         return self.out
 
 
-def test_truth_recording_sensor_compares_with_ground_truth():
+def test_truth_recording_sensor_compares_with_ground_truth() -> None:
     tilt = np.radians(3.0)
     sightings = {
         "red": _Sighting([0.011, 0.02, 0.0], [0, -np.sin(tilt), -np.cos(tilt)]),  # flipped normal
@@ -221,7 +232,7 @@ planning: {mode: sequential, optimize: false}
 """
 
 
-def test_fault_mix_is_seeded_and_brings_hidden_rings_in():
+def test_fault_mix_is_seeded_and_brings_hidden_rings_in() -> None:
     from autosurg.world import parse_scenario
 
     # the mix reads only which rings are hidden; the generator's hidden pattern is covered
@@ -245,7 +256,7 @@ def test_fault_mix_is_seeded_and_brings_hidden_rings_in():
     assert realism.random_fault_mix(0, scenarios[1]) != realism.random_fault_mix(1, scenarios[1])
 
 
-def test_episode_seeds_are_recorded_and_distinct():
+def test_episode_seeds_are_recorded_and_distinct() -> None:
     seeds = [realism.episode_seeds(0, i) for i in range(50)]
     assert len({s for pair in seeds for s in pair}) == 100 and all(0 <= s < 2**31 for pair in seeds for s in pair)
     assert realism.episode_seeds(0, 3) == seeds[3] != realism.episode_seeds(1, 3)
@@ -254,7 +265,7 @@ def test_episode_seeds_are_recorded_and_distinct():
     assert {(t.index, t.scenario_seed) for t in tasks} == {(0, seeds[0][0]), (1, seeds[1][0])}  # paired scenarios
 
 
-def test_with_tip_error_sets_the_drawn_tip_error():
+def test_with_tip_error_sets_the_drawn_tip_error() -> None:
     from autosurg.sim.errors import draw_errors
     from autosurg.sim.layout import SceneLayout
     from autosurg.sim.realism import DVRK, IDEAL, with_tip_error
@@ -277,7 +288,7 @@ def test_with_tip_error_sets_the_drawn_tip_error():
         with_tip_error(IDEAL, 2.0)  # no offsets to scale
 
 
-def test_a_crashed_and_a_hung_episode_are_failed_episodes():
+def test_a_crashed_and_a_hung_episode_are_failed_episodes() -> None:
     crash = realism.EpisodeTask(0, "ideal", 0, 1, 1, "no-such-profile", None, 120.0)
     hang = realism.EpisodeTask(1, "ideal", 1, *realism.episode_seeds(0, 1), "ideal", None, 0.5)
     recs = realism.run_tasks([crash, hang], workers=1)
@@ -301,11 +312,13 @@ def test_a_crashed_and_a_hung_episode_are_failed_episodes():
         (["--repeat", "3"], "--episodes"),
     ],
 )
-def test_bad_arguments_exit_2_with_one_sentence(args, words, tmp_path, monkeypatch):
+def test_bad_arguments_exit_2_with_one_sentence(
+    args: list[str], words: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     monkeypatch.chdir(tmp_path)
     (tmp_path / "afile").write_text("")
 
-    def must_not_run(*a, **k):
+    def must_not_run(*a: object, **k: object) -> None:
         raise AssertionError("the benchmark ran despite a bad argument")
 
     monkeypatch.setattr(realism, "benchmark", must_not_run)
@@ -315,7 +328,7 @@ def test_bad_arguments_exit_2_with_one_sentence(args, words, tmp_path, monkeypat
     assert len(lines) == 1 and words in lines[0] and "Traceback" not in res.output
 
 
-def test_realism_options_are_refused_by_other_benchmarks():
+def test_realism_options_are_refused_by_other_benchmarks() -> None:
     res = CliRunner().invoke(app, ["bench", "sim", "--episodes", "3"])
     assert res.exit_code == 2 and "only to 'autosurg bench realism'" in res.output
 
@@ -331,7 +344,7 @@ def _one_ring_seed() -> int:
     raise AssertionError("no one-ring held-ring scenario among 500 seeds")
 
 
-def test_one_real_episode_writes_the_json_document(tmp_path):
+def test_one_real_episode_writes_the_json_document(tmp_path: Path) -> None:
     seed = _one_ring_seed()
     out = tmp_path / "r.json"
     res = CliRunner().invoke(
@@ -368,7 +381,7 @@ def test_one_real_episode_writes_the_json_document(tmp_path):
     assert ep["centre_error_mm"]["p95"] < 1.0 and row["success_rate"] == float(ep["success"])
 
 
-def test_plot_sweep_writes_a_png(tmp_path):
+def test_plot_sweep_writes_a_png(tmp_path: Path) -> None:
     ok = {"success": True, "injected_miss": False}
     row = sweep_row("dvrk", {lv: [_record(lv < 3, 6.0, {"red": ok}, group="sweep", tip=lv)] for lv in (0.0, 2.5, 5.0)})
     out = tmp_path / "s.png"

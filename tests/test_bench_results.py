@@ -24,7 +24,7 @@ def _doc(name: str) -> dict:
 
 
 @pytest.mark.parametrize("path", RESULTS, ids=[p.stem for p in RESULTS])
-def test_result_files_follow_the_contract(path):
+def test_result_files_follow_the_contract(path: Path) -> None:
     doc = json.loads(path.read_text())
     assert doc["benchmark"] == path.stem and set(doc["machine"]) == {"cpu", "cores", "python"}
     names = [row["name"] for row in doc["rows"]]
@@ -38,7 +38,7 @@ def test_result_files_follow_the_contract(path):
                 assert row[key] == pytest.approx(timed / row["median_s"]), (row["name"], key)
 
 
-def test_planning_rows_compare_the_same_problem():
+def test_planning_rows_compare_the_same_problem() -> None:
     rows = [r for r in _doc("planning")["rows"] if not r["name"].startswith("replan/")]
     assert len(rows) == 12
     for row in rows:
@@ -74,7 +74,7 @@ def test_planning_rows_compare_the_same_problem():
     }
 
 
-def test_motion_rows_compare_the_same_motion():
+def test_motion_rows_compare_the_same_motion() -> None:
     rows = {r["name"]: r for r in _doc("motion")["rows"]}
     free, avoiding = rows["rollout_1khz_pose"], rows["rollout_1khz_pose_8obstacles"]
     for row in (free, avoiding):
@@ -87,7 +87,7 @@ def test_motion_rows_compare_the_same_motion():
     assert free["movement_primitives_path_deviation_mm"] < 1.0
 
 
-def test_readme_reports_every_row():
+def test_readme_reports_every_row() -> None:
     readme = (ROOT / "README.md").read_text()
     section = readme[readme.index("## Benchmarks") :]
     motion_table = readme[readme.index("## Motion") : readme.index("## Running a task end to end")]

@@ -5,18 +5,24 @@ import math
 import numpy as np
 import pytest
 
-from autosurg.motion import CartesianDMP, DMPConfig, PositionDMP, QuaternionDMP, roto_dilatation
+from autosurg.motion import CartesianDMP, DMPConfig, PositionDMP, QuaternionDMP, StepResult, Trajectory, roto_dilatation
 from autosurg.motion.rotodilatation import minimal_rotation, upright_rotation
 from autosurg.world import InputError, Pose
 from autosurg.world.rotations import quat_conj, quat_log, quat_mul
 
 
-def _minjerk(n=301):
+def _quaternions(tr: Trajectory) -> np.ndarray:
+    """The quaternions (n, 4) of a rollout that has an orientation (every one in these tests)."""
+    assert tr.quaternion is not None
+    return tr.quaternion
+
+
+def _minjerk(n: int = 301) -> tuple[np.ndarray, np.ndarray]:
     u = np.linspace(0, 1, n)
     return u, 10 * u**3 - 15 * u**4 + 6 * u**5
 
 
-def _demo(T=1.5, n=301):
+def _demo(T: float = 1.5, n: int = 301) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A reach with a lift and a sideways bow, starting and ending at rest."""
     u, s = _minjerk(n)
     a, b = np.array([-0.05, 0.01, 0.005]), np.array([0.04, -0.02, 0.002])
@@ -29,7 +35,7 @@ def _demo(T=1.5, n=301):
 
 
 @pytest.mark.parametrize("rotation", ["minimal", "upright"])
-def test_rotation_matrices_map_directions(rotation):
+def test_rotation_matrices_map_directions(rotation: str) -> None:
     rng = np.random.default_rng(0)
     for _ in range(20):
         a, b = rng.normal(size=3), rng.normal(size=3)
@@ -48,7 +54,7 @@ def test_rotation_matrices_map_directions(rotation):
     assert np.allclose(roto_dilatation(np.ones(3), np.zeros(3)), 0.0)
 
 
-def test_reproduces_its_demonstration():
+def test_reproduces_its_demonstration() -> None:
     t, pos, q = _demo()
     dmp = CartesianDMP().learn((t, pos, q))
     tr = dmp.open_loop(Pose(pos[0], q[0]), Pose(pos[-1], q[-1]), tau=t[-1], dt=1e-3, duration=t[-1])
@@ -57,7 +63,7 @@ def test_reproduces_its_demonstration():
 
 
 @pytest.mark.parametrize("rotation", ["minimal", "upright"])
-def test_new_goal_gives_the_roto_dilated_demonstration(rotation):
+def test_new_goal_gives_the_roto_dilated_demonstration(rotation: str) -> None:
     t, pos, q = _demo()
     dmp = PositionDMP(3, DMPConfig(rotation=rotation)).learn((t, pos))
     x0n, gn = np.array([0.02, 0.03, 0.01]), np.array([-0.05, -0.04, 0.02])
@@ -68,12 +74,12 @@ def test_new_goal_gives_the_roto_dilated_demonstration(rotation):
     S_new = roto_dilatation(np.ones(3), gn - x0n, rotation)
     expected = x0n + (pos - pos[0]) @ (S_new @ np.linalg.inv(S_old)).T
     got = np.stack([np.interp(t * tau / t[-1], tr.t, tr.position[:, k]) for k in range(3)], 1)
-    scale = np.linalg.norm(gn - x0n) / np.linalg.norm(pos[-1] - pos[0])
+    scale = float(np.linalg.norm(gn - x0n) / np.linalg.norm(pos[-1] - pos[0]))
     assert np.max(np.linalg.norm(got - expected, axis=1)) < 3e-4 * max(1.0, scale)
     assert np.linalg.norm(tr.position[-1] - gn) < 2e-3
 
 
-def test_reaches_new_goals_from_new_starts():
+def test_reaches_new_goals_from_new_starts() -> None:
     t, pos, q = _demo()
     dmp = CartesianDMP().learn((t, pos, q))
     rng = np.random.default_rng(3)
@@ -84,43 +90,43 @@ def test_reaches_new_goals_from_new_starts():
         tr = dmp.open_loop(Pose(x0, q0 / np.linalg.norm(q0)), Pose(g, gq / np.linalg.norm(gq)), tau=1.0)
         assert tr.status == "converged"
         assert np.linalg.norm(tr.position[-1] - g) < 5e-4
-        err = np.linalg.norm(quat_log(quat_mul(gq / np.linalg.norm(gq), quat_conj(tr.quaternion[-1]))))
+        err = np.linalg.norm(quat_log(quat_mul(gq / np.linalg.norm(gq), quat_conj(_quaternions(tr)[-1]))))
         assert err < math.radians(0.5)
-        assert np.allclose(np.linalg.norm(tr.quaternion, axis=1), 1.0, atol=1e-12)
+        assert np.allclose(np.linalg.norm(_quaternions(tr), axis=1), 1.0, atol=1e-12)
 
 
-def test_quaternion_dmp_alone_and_synchronised_end():
+def test_quaternion_dmp_alone_and_synchronised_end() -> None:
     t, pos, q = _demo()
     qd = QuaternionDMP().learn((t, q))
     tr = qd.open_loop(q[0], q[-1], tau=t[-1])
-    assert tr.status == "converged" and np.allclose(np.linalg.norm(tr.quaternion, axis=1), 1)
+    assert tr.status == "converged" and np.allclose(np.linalg.norm(_quaternions(tr), axis=1), 1)
     # position and orientation follow one phase: both reach 98 % of their motion at the same time
     dmp = CartesianDMP().learn((t, pos, q))
     tr = dmp.open_loop(Pose(pos[0], q[0]), Pose(pos[-1], q[-1]), tau=t[-1], dt=1e-3, duration=2 * t[-1])
     dp = np.linalg.norm(tr.position - pos[-1], axis=1) / np.linalg.norm(pos[-1] - pos[0])
-    dq = np.linalg.norm(quat_log(quat_mul(q[-1][None], quat_conj(tr.quaternion))), axis=1) / 0.8
+    dq = np.linalg.norm(quat_log(quat_mul(q[-1][None], quat_conj(_quaternions(tr)))), axis=1) / 0.8
     t_p = tr.t[np.nonzero(dp > 0.02)[0][-1]]
     t_q = tr.t[np.nonzero(dq > 0.02)[0][-1]]
     assert abs(t_p - t_q) < 0.1 * t[-1]
 
 
-def test_moving_goal_is_reached_online():
+def test_moving_goal_is_reached_online() -> None:
     t, pos, q = _demo()
     dmp = CartesianDMP().learn((t, pos, q))
     start, goal = Pose(pos[0], q[0]), Pose(pos[-1], q[-1])
     dmp.reset(start, goal, tau=1.0)
     new_goal = Pose(pos[-1] + np.array([0.02, 0.03, 0.01]), np.array([0.0, 1.0, 0.0, 0.0]))
-    r = None
+    r: StepResult | None = None
     for k in range(4000):
         r = dmp.step(1e-3, goal=new_goal if k >= 400 else None)
         if r.done:
             break
-    assert r.status == "converged"
+    assert r is not None and r.status == "converged"
     assert np.linalg.norm(r.position - new_goal.position) < 5e-4
     assert np.isfinite(r.position).all()
 
 
-def test_measured_state_and_budget():
+def test_measured_state_and_budget() -> None:
     t, pos, q = _demo()
     dmp = CartesianDMP().learn((t, pos, q))
     dmp.reset(Pose(pos[0], q[0]), Pose(pos[-1], q[-1]), tau=1.0, time_budget=0.05)
@@ -131,7 +137,7 @@ def test_measured_state_and_budget():
     assert r.status == "budget" and r.done
 
 
-def test_numba_and_numpy_paths_agree():
+def test_numba_and_numpy_paths_agree() -> None:
     pytest.importorskip("numba")
     from autosurg.motion import ObstacleSet, peg_obstacle
 
@@ -148,11 +154,11 @@ def test_numba_and_numpy_paths_agree():
             dmp.open_loop(Pose(pos[0], q[0]), Pose(pos[-1] + 0.01, q[-1]), tau=1.0, duration=1.0, obstacles=obs)
         )
     assert np.allclose(runs[0].position, runs[2].position, atol=1e-10)
-    assert np.allclose(runs[0].quaternion, runs[2].quaternion, atol=1e-10)
+    assert np.allclose(_quaternions(runs[0]), _quaternions(runs[2]), atol=1e-10)
     assert np.allclose(runs[1].position, runs[3].position, atol=1e-10)
 
 
-def test_batch_learning_of_scaled_copies_equals_single():
+def test_batch_learning_of_scaled_copies_equals_single() -> None:
     t, pos, q = _demo()
     # the same shape, translated, dilated and slowed down, normalises to the same demonstration
     # (time scaling changes what a fixed low-pass cut-off does, so filtering is off here)
@@ -163,7 +169,7 @@ def test_batch_learning_of_scaled_copies_equals_single():
     assert np.allclose(one.wp, both.wp, atol=1e-6 * np.abs(one.wp).max())
 
 
-def test_degenerate_input_is_refused_or_handled():
+def test_degenerate_input_is_refused_or_handled() -> None:
     t, pos, q = _demo()
     dmp = CartesianDMP()
     with pytest.raises(InputError):

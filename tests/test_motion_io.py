@@ -1,6 +1,7 @@
 """Demonstration files, the JIGSAWS reader, the synthetic protocol, the gesture library and the CLI."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,11 +25,11 @@ from autosurg.world.scenario import BOARD_SIZE, PEG_HEIGHT
 
 
 @pytest.fixture(scope="module")
-def demos():
+def demos() -> list[Demonstration]:
     return generate_demonstrations(seed=11)
 
 
-def _demo(n=50):
+def _demo(n: int = 50) -> Demonstration:
     t = np.linspace(0, 1, n) + 100.0
     p = np.column_stack([np.linspace(0, 0.05, n), np.sin(np.linspace(0, 3, n)) * 0.01, np.linspace(0.01, 0.03, n)])
     ang = np.linspace(0, 1, n)
@@ -37,7 +38,7 @@ def _demo(n=50):
 
 
 @pytest.mark.parametrize("suffix", [".npz", ".csv"])
-def test_writer_and_loader_round_trip(tmp_path, suffix):
+def test_writer_and_loader_round_trip(tmp_path: Path, suffix: str) -> None:
     d = _demo()
     back = load_demonstration(save_demonstration(d, tmp_path / f"a{suffix}"))
     for k in ("timestamps", "position", "quaternion", "jaw"):
@@ -45,7 +46,7 @@ def test_writer_and_loader_round_trip(tmp_path, suffix):
     assert back.gesture == "move_ring" and back.meta["trial"] == 1
 
 
-def test_loader_errors(tmp_path):
+def test_loader_errors(tmp_path: Path) -> None:
     with pytest.raises(InputError):
         load_demonstration(tmp_path / "missing.npz")
     (tmp_path / "bad.csv").write_text("not a demo\n")
@@ -57,7 +58,7 @@ def test_loader_errors(tmp_path):
         Demonstration(np.arange(3.0), np.zeros((3, 3)), np.zeros((3, 4)), np.zeros(3))  # zero quaternions
 
 
-def test_jigsaws_layout(tmp_path):
+def test_jigsaws_layout(tmp_path: Path) -> None:
     rng = np.random.default_rng(0)
     n = 12
     data = rng.normal(size=(n, 76))
@@ -81,7 +82,7 @@ def test_jigsaws_layout(tmp_path):
         load_jigsaws_kinematics(tmp_path / "short.txt")
 
 
-def test_matrix_to_quat_inverse():
+def test_matrix_to_quat_inverse() -> None:
     rng = np.random.default_rng(4)
     q = rng.normal(size=(50, 4))
     q /= np.linalg.norm(q, axis=1, keepdims=True)
@@ -89,8 +90,8 @@ def test_matrix_to_quat_inverse():
     assert np.allclose(np.abs(np.sum(q * q2, axis=1)), 1.0)
 
 
-def test_synthetic_protocol(demos):
-    counts = {}
+def test_synthetic_protocol(demos: list[Demonstration]) -> None:
+    counts: dict[str | None, int] = {}
     for d in demos:
         counts[d.gesture] = counts.get(d.gesture, 0) + 1
     assert counts == {"move_ring": 120, "move_peg": 60, "move_center": 60}
@@ -118,7 +119,7 @@ def test_synthetic_protocol(demos):
     assert np.array_equal(again[5].position, demos[5].position)  # seeded
 
 
-def test_library_round_trip_and_reproduction(tmp_path, demos):
+def test_library_round_trip_and_reproduction(tmp_path: Path, demos: list[Demonstration]) -> None:
     lib = GestureLibrary.from_demonstrations(demos)
     assert lib.names() == ["move_ring", "move_peg", "move_center"]
     path = lib.save(tmp_path / "g.npz")
@@ -144,7 +145,7 @@ def test_library_round_trip_and_reproduction(tmp_path, demos):
     assert np.mean(np.linalg.norm(p - d.position, axis=1)) < 1e-3
 
 
-def test_cli_generate_and_learn(tmp_path):
+def test_cli_generate_and_learn(tmp_path: Path) -> None:
     runner = CliRunner()
     out = tmp_path / "demos"
     r = runner.invoke(app, ["demos", "generate", "--out", str(out), "--seed", "2"])
@@ -160,7 +161,7 @@ def test_cli_generate_and_learn(tmp_path):
     assert r.exit_code == 2
 
 
-def test_the_learning_figure_labels_every_axis_and_shows_orientation_and_timing():
+def test_the_learning_figure_labels_every_axis_and_shows_orientation_and_timing() -> None:
     import matplotlib.pyplot as plt
 
     from autosurg.cli.motion import learning_figure

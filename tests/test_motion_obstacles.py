@@ -1,6 +1,7 @@
 """Obstacle potentials: gradients against finite differences, and clearance from pegs."""
 
 import functools
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -10,7 +11,7 @@ from autosurg.world import InputError, Pose
 from autosurg.world.scenario import DEFAULT_PEGS, PEG_RADIUS
 
 
-def _fd_grad(fun, x, h=1e-7):
+def _fd_grad(fun: Callable[[np.ndarray], float], x: np.ndarray, h: float = 1e-7) -> np.ndarray:
     g = np.zeros_like(x)
     for i in range(x.size):
         e = np.zeros_like(x)
@@ -21,7 +22,7 @@ def _fd_grad(fun, x, h=1e-7):
 
 @pytest.mark.parametrize("eta", [0.5, 1.0, 2.0])
 @pytest.mark.parametrize("kind", ["static", "dynamic"])
-def test_coupling_is_minus_the_gradient(kind, eta):
+def test_coupling_is_minus_the_gradient(kind: str, eta: float) -> None:
     rng = np.random.default_rng(7)
     obstacles = [
         Superquadric(
@@ -51,7 +52,7 @@ def test_coupling_is_minus_the_gradient(kind, eta):
             checked += 1
 
 
-def test_dynamic_potential_is_zero_moving_away():
+def test_dynamic_potential_is_zero_moving_away() -> None:
     ob = peg_obstacle((0.0, 0.0), kind="dynamic")
     x = np.array([0.01, 0.0, 0.01])
     assert ob.potential(x, np.array([0.1, 0.0, 0.0])) == 0.0
@@ -59,14 +60,14 @@ def test_dynamic_potential_is_zero_moving_away():
     assert ob.potential(x, np.array([-0.1, 0.0, 0.0])) > 0
 
 
-def test_inside_is_finite_and_pushes_out():
+def test_inside_is_finite_and_pushes_out() -> None:
     ob = peg_obstacle((0.0, 0.0))
     phi = ob.coupling(np.array([0.001, 0.0, 0.01]), np.zeros(3))
     assert np.all(np.isfinite(phi)) and phi[0] > 0
 
 
 @pytest.mark.parametrize("kind", ["static", "dynamic"])
-def test_straight_line_through_a_peg_keeps_clearance(kind):
+def test_straight_line_through_a_peg_keeps_clearance(kind: str) -> None:
     u = np.linspace(0, 1, 201)
     s = 10 * u**3 - 15 * u**4 + 6 * u**5
     a, b = np.array([-0.05, 0.0005, 0.01]), np.array([0.05, 0.0005, 0.01])
@@ -82,7 +83,7 @@ def test_straight_line_through_a_peg_keeps_clearance(kind):
     assert tr.status == "converged" and np.linalg.norm(tr.position[-1] - b) < 5e-4
 
 
-def test_eight_pegs_and_a_moved_obstacle():
+def test_eight_pegs_and_a_moved_obstacle() -> None:
     obs = ObstacleSet(pegs_as_obstacles(DEFAULT_PEGS))
     assert len(obs) == 8
     obs.move(0, np.array([0.0, 0.0, 0.0145]))
@@ -92,4 +93,4 @@ def test_eight_pegs_and_a_moved_obstacle():
     with pytest.raises(InputError):
         Superquadric(np.zeros(3), np.array([1.0, -1.0, 1.0]), np.ones(3))
     with pytest.raises(InputError):
-        peg_obstacle((0.0,), 0.002, 0.025)
+        peg_obstacle((0.0,), 0.002, 0.025)  # type: ignore[arg-type]  # the wrong shape on purpose

@@ -16,11 +16,11 @@ from test_motion_dmp import _demo
 E = np.array([0.6, -0.48, 0.64])  # a unit direction, not along an axis
 
 
-def minjerk_speed(u):
+def minjerk_speed(u: np.ndarray) -> np.ndarray:
     return 30 * u**2 - 60 * u**3 + 30 * u**4
 
 
-def test_a_straight_line_from_rest_is_the_trapezoid():
+def test_a_straight_line_from_rest_is_the_trapezoid() -> None:
     # x(u) = L u e, starting at rest (rate0 = 0): accelerate at a to v, then cruise; the end
     # is free (the path still moves there), so T = L/v + v/(2a)
     L, v, a = 0.05, 0.08, 0.5
@@ -30,7 +30,7 @@ def test_a_straight_line_from_rest_is_the_trapezoid():
     assert np.max(law.rate * L) <= v * (1 + 1e-9)
 
 
-def test_a_speed_bound_alone_gives_the_integral_of_the_speed_demand():
+def test_a_speed_bound_alone_gives_the_integral_of_the_speed_demand() -> None:
     # minimum-jerk path, acceleration unbounded: r(u) = min(v / |x'(u)|, 1/T_min), so
     # T = integral of max(|x'(u)| / v, T_min) du (computed here by quadrature)
     L, v, tmin = 0.06, 0.1, 0.05
@@ -47,7 +47,7 @@ def _joints_of(x: np.ndarray) -> np.ndarray:
     return np.column_stack([np.arctan2(d[:, 0], -d[:, 2]), np.arctan2(d[:, 1], -d[:, 2]), np.linalg.norm(d, axis=1)])
 
 
-def test_every_bound_holds_when_the_law_is_run_in_time():
+def test_every_bound_holds_when_the_law_is_run_in_time() -> None:
     # a learned gesture's path around pegs, timed by the law, then simulated in time with a
     # small step: the tip speed, acceleration, tool rate and joint speeds found by finite
     # differences in time stay within the limits, and the law is tight (some bound active)
@@ -81,7 +81,7 @@ def test_every_bound_holds_when_the_law_is_run_in_time():
     assert used > 0.95  # as fast as the tightest bound allows somewhere
 
 
-def test_line_duration_is_set_by_the_tightest_bound():
+def test_line_duration_is_set_by_the_tightest_bound() -> None:
     L = 0.03
     x = np.linspace(0, 1, 21)[:, None] * L * E
     speed_bound = SpeedLimits(tip_speed=0.05, tip_accel=100.0, min_duration=0.01)
@@ -98,7 +98,7 @@ def test_line_duration_is_set_by_the_tightest_bound():
     assert line_duration(x[:2] * 0, None, speed_bound) == 0.01  # no motion: the shortest duration
 
 
-def test_changing_tau_while_running_keeps_the_path():
+def test_changing_tau_while_running_keeps_the_path() -> None:
     t, pos, q = _demo()
     dmp = CartesianDMP().learn((t, pos, q))
     start, goal = Pose(pos[0], q[0]), Pose(pos[-1] + [0.01, 0.0, 0.005], q[-1])
@@ -108,13 +108,14 @@ def test_changing_tau_while_running_keeps_the_path():
     state = (dmp.x.copy(), dmp.v.copy(), dmp.q.copy(), dmp.s.copy(), dmp.u)
     assert np.array_equal(state[0], dmp.x) and dmp.u == 0.0  # predicting does not advance the motion
     rng = np.random.default_rng(3)
-    seen_u, seen_x = [], []
+    seen_u_l: list[float] = []
+    seen_x_l: list[np.ndarray] = []
     while dmp.status == "running":
         dmp.set_tau(float(rng.uniform(0.3, 2.5)))  # a new time scaling every cycle
         res = dmp.step(0.005, substeps=5)
-        seen_u.append(dmp.u)
-        seen_x.append(res.position)
-    seen_u, seen_x = np.array(seen_u), np.array(seen_x)
+        seen_u_l.append(dmp.u)
+        seen_x_l.append(res.position)
+    seen_u, seen_x = np.array(seen_u_l), np.array(seen_x_l)
     ref = np.column_stack([np.interp(seen_u, path.t, path.position[:, k]) for k in range(3)])
     keep = seen_u <= path.t[-1]
     assert keep.sum() > 100
@@ -124,7 +125,7 @@ def test_changing_tau_while_running_keeps_the_path():
         dmp.set_tau(0.0)
 
 
-def test_limits_refuse_bad_values():
+def test_limits_refuse_bad_values() -> None:
     with pytest.raises(InputError, match="tip_speed"):
         SpeedLimits(tip_speed=-1.0)
     with pytest.raises(InputError, match="joint_fraction"):

@@ -40,14 +40,14 @@ def _angle_between(a: Rotation, b: Rotation) -> np.ndarray:
     return np.asarray((a * b.inv()).magnitude())
 
 
-def test_order_boundary_matches_scipy_scalar_last():
+def test_order_boundary_matches_scipy_scalar_last() -> None:
     q = np.array([np.cos(0.3), np.sin(0.3), 0.0, 0.0])  # 0.6 rad about x
     assert np.allclose(to_scipy(q).as_rotvec(), [0.6, 0.0, 0.0])
     assert np.allclose(from_scipy(Rotation.from_rotvec([0.0, 0.0, 0.6])), [np.cos(0.3), 0, 0, np.sin(0.3)])
 
 
 @pytest.mark.parametrize("seed", [0, 1])
-def test_matrix_is_the_quaternion_sandwich(seed):
+def test_matrix_is_the_quaternion_sandwich(seed: int) -> None:
     # R v must equal the vector part of q ⊗ (0, v) ⊗ q̄ computed with our Hamilton product
     q = _quaternions(seed)
     v = np.random.default_rng(seed + 10).normal(size=(q.shape[0], 3))
@@ -58,7 +58,7 @@ def test_matrix_is_the_quaternion_sandwich(seed):
 
 
 @pytest.mark.parametrize("seed", [2, 3])
-def test_hamilton_product_composes_like_scipy(seed):
+def test_hamilton_product_composes_like_scipy(seed: int) -> None:
     p, q = _quaternions(seed), _quaternions(seed + 100)
     ours = quat_mul(p, q)
     assert np.allclose(np.linalg.norm(ours, axis=1), 1.0)
@@ -67,7 +67,7 @@ def test_hamilton_product_composes_like_scipy(seed):
 
 
 @pytest.mark.parametrize("seed", [4, 5])
-def test_matrix_to_quaternion_round_trip_near_180(seed):
+def test_matrix_to_quaternion_round_trip_near_180(seed: int) -> None:
     q = _quaternions(seed)
     back = matrix_to_quaternion(quaternion_to_matrix(q))
     assert np.all(back[:, 0] >= 0.0)
@@ -79,7 +79,7 @@ def test_matrix_to_quaternion_round_trip_near_180(seed):
     assert np.allclose(Pose.from_matrix(T).as_matrix(), T, atol=1e-12)
 
 
-def test_matrix_to_quaternion_projects_a_noisy_matrix_onto_the_nearest_rotation():
+def test_matrix_to_quaternion_projects_a_noisy_matrix_onto_the_nearest_rotation() -> None:
     rng = np.random.default_rng(6)
     R = Rotation.random(20, random_state=7).as_matrix()
     noisy = R + rng.normal(0, 1e-4, R.shape)  # e.g. a rotation printed with 4 decimals
@@ -89,7 +89,7 @@ def test_matrix_to_quaternion_projects_a_noisy_matrix_onto_the_nearest_rotation(
 
 
 @pytest.mark.parametrize("seed", [8, 9])
-def test_log_and_exp_agree_with_scipy(seed):
+def test_log_and_exp_agree_with_scipy(seed: int) -> None:
     q = _quaternions(seed)
     r = quat_log(q)
     assert np.all(np.linalg.norm(r, axis=1) <= np.pi + 1e-12)  # the short way round
@@ -98,7 +98,7 @@ def test_log_and_exp_agree_with_scipy(seed):
 
 
 @pytest.mark.parametrize("seed", [10, 11])
-def test_kernel_log_error_against_scipy(seed):
+def test_kernel_log_error_against_scipy(seed: int) -> None:
     a, b = _quaternions(seed), _quaternions(seed + 1)
     out = np.empty(3)
     for qa, qb in zip(a, b, strict=True):
@@ -114,7 +114,7 @@ def test_kernel_log_error_against_scipy(seed):
 
 
 @pytest.mark.parametrize("seed", [12, 13])
-def test_kernel_exponential_step_against_scipy(seed):
+def test_kernel_exponential_step_against_scipy(seed: int) -> None:
     rng = np.random.default_rng(seed)
     for q in _quaternions(seed):
         rate = rng.normal(0.0, 3.0, 3)  # rad per unit time
