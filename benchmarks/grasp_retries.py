@@ -25,6 +25,7 @@ import json
 import statistics
 import sys
 import traceback
+from typing import Any
 
 SCENARIOS = ("a", "b", "c", "complete")
 
@@ -86,7 +87,7 @@ def run(path: str, realism: str, true_camera: bool) -> None:
                         ep.sensor.camera.T_world_camera = ep.world.camera_transform().copy()
                     res = ep.run()
                     att = grasp_attempts(res.records)
-                    row = {
+                    row: dict[str, Any] = {
                         "scenario": sc,
                         "seed": seed,
                         "success": res.success,
@@ -113,7 +114,8 @@ def run(path: str, realism: str, true_camera: bool) -> None:
 
 
 def summary(path: str) -> dict:
-    rows = [json.loads(line) for line in open(path) if line.strip()]
+    with open(path) as fh:
+        rows = [json.loads(line) for line in fh if line.strip()]
     ps = [p for r in rows for p in picks(r["grasps"])]
     hand = [a for r in rows for a in r["grasps"] if a["handover"]]
     return {
@@ -137,7 +139,7 @@ def main() -> None:
     ap.add_argument("--compare", nargs=2, metavar=("BEFORE", "AFTER"))
     args = ap.parse_args()
     if args.compare:
-        for name, p in zip(("before", "after"), args.compare):
+        for name, p in zip(("before", "after"), args.compare, strict=True):
             print(name, json.dumps(summary(p)))
         return
     run(args.out, args.realism, args.true_camera)

@@ -14,23 +14,27 @@ Rows:
 
 from __future__ import annotations
 
-from typing import Any
+import functools
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from autosurg.bench.common import time_calls
 from autosurg.world import Pose, load_scenario
 
+if TYPE_CHECKING:
+    from autosurg.sim import SimWorld
+
 SIM_SECONDS = 1.0
 
 
-def _physics_hold(world) -> float:
+def _physics_hold(world: SimWorld) -> float:
     t0 = world.time
     world.step(SIM_SECONDS)
     return world.time - t0
 
 
-def _physics_run(world) -> float:
+def _physics_run(world: SimWorld) -> float:
     t0 = world.time
     homes = {a: world.home_pose(a) for a in world.arms}
     n = int(round(SIM_SECONDS / world.control_dt))
@@ -53,7 +57,7 @@ def run(repeat: int | None, console: Any) -> list[dict]:
     reps = repeat or 10
     rows = []
     for name, fn in (("physics", _physics_hold), ("physics_servo_100hz", _physics_run)):
-        med, samples, simulated = time_calls(lambda: fn(world), reps, warmup=1)
+        med, samples, simulated = time_calls(functools.partial(fn, world), reps, warmup=1)
         rows.append(
             {
                 "name": name,

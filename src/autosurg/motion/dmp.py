@@ -6,7 +6,7 @@ Notation (DESIGN.md; Ginesi et al. IROS 2020, eq. 1; Ude et al. ICRA 2014; Saver
   finish together);
 * position ``τ v̇ = K(g − x) − D v − K(g − x0) s + K M f̂(s) + φ(x, v)``, ``τ ẋ = v``,
   ``D = 2√K``; ``f̂`` is learned in the normalised frame (start 0, goal 1) and ``M`` maps it onto
-  the current ``g − x0`` (roto-dilatation invariance, :func:`.rotations.roto_dilatation`);
+  the current ``g − x0`` (roto-dilatation invariance, :func:`.rotodilatation.roto_dilatation`);
   ``φ`` is the obstacle coupling (:mod:`.obstacles`);
 * orientation ``τ η̇ = K_o 2 log(g_o ⊗ q̄) − D_o η − K_o 2 log(g_o ⊗ q̄0) s + K_o R(q0) f̂_o(s)``,
   ``τ q̇ = ½ η ⊗ q`` (η = τ ω, ω the angular velocity in the world frame).
@@ -30,17 +30,24 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple, TypeAlias
 
 import numpy as np
 
 from autosurg.world import InputError, Pose
+from autosurg.world.rotations import check_quaternions, quat_conj, quat_log, quat_mul, quaternion_to_matrix
 
 from . import _kernels
 from .bases import BASIS_CODES, basis_parameters
+from .demonstrations import Demonstration
 from .learning import clean_samples, fit_weights, orientation_targets, position_targets, resample
 from .obstacles import Superquadric, pack
-from .rotations import ROTATIONS, check_quaternions, quat_conj, quat_log, quat_mul, quat_to_matrix
+from .rotodilatation import ROTATIONS
+
+#: Obstacles a primitive accepts: packed once (:class:`ObstacleSet`), a list of volumes, or none.
+Obstacles: TypeAlias = "ObstacleSet | Sequence[Superquadric] | None"
+#: One learning sample: times (n,), positions (n, d), quaternions (n, 4) or None.
+Sample: TypeAlias = tuple[np.ndarray, np.ndarray, np.ndarray | None]
 
 
 @dataclass(frozen=True)
@@ -133,6 +140,8 @@ class ObstacleSet:
             np.ascontiguousarray(a) for a in pack(self.obstacles, d)
         )
         self.d = d
+        # the kernels' view of the same arrays (move() writes into centres in place)
+        self.packed = _kernels.Obstacles(self.centres, self.axes, self.exponents, self.params)
 
     def __len__(self) -> int:
         return self.centres.shape[0]
@@ -145,7 +154,7 @@ class ObstacleSet:
         self.centres[index] = c
 
 
-def _as_obstacle_set(obstacles: ObstacleSet | Sequence[Superquadric] | None, d: int) -> ObstacleSet:
+def _as_obstacle_set(obstacles: Obstacles, d: int) -> ObstacleSet:
     if obstacles is None:
         return ObstacleSet((), d)
     if isinstance(obstacles, ObstacleSet):
@@ -194,14 +203,14 @@ class _Primitive:
     def learned(self) -> bool:
         return self.n_demos > 0
 
-    def _learn(self, samples: list[tuple[np.ndarray, np.ndarray, np.ndarray | None]], names: list[str]) -> None:
+    def _learn(self, samples: Sequence[Sample], names: list[str]) -> None:
         if not samples:
             raise InputError("learn: expected at least one demonstration, got none.")
         c = self.config
         pos_sum = np.zeros((c.n_samples, self.d))
         rot_sum = np.zeros((c.n_samples, 3))
         durations = []
-        for (t, y, q), name in zip(samples, names):
+        for (t, y, q), name in zip(samples, names, strict=True):
             t, y, q = clean_samples(t, y, name, q)
             if y.shape[1] != self.d:
                 raise InputError(f"{name}: expected {self.d}-dimensional positions, got {y.shape[1]}.")
@@ -220,7 +229,17 @@ class _Primitive:
         self.n_demos = n
 
     # ------------------------------------------------------------------ execution
-    def _reset(self, x0, g, q0, gq, tau, obstacles, velocity, time_budget) -> None:
+    def _reset(
+        self,
+        x0: np.ndarray,
+        g: np.ndarray,
+        q0: np.ndarray | None,
+        gq: np.ndarray | None,
+        tau: float | None,
+        obstacles: Obstacles,
+        velocity: np.ndarray | None,
+        time_budget: float | None,
+    ) -> None:
         if not self.learned:
             raise InputError("reset: the primitive has not learned any demonstration yet.")
         tau = self.duration if tau is None else float(tau)
@@ -236,7 +255,7 @@ class _Primitive:
             self.q0 = np.ascontiguousarray(check_quaternions(np.asarray(q0, float).reshape(-1), "start quaternion"))
             self.q = self.q0.copy()
             self.gq = np.ascontiguousarray(check_quaternions(np.asarray(gq, float).reshape(-1), "goal quaternion"))
-            self.Rq0 = np.ascontiguousarray(quat_to_matrix(self.q0))
+            self.Rq0 = np.ascontiguousarray(quaternion_to_matrix(self.q0))
         else:
             self.q0 = np.array([1.0, 0, 0, 0])
             self.q = self.q0.copy()
@@ -257,40 +276,14 @@ class _Primitive:
         if self.d:
             _kernels.ROTODIL_FUNCTIONS[self.backend](self._ones, self.g - self.x0, self._rotmode, self.M)
         self._step_fn = _kernels.STEP_FUNCTIONS[self.backend]
-        self._args = self._kernel_args()  # arrays are updated in place, so the tuple stays valid
-        self._started = True
-
-    def _kernel_args(self) -> tuple:
-        ob = self.obstacles
-        return (
-            self.x,
-            self.v,
-            self.q,
-            self.eta,
-            self.s,
-            self.x0,
-            self.g,
-            self.M,
-            self.wp,
-            self.config.K,
-            self.D,
-            self.q0,
-            self.gq,
-            self.Rq0,
-            self.wr,
-            self.config.Ko,
-            self.Do,
-            self.with_rot,
-            self.centres,
-            self.widths,
-            self.kind,
-            self.config.alpha,
-            self.tau,
-            ob.centres,
-            ob.axes,
-            ob.exponents,
-            ob.params,
+        # the kernels' arguments; their arrays are updated in place, so the tuples stay valid
+        self._state = _kernels.State(self.x, self.v, self.q, self.eta, self.s)
+        self._position = _kernels.PositionTerms(self.x0, self.g, self.M, self.wp, self.config.K, self.D)
+        self._orientation = _kernels.OrientationTerms(
+            self.q0, self.gq, self.Rq0, self.wr, self.config.Ko, self.Do, self.with_rot
         )
+        self._phase = _kernels.Phase(self.centres, self.widths, self.kind, self.config.alpha, self.tau)
+        self._started = True
 
     def set_tau(self, tau: float) -> None:
         """Change the temporal scaling τ (s) of the running motion from the next step on.
@@ -305,7 +298,7 @@ class _Primitive:
             raise InputError(f"tau: expected a positive duration in seconds, got {tau!r}.")
         if tau != self.tau:
             self.tau = tau
-            self._args = self._kernel_args()
+            self._phase = self._phase._replace(tau=tau)
 
     def predict(self, du: float = 0.002, max_u: float = 3.0) -> Trajectory:
         """The rest of the path from the current state, in normalised time, until it converges
@@ -320,33 +313,36 @@ class _Primitive:
             raise InputError("predict: call reset(...) before predicting a motion.")
         if not (du > 0 and math.isfinite(du) and max_u > 0):
             raise InputError(f"predict: expected du > 0 and max_u > 0, got {du!r} and {max_u!r}.")
-        state = [a.copy() for a in (self.x, self.v, self.q, self.eta, self.s)]
-        args = tuple(state) + self._args[5:22] + (1.0,) + self._args[23:]
+        state = _kernels.State(*(a.copy() for a in self._state))
         n = max(1, int(math.ceil(max(max_u - self.u, du) / du)))
         out_x = np.empty((n + 1, self.d))
         out_q = np.empty((n + 1, 4))
-        # the rollout's phase test: s below exp(-alpha) is u >= 1 counted from the motion's start
+        # in normalised time (tau = 1); the positional state is a copy, so the motion stays put
         taken = _kernels.ROLLOUT_FUNCTIONS[self.backend](
-            *args,
+            state,
+            self._position,
+            self._orientation,
+            self._phase._replace(tau=1.0),
+            self.obstacles.packed,
             du,
             n,
             out_x,
             out_q,
-            self.tol_position,
-            self.tol_rotation,
-            self.tol_speed,
-            math.exp(-self.config.alpha) * (1 + 1e-9),
-            True,
+            self._stop(stop_early=True),
         )
         u = self.u + np.arange(taken + 1) * du
         return Trajectory(
             u, out_x[: taken + 1], out_q[: taken + 1] if self.with_rot else None, "predicted", self.backend
         )
 
-    def _use_obstacles(self, obstacles) -> None:
+    def _stop(self, stop_early: bool) -> _kernels.Stop:
+        # the rollout's phase test: s below exp(-alpha) is u >= 1 counted from the motion's start
+        s_end = math.exp(-self.config.alpha) * (1 + 1e-9)
+        return _kernels.Stop(self.tol_position, self.tol_rotation, self.tol_speed, s_end, stop_early)
+
+    def _use_obstacles(self, obstacles: Obstacles) -> None:
         if obstacles is not self.obstacles:
             self.obstacles = _as_obstacle_set(obstacles, self.d)
-            self._args = self._kernel_args()
 
     def _set_goal(self, g: np.ndarray | None, gq: np.ndarray | None) -> None:
         if g is not None:
@@ -381,7 +377,15 @@ class _Primitive:
         if not (dt > 0 and math.isfinite(dt)):
             raise InputError(f"dt: expected a positive step in seconds, got {dt!r}.")
         if self.status == "running":
-            self._step_fn(*self._args, dt / n_substeps, n_substeps)
+            self._step_fn(
+                self._state,
+                self._position,
+                self._orientation,
+                self._phase,
+                self.obstacles.packed,
+                dt / n_substeps,
+                n_substeps,
+            )
             self.t += dt
             self.u += dt / self.tau
             self.status = self._check_status()
@@ -398,17 +402,19 @@ class _Primitive:
         if not math.isfinite(float(self.x.sum()) + float(self.q.sum())):
             # cannot happen with finite inputs (clamped potentials); never hand NaN onwards
             raise InputError("step: the integration diverged; reduce dt or the obstacle strength.")
-        if self.u >= 1.0 - 1e-12:
-            dx = self.g - self.x
-            if (
-                math.sqrt(float(dx @ dx)) < self.tol_position
-                and math.sqrt(float(self.v @ self.v)) / self.tau < self.tol_speed
-            ):
-                if not self.with_rot or self.rotation_error() < self.tol_rotation:
-                    return "converged"
+        if self.u >= 1.0 - 1e-12 and self._at_rest_on_goal():
+            return "converged"
         if self.t >= self.time_budget - 1e-12:
             return "budget"
         return "running"
+
+    def _at_rest_on_goal(self) -> bool:
+        dx = self.g - self.x
+        return (
+            math.sqrt(float(dx @ dx)) < self.tol_position
+            and math.sqrt(float(self.v @ self.v)) / self.tau < self.tol_speed
+            and (not self.with_rot or self.rotation_error() < self.tol_rotation)
+        )
 
     def rotation_error(self) -> float:
         """Angle (rad) between the current and the goal orientation."""
@@ -430,16 +436,16 @@ class _Primitive:
         out_x = np.empty((n + 1, self.d))
         out_q = np.empty((n + 1, 4))
         taken = _kernels.ROLLOUT_FUNCTIONS[self.backend](
-            *self._kernel_args(),
+            self._state,
+            self._position,
+            self._orientation,
+            self._phase,
+            self.obstacles.packed,
             dt,
             n,
             out_x,
             out_q,
-            self.tol_position,
-            self.tol_rotation,
-            self.tol_speed,
-            math.exp(-self.config.alpha) * (1 + 1e-9),
-            stop_early,
+            self._stop(stop_early),
         )
         self.t = taken * dt
         self.u = self.t / self.tau
@@ -476,7 +482,7 @@ class _Primitive:
         self.n_demos = int(arrays["n_demos"])
 
 
-def _pairs(demos, arity: int) -> list:
+def _pairs(demos: Demonstration | Sequence[object], arity: int) -> list[Any]:
     """Accept one demonstration (a tuple of arrays or an object) or a sequence of them."""
     if isinstance(demos, tuple) and len(demos) == arity and all(isinstance(a, np.ndarray) for a in demos):
         return [demos]
@@ -500,18 +506,33 @@ class PositionDMP(_Primitive):
             raise InputError(f"d: expected a positive integer, got {d!r}.")
         super().__init__(d, False, config, backend)
 
-    def learn(self, demos) -> PositionDMP:
+    def learn(self, demos: tuple[np.ndarray, np.ndarray] | Sequence[tuple[np.ndarray, np.ndarray]]) -> PositionDMP:
         """Learn from ``(t (n,), y (n, d))`` or a sequence of such pairs (one weight fit for all)."""
         items = _pairs(demos, 2)
-        samples = [(np.asarray(t), np.asarray(y), None) for t, y in items]
+        samples: list[Sample] = [(np.asarray(t), np.asarray(y), None) for t, y in items]
         self._learn(samples, [f"demonstration {i}" for i in range(len(items))])
         return self
 
-    def reset(self, x0, g, tau: float | None = None, obstacles=None, velocity=None, time_budget=None) -> None:
+    def reset(
+        self,
+        x0: np.ndarray,
+        g: np.ndarray,
+        tau: float | None = None,
+        obstacles: Obstacles = None,
+        velocity: np.ndarray | None = None,
+        time_budget: float | None = None,
+    ) -> None:
         """Start a motion from ``x0`` to ``g`` (d,), lasting about ``tau`` s (default: mean demonstration)."""
         self._reset(x0, g, None, None, tau, obstacles, velocity, time_budget)
 
-    def step(self, dt: float = 1e-3, goal=None, obstacles=None, measured=None, substeps: int = 1) -> StepResult:
+    def step(
+        self,
+        dt: float = 1e-3,
+        goal: np.ndarray | None = None,
+        obstacles: Obstacles = None,
+        measured: np.ndarray | None = None,
+        substeps: int = 1,
+    ) -> StepResult:
         """Advance by ``dt`` s, with an optional new goal (d,), obstacles and measured position (d,)."""
         self._set_goal(goal, None)
         if obstacles is not None:
@@ -519,7 +540,16 @@ class PositionDMP(_Primitive):
         self._measure(measured, None)
         return self._advance(dt, substeps)
 
-    def open_loop(self, x0, g, tau=None, dt: float = 1e-3, duration=None, obstacles=None, max_steps=None) -> Trajectory:
+    def open_loop(
+        self,
+        x0: np.ndarray,
+        g: np.ndarray,
+        tau: float | None = None,
+        dt: float = 1e-3,
+        duration: float | None = None,
+        obstacles: Obstacles = None,
+        max_steps: int | None = None,
+    ) -> Trajectory:
         """Roll out from ``x0`` to ``g``: for ``duration`` s, or until converged / 3 τ."""
         self.reset(x0, g, tau, obstacles)
         return self._open_loop(dt, duration, max_steps)
@@ -531,24 +561,41 @@ class QuaternionDMP(_Primitive):
     def __init__(self, config: DMPConfig | None = None, backend: str | None = None) -> None:
         super().__init__(0, True, config, backend)
 
-    def learn(self, demos) -> QuaternionDMP:
+    def learn(self, demos: tuple[np.ndarray, np.ndarray] | Sequence[tuple[np.ndarray, np.ndarray]]) -> QuaternionDMP:
         """Learn from ``(t (n,), q (n, 4))`` or a sequence of such pairs."""
         items = _pairs(demos, 2)
-        samples = [(np.asarray(t), np.zeros((len(t), 0)), np.asarray(q)) for t, q in items]
+        samples: list[Sample] = [(np.asarray(t), np.zeros((len(t), 0)), np.asarray(q)) for t, q in items]
         self._learn(samples, [f"demonstration {i}" for i in range(len(items))])
         return self
 
-    def reset(self, q0, gq, tau: float | None = None, velocity=None, time_budget=None) -> None:
+    def reset(
+        self,
+        q0: np.ndarray,
+        gq: np.ndarray,
+        tau: float | None = None,
+        velocity: np.ndarray | None = None,
+        time_budget: float | None = None,
+    ) -> None:
         self._reset(np.zeros(0), np.zeros(0), q0, gq, tau, None, None, time_budget)
         if velocity is not None:
             self.eta[:] = _vector(velocity, 3, "start angular velocity") * self.tau
 
-    def step(self, dt: float = 1e-3, goal=None, measured=None, substeps: int = 1) -> StepResult:
+    def step(
+        self, dt: float = 1e-3, goal: np.ndarray | None = None, measured: np.ndarray | None = None, substeps: int = 1
+    ) -> StepResult:
         self._set_goal(None, goal)
         self._measure(None, measured)
         return self._advance(dt, substeps)
 
-    def open_loop(self, q0, gq, tau=None, dt: float = 1e-3, duration=None, max_steps=None) -> Trajectory:
+    def open_loop(
+        self,
+        q0: np.ndarray,
+        gq: np.ndarray,
+        tau: float | None = None,
+        dt: float = 1e-3,
+        duration: float | None = None,
+        max_steps: int | None = None,
+    ) -> Trajectory:
         self.reset(q0, gq, tau)
         return self._open_loop(dt, duration, max_steps)
 
@@ -568,9 +615,15 @@ class CartesianDMP(_Primitive):
     def __init__(self, config: DMPConfig | None = None, backend: str | None = None) -> None:
         super().__init__(3, True, config or DMPConfig(rotation="upright"), backend)
 
-    def learn(self, demos) -> CartesianDMP:
+    def learn(
+        self,
+        demos: Demonstration
+        | tuple[np.ndarray, np.ndarray, np.ndarray]
+        | Sequence[Demonstration | tuple[np.ndarray, np.ndarray, np.ndarray]],
+    ) -> CartesianDMP:
         items = _pairs(demos, 3)
-        samples, names = [], []
+        samples: list[Sample] = []
+        names: list[str] = []
         for i, item in enumerate(items):
             if hasattr(item, "timestamps"):
                 samples.append((item.timestamps, item.position, item.quaternion))
@@ -583,7 +636,13 @@ class CartesianDMP(_Primitive):
         return self
 
     def reset(
-        self, start: Pose, goal: Pose, tau: float | None = None, obstacles=None, velocity=None, time_budget=None
+        self,
+        start: Pose,
+        goal: Pose,
+        tau: float | None = None,
+        obstacles: Obstacles = None,
+        velocity: np.ndarray | None = None,
+        time_budget: float | None = None,
     ) -> None:
         """Start a motion from pose ``start`` to ``goal`` (world frame), lasting about ``tau`` s.
 
@@ -608,7 +667,7 @@ class CartesianDMP(_Primitive):
         self,
         dt: float = 1e-3,
         goal: Pose | None = None,
-        obstacles=None,
+        obstacles: Obstacles = None,
         measured: Pose | None = None,
         substeps: int = 1,
     ) -> StepResult:
@@ -626,7 +685,14 @@ class CartesianDMP(_Primitive):
         return self._advance(dt, substeps)
 
     def open_loop(
-        self, start: Pose, goal: Pose, tau=None, dt: float = 1e-3, duration=None, obstacles=None, max_steps=None
+        self,
+        start: Pose,
+        goal: Pose,
+        tau: float | None = None,
+        dt: float = 1e-3,
+        duration: float | None = None,
+        obstacles: Obstacles = None,
+        max_steps: int | None = None,
     ) -> Trajectory:
         """Roll out from ``start`` to ``goal``: for ``duration`` s, or until converged / 3 τ."""
         self.reset(start, goal, tau, obstacles)

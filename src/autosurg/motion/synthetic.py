@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from autosurg.world import InputError
+from autosurg.world.rotations import quat_conj, quat_exp, quat_log, quat_mul
 from autosurg.world.scenario import (
     DEFAULT_HOMES,
     DEFAULT_PEGS,
@@ -47,7 +48,6 @@ from autosurg.world.scenario import (
 )
 
 from .demonstrations import Demonstration, save_demonstration
-from .rotations import quat_conj, quat_exp, quat_log, quat_mul
 
 #: Ring start positions of the demonstration protocol (each ring on the side opposite its peg).
 RING_STARTS: dict[str, tuple[float, float]] = {
@@ -191,14 +191,20 @@ class DemoGenerator:
             grasp = self._grasp_point(ring_xy)
             radial = grasp[:2] - ring_xy
             goal_q = tool_down(math.atan2(radial[1], radial[0]) + rng.normal(0, 0.1))
-            steps = [("move_ring", main, colour, grasp, goal_q, True)]
+            # (gesture, arm, colour of the ring or peg or None, goal position, goal quaternion, opening)
+            steps: list[tuple[str, str, str | None, np.ndarray, np.ndarray, bool]] = [
+                ("move_ring", main, colour, grasp, goal_q, True)
+            ]
             # 2. main arm brings it to the centre, ring centre at the hand-over point
             hand = np.array(HANDOVER_POINT) + rng.normal(0, 0.001, 3)
             main_at = hand + np.array([-toward * RING_MAJOR_RADIUS, 0, 0])
-            tilt = lambda sgn: quat_mul(
-                _rot_quat(np.array([0, 1.0, 0]), sgn * math.radians(50) + rng.normal(0, 0.05)),
-                tool_down(rng.normal(0, 0.1)),
-            )
+
+            def tilt(sgn: float) -> np.ndarray:
+                return quat_mul(
+                    _rot_quat(np.array([0, 1.0, 0]), sgn * math.radians(50) + rng.normal(0, 0.05)),
+                    tool_down(rng.normal(0, 0.1)),
+                )
+
             steps.append(("move_center", main, None, main_at, tilt(toward), False))
             # 3. the other arm reaches the opposite point of the ring
             other_at = hand + np.array([toward * RING_MAJOR_RADIUS, 0, 0])
