@@ -56,7 +56,7 @@ def _poses(kin, side, pegs, rng, n, clear=0.0):
 def tip_errors(profile, seeds: int) -> dict:
     from autosurg.sim.errors import draw_errors, static_tip_errors
     from autosurg.sim.layout import SceneLayout
-    from autosurg.world.scenario import DEFAULT_PEGS
+    from autosurg.world.scene import DEFAULT_PEGS
 
     layout = SceneLayout()
     rng = np.random.default_rng(0)

@@ -21,7 +21,7 @@ from autosurg.reasoning import TaskPlanner
 from autosurg.sim import IKError, SceneLayout
 from autosurg.sim.layout import ring_grasp_pose, tool_down_pose, translation
 from autosurg.world import builtin_names, load_scenario
-from autosurg.world.scenario import (
+from autosurg.world.scene import (
     CENTRE_LINE_MARGIN,
     DEFAULT_HOMES,
     DEFAULT_PEGS,

@@ -30,7 +30,7 @@ from autosurg.awareness.geometry import JAW_CONTACT_ANGLE, segment_distance
 from autosurg.awareness.targets import extraction_target, peg_score
 from autosurg.sim.layout import tool_down_pose
 from autosurg.world import InconsistentFactsError
-from autosurg.world.scenario import DEFAULT_PEGS, HANDOVER_POINT, PEG_HEIGHT, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
+from autosurg.world.scene import DEFAULT_PEGS, HANDOVER_POINT, PEG_HEIGHT, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
 
 SIDES = {"psm1": "left", "psm2": "right"}
 
@@ -85,8 +85,8 @@ def test_segment_distance_matches_dense_sampling():
 
 def test_ring_on_peg_uses_the_hole_clearance():
     x, y = DEFAULT_PEGS["grey1"]
-    assert ring_on_peg(np.array([x + 0.003, y, 0.0015]), DEFAULT_PEGS) == "grey1"
-    assert ring_on_peg(np.array([x + 0.0045, y, 0.0015]), DEFAULT_PEGS) is None  # beside the peg
+    assert ring_on_peg(np.array([x + 0.003, y, RING_TUBE_RADIUS]), DEFAULT_PEGS) == "grey1"
+    assert ring_on_peg(np.array([x + 0.0045, y, RING_TUBE_RADIUS]), DEFAULT_PEGS) is None  # beside the peg
     assert ring_on_peg(np.array([x, y, PEG_HEIGHT + 0.005]), DEFAULT_PEGS) is None  # above the peg top
 
 
@@ -97,7 +97,9 @@ def test_grasp_point_maximises_the_distance_to_the_pegs():
     ang = np.linspace(-math.pi, math.pi, 3600, endpoint=False)
     pegs = np.array(list(DEFAULT_PEGS.values()))
     scores = [
-        math.sqrt(sum(np.sum((c[:2] + 0.007 * np.array([math.cos(a), math.sin(a)]) - p) ** 2) for p in pegs))
+        math.sqrt(
+            sum(np.sum((c[:2] + RING_MAJOR_RADIUS * np.array([math.cos(a), math.sin(a)]) - p) ** 2) for p in pegs)
+        )
         for a in ang
     ]
     a_star = ang[int(np.argmax(scores))]
@@ -110,7 +112,7 @@ def test_grasp_point_from_observed_points_only_uses_seen_arcs():
     pts = c + np.column_stack([0.0085 * np.cos(ang), 0.0085 * np.sin(ang), np.full(40, 0.001)])
     best = grasp_candidates(c, n, DEFAULT_PEGS, pts)[0]
     assert 0.2 - 1e-9 <= best <= 1.2 + 1e-9
-    core = c + 0.007 * np.column_stack([np.cos(ang), np.sin(ang), np.zeros(40)])
+    core = c + RING_MAJOR_RADIUS * np.column_stack([np.cos(ang), np.sin(ang), np.zeros(40)])
     expect = ang[int(np.argmax(peg_score(core, np.array(list(DEFAULT_PEGS.values())))))]
     assert abs(best - expect) < 1e-9
 

@@ -15,7 +15,7 @@ import pytest
 from autosurg.bench import motion
 from autosurg.bench.motion import GOAL, START, _PointObstacles, peg_clearance
 from autosurg.motion import CartesianDMP, DMPConfig, generate_demonstrations
-from autosurg.world.scenario import PEG_HEIGHT, PEG_RADIUS
+from autosurg.world.scene import PEG_HEIGHT, PEG_RADIUS
 
 PEG = {"only": (0.01, -0.02)}
 

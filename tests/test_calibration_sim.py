@@ -24,7 +24,7 @@ from autosurg.sim.kinematics import IKError
 from autosurg.sim.layout import ring_grasp_pose, tool_down_pose
 from autosurg.sim.model import CALIBRATION_TARGET_SPHERES
 from autosurg.world import InputError, Pose, load_scenario
-from autosurg.world.scenario import HANDOVER_POINT, RING_TUBE_RADIUS
+from autosurg.world.scene import HANDOVER_POINT, RING_TUBE_RADIUS
 
 #: The grasp's tolerances (README "Simulator": too high 0.77 mm, sideways 2.1 mm).
 TOO_HIGH, SIDEWAYS = 0.77e-3, 2.1e-3

@@ -19,7 +19,7 @@ from autosurg.perception import STATUS_OK, Vision
 from autosurg.perception.cloud import MAX_POINTS
 from autosurg.reasoning.plan import STATUSES
 from autosurg.world import RING_COLOURS, InconsistentFactsError
-from autosurg.world.scenario import DEFAULT_PEGS
+from autosurg.world.scene import DEFAULT_PEGS
 
 FUZZ = settings(
     max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture]

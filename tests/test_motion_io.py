@@ -20,7 +20,7 @@ from autosurg.motion import (
 )
 from autosurg.motion.rotations import matrix_to_quat, quat_to_matrix
 from autosurg.world import InputError, Pose
-from autosurg.world.scenario import BOARD_SIZE, PEG_HEIGHT
+from autosurg.world.scene import BOARD_SIZE, PEG_HEIGHT
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,7 @@ import pytest
 
 from autosurg.motion import CartesianDMP, ObstacleSet, Superquadric, peg_obstacle, pegs_as_obstacles
 from autosurg.world import InputError, Pose
-from autosurg.world.scenario import DEFAULT_PEGS, PEG_RADIUS
+from autosurg.world.scene import DEFAULT_PEGS, PEG_RADIUS
 
 
 def _fd_grad(fun, x, h=1e-7):

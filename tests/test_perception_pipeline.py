@@ -15,9 +15,9 @@ from autosurg.perception.colour import ColourThresholds, class_name
 from autosurg.perception.synthetic import Ring, SyntheticCamera, SyntheticScene
 from autosurg.perception.torus import orthonormal_pair
 from autosurg.world import COLOUR_RGB, RING_COLOURS, load_scenario
-from autosurg.world.scenario import DEFAULT_PEGS, PEG_HEIGHT, PEG_RADIUS
-from autosurg.world.scenario import RING_MAJOR_RADIUS as R
-from autosurg.world.scenario import RING_TUBE_RADIUS as r
+from autosurg.world.scene import DEFAULT_PEGS, PEG_HEIGHT, PEG_RADIUS
+from autosurg.world.scene import RING_MAJOR_RADIUS as R
+from autosurg.world.scene import RING_TUBE_RADIUS as r
 
 EYE = np.array([0.0, -0.08, 0.19])
 BOARD_RGB = np.array([0.78, 0.74, 0.68])

@@ -17,7 +17,7 @@ import pytest
 from autosurg.sim import Fault, SimWorld, faults, ring_grasp_pose
 from autosurg.sim.instrument import FRICTION_ANGLE, JAW_LENGTH, grasp_tolerances
 from autosurg.world import Pose, load_scenario, parse_scenario
-from autosurg.world.scenario import RING_TUBE_RADIUS
+from autosurg.world.scene import RING_TUBE_RADIUS
 
 ONE_RING = parse_scenario("rings:\n  red: {base: [-0.045, 0.012]}\n", default_name="one-ring")
 r = RING_TUBE_RADIUS
@@ -103,7 +103,7 @@ def test_the_jaw_angle_on_a_ring_comes_from_the_contact(up_mm):
 
 @pytest.mark.parametrize("yaw_deg, holds", [(0, True), (20, True), (40, False), (90, False)])
 def test_a_ring_held_by_the_other_arm_is_pinched_only_within_the_friction_cone(yaw_deg, holds):
-    from autosurg.world.scenario import HANDOVER_POINT
+    from autosurg.world.scene import HANDOVER_POINT
 
     world = SimWorld(parse_scenario("rings:\n  red: {hand: psm1}\n", default_name="held"), realism="ideal-contact")
     world.arms["psm1"].servo_pose(Pose.from_matrix(ring_grasp_pose(np.array(HANDOVER_POINT), np.pi)))

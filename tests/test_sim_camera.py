@@ -9,7 +9,7 @@ from autosurg.sim import SimWorld
 from autosurg.sim.camera import NO_NOISE, DepthNoise
 from autosurg.sim.world import core_circle_distance
 from autosurg.world import load_scenario
-from autosurg.world.scenario import RING_TUBE_RADIUS
+from autosurg.world.scene import RING_TUBE_RADIUS
 
 
 @pytest.fixture(scope="module")

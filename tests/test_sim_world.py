@@ -9,7 +9,7 @@ from autosurg.sim import SimWorld, realisability_problems, ring_grasp_pose
 from autosurg.sim.layout import PEG_CLEARANCE, handover_poses
 from autosurg.sim.world import JAW_CONTACT_ANGLE
 from autosurg.world import Pose, builtin_names, load_scenario
-from autosurg.world.scenario import HANDOVER_POINT, PEG_HEIGHT, RING_TUBE_RADIUS
+from autosurg.world.scene import HANDOVER_POINT, PEG_HEIGHT, RING_TUBE_RADIUS
 
 SCENARIOS = builtin_names()
 

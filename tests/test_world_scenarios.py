@@ -6,7 +6,7 @@ import pytest
 
 from autosurg.awareness import facts_from_scenario
 from autosurg.world import ScenarioError, builtin_names, load_scenario, parse_scenario
-from autosurg.world.scenario import DEFAULT_PEGS
+from autosurg.world.scene import DEFAULT_PEGS
 
 
 def test_builtins_are_the_papers():

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from autosurg.world.scenario import PEG_HEIGHT, PEG_RADIUS, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
+from autosurg.world.scene import PEG_HEIGHT, PEG_RADIUS, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
 
 #: Jaw length beyond the wrist (DESIGN.md, dVRK large needle driver) (m).
 JAW_LENGTH = 0.0102

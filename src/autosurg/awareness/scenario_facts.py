@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 
 from autosurg.world import ARMS, Scenario, SensedFacts
-from autosurg.world.scenario import CENTRE_LINE_MARGIN
+from autosurg.world.scene import CENTRE_LINE_MARGIN
 
 
 def arms_serving(arm_sides: dict[str, str], x: float) -> list[str]:

@@ -47,7 +47,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from autosurg.world import ARMS, RING_COLOURS, SensedFacts
-from autosurg.world.scenario import HANDOVER_POINT, PEG_HEIGHT
+from autosurg.world.scene import HANDOVER_POINT, PEG_HEIGHT, RING_MAJOR_RADIUS
 
 from .geometry import JAW_CONTACT_ANGLE, core_circle_distance, grasp_transform, ring_on_peg, ring_threaded
 from .scenario_facts import arms_serving
@@ -186,7 +186,7 @@ class Situation:
             return False
         if s is None:
             T_ring = np.eye(4)
-            T_ring[:3, 3] = r.tip[:3, 3] - 0.007 * r.tip[:3, 1]
+            T_ring[:3, 3] = r.tip[:3, 3] - RING_MAJOR_RADIUS * r.tip[:3, 1]
         elif (
             core_circle_distance(
                 r.tip[:3, 3] + (0.0 if tip_offset is None else np.asarray(tip_offset)), s.centre, s.normal

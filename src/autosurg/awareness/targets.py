@@ -21,7 +21,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from autosurg.world.scenario import HANDOVER_POINT, PEG_HEIGHT
+from autosurg.world.scene import HANDOVER_POINT, PEG_HEIGHT, RING_MAJOR_RADIUS
 
 from .geometry import grasp_transform, ring_basis, ring_frame, unit
 
@@ -70,7 +70,7 @@ def grasp_candidates(
         ang = np.arctan2(rel @ e2, rel @ e1)
     else:
         ang = np.linspace(-math.pi, math.pi, N_GRASP_CANDIDATES, endpoint=False)
-    core = c[None] + 0.007 * (np.cos(ang)[:, None] * e1[None] + np.sin(ang)[:, None] * e2[None])
+    core = c[None] + RING_MAJOR_RADIUS * (np.cos(ang)[:, None] * e1[None] + np.sin(ang)[:, None] * e2[None])
     pegs_xy = np.array(list(pegs.values()), float) if pegs else np.zeros((1, 2))
     order = np.argsort(-peg_score(core, pegs_xy), kind="stable")
     out: list[float] = []

@@ -33,7 +33,7 @@ import numpy as np
 from autosurg.perception.handeye import pose_error
 from autosurg.sim import SimClock
 from autosurg.world import ARMS, load_scenario
-from autosurg.world.scenario import HANDOVER_POINT, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
+from autosurg.world.scene import HANDOVER_POINT, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
 
 #: Grasp-like evaluation poses per arm (plus the three hand-over holds), and their clearances
 #: (m): the tip from the peg axes and ring centres, the shaft from the peg surfaces.
@@ -57,7 +57,7 @@ def shaft_clear(world: Any, arm: str, T: np.ndarray, clearance: float = SHAFT_CL
     centre, keeps ``clearance`` (m) from every peg's surface (the shaft is 4.2 mm thick)."""
     from autosurg.awareness.geometry import segment_distance
     from autosurg.sim.kinematics import JAW_LENGTH, PSM_DH
-    from autosurg.world.scenario import PEG_HEIGHT, PEG_RADIUS
+    from autosurg.world.scene import PEG_HEIGHT, PEG_RADIUS
 
     wrist = T[:3, 3] - (JAW_LENGTH + PSM_DH[5][2]) * T[:3, 2]
     rcm = world.layout.T_world_rcm[arm][:3, 3]

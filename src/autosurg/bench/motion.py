@@ -41,7 +41,7 @@ from autosurg.bench.common import time_calls
 from autosurg.motion import CartesianDMP, DMPConfig, ObstacleSet, generate_demonstrations, pegs_as_obstacles
 from autosurg.motion.evaluation import reproduction_errors
 from autosurg.world import Pose
-from autosurg.world.scenario import DEFAULT_PEGS, PEG_HEIGHT, PEG_RADIUS
+from autosurg.world.scene import DEFAULT_PEGS, PEG_HEIGHT, PEG_RADIUS
 
 SEED = 0
 TARGETS = {"learn_120_demos": 0.5, "rollout_1khz_pose_8obstacles": 5e-3, "online_step": 20e-6}

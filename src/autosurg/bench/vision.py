@@ -61,7 +61,7 @@ from autosurg.perception.synthetic import (
     simulate_hand_eye,
 )
 from autosurg.world import RING_COLOURS, Scenario, parse_scenario
-from autosurg.world.scenario import BOARD_SIZE, DEFAULT_PEGS, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
+from autosurg.world.scene import BOARD_SIZE, DEFAULT_PEGS, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
 
 SCENES = 50
 SEED = 2020

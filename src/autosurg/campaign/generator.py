@@ -25,12 +25,12 @@ import numpy as np
 import yaml
 
 from autosurg.world import ARMS, GREY_PEGS, RING_COLOURS, InputError, Scenario, parse_scenario
-from autosurg.world.scenario import (
-    _MIN_PEG_SPACING,
-    _MIN_RING_PEG_CLEARANCE,
-    _MIN_RING_SPACING,
+from autosurg.world.scene import (
     BOARD_SIZE,
     DEFAULT_PEGS,
+    MIN_PEG_SPACING,
+    MIN_RING_PEG_CLEARANCE,
+    MIN_RING_SPACING,
     RING_MAJOR_RADIUS,
     RING_TUBE_RADIUS,
 )
@@ -201,7 +201,7 @@ def _pegs(rng: np.random.Generator, jitter: float) -> dict[str, tuple[float, flo
         }
         names = list(pegs)
         if all(
-            np.hypot(pegs[a][0] - pegs[b][0], pegs[a][1] - pegs[b][1]) >= _MIN_PEG_SPACING + 1e-4
+            np.hypot(pegs[a][0] - pegs[b][0], pegs[a][1] - pegs[b][1]) >= MIN_PEG_SPACING + 1e-4
             for i, a in enumerate(names)
             for b in names[i + 1 :]
         ):
@@ -214,8 +214,8 @@ def _base_point(rng: np.random.Generator, pegs: dict, bases: list) -> tuple[floa
     hx, hy = BOARD_SIZE[0] / 2 - margin, BOARD_SIZE[1] / 2 - margin
     for _ in range(100):
         xy = (float(rng.uniform(-hx, hx)), float(rng.uniform(-hy, hy)))
-        if all(np.hypot(xy[0] - q[0], xy[1] - q[1]) >= _MIN_RING_PEG_CLEARANCE + 5e-4 for q in pegs.values()) and all(
-            np.hypot(xy[0] - b[0], xy[1] - b[1]) >= _MIN_RING_SPACING + 5e-4 for b in bases
+        if all(np.hypot(xy[0] - q[0], xy[1] - q[1]) >= MIN_RING_PEG_CLEARANCE + 5e-4 for q in pegs.values()) and all(
+            np.hypot(xy[0] - b[0], xy[1] - b[1]) >= MIN_RING_SPACING + 5e-4 for b in bases
         ):
             return xy
     return None

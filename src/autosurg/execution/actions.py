@@ -32,7 +32,7 @@ from autosurg.awareness import (
 )
 from autosurg.awareness.situation import HOLD_ANGLE
 from autosurg.world import other_arm
-from autosurg.world.scenario import PEG_HEIGHT
+from autosurg.world.scene import PEG_HEIGHT
 
 from .corrections import (
     BOARD_LOWERING,

@@ -28,7 +28,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from autosurg.world import InputError, Pose
-from autosurg.world.scenario import HANDOVER_POINT, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
+from autosurg.world.scene import HANDOVER_POINT, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
 
 from .arm_correction import ArmKinematics
 

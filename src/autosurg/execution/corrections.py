@@ -40,7 +40,7 @@ import numpy as np
 
 from autosurg.awareness import grasp_candidates, grasp_transform
 from autosurg.awareness.geometry import JAW_LENGTH, ring_basis, unit
-from autosurg.world.scenario import PEG_HEIGHT, PEG_RADIUS
+from autosurg.world.scene import PEG_HEIGHT, PEG_RADIUS
 
 #: Radius of the instrument's shaft (m): the simulator's tool (an 8.4 mm EndoWrist shaft).
 SHAFT_RADIUS = 0.0042

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from autosurg.world.scenario import RING_MAJOR_RADIUS
+from autosurg.world.scene import RING_MAJOR_RADIUS
 
 #: BGR-free drawing colours (RGB, 0-255) of the ring colours' outlines.
 _OUTLINE = {"red": (255, 40, 40), "green": (30, 200, 30), "blue": (40, 90, 255), "yellow": (255, 210, 0)}

@@ -31,7 +31,7 @@ def instrument_clear(kinematics: Any, clearance: float = INSTRUMENT_PEG_CLEARANC
     from autosurg.awareness.geometry import segment_distance
     from autosurg.sim.instrument import SHAFT_RADIUS, WRIST_RADIUS, shaft_and_wrist
     from autosurg.sim.kinematics import fk_frames
-    from autosurg.world.scenario import PEG_HEIGHT, PEG_RADIUS
+    from autosurg.world.scene import PEG_HEIGHT, PEG_RADIUS
 
     def clear(T_world_tip: np.ndarray, pegs: dict) -> bool:
         try:

@@ -51,7 +51,7 @@ import numpy as np
 from autosurg.awareness import ArmReading, Situation, core_circle_distance, ring_on_peg
 from autosurg.awareness.situation import FOLLOW_TOLERANCE, GRASP_REACH, HOLD_ANGLE
 from autosurg.world import ARMS, InconsistentFactsError, InputError
-from autosurg.world.scenario import PEG_HEIGHT, RING_MAJOR_RADIUS
+from autosurg.world.scene import PEG_HEIGHT, RING_MAJOR_RADIUS
 
 from .actions import ActionBuilder, ActionRun
 from .corrections import GraspMemory, OffsetMeasurement, instrument_offset

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from autosurg.world import InputError
-from autosurg.world.scenario import PEG_HEIGHT, PEG_RADIUS
+from autosurg.world.scene import PEG_HEIGHT, PEG_RADIUS
 
 #: Isopotential values below this are clamped (inside or touching the obstacle).
 C_MIN = 1e-3

@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from autosurg.world import InputError
-from autosurg.world.scenario import (
+from autosurg.world.scene import (
     DEFAULT_HOMES,
     DEFAULT_PEGS,
     HANDOVER_POINT,

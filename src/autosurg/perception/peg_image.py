@@ -29,7 +29,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from autosurg.world import RING_COLOURS
-from autosurg.world.scenario import PEG_HEIGHT, PEG_RADIUS
+from autosurg.world.scene import PEG_HEIGHT, PEG_RADIUS
 
 from .colour import ColourThresholds, classify_colours
 from .observations import BasePlane

@@ -21,7 +21,7 @@ import open3d as o3d
 from scipy.optimize import least_squares, linear_sum_assignment
 
 from autosurg.world import GREY_PEGS, RING_COLOURS
-from autosurg.world.scenario import PEG_HEIGHT, PEG_RADIUS
+from autosurg.world.scene import PEG_HEIGHT, PEG_RADIUS
 
 from .cloud import euclidean_clusters
 from .colour import ColourThresholds, class_name, classify_colours

@@ -23,7 +23,7 @@ import open3d as o3d
 
 from autosurg.interfaces import D435, CameraIntrinsics, RGBDFrame, look_at
 from autosurg.world import COLOUR_RGB, Scenario
-from autosurg.world.scenario import BOARD_SIZE, PEG_HEIGHT, PEG_RADIUS, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
+from autosurg.world.scene import BOARD_SIZE, PEG_HEIGHT, PEG_RADIUS, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
 
 from .torus import orthonormal_pair
 

@@ -21,7 +21,7 @@ import numpy as np
 
 from autosurg.world import GREY_PEGS as GREY_DEFAULT
 from autosurg.world import RING_COLOURS
-from autosurg.world.scenario import PEG_HEIGHT, PEG_RADIUS, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
+from autosurg.world.scene import PEG_HEIGHT, PEG_RADIUS, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
 
 from .cloud import check_cloud, euclidean_clusters, voxel_subsample
 from .colour import ColourThresholds, classify_colours, saturated_mask

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from autosurg.world import ARMS, InputError
+from autosurg.world.scene import HANDOVER_POINT, RING_TUBE_RADIUS
 
 from .kinematics import jacobian
 from .layout import SceneLayout, tool_down_pose
@@ -71,7 +72,7 @@ def _workspace(arm: str, rcm_bytes: bytes) -> tuple[np.ndarray, np.ndarray]:
     poses, qs = [], []
     for turn in range(4):
         q = None
-        for z in (0.0015, 0.02, 0.04):
+        for z in (RING_TUBE_RADIUS, 0.02, HANDOVER_POINT[2]):  # grasp of a ring on the board, mid-air, hand-over
             for y in np.linspace(-0.05, 0.05, 3):
                 for x in np.linspace(0.01, 0.09, 4):
                     T = tool_down_pose(np.array([side * x, y, z]), yaw + turn * np.pi / 2)

@@ -60,7 +60,7 @@ class JawContacts:
             if model.npair
             else {}
         )
-        self.capsules = np.array(ring_capsules())  # (16, 2, 3) in the ring frame
+        self.capsules = np.array(ring_capsules())  # (RING_SEGMENTS, 2, 3) in the ring frame
 
     def _face_normal(self, data: mujoco.MjData, arm: str, side: int) -> np.ndarray:
         # jaw a's inner face looks along +x of its body frame, jaw b's along -x

@@ -43,7 +43,7 @@ import math
 
 import numpy as np
 
-from autosurg.world.scenario import RING_TUBE_RADIUS
+from autosurg.world.scene import RING_TUBE_RADIUS
 
 from .kinematics import JAW_LENGTH, PSM_DH
 

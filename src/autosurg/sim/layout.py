@@ -23,7 +23,7 @@ import numpy as np
 
 from autosurg.interfaces import D435, CameraIntrinsics, look_at
 from autosurg.world import ARMS, Scenario
-from autosurg.world.scenario import CENTRE_LINE_MARGIN, HANDOVER_POINT, PEG_HEIGHT, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
+from autosurg.world.scene import CENTRE_LINE_MARGIN, HANDOVER_POINT, PEG_HEIGHT, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
 
 from .kinematics import IKError, PSMKinematics
 

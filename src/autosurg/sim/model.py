@@ -51,7 +51,7 @@ import numpy as np
 
 from autosurg.interfaces import D435
 from autosurg.world import ARMS, COLOUR_RGB, RING_COLOURS, Scenario, matrix_to_quaternion
-from autosurg.world.scenario import BOARD_SIZE, PEG_HEIGHT, PEG_RADIUS, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
+from autosurg.world.scene import BOARD_SIZE, PEG_HEIGHT, PEG_RADIUS, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
 
 from .instrument import (
     JAW_FRICTION,

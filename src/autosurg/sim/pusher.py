@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from autosurg.world.scenario import (
-    _MIN_RING_PEG_CLEARANCE,
-    _MIN_RING_SPACING,
+from autosurg.world.scene import (
     BOARD_SIZE,
+    MIN_RING_PEG_CLEARANCE,
+    MIN_RING_SPACING,
     RING_MAJOR_RADIUS,
     RING_TUBE_RADIUS,
 )
@@ -103,9 +103,9 @@ def clear_push_direction(
         if abs(xy[0]) > hx or abs(xy[1]) > hy:
             continue
         centres = c[None] + (distance * path)[:, None] * u[None]
-        if any(np.min(np.linalg.norm(centres - np.asarray(p), axis=1)) < _MIN_RING_PEG_CLEARANCE for p in pegs):
+        if any(np.min(np.linalg.norm(centres - np.asarray(p), axis=1)) < MIN_RING_PEG_CLEARANCE for p in pegs):
             continue
-        if any(np.min(np.linalg.norm(centres - o, axis=1)) < _MIN_RING_SPACING for o in others):
+        if any(np.min(np.linalg.norm(centres - o, axis=1)) < MIN_RING_SPACING for o in others):
             continue
         rod = Pusher.start_point(c, u)
         if any(np.linalg.norm(rod - o) < RING_MAJOR_RADIUS + 2 * RING_TUBE_RADIUS + 0.004 for o in others):

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from autosurg.world import ARMS, RING_COLOURS, Pose, SensedFacts
-from autosurg.world.scenario import BOARD_SIZE, PEG_HEIGHT, PEG_RADIUS, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
+from autosurg.world.scene import BOARD_SIZE, PEG_HEIGHT, PEG_RADIUS, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
 
 from .layout import arms_serving, ring_grasp_pose
 from .model import PARKING_Y

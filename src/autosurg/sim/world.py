@@ -32,7 +32,7 @@ import mujoco
 import numpy as np
 
 from autosurg.world import ARMS, RING_COLOURS, Scenario
-from autosurg.world.scenario import PEG_HEIGHT, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
+from autosurg.world.scene import PEG_HEIGHT, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
 
 from .errors import STREAM_READINGS, draw_errors
 from .faults import APPROACH_DISTANCE, Fault, FaultInjector

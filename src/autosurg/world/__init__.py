@@ -1,4 +1,5 @@
-"""Shared vocabulary of autosurg: names, poses, sensed facts, scenarios, errors.
+"""Shared vocabulary of autosurg: names, poses, sensed facts, scenarios, errors, and the scene's
+physical constants (:mod:`autosurg.world.scene`: board, pegs, rings, default layout, hand-over point).
 
 Notation used across the code base: SI units (m, s, rad); quaternions ``(w, x, y, z)``;
 frames ``world`` (board centre, z up), ``camera``, ``psm1_rcm``, ``psm2_rcm``, ``tool``;

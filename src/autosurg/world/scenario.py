@@ -28,39 +28,20 @@ from typing import Any
 import yaml
 
 from .errors import ScenarioError
+from .scene import (
+    BOARD_SIZE,
+    DEFAULT_HOMES,
+    DEFAULT_PEGS,
+    MIN_PEG_SPACING,
+    MIN_RING_PEG_CLEARANCE,
+    MIN_RING_SPACING,
+    PEG_RADIUS,
+    RING_MAJOR_RADIUS,
+    RING_TUBE_RADIUS,
+)
 from .vocabulary import ARMS, GREY_PEGS, PEG_NAMES, RING_COLOURS, SIDES
 
-# Scene defaults: our own choice (DESIGN.md), not taken from a source.
-BOARD_SIZE: tuple[float, float] = (0.20, 0.14)  # x extent, y extent (m)
-PEG_RADIUS = 0.002
-PEG_HEIGHT = 0.025
-RING_MAJOR_RADIUS = 0.007
-RING_TUBE_RADIUS = 0.0015
-#: Objects closer than this to the centre line x = 0 are reachable by both arms.
-CENTRE_LINE_MARGIN = 0.005
-#: Hand-over point above the board centre, reachable by both arms.
-HANDOVER_POINT: tuple[float, float, float] = (0.0, 0.0, 0.04)
-
-DEFAULT_PEGS: dict[str, tuple[float, float]] = {
-    "red": (-0.065, 0.035),
-    "blue": (-0.065, -0.035),
-    "green": (0.065, 0.035),
-    "yellow": (0.065, -0.035),
-    "grey1": (-0.03, 0.045),
-    "grey2": (-0.03, -0.045),
-    "grey3": (0.03, 0.045),
-    "grey4": (0.03, -0.045),
-}
-DEFAULT_HOMES: dict[str, tuple[float, float, float]] = {
-    "psm1": (-0.05, 0.0, 0.05),
-    "psm2": (0.05, 0.0, 0.05),
-}
 MODES: tuple[str, ...] = ("sequential", "parallel")
-
-# Minimum clearances that keep a scene physically realisable.
-_MIN_PEG_SPACING = 0.015
-_MIN_RING_PEG_CLEARANCE = RING_MAJOR_RADIUS + RING_TUBE_RADIUS + PEG_RADIUS + 0.002
-_MIN_RING_SPACING = 2 * (RING_MAJOR_RADIUS + RING_TUBE_RADIUS) + 0.002
 
 
 @dataclass(frozen=True)
@@ -232,12 +213,12 @@ class _Validator:
         names = [p for p in PEG_NAMES if p in pegs]
         for i, a in enumerate(names):
             for b in names[i + 1 :]:
-                if _dist(pegs[a], pegs[b]) < _MIN_PEG_SPACING:
+                if _dist(pegs[a], pegs[b]) < MIN_PEG_SPACING:
                     # name the peg the file placed; a clash between two defaults cannot happen
                     moved, other = (b, a) if b in given else (a, b)
                     hint = "" if other in given else f" (a default peg; remove it with '{other}: null')"
                     raise self.fail(
-                        f"pegs.{moved}", f"is closer than {_MIN_PEG_SPACING * 1000:.0f} mm to peg {other}{hint}"
+                        f"pegs.{moved}", f"is closer than {MIN_PEG_SPACING * 1000:.0f} mm to peg {other}{hint}"
                     )
         return {p: pegs[p] for p in names}
 
@@ -310,15 +291,15 @@ class _Validator:
         on_base = [(c, r.base) for c, r in rings.items() if r.base is not None]
         for i, (c, xy) in enumerate(on_base):
             for peg, pxy in pegs.items():
-                if _dist(xy, pxy) < _MIN_RING_PEG_CLEARANCE:
+                if _dist(xy, pxy) < MIN_RING_PEG_CLEARANCE:
                     raise self.fail(
                         f"rings.{c}.base",
-                        f"puts the ring within {_MIN_RING_PEG_CLEARANCE * 1000:.1f} mm of peg {peg}, so it would rest on the peg",
+                        f"puts the ring within {MIN_RING_PEG_CLEARANCE * 1000:.1f} mm of peg {peg}, so it would rest on the peg",
                     )
             for c2, xy2 in on_base[i + 1 :]:
-                if _dist(xy, xy2) < _MIN_RING_SPACING:
+                if _dist(xy, xy2) < MIN_RING_SPACING:
                     raise self.fail(
-                        f"rings.{c2}.base", f"overlaps ring {c} (centres closer than {_MIN_RING_SPACING * 1000:.0f} mm)"
+                        f"rings.{c2}.base", f"overlaps ring {c} (centres closer than {MIN_RING_SPACING * 1000:.0f} mm)"
                     )
 
     def planning(self, value: Any) -> tuple[str, bool]:
@@ -359,17 +340,8 @@ def _dist(a: tuple[float, ...], b: tuple[float, ...]) -> float:
 
 
 __all__ = [
-    "BOARD_SIZE",
-    "CENTRE_LINE_MARGIN",
-    "DEFAULT_HOMES",
-    "DEFAULT_PEGS",
     "GREY_PEGS",
-    "HANDOVER_POINT",
     "MODES",
-    "PEG_HEIGHT",
-    "PEG_RADIUS",
-    "RING_MAJOR_RADIUS",
-    "RING_TUBE_RADIUS",
     "RingState",
     "Scenario",
     "builtin_names",
