@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from autosurg.world.scene import PEG_HEIGHT, PEG_RADIUS, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
 
@@ -23,13 +24,13 @@ JAW_CONTACT_ANGLE = 2.0 * math.atan(RING_TUBE_RADIUS / JAW_LENGTH)
 ON_PEG_RADIUS = RING_MAJOR_RADIUS - RING_TUBE_RADIUS - PEG_RADIUS + 0.0005
 
 
-def unit(v: np.ndarray) -> np.ndarray:
+def unit(v: ArrayLike) -> np.ndarray:
     """``v / |v|`` for a non-zero vector."""
-    v = np.asarray(v, dtype=float)
-    n = float(np.linalg.norm(v))
+    a = np.asarray(v, dtype=float)
+    n = float(np.linalg.norm(a))
     if n < 1e-12:
         raise ValueError("Expected a non-zero vector.")
-    return v / n
+    return a / n
 
 
 def ring_basis(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

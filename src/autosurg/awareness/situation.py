@@ -67,6 +67,7 @@ REACH_RECHECK = 0.001
 REACH_SAMPLES = 8
 #: Upward ring normal (rings placed on a peg lie flat).
 _UP = np.array([0.0, 0.0, 1.0])
+_UP.flags.writeable = False
 
 
 @dataclass(frozen=True)

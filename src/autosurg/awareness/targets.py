@@ -20,6 +20,7 @@ import math
 from collections.abc import Callable
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from autosurg.world.scene import HANDOVER_POINT, PEG_HEIGHT, RING_MAJOR_RADIUS
 
@@ -134,7 +135,7 @@ def peg_target(
 def extraction_target(
     T_world_tip: np.ndarray,
     T_tip_ring: np.ndarray,
-    peg_axis: np.ndarray = np.array([0.0, 0.0, 1.0]),
+    peg_axis: ArrayLike = (0.0, 0.0, 1.0),
     clearance: float = EXTRACT_CLEARANCE,
 ) -> np.ndarray:
     """Tool target lifting the held ring along the peg axis until its lowest point clears the

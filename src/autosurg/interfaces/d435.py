@@ -38,6 +38,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import CameraIntrinsics
 
@@ -94,7 +95,7 @@ class D435Spec:
 D435 = D435Spec()
 
 
-def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray = np.array([0.0, 0.0, 1.0])) -> np.ndarray:
+def look_at(eye: ArrayLike, target: ArrayLike, up: ArrayLike = (0.0, 0.0, 1.0)) -> np.ndarray:
     """``T_world_camera``, shape (4, 4), of an OpenCV optical frame (z forward, x right, y
     down) at ``eye`` (3,) looking at ``target`` (3,), with the image's "up" (-y) as close to
     ``up`` (3,) as possible (x = z cross up).
@@ -104,8 +105,8 @@ def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray = np.array([0.0,
     ValueError
         when ``eye`` and ``target`` coincide or ``up`` is parallel to the viewing direction.
     """
-    eye, target = np.asarray(eye, float), np.asarray(target, float)
-    z = target - eye
+    eye_, target_ = np.asarray(eye, float), np.asarray(target, float)
+    z = target_ - eye_
     if np.linalg.norm(z) < 1e-12:
         raise ValueError("Expected a target different from the eye position.")
     z /= np.linalg.norm(z)
@@ -115,7 +116,7 @@ def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray = np.array([0.0,
     x /= np.linalg.norm(x)
     T = np.eye(4)
     T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
-    T[:3, 3] = eye
+    T[:3, 3] = eye_
     return T
 
 

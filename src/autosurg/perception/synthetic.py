@@ -92,6 +92,7 @@ class SyntheticScene:
 
 #: Default camera: 0.19 m above the board, 0.09 m towards -y, looking at the board centre.
 DEFAULT_T_WORLD_CAMERA = look_at(np.array([0.0, -0.09, 0.19]), np.zeros(3))
+DEFAULT_T_WORLD_CAMERA.flags.writeable = False  # a shared default: callers copy it
 
 
 class SyntheticCamera:
@@ -210,8 +211,8 @@ def random_tool_poses(
     rng: np.random.Generator,
     count: int,
     *,
-    centre=(0.0, 0.0, 0.05),
-    extent=(0.05, 0.04, 0.02),
+    centre: tuple[float, float, float] = (0.0, 0.0, 0.05),
+    extent: tuple[float, float, float] = (0.05, 0.04, 0.02),
     max_tilt_deg: float = 30.0,
 ) -> list[np.ndarray]:
     """``count`` tool poses ``T_world_tool`` (4, 4) above the board: tool z pointing down,

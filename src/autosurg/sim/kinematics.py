@@ -58,6 +58,7 @@ JAW_LENGTH = 0.0102
 SHAFT_OFFSET = 0.4318 - 0.4162
 
 _REVOLUTE = np.array([kind == "R" for kind, *_ in PSM_DH])
+_REVOLUTE.flags.writeable = False
 
 # IK weights and budgets: an orientation error of 1 rad counts like 50 mm of position error.
 _ROT_WEIGHT = 0.05
@@ -89,6 +90,11 @@ def _fixed_parts() -> tuple[np.ndarray, np.ndarray]:
 _A_FIXED, _T_TIP = _fixed_parts()
 _THETA_OFF = np.array([o if k == "R" else c for k, _a, _b, c, o in PSM_DH])
 _D_OFF = np.array([c if k == "R" else o for k, _a, _b, c, o in PSM_DH])
+# tables shared by every call: read-only, so no caller can change the kinematics by accident
+_A_FIXED.flags.writeable = False
+_T_TIP.flags.writeable = False
+_THETA_OFF.flags.writeable = False
+_D_OFF.flags.writeable = False
 
 
 def fk_frames(q: np.ndarray) -> np.ndarray:

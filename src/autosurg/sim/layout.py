@@ -20,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from autosurg.interfaces import D435, CameraIntrinsics, look_at
 from autosurg.world import ARMS, Scenario
@@ -33,7 +34,7 @@ GRASP_ANGLES = 8
 PEG_CLEARANCE = 0.01
 
 
-def translation(p: np.ndarray) -> np.ndarray:
+def translation(p: ArrayLike) -> np.ndarray:
     """Homogeneous translation, shape (4, 4)."""
     T = np.eye(4)
     T[:3, 3] = p
@@ -68,7 +69,7 @@ class SceneLayout:
 
 
 # --------------------------------------------------------------------------- task poses
-def ring_grasp_pose(centre: np.ndarray, angle: float, normal: np.ndarray = np.array([0.0, 0.0, 1.0])) -> np.ndarray:
+def ring_grasp_pose(centre: ArrayLike, angle: float, normal: ArrayLike = (0.0, 0.0, 1.0)) -> np.ndarray:
     """Tool-tip transform ``T_world_tip``, shape (4, 4), grasping a ring's tube.
 
     Parameters
@@ -78,7 +79,8 @@ def ring_grasp_pose(centre: np.ndarray, angle: float, normal: np.ndarray = np.ar
         direction of world x projected on it)
     normal : array, shape (3,), ring plane normal; the tool approaches along -normal
     """
-    n = np.asarray(normal, float) / np.linalg.norm(normal)
+    n = np.asarray(normal, float)
+    n = n / np.linalg.norm(n)
     e1 = np.array([1.0, 0.0, 0.0]) - n[0] * n
     if np.linalg.norm(e1) < 1e-6:
         e1 = np.array([0.0, 1.0, 0.0]) - n[1] * n
@@ -95,7 +97,7 @@ def ring_grasp_pose(centre: np.ndarray, angle: float, normal: np.ndarray = np.ar
     return T
 
 
-def tool_down_pose(position: np.ndarray, yaw: float = 0.0) -> np.ndarray:
+def tool_down_pose(position: ArrayLike, yaw: float = 0.0) -> np.ndarray:
     """Tool pointing down at ``position``, shape (3,), jaw hinge at angle ``yaw`` from world x."""
     T = np.eye(4)
     x = np.array([np.cos(yaw), np.sin(yaw), 0.0])

@@ -127,6 +127,8 @@ def stereo_depth(
 
 _DV = np.array([-1, -1, -1, 0, 0, 0, 1, 1, 1])
 _DU = np.array([-1, 0, 1, -1, 0, 1, -1, 0, 1])
+_DV.flags.writeable = False
+_DU.flags.writeable = False
 
 
 class Registration:

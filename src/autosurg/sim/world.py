@@ -56,7 +56,8 @@ from .truth import GroundTruth
 #: Grasp tolerances that follow from the jaw geometry (:func:`autosurg.sim.instrument.grasp_tolerances`).
 GRASP_TOLERANCES = grasp_tolerances()
 #: Joint speed limits of the set-points: rad/s for revolute joints, m/s for the insertion.
-JOINT_SPEED = np.array([2.0, 2.0, 0.1, 4.0, 4.0, 4.0])
+JOINT_SPEED: np.ndarray = np.array([2.0, 2.0, 0.1, 4.0, 4.0, 4.0])
+JOINT_SPEED.flags.writeable = False
 JAW_SPEED = 4.0  # rad/s
 
 
