@@ -100,12 +100,12 @@ def test_colour_classes_survive_shading_and_highlights(colour):
     shades = np.linspace(0.25, 1.0, 16)[:, None] * rgb  # diffuse shading scales RGB
     highlight = 0.85 * rgb + 0.15  # a mild specular highlight mixes in white
     labels = classify_colours(np.vstack([shades, highlight]), ColourThresholds())
-    assert [class_name(int(l)) for l in labels] == [colour] * len(labels)
+    assert [class_name(int(label)) for label in labels] == [colour] * len(labels)
 
 
 def test_board_and_dark_pixels_are_not_ring_colours():
     labels = classify_colours(np.array([BOARD_RGB, [0.05, 0.02, 0.02], [1.0, 1.0, 1.0]]), ColourThresholds())
-    assert all(class_name(int(l)) not in RING_COLOURS for l in labels)
+    assert all(class_name(int(label)) not in RING_COLOURS for label in labels)
 
 
 def test_hsv_matches_colorsys():

@@ -13,13 +13,12 @@ from autosurg.perception.torus import (
     torus_distance,
     torus_jacobian,
 )
+from autosurg.world.scene import RING_MAJOR_RADIUS, RING_TUBE_RADIUS
 
-R, r = 0.007, 0.0015
+R, r = RING_MAJOR_RADIUS, RING_TUBE_RADIUS
 
 
-def visible_torus(
-    rng, centre, normal, n=400, noise=0.0001, outliers=0.0, view=np.array([0.0, 0.0, 1.0]), major=R, tube=r
-):
+def visible_torus(rng, centre, normal, n=400, noise=0.0001, outliers=0.0, view=(0.0, 0.0, 1.0), major=R, tube=r):
     """Points on the half of a torus surface facing ``view`` (the camera side), with noise and uniform outliers."""
     t1, t2 = orthonormal_pair(normal)
     u = rng.uniform(0, 2 * np.pi, 6 * n)
@@ -27,7 +26,7 @@ def visible_torus(
     radial = np.cos(u)[:, None] * t1 + np.sin(u)[:, None] * t2
     surf_normal = np.cos(v)[:, None] * radial + np.sin(v)[:, None] * normal
     pts = centre + (major + tube * np.cos(v))[:, None] * radial + (tube * np.sin(v))[:, None] * normal
-    pts = pts[surf_normal @ view > 0][:n]
+    pts = pts[surf_normal @ np.asarray(view) > 0][:n]
     pts = pts + rng.normal(0.0, noise, pts.shape)
     k = int(outliers * len(pts))
     junk = centre + rng.uniform(-0.012, 0.012, (k, 3))

@@ -45,7 +45,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import OptimizeResult, least_squares
 from scipy.spatial.transform import Rotation
 
 from autosurg.world import InputError
@@ -121,12 +121,12 @@ class _Problem:
             self.D.append(np.zeros(6) if v.directions is None else np.sign(np.asarray(v.directions, float)))
         self.n_centres = sum(len(m) for m in self.M)
         if plane is not None:
-            n = np.asarray(plane.normal, float)
-            foot = -plane.offset * n  # the plane point nearest the camera centre
+            normal = np.asarray(plane.normal, float)
+            foot = -plane.offset * normal  # the plane point nearest the camera centre
             # in-plane axes: the camera's x projected on the plane, then n x u
-            u = np.array([1.0, 0.0, 0.0]) - n[0] * n
+            u = np.array([1.0, 0.0, 0.0]) - normal[0] * normal
             u /= np.linalg.norm(u)
-            w = np.cross(n, u)
+            w = np.cross(normal, u)
             self.plane_pts = np.array([foot, foot + PLANE_PATCH * u, foot + PLANE_PATCH * w])
 
     def unpack(self, x: np.ndarray) -> tuple[np.ndarray, dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]]:
@@ -147,7 +147,7 @@ class _Problem:
         X, offs = self.unpack(x)
         Rt, t = X[:3, :3].T, X[:3, 3]
         res = []
-        for v, S, M, D in zip(self.views, self.S, self.M, self.D):
+        for v, S, M, D in zip(self.views, self.S, self.M, self.D, strict=True):
             dq, rcm, h = offs[v.arm]
             T = corrected_tip(self.models[v.arm], dq - h * D, rcm, v.joints)
             world = S @ T[:3, :].T
@@ -275,7 +275,7 @@ def _start(prob: _Problem, x: np.ndarray | None = None) -> np.ndarray:
     return np.where(np.isfinite(prob.lower), np.maximum(x0, 1e-7), x0)
 
 
-def _covariance(prob: _Problem, sol) -> np.ndarray:
+def _covariance(prob: _Problem, sol: OptimizeResult) -> np.ndarray:
     J = sol.jac
     m = 3 * prob.n_centres
     chi2 = float(np.sum(sol.fun[:m] ** 2))
@@ -314,7 +314,7 @@ def expected_tip_sd(
 
 def _result(
     prob: _Problem,
-    sol,
+    sol: OptimizeResult,
     views: list[ArmView],
     keep: list[int],
     dropped: list[int],

@@ -197,19 +197,23 @@ def target_centres(
     for colour in tgt.spheres:
         pts = points_camera[labels == RING_COLOURS.index(colour)]
         if len(pts) >= min_points:
-            found = _sphere_candidates(pts, r, min_points)
-            if found:
-                cands[colour] = found
+            spheres = _sphere_candidates(pts, r, min_points)
+            if spheres:
+                cands[colour] = spheres
     if not cands:
         return {}
     model = tgt.model()
     names = list(cands)
-    best, best_err = None, np.inf
+    best: tuple[np.ndarray, ...] | None = None
+    best_err = np.inf
     for combo in product(*(cands[c] for c in names)):  # at most 4^4 combinations
         err = _layout_error(names, combo, model)
         if err < best_err:
             best, best_err = combo, err
-    found = dict(zip(names, best))
+    # every colour has at least one candidate, each a finite centre (a fit with a finite RMS), so
+    # the product has a combination and its error is finite: one was taken
+    assert best is not None
+    found = dict(zip(names, best, strict=True))
     # drop the worst-matching sphere until the rest fit the model's geometry
     while len(found) > 3 and _layout_residual(found, model) > MAX_LAYOUT_RESIDUAL:
         # the worst sphere is the one whose removal leaves the best-fitting rest
@@ -225,8 +229,8 @@ def _layout_error(names: list[str], centres: Sequence[np.ndarray], model: dict[s
     err = 0.0
     for i in range(len(names)):
         for j in range(i + 1, len(names)):
-            d_meas = np.linalg.norm(centres[i] - centres[j])
-            d_model = np.linalg.norm(model[names[i]] - model[names[j]])
+            d_meas = float(np.linalg.norm(centres[i] - centres[j]))
+            d_model = float(np.linalg.norm(model[names[i]] - model[names[j]]))
             err += (d_meas - d_model) ** 2
     return float(err)
 
@@ -302,7 +306,7 @@ def calibrate_hand_eye(
         method=cv2.CALIB_HAND_EYE_PARK,
     )
     X0 = _transform(R_cw, t_cw.reshape(3))
-    Ys = [np.linalg.inv(Ai) @ X0 @ Bi for Ai, Bi in zip(A, B)]
+    Ys = [np.linalg.inv(Ai) @ X0 @ Bi for Ai, Bi in zip(A, B, strict=True)]
     # average the per-pose Y estimates: chordal mean of rotations, mean of translations
     Y0 = _transform(
         Rotation.from_matrix(np.array([Y[:3, :3] for Y in Ys])).mean().as_matrix(),

@@ -57,8 +57,8 @@ def fit_base_plane(
     up = np.array([0.0, 0.0, 1.0]) if up is None else np.asarray(up, dtype=float)
     o3d.utility.random.seed(int(seed))
     pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, dtype=np.float64)))
-    _, idx = pc.segment_plane(distance_threshold=threshold, ransac_n=3, num_iterations=iterations)
-    idx = np.asarray(idx)
+    _, inliers = pc.segment_plane(distance_threshold=threshold, ransac_n=3, num_iterations=iterations)
+    idx = np.asarray(inliers)
     if len(idx) < min_support * len(points):
         return None
     inl = np.asarray(points, dtype=float)[idx]
@@ -112,11 +112,26 @@ def detect_pegs(
     thresholds: ColourThresholds,
     *,
     expected: dict[str, tuple[float, float]] | None = None,
-    **kwargs,
+    peg_radius: float = PEG_RADIUS,
+    peg_height: float = PEG_HEIGHT,
+    min_height: float = 0.006,
+    cluster_tolerance: float = 0.002,
+    min_points: int = 15,
 ) -> dict[str, PegObservation]:
     """Named pegs (:func:`name_pegs`) of :func:`peg_candidates` (same arguments); ``expected``
     (peg name -> (x, y)) only names the grey pegs."""
-    return name_pegs(peg_candidates(points, colours, plane, thresholds, **kwargs), plane, expected)
+    found = peg_candidates(
+        points,
+        colours,
+        plane,
+        thresholds,
+        peg_radius=peg_radius,
+        peg_height=peg_height,
+        min_height=min_height,
+        cluster_tolerance=cluster_tolerance,
+        min_points=min_points,
+    )
+    return name_pegs(found, plane, expected)
 
 
 def peg_candidates(
@@ -153,21 +168,23 @@ def peg_candidates(
         if span < peg_height / 3 or np.ptp(uv, axis=0).max() > 4 * peg_radius:
             continue
         top = hb[idx] > hb[idx].max() - 0.001
-
-        def residual(c: np.ndarray) -> np.ndarray:
-            rho = np.linalg.norm(uv - c, axis=1)
-            # side points lie on the circle; cap points anywhere inside it
-            return np.where(top, np.maximum(rho - peg_radius, 0.0), rho - peg_radius)
-
-        sol = least_squares(residual, uv.mean(axis=0), method="lm", max_nfev=200)
+        sol = least_squares(_axis_residual, uv.mean(axis=0), args=(uv, top, peg_radius), method="lm", max_nfev=200)
         labels = classify_colours(cols[idx], thresholds)
         labels = labels[labels >= 0]
         if len(labels) < 0.3 * len(idx):
             continue
         colour = class_name(int(np.bincount(labels).argmax()))
+        assert colour is not None  # the labels were filtered to >= 0 above, and those all name a class
         foot = origin + sol.x[0] * ex + sol.x[1] * ey
         found.append(PegCandidate(colour, foot, float(hb[idx].max()), len(idx), float(np.sqrt(np.mean(sol.fun**2)))))
     return found
+
+
+def _axis_residual(c: np.ndarray, uv: np.ndarray, top: np.ndarray, radius: float) -> np.ndarray:
+    """Residuals (n,) of a peg axis at ``c`` (2,) for points ``uv`` (n, 2) in the plane, ``top``
+    (n,) marking cap points: side points lie on the circle, cap points anywhere inside it."""
+    rho = np.linalg.norm(uv - c, axis=1)
+    return np.where(top, np.maximum(rho - radius, 0.0), rho - radius)
 
 
 @dataclass(frozen=True)
@@ -198,12 +215,12 @@ def name_pegs(
                 colour, colour, f.foot, plane.normal.copy(), f.height, f.support, f.rms, f.source
             )
     greys = [f for f in found if f.colour == "grey"][: len(GREY_PEGS)]
-    for name, f in zip(_grey_names(greys, expected), greys):
+    for name, f in zip(_grey_names(greys, expected), greys, strict=True):
         pegs[name] = PegObservation(name, "grey", f.foot, plane.normal.copy(), f.height, f.support, f.rms, f.source)
     return dict(sorted(pegs.items(), key=lambda kv: (kv[0].startswith("grey"), kv[0])))
 
 
-def _grey_names(greys: list, expected: dict[str, tuple[float, float]] | None) -> list[str]:
+def _grey_names(greys: list[PegCandidate], expected: dict[str, tuple[float, float]] | None) -> list[str]:
     xy = np.array([f.foot[:2] for f in greys]).reshape(-1, 2)
     exp = {k: v for k, v in (expected or {}).items() if k in GREY_PEGS}
     if exp and len(greys):
@@ -211,7 +228,7 @@ def _grey_names(greys: list, expected: dict[str, tuple[float, float]] | None) ->
         cost = np.linalg.norm(xy[:, None, :] - np.array([exp[k] for k in names])[None, :, :], axis=2)
         rows, cols = linear_sum_assignment(cost)
         out = [""] * len(greys)
-        for r, c in zip(rows, cols):
+        for r, c in zip(rows, cols, strict=True):
             out[r] = names[c]
         spare = iter(n for n in GREY_PEGS if n not in set(out))
         return [o or next(spare) for o in out]

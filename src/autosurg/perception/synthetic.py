@@ -16,6 +16,7 @@ Ground truth is exact: ring centres and normals are the ones the scene was built
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -79,7 +80,10 @@ class SyntheticScene:
                 tilt = np.radians(30.0)
                 rings.append(Ring(colour, home - np.array([0, 0, 0.01]), np.array([np.sin(tilt), 0.0, np.cos(tilt)])))
                 continue
-            x, y = scenario.ring_position(colour)
+            xy = scenario.ring_position(colour)
+            if xy is None:  # only hidden and held rings have none, both handled above
+                continue
+            x, y = xy
             if st.peg is not None and rng is not None:
                 a, d = rng.uniform(0, 2 * np.pi), rng.uniform(0, 0.002)
                 x, y = x + d * np.cos(a), y + d * np.sin(a)
@@ -145,7 +149,7 @@ class SyntheticCamera:
         R, t = self.T_world_camera[:3, :3], self.T_world_camera[:3, 3]
         dirs = self._rays_cam.reshape(-1, 3) @ R.T
         rays = np.hstack([np.broadcast_to(t, dirs.shape), dirs]).astype(np.float32)
-        ans = self._rc.cast_rays(o3d.core.Tensor(rays))
+        ans = self._rc.cast_rays(o3d.core.Tensor(rays, dtype=o3d.core.float32, device=o3d.core.Device("CPU:0")))
         depth = ans["t_hit"].numpy().astype(np.float64)  # unit-z rays: t is the depth
         hit = np.isfinite(depth)
         ids = ans["geometry_ids"].numpy()
@@ -181,7 +185,7 @@ class SyntheticCamera:
         return pts @ self.T_world_camera[:3, :3].T + self.T_world_camera[:3, 3], cols
 
 
-def _meshes(scene: SyntheticScene):
+def _meshes(scene: SyntheticScene) -> Iterator[tuple[o3d.geometry.TriangleMesh, tuple[float, float, float]]]:
     if scene.board:
         bx, by = BOARD_SIZE
         box = o3d.geometry.TriangleMesh.create_box(bx, by, 0.01)

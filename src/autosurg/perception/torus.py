@@ -126,10 +126,8 @@ def orthonormal_pair(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two unit vectors (3,) orthogonal to the unit vector ``n`` and to each other."""
     x, y, z = float(n[0]), float(n[1]), float(n[2])
     # cross products written out: np.cross costs more than the arithmetic on 3-vectors
-    if abs(x) < 0.9:  # t1 = n x (1, 0, 0)
-        t1 = np.array([0.0, z, -y])
-    else:  # t1 = n x (0, 1, 0)
-        t1 = np.array([-z, 0.0, x])
+    # t1 = n x (1, 0, 0), or n x (0, 1, 0) when n is near the x axis
+    t1 = np.array([0.0, z, -y]) if abs(x) < 0.9 else np.array([-z, 0.0, x])
     t1 /= np.sqrt(t1 @ t1)
     t2 = np.array([y * t1[2] - z * t1[1], z * t1[0] - x * t1[2], x * t1[1] - y * t1[0]])
     return t1, t2

@@ -124,10 +124,12 @@ class Vision:
         cfg = self.config
         check = check_cloud(points, colours)
         n_in = _length(points)
-        if check.status != STATUS_OK:
+        # an ``ok`` check always carries the cleaned arrays
+        if check.status != STATUS_OK or check.points is None or check.colours is None:
             return self._refused(check.status, check.message, timestamp, n_in, check.dropped_non_finite)
         pts, cols = check.points, check.colours
-        if self.plane is None:
+        plane = self.plane
+        if plane is None:
             sub_p, sub_c = voxel_subsample(pts, cols, cfg.scene_voxel)
             plane = fit_base_plane(sub_p, seed=self.seed, threshold=cfg.plane_threshold)
             if plane is None:
@@ -135,8 +137,8 @@ class Vision:
                     STATUS_NO_BOARD, "No board plane was found in the frame.", timestamp, n_in, check.dropped_non_finite
                 )
             self.plane = plane
-            self.pegs = self._find_pegs(sub_p, sub_c, image)
-        elif not board_visible(pts, self.plane, self.rng):
+            self.pegs = self._find_pegs(sub_p, sub_c, plane, image)
+        elif not board_visible(pts, plane, self.rng):
             return self._refused(
                 STATUS_NO_BOARD,
                 "The board is no longer in view (too few points on the base plane).",
@@ -148,24 +150,24 @@ class Vision:
         mask = saturated_mask(cols, cfg.colours)
         cand_p, cand_c = pts[mask], cols[mask]
         cand_p, cand_c = voxel_subsample(cand_p, cand_c, cfg.ring_voxel)
-        keep = self.plane.height(cand_p) > cfg.min_ring_height
-        keep &= ~self._in_pegs(cand_p)
+        keep = plane.height(cand_p) > cfg.min_ring_height
+        keep &= ~self._in_pegs(cand_p, plane)
         cand_p, cand_c = cand_p[keep], cand_c[keep]
         labels = classify_colours(cand_c, cfg.colours)
         rings = {c: self._ring(c, cand_p[labels == i], timestamp) for i, c in enumerate(RING_COLOURS)}
         return VisionResult(
-            STATUS_OK, "", rings, dict(self.pegs), self.plane, timestamp, n_in, len(cand_p), check.dropped_non_finite
+            STATUS_OK, "", rings, dict(self.pegs), plane, timestamp, n_in, len(cand_p), check.dropped_non_finite
         )
 
     # ------------------------------------------------------------------ helpers
     def _find_pegs(
-        self, points: np.ndarray, colours: np.ndarray, image: CameraImage | None
+        self, points: np.ndarray, colours: np.ndarray, plane: BasePlane, image: CameraImage | None
     ) -> dict[str, PegObservation]:
         """Pegs from the cloud; with ``image``, the colours (and, up to the expected count, the
         grey pegs) the cloud lacks are looked for in the colour image."""
         cfg = self.config
         found = peg_candidates(
-            points, colours, self.plane, cfg.colours, peg_radius=cfg.peg_radius, peg_height=cfg.peg_height
+            points, colours, plane, cfg.colours, peg_radius=cfg.peg_radius, peg_height=cfg.peg_height
         )
         if image is not None:
             have = {f.colour for f in found}
@@ -176,14 +178,14 @@ class Vision:
             if missing:
                 found += image_peg_candidates(
                     image,
-                    self.plane,
+                    plane,
                     cfg.colours,
                     missing,
                     [f.foot for f in found],
                     peg_radius=cfg.peg_radius,
                     peg_height=cfg.peg_height,
                 )
-        return name_pegs(found, self.plane, self.expected_pegs)
+        return name_pegs(found, plane, self.expected_pegs)
 
     def _refused(self, status: str, message: str, timestamp: float, n_in: int, dropped: int) -> VisionResult:
         rings = {
@@ -191,12 +193,12 @@ class Vision:
         }
         return VisionResult(status, message, rings, dict(self.pegs), self.plane, timestamp, n_in, 0, dropped)
 
-    def _in_pegs(self, points: np.ndarray) -> np.ndarray:
+    def _in_pegs(self, points: np.ndarray, plane: BasePlane) -> np.ndarray:
         inside = np.zeros(len(points), dtype=bool)
         if not self.pegs or len(points) == 0:
             return inside
         cfg = self.config
-        h = self.plane.height(points)
+        h = plane.height(points)
         for peg in self.pegs.values():
             q = points - peg.position
             radial = q - np.outer(q @ peg.axis, peg.axis)
@@ -234,7 +236,7 @@ class Vision:
                 up=up,
             )
             why = self._reject(fit)
-            if why:
+            if fit is None or why:
                 reasons.append(why)
                 continue
             if (
