@@ -77,3 +77,14 @@ def test_all_pegs_in_view(world):
     tops = np.array([[x, y, 0.025] for x, y in world.scenario.pegs.values()])
     uv = cam.project(tops)
     assert np.all((uv[:, 0] > 0) & (uv[:, 0] < 639) & (uv[:, 1] > 0) & (uv[:, 1] < 479))
+
+
+def test_a_closed_egl_camera_refuses_to_render_with_a_sentence(world):
+    cam = world.camera(noise=NO_NOISE, backend="egl")
+    assert cam.render()[1].max() > 0  # renders while open
+    cam.close()
+    cam.close()  # closing twice is harmless
+    with pytest.raises(RuntimeError, match="close"):
+        cam.render()
+    with pytest.raises(RuntimeError, match="close"):
+        cam.capture()

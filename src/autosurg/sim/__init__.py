@@ -57,7 +57,7 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str):
+def __getattr__(name: str) -> type:
     # the camera pulls in the renderer: import it only when asked for
     if name in ("SimCamera", "DepthNoise"):
         from . import camera

@@ -28,6 +28,10 @@ from __future__ import annotations
 
 import numpy as np
 
+#: A scalar argument of the kernels: they compute in float32 (the numba kernels are compiled
+#: for np.float32 scalars, which is what :mod:`autosurg.sim.stereo` passes).
+Scalar32 = float | np.float32
+
 
 def splat_numpy(
     depth: np.ndarray,
@@ -35,7 +39,7 @@ def splat_numpy(
     u1: np.ndarray,
     r0: np.ndarray,
     r1: np.ndarray,
-    shift: float,
+    shift: Scalar32,
     out: np.ndarray,
     width: int,
 ) -> None:
@@ -60,7 +64,7 @@ NO_RETURN, EDGE, THIN = 1, 2, 4
 FAR = 10.0  # depth (m) that "nothing" counts as for the edge test
 
 
-def flags_numpy(z: np.ndarray, fb: float, jump: float, half: int, tol: float, out: np.ndarray) -> None:
+def flags_numpy(z: np.ndarray, fb: Scalar32, jump: Scalar32, half: int, tol: Scalar32, out: np.ndarray) -> None:
     h, w = z.shape
     valid = z > 0
     d = np.where(valid, np.float32(fb) / np.where(valid, z, np.float32(1.0)), np.float32(0.0))
@@ -87,7 +91,14 @@ def flags_numpy(z: np.ndarray, fb: float, jump: float, half: int, tol: float, ou
 
 
 def noise_numpy(
-    z: np.ndarray, keep: np.ndarray, n: np.ndarray, fb: float, s: float, lo: float, hi: float, out: np.ndarray
+    z: np.ndarray,
+    keep: np.ndarray,
+    n: np.ndarray,
+    fb: Scalar32,
+    s: Scalar32,
+    lo: Scalar32,
+    hi: Scalar32,
+    out: np.ndarray,
 ) -> None:
     fb, s = np.float32(fb), np.float32(s)
     d = fb / np.where(keep, z, np.float32(1.0)) + s * n
@@ -95,7 +106,7 @@ def noise_numpy(
     out[...] = np.where(keep & (r >= lo) & (r <= hi), r, np.float32(0.0))
 
 
-def colour_numpy(rgb: np.ndarray, gain: np.ndarray, n: np.ndarray, sigma: float, out: np.ndarray) -> None:
+def colour_numpy(rgb: np.ndarray, gain: np.ndarray, n: np.ndarray, sigma: Scalar32, out: np.ndarray) -> None:
     v = rgb.astype(np.float32) * gain + np.float32(sigma) * n + np.float32(0.5)
     out[...] = np.clip(v, 0, 255).astype(np.uint8)
 
@@ -108,13 +119,24 @@ DEFAULT = "numpy"
 
 try:  # numba is a dependency, but the NumPy path must keep working without it
     import numba as _nb
-except ImportError:  # pragma: no cover - exercised only on installs without numba
-    _nb = None
 
-if _nb is not None:
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover - exercised only on installs without numba
+    HAVE_NUMBA = False
+
+if HAVE_NUMBA:
 
     @_nb.njit(cache=True, nogil=True)
-    def splat_numba(depth, u0, u1, r0, r1, shift, out, width):  # pragma: no cover - compiled
+    def splat_numba(
+        depth: np.ndarray,
+        u0: np.ndarray,
+        u1: np.ndarray,
+        r0: np.ndarray,
+        r1: np.ndarray,
+        shift: Scalar32,
+        out: np.ndarray,
+        width: int,
+    ) -> None:  # pragma: no cover - compiled
         height = out.size // width
         hd, wd = depth.shape
         for v in range(hd):
@@ -138,7 +160,9 @@ if _nb is not None:
                             out[base + c] = z
 
     @_nb.njit(cache=True, nogil=True)
-    def flags_numba(z, fb, jump, half, tol, out):  # pragma: no cover - compiled
+    def flags_numba(
+        z: np.ndarray, fb: Scalar32, jump: Scalar32, half: int, tol: Scalar32, out: np.ndarray
+    ) -> None:  # pragma: no cover - compiled
         h, w = z.shape
         jumps = np.zeros(w + 1, dtype=np.int32)  # prefix counts of horizontal jumps in a row
         for v in range(h):
@@ -182,7 +206,16 @@ if _nb is not None:
                     out[v, u] |= THIN
 
     @_nb.njit(cache=True, nogil=True)
-    def noise_numba(z, keep, n, fb, s, lo, hi, out):  # pragma: no cover - compiled
+    def noise_numba(
+        z: np.ndarray,
+        keep: np.ndarray,
+        n: np.ndarray,
+        fb: Scalar32,
+        s: Scalar32,
+        lo: Scalar32,
+        hi: Scalar32,
+        out: np.ndarray,
+    ) -> None:  # pragma: no cover - compiled
         h, w = z.shape
         for v in range(h):
             for u in range(w):
@@ -196,7 +229,9 @@ if _nb is not None:
                 out[v, u] = r
 
     @_nb.njit(cache=True, nogil=True)
-    def colour_numba(rgb, gain, n, sigma, out):  # pragma: no cover - compiled
+    def colour_numba(
+        rgb: np.ndarray, gain: np.ndarray, n: np.ndarray, sigma: Scalar32, out: np.ndarray
+    ) -> None:  # pragma: no cover - compiled
         h, w, c = rgb.shape
         for v in range(h):
             for u in range(w):

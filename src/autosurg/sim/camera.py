@@ -31,15 +31,21 @@ Frames are dropped and rings hidden when a fault of :mod:`autosurg.sim.faults` s
 
 from __future__ import annotations
 
+import contextlib
 import os
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
 from autosurg.interfaces import D435, CameraIntrinsics, RGBDFrame
 
 from .model import HIDDEN_GROUP
+from .realism import CameraErrors
 from .stereo import NoiseBank, Registration, colour_errors, stereo_depth
+
+if TYPE_CHECKING:
+    from .world import SimWorld
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402
@@ -68,7 +74,7 @@ class DepthNoise:
         return self.rms_factor * self.subpixel * np.asarray(z) ** 2 / (self.focal_px * self.baseline)
 
     @classmethod
-    def from_profile(cls, cam) -> DepthNoise:
+    def from_profile(cls, cam: CameraErrors) -> DepthNoise:
         """The direct pipeline's noise of a :class:`autosurg.sim.realism.CameraErrors`."""
         return cls(
             subpixel=cam.subpixel,
@@ -139,10 +145,19 @@ def backproject(depth: np.ndarray, K: CameraIntrinsics, T_world_camera: np.ndarr
     return pw, v * depth.shape[1] + u
 
 
+class _GLState(NamedTuple):
+    """A camera's offscreen rendering state: its EGL context, MuJoCo's render context, scene and options."""
+
+    ctx: mujoco.GLContext
+    con: mujoco.MjrContext
+    scn: mujoco.MjvScene
+    opt: mujoco.MjvOption
+
+
 class _View:
     """One MuJoCo camera rendered offscreen (EGL) or by ray casting."""
 
-    def __init__(self, world, name: str, K: CameraIntrinsics) -> None:
+    def __init__(self, world: SimWorld, name: str, K: CameraIntrinsics) -> None:
         self.world, self.name, self.K = world, name, K
         self.cam_id = world.model.camera(name).id
         self.rays = pixel_rays(K)
@@ -162,27 +177,41 @@ class _View:
         T[:3, 1:3] *= -1.0
         return T
 
-    def gl(
-        self, con, scn, opt, colour: bool, depth: bool, update: bool = True
-    ) -> tuple[np.ndarray | None, np.ndarray | None]:
-        """Render this camera; ``update`` False reuses the scene's geometry of the previous
-        pass (same physics state) and only moves the camera."""
+    def _gl_render(self, gl: _GLState, colour: bool, depth: bool, update: bool) -> None:
+        """Render this camera into its colour and/or depth buffer; ``update`` False reuses the
+        scene's geometry of the previous pass (same physics state) and only moves the camera."""
         m, d = self.world.model, self.world.data
         if update:
-            mujoco.mjv_updateScene(m, d, opt, None, self.cam, mujoco.mjtCatBit.mjCAT_ALL, scn)
+            mujoco.mjv_updateScene(m, d, gl.opt, None, self.cam, mujoco.mjtCatBit.mjCAT_ALL, gl.scn)
         else:
-            mujoco.mjv_updateCamera(m, d, self.cam, scn)
-        mujoco.mjr_render(self.rect, scn, con)
-        mujoco.mjr_readPixels(self.rgb if colour else None, self.zbuf if depth else None, self.rect, con)
-        rgb = np.flipud(self.rgb).copy() if colour else None
-        z = None
-        if depth:
-            near, far = m.vis.map.znear * m.stat.extent, m.vis.map.zfar * m.stat.extent
-            zbuf = np.flipud(self.zbuf)
-            # linearise the depth buffer (float32 is ample: 1e-7 relative, 20 nm at 0.2 m)
-            z = np.float32(near) / (np.float32(1.0) - zbuf * np.float32(1.0 - near / far))
-            z[zbuf >= 1.0] = 0.0  # background: no return
-        return rgb, z
+            mujoco.mjv_updateCamera(m, d, self.cam, gl.scn)
+        mujoco.mjr_render(self.rect, gl.scn, gl.con)
+        mujoco.mjr_readPixels(self.rgb if colour else None, self.zbuf if depth else None, self.rect, gl.con)
+
+    def _gl_depth(self) -> np.ndarray:
+        """The depth buffer of the last render, linearised to metres (0 where no return)."""
+        m = self.world.model
+        near, far = m.vis.map.znear * m.stat.extent, m.vis.map.zfar * m.stat.extent
+        zbuf = np.flipud(self.zbuf)
+        # linearise the depth buffer (float32 is ample: 1e-7 relative, 20 nm at 0.2 m)
+        z = np.float32(near) / (np.float32(1.0) - zbuf * np.float32(1.0 - near / far))
+        z[zbuf >= 1.0] = 0.0  # background: no return
+        return z
+
+    def gl_colour_depth(self, gl: _GLState) -> tuple[np.ndarray, np.ndarray]:
+        """RGB (H, W, 3) uint8 and depth (H, W) float32 m of this camera, rendered by GL."""
+        self._gl_render(gl, colour=True, depth=True, update=True)
+        return np.flipud(self.rgb).copy(), self._gl_depth()
+
+    def gl_colour(self, gl: _GLState) -> np.ndarray:
+        """RGB (H, W, 3) uint8 of this camera, rendered by GL."""
+        self._gl_render(gl, colour=True, depth=False, update=True)
+        return np.flipud(self.rgb).copy()
+
+    def gl_depth(self, gl: _GLState, update: bool = True) -> np.ndarray:
+        """Depth (H, W) float32 m of this camera, rendered by GL (``update``: see :meth:`_gl_render`)."""
+        self._gl_render(gl, colour=False, depth=True, update=update)
+        return self._gl_depth()
 
     def raycast(self) -> tuple[np.ndarray, np.ndarray]:
         m, d = self.world.model, self.world.data
@@ -224,7 +253,7 @@ class SimCamera:
     backend : the renderer in use
     """
 
-    def __init__(self, world, noise: DepthNoise | None = None, seed: int = 0, backend: str = "auto") -> None:
+    def __init__(self, world: SimWorld, noise: DepthNoise | None = None, seed: int = 0, backend: str = "auto") -> None:
         if backend not in BACKENDS:
             raise ValueError(f"Expected a camera backend in {BACKENDS}, got {backend!r}.")
         self.world = world
@@ -248,7 +277,7 @@ class SimCamera:
                 if profile.rgb_noise > 0
                 else None
             )
-        self._gl = None
+        self._gl: _GLState | None = None
         if backend in ("auto", "egl"):
             try:
                 self._init_gl()
@@ -271,39 +300,44 @@ class SimCamera:
         opt = mujoco.MjvOption()
         opt.geomgroup[:] = _GEOM_GROUPS
         opt.sitegroup[:] = 0
-        self._gl = (ctx, con, scn, opt)
+        self._gl = _GLState(ctx, con, scn, opt)
 
     def close(self) -> None:
         """Free the GL resources (in this camera's own context: freeing them while another
         camera's context is current would delete that camera's buffers)."""
         if self._gl is not None:
-            ctx, con = self._gl[0], self._gl[1]
-            self._gl = None
-            ctx.make_current()
-            con.free()
-            ctx.free()
+            gl, self._gl = self._gl, None
+            gl.ctx.make_current()
+            gl.con.free()
+            gl.ctx.free()
 
     def __del__(self) -> None:
-        try:
+        # a finaliser must not raise (at interpreter exit the GL library may already be unloaded)
+        with contextlib.suppress(Exception):
             self.close()
-        except Exception:
-            pass
+
+    def _current_gl(self) -> _GLState:
+        """The GL state of the ``egl`` backend, its context made current."""
+        if self._gl is None:
+            raise RuntimeError("Expected an open camera: close() has freed its GL context.")
+        self._gl.ctx.make_current()
+        return self._gl
 
     # ------------------------------------------------------------------ rendering
     def _views(self) -> tuple[np.ndarray, np.ndarray]:
         """Ideal colour (colour camera) and depth (colour camera, or depth sensor for the
         stereo pipeline)."""
         if self.backend == "egl":
-            ctx, con, scn, opt = self._gl
-            ctx.make_current()
+            gl = self._current_gl()
             if self._depth is None:
-                return self._colour.gl(con, scn, opt, colour=True, depth=True)
-            rgb, _ = self._colour.gl(con, scn, opt, colour=True, depth=False)
-            return rgb, self._depth.gl(con, scn, opt, colour=False, depth=True, update=False)[1]
+                return self._colour.gl_colour_depth(gl)
+            rgb = self._colour.gl_colour(gl)
+            return rgb, self._depth.gl_depth(gl, update=False)
         rgb, z = self._colour.raycast()
         return (rgb, z) if self._depth is None else (rgb, self._depth.raycast()[1])
 
-    def _hidden_rings(self):
+    def _hidden_rings(self) -> tuple[list[int], np.ndarray]:
+        """Hide the rings an occlusion fault hides: their geom ids and the groups to restore."""
         w = self.world
         hidden = [g for c in w.occluded_rings() for g in w.ring_geom_ids(c)]
         saved = w.model.geom_group[hidden].copy()
@@ -317,9 +351,7 @@ class SimCamera:
         hidden, saved = self._hidden_rings()
         try:
             if self.backend == "egl":
-                ctx, con, scn, opt = self._gl
-                ctx.make_current()
-                return self._colour.gl(con, scn, opt, colour=True, depth=True)
+                return self._colour.gl_colour_depth(self._current_gl())
             return self._colour.raycast()
         finally:
             self.world.model.geom_group[hidden] = saved
@@ -331,9 +363,7 @@ class SimCamera:
         hidden, saved = self._hidden_rings()
         try:
             if self.backend == "egl":
-                ctx, con, scn, opt = self._gl
-                ctx.make_current()
-                return self._depth.gl(con, scn, opt, colour=False, depth=True)[1]
+                return self._depth.gl_depth(self._current_gl())
             return self._depth.raycast()[1]
         finally:
             self.world.model.geom_group[hidden] = saved

@@ -146,7 +146,7 @@ class EpisodeErrors:
                 "rcm_offset_mm": [round(float(v) * 1e3, 4) for v in e.rcm_offset],
                 "backlash": _joint_units(e.backlash),
                 "static_tip_error_mm": dict(
-                    zip(("min", "median", "max"), (round(v * 1e3, 4) for v in e.static_tip_error))
+                    zip(("min", "median", "max"), (round(v * 1e3, 4) for v in e.static_tip_error), strict=True)
                 ),
             }
         return {

@@ -227,28 +227,26 @@ class FaultInjector:
             f = p.fault
             if f.on_event != "grasp" or p.fired >= f.count or not self._matches(f, arm, ring):
                 continue
-            if f.kind == "grasp_miss" and not miss:
-                if self._draw(f):
-                    p.fired += 1
-                    miss = True
-                    self._note(t, f.kind, f"{arm} closed on ring {ring} but missed it")
-            elif f.kind == "slip" and not miss:
-                if self._draw(f):
-                    p.fired += 1
-                    p.due.append((t + f.delay, {"ring": ring, "arm": arm}))
+            # a fault's draw is made only when it could fire (the draws are seeded streams)
+            if f.kind == "grasp_miss" and not miss and self._draw(f):
+                p.fired += 1
+                miss = True
+                self._note(t, f.kind, f"{arm} closed on ring {ring} but missed it")
+            elif f.kind == "slip" and not miss and self._draw(f):
+                p.fired += 1
+                p.due.append((t + f.delay, {"ring": ring, "arm": arm}))
         return not miss
 
     def on_approach(self, world: Any, arm: str, ring: str) -> None:
         """``arm``'s tip came within :data:`APPROACH_DISTANCE` of ``ring``."""
         for p in self._pending:
             f = p.fault
-            if f.on_event == "approach" and p.fired < f.count and self._matches(f, arm, ring):
-                if self._draw(f):
-                    p.fired += 1
-                    if f.delay > 0:
-                        p.due.append((world.time + f.delay, {"ring": ring, "arm": arm}))
-                    else:
-                        self._apply(world, f, world.time, ring=ring, arm=arm)
+            if f.on_event == "approach" and p.fired < f.count and self._matches(f, arm, ring) and self._draw(f):
+                p.fired += 1
+                if f.delay > 0:
+                    p.due.append((world.time + f.delay, {"ring": ring, "arm": arm}))
+                else:
+                    self._apply(world, f, world.time, ring=ring, arm=arm)
 
     # ---------------------------------------------------------------- effects
     def _choose(self, world: Any, fault: Fault, visible_only: bool = False) -> str | None:

@@ -16,6 +16,8 @@ ring whose core circle is within 2.5 mm of the tip); :meth:`Grasping.attach`,
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import mujoco
 import numpy as np
 
@@ -23,6 +25,9 @@ from autosurg.world import ARMS, RING_COLOURS
 
 from .instrument import GHOST_CONTACT_ANGLE, GHOST_GRASP_TOLERANCE, contact_angle_to_face, pinch_holds
 from .model import PAIR_OFF_MARGIN, RING_SEGMENTS, ring_capsules
+
+if TYPE_CHECKING:
+    from .world import SimWorld, _ArmState
 
 
 class JawContacts:
@@ -115,11 +120,11 @@ class JawContacts:
 class Grasping:
     """The jaw and grasp logic of a world (see the module docstring)."""
 
-    def __init__(self, world) -> None:
+    def __init__(self, world: SimWorld) -> None:
         self.world = world
         self.contacts = JawContacts(world.model)
 
-    def control(self, a: str, st) -> None:
+    def control(self, a: str, st: _ArmState) -> None:
         """One control step of arm ``a``'s jaws (``st``: the world's arm state)."""
         w = self.world
         if not w.bodies:
@@ -146,7 +151,7 @@ class Grasping:
             else:
                 self.suspend(a, ring)
 
-    def _ghost(self, a: str, st) -> None:
+    def _ghost(self, a: str, st: _ArmState) -> None:
         w = self.world
         goal = max(st.jaw_goal, GHOST_CONTACT_ANGLE) if st.holding is not None else st.jaw_goal
         prev = st.jaw_set

@@ -48,6 +48,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from autosurg.interfaces import D435
 from autosurg.world import ARMS, COLOUR_RGB, RING_COLOURS, Scenario, matrix_to_quaternion
@@ -115,7 +116,8 @@ class PhysicsParams:
     weld_solref: tuple[float, float] = (0.004, 1.0)
 
 
-def _f(v) -> str:
+def _f(v: ArrayLike) -> str:
+    """Numbers of ``v`` (any shape) as MJCF attribute text, 9 significant digits."""
     return " ".join(f"{float(x):.9g}" for x in np.ravel(v))
 
 
@@ -159,8 +161,8 @@ def _calibration_target(arm: str, ind: str) -> list[str]:
             f'{ind}  <geom name="{arm}_calib_{colour}" class="arm" type="sphere" size="{CALIBRATION_SPHERE_RADIUS}" pos="{_f(c)}" rgba="{rgba}"/>'
         )
         # strut stops short of the sphere so no strut point lies on the sphere's surface
-        c = np.asarray(c)
-        end = c - (c - wrist) / np.linalg.norm(c - wrist) * (CALIBRATION_SPHERE_RADIUS * 0.9)
+        centre = np.asarray(c)
+        end = centre - (centre - wrist) / np.linalg.norm(centre - wrist) * (CALIBRATION_SPHERE_RADIUS * 0.9)
         out.append(
             f'{ind}  <geom class="arm" type="capsule" fromto="{_f(wrist)} {_f(end)}" size="0.0006" rgba="0.4 0.4 0.42 1"/>'
         )
@@ -271,6 +273,7 @@ def initial_ring_poses(scenario: Scenario, layout: SceneLayout) -> dict[str, tup
             poses[colour] = (centre, flat)
         else:
             xy = scenario.ring_position(colour)
+            assert xy is not None  # neither hidden nor held: the ring is on the base or on a peg
             poses[colour] = (np.array([xy[0], xy[1], RING_TUBE_RADIUS + 1e-5]), flat)
     return poses
 

@@ -10,6 +10,8 @@ rises and is parked again. Its pose is set every physics step.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from autosurg.world.scene import (
@@ -21,6 +23,9 @@ from autosurg.world.scene import (
 )
 
 from .model import PUSHER_PARK, PUSHER_RADIUS
+
+if TYPE_CHECKING:
+    import mujoco
 
 #: Gap between the rod and the tube before the push (m), push speed (m/s), rod height
 #: above the board while pushing (centre, m), approach height (m) and vertical speed (m/s).
@@ -34,7 +39,7 @@ VERTICAL_SPEED = 0.3
 class Pusher:
     """The pusher rod of a MuJoCo model (``mocap_pos`` row ``mocap_id``)."""
 
-    def __init__(self, data, mocap_id: int) -> None:
+    def __init__(self, data: mujoco.MjData, mocap_id: int) -> None:
         self.data, self.mocap_id = data, mocap_id
         self._path: list[tuple[float, np.ndarray]] = []
 

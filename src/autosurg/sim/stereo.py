@@ -37,18 +37,22 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
+from numpy.typing import DTypeLike
 
 from autosurg.interfaces import CameraIntrinsics, D435Spec
 
 from ._stereo_kernels import COLOUR_FUNCTIONS, EDGE, FLAG_FUNCTIONS, NO_RETURN, NOISE_FUNCTIONS, SPLAT_FUNCTIONS, THIN
 from ._stereo_kernels import DEFAULT as DEFAULT_KERNEL
+from .realism import CameraErrors
 
 
 class NoiseBank:
     """Pre-drawn unit-variance noise of ``shape`` (H, W[, C]), correlated over a ``window``
     (odd box, 1: white), cut per frame at a random offset of a field twice as large."""
 
-    def __init__(self, shape: tuple[int, ...], rng: np.random.Generator, window: int = 1, dtype=np.float32) -> None:
+    def __init__(
+        self, shape: tuple[int, ...], rng: np.random.Generator, window: int = 1, dtype: DTypeLike = np.float32
+    ) -> None:
         big = (2 * shape[0], 2 * shape[1], *shape[2:])
         field = rng.standard_normal(big, dtype=np.float32)
         if window > 1:
@@ -78,7 +82,7 @@ def occluded_in_right(disparity: np.ndarray, valid: np.ndarray, tol: float = 0.5
 def stereo_depth(
     z: np.ndarray,
     spec: D435Spec,
-    cam,
+    cam: CameraErrors,
     rng: np.random.Generator,
     bank: NoiseBank,
     min_depth: float | None = None,

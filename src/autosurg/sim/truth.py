@@ -5,13 +5,20 @@ sensor; a supervisor must work from the interfaces' readings instead.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from autosurg.world import ARMS, RING_COLOURS, Pose, SensedFacts
+from autosurg.world import ARMS, RING_COLOURS, Pose, Scenario, SensedFacts
 from autosurg.world.scene import BOARD_SIZE, PEG_HEIGHT, PEG_RADIUS, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
 
 from .layout import arms_serving, ring_grasp_pose
 from .model import PARKING_Y
+
+if TYPE_CHECKING:
+    import mujoco
+
+    from .world import _ArmState
 
 #: At-rest thresholds: linear (m/s) and angular (rad/s) speed.
 REST_LINEAR, REST_ANGULAR = 0.002, 0.2
@@ -21,6 +28,27 @@ ON_PEG_SLACK = 0.0005
 
 class GroundTruth:
     """The ground-truth half of :class:`autosurg.sim.world.SimWorld` (uses its MuJoCo data)."""
+
+    # The state these queries read; SimWorld.__init__ sets every one of them.
+    scenario: Scenario
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    arms_state: dict[str, _ArmState]
+    #: The instrument's contact model is made of bodies (else the "ghost").
+    bodies: bool
+    calibration_arms: tuple[str, ...]
+    calibration_arm: str | None
+    jaw_contact_angle: float
+    _ring_body: dict[str, int]
+    _ring_vadr: dict[str, int]
+    _tip_site: dict[str, int]
+    _qadr: dict[str, np.ndarray]
+    _peg_xy: dict[str, np.ndarray]
+    _geom_ids: dict[str, int]
+
+    def occluded_rings(self, t: float | None = None) -> set[str]:
+        """Rings an ``occlude`` fault hides from the camera at time ``t`` (SimWorld implements it)."""
+        raise NotImplementedError
 
     def ring_transform(self, ring: str) -> np.ndarray:
         """``T_world_ring``, shape (4, 4); the ring's plane is its xy plane."""
@@ -116,7 +144,7 @@ class GroundTruth:
         return float(best)
 
     def _geom_id(self, name: str) -> int:
-        ids = self.__dict__.setdefault("_geom_ids", {})
+        ids = self._geom_ids
         if name not in ids:
             import mujoco
 
@@ -140,7 +168,7 @@ class GroundTruth:
         target (default: the first arm with one), from MuJoCo's geom poses (empty when that
         arm has no target)."""
         arm = self.calibration_arm if arm is None else arm
-        if arm not in self.calibration_arms:
+        if arm is None or arm not in self.calibration_arms:
             return {}
         from .model import CALIBRATION_TARGET_SPHERES
 
@@ -167,7 +195,12 @@ class GroundTruth:
         """The true state as the planner's facts (not validated: mid-hand-over a ring is in
         two hands). Rings parked out of play are left out; pegs are reachable by the arms
         serving their side; distances are tool tip to ring centre in integer mm."""
-        rr, rp, on, ih, cg, dist = set(), set(), [], [], set(), []
+        rr: set[tuple[str, str]] = set()
+        rp: set[tuple[str, str]] = set()
+        cg: set[str] = set()
+        on: list[tuple[str, str]] = []
+        ih: list[tuple[str, str]] = []
+        dist: list[tuple[str, str, int]] = []
         for c in RING_COLOURS:
             if not self.ring_in_play(c):
                 continue

@@ -28,6 +28,8 @@ The arms and the camera are reached through :mod:`autosurg.interfaces` (:class:`
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 import mujoco
 import numpy as np
 
@@ -52,6 +54,9 @@ from .pusher import Pusher, clear_push_direction
 from .readings import ArmReadings
 from .realism import RealismProfile, load_realism
 from .truth import GroundTruth
+
+if TYPE_CHECKING:
+    from .camera import DepthNoise, SimCamera
 
 #: Grasp tolerances that follow from the jaw geometry (:func:`autosurg.sim.instrument.grasp_tolerances`).
 GRASP_TOLERANCES = grasp_tolerances()
@@ -167,6 +172,7 @@ class SimWorld(GroundTruth):
         self._link6 = {a: m.body(f"{a}_link6").id for a in ARMS}
         self._tip_site = {a: m.site(f"{a}_tip").id for a in ARMS}
         self._peg_xy = {p: np.array(xy) for p, xy in scenario.pegs.items()}
+        self._geom_ids: dict[str, int] = {}  # geom name -> id, filled as GroundTruth asks
         self.arms_state: dict[str, _ArmState] = {}
         self._reset()
         from .arm import SimArm  # local: arm imports this module's constants
@@ -386,17 +392,17 @@ class SimWorld(GroundTruth):
         plus this control step's reading noise."""
         return self._jaw_physical(arm) + self.arms_state[arm].jaw_noise
 
-    def realism_report(self) -> dict:
+    def realism_report(self) -> dict[str, Any]:
         """The error model's profile and the values drawn for this episode, as plain data
         for the episode log and the report (ground truth: never for the supervisor)."""
         return self.errors.report()
 
-    def camera(self, **kwargs) -> SimCamera:  # noqa: F821
-        """A :class:`autosurg.sim.camera.SimCamera` on this world (kwargs: noise, seed, backend)."""
+    def camera(self, noise: DepthNoise | None = None, seed: int | None = None, backend: str = "auto") -> SimCamera:
+        """A :class:`autosurg.sim.camera.SimCamera` on this world (``seed`` defaults to the
+        world's; ``noise`` and ``backend``: see the camera)."""
         from .camera import SimCamera
 
-        kwargs.setdefault("seed", self.seed)
-        return SimCamera(self, **kwargs)
+        return SimCamera(self, noise, self.seed if seed is None else seed, backend)
 
 
 def _matrix_quat(R: np.ndarray) -> np.ndarray:
