@@ -98,7 +98,7 @@ def test_ring_reachability_comes_from_the_arms_kinematics():
     seen = set()
     corner = [(0.085, 0.055), (0.075, 0.06), (0.06, 0.06)]  # the far corner, out of PSM2's reach here
     for k in range(6):
-        spots = dict(zip(("red", "green", "blue", "yellow"), spots_on_the_board(rng, 4)))
+        spots = dict(zip(("red", "green", "blue", "yellow"), spots_on_the_board(rng, 4), strict=True))
         if k < len(corner):
             spots["red"] = corner[k]
         f = situation(NARROW, spots).facts()

@@ -40,7 +40,12 @@ def arms_reaching(scenario: Scenario, xy: tuple[float, float]) -> list[str]:
 
 def facts_from_scenario(scenario: Scenario) -> SensedFacts:
     """The facts a perfect sensor would report for the scenario's initial state."""
-    reachable_rings, reachable_pegs, on, in_hand, closed, distances = set(), set(), [], [], set(), []
+    reachable_rings: set[tuple[str, str]] = set()
+    reachable_pegs: set[tuple[str, str]] = set()
+    closed: set[str] = set()
+    on: list[tuple[str, str]] = []
+    in_hand: list[tuple[str, str]] = []
+    distances: list[tuple[str, str, int]] = []
     for peg, xy in scenario.pegs.items():
         reachable_pegs.update((arm, peg) for arm in arms_reaching(scenario, xy))
     for colour, ring in scenario.rings.items():
@@ -48,15 +53,15 @@ def facts_from_scenario(scenario: Scenario) -> SensedFacts:
             in_hand.append((ring.hand, colour))
             closed.add(ring.hand)
             continue
-        xy = scenario.ring_position(colour)
-        if xy is None:  # hidden: not part of the task until seen
+        ring_xy = scenario.ring_position(colour)
+        if ring_xy is None:  # hidden: not part of the task until seen
             continue
         if ring.peg is not None:
             on.append((colour, ring.peg))
-        for arm in arms_reaching(scenario, xy):
+        for arm in arms_reaching(scenario, ring_xy):
             reachable_rings.add((arm, colour))
             hx, hy, hz = scenario.homes[arm]
-            mm = round(1000.0 * math.sqrt((xy[0] - hx) ** 2 + (xy[1] - hy) ** 2 + hz**2))
+            mm = round(1000.0 * math.sqrt((ring_xy[0] - hx) ** 2 + (ring_xy[1] - hy) ** 2 + hz**2))
             distances.append((arm, colour, mm))
     facts = SensedFacts(
         frozenset(reachable_rings),

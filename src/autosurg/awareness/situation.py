@@ -341,17 +341,25 @@ class Situation:
     def facts(self) -> SensedFacts:
         """The sensed facts now (validated: raises InconsistentFactsError, e.g. for two rings
         seen on one peg)."""
-        rr, rp, on, ih, cg, dist = set(), set(), [], [], set(), []
+        rr: set[tuple[str, str]] = set()
+        rp: set[tuple[str, str]] = set()
+        cg: set[str] = set()
+        on: list[tuple[str, str]] = []
+        ih: list[tuple[str, str]] = []
+        dist: list[tuple[str, str, int]] = []
         for peg in self.pegs:
             rp.update((a, peg) for a in ARMS if self.peg_reachable(a, peg))
         for ring in self.known_rings():
             T = self.ring_transform(ring)
+            # a known ring is held (a hold is only recorded for an arm with a reading, so it has
+            # a prediction) or was seen in the last frame (so it has a sighting)
+            assert T is not None
             holder = self.holder(ring)
             if holder is not None:
                 ih.append((holder, ring))
-            peg = self.ring_peg(ring)
-            if peg is not None:
-                on.append((ring, peg))
+            on_peg = self.ring_peg(ring)
+            if on_peg is not None:
+                on.append((ring, on_peg))
             for arm in ARMS:
                 if self.ring_reachable(arm, ring):
                     rr.add((arm, ring))

@@ -79,9 +79,11 @@ class Scenario:
     def ring_position(self, colour: str) -> tuple[float, float] | None:
         """The ring's (x, y) on the board (its peg's position when on a peg), None if held or hidden."""
         ring = self.rings.get(colour)
-        if ring is None or ring.hidden or ring.hand is not None:
+        if ring is None or ring.hand is not None:
             return None
-        return ring.base if ring.base is not None else self.pegs[ring.peg]
+        if ring.base is not None:
+            return ring.base
+        return None if ring.peg is None else self.pegs[ring.peg]  # no peg either: hidden
 
 
 # ---------------------------------------------------------------------- loading
@@ -336,7 +338,7 @@ def _yaml_problem(exc: yaml.YAMLError, text: str) -> str:
 
 
 def _dist(a: tuple[float, ...], b: tuple[float, ...]) -> float:
-    return float(sum((x - y) ** 2 for x, y in zip(a, b)) ** 0.5)
+    return float(sum((x - y) ** 2 for x, y in zip(a, b, strict=True)) ** 0.5)
 
 
 __all__ = [
