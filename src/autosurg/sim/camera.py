@@ -34,7 +34,7 @@ from __future__ import annotations
 import contextlib
 import os
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 import numpy as np
 
@@ -45,12 +45,36 @@ from .realism import CameraErrors
 from .stereo import NoiseBank, Registration, colour_errors, stereo_depth
 
 if TYPE_CHECKING:
-    from .world import SimWorld
+    from .errors import EpisodeErrors
+    from .layout import SceneLayout
+    from .realism import RealismProfile
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402
 
 BACKENDS: tuple[str, ...] = ("auto", "egl", "raycast")
+
+
+class CameraWorld(Protocol):
+    """What the camera reads of a world: a :class:`autosurg.sim.world.SimWorld`, or a view of
+    one at another instant (the ROS camera process's)."""
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    layout: SceneLayout
+    realism: RealismProfile
+    errors: EpisodeErrors
+
+    @property
+    def time(self) -> float: ...
+
+    def frame_dropped(self, t: float | None = None) -> bool: ...
+
+    def occluded_rings(self, t: float | None = None) -> set[str]: ...
+
+    def ring_geom_ids(self, ring: str) -> list[int]: ...
+
+
 _GEOM_GROUPS = [1, 1, 1, 0, 0, 0]
 
 
@@ -157,7 +181,7 @@ class _GLState(NamedTuple):
 class _View:
     """One MuJoCo camera rendered offscreen (EGL) or by ray casting."""
 
-    def __init__(self, world: SimWorld, name: str, K: CameraIntrinsics) -> None:
+    def __init__(self, world: CameraWorld, name: str, K: CameraIntrinsics) -> None:
         self.world, self.name, self.K = world, name, K
         self.cam_id = world.model.camera(name).id
         self.rays = pixel_rays(K)
@@ -253,7 +277,9 @@ class SimCamera:
     backend : the renderer in use
     """
 
-    def __init__(self, world: SimWorld, noise: DepthNoise | None = None, seed: int = 0, backend: str = "auto") -> None:
+    def __init__(
+        self, world: CameraWorld, noise: DepthNoise | None = None, seed: int = 0, backend: str = "auto"
+    ) -> None:
         if backend not in BACKENDS:
             raise ValueError(f"Expected a camera backend in {BACKENDS}, got {backend!r}.")
         self.world = world
@@ -412,4 +438,4 @@ class SimCamera:
         return np.column_stack([K.fx * pc[:, 0] / pc[:, 2] + K.cx, K.fy * pc[:, 1] / pc[:, 2] + K.cy])
 
 
-__all__ = ["BACKENDS", "DepthNoise", "NO_NOISE", "SimCamera", "apply_noise", "backproject", "pixel_rays"]
+__all__ = ["BACKENDS", "CameraWorld", "DepthNoise", "NO_NOISE", "SimCamera", "apply_noise", "backproject", "pixel_rays"]
