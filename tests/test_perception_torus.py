@@ -53,7 +53,7 @@ def test_torus_distance_on_surface_and_axis():
 
 def test_jacobian_matches_finite_differences():
     rng = np.random.default_rng(2)
-    c, n = np.array([0.001, 0.002, 0.0015]), random_axis(rng)
+    c, n = np.array([0.001, 0.002, r]), random_axis(rng)
     pts = visible_torus(rng, c, n, n=50, noise=0.0005)
     t1, t2 = orthonormal_pair(n)
     J = torus_jacobian(pts, c, n, t1, t2, R)
@@ -96,7 +96,7 @@ def test_ransac_recovers_pose_with_noise_and_outliers(seed):
 
 def test_refining_radii_recovers_them():
     rng = np.random.default_rng(7)
-    c, n = np.array([0.0, 0.01, 0.0015]), random_axis(rng, 30)
+    c, n = np.array([0.0, 0.01, r]), random_axis(rng, 30)
     pts = visible_torus(rng, c, n, n=600, noise=0.0001, outliers=0.1, major=0.0072, tube=0.0014)
     fit = ransac_torus(pts, R, r, rng=np.random.default_rng(1), refine_radii=True)
     assert fit.major_radius == pytest.approx(0.0072, abs=5e-5)

@@ -15,6 +15,7 @@ from autosurg.sim._stereo_kernels import COLOUR_FUNCTIONS, FLAG_FUNCTIONS, NOISE
 from autosurg.sim.realism import DVRK, HARSH, RealismProfile
 from autosurg.sim.stereo import NoiseBank, Registration, colour_errors, stereo_depth
 from autosurg.world import load_scenario
+from autosurg.world.scene import PEG_HEIGHT
 
 #: dvrk's camera with no noise and no holes but the physical ones (occlusion band, range)
 CLEAN = dataclasses.replace(
@@ -147,7 +148,7 @@ def test_holes_at_peg_edges_and_few_on_the_open_board(dvrk_world):
     v, u = np.mgrid[0 : ideal.shape[0], 0 : ideal.shape[1]]
     near_peg = np.zeros(ideal.shape, bool)
     for x, y in dvrk_world.scenario.pegs.values():
-        (u0, v0), (u1, v1) = cam.project(np.array([[x, y, 0.0], [x, y, 0.025]]))
+        (u0, v0), (u1, v1) = cam.project(np.array([[x, y, 0.0], [x, y, PEG_HEIGHT]]))
         t = np.clip(((u - u0) * (u1 - u0) + (v - v0) * (v1 - v0)) / ((u1 - u0) ** 2 + (v1 - v0) ** 2), 0, 1)
         near_peg |= np.hypot(u - u0 - t * (u1 - u0), v - v0 - t * (v1 - v0)) < 9
     edges = jump & near_peg
@@ -169,7 +170,7 @@ def test_registered_depth_of_known_points():
     T = world.camera_transform()
     rng = np.random.default_rng(5)
     pts = np.column_stack([rng.uniform(-0.08, 0.08, 40), rng.uniform(-0.05, 0.05, 40), np.zeros(40)])
-    pegs = np.array([[x, y, 0.025] for x, y in world.scenario.pegs.values()])  # peg top centres
+    pegs = np.array([[x, y, PEG_HEIGHT] for x, y in world.scenario.pegs.values()])  # peg top centres
     pts = np.vstack([pts[np.min(np.linalg.norm(pts[:, None, :2] - pegs[None, :, :2], axis=2), axis=1) > 0.02], pegs])
     depth = cam.capture().depth
     Tinv = np.linalg.inv(T)

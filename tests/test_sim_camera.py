@@ -9,7 +9,7 @@ from autosurg.sim import SimWorld
 from autosurg.sim.camera import NO_NOISE, DepthNoise
 from autosurg.sim.world import core_circle_distance
 from autosurg.world import load_scenario
-from autosurg.world.scene import RING_TUBE_RADIUS
+from autosurg.world.scene import PEG_HEIGHT, RING_TUBE_RADIUS
 
 
 @pytest.fixture(scope="module")
@@ -74,7 +74,7 @@ def test_minimum_depth_and_board_depth(world):
 
 def test_all_pegs_in_view(world):
     cam = world.camera(noise=NO_NOISE, backend="raycast")
-    tops = np.array([[x, y, 0.025] for x, y in world.scenario.pegs.values()])
+    tops = np.array([[x, y, PEG_HEIGHT] for x, y in world.scenario.pegs.values()])
     uv = cam.project(tops)
     assert np.all((uv[:, 0] > 0) & (uv[:, 0] < 639) & (uv[:, 1] > 0) & (uv[:, 1] < 479))
 
