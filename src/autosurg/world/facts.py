@@ -32,12 +32,12 @@ class SensedFacts:
     distances : tuple of (arm, ring colour, millimetres)
     """
 
-    reachable_rings: frozenset = field(default_factory=frozenset)
-    reachable_pegs: frozenset = field(default_factory=frozenset)
-    on: tuple = ()
-    in_hand: tuple = ()
-    closed_grippers: frozenset = field(default_factory=frozenset)
-    distances: tuple = ()
+    reachable_rings: frozenset[tuple[str, str]] = field(default_factory=frozenset)
+    reachable_pegs: frozenset[tuple[str, str]] = field(default_factory=frozenset)
+    on: tuple[tuple[str, str], ...] = ()
+    in_hand: tuple[tuple[str, str], ...] = ()
+    closed_grippers: frozenset[str] = field(default_factory=frozenset)
+    distances: tuple[tuple[str, str, int], ...] = ()
 
     # ------------------------------------------------------------------ checks
     def validate(self) -> SensedFacts:
@@ -166,7 +166,7 @@ def _check_name(value: str, allowed: tuple[str, ...], what: str, atom: str) -> N
         raise InconsistentFactsError(f"{atom} names unknown {what} {value!r}; expected one of {', '.join(allowed)}.")
 
 
-def _no_duplicates(values: list[str], message: str, pairs: tuple, key: int) -> None:
+def _no_duplicates(values: list[str], message: str, pairs: tuple[tuple[str, str], ...], key: int) -> None:
     for value, count in Counter(values).items():
         if count > 1:
             where = ", ".join(str(p[1 - key]) for p in pairs if p[key] == value)
