@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -54,7 +55,10 @@ from .corrections import (
     rate_limited,
     shifted,
 )
-from .executors import JawExecutor, LineExecutor, MotionExecutor, Sequence
+from .executors import Executor, JawExecutor, LineExecutor, MotionExecutor, Sequence
+
+if TYPE_CHECKING:  # the supervisor builds its actions here
+    from .supervisor import Supervisor
 
 #: Lift of a released tool before it returns home (m); with no timing, the durations of the
 #: lift and of the return (s).
@@ -131,6 +135,15 @@ def handover_standoff(T_grasp: np.ndarray, distance: float = HANDOVER_STANDOFF) 
     return T
 
 
+@dataclass
+class _HandoverGrasp:
+    """Where the free arm of a hand-over grasps, T_world_tip (4, 4), and whether that is
+    final (the ring seen since it arrived, or the wait for a frame over)."""
+
+    T: np.ndarray
+    final: bool = False
+
+
 class ActionRun:
     """An action in progress.
 
@@ -164,10 +177,8 @@ class ActionRun:
         self.retreated = False
         self.done = False
         self.ended_at: float | None = None  # when the executors finished
-        self.record: Any = None
-        self.helper_record: Any = None
 
-    def tick(self, t: float, dt: float, sup: Any) -> Failure | None:
+    def tick(self, t: float, dt: float, sup: Supervisor) -> Failure | None:
         """One control cycle; sets ``done`` when the action has ended well."""
         if self.ended_at is None:
             states = [ex.tick(t, dt) for ex in self.executors]
@@ -181,7 +192,7 @@ class ActionRun:
             if self.needs_frame:
                 sup.request_frame(t)
                 return None
-        elif self.needs_frame and sup.sa.frame_time <= self.ended_at:
+        elif self.needs_frame and sup.situation.frame_time <= self.ended_at:
             if t - self.ended_at < FRAME_WAIT_S:
                 sup.request_frame(t + FRAME_RETRY_S)  # the last frame was dropped: try again soon
                 return None
@@ -192,12 +203,13 @@ class ActionRun:
                 f"no camera frame in the {FRAME_WAIT_S:g} s after {self.action.atom} to check its outcome.",
                 t,
             )
-        final = self.retreat is None or self.retreated
+        retreat = self.retreat
+        final = retreat is None or self.retreated
         verdict = self.finish(final) if self.finish is not None else None
-        if verdict == UNDECIDED and not final:
+        if verdict == UNDECIDED and retreat is not None and not self.retreated:
             # not seen where it should be yet (the tool may hide it, the ring may still slide):
             # go home first and look again
-            self.executors, self.retreated, self.ended_at = [self.retreat()], True, None
+            self.executors, self.retreated, self.ended_at = [retreat()], True, None
             return None
         self.done = True
         return None if verdict == UNDECIDED else verdict
@@ -215,9 +227,10 @@ class OnlineCorrection:
     :data:`.corrections.ONLINE_FRAMES` frames.
     """
 
-    def __init__(self, sup: Any, arm: str, attempt: GraspAttempt) -> None:
+    def __init__(self, sup: Supervisor, arm: str, attempt: GraspAttempt) -> None:
         self.sup, self.arm, self.attempt = sup, arm, attempt
-        self.seen_t, self.wanted, self.settled, self.tries = -math.inf, None, False, 0
+        self.seen_t, self.settled, self.tries = -math.inf, False, 0
+        self.wanted: np.ndarray | None = None  # the offset (3,) the last sighting asks for
 
     def __call__(self, T: np.ndarray) -> np.ndarray:
         sup, attempt = self.sup, self.attempt
@@ -228,10 +241,10 @@ class OnlineCorrection:
         if (
             not self.settled
             and self.tries < ONLINE_FRAMES
-            and np.linalg.norm(sup.sa.arms[self.arm].tip[:3, 3] - cmd[:3, 3]) < ONLINE_RANGE
+            and np.linalg.norm(sup.situation.arms[self.arm].tip[:3, 3] - cmd[:3, 3]) < ONLINE_RANGE
         ):
             sup.request_frame(now)
-            if now > self.seen_t and sup.sa.frame_time >= now:
+            if now > self.seen_t and sup.situation.frame_time >= now:
                 self.tries += 1
                 self.seen_t = now
                 seen = sup.see_tool(self.arm, since=now)
@@ -254,14 +267,14 @@ class ActionBuilder:
     """Makes :class:`ActionRun` objects for a supervisor (its situation, arms, primitives,
     reach checks, obstacles, home poses and log)."""
 
-    def __init__(self, sup: Any) -> None:
+    def __init__(self, sup: Supervisor) -> None:
         self.sup = sup
         #: arm -> the grasp attempt its last approach to a ring prepared (completed by the grasp)
         self.pending: dict[str, GraspAttempt] = {}
 
     def make(self, act: Any) -> ActionRun | Failure:
         """The run of a planned action, or the Failure that keeps it from starting."""
-        sa, arm_name, kind, args = self.sup.sa, act.arm, act.kind, act.args
+        sa, arm_name, kind, args = self.sup.situation, act.arm, act.kind, act.args
         t = self.sup.clock.time
         if kind == "move_ring":
             return self._move_ring(act, arm_name, args[2])
@@ -273,7 +286,7 @@ class ActionBuilder:
                 return Failure("ring_fallen", act.atom, f"{arm_name} does not hold the {ring} ring.", t)
             T_tip_ring = sa.T_tip_ring[arm_name]
             timing = self.sup.timing.get(arm_name)
-            ex = LineExecutor(
+            ex: Executor = LineExecutor(
                 self.sup.arms[arm_name],
                 lambda: extraction_target(sa.arms[arm_name].tip, T_tip_ring),
                 None if timing is not None else EXTRACT_S,
@@ -307,7 +320,7 @@ class ActionBuilder:
         return Failure("unknown_action", act.atom, f"no executor for action {act.atom}.", t)
 
     def _grasp(self, act: Any, arm_name: str, ring: str) -> ActionRun:
-        sup, sa = self.sup, self.sup.sa
+        sup, sa = self.sup, self.sup.situation
         giver = sa.holder(ring)
         attempt = self.pending.pop(arm_name, None)
         if attempt is not None and attempt.ring != ring:
@@ -363,12 +376,12 @@ class ActionBuilder:
         whether the jaws touched it), for the retry's correction."""
         ring = failure.action[:-1].split(",")[-1]
         earlier = self.sup.grasps.earlier(ring)
-        s = self.sup.sa.rings.get(ring)
-        if earlier and s is not None and self.sup.sa.visible(ring):
+        s = self.sup.situation.rings.get(ring)
+        if earlier and s is not None and self.sup.situation.visible(ring):
             earlier[-1].centre_after = s.centre.copy()
 
     def _move_ring(self, act: Any, arm_name: str, ring: str) -> ActionRun | Failure:
-        sup, sa = self.sup, self.sup.sa
+        sup, sa = self.sup, self.sup.situation
         T_ring = sa.ring_transform(ring)
         if T_ring is None:
             return Failure("ring_not_retrieved", act.atom, f"the {ring} ring is not in view.", sup.clock.time)
@@ -459,7 +472,7 @@ class ActionBuilder:
         }
         tight = beside | ({on} if on else set())
         if tight and p[2] < PEG_HEIGHT:
-            ex = approach_beside_peg(
+            ex: Executor = approach_beside_peg(
                 sup.arms[arm_name],
                 sup.dmps[arm_name]["move_ring"],
                 goal,
@@ -529,7 +542,7 @@ class ActionBuilder:
         )
 
     def _move_center(self, act: Any, main: str) -> ActionRun | Failure:
-        sup, sa = self.sup, self.sup.sa
+        sup, sa = self.sup, self.sup.situation
         ring = sa.held.get(main)
         if ring is None:
             return Failure("ring_fallen", act.atom, f"{main} holds no ring to bring to the centre.", sup.clock.time)
@@ -543,7 +556,7 @@ class ActionBuilder:
             act.atom,
             timing=sup.timing.get(main),
         )
-        state = {"T": T_free, "final": False}
+        state = _HandoverGrasp(T_free)
         # a hand-over grasp that failed before: the free arm's approach is corrected online and
         # lowered after jaws that closed on nothing; it is not turned to another point of the
         # ring (HANDOVER_TURN: turning it made the free arm's joints jump, in a-transfer 24
@@ -577,25 +590,31 @@ class ActionBuilder:
         def arrived() -> bool:
             # once the ring has arrived, grasp where a frame taken since shows it, opposite
             # the main arm's jaws (or, with no such frame in time, where it was meant to be)
-            if ex_main.status == "done" and not state["final"]:
+            done_at = ex_main.done_at  # set when the main arm's gesture is done
+            if ex_main.status == "done" and done_at is not None and not state.final:
                 s = sa.rings.get(ring)
-                seen = s is not None and sa.visible(ring) and s.time >= ex_main.done_at
-                if seen or sup.clock.time - ex_main.done_at > HANDOVER_FRAME_WAIT_S:
-                    T = opposite_grasp(s.transform(), sa.arms[main].tip, turn=turn) if seen else state["T"]
+                sighting = s if s is not None and sa.visible(ring) and s.time >= done_at else None
+                seen = sighting is not None
+                if sighting is not None or sup.clock.time - done_at > HANDOVER_FRAME_WAIT_S:
+                    T = (
+                        opposite_grasp(sighting.transform(), sa.arms[main].tip, turn=turn)
+                        if sighting is not None
+                        else state.T
+                    )
                     T[:3, 3] += lower * T[:3, 2]  # tool z is the approach: lower along it
                     sup.log.write(
                         "target",
                         sup.clock.time,
                         atom=f"{free} to the hand-over ({act.atom})",
                         ring_seen=seen,
-                        correction_mm=round(float(np.linalg.norm(T[:3, 3] - state["T"][:3, 3])) * 1000, 2),
+                        correction_mm=round(float(np.linalg.norm(T[:3, 3] - state.T[:3, 3])) * 1000, 2),
                         grasp_point_mm=[round(float(v) * 1000, 2) for v in T[:3, 3]],
                         turn_deg=round(math.degrees(turn), 1),
                         lowered_mm=round(lower * 1000, 2),
                         attempt=len(earlier) + 1,
                     )
-                    state["T"], state["final"] = T, True
-                    Tr = s.transform() if seen else T_ring_planned
+                    state.T, state.final = T, True
+                    Tr = sighting.transform() if sighting is not None else T_ring_planned
                     attempt.centre, attempt.normal = Tr[:3, 3].copy(), Tr[:3, 2].copy()
                     if earlier:
                         diff = command_difference(shifted(T, attempt.applied_offset), Tr[:3, 3], Tr[:3, 2], earlier)
@@ -627,7 +646,7 @@ class ActionBuilder:
                         )
                 else:
                     sup.request_frame(sup.clock.time)
-            return state["final"]
+            return state.final
 
         wait_at = handover_standoff(T_free)
 
@@ -637,7 +656,7 @@ class ActionBuilder:
             # descent's line takes up the correction to where the ring is seen, so the
             # waiting pose does not jump with it
             if arrived():
-                online(state["T"])  # the tool offset is measured while the free arm waits near the ring
+                online(state.T)  # the tool offset is measured while the free arm waits near the ring
             return wait_at
 
         timing = sup.timing.get(free)
@@ -652,7 +671,7 @@ class ActionBuilder:
         )
         ex_descend = LineExecutor(
             sup.arms[free],
-            lambda: online(state["T"]),
+            lambda: online(state.T),
             None if timing is not None else HANDOVER_DESCENT_S,
             f"{free} descends to the ring",
             timing=timing,
@@ -661,12 +680,17 @@ class ActionBuilder:
         return ActionRun(act, [ex_main, ex_free], check=lambda: check_carry(sa, act.atom, main, ring), helper=ex_free)
 
     def _release(self, act: Any, arm_name: str) -> ActionRun:
-        sup, sa = self.sup, self.sup.sa
+        sup, sa = self.sup, self.sup.situation
         arm = sup.arms[arm_name]
         ring = sa.held.get(arm_name)
-        placing = None
-        if ring is not None and sa.holder(ring) == arm_name and len([a for a, r in sa.held.items() if r == ring]) == 1:
-            T_ring = sa.predicted_ring(arm_name)
+        placing: tuple[str, str] | None = None  # (ring, peg) of a release over a peg
+        T_ring = sa.predicted_ring(arm_name)
+        if (
+            ring is not None
+            and T_ring is not None
+            and sa.holder(ring) == arm_name
+            and len([a for a, r in sa.held.items() if r == ring]) == 1
+        ):
             near = min(
                 sa.pegs,
                 key=lambda p: math.hypot(T_ring[0, 3] - sa.pegs[p][0], T_ring[1, 3] - sa.pegs[p][1]),
@@ -676,7 +700,7 @@ class ActionBuilder:
                 near is not None
                 and math.hypot(T_ring[0, 3] - sa.pegs[near][0], T_ring[1, 3] - sa.pegs[near][1]) < 0.004
             ):
-                placing = near
+                placing = (ring, near)
 
         def lift() -> np.ndarray:
             T = sa.arms[arm_name].tip.copy()
@@ -702,14 +726,16 @@ class ActionBuilder:
         if placing is None:
             return ActionRun(act, [seq], retreat=home)
 
+        placed, peg = placing
+
         def finish(final: bool) -> Any:
             # judged from a frame taken after the lift; a ring not yet seen on the peg is
             # looked at again from a frame taken once the tool is home
-            s = sa.rings.get(ring)
-            seen_on = s is not None and sa.visible(ring) and ring_on_peg(s.centre, sa.pegs) == placing
+            s = sa.rings.get(placed)
+            seen_on = s is not None and sa.visible(placed) and ring_on_peg(s.centre, sa.pegs) == peg
             if not final and not seen_on:
                 return UNDECIDED
-            return check_placement(sa, act.atom, ring, placing)
+            return check_placement(sa, act.atom, placed, peg)
 
         return ActionRun(act, [seq], finish=finish, needs_frame=True, retreat=home)
 
