@@ -64,7 +64,7 @@ def _poses(
 def tip_errors(profile: RealismProfile, seeds: int) -> dict[str, float]:
     from autosurg.sim.errors import draw_errors, static_tip_errors
     from autosurg.sim.layout import SceneLayout
-    from autosurg.world.scenario import DEFAULT_PEGS
+    from autosurg.world.scene import DEFAULT_PEGS
 
     layout = SceneLayout()
     rng = np.random.default_rng(0)

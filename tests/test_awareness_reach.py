@@ -21,7 +21,7 @@ from autosurg.reasoning import TaskPlanner
 from autosurg.sim import IKError, SceneLayout
 from autosurg.sim.layout import ring_grasp_pose, tool_down_pose, translation
 from autosurg.world import builtin_names, load_scenario
-from autosurg.world.scenario import (
+from autosurg.world.scene import (
     CENTRE_LINE_MARGIN,
     DEFAULT_HOMES,
     DEFAULT_PEGS,
@@ -98,7 +98,7 @@ def test_ring_reachability_comes_from_the_arms_kinematics():
     seen = set()
     corner = [(0.085, 0.055), (0.075, 0.06), (0.06, 0.06)]  # the far corner, out of PSM2's reach here
     for k in range(6):
-        spots = dict(zip(("red", "green", "blue", "yellow"), spots_on_the_board(rng, 4)))
+        spots = dict(zip(("red", "green", "blue", "yellow"), spots_on_the_board(rng, 4), strict=True))
         if k < len(corner):
             spots["red"] = corner[k]
         f = situation(NARROW, spots).facts()

@@ -21,7 +21,7 @@ from autosurg.motion import (
 )
 from autosurg.world import InputError, Pose
 from autosurg.world.rotations import matrix_to_quaternion, quaternion_to_matrix
-from autosurg.world.scenario import BOARD_SIZE, PEG_HEIGHT
+from autosurg.world.scene import BOARD_SIZE, PEG_HEIGHT
 
 
 @pytest.fixture(scope="module")

@@ -15,9 +15,9 @@ from autosurg.perception.colour import ColourThresholds, class_name
 from autosurg.perception.synthetic import Ring, SyntheticCamera, SyntheticScene
 from autosurg.perception.torus import orthonormal_pair
 from autosurg.world import COLOUR_RGB, RING_COLOURS, load_scenario
-from autosurg.world.scenario import DEFAULT_PEGS, PEG_HEIGHT, PEG_RADIUS
-from autosurg.world.scenario import RING_MAJOR_RADIUS as R
-from autosurg.world.scenario import RING_TUBE_RADIUS as r
+from autosurg.world.scene import DEFAULT_PEGS, PEG_HEIGHT, PEG_RADIUS
+from autosurg.world.scene import RING_MAJOR_RADIUS as R
+from autosurg.world.scene import RING_TUBE_RADIUS as r
 
 EYE = np.array([0.0, -0.08, 0.19])
 BOARD_RGB = np.array([0.78, 0.74, 0.68])
@@ -100,12 +100,12 @@ def test_colour_classes_survive_shading_and_highlights(colour):
     shades = np.linspace(0.25, 1.0, 16)[:, None] * rgb  # diffuse shading scales RGB
     highlight = 0.85 * rgb + 0.15  # a mild specular highlight mixes in white
     labels = classify_colours(np.vstack([shades, highlight]), ColourThresholds())
-    assert [class_name(int(l)) for l in labels] == [colour] * len(labels)
+    assert [class_name(int(label)) for label in labels] == [colour] * len(labels)
 
 
 def test_board_and_dark_pixels_are_not_ring_colours():
     labels = classify_colours(np.array([BOARD_RGB, [0.05, 0.02, 0.02], [1.0, 1.0, 1.0]]), ColourThresholds())
-    assert all(class_name(int(l)) not in RING_COLOURS for l in labels)
+    assert all(class_name(int(label)) not in RING_COLOURS for label in labels)
 
 
 def test_hsv_matches_colorsys():

@@ -13,13 +13,12 @@ from autosurg.perception.torus import (
     torus_distance,
     torus_jacobian,
 )
+from autosurg.world.scene import RING_MAJOR_RADIUS, RING_TUBE_RADIUS
 
-R, r = 0.007, 0.0015
+R, r = RING_MAJOR_RADIUS, RING_TUBE_RADIUS
 
 
-def visible_torus(
-    rng, centre, normal, n=400, noise=0.0001, outliers=0.0, view=np.array([0.0, 0.0, 1.0]), major=R, tube=r
-):
+def visible_torus(rng, centre, normal, n=400, noise=0.0001, outliers=0.0, view=(0.0, 0.0, 1.0), major=R, tube=r):
     """Points on the half of a torus surface facing ``view`` (the camera side), with noise and uniform outliers."""
     t1, t2 = orthonormal_pair(normal)
     u = rng.uniform(0, 2 * np.pi, 6 * n)
@@ -27,7 +26,7 @@ def visible_torus(
     radial = np.cos(u)[:, None] * t1 + np.sin(u)[:, None] * t2
     surf_normal = np.cos(v)[:, None] * radial + np.sin(v)[:, None] * normal
     pts = centre + (major + tube * np.cos(v))[:, None] * radial + (tube * np.sin(v))[:, None] * normal
-    pts = pts[surf_normal @ view > 0][:n]
+    pts = pts[surf_normal @ np.asarray(view) > 0][:n]
     pts = pts + rng.normal(0.0, noise, pts.shape)
     k = int(outliers * len(pts))
     junk = centre + rng.uniform(-0.012, 0.012, (k, 3))
@@ -54,7 +53,7 @@ def test_torus_distance_on_surface_and_axis():
 
 def test_jacobian_matches_finite_differences():
     rng = np.random.default_rng(2)
-    c, n = np.array([0.001, 0.002, 0.0015]), random_axis(rng)
+    c, n = np.array([0.001, 0.002, r]), random_axis(rng)
     pts = visible_torus(rng, c, n, n=50, noise=0.0005)
     t1, t2 = orthonormal_pair(n)
     J = torus_jacobian(pts, c, n, t1, t2, R)
@@ -97,7 +96,7 @@ def test_ransac_recovers_pose_with_noise_and_outliers(seed):
 
 def test_refining_radii_recovers_them():
     rng = np.random.default_rng(7)
-    c, n = np.array([0.0, 0.01, 0.0015]), random_axis(rng, 30)
+    c, n = np.array([0.0, 0.01, r]), random_axis(rng, 30)
     pts = visible_torus(rng, c, n, n=600, noise=0.0001, outliers=0.1, major=0.0072, tube=0.0014)
     fit = ransac_torus(pts, R, r, rng=np.random.default_rng(1), refine_radii=True)
     assert fit.major_radius == pytest.approx(0.0072, abs=5e-5)

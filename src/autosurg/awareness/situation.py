@@ -47,7 +47,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from autosurg.world import ARMS, RING_COLOURS, SensedFacts
-from autosurg.world.scenario import HANDOVER_POINT, PEG_HEIGHT
+from autosurg.world.scene import HANDOVER_POINT, PEG_HEIGHT, RING_MAJOR_RADIUS
 
 from .geometry import JAW_CONTACT_ANGLE, core_circle_distance, grasp_transform, ring_on_peg, ring_threaded
 from .scenario_facts import arms_serving
@@ -67,6 +67,7 @@ REACH_RECHECK = 0.001
 REACH_SAMPLES = 8
 #: Upward ring normal (rings placed on a peg lie flat).
 _UP = np.array([0.0, 0.0, 1.0])
+_UP.flags.writeable = False
 
 
 @dataclass(frozen=True)
@@ -186,7 +187,7 @@ class Situation:
             return False
         if s is None:
             T_ring = np.eye(4)
-            T_ring[:3, 3] = r.tip[:3, 3] - 0.007 * r.tip[:3, 1]
+            T_ring[:3, 3] = r.tip[:3, 3] - RING_MAJOR_RADIUS * r.tip[:3, 1]
         elif (
             core_circle_distance(
                 r.tip[:3, 3] + (0.0 if tip_offset is None else np.asarray(tip_offset)), s.centre, s.normal
@@ -340,17 +341,25 @@ class Situation:
     def facts(self) -> SensedFacts:
         """The sensed facts now (validated: raises InconsistentFactsError, e.g. for two rings
         seen on one peg)."""
-        rr, rp, on, ih, cg, dist = set(), set(), [], [], set(), []
+        rr: set[tuple[str, str]] = set()
+        rp: set[tuple[str, str]] = set()
+        cg: set[str] = set()
+        on: list[tuple[str, str]] = []
+        ih: list[tuple[str, str]] = []
+        dist: list[tuple[str, str, int]] = []
         for peg in self.pegs:
             rp.update((a, peg) for a in ARMS if self.peg_reachable(a, peg))
         for ring in self.known_rings():
             T = self.ring_transform(ring)
+            # a known ring is held (a hold is only recorded for an arm with a reading, so it has
+            # a prediction) or was seen in the last frame (so it has a sighting)
+            assert T is not None
             holder = self.holder(ring)
             if holder is not None:
                 ih.append((holder, ring))
-            peg = self.ring_peg(ring)
-            if peg is not None:
-                on.append((ring, peg))
+            on_peg = self.ring_peg(ring)
+            if on_peg is not None:
+                on.append((ring, on_peg))
             for arm in ARMS:
                 if self.ring_reachable(arm, ring):
                     rr.add((arm, ring))

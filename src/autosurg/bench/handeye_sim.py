@@ -226,7 +226,7 @@ def run_sim_calibration(
         world = SimWorld(scenario or load_scenario("a"), seed=seed, calibration_target=True, realism=realism)
     own = camera is None
     if camera is None:
-        camera = world.camera(seed=seed, **({} if noise is None else {"noise": noise}))
+        camera = world.camera(noise=noise, seed=seed)
     try:
         t_sim = world.time
         # spare poses (half as many again) for views where the target is not seen

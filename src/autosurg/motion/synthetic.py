@@ -38,7 +38,7 @@ import numpy as np
 
 from autosurg.world import InputError
 from autosurg.world.rotations import quat_conj, quat_exp, quat_log, quat_mul
-from autosurg.world.scenario import (
+from autosurg.world.scene import (
     DEFAULT_HOMES,
     DEFAULT_PEGS,
     HANDOVER_POINT,

@@ -16,6 +16,7 @@ Ground truth is exact: ring centres and normals are the ones the scene was built
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -23,7 +24,7 @@ import open3d as o3d
 
 from autosurg.interfaces import D435, CameraIntrinsics, RGBDFrame, look_at
 from autosurg.world import COLOUR_RGB, Scenario
-from autosurg.world.scenario import BOARD_SIZE, PEG_HEIGHT, PEG_RADIUS, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
+from autosurg.world.scene import BOARD_SIZE, PEG_HEIGHT, PEG_RADIUS, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
 
 from .torus import orthonormal_pair
 
@@ -79,7 +80,10 @@ class SyntheticScene:
                 tilt = np.radians(30.0)
                 rings.append(Ring(colour, home - np.array([0, 0, 0.01]), np.array([np.sin(tilt), 0.0, np.cos(tilt)])))
                 continue
-            x, y = scenario.ring_position(colour)
+            xy = scenario.ring_position(colour)
+            if xy is None:  # only hidden and held rings have none, both handled above
+                continue
+            x, y = xy
             if st.peg is not None and rng is not None:
                 a, d = rng.uniform(0, 2 * np.pi), rng.uniform(0, 0.002)
                 x, y = x + d * np.cos(a), y + d * np.sin(a)
@@ -92,6 +96,7 @@ class SyntheticScene:
 
 #: Default camera: 0.19 m above the board, 0.09 m towards -y, looking at the board centre.
 DEFAULT_T_WORLD_CAMERA = look_at(np.array([0.0, -0.09, 0.19]), np.zeros(3))
+DEFAULT_T_WORLD_CAMERA.flags.writeable = False  # a shared default: callers copy it
 
 
 class SyntheticCamera:
@@ -144,7 +149,7 @@ class SyntheticCamera:
         R, t = self.T_world_camera[:3, :3], self.T_world_camera[:3, 3]
         dirs = self._rays_cam.reshape(-1, 3) @ R.T
         rays = np.hstack([np.broadcast_to(t, dirs.shape), dirs]).astype(np.float32)
-        ans = self._rc.cast_rays(o3d.core.Tensor(rays))
+        ans = self._rc.cast_rays(o3d.core.Tensor(rays, dtype=o3d.core.float32, device=o3d.core.Device("CPU:0")))
         depth = ans["t_hit"].numpy().astype(np.float64)  # unit-z rays: t is the depth
         hit = np.isfinite(depth)
         ids = ans["geometry_ids"].numpy()
@@ -180,7 +185,7 @@ class SyntheticCamera:
         return pts @ self.T_world_camera[:3, :3].T + self.T_world_camera[:3, 3], cols
 
 
-def _meshes(scene: SyntheticScene):
+def _meshes(scene: SyntheticScene) -> Iterator[tuple[o3d.geometry.TriangleMesh, tuple[float, float, float]]]:
     if scene.board:
         bx, by = BOARD_SIZE
         box = o3d.geometry.TriangleMesh.create_box(bx, by, 0.01)
@@ -210,8 +215,8 @@ def random_tool_poses(
     rng: np.random.Generator,
     count: int,
     *,
-    centre=(0.0, 0.0, 0.05),
-    extent=(0.05, 0.04, 0.02),
+    centre: tuple[float, float, float] = (0.0, 0.0, 0.05),
+    extent: tuple[float, float, float] = (0.05, 0.04, 0.02),
     max_tilt_deg: float = 30.0,
 ) -> list[np.ndarray]:
     """``count`` tool poses ``T_world_tool`` (4, 4) above the board: tool z pointing down,

@@ -10,17 +10,22 @@ rises and is parked again. Its pose is set every physics step.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from autosurg.world.scenario import (
-    _MIN_RING_PEG_CLEARANCE,
-    _MIN_RING_SPACING,
+from autosurg.world.scene import (
     BOARD_SIZE,
+    MIN_RING_PEG_CLEARANCE,
+    MIN_RING_SPACING,
     RING_MAJOR_RADIUS,
     RING_TUBE_RADIUS,
 )
 
 from .model import PUSHER_PARK, PUSHER_RADIUS
+
+if TYPE_CHECKING:
+    import mujoco
 
 #: Gap between the rod and the tube before the push (m), push speed (m/s), rod height
 #: above the board while pushing (centre, m), approach height (m) and vertical speed (m/s).
@@ -34,7 +39,7 @@ VERTICAL_SPEED = 0.3
 class Pusher:
     """The pusher rod of a MuJoCo model (``mocap_pos`` row ``mocap_id``)."""
 
-    def __init__(self, data, mocap_id: int) -> None:
+    def __init__(self, data: mujoco.MjData, mocap_id: int) -> None:
         self.data, self.mocap_id = data, mocap_id
         self._path: list[tuple[float, np.ndarray]] = []
 
@@ -103,9 +108,9 @@ def clear_push_direction(
         if abs(xy[0]) > hx or abs(xy[1]) > hy:
             continue
         centres = c[None] + (distance * path)[:, None] * u[None]
-        if any(np.min(np.linalg.norm(centres - np.asarray(p), axis=1)) < _MIN_RING_PEG_CLEARANCE for p in pegs):
+        if any(np.min(np.linalg.norm(centres - np.asarray(p), axis=1)) < MIN_RING_PEG_CLEARANCE for p in pegs):
             continue
-        if any(np.min(np.linalg.norm(centres - o, axis=1)) < _MIN_RING_SPACING for o in others):
+        if any(np.min(np.linalg.norm(centres - o, axis=1)) < MIN_RING_SPACING for o in others):
             continue
         rod = Pusher.start_point(c, u)
         if any(np.linalg.norm(rod - o) < RING_MAJOR_RADIUS + 2 * RING_TUBE_RADIUS + 0.004 for o in others):

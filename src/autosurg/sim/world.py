@@ -28,11 +28,13 @@ The arms and the camera are reached through :mod:`autosurg.interfaces` (:class:`
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 import mujoco
 import numpy as np
 
 from autosurg.world import ARMS, RING_COLOURS, Scenario
-from autosurg.world.scenario import PEG_HEIGHT, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
+from autosurg.world.scene import PEG_HEIGHT, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
 
 from .errors import STREAM_READINGS, draw_errors
 from .faults import APPROACH_DISTANCE, Fault, FaultInjector
@@ -53,10 +55,14 @@ from .readings import ArmReadings
 from .realism import RealismProfile, load_realism
 from .truth import GroundTruth
 
+if TYPE_CHECKING:
+    from .camera import DepthNoise, SimCamera
+
 #: Grasp tolerances that follow from the jaw geometry (:func:`autosurg.sim.instrument.grasp_tolerances`).
 GRASP_TOLERANCES = grasp_tolerances()
 #: Joint speed limits of the set-points: rad/s for revolute joints, m/s for the insertion.
-JOINT_SPEED = np.array([2.0, 2.0, 0.1, 4.0, 4.0, 4.0])
+JOINT_SPEED: np.ndarray = np.array([2.0, 2.0, 0.1, 4.0, 4.0, 4.0])
+JOINT_SPEED.flags.writeable = False
 JAW_SPEED = 4.0  # rad/s
 
 
@@ -166,6 +172,7 @@ class SimWorld(GroundTruth):
         self._link6 = {a: m.body(f"{a}_link6").id for a in ARMS}
         self._tip_site = {a: m.site(f"{a}_tip").id for a in ARMS}
         self._peg_xy = {p: np.array(xy) for p, xy in scenario.pegs.items()}
+        self._geom_ids: dict[str, int] = {}  # geom name -> id, filled as GroundTruth asks
         self.arms_state: dict[str, _ArmState] = {}
         self._reset()
         from .arm import SimArm  # local: arm imports this module's constants
@@ -385,17 +392,17 @@ class SimWorld(GroundTruth):
         plus this control step's reading noise."""
         return self._jaw_physical(arm) + self.arms_state[arm].jaw_noise
 
-    def realism_report(self) -> dict:
+    def realism_report(self) -> dict[str, Any]:
         """The error model's profile and the values drawn for this episode, as plain data
         for the episode log and the report (ground truth: never for the supervisor)."""
         return self.errors.report()
 
-    def camera(self, **kwargs) -> SimCamera:  # noqa: F821
-        """A :class:`autosurg.sim.camera.SimCamera` on this world (kwargs: noise, seed, backend)."""
+    def camera(self, noise: DepthNoise | None = None, seed: int | None = None, backend: str = "auto") -> SimCamera:
+        """A :class:`autosurg.sim.camera.SimCamera` on this world (``seed`` defaults to the
+        world's; ``noise`` and ``backend``: see the camera)."""
         from .camera import SimCamera
 
-        kwargs.setdefault("seed", self.seed)
-        return SimCamera(self, **kwargs)
+        return SimCamera(self, noise, self.seed if seed is None else seed, backend)
 
 
 def _matrix_quat(R: np.ndarray) -> np.ndarray:
