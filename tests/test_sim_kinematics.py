@@ -60,6 +60,29 @@ def test_ik_warm_start_tracks_small_steps():
     assert pose_error(T, forward_kinematics(q2))[0] < 1e-6
 
 
+def test_any_solution_reaches_exactly_the_poses_the_full_search_reaches():
+    # random tool-tip poses around the workspace, reachable or not: the first converged seed
+    # (reachability checks) answers as the search over every seed does, and its joints reach
+    # the pose by forward kinematics
+    rng = np.random.default_rng(11)
+    reached = refused = 0
+    for _ in range(30):
+        q = rng.uniform(JOINT_LIMITS[:, 0] * 1.3, JOINT_LIMITS[:, 1] * 1.3)  # some beyond the limits
+        q[2] = rng.uniform(0.02, 0.30)
+        T = forward_kinematics(q)
+        try:
+            inverse_kinematics(T)
+        except IKError:
+            with pytest.raises(IKError):
+                inverse_kinematics(T, any_solution=True)
+            refused += 1
+            continue
+        q_any = inverse_kinematics(T, any_solution=True)
+        assert within_limits(q_any) and pose_error(T, forward_kinematics(q_any))[0] < 1e-5
+        reached += 1
+    assert reached and refused  # both outcomes drawn
+
+
 def test_out_of_reach_poses_are_refused():
     far = np.eye(4)
     far[:3, 3] = [0.0, 0.0, -0.40]  # beyond the insertion range

@@ -222,6 +222,7 @@ def inverse_kinematics(
     q_seed: np.ndarray | None = None,
     pos_tol: float = 1e-6,
     rot_tol: float = 1e-5,
+    any_solution: bool = False,
 ) -> np.ndarray:
     """Joints reaching a tool-tip pose within the joint limits.
 
@@ -234,6 +235,8 @@ def inverse_kinematics(
     T_rcm_tip : array, shape (4, 4), target tool tip in the RCM frame
     q_seed : array, shape (6,), optional warm start
     pos_tol, rot_tol : accepted residual (m, rad)
+    any_solution : return the first converged solution (a reachability check: which branch
+        does not matter, and the other seeds need not be tried)
 
     Returns
     -------
@@ -261,8 +264,8 @@ def inverse_kinematics(
     for k, seed in enumerate(seeds):
         q, dp, dr = _solve_from(T_target, seed)
         if dp <= pos_tol and dr <= rot_tol:
-            if k == 0 and q_seed is not None:
-                return q  # tracking: the warm start converged, stay on its branch
+            if any_solution or (k == 0 and q_seed is not None):
+                return q  # tracking: the warm start converged, stay on its branch (or any will do)
             if best is None or np.linalg.norm(q - ref) < np.linalg.norm(best - ref):
                 best = q
         elif dp + _ROT_WEIGHT * dr < best_err[0] + _ROT_WEIGHT * best_err[1]:
@@ -316,11 +319,14 @@ class PSMKinematics:
         """Tool-tip pose in the world frame."""
         return Pose.from_matrix(self.forward(q))
 
-    def inverse(self, T_world_tip: np.ndarray, q_seed: np.ndarray | None = None) -> np.ndarray:
-        """Joints reaching ``T_world_tip``, shape (4, 4); raises :class:`IKError` naming the arm."""
+    def inverse(
+        self, T_world_tip: np.ndarray, q_seed: np.ndarray | None = None, any_solution: bool = False
+    ) -> np.ndarray:
+        """Joints reaching ``T_world_tip``, shape (4, 4); raises :class:`IKError` naming the arm
+        (``any_solution``: see :func:`inverse_kinematics`)."""
         T_rcm_tip = np.linalg.inv(self.T_world_rcm) @ np.asarray(T_world_tip, dtype=float)
         try:
-            return inverse_kinematics(T_rcm_tip, q_seed)
+            return inverse_kinematics(T_rcm_tip, q_seed, any_solution=any_solution)
         except IKError as exc:
             p = np.asarray(T_world_tip)[:3, 3]
             raise IKError(
@@ -335,7 +341,7 @@ class PSMKinematics:
     def reachable(self, T_world_tip: np.ndarray) -> bool:
         """True when :meth:`inverse` finds a solution."""
         try:
-            self.inverse(T_world_tip)
+            self.inverse(T_world_tip, any_solution=True)
         except IKError:
             return False
         return True

@@ -161,7 +161,7 @@ def realisability_problems(scenario: Scenario, layout: SceneLayout | None = None
 
     def check(arm: str, what: str, T: np.ndarray) -> None:
         try:
-            kin[arm].inverse(T)
+            kin[arm].inverse(T, any_solution=True)
         except IKError as exc:
             problems.append(f"{what}: {exc}")
 
