@@ -10,16 +10,22 @@ THREE   := src/autosurg/console/static/vendor/VERSION
 export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 
-.PHONY: demo test setup sysdeps ros clean
+.PHONY: demo test lint setup sysdeps ros clean
 
 demo: setup
 	$(BIN)/autosurg plan a && $(BIN)/autosurg run a --out out/demo
 
 # The ROS episode tests run a real-time sim node and control loop as separate processes: they
 # run after the rest, alone, so the other tests' load does not make their readings late.
-test: setup
+test: lint
 	$(BIN)/python -m pytest -q -n 2 --ignore=tests/test_ros_episode.py
 	$(BIN)/python -m pytest -q tests/test_ros_episode.py
+
+# Lint, format and types (configured in pyproject.toml); make test runs them first, and stops on a finding.
+lint: setup
+	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff format --check src tests benchmarks
+	$(BIN)/mypy
 
 setup: sysdeps $(STAMP) ros $(THREE)
 
