@@ -263,12 +263,18 @@ def state_errors(s: State) -> Iterator[str]:
         yield f"both arms at {s.loc[0][0]} {s.loc[0][1]}"
 
 
+#: Index of each arm in the per-arm tuples of :class:`State`.
+_ARM_INDEX = {name: i for i, name in enumerate(ARMS)}
+
+
 def apply(s: State, step: tuple) -> State:
-    """The state after ``step`` (effects computed from ``s``; no checks)."""
+    """The state after ``step`` (effects computed from ``s``; no checks). The search calls
+    this for every edge it explores: the ring sets are shared with ``s`` unless an action of
+    the step changes them."""
     loc, hand, closed = list(s.loc), list(s.hand), list(s.closed)
-    on, moved = set(s.on), set(s.moved)
+    on, moved = s.on, s.moved
     for kind, arm_name, obj in step:
-        arm = ARMS.index(arm_name)
+        arm = _ARM_INDEX[arm_name]
         held = s.hand[arm]
         if kind == "move_ring":
             loc[arm] = ("ring", obj)
@@ -279,19 +285,20 @@ def apply(s: State, step: tuple) -> State:
             loc[1 - arm] = ("ring", held)
         elif kind == "grasp":
             hand[arm], closed[arm] = obj, True
-            moved.add(obj)
+            if obj not in moved:
+                moved = moved | {obj}
         elif kind == "extract":
-            on = {(r, p) for r, p in on if r != obj}
+            on = frozenset((r, p) for r, p in on if r != obj)
         elif kind == "release":
             hand[arm], closed[arm] = None, False
             if held is not None and s.peg_of(held) is None and s.hand[1 - arm] != held:
                 where = s.loc[arm]
                 if where is not None and where[0] == "peg":
-                    on.add((held, where[1]))
+                    on = on | {(held, where[1])}
     # an arm carrying its ring away leaves the other arm, waiting at that ring, at no place
     movers = {a[1] for a in step if a[0] in MOVES}
     for kind, arm_name, _ in step:
-        arm = ARMS.index(arm_name)
+        arm = _ARM_INDEX[arm_name]
         held, other = s.hand[arm], 1 - arm
         if (
             kind in ("move_ring", "move_peg")
@@ -300,7 +307,7 @@ def apply(s: State, step: tuple) -> State:
             and ARMS[other] not in movers
         ):
             loc[other] = None
-    return State(tuple(loc), tuple(hand), tuple(closed), frozenset(on), frozenset(moved))
+    return State(tuple(loc), tuple(hand), tuple(closed), on, moved)
 
 
 # ---------------------------------------------------------------------- spelling
