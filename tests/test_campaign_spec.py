@@ -338,6 +338,26 @@ def test_bad_campaign_arguments_exit_2(args, words, tmp_path):
     assert res.exit_code == 2 and words in res.output and "Traceback" not in res.output, res.output
 
 
+def test_bad_yaml_in_a_spec_and_in_an_episode_plan_names_a_line_of_the_file_and_the_reason(tmp_path):
+    # both files end inside an open flow list: PyYAML marks the end of input one line past the
+    # last; the sentence names the file's own last line and what the parser expected, as a
+    # scenario's does (world.yaml_errors)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("episodes: [1,\n")
+    with pytest.raises(InputError) as err:
+        load_spec(str(bad))
+    assert str(err.value) == (
+        f"campaign spec {bad}: is not valid YAML at line 1 (expected the node content, but found "
+        "'<stream end>', while parsing a flow node from line 1)."
+    )
+    with pytest.raises(InputError) as err:
+        EpisodePlan.from_yaml("index: 0\nfaults: [\n", "ep.yaml")
+    assert str(err.value).startswith("ep.yaml: is not valid YAML at line 2 (expected the node content")
+    with pytest.raises(InputError) as err:
+        parse_scenario("rings: [\n", source="sc.yaml")
+    assert str(err.value).startswith("sc.yaml: is not valid YAML at line 1 (expected the node content")
+
+
 def test_bad_yaml_and_a_resume_of_another_campaign_exit_2(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("episodes: [1,\n")

@@ -29,6 +29,7 @@ import numpy as np
 import yaml
 
 from autosurg.world import InputError
+from autosurg.world.yaml_errors import invalid_yaml
 
 from .faultmix import FaultMix, episode_seeds, sim_budget_s
 from .spec import CampaignSpec
@@ -108,8 +109,8 @@ class EpisodePlan:
         """
         try:
             data = yaml.safe_load(text)
-        except yaml.YAMLError:
-            raise InputError(f"{source}: is not valid YAML.") from None
+        except yaml.YAMLError as exc:
+            raise InputError(invalid_yaml(source, exc, text)) from None
         if not isinstance(data, dict):
             raise InputError(f"{source}: expected a mapping of episode fields.")
         missing = [k for k in _PLAN_FIELDS if k not in data]

@@ -39,6 +39,7 @@ from typing import Any
 import yaml
 
 from autosurg.world import InputError
+from autosurg.world.yaml_errors import invalid_yaml
 
 from .faultmix import FaultMix
 from .generator import PATTERNS, GeneratorSpec
@@ -366,12 +367,8 @@ def load_spec(name_or_path: str | Path) -> CampaignSpec:
         source, base = f"campaign spec {path}", path.resolve().parent
     try:
         data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise SpecError(f"{source}: is not valid YAML{where}.") from None
-    except (RecursionError, ValueError):
-        raise SpecError(f"{source}: is not valid YAML.") from None
+    except (yaml.YAMLError, RecursionError, ValueError) as exc:
+        raise SpecError(invalid_yaml(source, exc, text)) from None
     return parse_spec(data, source, base)
 
 

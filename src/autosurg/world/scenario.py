@@ -142,7 +142,9 @@ def parse_scenario(text: str, source: str = "<string>", default_name: str = "sce
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise ScenarioError(f"{source}: is not valid YAML{_yaml_problem(exc, text)}.") from None
+        from .yaml_errors import invalid_yaml
+
+        raise ScenarioError(invalid_yaml(source, exc, text)) from None
     return _Validator(source).scenario(data, default_name)
 
 
@@ -331,27 +333,6 @@ class _Validator:
         if not isinstance(optimize, bool):
             raise self.fail("planning.optimize", f"must be true or false, got {optimize!r}")
         return mode, optimize
-
-
-def _yaml_problem(exc: yaml.YAMLError, text: str) -> str:
-    """Where and what the YAML parser objects to, with lines clamped to the file's own.
-
-    PyYAML marks an error found at the end of the input one line past the last one (after the
-    final newline); a reader of a three-line file must not be sent to line 4.
-    """
-    last = max(1, len(text.splitlines()))
-    mark = getattr(exc, "problem_mark", None)
-    if mark is None:
-        return ""
-    out = f" at line {min(mark.line + 1, last)}"
-    problem = getattr(exc, "problem", None)
-    context, context_mark = getattr(exc, "context", None), getattr(exc, "context_mark", None)
-    if problem:
-        out += f" ({problem}"
-        if context and context_mark is not None:
-            out += f", {context} from line {min(context_mark.line + 1, last)}"
-        out += ")"
-    return out
 
 
 def _dist(a: tuple[float, ...], b: tuple[float, ...]) -> float:
