@@ -13,12 +13,14 @@ from collections.abc import Callable
 from typing import Any
 
 from .messages import message_class
+from .transport import Ros1Messages
 
 _NODE: Ros1Transport | None = None
 
 
-class Ros1Transport:
-    """ROS 1 topics through rospy (see :class:`~.transport.Transport`)."""
+class Ros1Transport(Ros1Messages):
+    """ROS 1 topics through rospy (see :class:`~.transport.Transport`); the messages, stamps
+    and camera matrices as :class:`~.transport.Ros1Messages` makes them."""
 
     def __init__(self, node_name: str, anonymous: bool = True) -> None:
         import rospy
@@ -43,23 +45,9 @@ class Ros1Transport:
         self._subs.append(sub)
         return sub
 
-    def message(self, msg_type: str) -> type:
-        return message_class(msg_type)
-
     def stamp(self, t: float) -> Any:
+        # rospy's Time (a genpy.Time) as rospy's own messages carry it
         return self._rospy.Time.from_sec(t)
-
-    def seconds(self, stamp: Any) -> float:
-        return stamp.to_sec()
-
-    def camera_matrix(self, info: Any) -> list[float]:
-        return list(info.K)
-
-    def set_camera_matrix(self, info: Any, K: list[float]) -> None:
-        info.K = list(K)
-
-    def now(self) -> float:
-        return time.time()
 
     def wait_for_subscribers(self, timeout: float) -> None:
         """Wait until each publisher has a subscriber or ``timeout`` s (for the first goals)."""

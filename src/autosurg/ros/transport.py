@@ -77,7 +77,35 @@ ROS2_MAPPING = {
 }
 
 
-class Loopback:
+class Ros1Messages:
+    """The message side of a :class:`Transport` on ROS 1's message classes (:mod:`.messages`,
+    ``genpy`` stamps, ``CameraInfo.K``), shared by :class:`Loopback` and
+    :class:`~.ros1.Ros1Transport`."""
+
+    def message(self, msg_type: str) -> type:
+        from .messages import message_class
+
+        return message_class(msg_type)
+
+    def stamp(self, t: float) -> Any:
+        import genpy
+
+        return genpy.Time.from_sec(t)
+
+    def seconds(self, stamp: Any) -> float:
+        return stamp.to_sec()
+
+    def camera_matrix(self, info: Any) -> list[float]:
+        return list(info.K)
+
+    def set_camera_matrix(self, info: Any, K: list[float]) -> None:
+        info.K = list(K)
+
+    def now(self) -> float:
+        return time.time()
+
+
+class Loopback(Ros1Messages):
     """An in-memory :class:`Transport` (no master, no sockets): a publish calls every
     subscriber of the topic at once, in the publisher's thread. Uses the ROS 1 message
     classes (:mod:`.messages`), so it needs Debian's ROS 1 Python packages too."""
@@ -109,31 +137,9 @@ class Loopback:
             callback(last)
         return callback
 
-    def message(self, msg_type: str) -> type:
-        from .messages import message_class
-
-        return message_class(msg_type)
-
-    def stamp(self, t: float) -> Any:
-        import genpy
-
-        return genpy.Time.from_sec(t)
-
-    def seconds(self, stamp: Any) -> float:
-        return stamp.to_sec()
-
-    def camera_matrix(self, info: Any) -> list[float]:
-        return list(info.K)
-
-    def set_camera_matrix(self, info: Any, K: list[float]) -> None:
-        info.K = list(K)
-
-    def now(self) -> float:
-        return time.time()
-
     def shutdown(self) -> None:
         with self._lock:
             self._subs.clear()
 
 
-__all__ = ["Loopback", "ROS2_MAPPING", "Transport"]
+__all__ = ["Loopback", "ROS2_MAPPING", "Ros1Messages", "Transport"]
