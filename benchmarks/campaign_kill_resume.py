@@ -19,38 +19,11 @@ import argparse
 import json
 import os
 import random
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
-
-def _children(pid: int) -> set[int]:
-    out, todo = set(), [pid]
-    while todo:
-        p = todo.pop()
-        try:
-            kids = Path(f"/proc/{p}/task/{p}/children").read_text().split()
-        except OSError:
-            continue
-        out |= set(map(int, kids))
-        todo += list(map(int, kids))
-    return out
-
-
-def _alive(pid: int) -> bool:
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
-    except OSError:
-        return False
-
-
-def _lines(path: Path) -> list[bytes]:
-    if not path.is_file():
-        return []
-    data = path.read_bytes()
-    return data[: data.rfind(b"\n") + 1].split(b"\n")[:-1]
+from autosurg.campaign.kill import complete_lines, kill_campaign
 
 
 def main() -> int:
@@ -84,25 +57,11 @@ def main() -> int:
     rng = random.Random(a.seed)
     rounds, problems = [], []
     for k in range(a.kills):
-        before = _lines(results)
-        proc = subprocess.Popen(
-            cmd + (["--resume"] if k else []), env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
-        )
+        before = complete_lines(results)
         wait = rng.uniform(5.0, 90.0)
-        t0, kids = time.time(), set()
-        while time.time() - t0 < wait and proc.poll() is None:
-            kids |= _children(proc.pid)
-            time.sleep(0.1)
-        kids |= _children(proc.pid)
-        finished = proc.poll() is not None
-        if not finished:
-            proc.send_signal(signal.SIGKILL)
-        proc.wait()
-        t1 = time.time()
-        while time.time() - t1 < 10 and any(_alive(p) for p in kids):
-            time.sleep(0.2)
-        orphans = [p for p in kids if _alive(p)]
-        after = _lines(results)
+        kill = kill_campaign(cmd + (["--resume"] if k else []), env, until=lambda: False, timeout=wait)
+        finished, orphans = kill.finished, kill.orphans
+        after = complete_lines(results)
         idx = [json.loads(line)["index"] for line in after]
         if after[: len(before)] != before:
             problems.append(f"round {k}: a line recorded before the kill changed or vanished")
@@ -121,7 +80,7 @@ def main() -> int:
             }
         )
     res = subprocess.run(cmd + ["--resume"], env=env, capture_output=True, text=True)
-    final = [json.loads(line)["index"] for line in _lines(results)]
+    final = [json.loads(line)["index"] for line in complete_lines(results)]
     if sorted(final) != list(range(a.episodes)):
         problems.append(
             f"after the last resume the indices are {sorted(final)}, expected 0..{a.episodes - 1} once each"

@@ -23,6 +23,7 @@ import yaml
 from typer.testing import CliRunner
 
 from autosurg.campaign import ResultsStore, load_spec, plan_episode
+from autosurg.campaign.kill import complete_lines, kill_campaign
 from autosurg.cli import app
 
 SRC = Path(__file__).resolve().parents[1] / "src"
@@ -98,47 +99,21 @@ def test_replay_gives_the_same_episode(local_run):
     assert (d / "replay" / "report.html").is_file()
 
 
-def _children(pid: int) -> set[int]:
-    out, todo = set(), [pid]
-    while todo:
-        p = todo.pop()
-        try:
-            kids = Path(f"/proc/{p}/task/{p}/children").read_text().split()
-        except OSError:
-            continue
-        for k in map(int, kids):
-            out.add(k)
-            todo.append(k)
-    return out
-
-
 def test_a_campaign_killed_with_sigkill_resumes_without_losing_or_doubling(tmp_path):
     spec = _spec_file(
         tmp_path / "k.yaml", episodes=3, seed=2, reports="none", faults={"mix": "random", "per_episode": [0, 0]}
     )
     out = tmp_path / "out"
     cmd = [sys.executable, "-m", "autosurg.cli", "campaign", str(spec), "--out", str(out), "--workers", "2"]
-    proc = subprocess.Popen(cmd, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     results = out / "results.jsonl"
-    t0, kids = time.time(), set()
-    while time.time() - t0 < 400 and not (results.is_file() and results.read_bytes().count(b"\n") >= 1):
-        kids |= _children(proc.pid)
-        time.sleep(0.2)
-    assert proc.poll() is None, "the campaign ended before it could be killed"
-    kids |= _children(proc.pid)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
+    # killed once the first result is recorded (the second episode then runs or is about to)
+    kill = kill_campaign(cmd, _env(), until=lambda: len(complete_lines(results)) >= 1, timeout=400, poll=0.2)
+    assert not kill.finished, "the campaign ended before it could be killed"
     before = results.read_bytes()
     first = _records(out)
     assert 1 <= len(first) < 3
     # the workers notice their campaign is gone and end (no orphan keeps running an episode)
-    t1 = time.time()
-    while time.time() - t1 < 10 and any(
-        Path(f"/proc/{k}").exists() and "Z" not in Path(f"/proc/{k}/stat").read_text().split()[2] for k in kids
-    ):
-        time.sleep(0.2)
-    alive = [k for k in kids if Path(f"/proc/{k}").exists() and Path(f"/proc/{k}/stat").read_text().split()[2] != "Z"]
-    assert not alive, f"worker processes {alive} outlived the killed campaign"
+    assert kill.workers and not kill.orphans, f"worker processes {kill.orphans} outlived the killed campaign"
     # a fresh start into the same directory is refused; --resume continues
     res = CliRunner().invoke(app, ["campaign", str(spec), "--out", str(out)])
     assert res.exit_code == 2 and "--resume" in res.output
