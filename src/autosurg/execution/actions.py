@@ -348,18 +348,32 @@ class ActionBuilder:
 
         return ActionRun(act, [JawExecutor(sup.arms[arm_name], True, act.atom)], finish=finish)
 
+    def _write_correction(
+        self, kind: str, atom: str, attempt: GraspAttempt, measured: dict, changed: dict, message: str
+    ) -> None:
+        """The log's ``correction`` record of a grasp attempt: ``kind`` (online, retry), what was
+        measured, what changes, and the sentence for the reader."""
+        self.sup.log.write(
+            "correction",
+            self.sup.clock.time,
+            kind=kind,
+            atom=atom,
+            arm=attempt.arm,
+            ring=attempt.ring,
+            measured=measured,
+            changed=changed,
+            message=message,
+        )
+
     def _log_online(self, atom: str, attempt: GraspAttempt) -> None:
         """The online correction of an approach that ended (when the camera saw the tool)."""
         seen = attempt.seen
         if seen is None:
             return
-        self.sup.log.write(
-            "correction",
-            self.sup.clock.time,
-            kind="online",
-            atom=atom,
-            arm=attempt.arm,
-            ring=attempt.ring,
+        self._write_correction(
+            "online",
+            atom,
+            attempt,
             measured={**seen.to_json(), "frames": attempt.frames},
             changed={
                 "goal_shift_mm": [round(-float(v) * 1000, 2) for v in attempt.applied_offset],
@@ -525,13 +539,10 @@ class ActionBuilder:
             "command_difference_mm": round(difference * 1000, 2),
             "min_command_difference_mm": MIN_COMMAND_CHANGE * 1000,
         }
-        self.sup.log.write(
-            "correction",
-            self.sup.clock.time,
-            kind="retry",
-            atom=atom,
-            arm=attempt.arm,
-            ring=attempt.ring,
+        self._write_correction(
+            "retry",
+            atom,
+            attempt,
             measured=measured,
             changed=changed,
             message=f"retry {len(earlier) + 1} of the {attempt.ring} ring: grasp at "

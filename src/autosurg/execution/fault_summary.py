@@ -11,6 +11,7 @@ it", not "caused by it".
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 
 
 @dataclass(frozen=True)
@@ -60,8 +61,9 @@ def fault_fates(
     used: set[int] = set()
     out = []
     for r in fault_log:
+        fate = partial(FaultFate, r["time"], r["kind"], r["detail"])
         if not r["fired"]:
-            out.append(FaultFate(r["time"], r["kind"], r["detail"], False, "", "not_fired"))
+            out.append(fate(False, "", "not_fired"))
             continue
         later = [t for t in fired_times if t > r["time"]]
         until = later[0] if later else float("inf")
@@ -71,10 +73,7 @@ def fault_fates(
             f = failures[failure]
             plan = next((rec["new_plan"] for rec in recoveries if rec["t"] >= f["time"]), None)
             out.append(
-                FaultFate(
-                    r["time"],
-                    r["kind"],
-                    r["detail"],
+                fate(
                     True,
                     f"{f['message']} (at {f['time']:.2f} s, in {f.get('action', '')})",
                     "replanned" if plan is not None else "ended_episode",
@@ -85,17 +84,12 @@ def fault_fates(
         corr = next((c for c in corrections if r["time"] <= c["t"] < until), None)
         if corr is not None:
             out.append(
-                FaultFate(
-                    r["time"],
-                    r["kind"],
-                    r["detail"],
-                    True,
-                    f"{corr.get('kind')} correction of {corr.get('arm')} at {corr['t']:.2f} s",
-                    "absorbed_online",
+                fate(
+                    True, f"{corr.get('kind')} correction of {corr.get('arm')} at {corr['t']:.2f} s", "absorbed_online"
                 )
             )
             continue
-        out.append(FaultFate(r["time"], r["kind"], r["detail"], True, "", "unnoticed"))
+        out.append(fate(True, "", "unnoticed"))
     return out
 
 

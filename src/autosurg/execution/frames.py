@@ -62,26 +62,18 @@ def annotate_frame(
         cv2.polylines(img, [pts], True, (0, 0, 0), 3, cv2.LINE_AA)
         cv2.polylines(img, [pts], True, outline, 1, cv2.LINE_AA)
         x, y = int(uv[:, 0].max()) + 4, int(uv[:, 1].min())
-        cv2.putText(
-            img,
-            f"{colour} (seen)",
-            (min(x, w - 90), max(y, 28)),
-            cv2.FONT_HERSHEY_SIMPLEX,
-            0.4,
-            (0, 0, 0),
-            3,
-            cv2.LINE_AA,
-        )
-        cv2.putText(
-            img,
-            f"{colour} (seen)",
-            (min(x, w - 90), max(y, 28)),
-            cv2.FONT_HERSHEY_SIMPLEX,
-            0.4,
-            outline,
-            1,
-            cv2.LINE_AA,
-        )
+        # a black halo under the colour, as the outline above, readable on any background
+        for text_rgb, thickness in (((0, 0, 0), 3), (outline, 1)):
+            cv2.putText(
+                img,
+                f"{colour} (seen)",
+                (min(x, w - 90), max(y, 28)),
+                cv2.FONT_HERSHEY_SIMPLEX,
+                0.4,
+                text_rgb,
+                thickness,
+                cv2.LINE_AA,
+            )
     cv2.rectangle(img, (0, 0), (w, 18), (20, 20, 20), -1)
     caption = f"t = {t:.2f} s: {label}"
     cv2.putText(
