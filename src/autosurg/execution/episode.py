@@ -8,13 +8,14 @@ watches each control cycle from outside to measure safety and to judge the resul
 
 from __future__ import annotations
 
+import inspect
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from collections.abc import Set as AbstractSet
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ParamSpec
 
 import numpy as np
 
@@ -29,6 +30,7 @@ from .supervisor import Outcome, Supervisor, SupervisorConfig
 if TYPE_CHECKING:
     from .sensing import Sensor
 
+_P = ParamSpec("_P")
 _LIBRARIES: dict[int, Any] = {}
 #: Margin (m) of the obstacle around a peg whose ring is to be grasped, a dynamic potential
 #: (it acts only on a motion heading towards the peg, so it does not pull the goal away): the
@@ -243,6 +245,12 @@ class EpisodeResult:
         return out
 
 
+def misplaced_ring(colour: str, peg: str | None, holders: Sequence[str]) -> str:
+    """Where a ring that is not done is, as a clause: held, on another peg, or off the pegs."""
+    where = f"held by {', '.join(holders)}" if holders else (f"on the {peg} peg" if peg else "off the pegs")
+    return f"the {colour} ring is {where}"
+
+
 def judge(world: Any) -> tuple[bool, str, dict]:
     """Ground truth: every ring in play (not hidden) on the peg of its colour, nobody holding it."""
     rings, wrong = {}, []
@@ -256,8 +264,7 @@ def judge(world: Any) -> tuple[bool, str, dict]:
             "centre_mm": [round(float(v) * 1000, 2) for v in world.ring_transform(c)[:3, 3]],
         }
         if peg != c or holders:
-            where = f"held by {', '.join(holders)}" if holders else (f"on the {peg} peg" if peg else "off the pegs")
-            wrong.append(f"the {c} ring is {where}")
+            wrong.append(misplaced_ring(c, peg, holders))
     if wrong:
         return False, "; ".join(wrong) + ".", rings
     return True, "every ring in play is on the peg of its colour and released.", rings
@@ -302,6 +309,139 @@ def check_out_dir(out: str | Path) -> Path:
             f"output directory {out} is not writable ({exc.strerror or exc.__class__.__name__})."
         ) from None
     return out
+
+
+def resolve_run(
+    scenario: str | Scenario,
+    mode: str | None,
+    optimize: bool | None,
+    config: SupervisorConfig | None,
+    out_dir: str | Path | None,
+) -> tuple[Scenario, str, bool, SupervisorConfig, Path | None]:
+    """What an episode runs, in the simulator or over ROS: the scenario (loaded from a name or
+    path), its planning mode and optimisation unless given, the supervisor's configuration with
+    them, and the output directory checked writable (:func:`check_out_dir`; None: no output).
+
+    Raises
+    ------
+    InputError
+        for a bad scenario or output directory (one sentence).
+    """
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    mode = mode or sc.mode
+    optimize = sc.optimize if optimize is None else bool(optimize)
+    cfg = config or SupervisorConfig()
+    cfg = SupervisorConfig(**{**cfg.__dict__, "mode": mode, "optimize": optimize})
+    out = check_out_dir(out_dir) if out_dir is not None else None
+    return sc, mode, optimize, cfg, out
+
+
+def log_episode_start(
+    log: EpisodeLog,
+    t: float,
+    sc: Scenario,
+    cfg: SupervisorConfig,
+    seed: int,
+    sensor: str,
+    faults: list,
+    library: Any,
+    control_dt: float,
+    realism: dict | None,
+    calibrate: bool,
+    gesture_source: str | None = None,
+    **extra: Any,
+) -> None:
+    """The log's ``episode`` record at simulated/wall time ``t``: what runs (scenario, planning,
+    seed, sensor, faults, the gestures' durations (s), the control period (s), the budgets, the
+    error model, the calibration at start) and ``extra`` fields of the transport."""
+    fields: dict[str, Any] = {
+        "scenario": sc.name,
+        "description": sc.description,
+        "mode": cfg.mode,
+        "optimize": cfg.optimize,
+        "seed": seed,
+        "sensor": sensor,
+        "faults": faults,
+        "gestures": {g: round(library[g].duration, 3) for g in library.names()},
+    }
+    if gesture_source is not None:
+        fields["gesture_source"] = gesture_source
+    fields |= {
+        "control_dt": control_dt,
+        "time_budget_s": cfg.time_budget,
+        "max_replans": cfg.max_replans,
+        "realism": realism,
+        "calibration_at_start": calibrate,
+    }
+    log.write("episode", t, **fields, **extra)
+
+
+def make_supervisor(
+    arms: dict[str, Any],
+    clock: Any,
+    sensor: Any,
+    library: Any,
+    sc: Scenario,
+    cfg: SupervisorConfig,
+    log: EpisodeLog,
+    kinematics: dict[str, Any],
+    monitor: Any,
+    timed: bool = True,
+    startup: Any = None,
+) -> Supervisor:
+    """The supervisor of an episode, the same in the simulator and over ROS: the task planner,
+    the pegs as the DMPs' obstacles, ``monitor`` watching every control cycle, and from each
+    arm's nominal ``kinematics`` its reach, its time laws (``timed``), the instrument's
+    clearance at a grasp and its shaft axis; ``startup`` is the calibration at start (or None)."""
+    from autosurg.reasoning import TaskPlanner
+
+    kin = kinematics
+    return Supervisor(
+        arms,
+        clock,
+        sensor,
+        TaskPlanner(timeout=cfg.plan_timeout),
+        library,
+        sc.arm_sides,
+        cfg,
+        log,
+        reach={a: kin[a].reachable for a in ARMS},
+        layout_pegs=sc.pegs,
+        obstacles=peg_obstacles,
+        observers=(monitor,),
+        timing={a: arm_timing(kin[a]) for a in ARMS} if timed else None,
+        grasp_clear={a: instrument_clear(kin[a]) for a in ARMS},
+        shaft_axes={a: shaft_axis(kin[a]) for a in ARMS},
+        startup=startup,
+    )
+
+
+def finish_episode(
+    result: EpisodeResult, log: EpisodeLog, t: float, out: Path | None, report: bool, **extra: Any
+) -> EpisodeResult:
+    """Write the log's ``result`` record at time ``t`` (with ``extra`` fields), close the log,
+    keep its records in ``result`` and, with ``out`` and ``report``, write ``out/report.html``."""
+    log.write(
+        "result",
+        t,
+        success=result.success,
+        reason=result.reason,
+        supervisor_success=result.outcome.success,
+        stop=result.outcome.stop,
+        ground_truth_success=result.ground_truth_success,
+        ground_truth_reason=result.ground_truth_reason,
+        safety=result.safety,
+        final_rings=result.final_rings,
+        wall_s=round(result.wall_s, 3),
+        **extra,
+    )
+    log.close()
+    result.records = log.records
+    if out is not None and report:
+        from .report import write_report
+
+        result.report_path = write_report(result, out / "report.html")
+    return result
 
 
 @dataclass
@@ -364,28 +504,9 @@ class Episode:
             ground_truth_reason=truth_reason,
             log_path=self.log.path,
         )
-        self.log.write(
-            "result",
-            world.time,
-            success=ok,
-            reason=reason,
-            supervisor_success=outcome.success,
-            stop=outcome.stop,
-            ground_truth_success=truth_ok,
-            ground_truth_reason=truth_reason,
-            safety=result.safety,
-            final_rings=rings,
-            wall_s=round(result.wall_s, 3),
-        )
-        self.log.close()
-        result.records = self.log.records
         result.pegs = dict(sup.sa.pegs) if sup.sa is not None else {}
         result.fault_frames = self.fault_frames
-        if self.out is not None and self.report:
-            from .report import write_report
-
-            result.report_path = write_report(result, self.out / "report.html")
-        return result
+        return finish_episode(result, self.log, world.time, self.out, self.report)
 
 
 def prepare_episode(
@@ -406,16 +527,10 @@ def prepare_episode(
     gestures: Any = None,
 ) -> Episode:
     """Set up one simulated episode (see :func:`run_episode` for the parameters)."""
-    from autosurg.reasoning import TaskPlanner
     from autosurg.sim import SimClock, SimWorld
 
     wall0 = time.perf_counter()
-    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-    mode = mode or sc.mode
-    optimize = sc.optimize if optimize is None else bool(optimize)
-    cfg = config or SupervisorConfig()
-    cfg = SupervisorConfig(**{**cfg.__dict__, "mode": mode, "optimize": optimize})
-    out = check_out_dir(out_dir) if out_dir is not None else None
+    sc, mode, optimize, cfg, out = resolve_run(scenario, mode, optimize, config, out_dir)
     from autosurg.sim.realism import load_realism
 
     from .start_calibration import calibration_startup, needs_calibration
@@ -445,45 +560,35 @@ def prepare_episode(
         vision = Vision(seed=seed, viewpoint=camera.T_world_camera[:3, 3], expected_pegs=sc.pegs)
         sensor = CameraSensor(camera, vision)
     library = load_gestures(gestures) if gestures is not None else gesture_library(seed, out)
-    log.write(
-        "episode",
+    log_episode_start(
+        log,
         world.time,
-        scenario=sc.name,
-        description=sc.description,
-        mode=mode,
-        optimize=optimize,
-        seed=seed,
-        sensor=sensor.name,
-        faults=describe_faults(tuple(faults)),
-        gestures={g: round(library[g].duration, 3) for g in library.names()},
+        sc,
+        cfg,
+        seed,
+        sensor.name,
+        describe_faults(tuple(faults)),
+        library,
+        world.control_dt,
+        world.realism_report(),
+        calibrate,
         gesture_source=str(gestures)
         if isinstance(gestures, (str, Path))
         else ("given" if gestures is not None else f"learned, seed {seed}"),
-        control_dt=world.control_dt,
-        time_budget_s=cfg.time_budget,
-        max_replans=cfg.max_replans,
-        realism=world.realism_report(),
-        calibration_at_start=calibrate,
     )
     kin = {a: world.layout.kinematics(a) for a in ARMS}
-
     monitor = GroundTruthMonitor(world, log)
-    sup = Supervisor(
+    sup = make_supervisor(
         dict(world.arms),
         SimClock(world),
         sensor,
-        TaskPlanner(timeout=cfg.plan_timeout),
         library,
-        sc.arm_sides,
+        sc,
         cfg,
         log,
-        reach={a: kin[a].reachable for a in ARMS},
-        layout_pegs=sc.pegs,
-        obstacles=peg_obstacles,
-        observers=(monitor,),
-        timing={a: arm_timing(kin[a]) for a in ARMS} if timed else None,
-        grasp_clear={a: instrument_clear(kin[a]) for a in ARMS},
-        shaft_axes={a: shaft_axis(kin[a]) for a in ARMS},
+        kin,
+        monitor,
+        timed=timed,
         startup=calibration_startup(world, camera, seed, log) if calibrate else None,
     )
     episode = Episode(sc, mode, seed, tuple(faults), world, sensor, sup, monitor, log, out, report, wall0)
@@ -492,23 +597,26 @@ def prepare_episode(
     return episode
 
 
-def run_episode(
-    scenario: str | Scenario,
-    mode: str | None = None,
-    optimize: bool | None = None,
-    faults: tuple = (),
-    seed: int = 0,
-    out_dir: str | Path | None = None,
-    oracle: bool = False,
-    config: SupervisorConfig | None = None,
-    report: bool = True,
-    camera_backend: str = "auto",
-    layout: Any = None,
-    timed: bool = True,
-    realism: Any = None,
-    calibrate: bool | None = None,
-    gestures: Any = None,
-) -> EpisodeResult:
+def _prepare_then_run(
+    prepare: Callable[_P, Episode],
+) -> Callable[[Callable[[], EpisodeResult]], Callable[_P, EpisodeResult]]:
+    """Make the decorated stub (its name and docstring) a function that takes ``prepare``'s
+    parameters, prepares the episode and runs it: the parameters and their defaults are
+    written once, in :func:`prepare_episode`."""
+
+    def decorate(stub: Callable[[], EpisodeResult]) -> Callable[_P, EpisodeResult]:
+        def run(*args: _P.args, **kwargs: _P.kwargs) -> EpisodeResult:
+            return prepare(*args, **kwargs).run()
+
+        run.__name__, run.__qualname__, run.__doc__ = stub.__name__, stub.__qualname__, stub.__doc__
+        run.__signature__ = inspect.signature(prepare).replace(return_annotation="EpisodeResult")  # type: ignore[attr-defined]  # help() and IDEs read it
+        return run
+
+    return decorate
+
+
+@_prepare_then_run(prepare_episode)
+def run_episode() -> EpisodeResult:
     """Run one episode in simulation and judge it by the supervisor and the ground truth.
 
     Parameters
@@ -542,23 +650,7 @@ def run_episode(
     an unsuccessful result with its reason, and the log and report are written all the same;
     so is a calibration at start that fails or is rejected (failure kind ``calibration``).
     """
-    return prepare_episode(
-        scenario,
-        mode,
-        optimize,
-        faults,
-        seed,
-        out_dir,
-        oracle,
-        config,
-        report,
-        camera_backend,
-        layout,
-        timed,
-        realism,
-        calibrate,
-        gestures,
-    ).run()
+    raise NotImplementedError  # the stub's body never runs (see _prepare_then_run)
 
 
 __all__ = [
@@ -569,12 +661,17 @@ __all__ = [
     "TIGHT_PEG_MARGIN",
     "arm_timing",
     "check_out_dir",
+    "finish_episode",
     "gesture_library",
     "instrument_clear",
     "joint_map",
     "judge",
+    "log_episode_start",
+    "make_supervisor",
+    "misplaced_ring",
     "peg_obstacles",
     "prepare_episode",
+    "resolve_run",
     "run_episode",
     "shaft_axis",
     "verdict",

@@ -34,21 +34,21 @@ from typing import Any, ParamSpec, TypeVar
 
 import numpy as np
 
-from autosurg.world import ARMS, InputError, Scenario, load_scenario
+from autosurg.world import ARMS, InputError, Scenario
 
 from .episode import (
     EpisodeResult,
-    arm_timing,
-    check_out_dir,
+    finish_episode,
     gesture_library,
-    instrument_clear,
-    peg_obstacles,
-    shaft_axis,
+    log_episode_start,
+    make_supervisor,
+    misplaced_ring,
+    resolve_run,
     verdict,
 )
 from .errors import RunFailure
 from .log import EpisodeLog
-from .supervisor import Supervisor, SupervisorConfig
+from .supervisor import SupervisorConfig
 
 _P = ParamSpec("_P")
 _R = TypeVar("_R")
@@ -263,7 +263,6 @@ def run_ros_episode(
     (EpisodeResult, link timing :func:`link_timing`); robot-link failures (no readings, not
     enabled/homed, stale readings) end the episode unsuccessful with their reason.
     """
-    from autosurg.reasoning import TaskPlanner
     from autosurg.ros import (
         NAMESPACES,
         READING_PERIOD,
@@ -284,12 +283,7 @@ def run_ros_episode(
     # control thread computes (the default 5 ms switch interval, paid for every message of 8
     # topics a cycle, delayed readings past the 30 ms stale limit)
     sys.setswitchinterval(0.0005)
-    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-    mode = mode or sc.mode
-    optimize = sc.optimize if optimize is None else bool(optimize)
-    cfg = config or SupervisorConfig()
-    cfg = SupervisorConfig(**{**cfg.__dict__, "mode": mode, "optimize": optimize})
-    out = check_out_dir(out_dir) if out_dir is not None else None
+    sc, mode, optimize, cfg, out = resolve_run(scenario, mode, optimize, config, out_dir)
     if stale_cycles < 1:
         raise InputError(f"stale cycles must be at least 1, got {stale_cycles}.")
     layout = SceneLayout()  # nominal: what the robot believes
@@ -330,22 +324,18 @@ def run_ros_episode(
         if not sensor.wait_ready():
             startup_failure = RosError("no_perception", "the perception process did not start within 60 s.")
     library = gesture_library(seed, out)
-    log.write(
-        "episode",
+    log_episode_start(
+        log,
         clock.time,
-        scenario=sc.name,
-        description=sc.description,
-        mode=mode,
-        optimize=optimize,
-        seed=seed,
-        sensor="camera",
-        faults=[],
-        gestures={g: round(library[g].duration, 3) for g in library.names()},
-        control_dt=clock.dt,
-        time_budget_s=cfg.time_budget,
-        max_replans=cfg.max_replans,
-        realism=None,
-        calibration_at_start=calibrate,
+        sc,
+        cfg,
+        seed,
+        "camera",
+        [],
+        library,
+        clock.dt,
+        None,
+        calibrate,
         transport="ros1",
         stale_limit_s=watchdog.limit,
     )
@@ -364,22 +354,16 @@ def run_ros_episode(
             )
         else:
             assert sensor is not None  # made whenever the start-up went well (above)
-            sup = Supervisor(
+            sup = make_supervisor(
                 arms,
                 clock,
                 sensor,
-                TaskPlanner(timeout=cfg.plan_timeout),
                 library,
-                sc.arm_sides,
+                sc,
                 cfg,
                 log,
-                reach={a: kin[a].reachable for a in ARMS},
-                layout_pegs=sc.pegs,
-                obstacles=peg_obstacles,
-                observers=(monitor,),
-                timing={a: arm_timing(kin[a]) for a in ARMS},
-                grasp_clear={a: instrument_clear(kin[a]) for a in ARMS},
-                shaft_axes={a: shaft_axis(kin[a]) for a in ARMS},
+                kin,
+                monitor,
                 startup=calibration_startup(RemoteTargets(tr, layout), camera, seed, log) if calibrate else None,
             )
             watchdog.start()  # from the first goal on (nothing is commanded before)
@@ -396,16 +380,7 @@ def run_ros_episode(
     if gt is not None and gt.get("wall", 0) >= end_wall:
         truth_ok = bool(gt["task_done"])
         wrong = [
-            f"the {c} ring is "
-            + (
-                f"held by {', '.join(r['held_by'])}"
-                if r["held_by"]
-                else f"on the {r['peg']} peg"
-                if r["peg"]
-                else "off the pegs"
-            )
-            for c, r in gt["rings"].items()
-            if r["peg"] != c or r["held_by"]
+            misplaced_ring(c, r["peg"], r["held_by"]) for c, r in gt["rings"].items() if r["peg"] != c or r["held_by"]
         ]
         truth_reason = (
             "every ring in play is on the peg of its colour (simulator ground truth over ROS)."
@@ -435,27 +410,7 @@ def run_ros_episode(
         ground_truth_reason=truth_reason,
         log_path=log.path,
     )
-    log.write(
-        "result",
-        clock.time,
-        success=ok,
-        reason=reason,
-        supervisor_success=outcome.success,
-        stop=outcome.stop,
-        ground_truth_success=truth_ok,
-        ground_truth_reason=truth_reason,
-        safety=result.safety,
-        final_rings=rings,
-        wall_s=round(result.wall_s, 3),
-        link_timing=timing,
-    )
-    log.close()
-    result.records = log.records
-    if out is not None and report:
-        from .report import write_report
-
-        result.report_path = write_report(result, out / "report.html")
-    return result, timing
+    return finish_episode(result, log, clock.time, out, report, link_timing=timing), timing
 
 
 __all__ = ["LinkArm", "LinkMonitor", "link_timing", "run_ros_episode"]
