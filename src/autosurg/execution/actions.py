@@ -485,24 +485,15 @@ class ActionBuilder:
             if math.hypot(p[0] - xy[0], p[1] - xy[1]) < BESIDE_PEG and p[2] < PEG_HEIGHT
         }
         tight = beside | ({on} if on else set())
-        if tight and p[2] < PEG_HEIGHT:
-            ex: Executor = approach_beside_peg(
-                sup.arms[arm_name],
-                sup.dmps[arm_name]["move_ring"],
-                goal,
-                sup.obstacles_except(set(), tight=tight),
-                act.atom,
-                timing=sup.timing.get(arm_name),
-            )
-        else:
-            ex = MotionExecutor(
-                sup.arms[arm_name],
-                sup.dmps[arm_name]["move_ring"],
-                goal,
-                sup.obstacles_except(set(), tight=tight),
-                act.atom,
-                timing=sup.timing.get(arm_name),
-            )
+        make: Callable[..., Executor] = approach_beside_peg if tight and p[2] < PEG_HEIGHT else MotionExecutor
+        ex = make(
+            sup.arms[arm_name],
+            sup.dmps[arm_name]["move_ring"],
+            goal,
+            sup.obstacles_except(set(), tight=tight),
+            act.atom,
+            timing=sup.timing.get(arm_name),
+        )
         sup.log.write(
             "target",
             sup.clock.time,

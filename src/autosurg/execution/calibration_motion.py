@@ -21,7 +21,7 @@ interfaces only (:mod:`.calibration` drives it).
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -353,33 +353,54 @@ def settle(
     move(arms, goals, clock)
     for a, T in goals.items():
         arms[a].servo_pose(Pose.from_matrix(T))
-    readings: dict[str, list[np.ndarray]] = {a: [] for a in goals}
-    prev: dict[str, np.ndarray | None] = {a: None for a in goals}
-    done = {a: False for a in goals}
+
+    def at_goal(a: str, win: list[np.ndarray], prev: np.ndarray | None) -> tuple[bool, np.ndarray]:
+        T = goals[a]
+        pos = np.array([R[:3, 3] for R in win])
+        avg = pos.mean(axis=0)
+        rotvec = np.degrees(Rotation.from_matrix(np.array([T[:3, :3].T @ R[:3, :3] for R in win])).as_rotvec())
+        sem, sem_ang = _standard_error(pos), _standard_error(rotvec)
+        still = prev is not None and np.linalg.norm(avg - prev) < max(SETTLE_STILL, 3 * sem)
+        done = bool(
+            np.linalg.norm(avg - T[:3, 3]) < max(SETTLE_POSITION, 3 * sem)
+            and float(np.linalg.norm(rotvec.mean(axis=0))) < max(SETTLE_ANGLE_DEG, 3 * sem_ang)
+            and still
+        )
+        return done, avg
+
+    done, _, _ = _wait_settled(list(goals), clock, budget, lambda a: arms[a].measured_pose().as_matrix(), at_goal)
+    return done
+
+
+def _wait_settled(
+    names: list[str],
+    clock: Any,
+    budget: float,
+    read: Callable[[str], np.ndarray],
+    at_goal: Callable[[str, list[np.ndarray], np.ndarray | None], tuple[bool, np.ndarray]],
+) -> tuple[dict[str, bool], dict[str, np.ndarray | None], dict[str, list[np.ndarray]]]:
+    """Let control cycles pass, four at a time with a ``read(arm)`` of each arm every cycle,
+    until ``at_goal(arm, last SETTLE_WINDOW readings, the previous window's average or None)``
+    says every arm settled, at most ``budget`` s; ``at_goal`` returns (settled, this window's
+    average). Returns (arm -> settled, arm -> its last window's average (None: no full window
+    yet), arm -> its last readings)."""
+    readings: dict[str, list[np.ndarray]] = {a: [] for a in names}
+    prev: dict[str, np.ndarray | None] = {a: None for a in names}
+    done = {a: False for a in names}
     t_end = clock.time + budget
     while clock.time < t_end and not all(done.values()):
         for _ in range(4):
             clock.step()
-            for a in goals:
-                readings[a].append(arms[a].measured_pose().as_matrix())
-        for a, T in goals.items():
+            for a in names:
+                readings[a].append(read(a))
+        for a in names:
             if done[a]:
                 continue
             win = readings[a] = readings[a][-SETTLE_WINDOW:]
             if len(win) < SETTLE_WINDOW:
                 continue
-            pos = np.array([R[:3, 3] for R in win])
-            avg = pos.mean(axis=0)
-            rotvec = np.degrees(Rotation.from_matrix(np.array([T[:3, :3].T @ R[:3, :3] for R in win])).as_rotvec())
-            sem, sem_ang = _standard_error(pos), _standard_error(rotvec)
-            still = prev[a] is not None and np.linalg.norm(avg - prev[a]) < max(SETTLE_STILL, 3 * sem)
-            prev[a] = avg
-            done[a] = bool(
-                np.linalg.norm(avg - T[:3, 3]) < max(SETTLE_POSITION, 3 * sem)
-                and float(np.linalg.norm(rotvec.mean(axis=0))) < max(SETTLE_ANGLE_DEG, 3 * sem_ang)
-                and still
-            )
-    return done
+            done[a], prev[a] = at_goal(a, win, prev[a])
+    return done, prev, readings
 
 
 def approach(
@@ -409,29 +430,17 @@ def settle_joints(
     :data:`SETTLE_WINDOW` cycles, are within :data:`SETTLE_JOINTS` (or three standard errors)
     of ``goals[arm]`` (6,) and still, at most ``budget`` s. Returns (arm -> settled, arm ->
     the last window's average (6,): a still arm's readings with the noise averaged down)."""
-    readings: dict[str, list[np.ndarray]] = {a: [] for a in goals}
-    prev: dict[str, np.ndarray | None] = {a: None for a in goals}
-    avg_of: dict[str, np.ndarray] = {}
-    done = {a: False for a in goals}
-    t_end = clock.time + budget
-    while clock.time < t_end and not all(done.values()):
-        for _ in range(4):
-            clock.step()
-            for a in goals:
-                readings[a].append(np.asarray(arms[a].measured_joints(), float))
-        for a, q in goals.items():
-            if done[a]:
-                continue
-            win = readings[a] = readings[a][-SETTLE_WINDOW:]
-            if len(win) < SETTLE_WINDOW:
-                continue
-            avg = avg_of[a] = np.mean(win, axis=0)
-            tol = np.maximum(SETTLE_JOINTS, 3 * np.std(np.diff(win, axis=0), axis=0) / np.sqrt(2.0 * len(win)))
-            done[a] = bool(
-                prev[a] is not None and np.all(np.abs(avg - q) < tol) and np.all(np.abs(avg - prev[a]) < tol)
-            )
-            prev[a] = avg
-    return done, {a: avg_of[a] if a in avg_of else np.mean(readings[a], axis=0) for a in goals}
+
+    def at_goal(a: str, win: list[np.ndarray], prev: np.ndarray | None) -> tuple[bool, np.ndarray]:
+        avg = np.mean(win, axis=0)
+        tol = np.maximum(SETTLE_JOINTS, 3 * np.std(np.diff(win, axis=0), axis=0) / np.sqrt(2.0 * len(win)))
+        done = bool(prev is not None and np.all(np.abs(avg - goals[a]) < tol) and np.all(np.abs(avg - prev) < tol))
+        return done, avg
+
+    done, avg_of, readings = _wait_settled(
+        list(goals), clock, budget, lambda a: np.asarray(arms[a].measured_joints(), float), at_goal
+    )
+    return done, {a: avg if (avg := avg_of[a]) is not None else np.mean(readings[a], axis=0) for a in goals}
 
 
 def average_joints(
