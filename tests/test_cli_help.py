@@ -27,7 +27,9 @@ def test_help_fits_80_columns_and_shows_no_value_for_flags(path):
     text = res.output
     assert all(len(line) <= 80 for line in text.splitlines()), max(text.splitlines(), key=len)
     assert "<bool>" not in text and "…" not in text  # a flag takes no value; nothing is cut off
-    assert "{scenario}" not in text
+    # the usage line names arguments as POSIX usage does: SCENARIO, [SCENARIO] when optional
+    usage = next(line for line in text.splitlines() if line.startswith("Usage:"))
+    assert "{" not in usage and "[[" not in usage, usage
 
 
 def test_every_subcommand_is_covered():

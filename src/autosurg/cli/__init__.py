@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import importlib
 
-import typer
+from ._common import App
 
-app = typer.Typer(
+app = App(
     name="autosurg",
     help="Autonomous peg-and-ring on a simulated dVRK: ASP planning, DMP motion, situation awareness.",
     no_args_is_help=True,

@@ -8,6 +8,7 @@ from collections.abc import Callable
 from typing import Any, TypeVar
 
 import typer
+from typer.core import TyperCommand
 
 from autosurg.world import InputError
 
@@ -33,3 +34,19 @@ def user_errors(fn: F) -> F:
             raise fail(str(exc)) from None
 
     return wrapper  # type: ignore[return-value]
+
+
+class PlainUsageCommand(TyperCommand):
+    """A command whose usage line names a required argument as POSIX usage does (``SCENARIO``),
+    not in typer's braces (``{SCENARIO}``, which reads as a set of choices)."""
+
+    def collect_usage_pieces(self, ctx: Any) -> list[str]:
+        return [p[1:-1] if p.startswith("{") and p.endswith("}") else p for p in super().collect_usage_pieces(ctx)]
+
+
+class App(typer.Typer):
+    """``typer.Typer`` whose commands are :class:`PlainUsageCommand` unless told otherwise."""
+
+    def command(self, *args: Any, **kwargs: Any) -> Any:
+        kwargs.setdefault("cls", PlainUsageCommand)
+        return super().command(*args, **kwargs)

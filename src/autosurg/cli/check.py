@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 import typer
 from rich.console import Console
 
-from ._common import EXIT_FAILED, fail, user_errors
+from ._common import EXIT_FAILED, App, fail, user_errors
 
 if TYPE_CHECKING:  # imported when the command runs
     from autosurg.reasoning.differential import Report
@@ -18,7 +18,7 @@ OPTIMIZE = ("both", "on", "off")
 
 
 def register(app: typer.Typer) -> None:
-    check = typer.Typer(help="Check a module against an independent reference.", no_args_is_help=True)
+    check = App(help="Check a module against an independent reference.", no_args_is_help=True)
     app.add_typer(check, name="check")
 
     @check.command("planner")

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Annotated
 import numpy as np
 import typer
 
-from ._common import fail, user_errors
+from ._common import App, fail, user_errors
 
 if TYPE_CHECKING:  # motion and matplotlib are imported when a command runs
     from matplotlib.figure import Figure
@@ -17,7 +17,7 @@ if TYPE_CHECKING:  # motion and matplotlib are imported when a command runs
 
 
 def register(app: typer.Typer) -> None:
-    demos_app = typer.Typer(help="Synthetic demonstrations of the peg-and-ring gestures.", no_args_is_help=True)
+    demos_app = App(help="Synthetic demonstrations of the peg-and-ring gestures.", no_args_is_help=True)
     app.add_typer(demos_app, name="demos")
 
     @demos_app.command("generate")

@@ -41,7 +41,7 @@ def register(app: typer.Typer) -> None:
     def run(
         scenario: str | None = typer.Argument(
             None,
-            metavar="[SCENARIO]",
+            metavar="SCENARIO",
             help="Built-in scenario name (a, a-transfer, b, c, complete) or a YAML file; not with --replay.",
         ),
         mode: str | None = typer.Option(
