@@ -3,10 +3,12 @@
 Covered here: the scenario file example (it loads and can be planned), the task planner
 snippet (its commented results are parsed from the README, not repeated here), the realism
 profile example, and the hand-eye and simulator snippets (each runs a calibration in MuJoCo,
-about 10 s of CPU; their results are checked against the simulator's ground truth). Left to
-other tests: the command-line block of "Running", whose commands run whole episodes
-(minutes), run by the paper-set and CLI tests; the DMP snippet, which is a pattern with
-placeholders (``other_pegs``, ``start_pose``), not a program.
+about 10 s of CPU; their results are checked against the simulator's ground truth), and every
+``autosurg`` command line of the README's code blocks, parsed by the CLI itself (every option
+and argument it shows is one the command accepts; synopsis lines with placeholders are left
+out). Left to other tests: what those commands do (whole episodes, minutes), run by the
+paper-set and CLI tests; the DMP snippet, which is a pattern with placeholders
+(``other_pegs``, ``start_pose``), not a program.
 """
 
 from __future__ import annotations
@@ -90,3 +92,49 @@ def test_the_simulator_snippet_runs_and_hands_over_the_estimated_camera():
     assert frame is not None and points.ndim == 2 and points.shape[1] == 3 and colours.shape == points.shape
     assert colours.min() >= 0.0 and colours.max() <= 1.0
     assert world.realism_report()["profile"] == "dvrk"
+
+
+def _readme_command_lines() -> list[str]:
+    """Every ``autosurg ...`` line of the README's code blocks (fenced or indented), with its
+    backslash continuations joined and its comment and trailing ``&`` dropped."""
+    lines, in_fence, out = README.splitlines(), False, []
+    i = 0
+    while i < len(lines):
+        line = lines[i]
+        if line.startswith("```"):
+            in_fence = not in_fence
+        elif in_fence or line.startswith("    "):
+            text = line.strip()
+            while text.endswith("\\") and i + 1 < len(lines):
+                i += 1
+                text = text[:-1] + " " + lines[i].strip()
+            if text.startswith("autosurg "):
+                out.append(text.split("  #")[0].split(" # ")[0].strip().removesuffix("&").strip())
+        i += 1
+    return out
+
+
+#: Synopsis lines (placeholders in capitals, optional parts in brackets) are usage, not commands.
+_SYNOPSIS = re.compile(r"\[|\b(SPEC|DIR|N|D|K|ADDRESS|FILE|SCENARIO)\b")
+
+
+def test_every_command_line_the_readme_shows_is_accepted_by_the_cli():
+    import typer
+
+    from autosurg.cli import app
+
+    commands = [c for c in _readme_command_lines() if not _SYNOPSIS.search(c)]
+    assert len(commands) >= 25, commands  # the blocks of Running, Perception, Simulator, Motion, ...
+    root = typer.main.get_command(app)
+    for line in commands:
+        rest = line.split()[1:]
+        try:
+            ctx = root.make_context("autosurg", list(rest))
+            cmd = root
+            while hasattr(cmd, "resolve_command"):  # a group: down to the command the line names
+                name, cmd, rest = cmd.resolve_command(ctx, rest)
+                assert name is not None and cmd is not None, line
+                ctx = cmd.make_context(name, list(rest), parent=ctx)  # parses the options: unknown ones raise
+        except Exception as exc:  # typer's own click raises a UsageError naming the option
+            raise AssertionError(f"README line {line!r}: {exc}") from None
+        assert not hasattr(cmd, "resolve_command"), line
