@@ -17,6 +17,8 @@ import subprocess
 import sys
 import tempfile
 
+from autosurg.campaign.pool import THREAD_VARIABLES
+
 _CHILD = """
 import json, sys
 from autosurg.campaign import load_spec
@@ -26,8 +28,6 @@ rec = run_plan(plan_episode(spec, int(sys.argv[2])), sys.argv[3], report=False)
 print(json.dumps({"trace_sha256": rec["trace_sha256"], "success": rec["success"], "wall_s": rec["wall_s"]}))
 """
 
-THREADS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
-
 
 def main() -> int:
     ap = argparse.ArgumentParser()
@@ -35,7 +35,7 @@ def main() -> int:
     ap.add_argument("--index", type=int, default=2)
     ap.add_argument("--runs", type=int, default=6)
     args = ap.parse_args()
-    env = dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"), **{k: "1" for k in THREADS})
+    env = dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"), **{k: "1" for k in THREAD_VARIABLES})
     traces = []
     with tempfile.TemporaryDirectory(prefix="autosurg-replay-") as tmp:
         for start in range(0, args.runs, 2):
