@@ -140,8 +140,9 @@ def realism(doc: dict) -> list[str]:
     """``bench realism``: one line per profile row, its targets, and the sweep's levels."""
     out = [
         "| row | success (95 % interval) | first grasp | re-plans / episode | task s / ring | centre error mm "
-        "median (p95) | normal error deg median (p95) | detection | unsafe events | crashed or hung |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "median (p95) | normal error deg median (p95) | detection: fully visible | partly visible | mostly hidden "
+        "| unsafe events | crashed or hung |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     targets = []
     for r in doc["rows"]:
@@ -154,7 +155,10 @@ def realism(doc: dict) -> list[str]:
             f"{_v(r['replans_per_episode'], '{:.2f}')} | {_v(r['task_time_per_ring_s'], '{:.1f}')} | "
             f"{_v(r['centre_error_mm'], '{:.2f}')} ({_v(r['centre_error_p95_mm'], '{:.2f}')}) | "
             f"{_v(r['normal_error_deg'], '{:.2f}')} ({_v(r['normal_error_p95_deg'], '{:.2f}')}) | "
-            f"{_v(r['detection_rate'], '{:.1%}')} of {r['detection_trials']} | {r['unsafe_events']} "
+            f"{_v(r['detection_rate'], '{:.1%}')} of {r['detection_trials']} | "
+            f"{_v(r.get('detection_rate_partial'), '{:.1%}')} of {r.get('detection_trials_partial', '')} | "
+            f"{_v(r.get('detection_rate_hidden'), '{:.1%}')} of {r.get('detection_trials_hidden', '')} | "
+            f"{r['unsafe_events']} "
             f"{r['unsafe_by_kind'] or ''} | {r['errors']} |"
         )
         for t in r["targets"]:

@@ -53,6 +53,7 @@ TABLE_COLUMNS = [
     "centre_error_p95_mm",
     "normal_error_deg",
     "detection_rate",
+    "detection_rate_partial",
     "unsafe_events",
     "errors",
     "targets_met",

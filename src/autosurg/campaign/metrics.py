@@ -17,8 +17,14 @@ recomputed from a results file. Definitions:
   between the normals (deg, sign-free: a ring is symmetric under a flip), both in the world
   frame, read from the simulator at the frame's time (:class:`TruthRecordingSensor`);
 * detection: frames x rings in view (in play, not occluded by a fault) and held by no arm
-  (the jaws cover a held ring); detected when perception retrieved it; a ring retrieved while
-  not in view is a false detection;
+  (the jaws cover a held ring), classed by how much of the ring the camera sees at that frame
+  (ground truth, :meth:`autosurg.sim.camera.SimCamera.ring_visibility`: a ring partly outside
+  the field of view or under an instrument is partly visible), as detection benchmarks class
+  objects by occlusion: *fully visible* (at least :data:`FULLY_VISIBLE` of its surface),
+  *partly* (at least :data:`PARTLY_VISIBLE`) and *mostly hidden*; detected when perception
+  retrieved it. ``detection_rate`` (issue 12's target) is over fully visible rings; the other
+  two classes are reported beside it. Without a simulated camera (the oracle sensor) every ring
+  in view counts as fully visible. A ring retrieved while not in view is a false detection;
 * unsafe events: the ground-truth monitor's tool tips closer than 5 mm (counted once per
   episode: the monitor keeps the minimum), control cycles with a joint set-point outside its
   limits, and tool-peg contacts while moving.
@@ -36,6 +42,11 @@ from autosurg.execution.monitor import UNSAFE_TIP_DISTANCE
 
 #: Tool tips closer than this are unsafe (issue 12), mm (the monitor's threshold).
 UNSAFE_TIP_DISTANCE_MM = UNSAFE_TIP_DISTANCE * 1000
+#: Visibility classes of the detection figures: fractions of a ring's camera-facing surface seen.
+FULLY_VISIBLE = 0.9
+PARTLY_VISIBLE = 0.5
+#: The classes, fully visible first (record keys ``detection_trials_<class>`` etc.).
+VISIBILITY_CLASSES = ("full", "partial", "hidden")
 #: Two-sided 95 % normal quantile.
 Z95 = 1.959963984540054
 
@@ -63,7 +74,8 @@ class TruthRecordingSensor:
     Attributes
     ----------
     centre_errors_mm, normal_errors_deg : list of float, one per (frame, ring retrieved in play)
-    detection_trials, detections : rings in view and not held, and those retrieved
+    detection_trials, detections : fully visible rings in view and not held, and those retrieved
+    by_visibility : visibility class -> [trials, detections] (module docstring)
     false_detections : rings retrieved while not in view
     """
 
@@ -71,9 +83,22 @@ class TruthRecordingSensor:
         self._sensor, self._world = sensor, world
         self.centre_errors_mm: list[float] = []
         self.normal_errors_deg: list[float] = []
-        self.detection_trials = 0
-        self.detections = 0
+        self.by_visibility: dict[str, list[int]] = {c: [0, 0] for c in VISIBILITY_CLASSES}
         self.false_detections = 0
+        camera = getattr(sensor, "camera", None)
+        self._visibility = getattr(camera, "ring_visibility", None)
+
+    @property
+    def detection_trials(self) -> int:
+        return self.by_visibility["full"][0]
+
+    @property
+    def detections(self) -> int:
+        return self.by_visibility["full"][1]
+
+    def _visibility_class(self, colour: str) -> str:
+        v = 1.0 if self._visibility is None else self._visibility(colour)
+        return "full" if v >= FULLY_VISIBLE else "partial" if v >= PARTLY_VISIBLE else "hidden"
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self._sensor, name)
@@ -89,8 +114,9 @@ class TruthRecordingSensor:
         for colour, s in sightings.items():
             in_play, in_view = w.ring_in_play(colour), w.ring_in_view(colour)
             if in_view and not w.ring_holders(colour):
-                self.detection_trials += 1
-                self.detections += s is not None
+                counts = self.by_visibility[self._visibility_class(colour)]
+                counts[0] += 1
+                counts[1] += s is not None
             if s is None:
                 continue
             if not in_view:
@@ -174,6 +200,7 @@ def episode_record(result: Any, truth: TruthRecordingSensor) -> dict:
         "normal_error_deg": _summary(truth.normal_errors_deg),
         "detection_trials": truth.detection_trials,
         "detections": truth.detections,
+        "detection_by_visibility": {c: list(v) for c, v in truth.by_visibility.items()},
         "false_detections": truth.false_detections,
         "unsafe": unsafe,
         "unsafe_events": sum(unsafe.values()),
@@ -204,6 +231,7 @@ def failed_record(error: str, wall_s: float) -> dict:
         "normal_error_deg": _summary([]),
         "detection_trials": 0,
         "detections": 0,
+        "detection_by_visibility": {c: [0, 0] for c in VISIBILITY_CLASSES},
         "false_detections": 0,
         "unsafe": {},
         "unsafe_events": 0,
@@ -238,6 +266,11 @@ def group_figures(records: list[dict]) -> dict:
     first_ok = sum(g["success"] for g in counted)
     per_ring = [r["task_time_per_ring_s"] for r in records if r["success"] and r["task_time_per_ring_s"] is not None]
     trials, hits = sum(r["detection_trials"] for r in records), sum(r["detections"] for r in records)
+    # records written before the visibility classes counted every ring in view as fully visible
+    by_vis = {
+        c: [sum(r.get("detection_by_visibility", {}).get(c, [0, 0])[i] for r in records) for i in (0, 1)]
+        for c in VISIBILITY_CLASSES[1:]
+    }
     centre, normal = _pooled(records, "centre_error_mm"), _pooled(records, "normal_error_deg")
     walls = [r["wall_s"] for r in records]
     unsafe_by: dict[str, int] = {}
@@ -271,6 +304,8 @@ def group_figures(records: list[dict]) -> dict:
         "vision_samples": centre["n"],
         "detection_rate": _rate(hits, trials),
         "detection_trials": trials,
+        **{f"detection_rate_{c}": _rate(k, n) for c, (n, k) in by_vis.items()},
+        **{f"detection_trials_{c}": n for c, (n, _) in by_vis.items()},
         "false_detections": sum(r["false_detections"] for r in records),
         "unsafe_events": sum(r["unsafe_events"] for r in records),
         "unsafe_by_kind": unsafe_by,
@@ -281,7 +316,10 @@ def group_figures(records: list[dict]) -> dict:
 
 
 __all__ = [
+    "FULLY_VISIBLE",
+    "PARTLY_VISIBLE",
     "TruthRecordingSensor",
+    "VISIBILITY_CLASSES",
     "UNSAFE_TIP_DISTANCE_MM",
     "Z95",
     "episode_record",

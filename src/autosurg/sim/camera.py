@@ -31,7 +31,6 @@ Frames are dropped and rings hidden when a fault of :mod:`autosurg.sim.faults` s
 
 from __future__ import annotations
 
-import contextlib
 import os
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, NamedTuple, Protocol
@@ -73,6 +72,8 @@ class CameraWorld(Protocol):
     def occluded_rings(self, t: float | None = None) -> set[str]: ...
 
     def ring_geom_ids(self, ring: str) -> list[int]: ...
+
+    def ring_transform(self, ring: str) -> np.ndarray: ...
 
 
 _GEOM_GROUPS = [1, 1, 1, 0, 0, 0]
@@ -338,9 +339,12 @@ class SimCamera:
             gl.ctx.free()
 
     def __del__(self) -> None:
-        # a finaliser must not raise (at interpreter exit the GL library may already be unloaded)
-        with contextlib.suppress(Exception):
+        # a finaliser must not raise (at interpreter exit the GL library may already be unloaded,
+        # and module globals such as contextlib may already be None: hence no context manager)
+        try:  # noqa: SIM105 - see above
             self.close()
+        except Exception:
+            pass
 
     def _current_gl(self) -> _GLState:
         """The GL state of the ``egl`` backend, its context made current."""
@@ -393,6 +397,21 @@ class SimCamera:
             return self._depth.raycast()[1]
         finally:
             self.world.model.geom_group[hidden] = saved
+
+    def ring_visibility(self, ring: str) -> float:
+        """Ground truth, for measuring perception: the fraction of ``ring``'s camera-facing
+        surface that this camera sees now (:func:`autosurg.sim.visibility.ring_visible_fraction`),
+        in the colour image and, with the stereo pipeline, also in the depth sensor's (a ring
+        in the depth sensor's shadow has no depth); 0 while an occlusion fault hides it."""
+        from .visibility import ring_visible_fraction
+
+        w = self.world
+        if ring in w.occluded_rings():
+            return 0.0
+        T_ring, geoms = w.ring_transform(ring), set(w.ring_geom_ids(ring))
+        group = np.array(_GEOM_GROUPS, dtype=np.uint8)
+        views = [self._colour] if self._depth is None else [self._colour, self._depth]
+        return min(ring_visible_fraction(w.model, w.data, T_ring, geoms, v.T_world_view(), v.K, group) for v in views)
 
     def T_world_depth_sensor(self) -> np.ndarray:
         """Ground truth: the depth sensor's pose (4, 4), OpenCV optical frame."""
