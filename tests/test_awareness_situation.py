@@ -30,7 +30,14 @@ from autosurg.awareness.geometry import JAW_CONTACT_ANGLE, segment_distance
 from autosurg.awareness.targets import extraction_target, peg_score
 from autosurg.sim.layout import tool_down_pose
 from autosurg.world import InconsistentFactsError
-from autosurg.world.scene import DEFAULT_PEGS, HANDOVER_POINT, PEG_HEIGHT, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
+from autosurg.world.scene import (
+    DEFAULT_PEGS,
+    HANDOVER_POINT,
+    PEG_HEIGHT,
+    PEG_RADIUS,
+    RING_MAJOR_RADIUS,
+    RING_TUBE_RADIUS,
+)
 
 SIDES = {"psm1": "left", "psm2": "right"}
 
@@ -83,10 +90,14 @@ def test_segment_distance_matches_dense_sampling():
         assert d <= brute + 1e-12 and brute - d < 5e-3
 
 
-def test_ring_on_peg_uses_the_hole_clearance():
+def test_ring_on_peg_tolerates_sensing_errors_on_both_sides():
     x, y = DEFAULT_PEGS["grey1"]
-    assert ring_on_peg(np.array([x + 0.003, y, RING_TUBE_RADIUS]), DEFAULT_PEGS) == "grey1"
-    assert ring_on_peg(np.array([x + 0.0045, y, RING_TUBE_RADIUS]), DEFAULT_PEGS) is None  # beside the peg
+    threaded_max = RING_MAJOR_RADIUS - RING_TUBE_RADIUS - PEG_RADIUS  # the peg touches the hole's edge
+    beside_min = RING_MAJOR_RADIUS + RING_TUBE_RADIUS + PEG_RADIUS  # the ring's outside touches the peg
+    for d in (0.0, threaded_max, threaded_max + 0.003):  # threaded, seen up to 3 mm off
+        assert ring_on_peg(np.array([x + d, y, RING_TUBE_RADIUS]), DEFAULT_PEGS) == "grey1"
+    for d in (beside_min, beside_min - 0.003):  # beside the peg, seen up to 3 mm closer
+        assert ring_on_peg(np.array([x, y - d, RING_TUBE_RADIUS]), DEFAULT_PEGS) is None
     assert ring_on_peg(np.array([x, y, PEG_HEIGHT + 0.005]), DEFAULT_PEGS) is None  # above the peg top
 
 

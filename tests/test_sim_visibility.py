@@ -71,3 +71,15 @@ def test_a_ring_half_out_of_the_image_is_half_visible(world: SimWorld) -> None:
 def test_hidden_and_parked_rings_are_not_visible(world: SimWorld) -> None:
     cam = world.camera()
     assert cam.ring_visibility("green") == 0.0  # parked out of view until placed
+
+
+def test_a_ring_on_a_peg_counts_as_fully_visible() -> None:
+    from autosurg.campaign.metrics import FULLY_VISIBLE
+
+    sc = parse_scenario("arms: {psm1: left, psm2: right}\nrings:\n  red: {peg: grey1}\n", source="visibility test")
+    w = SimWorld(sc)
+    w.settle(max_time=1.0)
+    cam = w.camera(noise=NO_NOISE)
+    v = cam.ring_visibility("red")
+    assert FULLY_VISIBLE <= v < 1.0  # the peg hides a little of it
+    assert v == pytest.approx(_depth_image_fraction(w, cam, "red"), abs=0.1)

@@ -46,10 +46,17 @@ the jaw closed on)                      error and calibration error add up (``dv
                                         circles lie >= 5 mm apart, so it cannot grow past
                                         that; ``harsh`` without a seen offset (6.4 mm) is
                                         out of its range: kept, a known limit
-``ON_PEG_RADIUS`` (ring      4 mm       R - r - peg radius + 0.5 mm: the slack is 5 sigma of
-moved on/off a peg)                     the ``dvrk`` centre jitter, 2.3 sigma of ``harsh``'s
-                                        worst axis; a calibration error moves rings and pegs
-                                        alike (one camera): no change
+``ON_PEG_RADIUS`` (ring      7 mm       R: halfway between the farthest a threaded ring's
+moved on/off a peg)                     centre lies from the axis (R - r - peg radius,
+                                        3.5 mm) and the nearest a ring lying beside the peg
+                                        can (R + r + peg radius, 10.5 mm), nothing possible
+                                        between. Was 4 mm (3.5 mm + 0.5 mm slack): ``harsh``
+                                        rings on grey pegs were seen 4-5 mm from the sensed
+                                        axis (ring and peg estimates err apart: the peg
+                                        comes from the colour image, the ring from the
+                                        cloud), so every re-plan saw the ring off the peg
+                                        and every approach saw it "moved onto" it, until
+                                        the re-plans ran out. Now 3.5 mm either way
 settling (supervisor)        1.0 mm     consecutive frames of a ring at rest differ by the
                                         jitter times sqrt(2) per axis; 4 sigma of the norm of
                                         that 3-D difference is 0.6 mm (``dvrk``), 1.0 mm

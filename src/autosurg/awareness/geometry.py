@@ -13,15 +13,18 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from autosurg.world.scene import PEG_HEIGHT, PEG_RADIUS, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
+from autosurg.world.scene import PEG_HEIGHT, RING_MAJOR_RADIUS, RING_TUBE_RADIUS
 
 #: Jaw length beyond the wrist (DESIGN.md, dVRK large needle driver) (m).
 JAW_LENGTH = 0.0102
 #: Jaw angle at which the jaws touch a tube of radius r held at their tips (rad).
 JAW_CONTACT_ANGLE = 2.0 * math.atan(RING_TUBE_RADIUS / JAW_LENGTH)
 #: Horizontal distance of a ring centre from a peg axis below which the peg threads the
-#: ring's hole: R - r - peg radius plus 0.5 mm slack (m).
-ON_PEG_RADIUS = RING_MAJOR_RADIUS - RING_TUBE_RADIUS - PEG_RADIUS + 0.0005
+#: ring's hole (m). A threaded ring's centre lies within R - r - peg radius (3.5 mm) of the
+#: axis; a ring lying on the board beside a peg, within R + r + peg radius (10.5 mm) only if
+#: it overlapped the peg, which it cannot: nothing lies between, so the threshold sits in the
+#: middle, at R, 3.5 mm from both (the margin the sensed centre may err by, ring against peg).
+ON_PEG_RADIUS = RING_MAJOR_RADIUS
 
 
 def unit(v: ArrayLike) -> np.ndarray:

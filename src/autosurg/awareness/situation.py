@@ -29,9 +29,11 @@ Facts (the paper's vocabulary, DESIGN.md):
 * ``reachable`` is never given for a peg perception did not find (``pegs`` holds only the
   pegs it found; :attr:`Situation.pegs_not_seen` names the others): the planner then treats
   such a peg as unavailable rather than trusting the scenario layout;
-* ``on(ring,C,peg,P)``: a ring not held sits on P when its centre is within the hole
-  clearance of P's axis and below P's top (:func:`.geometry.ring_on_peg`, the simulator's
-  ground-truth rule); a held ring keeps ``on`` while P still threads it, i.e. until its
+* ``on(ring,C,peg,P)``: a ring not held sits on P when its centre is within
+  :data:`.geometry.ON_PEG_RADIUS` of P's axis (halfway between where a threaded ring's centre
+  can lie and where a ring beside the peg can: the simulator's ground truth uses the hole
+  clearance itself, which sensed centres err past) and below P's top
+  (:func:`.geometry.ring_on_peg`); a held ring keeps ``on`` while P still threads it, i.e. until its
   lowest point rises above P's top (:func:`.geometry.ring_threaded`), which the extraction
   lift achieves; so a re-plan between grasp and extraction still plans the extraction;
 * ``in_hand`` and ``closed_gripper`` from the jaws; ``distance(A,ring,C,mm)`` tool tip to

@@ -42,8 +42,10 @@ from autosurg.execution.monitor import UNSAFE_TIP_DISTANCE
 
 #: Tool tips closer than this are unsafe (issue 12), mm (the monitor's threshold).
 UNSAFE_TIP_DISTANCE_MM = UNSAFE_TIP_DISTANCE * 1000
-#: Visibility classes of the detection figures: fractions of a ring's camera-facing surface seen.
-FULLY_VISIBLE = 0.9
+#: Visibility classes of the detection figures: fractions of a ring's camera-facing surface seen
+#: (a ring threaded on a peg shows about 0.9 of it to the endoscope, the peg hiding the rest: it
+#: counts as fully visible).
+FULLY_VISIBLE = 0.8
 PARTLY_VISIBLE = 0.5
 #: The classes, fully visible first (record keys ``detection_trials_<class>`` etc.).
 VISIBILITY_CLASSES = ("full", "partial", "hidden")
