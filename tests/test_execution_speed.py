@@ -25,6 +25,7 @@ from autosurg.execution.executors import (
     TrackedArm,
     pose_error,
 )
+from autosurg.execution.faultspec import parse_faults
 from autosurg.sim import SimWorld
 from autosurg.sim.world import JOINT_SPEED
 from autosurg.world import Pose, load_scenario, parse_scenario
@@ -265,3 +266,31 @@ def test_a_gesture_taking_over_a_retreat_under_way_stays_within_the_joint_limits
         assert clipped <= 1.0 + 1e-9
     else:
         assert clipped > 1.0, "the case this test is about: starting at the measured pose outruns the joints"
+
+
+#: The green ring on the grey2 peg slips out of PSM1's jaws during the extraction and falls
+#: back onto the peg (random realism scenario 8 at seed 0, where the re-approach touched it).
+SLIP_BESIDE_A_PEG = """\
+name: slip-beside-peg
+arms: {psm1: left, psm2: right}
+rings:
+  green: {peg: grey2}
+planning: {mode: sequential, optimize: false}
+"""
+
+
+def test_a_tool_left_low_beside_a_peg_leaves_it_straight_up():
+    # after the slip the tool stands low beside the peg, its jaws opened there; the next
+    # approach starts with a straight lift clear of the peg's top, then comes down beside
+    # it: without the lift the gesture swept the jaws into the peg
+    res = run_episode(
+        parse_scenario(SLIP_BESIDE_A_PEG, source="slip-beside-peg"),
+        seed=0,
+        oracle=True,
+        report=False,
+        realism="ideal-contact",
+        faults=parse_faults("slip@grasp:ring=green,delay=0.1", "slip-beside-peg"),
+    )
+    assert res.success, res.reason
+    assert [f["kind"] for f in res.outcome.failures] == ["ring_fallen"]
+    assert res.safety["peg_contacts"] == [], res.safety["peg_contacts"]

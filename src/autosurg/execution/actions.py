@@ -93,6 +93,11 @@ BESIDE_PEG = 0.010
 #: (0.8 mm) all the way; 6 mm covers the tracking and calibration errors (2 mm) and the
 #: gesture's approach over the top.
 ABOVE_PEG_CLEAR = 0.006
+#: An approaching tool stops following its ring's sighting once its tip is this close to the
+#: grasp point (m): a ring that moves then is, most likely, moved by the tool's own jaws, and
+#: following it pushes it further (a ring on a peg, chased by the jaws into the peg for 3.6 s,
+#: the shaft pressing on the peg). A ring moved away then is a missed grasp, retried.
+FOLLOW_UNTIL = 0.008
 #: Turn a retried hand-over grasp to another point of the ring (:func:`.corrections.handover_turn`);
 #: off: it made the free arm's joints jump (see :meth:`ActionBuilder._move_center`).
 HANDOVER_TURN = False
@@ -125,6 +130,29 @@ def approach_beside_peg(
         follow=True,
     )
     return Sequence([ex_over, ex_down])
+
+
+def low_beside_peg(p: np.ndarray, pegs: dict[str, tuple[float, float]], clear: float = ABOVE_PEG_CLEAR) -> bool:
+    """Is a tool tip at ``p`` (3,) below the pegs' top + ``clear`` and within
+    :data:`BESIDE_PEG` of a peg's axis (its jaws or shaft beside the peg)?"""
+    return p[2] < PEG_HEIGHT + clear - 1e-3 and any(
+        math.hypot(p[0] - xy[0], p[1] - xy[1]) < BESIDE_PEG for xy in pegs.values()
+    )
+
+
+def leaving_peg(
+    arm: Any, tip: np.ndarray, pegs: dict[str, tuple[float, float]], label: str, timing: Any, then: Any
+) -> Any:
+    """``then`` (an executor), preceded by a straight lift of the tool to :func:`above_peg`
+    when it starts low beside a peg (``tip`` (4, 4), the measured tool pose): a gesture
+    learned to start from above the board would otherwise sweep its jaws or shaft sideways
+    into the peg (seen after a slip or a missed grasp beside a peg, the jaws left open there)."""
+    if not low_beside_peg(tip[:3, 3], pegs):
+        return then
+    lift = LineExecutor(
+        arm, above_peg(tip), None if timing is not None else DESCENT_S, f"{label}: up clear of the peg", timing=timing
+    )
+    return Sequence([lift, then])
 
 
 def handover_standoff(T_grasp: np.ndarray, distance: float = HANDOVER_STANDOFF) -> np.ndarray:
@@ -304,14 +332,16 @@ class ActionBuilder:
             goal = peg_target(
                 sa.pegs[peg], sa.arms[arm_name].tip, sa.T_tip_ring[arm_name], reach=self.sup.reach.get(arm_name)
             )
+            timing = self.sup.timing.get(arm_name)
             ex = MotionExecutor(
                 self.sup.arms[arm_name],
                 self.sup.dmps[arm_name]["move_peg"],
                 lambda: goal,
                 self.sup.obstacles_except({peg}),
                 act.atom,
-                timing=self.sup.timing.get(arm_name),
+                timing=timing,
             )
+            ex = leaving_peg(self.sup.arms[arm_name], sa.arms[arm_name].tip, sa.pegs, act.atom, timing, ex)
             return ActionRun(act, [ex], check=lambda: check_move_peg(sa, act.atom, arm_name, ring, peg))
         if kind == "move_center":
             return self._move_center(act, arm_name)
@@ -460,6 +490,8 @@ class ActionBuilder:
             Tr = sa.ring_transform(ring)
             if Tr is None or np.linalg.norm(Tr[:3, 3] - state["centre"]) < 2e-4:
                 return state["T"]
+            if np.linalg.norm(sa.arms[arm_name].tip[:3, 3] - state["T"][:3, 3]) < FOLLOW_UNTIL:
+                return state["T"]
             state["centre"] = Tr[:3, 3].copy()
             T = grasp_transform(Tr[:3, 3], Tr[:3, 2], state["angle"])
             if reach is not None and not reach(shifted(T, attempt.applied_offset)):
@@ -494,6 +526,7 @@ class ActionBuilder:
             act.atom,
             timing=sup.timing.get(arm_name),
         )
+        ex = leaving_peg(sup.arms[arm_name], sa.arms[arm_name].tip, sa.pegs, act.atom, sup.timing.get(arm_name), ex)
         sup.log.write(
             "target",
             sup.clock.time,
@@ -746,7 +779,10 @@ __all__ = [
     "ABOVE_PEG_CLEAR",
     "ActionBuilder",
     "DESCENT_S",
+    "FOLLOW_UNTIL",
     "above_peg",
+    "leaving_peg",
+    "low_beside_peg",
     "approach_beside_peg",
     "ActionRun",
     "EXTRACT_S",

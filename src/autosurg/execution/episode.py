@@ -8,6 +8,7 @@ watches each control cycle from outside to measure safety and to judge the resul
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 import tempfile
 import time
@@ -392,10 +393,32 @@ def make_supervisor(
     """The supervisor of an episode, the same in the simulator and over ROS: the task planner,
     the pegs as the DMPs' obstacles, ``monitor`` watching every control cycle, and from each
     arm's nominal ``kinematics`` its reach, its time laws (``timed``), the instrument's
-    clearance at a grasp and its shaft axis; ``startup`` is the calibration at start (or None)."""
+    clearance at a grasp and its shaft axis; ``startup`` is the calibration at start (or None).
+
+    Once the calibration corrected an arm, the instrument's clearance is judged with the
+    calibrated remote centre: the corrected arm reaches a tool pose with the joints the
+    calibrated model gives, so its shaft lies where that model puts it, not where the nominal
+    one would (1-3 mm apart at the wrist in ``dvrk``: a shaft judged 1.5 mm clear touched the
+    peg)."""
     from autosurg.reasoning import TaskPlanner
 
     kin = kinematics
+    clears = {a: instrument_clear(kin[a]) for a in ARMS}
+
+    def clear_of_pegs(a: str) -> Callable[[np.ndarray, dict], bool]:
+        return lambda T, pegs: clears[a](T, pegs)
+
+    if startup is not None:
+        calibrate = startup
+
+        def startup(arms: dict[str, Any], clock: Any) -> Any:
+            corrected = calibrate(arms, clock)
+            for a, arm in (corrected or {}).items():
+                correction = getattr(arm, "correction", None)
+                if correction is not None and a in clears:
+                    clears[a] = instrument_clear(dataclasses.replace(kin[a], T_world_rcm=correction.T_world_rcm))
+            return corrected
+
     return Supervisor(
         arms,
         clock,
@@ -410,7 +433,7 @@ def make_supervisor(
         obstacles=peg_obstacles,
         observers=(monitor,),
         timing={a: arm_timing(kin[a]) for a in ARMS} if timed else None,
-        grasp_clear={a: instrument_clear(kin[a]) for a in ARMS},
+        grasp_clear={a: clear_of_pegs(a) for a in ARMS},
         shaft_axes={a: shaft_axis(kin[a]) for a in ARMS},
         startup=startup,
     )
