@@ -384,7 +384,10 @@ def calibrate_at_start(
                         X_try,
                         margin,
                         np.asarray(arms[a].measured_joints(), float),
-                        avoid=[G[:3, 3] for G in goals.values()],
+                        # the other arms' goals, and where they stand (an arm given no
+                        # new pose this round stays there)
+                        avoid=[G[:3, 3] for G in goals.values()]
+                        + [arms[b].measured_pose().position for b in names if b != a and b not in goals],
                     )
                     if T is not None:
                         goals[a] = T

@@ -36,6 +36,9 @@ from .arm_correction import ArmKinematics
 #: Tool tips of the two arms at least this far apart at every view (m): the shafts converge
 #: towards the centre, and each target must stay on its own side of the cloud.
 MIN_TIP_SEPARATION = 0.045
+#: Two arms moving between views whose tips would pass closer than this move one at a time
+#: (m): twice the monitor's unsafe distance (5 mm), for the arms' tip errors before calibration.
+SAFE_PASSING = 0.010
 #: Candidate region (world, m; distance from the centre line, y, tip height) and tilt (deg).
 REGION_X, REGION_Y, REGION_Z, REGION_TILT = (-0.015, 0.075), (-0.06, 0.04), (0.03, 0.06), (10.0, 35.0)
 #: The jaw hinge turns at most this far (rad) either side of the arm's home heading (the
@@ -316,13 +319,51 @@ def move_time(A: np.ndarray, B: np.ndarray) -> float:
     )
 
 
+def _closest_passing(path: list[np.ndarray], other: list[np.ndarray]) -> float:
+    """Smallest distance (m) between the tips of two paths of poses (4, 4) walked together
+    (``other`` of one pose: an arm standing still)."""
+    p = np.array([T[:3, 3] for T in path])
+    q = np.array([T[:3, 3] for T in other])
+    if len(q) == 1:
+        return float(np.min(np.linalg.norm(p - q[0], axis=1)))
+    n = min(len(p), len(q))
+    return float(np.min(np.linalg.norm(p[:n] - q[:n], axis=1)))
+
+
 def move(arms: Mapping[str, Any], goals: Mapping[str, np.ndarray], clock: Any) -> None:
     """Move each arm of ``goals`` to its pose (4, 4) along the straight line from where it
     measures itself, within :data:`LINEAR_SPEED`, :data:`LATERAL_SPEED` and
     :data:`ANGULAR_SPEED` (:func:`move_time`), one servo
     command per control cycle, all arms arriving together. A servoed joint-space move would
     swing the tip below both ends (the outer joints finish before the insertion) and into the
-    pegs; on the line the tip never goes lower than the lower end."""
+    pegs; on the line the tip never goes lower than the lower end.
+
+    Two arms whose lines, walked together, would bring their tips within
+    :data:`SAFE_PASSING` of each other move one after the other instead, in the order that
+    keeps the moving tip farthest from the standing one (the views keep
+    :data:`MIN_TIP_SEPARATION`, the lines between them may cross)."""
+    starts = {a: arms[a].measured_pose().as_matrix() for a in goals}
+    if len(goals) == 2:
+        a, b = list(goals)
+        n = max(2, int(np.ceil(max(move_time(starts[x], goals[x]) for x in (a, b)) / clock.dt)))
+        together = _closest_passing(
+            interpolated_poses(starts[a], goals[a], n), interpolated_poses(starts[b], goals[b], n)
+        )
+        if together < SAFE_PASSING:
+
+            def passing(first: str, second: str) -> float:
+                m1 = _closest_passing(interpolated_poses(starts[first], goals[first], n), [starts[second]])
+                m2 = _closest_passing(interpolated_poses(starts[second], goals[second], n), [goals[first]])
+                return min(m1, m2)
+
+            first, second = max([(a, b), (b, a)], key=lambda order: passing(*order))
+            _move_together(arms, {first: goals[first]}, clock)
+            _move_together(arms, {second: goals[second]}, clock)
+            return
+    _move_together(arms, goals, clock)
+
+
+def _move_together(arms: Mapping[str, Any], goals: Mapping[str, np.ndarray], clock: Any) -> None:
     starts = {a: arms[a].measured_pose().as_matrix() for a in goals}
     duration = max(move_time(starts[a], T) for a, T in goals.items())
     n = max(1, int(np.ceil(duration / clock.dt)))
