@@ -197,3 +197,27 @@ def test_handover_retries_turn_to_new_points_away_from_the_main_arm():
         assert abs(a) <= math.pi / 2 + 1e-12
         for b in turns[:i]:
             assert abs(a - b) >= C.MIN_ANGLE_CHANGE - 1e-12  # and so 3.6 mm apart on the core circle
+
+
+def test_an_approach_refused_at_a_joint_limit_is_not_retried_identically():
+    # the supervisor records the grasp the refused approach headed for as a failed attempt;
+    # the next choice for that ring then differs from it (the retry rule)
+    from types import SimpleNamespace
+
+    from autosurg.awareness.failures import Failure
+    from autosurg.execution.actions import ActionBuilder
+
+    centre, normal = np.array([-0.05, 0.02, 0.0015]), np.array([0.0, 0.0, 1.0])
+    first = C.choose_grasp(centre, normal, {}, None, None, np.zeros(3), [], HOLD_ANGLE)
+    assert first is not None
+    builder = ActionBuilder(SimpleNamespace(grasps=C.GraspMemory()))  # type: ignore[arg-type]
+    builder.pending["psm1"] = C.GraspAttempt("red", "psm1", first.angle, centre, normal, first.command)
+    builder.after_refused_motion(Failure("motion_refused", "move(psm1,ring,red)", "joint 5 at its limit.", 3.0))
+    earlier = builder.sup.grasps.earlier("red")
+    assert [a.angle for a in earlier] == [first.angle] and "psm1" not in builder.pending
+    again = C.choose_grasp(centre, normal, {}, None, None, np.zeros(3), earlier, HOLD_ANGLE)
+    assert again is not None
+    assert abs(math.remainder(again.angle - first.angle, 2 * math.pi)) >= C.MIN_ANGLE_CHANGE - 1e-9
+    # a refused motion of another kind leaves the attempts alone
+    builder.after_refused_motion(Failure("motion_refused", "move(psm1,peg,red)", "joint 5 at its limit.", 4.0))
+    assert len(builder.sup.grasps.earlier("red")) == 1

@@ -424,6 +424,18 @@ class ActionBuilder:
         if earlier and s is not None and self.sup.situation.visible(ring):
             earlier[-1].centre_after = s.centre.copy()
 
+    def after_refused_motion(self, failure: Failure) -> None:
+        """After an approach to a ring was refused (a joint limit on its way): the grasp it
+        headed for counts as a failed attempt, so the next approach chooses another one (the
+        retry rule: never the identical command; the log's retry correction says so)."""
+        if not failure.action.startswith("move(") or ",ring," not in failure.action:
+            return
+        arm = failure.action[len("move(") :].split(",")[0]
+        attempt = self.pending.pop(arm, None)
+        if attempt is not None:
+            attempt.held = False
+            self.sup.grasps.add(attempt)
+
     def _move_ring(self, act: Any, arm_name: str, ring: str) -> ActionRun | Failure:
         sup, sa = self.sup, self.sup.situation
         T_ring = sa.ring_transform(ring)

@@ -350,6 +350,8 @@ class Supervisor:
             self._sense_until_settled()
             if failure.kind == "grasp_failed":
                 self._builder.after_failed_grasp(failure)
+            elif failure.kind == "motion_refused":
+                self._builder.after_refused_motion(failure)
             did = "stopped the motion, " + (f"opened the empty jaw of {', '.join(opened)}, " if opened else "")
             rec = {
                 "t": round(self.clock.time, 4),
