@@ -296,7 +296,7 @@ class Supervisor:
                 missing = self.missing_rings()
                 if missing and looks < REVEAL_ROUNDS:
                     looks += 1
-                    self.look_for(missing)
+                    self.look_for(missing, home=looks == REVEAL_ROUNDS)
                     why_plan = (
                         f"the goal looked reached, but the {', '.join(missing)} ring seen before was not in view; "
                         f"the arms moved clear of where it was and the scene is planned again"
@@ -606,16 +606,24 @@ class Supervisor:
         """Rings seen before that nobody holds and the last frame did not retrieve."""
         return [c for c in self.situation.rings if not self.situation.visible(c) and self.situation.holder(c) is None]
 
-    def look_for(self, rings: list[str]) -> None:
+    def look_for(self, rings: list[str], home: bool = False) -> None:
         """Move every arm whose tool stands within :data:`LOOK_CLEAR` (horizontally) of where
         one of ``rings`` was last seen to its :data:`SHOW_POINT`, clear of it, and sense
-        until the scene is at rest; logged."""
+        until the scene is at rest; logged. With ``home`` (the last round) every arm that holds
+        nothing goes back to where it stood when the task started instead: out of the camera's
+        view after the calibration at start. (An arm at its show point can still hide a ring
+        with its shaft, which leans from the tip towards the remote centre: seen with a ring on
+        the grey3 peg under PSM2's shaft.)"""
         moved = []
         for a in self.arms:
             tip = self.situation.arms[a].tip[:3, 3]
-            if a in self.situation.held or not any(
-                np.hypot(*(tip[:2] - self.situation.rings[c].centre[:2])) < LOOK_CLEAR for c in rings
-            ):
+            if a in self.situation.held:
+                continue
+            if home and a in self.homes:
+                if self._line(a, self.homes[a], f"{a} goes back to its start pose to clear the camera's view"):
+                    moved.append(a)
+                continue
+            if not any(np.hypot(*(tip[:2] - self.situation.rings[c].centre[:2])) < LOOK_CLEAR for c in rings):
                 continue
             sign = -1.0 if self.arm_sides.get(a) == "left" else 1.0
             T = self.situation.arms[a].tip.copy()
