@@ -65,6 +65,39 @@ def test_pose_and_image_conversions():
         msg_image(bad)
 
 
+def test_the_publishers_quaternion_is_the_robust_conversions_on_every_branch():
+    from scipy.spatial.transform import Rotation
+
+    from autosurg.ros.convert import rotation_quaternion
+    from autosurg.world.rotations import matrix_to_quaternion
+
+    rng = np.random.default_rng(3)
+    # random rotations, and half-turns about each axis (each of Shepperd's four branches)
+    half_turns = [np.diag(d).astype(float) for d in ((1, -1, -1), (-1, 1, -1), (-1, -1, 1))]
+    Rs = list(Rotation.random(200, random_state=4).as_matrix()) + half_turns
+    for R in Rs:
+        q = np.array(rotation_quaternion(R))
+        ref = matrix_to_quaternion(R)  # SVD projection + scipy, w >= 0
+        assert np.allclose(q, ref, atol=1e-12) or (abs(ref[0]) < 1e-12 and np.allclose(q, -ref, atol=1e-12))
+    # not orthonormal (a rotation read back from a text log): the robust path's projection
+    R = Rs[0] + rng.normal(0, 1e-4, (3, 3))
+    assert np.allclose(rotation_quaternion(R), matrix_to_quaternion(R), atol=1e-15)
+
+
+def test_command_intervals_tell_a_late_cycle_from_a_cycle_without_a_goal():
+    from autosurg.execution.ros_episode import command_intervals
+
+    # step() returned at these wall times; the cycle from 30 ms overran to 60 ms
+    steps = [0.010, 0.020, 0.030, 0.060, 0.070, 0.080, 0.090, 0.100]
+    # a goal 2 ms into the cycles after 10, 20, 30, 60 ms; none in the cycle after 70 ms (the
+    # supervisor waited), then after 80 and 90 ms, with a perception pause in the last interval
+    sent = [0.012, 0.022, 0.032, 0.062, 0.082, 0.092]
+    periods, dwells = command_intervals(sent, steps, [(0.085, 0.088)])
+    assert np.allclose(periods, [0.010, 0.010, 0.030])  # the overrun cycle is a (late) period
+    assert np.allclose(dwells, [0.020])  # the cycle without a goal is no period
+    assert command_intervals([0.5], steps, [])[0].size == 0
+
+
 class FakeRobot:
     """A minimal CRTK responder on a Loopback: readings on demand, state commands obeyed."""
 

@@ -141,11 +141,37 @@ def _percentiles(x: list[float] | np.ndarray) -> dict | None:
     }
 
 
+def command_intervals(
+    command_times: list[float] | np.ndarray, step_times: list[float] | np.ndarray, pauses: list[tuple[float, float]]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Split one arm's intervals between consecutive ``servo_*`` goals (wall times, s) by
+    the control cycles (``step()`` returns, wall times) they span: (periods, dwells).
+
+    A *period* joins goals of two consecutive cycles: the loop streaming, late or not (an
+    overrun cycle gives a long period). A *dwell* spans two or more cycle boundaries: the
+    supervisor chose to send nothing in between (waiting for the arm to settle, a pause of the
+    calibration's approach, the jaw closing), and the arm held its last goal; that is no
+    period of a 100 Hz stream, however short. Intervals holding a perception pause are
+    neither (the clock stood still). Returns two arrays (s)."""
+    ct = np.asarray(command_times, float)
+    if ct.size < 2:
+        return np.zeros(0), np.zeros(0)
+    d = np.diff(ct)
+    cycle = np.searchsorted(np.asarray(step_times, float), ct, side="right")  # cycle each goal was sent in
+    spans = np.diff(cycle)
+    in_pause = np.zeros(len(d), bool)
+    for p0, p1 in pauses:
+        in_pause |= (ct[:-1] < p1) & (ct[1:] > p0)
+    return d[(spans <= 1) & ~in_pause], d[(spans >= 2) & ~in_pause]
+
+
 def link_timing(clock: Any, arms: dict[str, Any], watchdog: Any, sensor_time: float) -> dict:
     """The link's timing figures: control-loop period (between ``step()`` returns, without and
-    with the perception pauses), command period per arm (between consecutive ``servo_*``
-    goals while streaming: an interval over 0.1 s, the arm idle, or holding a perception pause
-    is not a period), reading->command latency, reading transport delay, the watchdog's stop."""
+    with the perception pauses), command period per arm (between goals of consecutive control
+    cycles, :func:`command_intervals`; the intervals in which the supervisor sent nothing for
+    a cycle or more are counted apart, and ``command_interval_any`` is every interval up to
+    0.1 s, the definition of the first measurements), reading->command latency, reading
+    transport delay, the watchdog's stop."""
     paused = sum(b - a for a, b in clock.pauses)
     out: dict[str, Any] = {
         "loop_period": _percentiles(clock.periods(exclude_pauses=True)),
@@ -155,23 +181,20 @@ def link_timing(clock: Any, arms: dict[str, Any], watchdog: Any, sensor_time: fl
         "paused_for_perception": {"count": len(clock.pauses), "total_s": round(paused, 3)},
     }
     periods: list[float] = []
+    dwells: list[float] = []
     latency: list[float] = []
     delay: list[float] = []
-    gaps = 0
     for a in arms.values():
-        ct = np.asarray(a.stats.command_times)
-        d = np.diff(ct)
-        # an interval holding a perception pause is a stop, not a command period
-        in_pause = np.zeros(len(d), bool)
-        for p0, p1 in clock.pauses:
-            in_pause |= (ct[:-1] < p1) & (ct[1:] > p0)
-        gaps += int(np.sum((d > 0.1) & ~in_pause))
-        periods.extend(d[(d <= 0.1) & ~in_pause])
+        p, w = command_intervals(a.stats.command_times, clock.step_times, clock.pauses)
+        periods.extend(p)
+        dwells.extend(w)
         latency.extend(a.stats.command_latency)
         delay.extend(a.stats.reading_delay)
+    short_dwells = [w for w in dwells if w <= 0.1]
     out.update(
         command_period=_percentiles(periods),
-        command_stream_gaps=gaps,
+        command_dwells={"count": len(dwells), "up_to_100ms": len(short_dwells)},
+        command_interval_any=_percentiles(sorted(periods + short_dwells)),
         reading_to_command=_percentiles(latency),
         reading_transport=_percentiles(delay),
         watchdog_max_reading_age_ms=round(watchdog.max_gap * 1000, 2),
@@ -191,6 +214,38 @@ def link_timing(clock: Any, arms: dict[str, Any], watchdog: Any, sensor_time: fl
         }
     )
     return out
+
+
+def warm_motion_kernels(library: Any, pegs: dict[str, tuple[float, float]], dt: float = 0.01) -> float:
+    """Compile (or load from numba's cache) the motion kernels the gestures will call, before
+    the control loop starts: reset, predict and step a copy of every gesture without
+    obstacles, with the pegs and with a tight (dynamic) peg, as the executors do.
+
+    On a live link this cannot wait for the first gesture: numba's first call in a process
+    (its CPU target set up, the cached code loaded or LLVM compiling) holds the interpreter
+    lock for tens of milliseconds at a time for a second or more, during which the ROS
+    subscriber threads cannot take the readings in (measured with ``py-spy --gil``: runs of
+    23-37 ms in numba's set-up inside the first ``predicted_path`` and ``step`` of plan 1).
+    Returns the time it took (s)."""
+    import copy
+
+    from autosurg.world import Pose
+
+    from .episode import peg_obstacles
+    from .executors import PATH_STEP
+
+    t0 = time.perf_counter()
+    start = Pose(np.array([-0.04, 0.0, 0.05]), np.array([0.0, 1.0, 0.0, 0.0]))
+    goal = Pose(np.array([-0.05, 0.02, 0.02]), np.array([0.0, 1.0, 0.0, 0.0]))
+    tight = set(list(pegs)[:1])
+    for name in library.names():
+        for obstacles in ([], peg_obstacles(pegs), peg_obstacles(pegs, tight=tight)):
+            dmp = copy.deepcopy(library[name])
+            dmp.reset(start, goal, obstacles=obstacles)
+            dmp.predict(du=PATH_STEP)
+            for _ in range(3):
+                dmp.step(dt, substeps=5)
+    return time.perf_counter() - t0
 
 
 class RemoteTargets:
@@ -324,6 +379,7 @@ def run_ros_episode(
         if not sensor.wait_ready():
             startup_failure = RosError("no_perception", "the perception process did not start within 60 s.")
     library = gesture_library(seed, out)
+    warm_s = warm_motion_kernels(library, sc.pegs, READING_PERIOD)
     log_episode_start(
         log,
         clock.time,
@@ -338,6 +394,7 @@ def run_ros_episode(
         calibrate,
         transport="ros1",
         stale_limit_s=watchdog.limit,
+        motion_kernels_warm_s=round(warm_s, 3),
     )
     monitor = LinkMonitor(arms)
     try:
@@ -413,4 +470,4 @@ def run_ros_episode(
     return finish_episode(result, log, clock.time, out, report, link_timing=timing), timing
 
 
-__all__ = ["LinkArm", "LinkMonitor", "link_timing", "run_ros_episode"]
+__all__ = ["LinkArm", "LinkMonitor", "command_intervals", "link_timing", "run_ros_episode", "warm_motion_kernels"]

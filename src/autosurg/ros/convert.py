@@ -17,13 +17,51 @@ from autosurg.interfaces import CameraIntrinsics
 from autosurg.world import Pose
 
 
+def rotation_quaternion(R: np.ndarray) -> tuple[float, float, float, float]:
+    """(w, x, y, z), w >= 0, of a rotation matrix ``R`` (3, 3), as :func:`autosurg.world.matrix_to_quaternion`.
+
+    The publishers' hot path (16 poses every 10 ms in the sim node): Shepperd's method on the
+    largest diagonal term (Shepperd, J. Guidance and Control 1(3), 1978), a few microseconds,
+    where the SVD projection and scipy of ``matrix_to_quaternion`` take about 100. A matrix
+    further than 1e-9 from orthonormal (not a product of rotations) takes that robust path."""
+    R = np.asarray(R, float)
+    if R.shape != (3, 3) or np.abs(R @ R.T - _I3).max() > 1e-9 or np.linalg.det(R) < 0:
+        from autosurg.world.rotations import matrix_to_quaternion
+
+        w, x, y, z = (float(v) for v in matrix_to_quaternion(R))
+        return w, x, y, z
+    (a, b, c), (d, e, f), (g, h, i) = R.tolist()
+    tr = a + e + i
+    if tr >= max(a, e, i):
+        r = (1.0 + tr) ** 0.5
+        w, x, y, z = 0.5 * r, (h - f) / (2 * r), (c - g) / (2 * r), (d - b) / (2 * r)
+    elif a >= e and a >= i:
+        r = (1.0 + a - e - i) ** 0.5
+        w, x, y, z = (h - f) / (2 * r), 0.5 * r, (b + d) / (2 * r), (c + g) / (2 * r)
+    elif e >= i:
+        r = (1.0 - a + e - i) ** 0.5
+        w, x, y, z = (c - g) / (2 * r), (b + d) / (2 * r), 0.5 * r, (f + h) / (2 * r)
+    else:
+        r = (1.0 - a - e + i) ** 0.5
+        w, x, y, z = (d - b) / (2 * r), (c + g) / (2 * r), (f + h) / (2 * r), 0.5 * r
+    n = (w * w + x * x + y * y + z * z) ** 0.5
+    s = (1.0 if w >= 0 else -1.0) / n
+    return w * s, x * s, y * s, z * s
+
+
+_I3 = np.eye(3)
+_I3.setflags(write=False)
+
+
 def pose_msg(tr: Any, T: np.ndarray, t: float, frame_id: str) -> Any:
     """A ``geometry_msgs/PoseStamped`` of transform ``T`` (4, 4) in ``frame_id`` at ``t`` (s)."""
     msg = tr.message("geometry_msgs/PoseStamped")()
     msg.header.stamp, msg.header.frame_id = tr.stamp(t), frame_id
-    p = Pose.from_matrix(T)
-    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in p.position)
-    w, x, y, z = (float(v) for v in p.quaternion)
+    T = np.asarray(T, float)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise ValueError(f"Expected a finite (4, 4) transform, got shape {T.shape}.")
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (float(v) for v in T[:3, 3])
+    w, x, y, z = rotation_quaternion(T[:3, :3])
     o = msg.pose.orientation
     o.x, o.y, o.z, o.w = x, y, z, w
     return msg
@@ -125,4 +163,13 @@ def msg_intrinsics(tr: Any, msg: Any) -> CameraIntrinsics:
     return CameraIntrinsics(int(msg.width), int(msg.height), float(k[0]), float(k[4]), float(k[2]), float(k[5]))
 
 
-__all__ = ["camera_info_msg", "image_msg", "joint_msg", "msg_image", "msg_intrinsics", "msg_pose", "pose_msg"]
+__all__ = [
+    "camera_info_msg",
+    "image_msg",
+    "joint_msg",
+    "msg_image",
+    "msg_intrinsics",
+    "msg_pose",
+    "pose_msg",
+    "rotation_quaternion",
+]

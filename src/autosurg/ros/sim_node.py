@@ -319,8 +319,11 @@ class SimNode:
     # ------------------------------------------------------------------ publishing
     def _publish_arm(self, port: _ArmPort, now: float) -> None:
         w, sim, ns, P = self.world, port.sim, port.ns, self._pubs
-        T_meas = sim.measured_pose().as_matrix()
-        T_goal = sim.goal_pose().as_matrix()
+        st = w.arms_state[port.arm]
+        # what SimArm.measured_pose() and goal_pose() say, as the matrices themselves (no
+        # round trip through a quaternion: the node publishes 16 poses a tick)
+        T_meas = st.kin.forward(w.measured_joints(port.arm))
+        T_goal = st.kin.forward(st.q_goal)
         inv_rcm = np.linalg.inv(port.T_world_rcm)
         P[f"{ns}/measured_cp"](pose_msg(self.tr, port.world_to_base(T_meas), now, port.base_frame_id))
         P[f"{ns}/setpoint_cp"](pose_msg(self.tr, port.world_to_base(T_goal), now, port.base_frame_id))
