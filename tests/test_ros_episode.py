@@ -89,6 +89,42 @@ time.sleep(0.5)
 """
 
 
+#: One node subscribed to its own topic, its callback stuck on the first message: the second
+#: waits in the socket (pending), and is no longer pending once the callback returns.
+PENDING_PROBE = """
+import threading, time
+from autosurg.ros import message_class, ros1_transport
+tr = ros1_transport("pending_probe")
+gate, got = threading.Event(), []
+def stuck(msg):
+    got.append(msg)
+    gate.wait(10.0)
+tr.subscribe("/probe/measured_js", "sensor_msgs/JointState", stuck)
+pub = tr.publisher("/probe/measured_js", "sensor_msgs/JointState")
+tr.wait_for_subscribers(10.0)
+def until(ok, t=5.0):
+    t_end = time.time() + t
+    while not ok() and time.time() < t_end:
+        time.sleep(0.005)
+    return ok()
+Msg = message_class("sensor_msgs/JointState")
+before = tr.pending("/probe/measured_js")
+pub(Msg(position=[1.0]))
+until(lambda: len(got) == 1)
+pub(Msg(position=[2.0]))
+during = until(lambda: tr.pending("/probe/measured_js"))
+gate.set()
+until(lambda: len(got) == 2)
+after = until(lambda: not tr.pending("/probe/measured_js"))
+print(before, during, after, len(got))
+"""
+
+
+def test_pending_sees_readings_that_wait_unread_in_this_process(master):
+    out = subprocess.run([sys.executable, "-c", PENDING_PROBE], env=master, capture_output=True, text=True, timeout=60)
+    assert out.stdout.split() == ["False", "True", "True", "2"], out.stderr[-2000:]
+
+
 def test_scenario_a_over_ros_succeeds_with_the_in_process_plan_and_recovers_the_slip(master, tmp_path):
     node = _node(master, "--faults", "none")
     out = tmp_path / "out"

@@ -217,6 +217,34 @@ def test_watchdog_does_not_blame_the_robot_for_its_own_stall():
     assert t > 0.0835 + 0.03
 
 
+def test_watchdog_waits_for_readings_unread_here_but_not_beyond_its_allowance():
+    last = {"t": 0.0}
+    waiting = {"now": True}
+    holds = []
+    wd = Watchdog(
+        {"/PSM1": lambda: last["t"]},
+        limit=0.03,
+        on_trip=(lambda: holds.append(1),),
+        poll=0.002,
+        pending={"/PSM1": lambda: waiting["now"]},
+        lag_allowance=0.04,
+    )
+    # readings wait in this process's socket: past the 30 ms limit, no stop, up to 30 + 40 ms
+    for k in range(1, 35):
+        assert not wd.poll_once(0.002 * k), k
+    assert wd.receive_lags == 34 - 15 and holds == []
+    # still "waiting" beyond limit + allowance (a subscriber thread that never reads): stop
+    assert wd.poll_once(0.072) and holds == [1]
+    assert 0.04 <= wd.stop_latency() < 0.05  # within the 50 ms of the limit
+    # nothing waiting: the stop comes at the limit, as without the check
+    last["t"], waiting["now"] = 0.0, False
+    wd2 = Watchdog({"/PSM1": lambda: last["t"]}, limit=0.03, poll=0.002, pending={"/PSM1": lambda: waiting["now"]})
+    k = 0
+    while not wd2.poll_once(0.002 * k):
+        k += 1
+    assert k == 16 and wd2.receive_lags == 0  # the first check past 30 ms
+
+
 def test_wall_clock_stands_still_while_paused():
     clock = WallClock(0.01)
     clock.step()

@@ -200,6 +200,8 @@ def link_timing(clock: Any, arms: dict[str, Any], watchdog: Any, sensor_time: fl
         watchdog_max_reading_age_ms=round(watchdog.max_gap * 1000, 2),
         watchdog_self_stalls=watchdog.self_stalls,
         watchdog_max_self_stall_ms=round(watchdog.max_self_stall * 1000, 2),
+        watchdog_receive_lags=watchdog.receive_lags,
+        watchdog_max_receive_lag_ms=round(watchdog.max_receive_lag * 1000, 2),
     )
     lat = watchdog.stop_latency()
     out["stale_stop"] = (
@@ -356,6 +358,7 @@ def run_ros_episode(
         {raw[a].ns: raw[a].last_arrival for a in ARMS},
         limit=stale_cycles * READING_PERIOD,
         on_trip=tuple(raw[a].hold for a in ARMS),
+        pending={raw[a].ns: raw[a].readings_pending for a in ARMS},
     )
     check = _as_run_failure(watchdog.check)
     clock = WallClock(READING_PERIOD, check=check)

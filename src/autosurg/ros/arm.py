@@ -154,6 +154,14 @@ class CrtkArm:
         with self._lock:
             return min(self._cp.arrival, self._js.arrival, self._jaw.arrival)
 
+    def readings_pending(self) -> bool:
+        """True when a reading of a streaming topic waits in this process, unread (the
+        transport's :meth:`~.transport.Transport.pending`; False when it cannot tell)."""
+        pending = getattr(self._tr, "pending", None)
+        if pending is None:
+            return False
+        return any(pending(f"{self.ns}/{t}") for t in ("measured_cp", "measured_js", "jaw/measured_js"))
+
     def _value(self, slot: _Reading, what: str) -> Any:
         with self._lock:
             v = slot.value
@@ -297,6 +305,13 @@ class Watchdog:
     than ``limit`` s it calls every ``on_trip`` (the arms' :meth:`CrtkArm.hold`) once and
     remembers why. The control loop calls :meth:`check`, which raises :class:`StaleReadings`.
 
+    ``pending`` (per source, optional) says whether readings of it wait unread in this
+    process (:meth:`CrtkArm.readings_pending`): the robot sent them, this process has not
+    taken them in (its subscriber thread did not get the interpreter or a core). Such a check
+    is not held against the robot either, for at most ``lag_allowance`` s past the limit
+    (counted in ``receive_lags``): a robot that stopped sending is stopped within the limit
+    plus that allowance (40 ms, inside the issue's 50 ms), whatever this process does.
+
     Attributes
     ----------
     tripped_at : wall time of the safe stop (s), None before
@@ -310,9 +325,15 @@ class Watchdog:
         on_trip: tuple[Callable[[], None], ...] = (),
         poll: float = 0.002,
         grace: float = 2 * READING_PERIOD,
+        pending: dict[str, Callable[[], bool]] | None = None,
+        lag_allowance: float = 0.04,
     ) -> None:
         self.sources, self.limit, self.on_trip, self.poll = dict(sources), float(limit), tuple(on_trip), float(poll)
         self.grace = float(grace)
+        self.pending = dict(pending or {})
+        self.lag_allowance = float(lag_allowance)
+        self.receive_lags = 0  # checks that found a stale source's readings waiting unread here
+        self.max_receive_lag = 0.0  # the largest reading age forgiven so (s)
         self.tripped_at: float | None = None
         self.last_arrival_at: float | None = None
         self.reason = ""
@@ -356,6 +377,11 @@ class Watchdog:
             age = now - last()
             if age <= self.limit:
                 self.max_gap = max(self.max_gap, age)
+                continue
+            waiting = self.pending.get(name)
+            if age <= self.limit + self.lag_allowance and waiting is not None and waiting():
+                self.receive_lags += 1
+                self.max_receive_lag = max(self.max_receive_lag, age)
                 continue
             self.last_arrival_at = now - age
             for stop in self.on_trip:

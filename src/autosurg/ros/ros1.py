@@ -29,6 +29,7 @@ class Ros1Transport(Ros1Messages):
         rospy.init_node(node_name, anonymous=anonymous, disable_signals=True, disable_rosout=False)
         self._pubs: list[Any] = []
         self._subs: list[Any] = []
+        self._by_topic: dict[str, list[Any]] = {}
 
     def publisher(self, topic: str, msg_type: str, latch: bool = False, queue_size: int = 1) -> Callable[[Any], None]:
         pub = self._rospy.Publisher(
@@ -43,7 +44,30 @@ class Ros1Transport(Ros1Messages):
             topic, message_class(msg_type), callback, queue_size=queue_size, tcp_nodelay=True, buff_size=2**24
         )
         self._subs.append(sub)
+        self._by_topic.setdefault(sub.resolved_name, []).append(sub)
         return sub
+
+    def pending(self, topic: str) -> bool:
+        """True when bytes of ``topic`` wait unread in a socket of this process's subscription
+        (``FIONREAD``): the publisher sent them, the subscriber thread has not taken them in
+        yet. rospy's own partial-message buffer is not counted: a publisher that died in the
+        middle of a message would leave it there for ever."""
+        import fcntl
+        import struct
+        import termios
+
+        for sub in self._by_topic.get(self._rospy.names.resolve_name(topic), []):
+            for conn in list(getattr(sub.impl, "connections", None) or []):
+                sock = getattr(conn, "socket", None)
+                if sock is None:
+                    continue
+                try:
+                    n = struct.unpack("i", fcntl.ioctl(sock.fileno(), termios.FIONREAD, b"\0\0\0\0"))[0]
+                except (OSError, ValueError):  # closed meanwhile
+                    continue
+                if n > 0:
+                    return True
+        return False
 
     def stamp(self, t: float) -> Any:
         # rospy's Time (a genpy.Time) as rospy's own messages carry it
@@ -60,7 +84,7 @@ class Ros1Transport(Ros1Messages):
             s.unregister()
         for p in self._pubs:
             p.unregister()
-        self._subs, self._pubs = [], []
+        self._subs, self._pubs, self._by_topic = [], [], {}
 
 
 def ros1_transport(node_name: str = "autosurg", anonymous: bool = True) -> Ros1Transport:

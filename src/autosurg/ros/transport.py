@@ -32,6 +32,12 @@ class Transport(Protocol):
         """Call ``callback(msg)`` for every message on ``topic`` (from the client's threads)."""
         ...
 
+    def pending(self, topic: str) -> bool:
+        """True when messages of ``topic`` were delivered to this process but not yet handed to
+        its callback (bytes waiting in a socket): the stale-data watchdog does not blame the
+        robot for this process's own delay in reading them."""
+        ...
+
     def message(self, msg_type: str) -> type:
         """The message class of a type name such as ``"sensor_msgs/JointState"``."""
         ...
@@ -74,6 +80,8 @@ ROS2_MAPPING = {
     "latching": "latch=True becomes durability TRANSIENT_LOCAL; queue_size becomes the history depth.",
     "threads": "rclpy needs an executor spinning in a thread (MultiThreadedExecutor); callbacks then run there, "
     "as rospy's subscriber threads do here.",
+    "pending": "rclpy has no view of a subscription's unread data: pending() returns False there, and the "
+    "watchdog judges the arrival times alone (as if this process never lagged).",
 }
 
 
@@ -136,6 +144,9 @@ class Loopback(Ros1Messages):
         if last is not None:
             callback(last)
         return callback
+
+    def pending(self, topic: str) -> bool:
+        return False  # a publish calls its subscribers at once: nothing ever waits
 
     def shutdown(self) -> None:
         with self._lock:
