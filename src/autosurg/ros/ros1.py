@@ -31,7 +31,10 @@ class Ros1Transport(Ros1Messages):
         self._subs: list[Any] = []
         self._by_topic: dict[str, list[Any]] = {}
 
-    def publisher(self, topic: str, msg_type: str, latch: bool = False, queue_size: int = 1) -> Callable[[Any], None]:
+    def publisher(
+        self, topic: str, msg_type: str, latch: bool = False, queue_size: int | None = 1
+    ) -> Callable[[Any], None]:
+        # queue_size None is rospy's synchronous publishing (the caller writes the sockets)
         pub = self._rospy.Publisher(
             topic, message_class(msg_type), queue_size=queue_size, latch=latch, tcp_nodelay=True
         )

@@ -171,6 +171,8 @@ class SimNode:
     camera_period : s between camera frames (0: no camera)
     parse_faults : SPEC -> tuple of :class:`autosurg.sim.Fault` for the ``/sim/fault`` topic
     camera_topics : ``{"color", "depth", "info"}`` names (default realsense-ros's)
+    sync_readings : publish the readings from the physics thread itself (rospy's synchronous
+        publishing, the default) rather than through a writer thread per subscriber
     """
 
     def __init__(
@@ -180,6 +182,7 @@ class SimNode:
         camera_period: float = 0.1,
         parse_faults: Callable[[str], tuple] | None = None,
         camera_topics: dict[str, str] | None = None,
+        sync_readings: bool = True,
     ) -> None:
         self.world, self.tr = world, transport
         self.camera_period = float(camera_period)
@@ -199,8 +202,15 @@ class SimNode:
         self._last_pub: float | None = None
         self._pubs: dict[str, Callable[[Any], None]] = {}
 
+        # the readings are written to the sockets by the physics thread itself (rospy's
+        # synchronous publishing): with a writer thread per topic and subscriber, each of the
+        # 16 readings of a tick waits for the interpreter lock once more before it leaves
+        # (measured in the node alone: see sync_readings in the README's ROS section); a
+        # subscriber that stops reading only fills its socket's buffer (seconds of readings)
+        queue = None if sync_readings else 1
+
         def pub(topic: str, kind: str, latch: bool = False) -> None:
-            self._pubs.setdefault(topic, transport.publisher(topic, kind, latch=latch))
+            self._pubs.setdefault(topic, transport.publisher(topic, kind, latch=latch, queue_size=queue))
 
         for p in self.ports.values():
             ns = p.ns

@@ -23,9 +23,12 @@ from typing import Any, Protocol
 class Transport(Protocol):
     """Publish/subscribe by name; the message classes and stamps of one ROS client library."""
 
-    def publisher(self, topic: str, msg_type: str, latch: bool = False, queue_size: int = 1) -> Callable[[Any], None]:
+    def publisher(
+        self, topic: str, msg_type: str, latch: bool = False, queue_size: int | None = 1
+    ) -> Callable[[Any], None]:
         """A function that publishes one message on ``topic`` (``latch``: late subscribers get
-        the last message, the ROS 1 way to send state "on change")."""
+        the last message, the ROS 1 way to send state "on change"; ``queue_size`` None: the
+        call itself writes to the subscribers' sockets, no writer thread in between)."""
         ...
 
     def subscribe(self, topic: str, msg_type: str, callback: Callable[[Any], None], queue_size: int = 1) -> Any:
@@ -77,7 +80,8 @@ ROS2_MAPPING = {
         "operating_state (sent on change)": "reliable, keep last 1, transient local (the ROS 1 latched topic)",
         "camera images and camera_info": "sensor data QoS (best effort, keep last 1), as realsense-ros publishes",
     },
-    "latching": "latch=True becomes durability TRANSIENT_LOCAL; queue_size becomes the history depth.",
+    "latching": "latch=True becomes durability TRANSIENT_LOCAL; queue_size becomes the history depth "
+    "(None, rospy's synchronous publishing: keep last 1; rclpy publishes from the calling thread anyway).",
     "threads": "rclpy needs an executor spinning in a thread (MultiThreadedExecutor); callbacks then run there, "
     "as rospy's subscriber threads do here.",
     "pending": "rclpy has no view of a subscription's unread data: pending() returns False there, and the "
@@ -125,7 +129,9 @@ class Loopback(Ros1Messages):
         #: Every message published, (topic, msg), for tests.
         self.sent: list[tuple[str, Any]] = []
 
-    def publisher(self, topic: str, msg_type: str, latch: bool = False, queue_size: int = 1) -> Callable[[Any], None]:
+    def publisher(
+        self, topic: str, msg_type: str, latch: bool = False, queue_size: int | None = 1
+    ) -> Callable[[Any], None]:
         def publish(msg: Any) -> None:
             with self._lock:
                 self.sent.append((topic, msg))
