@@ -125,6 +125,22 @@ def test_pending_sees_readings_that_wait_unread_in_this_process(master):
     assert out.stdout.split() == ["False", "True", "True", "2"], out.stderr[-2000:]
 
 
+def test_no_robot_on_the_master_ends_the_run_with_a_report(master, tmp_path):
+    """A start-up failure (nobody publishes the readings) is a failed run with its reason in
+    the log and the report, not a traceback."""
+    code = (
+        "import sys; from autosurg.execution.ros_episode import run_ros_episode; "
+        "r, _ = run_ros_episode('a', out_dir=sys.argv[1], ready_timeout=1.0); print(r.success, '|', r.reason)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code, str(tmp_path)], env=master, capture_output=True, text=True, timeout=120
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    ok, reason = out.stdout.strip().split(" | ", 1)
+    assert ok == "False" and "no reading on /PSM1/measured_cp" in reason
+    assert "no reading on /PSM1/measured_cp" in (tmp_path / "report.html").read_text()
+
+
 def test_scenario_a_over_ros_succeeds_with_the_in_process_plan_and_recovers_the_slip(master, tmp_path):
     node = _node(master, "--faults", "none")
     out = tmp_path / "out"

@@ -245,6 +245,20 @@ def test_watchdog_waits_for_readings_unread_here_but_not_beyond_its_allowance():
     assert k == 16 and wd2.receive_lags == 0  # the first check past 30 ms
 
 
+def test_watchdog_armed_late_gives_the_readings_a_grace_then_judges():
+    last = {"t": 0.0}  # the last reading came at 0, the watchdog is armed at 0.1 s
+    wd = Watchdog({"/PSM1": lambda: last["t"]}, limit=0.03, poll=0.002, grace=0.02)
+    wd.arm(0.1)
+    checks = [0.101 + 0.002 * k for k in range(30)]  # every 2 ms
+    tripped = [t for t in checks if wd.poll_once(t)]
+    assert tripped[0] == pytest.approx(0.121)  # none came: judged, and stopped, once the grace is over
+    wd2 = Watchdog({"/PSM1": lambda: last["t"]}, limit=0.03, poll=0.002, grace=0.02)
+    wd2.arm(0.1)
+    last["t"] = 0.1045  # the waiting readings were taken in: judged as usual from then on
+    tripped = [t for t in checks if wd2.poll_once(t)]
+    assert tripped[0] == pytest.approx(0.135)  # the first check past 0.1045 + 30 ms
+
+
 def test_wall_clock_stands_still_while_paused():
     clock = WallClock(0.01)
     clock.step()

@@ -407,7 +407,7 @@ def run_ros_episode(
             outcome = Outcome(False, startup_failure.message.rstrip("."), 0.0)
             outcome.stop = "runtime_failure"
             outcome.failures.append(
-                {"kind": startup_failure.kind, "action": "", "message": startup_failure.message, "time": 0.0}
+                {"kind": startup_failure.kind, "action": "", "message": startup_failure.message, "time": 0.0, "plan": 0}
             )
             log.write(
                 "failure", clock.time, plan=0, kind=startup_failure.kind, action="", message=startup_failure.message

@@ -345,7 +345,15 @@ class Watchdog:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
+    def arm(self, now: float | None = None) -> None:
+        """Start judging from ``now`` (wall time s), after ``grace``: the readings that came
+        while this process was busy before (the start-up's computations) may still wait in
+        the sockets, as after a stall."""
+        now = time.time() if now is None else now
+        self._last_poll, self._grace_until = now, now + self.grace
+
     def start(self) -> None:
+        self.arm()
         self._thread = threading.Thread(target=self._run, name="autosurg-watchdog", daemon=True)
         self._thread.start()
 

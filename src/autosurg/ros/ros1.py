@@ -9,6 +9,7 @@ come from the environment as for any ROS 1 program.
 from __future__ import annotations
 
 import time
+import warnings
 from collections.abc import Callable
 from typing import Any
 
@@ -34,10 +35,13 @@ class Ros1Transport(Ros1Messages):
     def publisher(
         self, topic: str, msg_type: str, latch: bool = False, queue_size: int | None = 1
     ) -> Callable[[Any], None]:
-        # queue_size None is rospy's synchronous publishing (the caller writes the sockets)
-        pub = self._rospy.Publisher(
-            topic, message_class(msg_type), queue_size=queue_size, latch=latch, tcp_nodelay=True
-        )
+        # queue_size None is rospy's synchronous publishing (the caller writes the sockets),
+        # chosen here: rospy's warning that it was not chosen would only mislead
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message="The publisher should be created with an explicit keyword")
+            pub = self._rospy.Publisher(
+                topic, message_class(msg_type), queue_size=queue_size, latch=latch, tcp_nodelay=True
+            )
         self._pubs.append(pub)
         return pub.publish
 
