@@ -132,9 +132,9 @@ def main() -> int:
                 )
 
         # the node's loop sleeps through its module's `time`: the same module with this sleep
-        sim_node_module.time = types.SimpleNamespace(
-            **{k: getattr(time, k) for k in dir(time) if not k.startswith("__")}, sleep=sleep
-        )
+        shim = types.SimpleNamespace(**{k: getattr(time, k) for k in dir(time) if not k.startswith("__")})
+        shim.sleep = sleep
+        sim_node_module.time = shim
         try:
             th = threading.Thread(target=node.run, args=(secs,))
             th.start()
