@@ -65,6 +65,39 @@ def test_pose_and_image_conversions():
         msg_image(bad)
 
 
+def test_the_publishers_quaternion_is_the_robust_conversions_on_every_branch():
+    from scipy.spatial.transform import Rotation
+
+    from autosurg.ros.convert import rotation_quaternion
+    from autosurg.world.rotations import matrix_to_quaternion
+
+    rng = np.random.default_rng(3)
+    # random rotations, and half-turns about each axis (each of Shepperd's four branches)
+    half_turns = [np.diag(d).astype(float) for d in ((1, -1, -1), (-1, 1, -1), (-1, -1, 1))]
+    Rs = list(Rotation.random(200, random_state=4).as_matrix()) + half_turns
+    for R in Rs:
+        q = np.array(rotation_quaternion(R))
+        ref = matrix_to_quaternion(R)  # SVD projection + scipy, w >= 0
+        assert np.allclose(q, ref, atol=1e-12) or (abs(ref[0]) < 1e-12 and np.allclose(q, -ref, atol=1e-12))
+    # not orthonormal (a rotation read back from a text log): the robust path's projection
+    R = Rs[0] + rng.normal(0, 1e-4, (3, 3))
+    assert np.allclose(rotation_quaternion(R), matrix_to_quaternion(R), atol=1e-15)
+
+
+def test_command_intervals_tell_a_late_cycle_from_a_cycle_without_a_goal():
+    from autosurg.execution.ros_episode import command_intervals
+
+    # step() returned at these wall times; the cycle from 30 ms overran to 60 ms
+    steps = [0.010, 0.020, 0.030, 0.060, 0.070, 0.080, 0.090, 0.100]
+    # a goal 2 ms into the cycles after 10, 20, 30, 60 ms; none in the cycle after 70 ms (the
+    # supervisor waited), then after 80 and 90 ms, with a perception pause in the last interval
+    sent = [0.012, 0.022, 0.032, 0.062, 0.082, 0.092]
+    periods, dwells = command_intervals(sent, steps, [(0.085, 0.088)])
+    assert np.allclose(periods, [0.010, 0.010, 0.030])  # the overrun cycle is a (late) period
+    assert np.allclose(dwells, [0.020])  # the cycle without a goal is no period
+    assert command_intervals([0.5], steps, [])[0].size == 0
+
+
 class FakeRobot:
     """A minimal CRTK responder on a Loopback: readings on demand, state commands obeyed."""
 
@@ -182,6 +215,48 @@ def test_watchdog_does_not_blame_the_robot_for_its_own_stall():
     while not wd.poll_once(t):
         t += 0.002
     assert t > 0.0835 + 0.03
+
+
+def test_watchdog_waits_for_readings_unread_here_but_not_beyond_its_allowance():
+    last = {"t": 0.0}
+    waiting = {"now": True}
+    holds = []
+    wd = Watchdog(
+        {"/PSM1": lambda: last["t"]},
+        limit=0.03,
+        on_trip=(lambda: holds.append(1),),
+        poll=0.002,
+        pending={"/PSM1": lambda: waiting["now"]},
+        lag_allowance=0.04,
+    )
+    # readings wait in this process's socket: past the 30 ms limit, no stop, up to 30 + 40 ms
+    for k in range(1, 35):
+        assert not wd.poll_once(0.002 * k), k
+    assert wd.receive_lags == 34 - 15 and holds == []
+    # still "waiting" beyond limit + allowance (a subscriber thread that never reads): stop
+    assert wd.poll_once(0.072) and holds == [1]
+    assert 0.04 <= wd.stop_latency() < 0.05  # within the issue's 50 ms of the limit
+    # nothing waiting: the stop comes at the limit, as without the check
+    last["t"], waiting["now"] = 0.0, False
+    wd2 = Watchdog({"/PSM1": lambda: last["t"]}, limit=0.03, poll=0.002, pending={"/PSM1": lambda: waiting["now"]})
+    k = 0
+    while not wd2.poll_once(0.002 * k):
+        k += 1
+    assert k == 16 and wd2.receive_lags == 0  # the first check past 30 ms
+
+
+def test_watchdog_armed_late_gives_the_readings_a_grace_then_judges():
+    last = {"t": 0.0}  # the last reading came at 0, the watchdog is armed at 0.1 s
+    wd = Watchdog({"/PSM1": lambda: last["t"]}, limit=0.03, poll=0.002, grace=0.02)
+    wd.arm(0.1)
+    checks = [0.101 + 0.002 * k for k in range(30)]  # every 2 ms
+    tripped = [t for t in checks if wd.poll_once(t)]
+    assert tripped[0] == pytest.approx(0.121)  # none came: judged, and stopped, once the grace is over
+    wd2 = Watchdog({"/PSM1": lambda: last["t"]}, limit=0.03, poll=0.002, grace=0.02)
+    wd2.arm(0.1)
+    last["t"] = 0.1045  # the waiting readings were taken in: judged as usual from then on
+    tripped = [t for t in checks if wd2.poll_once(t)]
+    assert tripped[0] == pytest.approx(0.135)  # the first check past 0.1045 + 30 ms
 
 
 def test_wall_clock_stands_still_while_paused():

@@ -171,6 +171,8 @@ class SimNode:
     camera_period : s between camera frames (0: no camera)
     parse_faults : SPEC -> tuple of :class:`autosurg.sim.Fault` for the ``/sim/fault`` topic
     camera_topics : ``{"color", "depth", "info"}`` names (default realsense-ros's)
+    sync_readings : publish the readings from the physics thread itself (rospy's synchronous
+        publishing, the default) rather than through a writer thread per subscriber
     """
 
     def __init__(
@@ -180,6 +182,7 @@ class SimNode:
         camera_period: float = 0.1,
         parse_faults: Callable[[str], tuple] | None = None,
         camera_topics: dict[str, str] | None = None,
+        sync_readings: bool = True,
     ) -> None:
         self.world, self.tr = world, transport
         self.camera_period = float(camera_period)
@@ -199,8 +202,15 @@ class SimNode:
         self._last_pub: float | None = None
         self._pubs: dict[str, Callable[[Any], None]] = {}
 
+        # the readings are written to the sockets by the physics thread itself (rospy's
+        # synchronous publishing): with a writer thread per topic and subscriber, each of the
+        # 16 readings of a tick waits for the interpreter lock once more before it leaves
+        # (measured in the node alone: see sync_readings in the README's ROS section); a
+        # subscriber that stops reading only fills its socket's buffer (seconds of readings)
+        queue = None if sync_readings else 1
+
         def pub(topic: str, kind: str, latch: bool = False) -> None:
-            self._pubs.setdefault(topic, transport.publisher(topic, kind, latch=latch))
+            self._pubs.setdefault(topic, transport.publisher(topic, kind, latch=latch, queue_size=queue))
 
         for p in self.ports.values():
             ns = p.ns
@@ -319,8 +329,11 @@ class SimNode:
     # ------------------------------------------------------------------ publishing
     def _publish_arm(self, port: _ArmPort, now: float) -> None:
         w, sim, ns, P = self.world, port.sim, port.ns, self._pubs
-        T_meas = sim.measured_pose().as_matrix()
-        T_goal = sim.goal_pose().as_matrix()
+        st = w.arms_state[port.arm]
+        # what SimArm.measured_pose() and goal_pose() say, as the matrices themselves (no
+        # round trip through a quaternion: the node publishes 16 poses a tick)
+        T_meas = st.kin.forward(w.measured_joints(port.arm))
+        T_goal = st.kin.forward(st.q_goal)
         inv_rcm = np.linalg.inv(port.T_world_rcm)
         P[f"{ns}/measured_cp"](pose_msg(self.tr, port.world_to_base(T_meas), now, port.base_frame_id))
         P[f"{ns}/setpoint_cp"](pose_msg(self.tr, port.world_to_base(T_goal), now, port.base_frame_id))

@@ -23,13 +23,22 @@ from typing import Any, Protocol
 class Transport(Protocol):
     """Publish/subscribe by name; the message classes and stamps of one ROS client library."""
 
-    def publisher(self, topic: str, msg_type: str, latch: bool = False, queue_size: int = 1) -> Callable[[Any], None]:
+    def publisher(
+        self, topic: str, msg_type: str, latch: bool = False, queue_size: int | None = 1
+    ) -> Callable[[Any], None]:
         """A function that publishes one message on ``topic`` (``latch``: late subscribers get
-        the last message, the ROS 1 way to send state "on change")."""
+        the last message, the ROS 1 way to send state "on change"; ``queue_size`` None: the
+        call itself writes to the subscribers' sockets, no writer thread in between)."""
         ...
 
     def subscribe(self, topic: str, msg_type: str, callback: Callable[[Any], None], queue_size: int = 1) -> Any:
         """Call ``callback(msg)`` for every message on ``topic`` (from the client's threads)."""
+        ...
+
+    def pending(self, topic: str) -> bool:
+        """True when messages of ``topic`` were delivered to this process but not yet handed to
+        its callback (bytes waiting in a socket): the stale-data watchdog does not blame the
+        robot for this process's own delay in reading them."""
         ...
 
     def message(self, msg_type: str) -> type:
@@ -71,9 +80,12 @@ ROS2_MAPPING = {
         "operating_state (sent on change)": "reliable, keep last 1, transient local (the ROS 1 latched topic)",
         "camera images and camera_info": "sensor data QoS (best effort, keep last 1), as realsense-ros publishes",
     },
-    "latching": "latch=True becomes durability TRANSIENT_LOCAL; queue_size becomes the history depth.",
+    "latching": "latch=True becomes durability TRANSIENT_LOCAL; queue_size becomes the history depth "
+    "(None, rospy's synchronous publishing: keep last 1; rclpy publishes from the calling thread anyway).",
     "threads": "rclpy needs an executor spinning in a thread (MultiThreadedExecutor); callbacks then run there, "
     "as rospy's subscriber threads do here.",
+    "pending": "rclpy has no view of a subscription's unread data: pending() returns False there, and the "
+    "watchdog judges the arrival times alone (as if this process never lagged).",
 }
 
 
@@ -117,7 +129,9 @@ class Loopback(Ros1Messages):
         #: Every message published, (topic, msg), for tests.
         self.sent: list[tuple[str, Any]] = []
 
-    def publisher(self, topic: str, msg_type: str, latch: bool = False, queue_size: int = 1) -> Callable[[Any], None]:
+    def publisher(
+        self, topic: str, msg_type: str, latch: bool = False, queue_size: int | None = 1
+    ) -> Callable[[Any], None]:
         def publish(msg: Any) -> None:
             with self._lock:
                 self.sent.append((topic, msg))
@@ -136,6 +150,9 @@ class Loopback(Ros1Messages):
         if last is not None:
             callback(last)
         return callback
+
+    def pending(self, topic: str) -> bool:
+        return False  # a publish calls its subscribers at once: nothing ever waits
 
     def shutdown(self) -> None:
         with self._lock:
