@@ -22,6 +22,7 @@ import threading
 import time
 import urllib.error
 import urllib.request
+from html.parser import HTMLParser
 from pathlib import Path
 
 import numpy as np
@@ -286,3 +287,204 @@ def test_cli_console_bad_input(tmp_path):
     (tmp_path / "episode.jsonl").write_text("not json\n")
     res = run(app, ["console", "--replay", str(tmp_path)])
     assert res.exit_code == 2 and "not an episode log" in res.output
+
+
+class _ControlsTable(HTMLParser):
+    """The rows (cell texts) of the report's "Console controls" table."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.rows: list[list[str]] = []
+        self._in = False
+        self._cell: list[str] | None = None
+
+    def handle_starttag(self, tag, attrs):
+        if tag == "tr" and self._in:
+            self.rows.append([])
+        elif tag == "td" and self._in:
+            self._cell = []
+
+    def handle_endtag(self, tag):
+        if tag == "td" and self._cell is not None:
+            self.rows[-1].append("".join(self._cell).strip())
+            self._cell = None
+        elif tag == "table":
+            self._in = False
+
+    def handle_data(self, data):
+        if data.strip() == "Console controls":
+            self._in = True
+        elif self._cell is not None:
+            self._cell.append(data)
+
+
+def _until(cond, what: str, limit_s: float = WAIT_MS / 1000) -> None:
+    """Poll ``cond()`` (a hang guard, not a timing assertion)."""
+    t_end = time.time() + limit_s
+    while not cond():
+        assert time.time() < t_end, f"gave up waiting for {what}"
+        time.sleep(0.02)
+
+
+def _hold_still(world, what: str) -> None:
+    """The arms hold (simulator's ground truth) while the world goes on for 0.3 s of its time."""
+    tips0, t0 = _tips(world), world.time
+    _until(lambda: world.time > t0 + 0.3, f"the world to go on while {what}")
+    drift = float(np.linalg.norm(_tips(world) - tips0, axis=1).max())
+    assert drift < 5e-4, f"an arm moved {drift * 1000:.2f} mm while {what}"
+
+
+def test_console_step_mode_and_injected_faults(tmp_path):
+    """Step mode one action per click, arms holding between; occlude, push and place injected
+    from the page reach the simulator and the page shows what the supervisor made of them."""
+    playwright = pytest.importorskip("playwright.sync_api", reason="playwright is a dev dependency (make setup)")
+    from autosurg.console import LiveConsole
+    from autosurg.console.session import OCCLUDE_S
+    from autosurg.execution.episode import prepare_episode
+    from autosurg.execution.fault_summary import fault_fates
+    from autosurg.execution.log import read_log
+
+    scenario = tmp_path / "one.yaml"
+    scenario.write_text(ONE_RING)
+    out = tmp_path / "out"
+    handed: queue.Queue = queue.Queue()
+    result: dict = {}
+
+    def work() -> None:
+        ep = prepare_episode(scenario, out_dir=out, realism="dvrk", seed=1)
+        live = LiveConsole(ep, approve_plans=True)
+        handed.put((live, live.start()))
+        try:
+            result["r"] = live.run()
+        except BaseException as exc:  # noqa: BLE001 - re-raised in the test's thread
+            result["error"] = exc
+
+    th = threading.Thread(target=work, daemon=True)
+    th.start()
+    live, url = handed.get(timeout=300)
+    world, log, control = live.episode.world, live.episode.log, live.control
+
+    def starts() -> list[str]:
+        return [r["atom"] for r in log.events("action_start")]
+
+    def holding_for_step(n: int) -> bool:
+        """The supervisor holds before an action, ``n`` actions started and ended."""
+        return control.waiting_for == "step" and len(starts()) == n and len(log.events("action_end")) == n
+
+    def fired(kind: str) -> list:
+        return [f for f in world.faults.log if f.kind == kind and f.fired]
+
+    try:
+        with playwright.sync_playwright() as p:
+            browser = _browser(p)
+            page = browser.new_page(viewport={"width": 1400, "height": 1100})
+            page.goto(url)
+            page.wait_for_selector("#approve:not([disabled])", timeout=WAIT_MS)  # plan 1 waits
+            assert not starts()
+            # ---- occlude, then one step: the first move starts with the ring hidden
+            page.click("#step")
+            page.click("#inject-occlude")  # for OCCLUDE_S of the world's time from now
+            page.click("#approve")
+            page.wait_for_function(
+                "[...document.querySelectorAll('#feed li.failure')].some(e => e.textContent.includes('ring_not_retrieved'))",
+                timeout=WAIT_MS,
+            )
+            fail1 = log.events("failure")[0]
+            assert fail1["kind"] == "ring_not_retrieved" and fail1["action"] == "move(psm1,ring,blue)"
+            assert starts() == ["move(psm1,ring,blue)"]
+            occ = live.episode.supervisor.clock.outer_time(fired("occlude")[0].time)
+            assert occ <= fail1["t"] <= occ + OCCLUDE_S, "the failure came while the ring was hidden"
+            # the new plan, held for a step (step mode), with the arms still
+            page.wait_for_function("consoleStats.plansShown.some(v => v > 1)", timeout=WAIT_MS)
+            page.click("#approve-mode")  # off: the remaining plans need no approval
+            _until(lambda: holding_for_step(1), "the hold before the new plan's first action")
+            page.wait_for_selector("#status[data-state=waiting]", timeout=WAIT_MS)
+            assert "waiting for step" in page.inner_text("#status")
+            _hold_still(world, "waiting for a step")
+            # ---- one step: one action (the new plan's move to the ring), then the hold
+            page.click("#step")
+            _until(lambda: holding_for_step(2), "a step to run one action and hold")
+            assert starts() == ["move(psm1,ring,blue)"] * 2
+            _hold_still(world, "waiting after a step")
+            # ---- push while the arm holds at the ring, then a step: the grasp closes on nothing
+            ring0 = world.ring_transform("blue")[:3, 3].copy()
+            page.click("#inject-push")
+            _until(lambda: fired("push"), "the push to fire")
+            assert "pushed" in fired("push")[0].detail, fired("push")[0].detail
+            _until(lambda: not world.pusher.busy, "the push to end")
+            # by contact: the open jaws around the tube hold the ring back, it moves part of the way
+            moved = float(np.linalg.norm(world.ring_transform("blue")[:2, 3] - ring0[:2]))
+            assert moved > 0.005, f"the ring moved {moved * 1000:.1f} mm"
+            page.click("#step")
+            page.wait_for_function(
+                "[...document.querySelectorAll('#feed li.failure')].some(e => e.textContent.includes('grasp_failed'))",
+                timeout=WAIT_MS,
+            )
+            _until(lambda: holding_for_step(3), "the hold before the third plan's first action")
+            assert starts()[2] == "grasp(psm1,ring,blue)" and log.events("failure")[1]["kind"] == "grasp_failed"
+            page.wait_for_function("consoleStats.plansShown.includes(3)", timeout=WAIT_MS)
+            assert "plan 3" in page.inner_text("#feed")
+            # ---- resume (step mode off), then a ring placed by someone else while the arm moves
+            page.click("#resume")
+            _until(lambda: len(starts()) > 3, "the third plan to start")
+            page.click("#inject-place")
+            _until(lambda: fired("place"), "the placement to fire")
+            placed = fired("place")[0]
+            ring = re.match(r"ring (\w+) put on peg (\w+)", placed.detail)
+            assert ring, placed.detail
+            colour, peg = ring.groups()
+            _until(lambda: world.ring_peg(colour) == peg, f"the {colour} ring to land on the {peg} peg")
+            page.wait_for_function(
+                f"[...document.querySelectorAll('#feed li')].some(e => e.textContent.includes('the {colour} ring appeared'))",
+                timeout=WAIT_MS,
+            )
+            page.wait_for_function("consoleStats.plansShown.includes(4)", timeout=WAIT_MS)
+            assert colour in page.inner_text("#timeline"), "the new plan deals with the placed ring"
+            page.click("#abort")
+            page.wait_for_selector("#status[data-state=aborted]", timeout=WAIT_MS)
+            browser.close()
+        th.join(300)
+        assert not th.is_alive() and "error" not in result, result.get("error")
+    finally:
+        if th.is_alive():
+            control.request("abort", "the test")
+            th.join(300)
+        live.close()
+    r = result["r"]
+    assert not r.success and r.outcome.stop == "aborted"
+    records = read_log(out / "episode.jsonl")
+    controls = [c for c in records if c["event"] == "control"]
+    kinds = [c["action"] + (f":{c['args']['kind']}" if c["action"] == "inject" else "") for c in controls]
+    assert kinds == [
+        "step",
+        "inject:occlude",
+        "approve",
+        "approve_mode_off",
+        "step",
+        "inject:push",
+        "step",
+        "resume",
+        "inject:place",
+        "abort",
+    ]
+    assert all("127.0.0.1" in c["who"] for c in controls)
+    stamps = [c["at_utc"] for c in controls]
+    assert all(re.match(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d\.\d{3}", s) for s in stamps) and stamps == sorted(stamps)
+    # the report lists every one, with who and when, in order
+    table = _ControlsTable()
+    table.feed((out / "report.html").read_text())
+    rows = [row for row in table.rows if row]  # the header row has no <td>
+    assert len(rows) == len(controls)
+    for row, c in zip(rows, controls, strict=True):
+        assert row[0] == c["at_utc"] and row[2] == c["who"] and row[3].startswith(c["action"])
+    # the faults are logged on the supervisor's time base (the world ran on during the holds):
+    # the push fired while the supervisor held for a step, at the time its request was applied
+    push_rec = next(x for x in records if x["event"] == "fault" and x["kind"] == "push")
+    push_req = next(c for c in controls if c.get("args", {}).get("kind") == "push")
+    assert push_rec["world_t"] > push_rec["t"] and abs(push_rec["t"] - push_req["t"]) <= 2 * world.control_dt
+    # the report pairs each injected fault with what the supervisor made of it
+    fates = {f.kind: f for f in fault_fates(r.fault_log, r.outcome.failures, r.outcome.recoveries, records)}
+    assert fates["occlude"].outcome == "replanned" and "not been retrieved" in fates["occlude"].noticed
+    assert fates["push"].outcome == "replanned" and "did not grasp" in fates["push"].noticed
+    assert fates["place"].outcome == "replanned" and f"the {colour} ring appeared" in fates["place"].noticed
+    assert (out / "report.html").read_text().count("caused a re-plan") == 3

@@ -93,3 +93,22 @@ def test_abort_raises_once_from_any_hold_and_injection_is_called():
     ctl.cycle(sup)  # the supervisor stops the arms after the abort: no second raise
     with pytest.raises(ValueError):
         ctl.request("dance", "tester")
+
+
+def test_outer_time_maps_world_time_to_the_supervisors_across_holds():
+    clock = PausableClock(_Inner())
+    for _ in range(10):  # 0.05 s run
+        clock.step()
+    for _ in range(20):  # 0.1 s held
+        clock.hold()
+    for _ in range(10):  # 0.05 s run
+        clock.step()
+    for _ in range(4):  # 0.02 s held
+        clock.hold()
+    dt = clock.dt
+    # each world time, by counting: the supervisor's time is the world's less the held time
+    # before it; inside a hold it stands at the hold's start
+    expect = {0.0: 0.0, 0.03: 0.03, 0.05: 0.05, 0.08: 0.05, 0.15: 0.05, 0.17: 0.07, 0.2: 0.1, 0.21: 0.1}
+    for world_t, sup_t in expect.items():
+        assert clock.outer_time(world_t) == pytest.approx(sup_t, abs=1e-12), world_t
+    assert clock.time == pytest.approx(clock.outer_time(clock.inner.time)) == pytest.approx(44 * dt - 24 * dt)

@@ -36,3 +36,20 @@ def test_a_failure_before_a_fault_is_not_blamed_on_it():
         [],
     )
     assert fates[0].outcome == "unnoticed"
+
+
+def test_a_scene_change_after_a_fault_is_its_re_plan():
+    # a ring put on a peg by someone else is no failure of an action: SA sees it appear
+    log = [{"time": 11.0, "kind": "place", "detail": "ring yellow put on peg grey4 by someone else", "fired": True}]
+    records = [
+        {"event": "plan", "t": 10.5, "version": 1},
+        {"event": "scene_change", "t": 11.27, "kind": "ring_appeared", "message": "the yellow ring appeared"},
+        {"event": "plan", "t": 11.71, "version": 2},
+    ]
+    fates = fault_fates(log, [], [], records)
+    assert fates[0].outcome == "replanned" and fates[0].plan == 2 and "yellow ring appeared" in fates[0].noticed
+    # without the re-plan (the episode ended first) it ended the episode
+    assert fault_fates(log, [], [], records[:2])[0].outcome == "ended_episode"
+    # a later failure (an abort) does not take the scene change's place
+    abort = [{"time": 12.0, "message": "aborted from the console", "action": "", "plan": 2}]
+    assert fault_fates(log, abort, [], records)[0].outcome == "replanned"

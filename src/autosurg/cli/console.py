@@ -7,8 +7,13 @@ the episode on the simulator while the page shows what the supervisor senses, pl
 does, and takes a person's pause, resume, abort, plan approval, single steps and injected
 faults. Writes ``DIR/episode.jsonl`` (every control request in it, with who and when),
 ``DIR/frames.jsonl`` (the frames, for the replay) and ``DIR/report.html``. Exit codes as
-``autosurg run``: 0 success, 1 not successful (an abort included), 2 bad input. Over ROS
-(``--ros``) is not offered yet: the ROS bridge (issue 14) is not in this code base.
+``autosurg run``: 0 success, 1 not successful (an abort included), 2 bad input.
+
+With ``--ros`` the supervisor drives whatever robot answers on the ROS master of
+``ROS_MASTER_URI`` (``autosurg sim-node SCENARIO`` for the simulator), set up as
+``autosurg run --ros`` sets it up (:func:`autosurg.execution.ros_episode.run_ros_episode`);
+the page shows the same stream, and a fault injected from it goes to the sim node's
+``/sim/fault`` topic.
 """
 
 from __future__ import annotations
@@ -17,7 +22,7 @@ import os
 import sys
 import time
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -31,11 +36,26 @@ def register(app: typer.Typer) -> None:
         scenario: str | None = typer.Argument(
             None, metavar="SCENARIO", help="Built-in scenario name or a YAML file (not with --replay)."
         ),
-        realism: str = typer.Option(
-            "dvrk",
+        realism: str | None = typer.Option(
+            None,
             "--realism",
             metavar="PROFILE",
-            help="Simulator error model: ideal, ideal-contact, dvrk, harsh or a YAML file.",
+            help="Simulator error model: ideal, ideal-contact, dvrk (default), harsh or a YAML file (not with --ros: the sim node has its own).",
+        ),
+        ros: bool = typer.Option(
+            False, "--ros", help="Drive the robot over ROS (ROS_MASTER_URI; autosurg sim-node for the simulator)."
+        ),
+        stale_cycles: int = typer.Option(
+            3,
+            "--stale-cycles",
+            metavar="N",
+            min=1,
+            help="With --ros: readings older than this many 10 ms cycles stop the arms.",
+        ),
+        calibrate: bool = typer.Option(
+            True,
+            "--calibrate/--no-calibrate",
+            help="With --ros: calibrate the camera and the arms at start (as autosurg run --ros).",
         ),
         port: int = typer.Option(
             0, "--port", metavar="N", min=0, max=65535, help="Port on 127.0.0.1 (default: a free one)."
@@ -103,11 +123,10 @@ def register(app: typer.Typer) -> None:
             raise fail(f"--mode must be one of {', '.join(MODES)}, got {mode!r}.")
         sc = load_scenario(scenario)
         from autosurg.execution import check_out_dir, parse_faults
-        from autosurg.execution.episode import prepare_episode
-        from autosurg.sim.realism import load_realism
 
+        if ros and realism is not None:
+            raise fail("--realism with --ros: the error model belongs to the robot side (autosurg sim-node --realism).")
         schedule = parse_faults(faults, sc.name)
-        profile = load_realism(realism)
         out_dir = out if out is not None else Path("out") / f"console-{sc.name}"
         try:
             check_out_dir(out_dir)
@@ -115,16 +134,34 @@ def register(app: typer.Typer) -> None:
             raise fail(f"--out: {exc}") from None
         from autosurg.console import LiveConsole
 
-        episode = prepare_episode(
-            sc, mode=mode, faults=schedule, seed=seed, out_dir=out_dir, oracle=oracle, realism=profile
-        )
-        live = LiveConsole(episode, port, approve_plans=approve)
+        if ros:
+            from autosurg.execution import SupervisorConfig
+
+            from .run import _run_ros
+
+            live = LiveConsole(None, port, approve_plans=approve, out=out_dir)
+
+            def run() -> object:
+                result, _ = _run_ros(
+                    sc, mode, None, seed, out_dir, SupervisorConfig().time_budget, oracle, faults, None, None, stale_cycles,
+                    calibrate=calibrate, on_supervisor=live.attach_ros,
+                )  # fmt: skip
+                return result
+        else:
+            from autosurg.execution.episode import prepare_episode
+            from autosurg.sim.realism import load_realism
+
+            episode = prepare_episode(
+                sc, mode=mode, faults=schedule, seed=seed, out_dir=out_dir, oracle=oracle, realism=load_realism(realism or "dvrk")
+            )  # fmt: skip
+            live = LiveConsole(episode, port, approve_plans=approve)
+            run = None  # type: ignore[assignment]
         try:
             _announce(live.start(), no_open)
         except OSError as exc:
             raise fail(f"--port {port}: cannot serve on 127.0.0.1 ({exc.strerror or exc}).") from None
         try:
-            result = live.run()
+            result: Any = live.run(run)
             print(f"{'success' if result.success else 'not successful'}: {result.reason}", flush=True)
             print(f"log {result.log_path}, report {result.report_path}", flush=True)
             time.sleep(linger)
@@ -132,6 +169,12 @@ def register(app: typer.Typer) -> None:
             live.close()
         if not result.success:
             print(f"autosurg: {result.reason}", file=sys.stderr)
+        if ros:
+            # as autosurg run --ros: rospy's threads can keep a finished process alive
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(0 if result.success else EXIT_FAILED)
+        if not result.success:
             raise typer.Exit(EXIT_FAILED)
 
 

@@ -22,7 +22,7 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
@@ -242,8 +242,10 @@ def _run_ros(
     stale_cycles: int,
     realtime: bool = False,
     calibrate: bool = True,
+    on_supervisor: Any = None,
 ) -> tuple[EpisodeResult, dict]:
-    """``--ros``: the ROS composition root (:func:`autosurg.execution.ros_episode.run_ros_episode`)."""
+    """``--ros``: the ROS composition root (:func:`autosurg.execution.ros_episode.run_ros_episode`);
+    ``on_supervisor`` as there (``autosurg console --ros`` hooks the console in)."""
     from autosurg.execution import SupervisorConfig
     from autosurg.execution.ros_episode import run_ros_episode
 
@@ -276,6 +278,7 @@ def _run_ros(
         record=record,
         stale_cycles=stale_cycles,
         calibrate=calibrate,
+        on_supervisor=on_supervisor,
     )
     doc = result.summary()
     doc["transport"] = "ros1"

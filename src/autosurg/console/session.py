@@ -11,7 +11,11 @@ console: the event stream, the camera frames and 3-D data, the controls.
 * a :class:`autosurg.execution.control.SupervisorControl` and a
   :class:`~autosurg.execution.control.PausableClock` on the supervisor; a fault injected
   from the page is added to the simulator's :class:`autosurg.sim.faults.FaultInjector`, to
-  fire now.
+  fire now (over ROS, sent to the sim node's ``/sim/fault`` topic).
+
+Over ROS the supervisor is made inside
+:func:`autosurg.execution.ros_episode.run_ros_episode`, which hands it to
+:meth:`LiveConsole.attach_ros` before it runs; the stream is the same.
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from __future__ import annotations
 import json
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -33,6 +38,8 @@ if TYPE_CHECKING:
     from autosurg.execution.actions import ActionRun
     from autosurg.execution.supervisor import Supervisor
 
+#: How long a ring stays hidden after "occlude" from the page (s of the world's time).
+OCCLUDE_S = 2.0
 #: Cloud points sent per frame to the 3-D view (a seeded subsample: the same every frame size).
 CLOUD_POINTS = 3000
 
@@ -42,24 +49,27 @@ class LiveConsole:
 
     Parameters
     ----------
-    episode : a prepared, not yet run, :class:`autosurg.execution.episode.Episode`
+    episode : a prepared, not yet run, :class:`autosurg.execution.episode.Episode` (the
+        simulator in this process), or None: the console is put on the supervisor later,
+        with :meth:`attach` (over ROS, :meth:`attach_ros`)
     port : 0 for a free port
     approve_plans : start in approve-each-plan mode
+    out : the directory for ``frames.jsonl`` without an episode (default: the episode's)
     """
 
-    def __init__(self, episode: Any, port: int = 0, approve_plans: bool = False) -> None:
+    def __init__(
+        self, episode: Any = None, port: int = 0, approve_plans: bool = False, out: str | Path | None = None
+    ) -> None:
         self.episode = episode
-        sup = episode.supervisor
         self.control = SupervisorControl(approve_plans=approve_plans, inject=self._inject)
-        sup.control = self.control
-        sup.clock = PausableClock(sup.clock)
-        sup.observers = tuple(sup.observers) + (self._observe,)
         self.control.listeners.append(self._on_state)
         self.control.action_listeners.append(self._on_action)
         self.server = ConsoleServer(
             port, on_control=self._on_control, encode_frame=encode_frame, on_frame=self._record_frame
         )
-        episode.log.listeners.append(self._on_record)
+        self.sup: Supervisor | None = None
+        self.log: Any = None
+        self._injector: Callable[[str], str] | None = None
         self._last_rgb_id: int | None = None
         self._rng = np.random.default_rng(0)
         self.ended = False
@@ -68,8 +78,44 @@ class LiveConsole:
         self.hook_s = 0.0
         self._frames_fh = None
         self._frames_lock = threading.Lock()
-        if episode.out is not None:
-            self._frames_fh = (Path(episode.out) / "frames.jsonl").open("w")
+        out = episode.out if episode is not None else out
+        if out is not None:
+            self._frames_fh = (Path(out) / "frames.jsonl").open("w")
+        if episode is not None:
+            self._injector = self._inject_sim
+            self.attach(episode.supervisor, episode.log)
+
+    def attach(self, sup: Supervisor, log: Any) -> None:
+        """Put the console on supervisor ``sup`` (not yet running) and its episode log: its
+        controls, a pausable clock, the frame observer; the records logged so far are sent
+        at once, the others as they are written."""
+        self.sup, self.log = sup, log
+        sup.control = self.control
+        sup.clock = PausableClock(sup.clock)
+        sup.observers = tuple(sup.observers) + (self._observe,)
+        for rec in list(log.records):
+            self._on_record(rec)
+        log.listeners.append(self._on_record)
+        self._on_state(self.control.state())
+
+    def attach_ros(self, sup: Supervisor, transport: Any) -> None:
+        """:meth:`attach` for a supervisor over ROS (the ``on_supervisor`` hook of
+        :func:`autosurg.execution.ros_episode.run_ros_episode`): faults injected from the page
+        go to the sim node's ``/sim/fault`` topic."""
+        pub = transport.publisher("/sim/fault", "crtk_msgs/StringStamped", queue_size=10)
+        msg_type = transport.message("crtk_msgs/StringStamped")
+
+        def inject(kind: str) -> str:
+            spec = f"{kind}@0" + (f":duration={OCCLUDE_S}" if kind == "occlude" else "")
+            msg = msg_type()
+            msg.string = spec
+            pub(msg)
+            return (
+                f"{spec} sent on /sim/fault (the sim node fires it at its next cycle; its fault log says what it did)."
+            )
+
+        self._injector = inject
+        self.attach(sup, sup.log)
 
     # ------------------------------------------------------------ lifecycle
     def start(self) -> str:
@@ -78,10 +124,15 @@ class LiveConsole:
         self.server.publish(message("state", self._state()))
         return self.server.url
 
-    def run(self) -> Any:
-        """Run the episode (in this thread) and return its EpisodeResult."""
+    def run(self, run: Callable[[], Any] | None = None) -> Any:
+        """Run the episode in this thread, ``run()`` or the prepared episode's, and return
+        its result; a run that never attached the console (a start-up failure over ROS) has
+        its records sent at the end."""
         try:
-            result = self.episode.run()
+            result = run() if run is not None else self.episode.run()
+            if self.log is None:
+                for rec in getattr(result, "records", []):
+                    self._on_record(rec)
         finally:
             self.ended = True
             self.server.publish(message("state", self._state()))
@@ -99,7 +150,7 @@ class LiveConsole:
         return self.control.state() | {"ended": self.ended, "replay": False, "injectable": list(INJECTABLE)}
 
     def _on_state(self, st: dict) -> None:
-        self.server.publish(message("state", self._state(), self.episode.supervisor.clock.time))
+        self.server.publish(message("state", self._state(), self.sup.clock.time if self.sup is not None else None))
 
     def _on_record(self, rec: dict) -> None:
         t0 = time.perf_counter()
@@ -131,20 +182,28 @@ class LiveConsole:
             if p.ndim == 2 and len(p) > 1 and ex.moves:
                 step = max(1, len(p) // 100)
                 paths.append(np.round(p[::step], 5).tolist())
-        if paths:
-            sup = self.episode.supervisor
+        if paths and self.sup is not None:
+            sup = self.sup
             self.server.publish(
                 message("path", {"atom": run.action.atom, "arm": run.action.arm, "paths": paths}, sup.clock.time)
             )
 
     def _inject(self, kind: str) -> str:
-        """Runs in the supervisor's thread: the fault fires at the world's next cycle."""
+        """Runs in the supervisor's thread (a control request): inject a fault of ``kind`` now."""
+        if self._injector is None:
+            return f"no simulator to inject into: {kind} not injected."
+        return self._injector(kind)
+
+    def _inject_sim(self, kind: str) -> str:
+        """The simulator in this process: the fault fires at the world's next cycle."""
         from autosurg.sim.faults import Fault
 
         world = self.episode.world
         fields: dict = {"kind": kind, "at_time": world.time}
         if kind == "occlude":
-            fields["duration"] = 1.0
+            # long enough to outlast SA's 0.6 s "not retrieved" limit during a move to the ring
+            # when injected just before it (the world goes on while a person clicks)
+            fields["duration"] = OCCLUDE_S
         world.faults.add(Fault(**fields))
         return f"{kind} injected at simulated time {world.time:.3f} s (fires at the next cycle; the fault log says what it did)."
 
@@ -181,7 +240,7 @@ class LiveConsole:
             "pegs": dict(sa.pegs) if sa is not None else {},
             "cloud": pts,
             "cloud_rgb": cols,
-            "wall": round(time.perf_counter() - self.episode.log._wall0, 4),
+            "wall": round(time.perf_counter() - self.log._wall0, 4),
             "t": sup.clock.time,
             "label": "live" if not sup.starting_up else "calibration at start",
         }
@@ -227,4 +286,4 @@ def encode_frame(p: dict) -> dict:
     return data
 
 
-__all__ = ["CLOUD_POINTS", "LiveConsole", "encode_frame"]
+__all__ = ["CLOUD_POINTS", "LiveConsole", "OCCLUDE_S", "encode_frame"]

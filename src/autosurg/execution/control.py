@@ -25,6 +25,7 @@ episode as not successful; the report is written as for any runtime failure.
 
 from __future__ import annotations
 
+import bisect
 import threading
 import time
 from collections import deque
@@ -62,7 +63,9 @@ class PausableClock:
 
     ``time`` is the inner clock's time less the time spent in :meth:`hold`; ``hold()`` runs
     one control cycle of the inner clock (the world goes on, the arms keep their last
-    command) and sleeps so that holding runs at most at real time.
+    command) and sleeps so that holding runs at most at real time. What happens in the
+    world meanwhile (a fault firing) is stamped with the inner clock's time:
+    :meth:`outer_time` maps it to the supervisor's, so that one log has one time base.
     """
 
     def __init__(self, inner: Any) -> None:
@@ -70,10 +73,25 @@ class PausableClock:
         self.dt = inner.dt
         self.held_s = 0.0
         self._last_hold = 0.0
+        # the holds, merged when contiguous: inner start and end times, time held before each
+        self._hold_t0: list[float] = []
+        self._hold_t1: list[float] = []
+        self._held_before: list[float] = []
 
     @property
     def time(self) -> float:
         return self.inner.time - self.held_s
+
+    def outer_time(self, inner_t: float) -> float:
+        """The supervisor's time (s) at inner clock time ``inner_t``: during a hold, the time
+        the hold started at (the supervisor's clock stood still)."""
+        i = bisect.bisect_right(self._hold_t0, inner_t) - 1
+        if i < 0:
+            return inner_t
+        t0, t1, before = self._hold_t0[i], self._hold_t1[i], self._held_before[i]
+        if inner_t < t1:
+            return t0 - before
+        return inner_t - before - (t1 - t0)
 
     def step(self) -> None:
         self.inner.step()
@@ -81,7 +99,14 @@ class PausableClock:
     def hold(self) -> None:
         t0 = self.inner.time
         self.inner.step()
-        self.held_s += self.inner.time - t0
+        t1 = self.inner.time
+        if self._hold_t1 and abs(self._hold_t1[-1] - t0) < 1e-12:
+            self._hold_t1[-1] = t1  # the same hold goes on
+        else:
+            self._hold_t0.append(t0)
+            self._hold_t1.append(t1)
+            self._held_before.append(self.held_s)
+        self.held_s += t1 - t0
         wait = self.dt - (time.perf_counter() - self._last_hold)
         if wait > 0:
             time.sleep(wait)

@@ -487,7 +487,14 @@ class Episode:
         finally:
             self.sensor.close()
         ok, reason = verdict(outcome.success, outcome.reason, truth_ok, truth_reason)
-        fault_log = [{"time": r.time, "kind": r.kind, "detail": r.detail, "fired": r.fired} for r in world.faults.log]
+        # one time base, the supervisor's (the world's runs ahead of it after a console's hold)
+        outer = getattr(sup.clock, "outer_time", lambda t: t)
+        fault_log = [
+            {"time": round(float(outer(r.time)), 6), "kind": r.kind, "detail": r.detail, "fired": r.fired}
+            | ({"world_time": r.time} if outer(r.time) != r.time else {})
+            for r in world.faults.log
+        ]
+        self.fault_frames = [(round(float(outer(t)), 6), *rest) for t, *rest in self.fault_frames]
         result = EpisodeResult(
             self.scenario.name,
             self.mode,
@@ -506,7 +513,7 @@ class Episode:
         )
         result.pegs = dict(sup.sa.pegs) if sup.sa is not None else {}
         result.fault_frames = self.fault_frames
-        return finish_episode(result, self.log, world.time, self.out, self.report)
+        return finish_episode(result, self.log, outer(world.time), self.out, self.report)
 
 
 def prepare_episode(

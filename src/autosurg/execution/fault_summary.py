@@ -3,9 +3,10 @@ it was absorbed online or caused a re-plan.
 
 The simulator's fault log is ground truth; the supervisor never reads it. This summary is
 made afterwards, for the person reading the run: it pairs each firing with the first failure
-the supervisor recorded at or after it (and before the next firing), else with the first
-online correction in that window. The pairing is by time, so it says "next failure after
-it", not "caused by it".
+the supervisor recorded at or after it (and before the next firing), or with the first scene
+change it saw in that window if that came earlier (:mod:`.scene_watch`: a ring that appeared,
+a goal that changed; the plan after it is the re-plan), else with the first online correction
+there. The pairing is by time, so it says "next failure after it", not "caused by it".
 """
 
 from __future__ import annotations
@@ -54,10 +55,13 @@ def fault_fates(
     fault_log : the injector's records, in time order
     failures : the supervisor's failures (``time``, ``message``, ``plan``)
     recoveries : the supervisor's recoveries (``t``, ``new_plan``)
-    records : the episode log's records (``correction`` events are read)
+    records : the episode log's records (``correction``, ``scene_change`` and ``plan`` events
+        are read)
     """
     fired_times = sorted(r["time"] for r in fault_log if r["fired"])
     corrections = [r for r in records if r.get("event") == "correction"]
+    changes = [r for r in records if r.get("event") == "scene_change"]
+    plans = [r for r in records if r.get("event") == "plan"]
     used: set[int] = set()
     out = []
     for r in fault_log:
@@ -68,7 +72,10 @@ def fault_fates(
         later = [t for t in fired_times if t > r["time"]]
         until = later[0] if later else float("inf")
         failure = next((i for i, f in enumerate(failures) if i not in used and r["time"] <= f["time"] < until), None)
-        if failure is not None:
+        change = next((c for c in changes if r["time"] <= c["t"] < until), None)
+        if change is not None and failure is not None and failures[failure]["time"] < change["t"]:
+            change = None  # the failure came first
+        if failure is not None and change is None:
             used.add(failure)
             f = failures[failure]
             plan = next((rec["new_plan"] for rec in recoveries if rec["t"] >= f["time"]), None)
@@ -76,6 +83,17 @@ def fault_fates(
                 fate(
                     True,
                     f"{f['message']} (at {f['time']:.2f} s, in {f.get('action', '')})",
+                    "replanned" if plan is not None else "ended_episode",
+                    plan,
+                )
+            )
+            continue
+        if change is not None:
+            plan = next((p["version"] for p in plans if p["t"] >= change["t"]), None)
+            out.append(
+                fate(
+                    True,
+                    f"scene change: {change.get('message', '')} (at {change['t']:.2f} s)",
                     "replanned" if plan is not None else "ended_episode",
                     plan,
                 )

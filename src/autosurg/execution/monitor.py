@@ -124,17 +124,20 @@ class GroundTruthMonitor:
             for peg in self._pegs:
                 d = w.instrument_peg_distance(a, peg, CLEARANCE_RANGE)
                 self.min_peg_clearance = min(self.min_peg_clearance, d)
+                now = _supervisor_time(sup, w.time)  # the log's time base
                 if d < PEG_CONTACT and (
                     not self.peg_contacts
                     or self.peg_contacts[-1][1:] != (a, peg)
-                    or w.time - self.peg_contacts[-1][0] > 0.2
+                    or now - self.peg_contacts[-1][0] > 0.2
                 ):
-                    self.peg_contacts.append((round(w.time, 3), a, peg))
+                    self.peg_contacts.append((round(now, 3), a, peg))
         log = w.faults.log
         while self._faults_seen < len(log):
             r = log[self._faults_seen]
             self._faults_seen += 1
-            self.log.write("fault", r.time, kind=r.kind, detail=r.detail, fired=r.fired)
+            t = _supervisor_time(sup, r.time)
+            extra = {"world_t": r.time} if t != r.time else {}
+            self.log.write("fault", t, kind=r.kind, detail=r.detail, fired=r.fired, **extra)
 
     def summary(self) -> dict:
         return {
@@ -149,6 +152,13 @@ class GroundTruthMonitor:
             "startup_max_tracking_error_mm": round(self.startup_max_tracking_error * 1000, 2),
             "startup_rate_limited_cycles": self.startup_rate_limited_cycles,
         }
+
+
+def _supervisor_time(sup: Any, world_t: float) -> float:
+    """The supervisor's time at world time ``world_t``: they differ after a hold from the
+    console (:class:`autosurg.execution.control.PausableClock`), which the world goes on through."""
+    outer = getattr(getattr(sup, "clock", None), "outer_time", None)
+    return round(float(outer(world_t)), 6) if outer is not None else world_t
 
 
 __all__ = ["CLEARANCE_RANGE", "GroundTruthMonitor", "PEG_CONTACT"]

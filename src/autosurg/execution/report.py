@@ -284,7 +284,11 @@ def faults_section(result: EpisodeResult) -> str:
     ]
     out = (
         "<h2>Injected faults</h2>"
-        + _table([[esc(str(f))] for f in result.faults], ["fault (schedule)"])
+        + (
+            _table([[esc(str(f))] for f in result.faults], ["fault (schedule)"])
+            if result.faults
+            else "<p>No fault was scheduled; those below were injected from the console (see Console controls).</p>"
+        )
         + _table(
             rows, ["t (s)", "kind", "what the simulator did", "fired", "what the supervisor noticed next", "outcome"]
         )
@@ -351,7 +355,7 @@ def render_report(result: EpisodeResult) -> str:
         f"closer); the supervisor's grasp and placement poses keep at least {INSTRUMENT_PEG_CLEARANCE * 1000:.1f} mm, "
         "and the DMPs' peg potentials keep the paths away.</p>"
     )
-    if result.faults:
+    if result.faults or result.fault_log:  # scheduled, or injected from the console
         parts.append(faults_section(result))
     from .profile import rings_moved, time_profile
 

@@ -246,6 +246,7 @@ def run_ros_episode(
     stale_cycles: int = 3,
     ready_timeout: float = 10.0,
     calibrate: bool = True,
+    on_supervisor: Callable[[Any, Any], None] | None = None,
 ) -> tuple[EpisodeResult, dict]:
     """Run one episode on whatever robot answers on the ROS master of ``ROS_MASTER_URI``.
 
@@ -257,6 +258,8 @@ def run_ros_episode(
     calibrate : calibrate the camera and the arms at start with the target on each tool
         (:mod:`.start_calibration`; the sim node carries the targets unless its profile is
         ideal), as the in-process episode does
+    on_supervisor : optional ``f(supervisor, transport)`` called once the supervisor is made,
+        before it runs (the live console hooks in there: :mod:`autosurg.console`)
 
     Returns
     -------
@@ -366,6 +369,8 @@ def run_ros_episode(
                 monitor,
                 startup=calibration_startup(RemoteTargets(tr, layout), camera, seed, log) if calibrate else None,
             )
+            if on_supervisor is not None:
+                on_supervisor(sup, tr)
             watchdog.start()  # from the first goal on (nothing is commanded before)
             outcome = sup.run()
         end_wall = time.time()

@@ -175,6 +175,8 @@ const handlers = {
   observation(d) { if (d.message) feed("", "observed: " + d.message, d.t); },
   correction(d) { const li = document.createElement("li"); li.textContent = `${Number(d.t).toFixed(2)} s ${d.kind}: ${d.message}`; $("corrections").prepend(li); feed("", "correction: " + d.message, d.t); },
   control(d) { const li = document.createElement("li"); li.textContent = `${d.at_utc} ${d.who}: ${d.action} — ${d.detail}`; $("control-log").prepend(li); feed("control", `control: ${d.action} by ${d.who}: ${d.detail}`, d.t); },
+  // the simulator's fault log (ground truth, never read by the supervisor): what an injection did
+  fault(d) { feed("fault", `simulator: ${d.kind} ${d.fired ? "fired" : "did not fire"}: ${d.detail}`, d.t); },
   supervisor_end(d) { feed(d.success ? "plan" : "failure", `supervisor ${d.success ? "succeeded" : "stopped"} (${d.stop}): ${d.reason}`, d.t); },
   result(d) { feed(d.success ? "plan" : "failure", `result: ${d.reason}`, d.t); },
   frame(d, m) {
