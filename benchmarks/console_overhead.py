@@ -126,13 +126,26 @@ def encode_rate(n: int = 40) -> dict:
         "wall": 0.0,
         "label": "bench",
     }
-    times = []
+    from autosurg.console.schema import dumps, message
+
+    times, cpu, cpu_dumps = [], [], []
     for _ in range(n):
-        t0 = time.perf_counter()
-        encode_frame(payload)
+        t0, c0 = time.perf_counter(), time.thread_time()
+        data = encode_frame(payload)
         times.append(time.perf_counter() - t0)
+        cpu.append(time.thread_time() - c0)
+        c0 = time.thread_time()
+        text = dumps(message("frame", data))  # what the server's thread does to each frame
+        cpu_dumps.append(time.thread_time() - c0)
     med = statistics.median(times)
-    return {"encode_median_ms": round(med * 1000, 2), "encode_max_hz": round(1 / med, 1)}
+    # CPU time of this thread (not wall time): what a frame costs whatever else runs on the host
+    return {
+        "encode_median_ms": round(med * 1000, 2),
+        "encode_max_hz": round(1 / med, 1),
+        "encode_cpu_median_ms": round(statistics.median(cpu) * 1000, 3),
+        "dumps_cpu_median_ms": round(statistics.median(cpu_dumps) * 1000, 3),
+        "frame_message_bytes": len(text),
+    }
 
 
 def main() -> None:

@@ -1,7 +1,7 @@
 """The live console over ROS 1: a roscore on 127.0.0.1 (free port), `autosurg sim-node` and
 `autosurg console --ros` as separate processes, the page in Debian's headless Chromium.
 
-The page must show the same stream as in process: the plan, the camera frames, the episode's
+The page must show the same stream as in process: the plans, the camera frames, the episode's
 end; a fault injected from the page goes to the sim node's ``/sim/fault`` topic and must show
 in the node's own fault log (its ground truth). Skipped, with the reason printed, only where
 Debian's ROS 1 packages cannot be imported (as the other ROS tests).
@@ -26,6 +26,8 @@ from autosurg.ros.master import LocalMaster  # noqa: E402
 CHROMIUM = "/usr/bin/chromium"
 ARGS = ["--no-sandbox", "--enable-unsafe-swiftshader", "--use-angle=swiftshader", "--disable-background-networking"]
 ONE_RING = "rings:\n  blue: {base: [-0.045, -0.02]}\n"
+#: no browser of its own, no lingering, the seed of the node's
+QUIET = ("--no-open", "--linger", "0", "--seed", "1")
 WAIT_MS = 300_000  # a hang guard on the shared host, not a timing assertion
 
 
@@ -37,7 +39,7 @@ def _plans(page) -> list:
     return page.evaluate("consoleStats.plansShown.slice()")
 
 
-def test_console_over_ros_shows_the_plan_and_the_end_and_injects_into_the_node(tmp_path):
+def test_console_over_ros_shows_the_plans_and_the_end_and_injects_into_the_node(tmp_path):
     playwright = pytest.importorskip("playwright.sync_api", reason="playwright is a dev dependency (make setup)")
     scenario = tmp_path / "one.yaml"
     scenario.write_text(ONE_RING)
@@ -46,7 +48,7 @@ def test_console_over_ros_shows_the_plan_and_the_end_and_injects_into_the_node(t
         env = dict(m.env, PYTHONPATH=str(ROOT / "src"), MUJOCO_GL="egl", PYOPENGL_PLATFORM="egl")
         env.pop("DISPLAY", None)
         node = subprocess.Popen(
-            _cli("sim-node", str(scenario), "--faults", "none", "--seed", "1", "--json"),
+            _cli("sim-node", str(scenario), "--realtime", "--faults", "none", "--seed", "1", "--json"),
             env=env,
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
@@ -54,7 +56,9 @@ def test_console_over_ros_shows_the_plan_and_the_end_and_injects_into_the_node(t
             start_new_session=True,
         )
         proc = subprocess.Popen(
-            _cli("console", str(scenario), "--ros", "--no-open", "--linger", "0", "--out", str(out), "--seed", "1"),
+            # --stale-cycles 10 and --realtime as in test_ros_episode.py: on the shared 2-core host
+            # Python processes cannot promise 30 ms delivery for minutes
+            _cli("console", str(scenario), "--ros", "--realtime", "--stale-cycles", "10", *QUIET, "--out", str(out)),
             env=env,
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
@@ -74,9 +78,10 @@ def test_console_over_ros_shows_the_plan_and_the_end_and_injects_into_the_node(t
                 )
                 assert _plans(page), page.inner_text("#feed")  # a start-up failure says why here
                 assert page.locator(".act").count() >= 4  # the plan's actions on the timeline
-                # a ring put on a peg by someone else, from the page, while the arm moves
+                # an occlusion injected from the page while the arm moves (the in-process test
+                # checks what the supervisor makes of it; here: that it reaches the node)
                 page.wait_for_selector(".act.running", timeout=WAIT_MS)
-                page.click("#inject-place")
+                page.click("#inject-occlude")
                 page.wait_for_selector("#status[data-state=ended]", timeout=WAIT_MS)
                 feed = page.inner_text("#feed")
                 stats = page.evaluate("JSON.parse(JSON.stringify(window.consoleStats))")
@@ -97,13 +102,10 @@ def test_console_over_ros_shows_the_plan_and_the_end_and_injects_into_the_node(t
     # the injection: logged with who and when, and fired in the node (its ground truth)
     control = [r for r in records if r["event"] == "control"]
     assert [c["action"] for c in control] == ["inject"] and "127.0.0.1" in control[0]["who"]
+    assert re.match(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d\.\d{3}", control[0]["at_utc"])
     assert "/sim/fault" in control[0]["detail"]
     truth = json.loads(node_out.strip().splitlines()[-1])
-    placed = [f for f in truth["fault_log"] if f["kind"] == "place" and f["fired"]]
-    assert placed, truth["fault_log"]
-    colour = re.match(r"ring (\w+) put on peg", placed[0]["detail"]).group(1)
-    # the supervisor saw it and re-planned, and the page showed that plan
-    assert any(r["event"] == "scene_change" and colour in r["message"] for r in records), feed
-    assert f"the {colour} ring appeared" in feed
+    hidden = [f for f in truth["fault_log"] if f["kind"] == "occlude" and f["fired"]]
+    assert hidden and "2.000 s" in hidden[0]["detail"], truth["fault_log"]
     assert proc.returncode in (0, 1), stderr[-2000:]
     assert "Console controls" in (out / "report.html").read_text()

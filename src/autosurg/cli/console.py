@@ -57,6 +57,11 @@ def register(app: typer.Typer) -> None:
             "--calibrate/--no-calibrate",
             help="With --ros: calibrate the camera and the arms at start (as autosurg run --ros).",
         ),
+        realtime: bool = typer.Option(
+            False,
+            "--realtime",
+            help="With --ros: run the control loop at SCHED_FIFO priority 9, as autosurg run --ros --realtime.",
+        ),
         port: int = typer.Option(
             0, "--port", metavar="N", min=0, max=65535, help="Port on 127.0.0.1 (default: a free one)."
         ),
@@ -124,6 +129,8 @@ def register(app: typer.Typer) -> None:
         sc = load_scenario(scenario)
         from autosurg.execution import check_out_dir, parse_faults
 
+        if not ros and (stale_cycles != 3 or not calibrate or realtime):
+            raise fail("--stale-cycles, --no-calibrate and --realtime need --ros.")
         if ros and realism is not None:
             raise fail("--realism with --ros: the error model belongs to the robot side (autosurg sim-node --realism).")
         schedule = parse_faults(faults, sc.name)
@@ -144,7 +151,7 @@ def register(app: typer.Typer) -> None:
             def run() -> object:
                 result, _ = _run_ros(
                     sc, mode, None, seed, out_dir, SupervisorConfig().time_budget, oracle, faults, None, None, stale_cycles,
-                    calibrate=calibrate, on_supervisor=live.attach_ros,
+                    realtime=realtime, calibrate=calibrate, on_supervisor=live.attach_ros,
                 )  # fmt: skip
                 return result
         else:

@@ -2,7 +2,7 @@
 
 Every message is one JSON object::
 
-    {"schema": "autosurg.console/1", "seq": 17, "kind": "plan", "t": 3.52, "emitted": 1765795200123.4,
+    {"schema": "autosurg.console/2", "seq": 17, "kind": "plan", "t": 3.52, "emitted": 1765795200123.4,
      "sent": 1765795200125.0, "data": {...}}
 
 ``seq``
@@ -21,8 +21,10 @@ Every message is one JSON object::
       ``result``, ...; so the page, the report and the replay read the same records;
     * ``frame``: a camera frame, ``jpeg`` (base64 JPEG of the RGB image with the perceived
       rings drawn, :func:`autosurg.execution.frames.annotate_frame`), ``width``/``height``,
-      and the 3-D view's data in the world frame, in metres: ``cloud`` (flat [x, y, z, ...],
-      a subsample), ``cloud_rgb`` (flat [r, g, b, ...] 0-255), ``rings`` (colour ->
+      and the 3-D view's data in the world frame, in metres: ``cloud_i16`` (a subsample,
+      base64 of little-endian int16 x, y, z, x, ... in units of ``cloud_unit_m``, 0.1 mm),
+      ``cloud_rgb_u8`` (base64 of uint8 r, g, b, r, ...; schema 1 had JSON lists ``cloud``
+      and ``cloud_rgb``, which the page still reads in an old recording), ``rings`` (colour ->
       ``centre`` (3,), ``normal`` (3,)), ``tips`` (arm -> (3,) the measured tool tips),
       ``pegs`` (name -> (x, y)); frames are not in the episode log (the console writes them
       to ``frames.jsonl`` beside it for the replay);
@@ -45,7 +47,7 @@ import time
 
 from autosurg.execution.log import json_default  # the log and the stream encode values alike
 
-SCHEMA = "autosurg.console/1"
+SCHEMA = "autosurg.console/2"  # 2: the cloud in binary (base64), not JSON lists
 #: Fault kinds the page can inject (:mod:`autosurg.sim.faults`).
 INJECTABLE: tuple[str, ...] = ("slip", "push", "occlude", "place")
 #: Message kinds that are not episode log records.

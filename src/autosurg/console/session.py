@@ -20,6 +20,7 @@ Over ROS the supervisor is made inside
 
 from __future__ import annotations
 
+import base64
 import json
 import threading
 import time
@@ -38,6 +39,8 @@ if TYPE_CHECKING:
     from autosurg.execution.actions import ActionRun
     from autosurg.execution.supervisor import Supervisor
 
+#: The 3-D view's cloud unit (m): int16 multiples of it (as the 4 decimals of the JSON it replaced).
+CLOUD_UNIT = 1e-4
 #: How long a ring stays hidden after "occlude" from the page (s of the world's time).
 OCCLUDE_S = 2.0
 #: Cloud points sent per frame to the 3-D view (a seeded subsample: the same every frame size).
@@ -252,6 +255,10 @@ class LiveConsole:
                 self._frames_fh.write(json.dumps(msg, separators=(",", ":")) + "\n")
 
 
+def _b64(a: np.ndarray) -> str:
+    return base64.b64encode(a.tobytes()).decode("ascii")
+
+
 class _Sighting:
     def __init__(self, centre: np.ndarray, normal: np.ndarray) -> None:
         self.centre, self.normal = centre, normal
@@ -276,14 +283,18 @@ def encode_frame(p: dict) -> dict:
         "pegs": {k: [round(float(x), 5), round(float(y), 5)] for k, (x, y) in p["pegs"].items()},
     }
     if p["cloud"] is not None:
-        data["cloud"] = np.round(np.asarray(p["cloud"], float).ravel(), 4).tolist()
+        # binary in base64, not JSON lists of numbers: a third of the message, and neither the
+        # server (json.dumps) nor the page (JSON.parse) has to go through 12 000 numbers a frame
+        q = np.round(np.asarray(p["cloud"], float).ravel() / CLOUD_UNIT)
+        data["cloud_i16"] = _b64(np.clip(q, -32767, 32767).astype("<i2"))
+        data["cloud_unit_m"] = CLOUD_UNIT
         cols = np.asarray(p["cloud_rgb"], float)
         if cols.size and cols.max() <= 1.0:
             cols = cols * 255
-        data["cloud_rgb"] = np.asarray(cols, np.uint8).ravel().tolist()
+        data["cloud_rgb_u8"] = _b64(np.asarray(np.clip(np.round(cols), 0, 255), np.uint8).ravel())
     data["wall"] = p["wall"]
     data["encoded_ms"] = round(now_ms(), 2)
     return data
 
 
-__all__ = ["CLOUD_POINTS", "LiveConsole", "OCCLUDE_S", "encode_frame"]
+__all__ = ["CLOUD_POINTS", "CLOUD_UNIT", "LiveConsole", "OCCLUDE_S", "encode_frame"]

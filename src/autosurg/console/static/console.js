@@ -1,7 +1,7 @@
 // The console page: one WebSocket, messages of schema autosurg.console/1 (see schema.py).
 // Every message is rendered at once; its event-to-screen latency (the next animation frame
 // after rendering, minus the message's "emitted" time) is kept in window.consoleStats.
-const SCHEMA = "autosurg.console/1";
+const SCHEMA = "autosurg.console/2";
 const base = location.pathname.endsWith("/") ? location.pathname : location.pathname + "/";
 const stats = window.consoleStats = { latencies: [], byKind: {}, frames: 0, frameTimes: [], three: "loading",
                                       messages: 0, lastSeq: 0, gaps: 0, plansShown: [], failuresShown: 0 };
@@ -76,6 +76,21 @@ document.querySelectorAll("[data-inject]").forEach(b => b.addEventListener("clic
 $("approve-mode").addEventListener("change", e => send({ control: e.target.checked ? "approve_mode_on" : "approve_mode_off" }));
 
 // ---------------------------------------------------------------- 3D view (three.js, vendored)
+function bytesOf(b64) { const s = atob(b64), out = new Uint8Array(s.length); for (let i = 0; i < s.length; i++) out[i] = s.charCodeAt(i); return out; }
+// the frame's cloud as Float32Array [x, y, z, ...] (m): int16 in base64 (schema 2) or a JSON list (schema 1 recordings)
+function cloudOf(d) {
+  if (d.cloud_i16) {
+    const b = bytesOf(d.cloud_i16), q = new Int16Array(b.buffer, 0, b.length >> 1), f = new Float32Array(q.length), u = d.cloud_unit_m;
+    for (let i = 0; i < q.length; i++) f[i] = q[i] * u;
+    return f;
+  }
+  return d.cloud ? Float32Array.from(d.cloud) : null;
+}
+function cloudColours(d) {
+  if (d.cloud_rgb_u8) return bytesOf(d.cloud_rgb_u8);
+  return d.cloud_rgb ? Uint8Array.from(d.cloud_rgb) : null;
+}
+
 let view = null;
 const pending3d = {};
 import("three").then(async (THREE) => {
@@ -100,12 +115,13 @@ import("three").then(async (THREE) => {
   controls.addEventListener("change", render);
   view = {
     frame(d) {
-      if (d.cloud) {
+      const pts = cloudOf(d), cols = cloudColours(d);
+      if (pts) {
         clear(groups.cloud);
         const geo = new THREE.BufferGeometry();
-        geo.setAttribute("position", new THREE.Float32BufferAttribute(d.cloud, 3));
-        if (d.cloud_rgb) geo.setAttribute("color", new THREE.Float32BufferAttribute(d.cloud_rgb.map(v => v / 255), 3));
-        groups.cloud.add(new THREE.Points(geo, new THREE.PointsMaterial({ size: 0.0012, vertexColors: !!d.cloud_rgb })));
+        geo.setAttribute("position", new THREE.BufferAttribute(pts, 3));
+        if (cols) geo.setAttribute("color", new THREE.BufferAttribute(cols, 3, true));  // uint8, normalised
+        groups.cloud.add(new THREE.Points(geo, new THREE.PointsMaterial({ size: 0.0012, vertexColors: !!cols })));
       }
       clear(groups.rings);
       for (const [c, r] of Object.entries(d.rings || {})) {
@@ -127,7 +143,7 @@ import("three").then(async (THREE) => {
         }
       }
       render();
-      $("scene-info").textContent = `cloud ${d.cloud ? d.cloud.length / 3 : 0} points; rings ${Object.keys(d.rings || {}).join(", ") || "none"}; tips ${Object.keys(d.tips || {}).join(", ")}; grey dots pegs, arrows ring normals, spheres tool tips, lines planned paths, diamonds targets`;
+      $("scene-info").textContent = `cloud ${pts ? pts.length / 3 : 0} points; rings ${Object.keys(d.rings || {}).join(", ") || "none"}; tips ${Object.keys(d.tips || {}).join(", ")}; grey dots pegs, arrows ring normals, spheres tool tips, lines planned paths, diamonds targets`;
     },
     path(d) {
       for (const pts of d.paths) {
