@@ -110,7 +110,20 @@ import("three").then(async (THREE) => {
   const groups = {}; for (const g of ["cloud", "rings", "tips", "pegs", "targets", "paths"]) { groups[g] = new THREE.Group(); scene.add(groups[g]); }
   const ringColour = { red: 0xe53935, green: 0x2e9e3a, blue: 0x2f5bff, yellow: 0xf2c200 };
   const armColour = { psm1: 0xff7ad9, psm2: 0x6ee7ff };
-  const clear = g => { while (g.children.length) { const c = g.children.pop(); c.geometry && c.geometry.dispose(); } };
+  // shared by every frame (made once): the rings' and tips' geometries and materials (a frame
+  // used to make new ones, and the materials were never disposed)
+  const torus = new THREE.TorusGeometry(0.007, 0.0015, 10, 40), tipBall = new THREE.SphereGeometry(0.0022, 12, 8);
+  const materials = {};
+  const material = (hex) => materials[hex] || (materials[hex] = new THREE.MeshStandardMaterial({ color: hex }));
+  const shared = new Set([torus, tipBall]);
+  const clear = g => {
+    while (g.children.length) {
+      const c = g.children.pop();
+      if (c.geometry && !shared.has(c.geometry)) c.geometry.dispose();
+      if (c.material && !Object.values(materials).includes(c.material)) c.material.dispose();
+      if (c.isArrowHelper) c.dispose();  // its line and cone materials
+    }
+  };
   const render = () => renderer.render(scene, cam);
   controls.addEventListener("change", render);
   view = {
@@ -125,14 +138,14 @@ import("three").then(async (THREE) => {
       }
       clear(groups.rings);
       for (const [c, r] of Object.entries(d.rings || {})) {
-        const m = new THREE.Mesh(new THREE.TorusGeometry(0.007, 0.0015, 10, 40), new THREE.MeshStandardMaterial({ color: ringColour[c] || 0xffffff }));
+        const m = new THREE.Mesh(torus, material(ringColour[c] || 0xffffff));
         const n = new THREE.Vector3(...r.normal).normalize();
         m.position.set(...r.centre); m.quaternion.setFromUnitVectors(new THREE.Vector3(0, 0, 1), n); groups.rings.add(m);
         groups.rings.add(new THREE.ArrowHelper(n, new THREE.Vector3(...r.centre), 0.018, ringColour[c] || 0xffffff));
       }
       clear(groups.tips);
       for (const [a, p] of Object.entries(d.tips || {})) {
-        const s = new THREE.Mesh(new THREE.SphereGeometry(0.0022, 12, 8), new THREE.MeshStandardMaterial({ color: armColour[a] || 0xffffff }));
+        const s = new THREE.Mesh(tipBall, material(armColour[a] || 0xffffff));
         s.position.set(...p); groups.tips.add(s);
       }
       if (d.pegs && !groups.pegs.children.length) {
