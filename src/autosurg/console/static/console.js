@@ -1,7 +1,7 @@
 // The console page: one WebSocket, messages of schema autosurg.console/1 (see schema.py).
 // Every message is rendered at once; its event-to-screen latency (the next animation frame
 // after rendering, minus the message's "emitted" time) is kept in window.consoleStats.
-const SCHEMA = "autosurg.console/1";
+const SCHEMA = "autosurg.console/2";
 const base = location.pathname.endsWith("/") ? location.pathname : location.pathname + "/";
 const stats = window.consoleStats = { latencies: [], byKind: {}, frames: 0, frameTimes: [], three: "loading",
                                       messages: 0, lastSeq: 0, gaps: 0, plansShown: [], failuresShown: 0 };
@@ -76,6 +76,21 @@ document.querySelectorAll("[data-inject]").forEach(b => b.addEventListener("clic
 $("approve-mode").addEventListener("change", e => send({ control: e.target.checked ? "approve_mode_on" : "approve_mode_off" }));
 
 // ---------------------------------------------------------------- 3D view (three.js, vendored)
+function bytesOf(b64) { const s = atob(b64), out = new Uint8Array(s.length); for (let i = 0; i < s.length; i++) out[i] = s.charCodeAt(i); return out; }
+// the frame's cloud as Float32Array [x, y, z, ...] (m): int16 in base64 (schema 2) or a JSON list (schema 1 recordings)
+function cloudOf(d) {
+  if (d.cloud_i16) {
+    const b = bytesOf(d.cloud_i16), q = new Int16Array(b.buffer, 0, b.length >> 1), f = new Float32Array(q.length), u = d.cloud_unit_m;
+    for (let i = 0; i < q.length; i++) f[i] = q[i] * u;
+    return f;
+  }
+  return d.cloud ? Float32Array.from(d.cloud) : null;
+}
+function cloudColours(d) {
+  if (d.cloud_rgb_u8) return bytesOf(d.cloud_rgb_u8);
+  return d.cloud_rgb ? Uint8Array.from(d.cloud_rgb) : null;
+}
+
 let view = null;
 const pending3d = {};
 import("three").then(async (THREE) => {
@@ -95,28 +110,42 @@ import("three").then(async (THREE) => {
   const groups = {}; for (const g of ["cloud", "rings", "tips", "pegs", "targets", "paths"]) { groups[g] = new THREE.Group(); scene.add(groups[g]); }
   const ringColour = { red: 0xe53935, green: 0x2e9e3a, blue: 0x2f5bff, yellow: 0xf2c200 };
   const armColour = { psm1: 0xff7ad9, psm2: 0x6ee7ff };
-  const clear = g => { while (g.children.length) { const c = g.children.pop(); c.geometry && c.geometry.dispose(); } };
+  // shared by every frame (made once): the rings' and tips' geometries and materials (a frame
+  // used to make new ones, and the materials were never disposed)
+  const torus = new THREE.TorusGeometry(0.007, 0.0015, 10, 40), tipBall = new THREE.SphereGeometry(0.0022, 12, 8);
+  const materials = {};
+  const material = (hex) => materials[hex] || (materials[hex] = new THREE.MeshStandardMaterial({ color: hex }));
+  const shared = new Set([torus, tipBall]);
+  const clear = g => {
+    while (g.children.length) {
+      const c = g.children.pop();
+      if (c.geometry && !shared.has(c.geometry)) c.geometry.dispose();
+      if (c.material && !Object.values(materials).includes(c.material)) c.material.dispose();
+      if (c.isArrowHelper) c.dispose();  // its line and cone materials
+    }
+  };
   const render = () => renderer.render(scene, cam);
   controls.addEventListener("change", render);
   view = {
     frame(d) {
-      if (d.cloud) {
+      const pts = cloudOf(d), cols = cloudColours(d);
+      if (pts) {
         clear(groups.cloud);
         const geo = new THREE.BufferGeometry();
-        geo.setAttribute("position", new THREE.Float32BufferAttribute(d.cloud, 3));
-        if (d.cloud_rgb) geo.setAttribute("color", new THREE.Float32BufferAttribute(d.cloud_rgb.map(v => v / 255), 3));
-        groups.cloud.add(new THREE.Points(geo, new THREE.PointsMaterial({ size: 0.0012, vertexColors: !!d.cloud_rgb })));
+        geo.setAttribute("position", new THREE.BufferAttribute(pts, 3));
+        if (cols) geo.setAttribute("color", new THREE.BufferAttribute(cols, 3, true));  // uint8, normalised
+        groups.cloud.add(new THREE.Points(geo, new THREE.PointsMaterial({ size: 0.0012, vertexColors: !!cols })));
       }
       clear(groups.rings);
       for (const [c, r] of Object.entries(d.rings || {})) {
-        const m = new THREE.Mesh(new THREE.TorusGeometry(0.007, 0.0015, 10, 40), new THREE.MeshStandardMaterial({ color: ringColour[c] || 0xffffff }));
+        const m = new THREE.Mesh(torus, material(ringColour[c] || 0xffffff));
         const n = new THREE.Vector3(...r.normal).normalize();
         m.position.set(...r.centre); m.quaternion.setFromUnitVectors(new THREE.Vector3(0, 0, 1), n); groups.rings.add(m);
         groups.rings.add(new THREE.ArrowHelper(n, new THREE.Vector3(...r.centre), 0.018, ringColour[c] || 0xffffff));
       }
       clear(groups.tips);
       for (const [a, p] of Object.entries(d.tips || {})) {
-        const s = new THREE.Mesh(new THREE.SphereGeometry(0.0022, 12, 8), new THREE.MeshStandardMaterial({ color: armColour[a] || 0xffffff }));
+        const s = new THREE.Mesh(tipBall, material(armColour[a] || 0xffffff));
         s.position.set(...p); groups.tips.add(s);
       }
       if (d.pegs && !groups.pegs.children.length) {
@@ -127,7 +156,7 @@ import("three").then(async (THREE) => {
         }
       }
       render();
-      $("scene-info").textContent = `cloud ${d.cloud ? d.cloud.length / 3 : 0} points; rings ${Object.keys(d.rings || {}).join(", ") || "none"}; tips ${Object.keys(d.tips || {}).join(", ")}; grey dots pegs, arrows ring normals, spheres tool tips, lines planned paths, diamonds targets`;
+      $("scene-info").textContent = `cloud ${pts ? pts.length / 3 : 0} points; rings ${Object.keys(d.rings || {}).join(", ") || "none"}; tips ${Object.keys(d.tips || {}).join(", ")}; grey dots pegs, arrows ring normals, spheres tool tips, lines planned paths, diamonds targets`;
     },
     path(d) {
       for (const pts of d.paths) {
@@ -175,6 +204,8 @@ const handlers = {
   observation(d) { if (d.message) feed("", "observed: " + d.message, d.t); },
   correction(d) { const li = document.createElement("li"); li.textContent = `${Number(d.t).toFixed(2)} s ${d.kind}: ${d.message}`; $("corrections").prepend(li); feed("", "correction: " + d.message, d.t); },
   control(d) { const li = document.createElement("li"); li.textContent = `${d.at_utc} ${d.who}: ${d.action} — ${d.detail}`; $("control-log").prepend(li); feed("control", `control: ${d.action} by ${d.who}: ${d.detail}`, d.t); },
+  // the simulator's fault log (ground truth, never read by the supervisor): what an injection did
+  fault(d) { feed("fault", `simulator: ${d.kind} ${d.fired ? "fired" : "did not fire"}: ${d.detail}`, d.t); },
   supervisor_end(d) { feed(d.success ? "plan" : "failure", `supervisor ${d.success ? "succeeded" : "stopped"} (${d.stop}): ${d.reason}`, d.t); },
   result(d) { feed(d.success ? "plan" : "failure", `result: ${d.reason}`, d.t); },
   frame(d, m) {
