@@ -87,3 +87,15 @@ def test_after_a_good_frame_a_bad_one_presents_no_stale_pose(good_cloud):
     _assert_refused(res, STATUS_NO_BOARD)
     assert res.pegs  # the static scene is kept, only the rings are withheld
     assert len(vision.process(p, c, timestamp=3.0).retrieved()) == 4
+
+
+def test_a_plane_far_from_the_board_is_not_taken_for_it():
+    # a flat surface filling the view 0.4 m above where the board lies (found by fuzzing:
+    # it was taken for an empty board); the same surface at the board's height is one
+    from autosurg.perception import STATUS_NO_BOARD, STATUS_OK, Vision
+
+    g = np.stack(np.meshgrid(np.linspace(-0.05, 0.05, 60), np.linspace(-0.04, 0.04, 50)), -1).reshape(-1, 2)
+    colours = np.full((len(g), 3), 0.9)
+    for z, status in ((0.4, STATUS_NO_BOARD), (0.0, STATUS_OK)):
+        points = np.column_stack([g, np.full(len(g), z)])
+        assert Vision().process(points, colours).status == status

@@ -80,6 +80,7 @@ def fit_base_plane(
     up: np.ndarray | None = None,
     max_tilt_deg: float = 35.0,
     min_support: float = 0.25,
+    max_offset: float | None = None,
 ) -> BasePlane | None:
     """RANSAC plane (:func:`ransac_plane_inliers`) refined by SVD on its inliers.
 
@@ -89,7 +90,8 @@ def fit_base_plane(
     threshold : inlier distance, metres
     up : (3,) expected board normal (default world +z); planes tilted more than
         ``max_tilt_deg`` from it, or supported by fewer than ``min_support`` of the points,
-        are not the board.
+        are not the board; nor, with ``max_offset`` (m), is one farther than that from the
+        frame's origin (in the world frame the board's top centre).
 
     Returns
     -------
@@ -110,6 +112,8 @@ def fit_base_plane(
     if np.degrees(np.arccos(np.clip(normal @ up, -1.0, 1.0))) > max_tilt_deg:
         return None
     offset = -float(normal @ centroid)
+    if max_offset is not None and abs(offset) > max_offset:
+        return None
     rms = float(np.sqrt(np.mean((inl @ normal + offset) ** 2)))
     return BasePlane(normal, offset, len(idx), rms)
 

@@ -40,6 +40,8 @@ class VisionConfig:
     scene_voxel : voxel size for the first-frame plane and peg estimation
     ring_voxel : voxel size for the per-frame ring candidates
     plane_threshold : RANSAC inlier distance of the base plane
+    max_board_offset : a plane farther than this from the world origin (the board's top
+        centre) is not the board: the camera pose is known to a few centimetres at worst
     min_ring_height : candidate points closer than this to the base plane are board, not ring
     peg_margin : points within peg radius + this of a known peg axis belong to the peg
     cluster_tolerance : Euclidean clustering distance
@@ -54,6 +56,7 @@ class VisionConfig:
     scene_voxel: float = 0.001
     ring_voxel: float = 0.001
     plane_threshold: float = 0.001
+    max_board_offset: float = 0.1
     min_ring_height: float = 0.0004
     peg_margin: float = 0.0006
     cluster_tolerance: float = 0.0016
@@ -131,7 +134,9 @@ class Vision:
         plane = self.plane
         if plane is None:
             sub_p, sub_c = voxel_subsample(pts, cols, cfg.scene_voxel)
-            plane = fit_base_plane(sub_p, seed=self.seed, threshold=cfg.plane_threshold)
+            plane = fit_base_plane(
+                sub_p, seed=self.seed, threshold=cfg.plane_threshold, max_offset=cfg.max_board_offset
+            )
             if plane is None:
                 return self._refused(
                     STATUS_NO_BOARD, "No board plane was found in the frame.", timestamp, n_in, check.dropped_non_finite
