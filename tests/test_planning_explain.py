@@ -94,6 +94,14 @@ def test_every_action_is_explained_by_its_own_step(name: str, mode: str) -> None
             else:
                 assert fact in fluents(before) | sensed, (action, fact)
     if name == "a" and mode == "sequential":
-        first, second = [a for a in result.actions if a.atom == "release(psm1)"]
-        assert first.achieves == ("on(ring,red,peg,red)",) and "in_hand(psm1,ring,red)" in first.ends
-        assert second.achieves == () and "in_hand(psm1,ring,yellow)" in second.ends
+        # the same atom twice, each with its own effects (whichever ring the plan takes first)
+        released = {
+            f.split(",")[2].rstrip(")"): a
+            for a in result.actions
+            if a.atom == "release(psm1)"
+            for f in a.ends
+            if f.startswith("in_hand(psm1,ring,")
+        }
+        assert sorted(released) == ["red", "yellow"]
+        assert released["red"].achieves == ("on(ring,red,peg,red)",)
+        assert released["yellow"].achieves == ()

@@ -368,3 +368,21 @@ def test_a_receiver_is_left_at_no_place_when_the_ring_is_carried_off() -> None:
     # the same move by psm1 itself (both arms moving) puts psm1 where it went
     t = apply(s, (("move_ring", "psm2", "red"), ("move_peg", "psm1", "blue")))
     assert t.loc[0] == ("peg", "blue")
+
+
+def test_b_is_planned_by_clingo_alone_five_horizons_above_its_bound(monkeypatch: pytest.MonkeyPatch) -> None:
+    # b's bound is 10 (two rings, 5 actions each) and its shortest plan 15 (one ring parked on
+    # a grey peg first): clingo refutes 10..14 itself. The reference model's search, there to
+    # prove that no plan exists, would cost most of the plan's time here (a plateau of hundreds
+    # of states), so it must not run while a plan lies within six horizons of the bound.
+    import autosurg.reasoning.planner as planner_module
+
+    def no_search(*args: object) -> int | None:
+        raise AssertionError("the reference model was searched")
+
+    monkeypatch.setattr(planner_module, "witness_length", no_search)
+    facts = facts_from_scenario(load_scenario("b"))
+    for mode in ("sequential", "parallel"):
+        result = TaskPlanner(timeout=30).plan(facts, mode)
+        assert result.status == "plan" and result.optimal and result.lower_bound == 10 and result.horizon == 15
+        assert check_plan(facts, _json_actions(result), result.horizon, mode == "parallel") == []

@@ -50,8 +50,27 @@ PARALLEL_CHECKPOINT_EVERY = 2
 #: A model as the planner keeps it: its shown symbols and its cost vector.
 _Model = tuple[Sequence[clingo.Symbol], list[int]]
 # horizons the ASP program refutes from the lower bound before the reference model is asked
-# whether any plan exists (most plans are found by then; the model's search costs ~10-50 ms)
-REFUTE_BEFORE_SEARCHING_THE_MODEL = 3
+# whether any plan exists. The model's search is there to prove that no plan exists; when one
+# does, the ASP program finds it a few horizons on for less: in scenario b (bound 10, shortest
+# 15, two rings on each other's pegs) the greedy search wanders a plateau of 663 states, 380 M
+# instructions of the plan's 858 M with 3 here, while refuting 13 and 14 costs a few ms each
+# (benchmarks/plan_instructions.py: 858 -> 495 M sequential, 1449 -> 631 M parallel). Cases
+# with no plan refute 3 horizons more first (random cases: a few % more CPU on those).
+REFUTE_BEFORE_SEARCHING_THE_MODEL = 6
+# clasp options for the solves that do not optimise: no equivalence preprocessing, no MOMS
+# scores to start the heuristic with, no conflict-clause strengthening, watches on the first
+# literals. Domain-independent; they shorten the preparation of each solve, which on these
+# small programs costs more than the search (complete sequential: 75 M instructions before the
+# search, 31 M in it). Measured on every built-in row (benchmarks/plan_instructions.py): 3-9 %
+# fewer instructions without optimisation; with optimisation they help some rows and cost
+# others (c sequential 289 -> 345 M), whose search is most of the time, so clasp's defaults
+# stay there.
+PLAIN_SOLVE_OPTIONS = {
+    ("asp", "eq"): "0",
+    ("solver", "init_moms"): "0",
+    ("solver", "strengthen"): "no",
+    ("solver", "init_watches"): "first",
+}
 
 
 class PlannerError(RuntimeError):
@@ -92,6 +111,7 @@ class TaskPlanner:
         names = SHORTEST_ENCODING if lower_bound_only else ENCODING
         self._ctl = new_program(self._rings, self._pegs, names)
         self._default_heuristic = str(_section(self._ctl, "solver").heuristic)
+        self._default_options = {key: str(getattr(_section(self._ctl, key[0]), key[1])) for key in PLAIN_SOLVE_OPTIONS}
         self._ctl.ground([("base", []), ("state", [clingo.Number(0)])])
         self._parts: set[tuple[str, int]] = {("state", 0)}  # the parametrised parts grounded so far
         self._values: dict[clingo.Symbol, bool | None] = {}  # None: released (neither true nor false)
@@ -315,6 +335,8 @@ class TaskPlanner:
         # only when the hand-over chain bounds the horizon tightly, else clasp's default heuristic
         timed = not parallel or bounds.handover_bound(facts) > 0
         _section(self._control, "solver").heuristic = "domain" if timed else self._default_heuristic
+        for (name, key), value in PLAIN_SOLVE_OPTIONS.items():
+            setattr(_section(self._control, name), key, self._default_options[name, key] if optimize else value)
         for refuted, horizon in enumerate(range(first, last + 1), start=refuted_before):
             # each ground call costs a few ms beyond its rules, so after k refuted horizons the
             # next k + 1 are grounded at once
