@@ -240,3 +240,24 @@ def test_a_ring_seen_once_and_then_out_of_view_is_not_taken_for_done():
     assert not truth_ok and rings["red"]["peg"] is None  # the ground truth: not done
     assert not res.outcome.success and res.outcome.stop == "unverified_goal", res.outcome.reason
     assert "red ring" in res.outcome.reason
+
+
+def test_no_ring_in_view_at_all_is_not_taken_for_done():
+    # the red ring is hidden from the camera from the start (as a ring under the parked
+    # instruments after calibration was): with no ring in view the goal "every ring in view
+    # is on its peg" held vacuously and the supervisor reported success
+    from autosurg.execution import prepare_episode
+    from autosurg.sim.faults import Fault
+    from autosurg.world import parse_scenario
+
+    ep = prepare_episode(
+        parse_scenario(RING_ON_BASE, source="one-ring"),
+        seed=0,
+        report=False,
+        realism="ideal",
+        faults=(Fault("occlude", at_time=0.0, ring="red", duration=200.0),),
+    )
+    res = ep.run()
+    assert not res.outcome.success and res.outcome.stop == "unverified_goal", res.outcome.reason
+    assert "no ring is in view" in res.outcome.reason
+    assert not res.success

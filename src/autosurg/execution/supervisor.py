@@ -302,6 +302,21 @@ class Supervisor:
                         f"the arms moved clear of where it was and the scene is planned again"
                     )
                     continue
+                # no ring in view at all is no evidence of a finished task (a scenario has
+                # rings): look once with every arm out of the view, then refuse the goal
+                if not self.situation.rings and looks < REVEAL_ROUNDS:
+                    looks = REVEAL_ROUNDS
+                    self.look_for([], home=True)
+                    why_plan = (
+                        "no ring was in view; every arm went back to its start pose and the scene is planned again"
+                    )
+                    continue
+                if not self.situation.rings:
+                    return self._finish(
+                        False,
+                        "the goal cannot be verified: no ring is in view, even with every arm back at its start pose",
+                        "unverified_goal",
+                    )
                 if missing:
                     where = "; ".join(
                         f"the {c} ring, last seen at {np.round(self.situation.rings[c].centre[:2] * 1000, 1).tolist()} mm "
@@ -631,14 +646,15 @@ class Supervisor:
             if self._line(a, T, f"{a} moves clear of where the {', '.join(rings)} ring was seen"):
                 moved.append(a)
         self._sense_until_settled()
-        found = [c for c in rings if self.situation.visible(c)]
+        found = [c for c in rings if self.situation.visible(c)] if rings else self.situation.known_rings()
+        what = f"the {', '.join(rings)} ring(s) seen before were not in view" if rings else "no ring was in view"
         self.log.write(
             "observation",
             self.clock.time,
             rings=list(rings),
             moved=moved,
             found=found,
-            message=f"before declaring the goal: the {', '.join(rings)} ring(s) seen before were not in view; "
+            message=f"before declaring the goal: {what}; "
             f"{'moved ' + ', '.join(moved) + ' clear and ' if moved else ''}looked again: "
             f"{'found ' + ', '.join(found) if found else 'not found'}.",
         )
