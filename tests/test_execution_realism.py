@@ -261,3 +261,23 @@ def test_no_ring_in_view_at_all_is_not_taken_for_done():
     assert not res.outcome.success and res.outcome.stop == "unverified_goal", res.outcome.reason
     assert "no ring is in view" in res.outcome.reason
     assert not res.success
+
+
+def test_a_view_blocked_for_a_moment_at_the_start_is_waited_out():
+    # the only ring is occluded for the first 1.5 s (seed 11 episode 18 of the realism bench:
+    # an occlusion covered the task's start); the supervisor watches, sees it and does the task
+    from autosurg.execution import prepare_episode
+    from autosurg.sim.faults import Fault
+    from autosurg.world import parse_scenario
+
+    ep = prepare_episode(
+        parse_scenario(RING_ON_BASE, source="one-ring"),
+        seed=0,
+        report=False,
+        realism="ideal",
+        faults=(Fault("occlude", at_time=0.0, ring="red", duration=1.5),),
+    )
+    res = ep.run()
+    assert res.success, res.reason
+    truth_ok, rings = _judged(res)
+    assert truth_ok and rings["red"]["peg"] == "red"

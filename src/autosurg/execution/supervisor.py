@@ -94,6 +94,9 @@ DROP_HEIGHT = 0.02
 #: Rounds of showing (then dropping) an unidentified hold, or of looking for a ring seen
 #: before, before the goal is refused.
 REVEAL_ROUNDS = 2
+#: With no ring in view at all, the supervisor watches this long (s) before refusing the goal:
+#: longer than a view blocked for a moment (the fault mix occludes up to 2 s).
+NO_RING_WAIT_S = 3.0
 #: An arm whose tool stands this close (horizontally, m) to where a missing ring was last
 #: seen may hide it (the parked shaft is vertical over its tip; its stereo shadow is a few
 #: cm wide at the board): it moves clear before the supervisor looks again.
@@ -307,8 +310,10 @@ class Supervisor:
                 if not self.situation.rings and looks < REVEAL_ROUNDS:
                     looks = REVEAL_ROUNDS
                     self.look_for([], home=True)
+                    self._wait_for_a_ring(NO_RING_WAIT_S)
                     why_plan = (
-                        "no ring was in view; every arm went back to its start pose and the scene is planned again"
+                        "no ring was in view; every arm went back to its start pose, the supervisor watched "
+                        f"for up to {NO_RING_WAIT_S:.0f} s and the scene is planned again"
                     )
                     continue
                 if not self.situation.rings:
@@ -620,6 +625,14 @@ class Supervisor:
     def missing_rings(self) -> list[str]:
         """Rings seen before that nobody holds and the last frame did not retrieve."""
         return [c for c in self.situation.rings if not self.situation.visible(c) and self.situation.holder(c) is None]
+
+    def _wait_for_a_ring(self, budget: float) -> None:
+        """Sense every 0.1 s until some ring is seen, at most ``budget`` s (a view blocked for
+        a moment, by a hand or smoke, clears again)."""
+        t_end = self.clock.time + budget
+        while not self.situation.rings and self.clock.time < t_end:
+            self._cycle_idle(int(round(0.1 / self.clock.dt)))
+            self._sense()
 
     def look_for(self, rings: list[str], home: bool = False) -> None:
         """Move every arm whose tool stands within :data:`LOOK_CLEAR` (horizontally) of where
