@@ -306,14 +306,17 @@ def test_exit_0_needs_the_supervisor_and_the_ground_truth_to_agree(one_ring, tmp
     assert "the supervisor stopped" in r.stderr and "ground truth every ring in play is on the peg" in r.stderr
 
 
-def test_exit_1_when_the_ground_truth_disagrees_with_the_supervisor(one_ring, tmp_path):
-    # the ring stays hidden from the camera: the supervisor sees nothing to do, the
-    # simulator's ground truth says the blue ring is not on its peg
+def test_exit_1_when_the_ground_truth_disagrees_with_the_supervisor(tmp_path):
+    # the red ring, in view, is on its peg; the blue one stays hidden from the camera: the
+    # supervisor sees nothing to do, the simulator's ground truth says the blue ring is not
+    # on its peg (with no ring in view at all the supervisor refuses the goal instead)
+    path = tmp_path / "two.yaml"
+    path.write_text(ONE_RING.replace("rings:\n", "rings:\n  red: {peg: red}\n", 1))
     r = CliRunner().invoke(
         app,
         [
             "run",
-            one_ring,
+            str(path),
             "--oracle",
             "--realism",
             "ideal",

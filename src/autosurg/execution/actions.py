@@ -93,11 +93,6 @@ BESIDE_PEG = 0.010
 #: (0.8 mm) all the way; 6 mm covers the tracking and calibration errors (2 mm) and the
 #: gesture's approach over the top.
 ABOVE_PEG_CLEAR = 0.006
-#: An approaching tool stops following its ring's sighting once its tip is this close to the
-#: grasp point (m): a ring that moves then is, most likely, moved by the tool's own jaws, and
-#: following it pushes it further (a ring on a peg, chased by the jaws into the peg for 3.6 s,
-#: the shaft pressing on the peg). A ring moved away then is a missed grasp, retried.
-FOLLOW_UNTIL = 0.008
 #: Turn a retried hand-over grasp to another point of the ring (:func:`.corrections.handover_turn`);
 #: off: it made the free arm's joints jump (see :meth:`ActionBuilder._move_center`).
 HANDOVER_TURN = False
@@ -502,8 +497,6 @@ class ActionBuilder:
             Tr = sa.ring_transform(ring)
             if Tr is None or np.linalg.norm(Tr[:3, 3] - state["centre"]) < 2e-4:
                 return state["T"]
-            if np.linalg.norm(sa.arms[arm_name].tip[:3, 3] - state["T"][:3, 3]) < FOLLOW_UNTIL:
-                return state["T"]
             state["centre"] = Tr[:3, 3].copy()
             T = grasp_transform(Tr[:3, 3], Tr[:3, 2], state["angle"])
             if reach is not None and not reach(shifted(T, attempt.applied_offset)):
@@ -791,7 +784,6 @@ __all__ = [
     "ABOVE_PEG_CLEAR",
     "ActionBuilder",
     "DESCENT_S",
-    "FOLLOW_UNTIL",
     "above_peg",
     "leaving_peg",
     "low_beside_peg",
