@@ -32,7 +32,7 @@ def _depth_image_fraction(world: SimWorld, cam, ring: str, samples: int = 48) ->
     in front of the core circle along the ray), not something nearer."""
     _, depth = cam.render()
     K, T = cam.intrinsics, world.ring_transform(ring)
-    V = np.linalg.inv(cam._colour.T_world_view())  # the true pose: ground truth on both sides
+    V = np.linalg.inv(cam.T_world_colour_camera())  # the true pose: ground truth on both sides
     seen = 0
     for k in range(samples):
         a = 2 * math.pi * k / samples
@@ -56,7 +56,7 @@ def test_visibility_agrees_with_the_rendered_depth(world: SimWorld) -> None:
 
 def test_a_ring_half_out_of_the_image_is_half_visible(world: SimWorld) -> None:
     cam = world.camera(noise=NO_NOISE)
-    K, T_view = cam.intrinsics, cam._colour.T_world_view()
+    K, T_view = cam.intrinsics, cam.T_world_colour_camera()
     # the board point seen at the image's right edge, mid height
     ray = T_view[:3, :3] @ np.array([(K.width - K.cx) / K.fx, (K.height / 2 - K.cy) / K.fy, 1.0])
     height = world.ring_transform("red")[2, 3]

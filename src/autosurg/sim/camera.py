@@ -413,6 +413,11 @@ class SimCamera:
         views = [self._colour] if self._depth is None else [self._colour, self._depth]
         return min(ring_visible_fraction(w.model, w.data, T_ring, geoms, v.T_world_view(), v.K, group) for v in views)
 
+    def T_world_colour_camera(self) -> np.ndarray:
+        """Ground truth: the colour camera's pose (4, 4), OpenCV optical frame (the system
+        believes :attr:`T_world_camera`)."""
+        return self._colour.T_world_view()
+
     def T_world_depth_sensor(self) -> np.ndarray:
         """Ground truth: the depth sensor's pose (4, 4), OpenCV optical frame."""
         view = self._depth or _View(self.world, "endoscope_depth", D435.depth)

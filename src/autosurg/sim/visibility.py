@@ -10,7 +10,6 @@ benchmarks (:mod:`autosurg.campaign.metrics`) count a ring only when enough of i
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import mujoco
@@ -54,24 +53,24 @@ def ring_visible_fraction(
     """
     c, R = T_world_ring[:3, 3], T_world_ring[:3, :3]
     origin = np.ascontiguousarray(T_world_view[:3, 3], dtype=np.float64)
+    a = 2.0 * np.pi * np.arange(samples) / samples
+    core = c + (RING_MAJOR_RADIUS * np.column_stack([np.cos(a), np.sin(a), np.zeros(samples)])) @ R.T
+    rays = core - origin
+    rays /= np.linalg.norm(rays, axis=1, keepdims=True)
+    p = core - rays * (_SURFACE_DEPTH * RING_TUBE_RADIUS)
     T_view_world = np.linalg.inv(T_world_view)
-    hit = np.array([-1], dtype=np.int32)
-    seen = 0
-    for k in range(samples):
-        a = 2.0 * math.pi * k / samples
-        p = c + R @ np.array([RING_MAJOR_RADIUS * math.cos(a), RING_MAJOR_RADIUS * math.sin(a), 0.0])
-        ray = p - origin
-        ray /= np.linalg.norm(ray)
-        p = p - ray * (_SURFACE_DEPTH * RING_TUBE_RADIUS)
-        pc = T_view_world[:3, :3] @ p + T_view_world[:3, 3]
-        if pc[2] <= 0.0:
-            continue
-        u, v = K.fx * pc[0] / pc[2] + K.cx, K.fy * pc[1] / pc[2] + K.cy
-        if not (0.0 <= u < K.width and 0.0 <= v < K.height):
-            continue
-        mujoco.mj_ray(model, data, origin, ray, geomgroup, 1, -1, hit)
-        seen += int(hit[0]) in ring_geoms
-    return seen / samples
+    pc = p @ T_view_world[:3, :3].T + T_view_world[:3, 3]
+    z = np.where(pc[:, 2] > 0.0, pc[:, 2], np.nan)
+    u, v = K.fx * pc[:, 0] / z + K.cx, K.fy * pc[:, 1] / z + K.cy
+    in_image = (u >= 0.0) & (u < K.width) & (v >= 0.0) & (v < K.height)  # NaN compares False
+    # one batched MuJoCo ray cast for every sample (the camera's renderer does the same)
+    hit = np.empty(samples, dtype=np.int32)
+    dist = np.empty(samples, dtype=np.float64)
+    mujoco.mj_multiRay(
+        model, data, origin, np.ascontiguousarray(rays).ravel(), geomgroup, 1, -1, hit, dist, None, samples, 5.0
+    )
+    on_ring = np.isin(hit, np.fromiter(ring_geoms, dtype=np.int32, count=len(ring_geoms)))
+    return float(np.count_nonzero(in_image & on_ring)) / samples
 
 
 __all__ = ["VISIBILITY_SAMPLES", "ring_visible_fraction"]
