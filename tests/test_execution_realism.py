@@ -168,23 +168,24 @@ def _judged(res) -> tuple[bool, dict]:
     return res.ground_truth_success, res.final_rings
 
 
+def _ideal_episode(text: str, source: str, *faults):
+    """Run ``text`` (scenario YAML) at ``ideal``, seed 0, with ``faults``, no report."""
+    from autosurg.execution import prepare_episode
+    from autosurg.world import parse_scenario
+
+    return prepare_episode(
+        parse_scenario(text, source=source), seed=0, report=False, realism="ideal", faults=tuple(faults)
+    ).run()
+
+
 def test_a_ring_held_out_of_sight_is_not_taken_for_an_empty_hand():
     # the yellow ring in PSM2's jaws is hidden from the camera for the first second (the
     # parked pose after the calibration at start hides it the same way, out of the view):
     # the supervisor used to plan from the rings it saw (none), find the goal empty and
     # report success while PSM2 still held the ring; its verdict must agree with ground truth
-    from autosurg.execution import prepare_episode
     from autosurg.sim.faults import Fault
-    from autosurg.world import parse_scenario
 
-    ep = prepare_episode(
-        parse_scenario(HELD_AT_START, source="held-at-start"),
-        seed=0,
-        report=False,
-        realism="ideal",
-        faults=(Fault("occlude", at_time=0.0, ring="yellow", duration=1.0),),
-    )
-    res = ep.run()
+    res = _ideal_episode(HELD_AT_START, "held-at-start", Fault("occlude", at_time=0.0, ring="yellow", duration=1.0))
     truth_ok, rings = _judged(res)
     # never a success the ground truth denies
     assert not (res.outcome.success and not truth_ok), res.reason
@@ -221,21 +222,14 @@ def test_a_ring_seen_once_and_then_out_of_view_is_not_taken_for_done():
     # ring knocked under a parked instrument was), and the grasp of it misses: the
     # supervisor used to leave it out of its goal ("every ring in view") and report success
     # with it still on the board
-    from autosurg.execution import prepare_episode
     from autosurg.sim.faults import Fault
-    from autosurg.world import parse_scenario
 
-    ep = prepare_episode(
-        parse_scenario(RING_ON_BASE, source="one-ring"),
-        seed=0,
-        report=False,
-        realism="ideal",
-        faults=(
-            Fault("occlude", at_time=0.3, ring="red", duration=200.0),
-            Fault("grasp_miss", on_event="grasp", count=20),
-        ),
+    res = _ideal_episode(
+        RING_ON_BASE,
+        "one-ring",
+        Fault("occlude", at_time=0.3, ring="red", duration=200.0),
+        Fault("grasp_miss", on_event="grasp", count=20),
     )
-    res = ep.run()
     truth_ok, rings = _judged(res)
     assert not truth_ok and rings["red"]["peg"] is None  # the ground truth: not done
     assert not res.outcome.success and res.outcome.stop == "unverified_goal", res.outcome.reason
@@ -246,18 +240,9 @@ def test_no_ring_in_view_at_all_is_not_taken_for_done():
     # the red ring is hidden from the camera from the start (as a ring under the parked
     # instruments after calibration was): with no ring in view the goal "every ring in view
     # is on its peg" held vacuously and the supervisor reported success
-    from autosurg.execution import prepare_episode
     from autosurg.sim.faults import Fault
-    from autosurg.world import parse_scenario
 
-    ep = prepare_episode(
-        parse_scenario(RING_ON_BASE, source="one-ring"),
-        seed=0,
-        report=False,
-        realism="ideal",
-        faults=(Fault("occlude", at_time=0.0, ring="red", duration=200.0),),
-    )
-    res = ep.run()
+    res = _ideal_episode(RING_ON_BASE, "one-ring", Fault("occlude", at_time=0.0, ring="red", duration=200.0))
     assert not res.outcome.success and res.outcome.stop == "unverified_goal", res.outcome.reason
     assert "no ring is in view" in res.outcome.reason
     assert not res.success
@@ -266,18 +251,9 @@ def test_no_ring_in_view_at_all_is_not_taken_for_done():
 def test_a_view_blocked_for_a_moment_at_the_start_is_waited_out():
     # the only ring is occluded for the first 1.5 s (seed 11 episode 18 of the realism bench:
     # an occlusion covered the task's start); the supervisor watches, sees it and does the task
-    from autosurg.execution import prepare_episode
     from autosurg.sim.faults import Fault
-    from autosurg.world import parse_scenario
 
-    ep = prepare_episode(
-        parse_scenario(RING_ON_BASE, source="one-ring"),
-        seed=0,
-        report=False,
-        realism="ideal",
-        faults=(Fault("occlude", at_time=0.0, ring="red", duration=1.5),),
-    )
-    res = ep.run()
+    res = _ideal_episode(RING_ON_BASE, "one-ring", Fault("occlude", at_time=0.0, ring="red", duration=1.5))
     assert res.success, res.reason
     truth_ok, rings = _judged(res)
     assert truth_ok and rings["red"]["peg"] == "red"
