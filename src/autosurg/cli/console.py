@@ -144,12 +144,12 @@ def register(app: typer.Typer) -> None:
         if ros:
             from autosurg.execution import SupervisorConfig
 
-            from .run import _run_ros
+            from .run import run_over_ros
 
             live = LiveConsole(None, port, approve_plans=approve, out=out_dir)
 
             def run() -> object:
-                result, _ = _run_ros(
+                result, _ = run_over_ros(
                     sc, mode, None, seed, out_dir, SupervisorConfig().time_budget, oracle, faults, None, None, stale_cycles,
                     realtime=realtime, calibrate=calibrate, on_supervisor=live.attach_ros,
                 )  # fmt: skip

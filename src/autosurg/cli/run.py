@@ -179,7 +179,7 @@ def register(app: typer.Typer) -> None:
         except InputError as exc:
             raise fail(f"--out: {exc}") from None
         if ros:
-            result, doc = _run_ros(
+            result, doc = run_over_ros(
                 sc,
                 mode,
                 optimize,
@@ -228,7 +228,7 @@ def register(app: typer.Typer) -> None:
             raise typer.Exit(EXIT_FAILED)
 
 
-def _run_ros(
+def run_over_ros(
     sc: Scenario,
     mode: str | None,
     optimize: bool | None,
