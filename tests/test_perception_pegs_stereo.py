@@ -11,8 +11,12 @@ Bound: 3 sigma of the dvrk depth noise at the farthest peg (0.22 m from the came
 3 x rms_factor x Intel's z^2 s / (f B) = 3 x 0.36 mm = 1.09 mm.
 Cases: ``complete`` (all rings on the base), a random scene with a green ring on the green
 peg (the ring and peg merge into one colour blob), one with a ring held in front of the
-green peg's foot (an occluder); seeds 0 and 1 (different white balance and noise). Left out:
-scenes with other peg layouts (the shaft's band then falls elsewhere; the detector is the same).
+green peg's foot (an occluder); seeds 0 and 1 (different white balance and noise). Under
+``harsh``, scenes 101 and 102 (every grey peg missed before: a white-balance tint gave them
+saturation 0.25, above the grey class) and, under ``dvrk``, scene 116 (grey4's depth broken into
+pieces shorter than a third of the peg). Left out: scenes with other peg layouts (the shaft's
+band then falls elsewhere; the detector is the same), and scenes where a peg is hidden from the
+colour camera too (behind an instrument at its home pose: then no frame shows it).
 """
 
 from __future__ import annotations
@@ -66,13 +70,24 @@ def _bound_mm(realism: str) -> float:
     return 3.0 * float(D435.depth_rms(0.22)) * profile.camera.rms_factor * 1e3
 
 
-@pytest.mark.parametrize("case,seed", [("complete", 0), (1, 1), (3, 0), (3, 1)])
-def test_all_pegs_found_under_stereo_depth(case, seed):
+@pytest.mark.parametrize(
+    "case,seed,realism",
+    [
+        ("complete", 0, "dvrk"),
+        (1, 1, "dvrk"),
+        (3, 0, "dvrk"),
+        (3, 1, "dvrk"),
+        (116, 116, "dvrk"),
+        (101, 101, "harsh"),
+        (102, 102, "harsh"),
+    ],
+)
+def test_all_pegs_found_under_stereo_depth(case, seed, realism):
     scenario = load_scenario("complete") if case == "complete" else random_scenario(case)
-    res, truth = _pegs(scenario, seed, "dvrk")
+    res, truth = _pegs(scenario, seed, realism)
     assert res.ok, res.message
     assert sorted(res.pegs) == sorted(truth), f"missing {sorted(set(truth) - set(res.pegs))}"
-    bound = _bound_mm("dvrk")
+    bound = _bound_mm(realism)
     for name, peg in res.pegs.items():
         err = np.linalg.norm(peg.position[:2] - truth[name]) * 1e3
         assert err < bound, (name, peg.source, err, bound)

@@ -6,6 +6,14 @@ its axis is the centre of a known-radius circle fitted to its points projected o
 (side points on the circle, cap points inside it), which corrects the bias of the visible
 half-cylinder's centroid towards the camera. Its colour is the majority colour class.
 
+Two things a D435 does to a thin grey peg, both seen under the ``dvrk`` and ``harsh``
+profiles (27 % of pegs missed under ``harsh`` before, nearly all grey ones): its depth
+breaks into pieces along the peg (holes on a thin object), so the points are clustered with
+the height shrunk by :data:`PEG_VERTICAL_SCALE` (a gap of up to 8 mm along a vertical peg
+still links it, a gap of 2 mm across does not); and a white-balance tint lifts the grey's
+saturation above the grey class's threshold (the pegs read (0.34, 0.36, 0.27): saturation
+0.25), so a peg's unclassified points of low saturation count as grey.
+
 Grey pegs are told apart by an index (``grey1`` .. ``grey4``, the vocabulary's form): given
 an expected layout, each grey peg takes the name of the nearest expected grey peg
 (optimal assignment); without one they are numbered in order of increasing x, then
@@ -23,8 +31,17 @@ from autosurg.world import GREY_PEGS, RING_COLOURS
 from autosurg.world.scene import PEG_HEIGHT, PEG_RADIUS
 
 from .cloud import euclidean_clusters
-from .colour import ColourThresholds, class_name, classify_colours
+from .colour import ColourThresholds, class_name, classify_colours, rgb_to_hsv
 from .observations import BasePlane, PegObservation
+
+#: Heights are multiplied by this before the pegs' points are clustered: a peg stands
+#: orthogonal to the plane, so a hole in its depth along it (up to 4 x the cluster
+#: tolerance, 8 mm) must not split it, while points 2 mm apart across the plane stay apart.
+PEG_VERTICAL_SCALE = 0.25
+#: A peg-shaped cluster whose median saturation is below this is grey, whatever its tint: the
+#: ring colours' threshold (``ColourThresholds.min_saturation``, 0.4) less a margin for the
+#: mixed pixels at a coloured peg's edge.
+GREY_PEG_MAX_SATURATION = 0.3
 
 #: Candidate planes scored per matrix product in :func:`ransac_plane_inliers` (memory: N x 64 floats).
 _RANSAC_CHUNK = 64
@@ -204,24 +221,35 @@ def peg_candidates(
     band = (h > min_height) & (h < peg_height + 0.003)
     pts, cols, hb = points[band], colours[band], h[band]
     origin, ex, ey = plane_basis(plane)
+    uv_all = np.stack([(pts - origin) @ ex, (pts - origin) @ ey], axis=1)
     found: list[PegCandidate] = []
-    for idx in euclidean_clusters(pts, cluster_tolerance, min_points):
-        p = pts[idx]
-        uv = np.stack([(p - origin) @ ex, (p - origin) @ ey], axis=1)
+    for idx in euclidean_clusters(np.c_[uv_all, PEG_VERTICAL_SCALE * hb], cluster_tolerance, min_points):
+        uv = uv_all[idx]
         span = hb[idx].max() - hb[idx].min()
         if span < peg_height / 3 or np.ptp(uv, axis=0).max() > 4 * peg_radius:
             continue
         top = hb[idx] > hb[idx].max() - 0.001
         sol = least_squares(_axis_residual, uv.mean(axis=0), args=(uv, top, peg_radius), method="lm", max_nfev=200)
-        labels = classify_colours(cols[idx], thresholds)
-        labels = labels[labels >= 0]
-        if len(labels) < 0.3 * len(idx):
+        colour = _peg_colour(cols[idx], thresholds)
+        if colour is None:
             continue
-        colour = class_name(int(np.bincount(labels).argmax()))
-        assert colour is not None  # the labels were filtered to >= 0 above, and those all name a class
         foot = origin + sol.x[0] * ex + sol.x[1] * ey
         found.append(PegCandidate(colour, foot, float(hb[idx].max()), len(idx), float(np.sqrt(np.mean(sol.fun**2)))))
     return found
+
+
+def _peg_colour(colours: np.ndarray, thresholds: ColourThresholds) -> str | None:
+    """The majority colour class of a peg-shaped cluster's points (n, 3), its unclassified
+    points below :data:`GREY_PEG_MAX_SATURATION` counted as grey (a tinted grey peg); None
+    when fewer than 30 % of the points have a class (not a peg)."""
+    labels = classify_colours(colours, thresholds)
+    _, sat, val = rgb_to_hsv(colours)
+    tinted = (labels < 0) & (sat < GREY_PEG_MAX_SATURATION) & (val >= thresholds.grey_value_range[0])
+    labels = np.where(tinted, len(RING_COLOURS), labels)
+    labels = labels[labels >= 0]
+    if len(labels) < 0.3 * len(colours):
+        return None
+    return class_name(int(np.bincount(labels).argmax()))
 
 
 def _axis_residual(c: np.ndarray, uv: np.ndarray, top: np.ndarray, radius: float) -> np.ndarray:
