@@ -358,3 +358,18 @@ def test_bad_out_exits_2_with_one_sentence_before_any_work(one_ring, tmp_path, m
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("autosurg: --out") and out in lines[0]
     assert started == []  # refused before any work
+
+
+def test_a_ring_on_a_peg_perception_misses_is_grasped_clear_of_where_the_layout_puts_it(tmp_path):
+    """The facts do not name the unseen peg, but the motion and the grasp keep clear of where
+    the layout puts it: by the simulator's ground truth the instrument never touches it."""
+    path = tmp_path / "threaded.yaml"
+    path.write_text("rings:\n  red: {peg: grey1}\n")
+    ep = prepare_episode(str(path), faults=(), seed=0, oracle=True, out_dir=tmp_path / "out")
+    ep.supervisor.sensor = _MissesAPeg(ep.sensor, "grey1")
+    res = ep.run()
+    (obs,) = [r for r in events(res, "observation") if "pegs_not_seen" in r]
+    assert obs["pegs_not_seen"] == ["grey1"]
+    assert not any("grey1" in f for f in events(res, "sense")[0]["facts"])
+    assert res.safety["peg_contacts"] == [], res.safety["peg_contacts"]
+    assert res.success, res.outcome.reason

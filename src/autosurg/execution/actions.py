@@ -336,7 +336,9 @@ class ActionBuilder:
                 act.atom,
                 timing=timing,
             )
-            ex = leaving_peg(self.sup.arms[arm_name], sa.arms[arm_name].tip, sa.pegs, act.atom, timing, ex)
+            ex = leaving_peg(
+                self.sup.arms[arm_name], sa.arms[arm_name].tip, self.sup.safety_pegs(), act.atom, timing, ex
+            )
             return ActionRun(act, [ex], check=lambda: check_move_peg(sa, act.atom, arm_name, ring, peg))
         if kind == "move_center":
             return self._move_center(act, arm_name)
@@ -439,11 +441,14 @@ class ActionBuilder:
         s = sa.rings.get(ring)
         reach = sup.reach.get(arm_name)
         on = ring_on_peg(T_ring[:3, 3], sa.pegs)
+        # the geometry of the grasp keeps clear of unseen pegs too (the facts do not name them)
+        pegs = sup.safety_pegs()
+        sits_on = ring_on_peg(T_ring[:3, 3], pegs)
         earlier = sup.grasps.earlier(ring) if sa.holder(ring) is None else []
         prior = sup.grasps.offset(arm_name)
         # the middle of the pinch's vertical window for a ring on the board, or the lowering
         # with which this arm's last grasp held
-        on_board = on is None and T_ring[2, 3] < ON_BOARD_HEIGHT
+        on_board = sits_on is None and T_ring[2, 3] < ON_BOARD_HEIGHT
         base_lowering = sup.grasps.lowerings.get(arm_name, BOARD_LOWERING if on_board else 0.0)
         points = s.points if s is not None else None
         clear = sup.grasp_clear.get(arm_name)
@@ -452,18 +457,18 @@ class ActionBuilder:
             return choose_grasp(
                 T_ring[:3, 3],
                 T_ring[:3, 2],
-                sa.pegs,
+                pegs,
                 points,
                 can_reach,
                 prior,
                 earlier,
                 HOLD_ANGLE,
-                own_peg=on,
+                own_peg=sits_on,
                 base_lowering=base_lowering,
             )
 
         # a grasp at which the instrument's shaft or wrist would brush a peg comes last
-        choice = None if clear is None else choose(lambda T: (reach is None or reach(T)) and clear(T, sa.pegs))
+        choice = None if clear is None else choose(lambda T: (reach is None or reach(T)) and clear(T, pegs))
         instrument_clear = choice is not None
         choice = choice or choose(reach)
         if choice is None:
@@ -501,7 +506,7 @@ class ActionBuilder:
             T = grasp_transform(Tr[:3, 3], Tr[:3, 2], state["angle"])
             if reach is not None and not reach(shifted(T, attempt.applied_offset)):
                 s2 = sa.rings.get(ring)
-                again = grasp_target(Tr[:3, 3], Tr[:3, 2], sa.pegs, s2.points if s2 else None, reach)
+                again = grasp_target(Tr[:3, 3], Tr[:3, 2], pegs, s2.points if s2 else None, reach)
                 if again is not None:
                     T, state["angle"] = again
             T[:3, 3] -= attempt.lowering * Tr[:3, 2]
@@ -517,11 +522,9 @@ class ActionBuilder:
         # pegs beside the grasp point (the one the ring sits on, one it leans on) stay
         # obstacles with a small margin: the usual one would hold the tool off the goal
         beside = {
-            peg
-            for peg, xy in sa.pegs.items()
-            if math.hypot(p[0] - xy[0], p[1] - xy[1]) < BESIDE_PEG and p[2] < PEG_HEIGHT
+            peg for peg, xy in pegs.items() if math.hypot(p[0] - xy[0], p[1] - xy[1]) < BESIDE_PEG and p[2] < PEG_HEIGHT
         }
-        tight = beside | ({on} if on else set())
+        tight = beside | ({sits_on} if sits_on else set())
         make: Callable[..., Executor] = approach_beside_peg if tight and p[2] < PEG_HEIGHT else MotionExecutor
         ex = make(
             sup.arms[arm_name],
@@ -531,7 +534,7 @@ class ActionBuilder:
             act.atom,
             timing=sup.timing.get(arm_name),
         )
-        ex = leaving_peg(sup.arms[arm_name], sa.arms[arm_name].tip, sa.pegs, act.atom, sup.timing.get(arm_name), ex)
+        ex = leaving_peg(sup.arms[arm_name], sa.arms[arm_name].tip, pegs, act.atom, sup.timing.get(arm_name), ex)
         sup.log.write(
             "target",
             sup.clock.time,

@@ -452,9 +452,15 @@ class Supervisor:
         beside it, and the approach must not cross its top)."""
         if self.obstacles is None:
             return []
+        return self.obstacles(self.safety_pegs(), exclude, tight)
+
+    def safety_pegs(self) -> dict[str, tuple[float, float]]:
+        """Where a peg may stand, for the motion's and the grasp's geometry (never for facts):
+        the pegs perception found and, for a peg it did not find, where the layout puts it
+        (a ring threaded on an unseen grey peg is still grasped beside that peg)."""
         pegs = {p: xy for p, xy in self.layout_pegs.items() if p in self.situation.pegs_not_seen}
         pegs.update(self.situation.pegs)
-        return self.obstacles(pegs, exclude, tight)
+        return pegs
 
     def see_tool(self, arm: str, since: float) -> OffsetMeasurement | None:
         """The arm's tool offset seen in the last camera frame, if that frame was taken at or
