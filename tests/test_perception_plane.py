@@ -48,3 +48,19 @@ def test_a_degenerate_cloud_has_no_plane():
     line = np.linspace([0.0, 0.0, 0.0], [0.1, 0.0, 0.0], 500)  # collinear: every triple degenerate
     assert len(ransac_plane_inliers(line, 0.001, 100, np.random.default_rng(0))) == 0
     assert fit_base_plane(line, seed=0) is None
+
+
+def test_the_board_is_found_where_the_camera_sees_more_table_than_board():
+    """A camera aimed off the board's centre sees more of the table 10 mm under it (seen under
+    ``harsh``, whose camera mount is off by up to ~9 deg): the board's plane is still the one found."""
+    rng = np.random.default_rng(4)
+    table = np.c_[rng.uniform(-0.2, 0.2, (8000, 2)), rng.normal(-0.01, 0.0003, 8000)]
+    board = np.c_[rng.uniform(-0.05, 0.05, (3000, 2)), rng.normal(0.0, 0.0003, 3000)]
+    pegs = np.c_[rng.uniform(-0.05, 0.05, (800, 2)), rng.uniform(0.004, 0.025, 800)]
+    points = np.vstack([table, board, pegs])
+    plane = fit_base_plane(points, seed=0)
+    assert plane is not None
+    assert abs(plane.offset) < 3e-4 and plane.normal[2] > 0.999
+    # a table alone stays the plane found (nothing parallel above it is large enough)
+    alone = fit_base_plane(np.vstack([table, pegs]), seed=0)
+    assert alone is not None and abs(alone.offset - 0.01) < 3e-4

@@ -101,6 +101,11 @@ def fit_base_plane(
 ) -> BasePlane | None:
     """RANSAC plane (:func:`ransac_plane_inliers`) refined by SVD on its inliers.
 
+    The board stands on a table: where the camera sees more table than board (a camera aimed
+    off the board's centre), the largest plane is the table's. So a plane parallel to the
+    first, :data:`BOARD_ABOVE_TABLE` higher and supported by at least
+    :data:`MIN_BOARD_SUPPORT` of the points, is the board instead.
+
     Parameters
     ----------
     points : (N, 3) subsampled cloud, world frame
@@ -117,20 +122,47 @@ def fit_base_plane(
     if len(points) < 50:
         return None
     up = np.array([0.0, 0.0, 1.0]) if up is None else np.asarray(up, dtype=float)
-    idx = ransac_plane_inliers(np.asarray(points, dtype=np.float64), threshold, iterations, np.random.default_rng(seed))
-    if len(idx) < min_support * len(points):
+    pts = np.asarray(points, dtype=np.float64)
+    rng = np.random.default_rng(seed)
+    first = _plane(pts, ransac_plane_inliers(pts, threshold, iterations, rng), up)
+    if first is None or first.inliers < min_support * len(pts):
         return None
-    inl = np.asarray(points, dtype=float)[idx]
+    h = first.height(pts)
+    above = pts[(h > BOARD_ABOVE_TABLE[0]) & (h < BOARD_ABOVE_TABLE[1])]
+    if len(above) >= MIN_BOARD_SUPPORT * len(pts):
+        board = _plane(above, ransac_plane_inliers(above, threshold, iterations, rng), up)
+        if (
+            board is not None
+            and board.inliers >= MIN_BOARD_SUPPORT * len(pts)
+            and np.degrees(np.arccos(np.clip(board.normal @ first.normal, -1.0, 1.0))) < 3.0
+        ):
+            first = board
+    if np.degrees(np.arccos(np.clip(first.normal @ up, -1.0, 1.0))) > max_tilt_deg:
+        return None
+    if max_offset is not None and abs(first.offset) > max_offset:
+        return None
+    return first
+
+
+#: How far above the table (m) a plane parallel to it may be the board: the board's thickness
+#: (10 mm here; a few mm to a few cm for training boards), not a ring (3 mm) lying on it.
+BOARD_ABOVE_TABLE = (0.004, 0.05)
+#: The smallest share of a frame's points on the board plane for it to be taken over a
+#: larger plane under it.
+MIN_BOARD_SUPPORT = 0.1
+
+
+def _plane(points: np.ndarray, idx: np.ndarray, up: np.ndarray) -> BasePlane | None:
+    """The plane (normal along ``up``) fitted by SVD to ``points[idx]`` (None without 3 points)."""
+    if len(idx) < 3:
+        return None
+    inl = points[idx]
     centroid = inl.mean(axis=0)
     _, _, vt = np.linalg.svd(inl - centroid, full_matrices=False)
     normal = vt[2] / np.linalg.norm(vt[2])
     if normal @ up < 0:
         normal = -normal
-    if np.degrees(np.arccos(np.clip(normal @ up, -1.0, 1.0))) > max_tilt_deg:
-        return None
     offset = -float(normal @ centroid)
-    if max_offset is not None and abs(offset) > max_offset:
-        return None
     rms = float(np.sqrt(np.mean((inl @ normal + offset) ** 2)))
     return BasePlane(normal, offset, len(idx), rms)
 
