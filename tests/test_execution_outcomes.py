@@ -373,3 +373,36 @@ def test_a_ring_on_a_peg_perception_misses_is_grasped_clear_of_where_the_layout_
     assert not any("grey1" in f for f in events(res, "sense")[0]["facts"])
     assert res.safety["peg_contacts"] == [], res.safety["peg_contacts"]
     assert res.success, res.outcome.reason
+
+
+class _HidesAPegUntilLookedFor(_MissesAPeg):
+    """A camera whose first frames miss ``peg`` (an instrument in front of it): it is found
+    on a frame sensed after ``seek_missing_pegs``."""
+
+    def __init__(self, sensor, peg):
+        super().__init__(sensor, peg)
+        self.sought = False
+        self.found = False
+
+    def seek_missing_pegs(self):
+        self.sought = True
+
+    def sense(self, t):
+        out = self._sensor.sense(t)
+        if out is not None and self.sought:
+            self.found = True
+        return out
+
+    def pegs(self):
+        return self._sensor.pegs() if self.found else super().pegs()
+
+
+def test_a_peg_missed_at_the_start_is_looked_for_again_with_the_arms_moved_clear(one_ring, tmp_path):
+    ep = prepare_episode(one_ring, faults=(), seed=0, oracle=True, out_dir=tmp_path / "out")
+    ep.supervisor.sensor = _HidesAPegUntilLookedFor(ep.sensor, "blue")
+    res = ep.run()
+    first, again = [r for r in events(res, "observation") if "pegs_not_seen" in r]
+    assert first["pegs_not_seen"] == ["blue"]
+    assert again["pegs_found"] == ["blue"] and again["pegs_not_seen"] == [] and again["arms_moved"]
+    assert any("peg,blue" in f for f in events(res, "sense")[0]["facts"])  # planned with it
+    assert res.success and "blue" in res.pegs

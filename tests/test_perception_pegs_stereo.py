@@ -100,3 +100,32 @@ def test_ideal_pegs_unchanged():
     assert all(p.source == "depth" for p in res.pegs.values())  # the colour image is not needed there
     for name, peg in res.pegs.items():
         assert np.linalg.norm(peg.position[:2] - truth[name]) * 1e3 < 0.5, name
+
+
+def test_a_peg_missing_from_the_first_frame_is_found_when_looked_for_again():
+    """The first frame's cloud lacks the green peg (its points and pixels cut out, as behind an
+    instrument); after ``seek_missing_pegs`` the next, whole frame adds it where the simulator
+    has it, and leaves the pegs already known as they were."""
+    scenario = load_scenario("complete")
+    world = SimWorld(scenario, seed=0, realism="dvrk")
+    cam = world.camera(seed=0)
+    cam.T_world_camera = world.camera_transform()
+    world.settle()
+    frame = next(f for f in (cam.capture() for _ in range(20)) if f is not None)
+    pts, cols = cam.point_cloud(frame)
+    truth = _peg_truth(world)
+    gx, gy = truth["green"]
+    hide = np.hypot(pts[:, 0] - gx, pts[:, 1] - gy) < 0.012
+    vision = Vision(seed=0, viewpoint=cam.T_world_camera[:3, 3], expected_pegs=scenario.pegs)
+    res = vision.process(pts[~hide], cols[~hide])  # no image: the colour fallback cannot find it
+    assert res.ok and "green" not in res.pegs and len(res.pegs) == len(truth) - 1
+    before = {k: v.position.copy() for k, v in res.pegs.items()}
+    image = CameraImage(frame.rgb, frame.depth, cam.intrinsics.matrix(), cam.T_world_camera)
+    res2 = vision.process(pts, cols, image=image)  # not asked: the scene is not searched again
+    assert "green" not in res2.pegs
+    vision.seek_missing_pegs()
+    res3 = vision.process(pts, cols, image=image)
+    cam.close()
+    assert sorted(res3.pegs) == sorted(truth)
+    assert np.linalg.norm(res3.pegs["green"].position[:2] - truth["green"]) * 1e3 < _bound_mm("dvrk")
+    assert all(np.array_equal(res3.pegs[k].position, v) for k, v in before.items())

@@ -374,6 +374,15 @@ class Situation:
             frozenset(rr), frozenset(rp), tuple(on), tuple(ih), frozenset(cg), tuple(sorted(dist))
         ).validate()
 
+    def add_pegs(self, pegs: dict[str, tuple[float, float]]) -> list[str]:
+        """Pegs found on a later frame (name -> (x, y), world, m): known from now on, no longer
+        in :attr:`pegs_not_seen`. Returns the names added."""
+        added = sorted(p for p in pegs if p not in self.pegs)
+        for p in added:
+            self.pegs[p] = (float(pegs[p][0]), float(pegs[p][1]))
+        self.pegs_not_seen = [p for p in self.pegs_not_seen if p not in self.pegs]
+        return added
+
     def describe(self) -> dict:
         """A JSON-ready summary for the episode log: rings, holds, ages of sightings."""
         rings = {}

@@ -147,8 +147,13 @@ class CameraSensor:
         return out
 
     def pegs(self) -> dict[str, tuple[float, float]]:
-        """Peg positions found on the first frame (empty before)."""
+        """Peg positions found on the first frame (empty before), and on the frame after
+        :meth:`seek_missing_pegs`."""
         return {n: (float(p.position[0]), float(p.position[1])) for n, p in self.vision.pegs.items()}
+
+    def seek_missing_pegs(self) -> None:
+        """Look again, on the next frame, for the expected pegs not found yet."""
+        self.vision.seek_missing_pegs()
 
     def snapshot(self) -> np.ndarray | None:
         """The RGB image (H, W, 3) uint8 of the last frame, or a fresh capture."""

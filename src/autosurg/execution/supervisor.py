@@ -238,6 +238,7 @@ class Supervisor:
             self.homes[a] = arm.measured_pose().as_matrix()
         self.measure()
         self._initial_sense()
+        self._look_for_pegs()
         self._snapshot("initial scene")
         replans, plans, reveals, looks = 0, 0, 0, 0
         why_plan = "the first plan, from the initial scene"
@@ -639,6 +640,41 @@ class Supervisor:
         while not self.situation.rings and self.clock.time < t_end:
             self._cycle_idle(int(round(0.1 / self.clock.dt)))
             self._sense()
+
+    def _look_for_pegs(self) -> None:
+        """When the first frame missed pegs of the layout (an instrument in front of one at its
+        start pose), the arms that hold nothing move to their :data:`SHOW_POINT` and the next
+        frame is searched for them again; logged, found or not."""
+        sa, seek = self.situation, getattr(self.sensor, "seek_missing_pegs", None)
+        if not sa.pegs_not_seen or seek is None:
+            return
+        missing = list(sa.pegs_not_seen)
+        moved = []
+        for a in self.arms:
+            if a in sa.held:
+                continue
+            sign = -1.0 if self.arm_sides.get(a) == "left" else 1.0
+            T = sa.arms[a].tip.copy()
+            T[:3, 3] = (sign * SHOW_POINT[0], SHOW_POINT[1], SHOW_POINT[2])
+            if self._line(a, T, f"{a} moves clear so that the camera looks for the peg(s) {', '.join(missing)}"):
+                moved.append(a)
+        if not moved:
+            return
+        seek()
+        deadline = self.clock.time + FIRST_FRAME_WAIT
+        while not self._sense() and self.clock.time < deadline:
+            self._cycle_idle(int(round(0.05 / self.clock.dt)))
+        added = sa.add_pegs(self.sensor.pegs())
+        still = ", ".join(sa.pegs_not_seen) or "none"
+        self.log.write(
+            "observation",
+            self.clock.time,
+            pegs_found=added,
+            pegs_not_seen=list(sa.pegs_not_seen),
+            arms_moved=moved,
+            message=f"with {', '.join(moved)} moved clear, perception looked again for the peg(s) "
+            f"{', '.join(missing)}: found {', '.join(added) or 'none'}; still not seen: {still}.",
+        )
 
     def look_for(self, rings: list[str], home: bool = False) -> None:
         """Move every arm whose tool stands within :data:`LOOK_CLEAR` (horizontally) of where

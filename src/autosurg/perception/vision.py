@@ -30,6 +30,10 @@ from .peg_image import CameraImage, image_peg_candidates
 from .scene import board_visible, fit_base_plane, name_pegs, peg_candidates
 from .torus import TorusFit, angular_coverage, ransac_torus, refine_torus, torus_distance
 
+#: A peg found on a later frame is new only this far (m) from every known peg: the layout's
+#: pegs stand 35 mm or more apart, a peg found twice within millimetres.
+NEW_PEG_SEPARATION = 0.015
+
 
 @dataclass(frozen=True)
 class VisionConfig:
@@ -105,6 +109,7 @@ class Vision:
         self.rng = np.random.default_rng(self.seed)
         self.plane: BasePlane | None = None
         self.pegs: dict[str, PegObservation] = {}
+        self._seek_pegs = False
 
     # ------------------------------------------------------------------ per frame
     def process(
@@ -151,6 +156,9 @@ class Vision:
                 n_in,
                 check.dropped_non_finite,
             )
+        elif self._seek_pegs:
+            self._seek_pegs = False
+            self._add_missing_pegs(*voxel_subsample(pts, cols, cfg.scene_voxel), plane, image)
 
         mask = saturated_mask(cols, cfg.colours)
         cand_p, cand_c = pts[mask], cols[mask]
@@ -164,7 +172,24 @@ class Vision:
             STATUS_OK, "", rings, dict(self.pegs), plane, timestamp, n_in, len(cand_p), check.dropped_non_finite
         )
 
+    def seek_missing_pegs(self) -> None:
+        """Look again, on the next frame processed, for the expected pegs the first frame did
+        not show (an instrument in front of one at its start pose); the ones found are added
+        to :attr:`pegs`, the others stay missing."""
+        self._seek_pegs = True
+
     # ------------------------------------------------------------------ helpers
+    def _add_missing_pegs(
+        self, points: np.ndarray, colours: np.ndarray, plane: BasePlane, image: CameraImage | None
+    ) -> None:
+        """Add the pegs found in this frame under names not known yet, each farther than
+        :data:`NEW_PEG_SEPARATION` from every known peg (a peg seen twice keeps its first pose)."""
+        for name, peg in self._find_pegs(points, colours, plane, image).items():
+            if name in self.pegs:
+                continue
+            if all(np.linalg.norm(peg.position - p.position) > NEW_PEG_SEPARATION for p in self.pegs.values()):
+                self.pegs[name] = peg
+
     def _find_pegs(
         self, points: np.ndarray, colours: np.ndarray, plane: BasePlane, image: CameraImage | None
     ) -> dict[str, PegObservation]:
