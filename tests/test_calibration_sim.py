@@ -248,3 +248,28 @@ def test_a_corrected_arm_reaches_what_its_commands_reach_and_not_what_the_nomina
     arm.command_for(T_inside)  # no error: the check and the command agree
     with pytest.raises(IKError):
         arm.command_for(T_edge)
+
+
+def test_a_joint_whose_play_take_up_would_pass_its_limit_stops_at_the_limit():
+    """The end of the wrist pitch 0.01 deg inside its limit, approached from below with
+    0.2 deg of play: the compensated reading (end + play) would pass the limit, so the command
+    stops at the limit instead of refusing the pose (seen refusing a path point 0.0002 rad
+    past a limit on every retry); a pose whose end itself is past the limit is still refused."""
+    from autosurg.sim.kinematics import JOINT_LIMITS
+    from autosurg.world import parse_scenario
+
+    world = SimWorld(parse_scenario("rings:\n  red: hidden\n", default_name="empty"), seed=0, realism="ideal")
+    kin = psm_kinematics(world.layout.T_world_rcm)["psm1"]
+    q = np.array([0.1, 0.05, 0.13, 0.2, 0.0, 0.1])
+    hi = JOINT_LIMITS[4][1]
+    play = np.zeros(6)
+    play[4] = np.radians(0.2)
+    arm = CorrectedArm(world.arms["psm1"], ArmCorrection("psm1", np.zeros(6), kin.T_world_rcm, play), kin)
+    q[4] = 0.2
+    arm.command_for(kin.nominal_tip(q))  # from below: the play is taken up upwards next
+    q[4] = hi - np.radians(0.01)
+    cmd = arm.command_for(kin.nominal_tip(q))
+    assert cmd[4] == pytest.approx(hi) and np.all(cmd <= JOINT_LIMITS[:, 1] + 1e-12)
+    q[4] = hi + np.radians(0.3)
+    with pytest.raises(IKError):
+        arm.command_for(kin.nominal_tip(q))

@@ -192,6 +192,12 @@ class CorrectedArm:
             ) from None
         p = q_true - self._dq  # where each joint's end must be
         q = np.where(p > self._p + 1e-12, p + self._h, np.where(p < self._p - 1e-12, p - self._h, self._c))
+        # a joint whose end is within its limits but whose play's take-up would push the reading
+        # past one stops at the limit: the tip then lands within that joint's play of the pose,
+        # as an arm without the compensation would (seen on a path point 0.0002 rad past a limit,
+        # refused on every retry)
+        inside = (p >= self._lo - 1e-9) & (p <= self._hi + 1e-9)
+        q = np.where(inside, np.clip(q, self._lo, self._hi), q)
         if np.any(q < self._lo - 1e-9) or np.any(q > self._hi + 1e-9):
             j = int(np.argmax(np.maximum(self._lo - q, q - self._hi)))
             raise self.kinematics.reach_error(
