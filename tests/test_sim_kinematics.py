@@ -4,6 +4,7 @@ refusals, and agreement with MuJoCo's own composition of the same chain."""
 import numpy as np
 import pytest
 
+from autosurg.sim import kinematics
 from autosurg.sim.kinematics import (
     JOINT_LIMITS,
     IKError,
@@ -116,3 +117,27 @@ def test_mujoco_chain_matches_fk():
         T = layout.T_world_rcm["psm2"] @ forward_kinematics(q)
         np.testing.assert_allclose(d.site("psm2_tip").xpos, T[:3, 3], atol=1e-12)
         np.testing.assert_allclose(d.site("psm2_tip").xmat.reshape(3, 3), T[:3, :3], atol=1e-12)
+
+
+@pytest.mark.skipif(kinematics._SOLVE is None, reason="numba is not installed: only the NumPy path exists")
+def test_compiled_fk_and_ik_agree_with_the_numpy_reference():
+    """The compiled kernels (the default path) against the NumPy functions they replace:
+    frames to rounding, IK solutions to the solver's tolerance, residuals recomputed here."""
+    rng = np.random.default_rng(3)
+    lo, hi = JOINT_LIMITS[:, 0], JOINT_LIMITS[:, 1]
+    for _ in range(200):
+        q = rng.uniform(lo + 0.05 * (hi - lo), hi - 0.05 * (hi - lo))
+        F = kinematics.fk_frames_numpy(q)
+        np.testing.assert_allclose(fk_frames(q), F, rtol=0, atol=1e-14)
+        seed = q + rng.normal(0.0, 0.05, 6)
+        qa, dpa, dra = kinematics._solve_from(F[6], seed)
+        qb, dpb, drb = kinematics._solve_from_numpy(F[6], seed)
+        for qx, dpx, drx in ((qa, dpa, dra), (qb, dpb, drb)):
+            assert within_limits(qx)
+            if dpx < 1e-7 and drx < 1e-6:  # converged: the residual is the answer's, measured here
+                dp, dr = pose_error(F[6], kinematics.fk_frames_numpy(qx)[6])
+                assert dp < 1e-7 and dr < 1e-6
+        converged = [dpx < 1e-7 and drx < 1e-6 for dpx, drx in ((dpa, dra), (dpb, drb))]
+        assert converged[0] == converged[1]
+        if converged[0]:  # the same solution, to the solver's tolerance
+            np.testing.assert_allclose(qa, qb, atol=1e-6)

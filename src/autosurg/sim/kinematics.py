@@ -24,6 +24,8 @@ import numpy as np
 
 from autosurg.world import InputError, Pose
 
+from ._kinematics_kernels import FK_FUNCTIONS, SOLVE_FUNCTIONS
+
 #: One row per joint: (kind, alpha, a, d_or_theta_constant, offset). For a revolute joint
 #: theta = q + offset and d = constant; for the prismatic joint d = q + offset, theta = constant.
 PSM_DH: tuple[tuple[str, float, float, float, float], ...] = (
@@ -95,10 +97,45 @@ _A_FIXED.flags.writeable = False
 _T_TIP.flags.writeable = False
 _THETA_OFF.flags.writeable = False
 _D_OFF.flags.writeable = False
+_REVOLUTE_F = _REVOLUTE.astype(float)
+_REVOLUTE_F.flags.writeable = False
+_LO = np.ascontiguousarray(JOINT_LIMITS[:, 0])
+_HI = np.ascontiguousarray(JOINT_LIMITS[:, 1])
+_LO.flags.writeable = False
+_HI.flags.writeable = False
+_IK_WEIGHTS = np.array([1.0, 1.0, 1.0, _ROT_WEIGHT, _ROT_WEIGHT, _ROT_WEIGHT])
+_IK_WEIGHTS.flags.writeable = False
+_IK_DAMPING = 1e-6
+#: the compiled paths (None without numba: the NumPy references run)
+_FK = FK_FUNCTIONS.get("numba")
+_SOLVE = SOLVE_FUNCTIONS.get("numba")
 
 
 def fk_frames(q: np.ndarray) -> np.ndarray:
-    """Frames 1..6 and the tool tip in the RCM frame.
+    """Frames 1..6 and the tool tip in the RCM frame (the compiled kernel of
+    :mod:`._kinematics_kernels` when numba imports, else :func:`fk_frames_numpy`).
+
+    Parameters
+    ----------
+    q : array, shape (6,)
+
+    Returns
+    -------
+    T : array, shape (7, 4, 4); ``T[i]`` for i < 6 is frame i+1 (its z axis is joint i+1's
+        axis), ``T[6]`` is the tool tip.
+    """
+    if _FK is None:
+        return fk_frames_numpy(q)
+    q = np.ascontiguousarray(q, dtype=float)
+    if q.shape != (6,):
+        raise ValueError(f"Expected joints of shape (6,), got shape {q.shape}.")
+    out = np.empty((7, 4, 4))
+    _FK(q, _A_FIXED, _THETA_OFF, _D_OFF, _REVOLUTE_F, _T_TIP, out)
+    return out
+
+
+def fk_frames_numpy(q: np.ndarray) -> np.ndarray:
+    """Frames 1..6 and the tool tip in the RCM frame (the NumPy reference of :func:`fk_frames`).
 
     Parameters
     ----------
@@ -197,14 +234,38 @@ def _geometric_seed(T_target: np.ndarray) -> np.ndarray:
 
 
 def _solve_from(T_target: np.ndarray, q0: np.ndarray) -> tuple[np.ndarray, float, float]:
-    """Damped least squares with joint limits (clip after each step), a fixed iteration budget."""
+    """Damped least squares with joint limits (clip after each step), a fixed iteration budget
+    (the compiled kernel when numba imports, else :func:`_solve_from_numpy`)."""
+    if _SOLVE is None:
+        return _solve_from_numpy(T_target, q0)
+    q, dp, dr = _SOLVE(
+        np.ascontiguousarray(T_target, dtype=float),
+        np.ascontiguousarray(q0, dtype=float),
+        _LO,
+        _HI,
+        _IK_WEIGHTS,
+        _IK_DAMPING,
+        _IK_MAX_ITER,
+        _IK_POS_TOL,
+        _IK_ROT_TOL,
+        _A_FIXED,
+        _THETA_OFF,
+        _D_OFF,
+        _REVOLUTE_F,
+        _T_TIP,
+    )
+    return q, float(dp), float(dr)
+
+
+def _solve_from_numpy(T_target: np.ndarray, q0: np.ndarray) -> tuple[np.ndarray, float, float]:
+    """The NumPy reference of :func:`_solve_from`."""
     lo, hi = JOINT_LIMITS[:, 0], JOINT_LIMITS[:, 1]
     q = np.clip(q0, lo, hi)
-    W = np.array([1.0, 1.0, 1.0, _ROT_WEIGHT, _ROT_WEIGHT, _ROT_WEIGHT])
+    W = _IK_WEIGHTS
     dp = dr = np.inf
-    lam = 1e-6
+    lam = _IK_DAMPING
     for _ in range(_IK_MAX_ITER):
-        F = fk_frames(q)
+        F = fk_frames_numpy(q)
         T = F[6]
         e = np.concatenate([T_target[:3, 3] - T[:3, 3], rotation_log(T_target[:3, :3] @ T[:3, :3].T)])
         dp, dr = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
