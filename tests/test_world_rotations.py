@@ -88,6 +88,28 @@ def test_matrix_to_quaternion_projects_a_noisy_matrix_onto_the_nearest_rotation(
     assert np.all(_angle_between(to_scipy(q), Rotation.from_matrix(R)) < 1e-3)
 
 
+@pytest.mark.parametrize("seed", [10, 11])
+def test_single_matrix_fast_paths_agree_with_scipy(seed: int) -> None:
+    """One matrix or quaternion at a time takes our closed forms (no SciPy call): the same
+    rotations as SciPy's batched conversion, near 180 degrees and the identity included, and a
+    matrix that is not a rotation still goes through the SVD projection."""
+    q = np.concatenate([_quaternions(seed), np.eye(4)])
+    R_ref = Rotation.from_quat(q[:, [1, 2, 3, 0]]).as_matrix()
+    for qi, Ri in zip(q, R_ref):
+        np.testing.assert_allclose(quaternion_to_matrix(qi), Ri, atol=1e-15)
+        back = matrix_to_quaternion(Ri)
+        assert back[0] >= 0.0 and abs(np.linalg.norm(back) - 1.0) < 1e-15
+        np.testing.assert_allclose(abs(float(back @ qi)), 1.0, atol=1e-12)
+    rng = np.random.default_rng(seed)
+    R = Rotation.random(random_state=seed).as_matrix()
+    noisy = R + rng.normal(0, 1e-4, (3, 3))
+    np.testing.assert_allclose(matrix_to_quaternion(noisy), matrix_to_quaternion(noisy[None])[0], atol=1e-15)
+    assert _angle_between(to_scipy(matrix_to_quaternion(noisy)), Rotation.from_matrix(R))[()] < 1e-3
+    mirrored = R.copy()
+    mirrored[:, 2] *= -1  # det -1: projected like the batched path, not read as a rotation
+    np.testing.assert_allclose(matrix_to_quaternion(mirrored), matrix_to_quaternion(mirrored[None])[0], atol=1e-15)
+
+
 @pytest.mark.parametrize("seed", [8, 9])
 def test_log_and_exp_agree_with_scipy(seed: int) -> None:
     q = _quaternions(seed)

@@ -13,6 +13,8 @@ order changes. Our own arithmetic is kept where SciPy's does not serve:
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -70,7 +72,60 @@ def quat_exp(r: np.ndarray) -> np.ndarray:
 
 def quaternion_to_matrix(q: np.ndarray) -> np.ndarray:
     """Rotation matrices of unit quaternions, shape (..., 4), (w, x, y, z) -> (..., 3, 3)."""
+    q = np.asarray(q, dtype=float)
+    if q.shape == (4,):  # one pose per control cycle and arm: SciPy's call costs 20x the formula
+        return _matrix_of_quaternion(*q.tolist())
     return np.asarray(to_scipy(q).as_matrix())
+
+
+def _matrix_of_quaternion(w: float, x: float, y: float, z: float) -> np.ndarray:
+    """Rotation matrix (3, 3) of the quaternion (w, x, y, z), normalised first (as SciPy does)."""
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w / n, x / n, y / n, z / n
+    x2, y2, z2, w2 = x * x, y * y, z * z, w * w
+    xy, zw, xz, yw, yz, xw = x * y, z * w, x * z, y * w, y * z, x * w
+    return np.array(
+        [
+            [x2 - y2 - z2 + w2, 2 * (xy - zw), 2 * (xz + yw)],
+            [2 * (xy + zw), -x2 + y2 - z2 + w2, 2 * (yz - xw)],
+            [2 * (xz - yw), 2 * (yz + xw), -x2 - y2 + z2 + w2],
+        ]
+    )
+
+
+def _quaternion_of_rotation(R: list[list[float]]) -> np.ndarray | None:
+    """Unit quaternion (w, x, y, z), w >= 0, of a rotation matrix given as nested lists, or
+    None when the matrix is not orthonormal with det +1 to 1e-12 (it then needs the SVD
+    projection). The branch on the largest of the diagonal and the trace is Shepperd's
+    (J. Guidance 1978), the one SciPy's ``from_matrix`` takes."""
+    (a, b, c), (d, e, f), (g, h, i) = R
+    # R R^T = I and det R = 1, to rounding
+    for u, v, want in (
+        ((a, b, c), (a, b, c), 1.0),
+        ((d, e, f), (d, e, f), 1.0),
+        ((g, h, i), (g, h, i), 1.0),
+        ((a, b, c), (d, e, f), 0.0),
+        ((a, b, c), (g, h, i), 0.0),
+        ((d, e, f), (g, h, i), 0.0),
+    ):
+        if abs(u[0] * v[0] + u[1] * v[1] + u[2] * v[2] - want) > 1e-12:
+            return None
+    if a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) <= 0.0:
+        return None
+    tr = a + e + i
+    m = max(a, e, i, tr)
+    if m == tr:
+        w, x, y, z = 1.0 + tr, h - f, c - g, d - b
+    elif m == a:
+        w, x, y, z = h - f, 1.0 - tr + 2.0 * a, d + b, g + c
+    elif m == e:
+        w, x, y, z = c - g, b + d, 1.0 - tr + 2.0 * e, h + f
+    else:
+        w, x, y, z = d - b, c + g, f + h, 1.0 - tr + 2.0 * i
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    if w < 0.0:
+        n = -n
+    return np.array([w / n, x / n, y / n, z / n])
 
 
 def matrix_to_quaternion(R: np.ndarray) -> np.ndarray:
@@ -82,6 +137,10 @@ def matrix_to_quaternion(R: np.ndarray) -> np.ndarray:
     R = np.asarray(R, dtype=float)
     if R.shape[-2:] != (3, 3):
         raise InputError(f"Expected rotation matrices of shape (..., 3, 3), got shape {R.shape}.")
+    if R.shape == (3, 3) and np.all(np.isfinite(R)):
+        q = _quaternion_of_rotation(R.tolist())  # a rotation already: no projection needed
+        if q is not None:
+            return q
     U, _, Vt = np.linalg.svd(R)
     d = np.sign(np.linalg.det(U @ Vt))
     U[..., :, 2] *= d[..., None]
