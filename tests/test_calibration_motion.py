@@ -70,3 +70,21 @@ def test_lines_that_keep_apart_move_together() -> None:
     move({"psm1": a, "psm2": b}, {"psm1": ga, "psm2": gb}, clock)
     assert np.allclose(a.T, ga) and np.allclose(b.T, gb)
     assert clock.time < 1.1 * move_time(_goal([-0.04, 0.0, 0.04]), ga) + 2 * clock.dt
+
+
+def test_split_by_target_gives_each_point_to_the_nearest_prediction() -> None:
+    """Against the distances written out here (argmin of np.linalg.norm), ties to the first arm."""
+    from autosurg.execution.calibration import split_by_target
+
+    rng = np.random.default_rng(4)
+    for k in (1, 2, 3):
+        pred = {f"arm{i}": rng.normal(0.0, 0.03, 3) + [0.0, 0.0, 0.2] for i in range(k)}
+        pts = rng.normal(0.0, 0.05, (2000, 3)) + [0.0, 0.0, 0.2]
+        if k > 1:  # a point midway between the first two predictions (a tie, or nearly)
+            pts = np.vstack([pts, (pred["arm0"] + pred["arm1"]) / 2])
+        P = np.array(list(pred.values()))
+        nearest = np.argmin(np.linalg.norm(pts[:, None, :] - P[None], axis=2), axis=1)
+        got = split_by_target(pts, pred)
+        assert sorted(got) == sorted(pred)
+        for i, a in enumerate(pred):
+            np.testing.assert_array_equal(got[a], np.flatnonzero(nearest == i))

@@ -111,9 +111,22 @@ def split_by_target(points: np.ndarray, predicted: Mapping[str, np.ndarray]) -> 
     names = list(predicted)
     if len(names) == 1:
         return {names[0]: np.arange(len(points))}
-    P = np.array([predicted[a] for a in names])
-    d = np.linalg.norm(points[:, None, :] - P[None], axis=2)
-    nearest = np.argmin(d, axis=1)
+    pts = np.asarray(points, dtype=float)
+    x, y, z = pts[:, 0], pts[:, 1], pts[:, 2]
+    # per arm the distances as np.linalg.norm computes them (the same floats), without its
+    # (N, arms, 3) temporaries: a frame has ~300k points and this ran 12 times per calibration
+    nearest = np.zeros(len(pts), dtype=np.intp)
+    best = None
+    for i, a in enumerate(names):
+        c = np.asarray(predicted[a], dtype=float)
+        dx, dy, dz = x - c[0], y - c[1], z - c[2]
+        d = np.sqrt(dx * dx + dy * dy + dz * dz)
+        if best is None:
+            best = d
+        else:
+            closer = d < best  # strictly: a tie stays with the first arm, as argmin does
+            nearest[closer] = i
+            best = np.where(closer, d, best)
     return {a: np.flatnonzero(nearest == i) for i, a in enumerate(names)}
 
 
