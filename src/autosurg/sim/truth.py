@@ -45,6 +45,7 @@ class GroundTruth:
     _qadr: dict[str, np.ndarray]
     _peg_xy: dict[str, np.ndarray]
     _geom_ids: dict[str, int]
+    _distance_pairs: dict[tuple[str, str], tuple[tuple[int, int], ...]]
 
     def occluded_rings(self, t: float | None = None) -> set[str]:
         """Rings an ``occlude`` fault hides from the camera at time ``t`` (SimWorld implements it)."""
@@ -134,13 +135,16 @@ class GroundTruth:
         much; its jaws (opening to 60 deg) are no model of real jaws and are left out."""
         import mujoco
 
-        g_peg = self._geom_id(f"peg_{peg}")
+        key = (arm, peg)
+        pairs = self._distance_pairs.get(key)
+        if pairs is None:  # the geom ids once per arm and peg: the monitor asks 16 times a cycle
+            g_peg = self._geom_id(f"peg_{peg}")
+            names = ("shaft", "wrist", "jaw_a", "jaw_b") if self.bodies else ("shaft", "wrist")
+            pairs = self._distance_pairs[key] = tuple((self._geom_id(f"{arm}_{n}"), g_peg) for n in names)
         best = distmax
-        for name in ("shaft", "wrist", "jaw_a", "jaw_b") if self.bodies else ("shaft", "wrist"):
-            best = min(
-                best,
-                mujoco.mj_geomDistance(self.model, self.data, self._geom_id(f"{arm}_{name}"), g_peg, distmax, None),
-            )
+        m, d = self.model, self.data
+        for g_arm, g_peg in pairs:
+            best = min(best, mujoco.mj_geomDistance(m, d, g_arm, g_peg, distmax, None))
         return float(best)
 
     def _geom_id(self, name: str) -> int:

@@ -173,6 +173,7 @@ class SimWorld(GroundTruth):
         self._tip_site = {a: m.site(f"{a}_tip").id for a in ARMS}
         self._peg_xy = {p: np.array(xy) for p, xy in scenario.pegs.items()}
         self._geom_ids: dict[str, int] = {}  # geom name -> id, filled as GroundTruth asks
+        self._distance_pairs: dict = {}  # (arm, peg) -> (instrument geom, peg geom) ids, likewise
         self.arms_state: dict[str, _ArmState] = {}
         self._reset()
         from .arm import SimArm  # local: arm imports this module's constants
