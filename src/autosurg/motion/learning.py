@@ -23,6 +23,7 @@ Orientation (Ude et al. 2014 form, see :mod:`autosurg.motion.dmp`): the target i
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -102,6 +103,16 @@ def clean_samples(
     return t, y, q
 
 
+@functools.lru_cache(maxsize=64)
+def _butter_lowpass(wn: float) -> tuple[np.ndarray, np.ndarray]:
+    """``butter(4, wn)``, kept: a demonstration's positions and quaternions share their rate,
+    and SciPy's design costs more than the filtering (read-only arrays, shared by callers)."""
+    b, a = butter(4, wn)
+    b.flags.writeable = False
+    a.flags.writeable = False
+    return b, a
+
+
 def lowpass(t: np.ndarray, y: np.ndarray, cutoff_hz: float) -> tuple[np.ndarray, np.ndarray]:
     """Zero-phase 4th-order Butterworth low-pass of a (jittered) log, returned on a uniform grid.
 
@@ -116,7 +127,7 @@ def lowpass(t: np.ndarray, y: np.ndarray, cutoff_hz: float) -> tuple[np.ndarray,
     if y.shape[1] == 0:
         return tu, np.zeros((n, 0))
     yu = np.stack([np.interp(tu, t, y[:, k]) for k in range(y.shape[1])], axis=1)
-    b, a = butter(4, cutoff_hz / (0.5 * rate))
+    b, a = _butter_lowpass(float(cutoff_hz / (0.5 * rate)))
     return tu, filtfilt(b, a, yu, axis=0, padtype="odd", padlen=min(n - 1, 3 * max(len(a), len(b)) * 4))
 
 
