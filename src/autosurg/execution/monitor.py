@@ -66,6 +66,7 @@ class GroundTruthMonitor:
 
         self.world, self.log = world, log
         self.limits = JOINT_LIMITS
+        self._lo, self._hi = JOINT_LIMITS[:, 0] - 1e-9, JOINT_LIMITS[:, 1] + 1e-9
         self.speed_step = JOINT_SPEED * world.control_dt
         self.min_tip_distance = math.inf
         self.joint_violations = 0
@@ -97,7 +98,7 @@ class GroundTruthMonitor:
         for a in ARMS:
             st = w.arms_state[a]
             q = st.q_goal
-            if np.any(q < self.limits[:, 0] - 1e-9) or np.any(q > self.limits[:, 1] + 1e-9):
+            if (q < self._lo).any() or (q > self._hi).any():
                 self.joint_violations += 1
             # observers run after the cycle's commands: a set-point more than one control
             # step of the speed limits behind the command will be clipped
@@ -124,8 +125,10 @@ class GroundTruthMonitor:
             for peg in self._pegs:
                 d = w.instrument_peg_distance(a, peg, CLEARANCE_RANGE)
                 self.min_peg_clearance = min(self.min_peg_clearance, d)
+                if d >= PEG_CONTACT:
+                    continue
                 now = _supervisor_time(sup, w.time)  # the log's time base
-                if d < PEG_CONTACT and (
+                if (
                     not self.peg_contacts
                     or self.peg_contacts[-1][1:] != (a, peg)
                     or now - self.peg_contacts[-1][0] > 0.2
