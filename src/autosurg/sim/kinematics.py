@@ -233,6 +233,18 @@ def _geometric_seed(T_target: np.ndarray) -> np.ndarray:
     return q
 
 
+def _roll_seeds(T_target: np.ndarray) -> list[np.ndarray]:
+    """The geometric seeds of :func:`inverse_kinematics`: the shaft pointed at the wrist, the
+    instrument at several rolls."""
+    base = _geometric_seed(T_target)
+    out = []
+    for roll in (0.0, np.pi / 2, -np.pi / 2, np.pi, -np.pi):
+        s = base.copy()
+        s[3] = roll
+        out.append(s)
+    return out
+
+
 def _solve_from(T_target: np.ndarray, q0: np.ndarray) -> tuple[np.ndarray, float, float]:
     """Damped least squares with joint limits (clip after each step), a fixed iteration budget
     (the compiled kernel when numba imports, else :func:`_solve_from_numpy`)."""
@@ -311,22 +323,25 @@ def inverse_kinematics(
     T_target = np.asarray(T_rcm_tip, dtype=float)
     if T_target.shape != (4, 4) or not np.all(np.isfinite(T_target)):
         raise InputError(f"Expected a finite (4, 4) tool-tip transform, got shape {T_target.shape}.")
-    seeds: list[np.ndarray] = []
-    if q_seed is not None:
-        seeds.append(np.asarray(q_seed, dtype=float).copy())
-    base = _geometric_seed(T_target)
-    for roll in (0.0, np.pi / 2, -np.pi / 2, np.pi, -np.pi):
-        s = base.copy()
-        s[3] = roll
-        seeds.append(s)
     best: np.ndarray | None = None
     best_err = (np.inf, np.inf)
-    ref = seeds[0]
-    for k, seed in enumerate(seeds):
+    if q_seed is not None:
+        # tracking: the warm start converges nearly always and is then the answer (stay on
+        # its branch); the geometric seeds are built only when it does not
+        ref = np.asarray(q_seed, dtype=float).copy()
+        q, dp, dr = _solve_from(T_target, ref)
+        if dp <= pos_tol and dr <= rot_tol:
+            return q
+        best_err = (dp, dr)
+        seeds = _roll_seeds(T_target)
+    else:
+        seeds = _roll_seeds(T_target)
+        ref = seeds[0]
+    for seed in seeds:
         q, dp, dr = _solve_from(T_target, seed)
         if dp <= pos_tol and dr <= rot_tol:
-            if any_solution or (k == 0 and q_seed is not None):
-                return q  # tracking: the warm start converged, stay on its branch (or any will do)
+            if any_solution:
+                return q  # a reachability check: any branch will do
             if best is None or np.linalg.norm(q - ref) < np.linalg.norm(best - ref):
                 best = q
         elif dp + _ROT_WEIGHT * dr < best_err[0] + _ROT_WEIGHT * best_err[1]:
