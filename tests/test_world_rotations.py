@@ -95,7 +95,7 @@ def test_single_matrix_fast_paths_agree_with_scipy(seed: int) -> None:
     matrix that is not a rotation still goes through the SVD projection."""
     q = np.concatenate([_quaternions(seed), np.eye(4)])
     R_ref = Rotation.from_quat(q[:, [1, 2, 3, 0]]).as_matrix()
-    for qi, Ri in zip(q, R_ref):
+    for qi, Ri in zip(q, R_ref, strict=True):
         np.testing.assert_allclose(quaternion_to_matrix(qi), Ri, atol=1e-15)
         back = matrix_to_quaternion(Ri)
         assert back[0] >= 0.0 and abs(np.linalg.norm(back) - 1.0) < 1e-15
