@@ -176,10 +176,17 @@ class _Rays:
 
 
 def _segment_distance(a: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Distance (N,) from the 2-D point a to segments p (N, 2) -> q (N, 2)."""
-    pq = q - p
-    t = np.clip(np.einsum("ij,ij->i", a - p, pq) / np.maximum(np.einsum("ij,ij->i", pq, pq), 1e-18), 0.0, 1.0)
-    return np.linalg.norm(p + t[:, None] * pq - a, axis=1)
+    """Distance (N,) from the 2-D point a to segments p (N, 2) -> q (N, 2).
+
+    Written per coordinate (the same sums of two products as the row-wise dot products and
+    norm, half the time: a peg fit evaluates it thousands of times on a few thousand rays)."""
+    px, py = p[:, 0], p[:, 1]
+    dx, dy = q[:, 0] - px, q[:, 1] - py
+    ax, ay = float(a[0]), float(a[1])
+    t = ((ax - px) * dx + (ay - py) * dy) / np.maximum(dx * dx + dy * dy, 1e-18)
+    np.clip(t, 0.0, 1.0, out=t)
+    ex, ey = px + t * dx - ax, py + t * dy - ay
+    return np.sqrt(ex * ex + ey * ey)
 
 
 def _score(a: np.ndarray, p: np.ndarray, q: np.ndarray, r: float, cls_px: np.ndarray, board_px: np.ndarray) -> float:
