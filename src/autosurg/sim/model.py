@@ -69,16 +69,16 @@ from .layout import SceneLayout
 
 #: Capsules per ring.
 RING_SEGMENTS = 16
-#: Tessellation of the rendered capsules, spheres and cylinders (MuJoCo's ``visual/quality``):
-#: slices around the axis (MuJoCo's default 28: the 1.5 mm ring tube's facets stay within
-#: 9 um of the true surface), stacks along it (default 16). Software rendering (Mesa's
-#: llvmpipe) is bound by vertex processing here; 8 stacks make a camera frame about 20 %
-#: cheaper (two passes, 43 -> 35 ms of CPU) and move the surface by at most 29 um on the
-#: capsules' end caps, most of which lie inside the neighbouring capsule of a ring: 0.1 px
-#: at the camera, well under the D435's depth noise (measured: 0.45 % of the colour pixels
-#: change, the 99.9th percentile of the depth change is 0.09 mm, at edges).
+#: Tessellation of the rendered capsules, spheres and cylinders (MuJoCo's ``visual/quality``,
+#: its defaults): slices around the axis (the 1.5 mm ring tube's facets stay within 9 um of
+#: the true surface), stacks along it. Software rendering (Mesa's llvmpipe) is bound by
+#: vertex processing here: 8 stacks make a camera frame about 23 % cheaper (two passes,
+#: 44 -> 34 ms of CPU) and move the surface by at most 29 um on the capsules' end caps, but
+#: in ``autosurg bench realism --episodes 10 --profiles dvrk --seed 5`` the rings seen in
+#: part were detected in 86 of 120 trials against 101 of 123 with 16, and first grasps
+#: succeeded 16 of 18 times against 17: not shown harmless, so the default stays.
 RENDER_SLICES = 28
-RENDER_STACKS = 8
+RENDER_STACKS = 16
 #: Where hidden rings wait, off the board and out of the camera's view (world frame, m).
 PARKING_Y = 0.35
 #: Geom group the camera does not render (occluded rings are moved there).
