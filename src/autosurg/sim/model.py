@@ -69,6 +69,16 @@ from .layout import SceneLayout
 
 #: Capsules per ring.
 RING_SEGMENTS = 16
+#: Tessellation of the rendered capsules, spheres and cylinders (MuJoCo's ``visual/quality``,
+#: its defaults): slices around the axis (the 1.5 mm ring tube's facets stay within 9 um of
+#: the true surface), stacks along it. Software rendering (Mesa's llvmpipe) is bound by
+#: vertex processing here: 8 stacks make a camera frame about 23 % cheaper (two passes,
+#: 44 -> 34 ms of CPU) and move the surface by at most 29 um on the capsules' end caps, but
+#: in ``autosurg bench realism --episodes 10 --profiles dvrk --seed 5`` the rings seen in
+#: part were detected in 86 of 120 trials against 101 of 123 with 16, and first grasps
+#: succeeded 16 of 18 times against 17: not shown harmless, so the default stays.
+RENDER_SLICES = 28
+RENDER_STACKS = 16
 #: Where hidden rings wait, off the board and out of the camera's view (world frame, m).
 PARKING_Y = 0.35
 #: Geom group the camera does not render (occluded rings are moved there).
@@ -369,7 +379,7 @@ def build_mjcf(
   <visual>
     <global offwidth="{off_w}" offheight="{off_h}"/>
     <map znear="0.02" zfar="3"/>
-    <quality shadowsize="0" offsamples="0"/>
+    <quality shadowsize="0" offsamples="0" numslices="{RENDER_SLICES}" numstacks="{RENDER_STACKS}"/>
     <headlight ambient="0.35 0.35 0.35" diffuse="0.45 0.45 0.45" specular="0.05 0.05 0.05"/>
   </visual>
   <default>
