@@ -1,6 +1,6 @@
 """What the live console adds to an episode's wall time, and the camera rate a page sees.
 
-    PYTHONPATH=src python benchmarks/console_overhead.py [--repeat N] [--scenario one.yaml] [--json FILE]
+    PYTHONPATH=src python benchmarks/console_overhead.py [--repeat N] [--scenario one.yaml] [--json FILE] [--page STATIC ...]
 
 Runs the same episode (one ring, realism dvrk, calibration at start, seed 0) ``--repeat``
 times without and with the console, alternating, each in a fresh thread (MuJoCo's EGL
@@ -14,6 +14,13 @@ decision): the script says whether their simulated task times agree. ``hooks_s``
 wall time the console's hooks took in the supervisor's own thread (the control checks every
 cycle, the frame observer, the log listener), ``hooks_share`` that over the run's wall time:
 the part of the overhead that does not depend on how busy the host's cores are.
+
+``--page STATIC`` (repeatable) serves that directory as the page's ``static/`` (a copy of
+``src/autosurg/console/static`` from another commit, with its ``vendor/``): each repeat then
+runs the episode without the console and once with each page, so two pages are compared on
+the same episodes under the same load; the summary gives each page's medians. The page's
+frames received and skipped (received but never drawn: a newer frame came first) are in
+each row where the page counts them.
 """
 
 from __future__ import annotations
@@ -32,7 +39,8 @@ ONE_RING = "rings:\n  blue: {base: [-0.045, -0.02]}\n"
 ARGS = ["--no-sandbox", "--enable-unsafe-swiftshader", "--use-angle=swiftshader"]
 
 
-def _episode(scenario: Path, out: Path, console: bool) -> dict:
+def _episode(scenario: Path, out: Path, console: bool, static: Path | None = None) -> dict:
+    import autosurg.console.server as server
     from autosurg.execution.episode import prepare_episode
 
     box: dict = {}
@@ -46,7 +54,13 @@ def _episode(scenario: Path, out: Path, console: bool) -> dict:
             from autosurg.console import LiveConsole
 
             live = LiveConsole(ep)
-            box["url"] = live.start()
+            installed = server.STATIC
+            if static is not None:
+                server.STATIC = Path(static)  # read when the server starts
+            try:
+                box["url"] = live.start()
+            finally:
+                server.STATIC = installed
         ready.set()
         go.wait(120)
         t0 = time.perf_counter()  # the run only: not the set-up, nor the wait for the browser
@@ -80,6 +94,7 @@ def _episode(scenario: Path, out: Path, console: bool) -> dict:
     r = box["result"]
     row = {
         "console": console,
+        "page": (str(static) if static is not None else "installed") if console else None,
         "wall_s": round(box["run_s"], 2),
         "task_time_s": round(r.outcome.task_time, 3),
         "success": r.success,
@@ -92,6 +107,8 @@ def _episode(scenario: Path, out: Path, console: bool) -> dict:
             "events": len(lat),
             "camera_hz": round(1000 / float(np.median(np.diff(ft))), 2) if len(ft) > 2 else None,
             "frames_shown": stats["frames"],
+            "frames_received": stats.get("framesReceived"),
+            "frames_skipped": stats.get("framesSkipped"),
             "frames_sent_dropped": box["server"],
             "hooks_s": round(box["hooks_s"], 3),
             "hooks_share": round(box["hooks_s"] / box["run_s"], 4),
@@ -154,6 +171,7 @@ def main() -> None:
     ap.add_argument("--scenario", type=Path)
     ap.add_argument("--json", type=Path)
     ap.add_argument("--encode-only", action="store_true", help="only the frame-encoding rate")
+    ap.add_argument("--page", type=Path, action="append", help="a page's static/ directory (repeatable)")
     a = ap.parse_args()
     if a.encode_only:
         print(json.dumps(encode_rate()))
@@ -163,22 +181,36 @@ def main() -> None:
     if scenario is None:
         scenario = tmp / "one.yaml"
         scenario.write_text(ONE_RING)
+    pages = a.page or [None]
     rows = []
     for i in range(a.repeat):
-        for console in (False, True):
-            row = _episode(scenario, tmp / f"run{i}-{int(console)}", console)
+        for j, page in enumerate([False, *pages]):
+            console = page is not False
+            row = _episode(scenario, tmp / f"run{i}-{j}", console, page or None)
             rows.append(row)
             print(json.dumps(row), flush=True)
     off = [r["wall_s"] for r in rows if not r["console"]]
-    on = [r["wall_s"] for r in rows if r["console"]]
     summary = {
         "runs": a.repeat,
         "median_wall_s_without": statistics.median(off),
-        "median_wall_s_with": statistics.median(on),
-        "overhead_ratio": round(statistics.median(on) / statistics.median(off), 3),
         "same_task_times": len({r["task_time_s"] for r in rows}) == 1,
+        "pages": {},
         "rows": rows,
     }
+    for name in dict.fromkeys(r["page"] for r in rows if r["console"]):
+        on = [r for r in rows if r["page"] == name]
+        hz = [r["camera_hz"] for r in on if r["camera_hz"] is not None]
+        summary["pages"][name] = {
+            "median_wall_s_with": statistics.median(r["wall_s"] for r in on),
+            "overhead_ratio": round(statistics.median(r["wall_s"] for r in on) / statistics.median(off), 3),
+            "event_to_screen_p95_ms": [r["event_to_screen_p95_ms"] for r in on],
+            "camera_hz": hz,
+            "frames_skipped": [r.get("frames_skipped") for r in on],
+        }
+    if len(pages) == 1:  # the keys of a run with one page, as before
+        only = next(iter(summary["pages"].values()))
+        summary["median_wall_s_with"] = only["median_wall_s_with"]
+        summary["overhead_ratio"] = only["overhead_ratio"]
     print(json.dumps({k: v for k, v in summary.items() if k != "rows"}))
     if a.json:
         a.json.write_text(json.dumps(summary, indent=1))

@@ -187,6 +187,8 @@ def test_live_console(tmp_path):
         "frames_shown": st_end["frames"],
         "frames_sent": live.server.frames_sent,
         "frames_dropped": live.server.frames_dropped,
+        "frames_received_by_page": st_end["framesReceived"],
+        "frames_skipped_by_page": st_end["framesSkipped"],
         "three": st["three"],
         "seq_gaps": st_end["gaps"],
         "wall_s": round(r.wall_s, 1),
@@ -194,6 +196,8 @@ def test_live_console(tmp_path):
     }
     _save("live", doc)
     assert st["three"] == "ok" and st_end["frames"] > 3 and st_end["gaps"] == 0
+    # no message lost (no seq gap), and every frame the page got was drawn or counted as skipped
+    assert st_end["frames"] + st_end["framesSkipped"] == st_end["framesReceived"]
 
     # ---- the replay of the recorded episode shows the same plans and failure
     rep = Replay(out, speed=200.0)
@@ -206,8 +210,15 @@ def test_live_console(tmp_path):
             page.wait_for_function("consoleStats.connected", timeout=WAIT_MS)
             rep.run()
             page.wait_for_selector("#status[data-state=ended]", timeout=WAIT_MS)
+            # frames are drawn at the next animation frame (the latest; at 200x the others are skipped)
+            page.wait_for_function(
+                "consoleStats.frames >= 1 && consoleStats.frames + consoleStats.framesSkipped === consoleStats.framesReceived",
+                timeout=WAIT_MS,
+            )
             st = _stats(page)
-            assert st["plansShown"][:2] == [1, 2] and st["failuresShown"] >= 1 and st["frames"] >= 1
+            assert st["plansShown"][:2] == [1, 2] and st["failuresShown"] >= 1
+            recorded = len((out / "frames.jsonl").read_text().splitlines())
+            assert st["framesReceived"] == recorded and st["frames"] + st["framesSkipped"] == recorded
             assert page.locator("#pause").is_disabled()  # no controls in a replay
             browser.close()
     finally:
@@ -398,8 +409,12 @@ def test_console_step_mode_and_injected_faults(tmp_path):
             page.wait_for_function("consoleStats.plansShown.some(v => v > 1)", timeout=WAIT_MS)
             page.click("#approve-mode")  # off: the remaining plans need no approval
             _until(lambda: holding_for_step(1), "the hold before the new plan's first action")
-            page.wait_for_selector("#status[data-state=waiting]", timeout=WAIT_MS)
-            assert "waiting for step" in page.inner_text("#status")
+            # the page shows the hold for a step (the state message may come a moment after
+            # the supervisor holds, and the status showed the wait for approval before it)
+            page.wait_for_function(
+                "document.querySelector('#status[data-state=waiting]')?.textContent.includes('waiting for step')",
+                timeout=WAIT_MS,
+            )
             _hold_still(world, "waiting for a step")
             # ---- one step: one action (the new plan's move to the ring), then the hold
             page.click("#step")

@@ -1,10 +1,13 @@
-// The console page: one WebSocket, messages of schema autosurg.console/1 (see schema.py).
-// Every message is rendered at once; its event-to-screen latency (the next animation frame
-// after rendering, minus the message's "emitted" time) is kept in window.consoleStats.
+// The console page: one WebSocket, messages of schema autosurg.console/2 (see schema.py).
+// Messages are handled as they come; what they change on screen is drawn at the next animation
+// frame (frames and the 3-D view: see "drawing" below). A message's event-to-screen latency (that
+// animation frame, once drawn, minus the message's "emitted" time) is kept in window.consoleStats.
 const SCHEMA = "autosurg.console/2";
 const base = location.pathname.endsWith("/") ? location.pathname : location.pathname + "/";
-const stats = window.consoleStats = { latencies: [], byKind: {}, frames: 0, frameTimes: [], three: "loading",
-                                      messages: 0, lastSeq: 0, gaps: 0, plansShown: [], failuresShown: 0 };
+// frames: frames drawn; framesReceived; framesSkipped: received but never drawn (a newer one came
+// before the next animation frame); renders: 3-D view draws
+const stats = window.consoleStats = { latencies: [], byKind: {}, frames: 0, framesReceived: 0, framesSkipped: 0, renders: 0,
+                                      frameTimes: [], three: "loading", messages: 0, lastSeq: 0, gaps: 0, plansShown: [], failuresShown: 0 };
 const $ = (id) => document.getElementById(id);
 const plans = {};
 let current = 0, state = {}, ws = null, controlsOn = false, live = false;
@@ -110,76 +113,132 @@ import("three").then(async (THREE) => {
   const groups = {}; for (const g of ["cloud", "rings", "tips", "pegs", "targets", "paths"]) { groups[g] = new THREE.Group(); scene.add(groups[g]); }
   const ringColour = { red: 0xe53935, green: 0x2e9e3a, blue: 0x2f5bff, yellow: 0xf2c200 };
   const armColour = { psm1: 0xff7ad9, psm2: 0x6ee7ff };
-  // shared by every frame (made once): the rings' and tips' geometries and materials (a frame
-  // used to make new ones, and the materials were never disposed)
+  // Every object is made once and then updated in place. A frame used to make a new cloud,
+  // rings and arrows and dispose of the old ones: disposing of a material whose shader
+  // program nobody else used deletes the program, so each frame compiled and linked the
+  // same shaders again (costly where WebGL is software, as in the tests).
   const torus = new THREE.TorusGeometry(0.007, 0.0015, 10, 40), tipBall = new THREE.SphereGeometry(0.0022, 12, 8);
-  const materials = {};
+  const diamond = new THREE.OctahedronGeometry(0.002), targetMaterial = new THREE.MeshBasicMaterial({ color: 0xffffff });
+  const materials = {}, lineMaterials = {};
   const material = (hex) => materials[hex] || (materials[hex] = new THREE.MeshStandardMaterial({ color: hex }));
-  const shared = new Set([torus, tipBall]);
-  const clear = g => {
-    while (g.children.length) {
-      const c = g.children.pop();
-      if (c.geometry && !shared.has(c.geometry)) c.geometry.dispose();
-      if (c.material && !Object.values(materials).includes(c.material)) c.material.dispose();
-      if (c.isArrowHelper) c.dispose();  // its line and cone materials
+  const lineMaterial = (hex) => lineMaterials[hex] || (lineMaterials[hex] = new THREE.LineBasicMaterial({ color: hex }));
+  const cloudMaterial = new THREE.PointsMaterial({ size: 0.0012, vertexColors: true });
+  let cloud = null;  // THREE.Points; its buffers are reused while the frame's points fit in them
+  const setCloud = (pts, cols) => {
+    const n = pts.length / 3;
+    if (!cloud || cloud.userData.capacity < n) {
+      if (cloud) { groups.cloud.remove(cloud); cloud.geometry.dispose(); }
+      const geo = new THREE.BufferGeometry();
+      geo.setAttribute("position", new THREE.BufferAttribute(new Float32Array(3 * n), 3).setUsage(THREE.DynamicDrawUsage));
+      geo.setAttribute("color", new THREE.BufferAttribute(new Uint8Array(3 * n), 3, true).setUsage(THREE.DynamicDrawUsage));  // uint8, normalised
+      cloud = new THREE.Points(geo, cloudMaterial);
+      cloud.frustumCulled = false;  // the bounding sphere is not recomputed as the points change
+      cloud.userData.capacity = n; groups.cloud.add(cloud);
     }
+    const pos = cloud.geometry.attributes.position, col = cloud.geometry.attributes.color;
+    pos.array.set(pts); pos.needsUpdate = true;
+    if (cols && cols.length === pts.length) col.array.set(cols); else col.array.fill(255);  // white without colours
+    col.needsUpdate = true;
+    cloud.geometry.setDrawRange(0, n);
   };
-  const render = () => renderer.render(scene, cam);
-  controls.addEventListener("change", render);
+  const rings = {}, tips = {};  // colour -> {mesh, arrow}; arm -> mesh
+  const z = new THREE.Vector3(0, 0, 1), n = new THREE.Vector3();
+  let dirty = true, info = "";
   view = {
+    get dirty() { return dirty; },
+    render() { renderer.render(scene, cam); dirty = false; stats.renders++; },
     frame(d) {
-      const pts = cloudOf(d), cols = cloudColours(d);
-      if (pts) {
-        clear(groups.cloud);
-        const geo = new THREE.BufferGeometry();
-        geo.setAttribute("position", new THREE.BufferAttribute(pts, 3));
-        if (cols) geo.setAttribute("color", new THREE.BufferAttribute(cols, 3, true));  // uint8, normalised
-        groups.cloud.add(new THREE.Points(geo, new THREE.PointsMaterial({ size: 0.0012, vertexColors: !!cols })));
-      }
-      clear(groups.rings);
+      const pts = cloudOf(d);
+      if (pts) setCloud(pts, cloudColours(d));
+      for (const r of Object.values(rings)) { r.mesh.visible = r.arrow.visible = false; }
       for (const [c, r] of Object.entries(d.rings || {})) {
-        const m = new THREE.Mesh(torus, material(ringColour[c] || 0xffffff));
-        const n = new THREE.Vector3(...r.normal).normalize();
-        m.position.set(...r.centre); m.quaternion.setFromUnitVectors(new THREE.Vector3(0, 0, 1), n); groups.rings.add(m);
-        groups.rings.add(new THREE.ArrowHelper(n, new THREE.Vector3(...r.centre), 0.018, ringColour[c] || 0xffffff));
+        const hex = ringColour[c] || 0xffffff;
+        const o = rings[c] || (rings[c] = { mesh: new THREE.Mesh(torus, material(hex)), arrow: new THREE.ArrowHelper(z, z, 0.018, hex) });
+        if (!o.mesh.parent) groups.rings.add(o.mesh, o.arrow);
+        n.set(...r.normal).normalize();
+        o.mesh.position.set(...r.centre); o.mesh.quaternion.setFromUnitVectors(z, n);
+        o.arrow.position.set(...r.centre); o.arrow.setDirection(n);
+        o.mesh.visible = o.arrow.visible = true;
       }
-      clear(groups.tips);
+      for (const m of Object.values(tips)) m.visible = false;
       for (const [a, p] of Object.entries(d.tips || {})) {
-        const s = new THREE.Mesh(tipBall, material(armColour[a] || 0xffffff));
-        s.position.set(...p); groups.tips.add(s);
+        const m = tips[a] || (tips[a] = groups.tips.add(new THREE.Mesh(tipBall, material(armColour[a] || 0xffffff))).children.at(-1));
+        m.position.set(...p); m.visible = true;
       }
       if (d.pegs && !groups.pegs.children.length) {
+        const peg = new THREE.CylinderGeometry(0.002, 0.002, 0.025, 12);
         for (const [k, xy] of Object.entries(d.pegs)) {
-          const colour = ringColour[k] || 0x9e9e9e;
-          const m = new THREE.Mesh(new THREE.CylinderGeometry(0.002, 0.002, 0.025, 12), new THREE.MeshStandardMaterial({ color: colour }));
+          const m = new THREE.Mesh(peg, material(ringColour[k] || 0x9e9e9e));
           m.rotation.x = Math.PI / 2; m.position.set(xy[0], xy[1], 0.0125); groups.pegs.add(m);
         }
       }
-      render();
-      $("scene-info").textContent = `cloud ${pts ? pts.length / 3 : 0} points; rings ${Object.keys(d.rings || {}).join(", ") || "none"}; tips ${Object.keys(d.tips || {}).join(", ")}; grey dots pegs, arrows ring normals, spheres tool tips, lines planned paths, diamonds targets`;
+      dirty = true;
+      const text = `cloud ${pts ? pts.length / 3 : 0} points; rings ${Object.keys(d.rings || {}).join(", ") || "none"}; tips ${Object.keys(d.tips || {}).join(", ")}; grey dots pegs, arrows ring normals, spheres tool tips, lines planned paths, diamonds targets`;
+      if (text !== info) $("scene-info").textContent = info = text;  // an unchanged text is not laid out again
     },
     path(d) {
       for (const pts of d.paths) {
         const geo = new THREE.BufferGeometry().setFromPoints(pts.map(p => new THREE.Vector3(...p)));
-        const line = new THREE.Line(geo, new THREE.LineBasicMaterial({ color: armColour[d.arm] || 0xffffff }));
+        const line = new THREE.Line(geo, lineMaterial(armColour[d.arm] || 0xffffff));
         line.userData.atom = d.atom; groups.paths.add(line);
-        while (groups.paths.children.length > 6) { const old = groups.paths.children.shift(); old.geometry.dispose(); }
+        while (groups.paths.children.length > 6) groups.paths.children.shift().geometry.dispose();
       }
-      render();
+      dirty = true; schedule();
     },
     target(rec) {
       if (!rec.grasp_point_mm) return;
-      const m = new THREE.Mesh(new THREE.OctahedronGeometry(0.002), new THREE.MeshBasicMaterial({ color: 0xffffff }));
+      const m = new THREE.Mesh(diamond, targetMaterial);
       m.position.set(...rec.grasp_point_mm.map(v => v / 1000)); groups.targets.add(m);
       while (groups.targets.children.length > 4) groups.targets.children.shift();
-      render();
+      dirty = true; schedule();
     },
-    objects() { return Object.fromEntries(Object.entries(groups).map(([k, g]) => [k, g.children.length])); },
+    objects() {
+      const shown = (g) => g.children.filter(c => c.visible).length;
+      return Object.fromEntries(Object.entries(groups).map(([k, g]) => [k, shown(g)]));
+    },
+    // the shader programs in use, by id (a new id: a program compiled again) and the geometries
+    programs() { return renderer.info.programs.map(p => p.id); },
+    geometries() { return renderer.info.memory.geometries; },
+    // the cloud drawn: its point count and its first k points (m, world frame)
+    cloud(k = 10) { return cloud ? { count: cloud.geometry.drawRange.count, first: Array.from(cloud.geometry.attributes.position.array.subarray(0, 3 * k)) } : null; },
   };
+  controls.addEventListener("change", () => { dirty = true; schedule(); });
+  window.consoleView = view;  // for the tests and benchmarks (objects shown, draws)
   stats.three = "ok"; $("scene-info").textContent = `three.js r${THREE.REVISION}, waiting for a frame`;
-  for (const k of ["frame", "path"]) if (pending3d[k]) view[k](pending3d[k]);
-  render();
+  if (pending3d.path) view.path(pending3d.path);
+  if (shown) view.frame(shown.d);  // the frame drawn before three.js had loaded
+  schedule();
 }).catch(e => { stats.three = "error: " + e.message; $("scene-info").textContent = "3D view unavailable: three.js did not load (run make setup to vendor it): " + e.message; });
+
+// ---------------------------------------------------------------- drawing, once per animation frame
+// A frame message is not drawn when it comes: it waits for the next animation frame, and a
+// newer frame coming first replaces it. The page never falls behind the stream (when drawing
+// is slower than the frames come, the frames in between are skipped, counted in
+// stats.framesSkipped, and the page shows the latest), and the 3-D view is drawn at most
+// once per animation frame, and only when something in it changed.
+let nextFrame = null, shown = null, scheduled = false;
+const timing = [];  // [kind, emitted] of the messages handled since the last animation frame
+function schedule() { if (!scheduled) { scheduled = true; requestAnimationFrame(draw); } }
+function draw() {
+  scheduled = false;
+  const f = nextFrame; nextFrame = null;
+  if (f) {
+    shown = f;
+    const d = f.d;
+    $("camera").src = "data:image/jpeg;base64," + d.jpeg;
+    $("camera-info").textContent = `frame at ${Number(f.t).toFixed(2)} s, ${d.width}×${d.height}; rings seen: ${Object.keys(d.rings || {}).join(", ") || "none"}`;
+    stats.frames++; stats.frameTimes.push(performance.timeOrigin + performance.now());
+    if (view) view.frame(d);
+    if (f.emitted) timing.push(["frame", f.emitted]);
+  }
+  if (view && view.dirty) view.render();
+  // event to screen: now (the drawing is submitted in this animation frame) minus the event's time
+  const now = performance.timeOrigin + performance.now();
+  for (const [kind, emitted] of timing.splice(0)) {
+    const lat = now - emitted;
+    stats.latencies.push(lat); (stats.byKind[kind] = stats.byKind[kind] || []).push(lat);
+  }
+}
 
 // ---------------------------------------------------------------- messages
 const handlers = {
@@ -209,10 +268,10 @@ const handlers = {
   supervisor_end(d) { feed(d.success ? "plan" : "failure", `supervisor ${d.success ? "succeeded" : "stopped"} (${d.stop}): ${d.reason}`, d.t); },
   result(d) { feed(d.success ? "plan" : "failure", `result: ${d.reason}`, d.t); },
   frame(d, m) {
-    $("camera").src = "data:image/jpeg;base64," + d.jpeg;
-    stats.frames++; stats.frameTimes.push(performance.timeOrigin + performance.now());
-    $("camera-info").textContent = `frame at ${Number(m.t).toFixed(2)} s, ${d.width}×${d.height}; rings seen: ${Object.keys(d.rings || {}).join(", ") || "none"}`;
-    if (view) view.frame(d); else pending3d.frame = d;
+    stats.framesReceived++;
+    if (nextFrame) stats.framesSkipped++;  // received, never drawn: a newer frame came first
+    nextFrame = { d, t: m.t, emitted: live && m.emitted };
+    schedule();
   },
   path(d) { if (view) view.path(d); else pending3d.path = d; },
 };
@@ -226,12 +285,7 @@ function onMessage(ev) {
   if (h) h(m.data, m);
   if (m.t != null) $("clock").textContent = `t = ${Number(m.t).toFixed(2)} s`;
   if (!live) return;  // the history sent on connecting (before the hello): rendered, not timed
-  if (m.emitted && m.kind !== "hello") {
-    requestAnimationFrame(() => {
-      const lat = performance.timeOrigin + performance.now() - m.emitted;
-      stats.latencies.push(lat); (stats.byKind[m.kind] = stats.byKind[m.kind] || []).push(lat);
-    });
-  }
+  if (m.emitted && m.kind !== "hello" && m.kind !== "frame") { timing.push([m.kind, m.emitted]); schedule(); }
 }
 
 function connect() {
