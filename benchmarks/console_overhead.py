@@ -106,6 +106,9 @@ def _episode(scenario: Path, out: Path, console: bool, static: Path | None = Non
             "event_to_screen_p95_ms": round(float(np.percentile(lat, 95)), 1),
             "events": len(lat),
             "camera_hz": round(1000 / float(np.median(np.diff(ft))), 2) if len(ft) > 2 else None,
+            "slowest_events_ms": sorted(
+                ((round(v, 1), k) for k, vs in stats["byKind"].items() for v in vs), reverse=True
+            )[:4],
             "frames_shown": stats["frames"],
             "frames_received": stats.get("framesReceived"),
             "frames_skipped": stats.get("framesSkipped"),

@@ -6,8 +6,8 @@ DIR is a console recording (``autosurg console ... --out DIR``: episode.jsonl, f
 The recording is replayed (:class:`autosurg.console.Replay`) to Debian's headless Chromium
 (through Playwright, software WebGL as in the tests), and the CPU time (user + system, from
 psutil) of every Chromium process is summed over the replay: CPU seconds, not wall time, so
-other jobs on the host change it little. Printed per frame shown, with the frames and
-messages the page counted, and split by process (``gpu-process``: the software GL that draws
+other jobs on the host change it little. Printed per frame the page received (drawn or skipped), with the frames
+and messages the page counted, and split by process (``gpu-process``: the software GL that draws
 the 3-D view and composites the page, ``renderer``: the page's JavaScript, layout, raster
 and image decoding; ``browser``; the rest). ``stream_cpu_ms_per_frame`` subtracts what the
 open page costs while nothing comes (measured for 5 s before the replay).
@@ -16,6 +16,8 @@ open page costs while nothing comes (measured for 5 s before the replay).
 installed one (a copy of ``src/autosurg/console/static`` from another commit, with its
 ``vendor/``): the pages are replayed the same episode in turn, alternating, ``--repeat``
 times each, and the medians are printed side by side with their ratio to the first.
+``--frames-only`` replays the frames alone (not the log's records): the cost of a camera
+frame itself, without the other messages' share.
 """
 
 from __future__ import annotations
@@ -61,7 +63,7 @@ def _minus(a: dict[str, float], b: dict[str, float]) -> dict[str, float]:
     return {k: a.get(k, 0.0) - b.get(k, 0.0) for k in set(a) | set(b)}
 
 
-def replay_cost(directory: Path, speed: float, static: Path | None = None) -> dict:
+def replay_cost(directory: Path, speed: float, static: Path | None = None, frames_only: bool = False) -> dict:
     from playwright.sync_api import sync_playwright
 
     import autosurg.console.server as server
@@ -71,6 +73,8 @@ def replay_cost(directory: Path, speed: float, static: Path | None = None) -> di
     if static is not None:
         server.STATIC = Path(static)  # read when the server starts
     rep = Replay(directory, speed=speed)
+    if frames_only:
+        rep.items = [(w, m) for w, m in rep.items if m["kind"] == "frame"]
     try:
         url = rep.start()
     finally:
@@ -103,7 +107,7 @@ def replay_cost(directory: Path, speed: float, static: Path | None = None) -> di
     finally:
         rep.close()
     cpu = sum(by_kind.values())
-    n = max(1, st["frames"])
+    n = max(1, st["received"])  # per frame the page was sent: the same work for every page
     return {
         "page": str(static) if static is not None else "installed",
         "browser_cpu_s": round(cpu, 3),
@@ -128,12 +132,13 @@ def main() -> None:
     ap.add_argument("--speed", type=float, default=1.0)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--page", type=Path, action="append", help="a page's static/ directory (repeatable)")
+    ap.add_argument("--frames-only", action="store_true", help="replay the frames alone, not the log's records")
     a = ap.parse_args()
     pages = a.page or [None]
     rows: dict[str, list[dict]] = {}
     for _ in range(a.repeat):
         for page in pages:  # alternating: the host's load changes alike for each page
-            r = replay_cost(a.directory, a.speed, page)
+            r = replay_cost(a.directory, a.speed, page, a.frames_only)
             rows.setdefault(r["page"], []).append(r)
             print(json.dumps(r), flush=True)
     summary = {}

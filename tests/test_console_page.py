@@ -55,6 +55,9 @@ def test_page_draws_the_latest_frame_and_counts_the_skipped(tmp_path):
             page.goto(url)
             page.wait_for_function("consoleStats.connected && consoleStats.three !== 'loading'", timeout=WAIT_MS)
             assert page.evaluate("consoleStats.three") == "ok"
+            # multisampling only where a GPU draws: SwiftShader (the tests' WebGL) is named as such
+            assert "swiftshader" in page.evaluate("consoleStats.gl").lower()
+            assert page.evaluate("consoleView.antialias()") is False
             # ---- one frame: drawn, its cloud as sent (int16 at CLOUD_UNIT), its rings and tips
             first = _payload(0, 3000, rng)
             server.publish(message("frame", encode_frame(first), t=0.0))

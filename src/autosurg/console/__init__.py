@@ -2,7 +2,7 @@
 and does, with a person's controls (pause, resume, abort, approve each plan, step, inject a
 fault).
 
-* :mod:`.schema` — the versioned event stream (``autosurg.console/1``) pushed over the
+* :mod:`.schema` — the versioned event stream (``autosurg.console/2``) pushed over the
   WebSocket: the episode log's records plus frames, paths and the controls' state;
 * :mod:`.server` — the aiohttp server, on 127.0.0.1 only, a random token in every URL;
 * :mod:`.session` — :class:`LiveConsole` wires a prepared episode to the server;

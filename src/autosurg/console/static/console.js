@@ -95,12 +95,22 @@ function cloudColours(d) {
 }
 
 let view = null;
+// WebGL drawn by the CPU (SwiftShader, as in the tests; llvmpipe): no multisampling there, where
+// it costs about 5 ms of CPU a frame (benchmarks/console_page_cost.py); a GPU keeps it
+function softwareGL() {
+  const gl = document.createElement("canvas").getContext("webgl");
+  const ext = gl && gl.getExtension("WEBGL_debug_renderer_info");
+  const name = ext ? String(gl.getParameter(ext.UNMASKED_RENDERER_WEBGL)) : "";
+  if (gl) gl.getExtension("WEBGL_lose_context")?.loseContext();
+  stats.gl = name;
+  return /swiftshader|llvmpipe|softpipe|software/i.test(name);
+}
 const pending3d = {};
 import("three").then(async (THREE) => {
   const { OrbitControls } = await import("three/addons/controls/OrbitControls.js");
   const host = $("scene3d");
   let renderer;
-  try { renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true }); }
+  try { renderer = new THREE.WebGLRenderer({ antialias: !softwareGL(), preserveDrawingBuffer: true }); }
   catch (e) { stats.three = "no-webgl"; $("scene-info").textContent = "3D view unavailable: this browser has no WebGL (" + e.message + ")"; return; }
   renderer.setSize(host.clientWidth, host.clientHeight); host.appendChild(renderer.domElement);
   const scene = new THREE.Scene(); scene.background = new THREE.Color(0x20242c);
@@ -181,7 +191,7 @@ import("three").then(async (THREE) => {
         const geo = new THREE.BufferGeometry().setFromPoints(pts.map(p => new THREE.Vector3(...p)));
         const line = new THREE.Line(geo, lineMaterial(armColour[d.arm] || 0xffffff));
         line.userData.atom = d.atom; groups.paths.add(line);
-        while (groups.paths.children.length > 6) groups.paths.children.shift().geometry.dispose();
+        while (groups.paths.children.length > 6) { const old = groups.paths.children[0]; groups.paths.remove(old); old.geometry.dispose(); }
       }
       dirty = true; schedule();
     },
@@ -189,7 +199,7 @@ import("three").then(async (THREE) => {
       if (!rec.grasp_point_mm) return;
       const m = new THREE.Mesh(diamond, targetMaterial);
       m.position.set(...rec.grasp_point_mm.map(v => v / 1000)); groups.targets.add(m);
-      while (groups.targets.children.length > 4) groups.targets.children.shift();
+      while (groups.targets.children.length > 4) groups.targets.remove(groups.targets.children[0]);
       dirty = true; schedule();
     },
     objects() {
@@ -199,6 +209,7 @@ import("three").then(async (THREE) => {
     // the shader programs in use, by id (a new id: a program compiled again) and the geometries
     programs() { return renderer.info.programs.map(p => p.id); },
     geometries() { return renderer.info.memory.geometries; },
+    antialias() { return renderer.getContext().getContextAttributes().antialias; },
     // the cloud drawn: its point count and its first k points (m, world frame)
     cloud(k = 10) { return cloud ? { count: cloud.geometry.drawRange.count, first: Array.from(cloud.geometry.attributes.position.array.subarray(0, 3 * k)) } : null; },
   };
