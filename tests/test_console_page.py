@@ -91,6 +91,7 @@ def test_page_draws_the_latest_frame_and_counts_the_skipped(tmp_path):
             shown = page.evaluate("consoleView.objects()")
             assert shown["rings"] == 2 * len(last["rings"]) == 2 and shown["tips"] == 2  # frame 30: red only
             assert "frame at 30.00 s" in page.inner_text("#camera-info")
+            assert f"{st['s']} frames skipped" in page.inner_text("#camera-info")  # told on the page too
             # updated in place: the same shader programs (none compiled again) and geometries
             assert page.evaluate("consoleView.programs()") == programs
             assert page.evaluate("consoleView.geometries()") == geometries

@@ -237,7 +237,8 @@ function draw() {
     shown = f;
     const d = f.d;
     $("camera").src = "data:image/jpeg;base64," + d.jpeg;
-    $("camera-info").textContent = `frame at ${Number(f.t).toFixed(2)} s, ${d.width}×${d.height}; rings seen: ${Object.keys(d.rings || {}).join(", ") || "none"}`;
+    $("camera-info").textContent = `frame at ${Number(f.t).toFixed(2)} s, ${d.width}×${d.height}; rings seen: ${Object.keys(d.rings || {}).join(", ") || "none"}` +
+      (stats.framesSkipped ? `; ${stats.framesSkipped} frames skipped (the page drew the latest)` : "");
     stats.frames++; stats.frameTimes.push(performance.timeOrigin + performance.now());
     if (view) view.frame(d);
     if (f.emitted) timing.push(["frame", f.emitted]);
