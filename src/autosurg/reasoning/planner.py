@@ -64,9 +64,14 @@ REFUTE_BEFORE_SEARCHING_THE_MODEL = 6
 # search, 31 M in it). Measured on every built-in row (benchmarks/plan_instructions.py): 3-9 %
 # fewer instructions without optimisation; with optimisation they help some rows and cost
 # others (c sequential 289 -> 345 M), whose search is most of the time, so clasp's defaults
-# stay there.
+# stay there. Extended rules are kept native (trans_ext "no"): clasp's default ("dynamic")
+# rewrites the cardinality constraints (domain.lp's one action per arm and step) into normal
+# rules with auxiliary atoms once a program has more than half as many atoms as rule bodies,
+# which shortest.lp's smaller program crosses (1,720 auxiliary atoms on complete, and more
+# instructions than the 3.3 k rules it saves).
 PLAIN_SOLVE_OPTIONS = {
     ("asp", "eq"): "0",
+    ("asp", "trans_ext"): "no",
     ("solver", "init_moms"): "0",
     ("solver", "strengthen"): "no",
     ("solver", "init_watches"): "first",

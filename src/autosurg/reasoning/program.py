@@ -7,6 +7,7 @@ once per set of objects, in a Control of its own.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
 from functools import lru_cache
 from importlib import resources
@@ -35,12 +36,33 @@ def encoding_text(names: tuple[str, ...] = ENCODING) -> str:
     return "\n".join((folder / name).read_text() for name in names)
 
 
+# "% replaces: RULE" in an encoding file: the rule below the line takes RULE's place (shortest.lp)
+_REPLACES = re.compile(r"^%\s*replaces:\s*(.+?)\s*$", re.MULTILINE)
+
+
 @lru_cache(maxsize=8)
 def encoding_statements(names: tuple[str, ...] = ENCODING) -> tuple[ast.AST, ...]:
-    """The parsed encoding: adding parsed statements to a new Control costs about a quarter
-    of parsing the text again."""
+    """The parsed encoding, without the rules a "% replaces: RULE" line of it names (the rule
+    below that line takes their place). Adding parsed statements to a new Control costs about
+    a quarter of parsing the text again.
+
+    Raises
+    ------
+    RuntimeError
+        when a replaced rule is not in the encoding exactly once (a file was edited without
+        the other).
+    """
+    text = encoding_text(names)
     statements: list[ast.AST] = []
-    ast.parse_string(encoding_text(names), statements.append)
+    ast.parse_string(text, statements.append)
+    for rule in _REPLACES.findall(text):
+        parsed: list[ast.AST] = []
+        ast.parse_string(rule, parsed.append)
+        wanted = [str(s) for s in parsed if s.ast_type != ast.ASTType.Program]
+        found = [i for i, s in enumerate(statements) if [str(s)] == wanted]
+        if len(found) != 1:
+            raise RuntimeError(f"The encoding {names} replaces the rule {rule!r}, which it holds {len(found)} times, not once.")
+        del statements[found[0]]
     return tuple(statements)
 
 
