@@ -61,7 +61,9 @@ def encoding_statements(names: tuple[str, ...] = ENCODING) -> tuple[ast.AST, ...
         wanted = [str(s) for s in parsed if s.ast_type != ast.ASTType.Program]
         found = [i for i, s in enumerate(statements) if [str(s)] == wanted]
         if len(found) != 1:
-            raise RuntimeError(f"The encoding {names} replaces the rule {rule!r}, which it holds {len(found)} times, not once.")
+            raise RuntimeError(
+                f"The encoding {names} replaces the rule {rule!r}, which it holds {len(found)} times, not once."
+            )
         del statements[found[0]]
     return tuple(statements)
 
