@@ -64,14 +64,9 @@ REFUTE_BEFORE_SEARCHING_THE_MODEL = 6
 # search, 31 M in it). Measured on every built-in row (benchmarks/plan_instructions.py): 3-9 %
 # fewer instructions without optimisation; with optimisation they help some rows and cost
 # others (c sequential 289 -> 345 M), whose search is most of the time, so clasp's defaults
-# stay there. Extended rules are kept native (trans_ext "no"): clasp's default ("dynamic")
-# rewrites the cardinality constraints (domain.lp's one action per arm and step) into normal
-# rules with auxiliary atoms once a program has more than half as many atoms as rule bodies,
-# which shortest.lp's smaller program crosses (1,720 auxiliary atoms on complete, and more
-# instructions than the 3.3 k rules it saves).
+# stay there.
 PLAIN_SOLVE_OPTIONS = {
     ("asp", "eq"): "0",
-    ("asp", "trans_ext"): "no",
     ("solver", "init_moms"): "0",
     ("solver", "strengthen"): "no",
     ("solver", "init_watches"): "first",
@@ -117,6 +112,7 @@ class TaskPlanner:
         self._ctl = new_program(self._rings, self._pegs, names)
         self._default_heuristic = str(_section(self._ctl, "solver").heuristic)
         self._default_options = {key: str(getattr(_section(self._ctl, key[0]), key[1])) for key in PLAIN_SOLVE_OPTIONS}
+        self._default_trans_ext = str(_section(self._ctl, "asp").trans_ext)
         self._ctl.ground([("base", []), ("state", [clingo.Number(0)])])
         self._parts: set[tuple[str, int]] = {("state", 0)}  # the parametrised parts grounded so far
         self._values: dict[clingo.Symbol, bool | None] = {}  # None: released (neither true nor false)
@@ -342,6 +338,12 @@ class TaskPlanner:
         _section(self._control, "solver").heuristic = "domain" if timed else self._default_heuristic
         for (name, key), value in PLAIN_SOLVE_OPTIONS.items():
             setattr(_section(self._control, name), key, self._default_options[name, key] if optimize else value)
+        # shortest.lp's program keeps extended rules native: clasp's default ("dynamic") rewrites
+        # the cardinality constraints (domain.lp's one action per arm and step) into normal rules
+        # with auxiliary atoms once a program has more than half as many atoms as rule bodies,
+        # which that smaller program crosses (complete: 1,720 auxiliary atoms, more instructions
+        # than the 3.3 k rules it saves); the full program stays below and keeps the default
+        _section(self._control, "asp").trans_ext = "no" if self._lower_bound_only else self._default_trans_ext
         for refuted, horizon in enumerate(range(first, last + 1), start=refuted_before):
             # each ground call costs a few ms beyond its rules, so after k refuted horizons the
             # next k + 1 are grounded at once
