@@ -176,12 +176,21 @@ def _fast_downward_keys(fd: Any, facts: SensedFacts, repeat: int, median: float)
 
 
 def _table_row(
-    name: str, mode: str, optimize: bool, repeat: int, fd: Any, incmode: IncmodeReference, console: Console
+    name: str,
+    mode: str,
+    optimize: bool,
+    repeat: int,
+    fd: Any,
+    incmode: IncmodeReference,
+    console: Console,
+    ours: tuple[float, float, Any],
 ) -> dict[str, Any]:
+    """One row: ``ours`` = :func:`time_fresh_planner`'s (median, free, result), timed before any
+    reference ran, then the references on the same facts."""
     facts = facts_from_scenario(load_scenario(name))
     label = f"{name}/{mode}" + ("/optimize" if optimize else "")
     console.print(f"[dim]{label} ...[/dim]")
-    median, free, result = time_fresh_planner(facts, mode, optimize, repeat)
+    median, free, result = ours
     row: dict[str, Any] = {
         "name": label,
         "horizon": result.horizon,
@@ -252,12 +261,17 @@ def run(repeat: int | None, console: Console) -> list[dict[str, Any]]:
     except ImportError:
         fd = None
         console.print("Fast Downward reference unavailable: pip install 'autosurg[bench]'")
+    # ours first, every row and the re-plans, in a process no reference has run in: after the
+    # baseline's clingo runs on `complete` the same plan of ours took 40 ms instead of 31
+    # (measured side by side in one process; the allocator keeps what those runs grew)
+    ours = {row: time_fresh_planner(facts_from_scenario(load_scenario(row[0])), row[1], row[2], repeat) for row in ROWS}
+    replans = [_replan_row(name, repeat) for name in ("a", "b", "c", "complete")]
     incmode = IncmodeReference()
     try:
-        rows = [_table_row(name, mode, optimize, repeat, fd, incmode, console) for name, mode, optimize in ROWS]
+        rows = [_table_row(*row, repeat, fd, incmode, console, ours[row]) for row in ROWS]
     finally:
         incmode.close()
-    return rows + [_replan_row(name, repeat) for name in ("a", "b", "c", "complete")]
+    return rows + replans
 
 
 #: keys shown in the printed table (the JSON file has every key)
