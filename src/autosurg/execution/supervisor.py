@@ -582,11 +582,8 @@ class Supervisor:
         for a in arms:
             if a not in self.unidentified_holds():
                 continue
-            sign = -1.0 if self.arm_sides.get(a) == "left" else 1.0
-            T = self.situation.arms[a].tip.copy()
-            T[:3, 3] = (sign * SHOW_POINT[0], SHOW_POINT[1], SHOW_POINT[2])
             jaw_deg = round(math.degrees(self.situation.arms[a].jaw), 1)
-            shown = self._line(a, T, f"{a} shows its jaw to the camera")
+            shown = self._line(a, self._show_pose(a), f"{a} shows its jaw to the camera")
             self._sense_until_settled()
             ring = self._identify_hold(a)
             if ring is not None:
@@ -641,6 +638,14 @@ class Supervisor:
             self._cycle_idle(int(round(0.1 / self.clock.dt)))
             self._sense()
 
+    def _show_pose(self, a: str) -> np.ndarray:
+        """``a``'s tool pose (4, 4) at its :data:`SHOW_POINT` (x by the arm's side), its
+        orientation as it stands."""
+        sign = -1.0 if self.arm_sides.get(a) == "left" else 1.0
+        T = self.situation.arms[a].tip.copy()
+        T[:3, 3] = (sign * SHOW_POINT[0], SHOW_POINT[1], SHOW_POINT[2])
+        return T
+
     def _look_for_pegs(self) -> None:
         """When the first frame missed pegs of the layout (an instrument in front of one at its
         start pose), the arms that hold nothing move to their :data:`SHOW_POINT` and the next
@@ -653,10 +658,9 @@ class Supervisor:
         for a in self.arms:
             if a in sa.held:
                 continue
-            sign = -1.0 if self.arm_sides.get(a) == "left" else 1.0
-            T = sa.arms[a].tip.copy()
-            T[:3, 3] = (sign * SHOW_POINT[0], SHOW_POINT[1], SHOW_POINT[2])
-            if self._line(a, T, f"{a} moves clear so that the camera looks for the peg(s) {', '.join(missing)}"):
+            if self._line(
+                a, self._show_pose(a), f"{a} moves clear so that the camera looks for the peg(s) {', '.join(missing)}"
+            ):
                 moved.append(a)
         if not moved:
             return
@@ -695,10 +699,7 @@ class Supervisor:
                 continue
             if not any(np.hypot(*(tip[:2] - self.situation.rings[c].centre[:2])) < LOOK_CLEAR for c in rings):
                 continue
-            sign = -1.0 if self.arm_sides.get(a) == "left" else 1.0
-            T = self.situation.arms[a].tip.copy()
-            T[:3, 3] = (sign * SHOW_POINT[0], SHOW_POINT[1], SHOW_POINT[2])
-            if self._line(a, T, f"{a} moves clear of where the {', '.join(rings)} ring was seen"):
+            if self._line(a, self._show_pose(a), f"{a} moves clear of where the {', '.join(rings)} ring was seen"):
                 moved.append(a)
         self._sense_until_settled()
         found = [c for c in rings if self.situation.visible(c)] if rings else self.situation.known_rings()
