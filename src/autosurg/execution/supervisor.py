@@ -582,8 +582,10 @@ class Supervisor:
         for a in arms:
             if a not in self.unidentified_holds():
                 continue
+            sign = -1.0 if self.arm_sides.get(a) == "left" else 1.0
+            T = self._show_pose(a)
             jaw_deg = round(math.degrees(self.situation.arms[a].jaw), 1)
-            shown = self._line(a, self._show_pose(a), f"{a} shows its jaw to the camera")
+            shown = self._line(a, T, f"{a} shows its jaw to the camera")
             self._sense_until_settled()
             ring = self._identify_hold(a)
             if ring is not None:
